@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.20)
+project(declash VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(DECLASH_TESTS "Build the GoogleTest suite" ON)
+option(DECLASH_NATIVE "Optimise for this machine's CPU (-march=native)" ON)
+set(DECLASH_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
+
+find_package(OpenMP REQUIRED)
+find_package(fmt REQUIRED)
+find_package(glm REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
+find_path(GEMMI_INCLUDE_DIR gemmi/mmread.hpp REQUIRED)
+
+add_compile_options(-Wall -Wextra)
+if(DECLASH_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(DECLASH_SANITIZE)
+  add_compile_options(-fsanitize=${DECLASH_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${DECLASH_SANITIZE})
+endif()
+
+# ---- library ------------------------------------------------------------------------------
+add_library(declash_core STATIC
+  src/cell_grid.cpp
+  src/clash_check.cpp
+  src/contacts.cpp
+  src/preset.cpp
+  src/random.cpp
+  src/scene.cpp
+  src/settings.cpp
+  src/solver.cpp
+  src/springs.cpp
+  src/structure_io.cpp
+  src/vesicle.cpp
+)
+target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_DIR})
+target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
+
+# ---- command-line tool --------------------------------------------------------------------
+add_executable(declash
+  apps/declash/main.cpp
+  apps/declash/cli_common.cpp
+  apps/declash/cmd_vesicle.cpp
+  apps/declash/cmd_check.cpp
+)
+target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# ---- tests --------------------------------------------------------------------------------
+if(DECLASH_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,46 @@
+// Helpers shared by the declash subcommands: exit codes, progress, number formatting.
+#pragma once
+
+#include <chrono>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "declash/solver.hpp"
+
+namespace declash::cli {
+
+// Exit codes of every subcommand.
+enum ExitCode : int {
+    exit_ok = 0,        // done: converged / clash-free
+    exit_not_clean = 1, // done, but clashes remain (or the iteration cap was reached)
+    exit_error = 2,     // bad input or failure: nothing was written
+};
+
+// Prints solver progress: an updating line on a terminal, a line every few seconds in a log.
+class Progress {
+public:
+    explicit Progress(bool quiet);
+    void update(const StepStatus& status, double seconds, size_t molecules);
+    void finish();
+
+private:
+    bool quiet_, terminal_;
+    double last_print_ = -1e9;
+    bool printed_line_ = false;
+};
+
+// Stage profile as {"transform": ms, ...} divided by `divisor` (e.g. iterations).
+nlohmann::json profile_json(const StageProfile& profile, double divisor);
+std::string profile_table(const StageProfile& profile, double divisor);
+
+// A subcommand: registers its options on `app` and returns the exit code when run.
+struct Subcommand {
+    CLI::App* app;
+    std::function<int()> run;
+};
+Subcommand add_vesicle_command(CLI::App& parent);
+Subcommand add_check_command(CLI::App& parent);
+
+} // namespace declash::cli

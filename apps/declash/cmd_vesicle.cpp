@@ -1,0 +1,212 @@
+// declash vesicle: build a lipid-bilayer vesicle from real conformers, resolve its clashes,
+// write mmCIF and a JSON report.
+#include <chrono>
+#include <memory>
+#include <thread>
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include "cli_common.hpp"
+#include "declash/clash_check.hpp"
+#include "declash/preset.hpp"
+#include "declash/solver.hpp"
+#include "declash/structure_io.hpp"
+#include "declash/vesicle.hpp"
+
+namespace declash::cli {
+
+namespace {
+
+struct VesicleOptions {
+    std::string lipid;
+    std::string head_atom;
+    double radius = 0;
+    uint64_t lipids = 0;
+    uint64_t atoms = 0;
+    double apl = 65.0;
+    uint64_t seed = 0;
+    int threads = -1;
+    std::string preset, save_preset;
+    int64_t max_iterations = -1;
+    std::string model;
+    double contact_distance = 0;
+    std::string output = "vesicle.cif";
+    std::string report;
+    bool overwrite = false, force = false, quiet = false, profile = false;
+};
+
+constexpr uint64_t default_atoms = 1'000'000;
+
+int run_vesicle(const VesicleOptions& o, CLI::App& app) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto elapsed = [&] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    // Settings: defaults, then the preset, then explicit options.
+    SolverSettings settings;
+    if (!o.preset.empty()) settings = load_preset(o.preset);
+    if (app.count("--seed")) settings.seed = o.seed;
+    if (app.count("--threads")) settings.threads = o.threads;
+    if (app.count("--max-iterations")) settings.max_iterations = uint32_t(o.max_iterations);
+    if (!o.model.empty() && !parse_force_model(o.model, settings.force_model))
+        throw std::invalid_argument("--model must be 'overlap' or 'thesis'");
+    if (app.count("--contact-distance")) settings.contact_distance = float(o.contact_distance);
+    validate(settings);
+
+    // Refuse unusable output paths before any long work.
+    check_output_path(o.output, o.overwrite);
+    if (!o.report.empty()) check_output_path(o.report, o.overwrite);
+    if (!o.save_preset.empty()) check_output_path(o.save_preset, o.overwrite);
+
+    MoleculeSelection selection;
+    if (o.lipid.empty()) {
+        selection.path = default_lipid_file;
+        selection.residue_name = default_lipid_residue;
+    } else {
+        selection = parse_molecule_spec(o.lipid);
+    }
+    selection.head_atom = o.head_atom;
+    selection.atom_radius = settings.contact_distance / 2.0f;
+    std::vector<std::string> notes;
+    std::vector<MoleculeType> lipids = read_molecule_types(selection, &notes);
+    for (const std::string& n : notes) fmt::print(stderr, "note: {}\n", n);
+
+    VesicleRequest request;
+    request.radius = o.radius;
+    request.lipids = o.lipids;
+    request.atoms = o.atoms;
+    if (o.radius == 0 && o.lipids == 0 && o.atoms == 0) request.atoms = default_atoms;
+    request.area_per_lipid = o.apl;
+    request.leaflet_gap = settings.contact_distance;
+    const VesiclePlan plan = plan_vesicle(lipids, request);
+    if (!o.quiet)
+        fmt::print(stderr,
+                   "vesicle: {} conformers of {} from {}\n"
+                   "  mid-plane radius {:.1f} Å, {} outer + {} inner lipids (~{} atoms), "
+                   "{:.1f} Å² per lipid\n",
+                   lipids.size(), lipids.front().name, selection.path, plan.radius, plan.outer,
+                   plan.inner, plan.expected_atoms, o.apl);
+    if (!plan.fits) {
+        if (!o.force) {
+            fmt::print(stderr, "declash: error: {}; use --force to build it anyway\n", plan.problem);
+            return exit_error;
+        }
+        fmt::print(stderr, "warning: {} (--force given: building it anyway)\n", plan.problem);
+    }
+    if (!o.save_preset.empty()) write_file_atomically(o.save_preset, preset_to_json(settings));
+
+    Scene scene = build_vesicle(std::move(lipids), plan, settings.seed);
+    Solver solver(scene, settings);
+    if (!o.quiet)
+        fmt::print(stderr, "resolving {} atoms in {} molecules ({} model, {} threads)\n",
+                   scene.atom_count(), scene.molecules.size(), to_string(settings.force_model),
+                   solver.threads());
+    Progress progress(o.quiet);
+    const RunResult result = run_until_rest(solver, [&](const StepStatus& s, double sec) {
+        progress.update(s, sec, scene.molecules.size());
+    });
+    progress.finish();
+
+    // Independent verification of the final coordinates (a separate pass from the solver's).
+    const ClashReport check = find_clashes(solver.world_x().data(), solver.world_y().data(),
+                                           solver.world_z().data(), solver.atom_body().data(),
+                                           solver.world_x().size(), settings.contact_distance, 0,
+                                           solver.threads());
+    const double solve_seconds = result.seconds;
+    write_scene_mmcif(scene, o.output,
+                      fmt::format("declash vesicle: {} lipids, mid-plane radius {:.1f} A",
+                                  scene.molecules.size(), plan.radius));
+    const double divisor = std::max<uint32_t>(1, result.iterations);
+
+    nlohmann::json report;
+    report["atoms"] = scene.atom_count();
+    report["molecules"] = scene.molecules.size();
+    report["iterations"] = result.iterations;
+    report["seconds"] = solve_seconds;
+    report["total_seconds"] = elapsed();
+    report["converged"] = result.converged;
+    report["clashes_remaining"] = check.clash_pairs;
+    report["min_distance"] = check.has_min_distance ? nlohmann::json(check.min_distance)
+                                                    : nlohmann::json(nullptr);
+    report["colliding_molecules"] = result.final_status.colliding_molecules;
+    report["molecules_out_of_place"] = result.final_status.out_of_place;
+    report["threads"] = solver.threads();
+    report["stage_ms"] = profile_json(result.total, divisor);
+    report["stage_ms_total"] = profile_json(result.total, 1.0);
+    report["contact_distance"] = settings.contact_distance;
+    report["force_model"] = to_string(settings.force_model);
+    report["seed"] = settings.seed;
+    report["vesicle"] = {{"radius", plan.radius},
+                         {"outer_lipids", plan.outer},
+                         {"inner_lipids", plan.inner},
+                         {"area_per_lipid", o.apl},
+                         {"lipid_source", selection.path},
+                         {"residue_name", scene.types.front().name},
+                         {"conformers", scene.types.size()}};
+    report["output"] = o.output;
+    report["settings"] = nlohmann::json::parse(preset_to_json(settings));
+    if (!o.report.empty()) write_file_atomically(o.report, report.dump(2) + "\n");
+
+    if (!o.quiet) {
+        fmt::print(stderr,
+                   "{} after {} iterations in {:.2f} s: {} clashing pairs (< {:.2f} Å), "
+                   "min distance {}, {} molecules out of place\n",
+                   result.converged ? "converged" : "NOT converged", result.iterations,
+                   solve_seconds, check.clash_pairs, settings.contact_distance,
+                   check.has_min_distance ? fmt::format("{:.3f} Å", check.min_distance)
+                                          : std::string("> 3 Å"),
+                   result.final_status.out_of_place);
+        if (o.profile)
+            fmt::print(stderr, "mean stage times per iteration:\n{}",
+                       profile_table(result.total, divisor));
+        fmt::print(stderr, "wrote {}{} ({:.1f} s in all)\n", o.output,
+                   o.report.empty() ? "" : " and " + o.report, elapsed());
+    }
+    return result.converged ? exit_ok : exit_not_clean;
+}
+
+} // namespace
+
+Subcommand add_vesicle_command(CLI::App& parent) {
+    CLI::App* app = parent.add_subcommand(
+        "vesicle", "Build a lipid-bilayer vesicle, resolve its clashes, write mmCIF");
+    auto o = std::make_shared<VesicleOptions>();
+    app->add_option("--lipid", o->lipid,
+                    "Lipid source FILE[:RESNAME] (PDB/mmCIF, .gz ok); each residue is one "
+                    "conformer [default: Debian python3-simtk POPC.pdb:POP]");
+    app->add_option("--head", o->head_atom, "Head atom name for the up axis [default: P]");
+    auto* radius = app->add_option("--radius", o->radius, "Mid-plane radius (Å)")
+                       ->check(CLI::Range(1.0, 1e5));
+    auto* lipids = app->add_option("--lipids", o->lipids, "Total number of lipids")
+                       ->check(CLI::Range(uint64_t(1), uint64_t(50'000'000)));
+    auto* atoms = app->add_option("--atoms", o->atoms,
+                                  "Approximate total number of atoms [default: 1000000]")
+                      ->check(CLI::Range(uint64_t(1), uint64_t(4'000'000'000)));
+    lipids->excludes(atoms);
+    (void)radius;
+    app->add_option("--apl", o->apl, "Area per lipid (Å²)")->capture_default_str()
+        ->check(CLI::Range(10.0, 1000.0));
+    app->add_option("--seed", o->seed, "Random seed [default: preset's, 1]");
+    app->add_option("--threads", o->threads, "Threads [default: all cores]")
+        ->check(CLI::Range(1, 1024));
+    app->add_option("--preset", o->preset, "Load solver settings from a preset JSON file")
+        ->check(CLI::ExistingFile);
+    app->add_option("--save-preset", o->save_preset, "Write the settings used as a preset JSON file");
+    app->add_option("--max-iterations", o->max_iterations, "Iteration cap [default: preset's, 2000]")
+        ->check(CLI::Range(int64_t(0), int64_t(100'000'000)));
+    app->add_option("--model", o->model, "Force model: overlap (default) or thesis")
+        ->check(CLI::IsMember({"overlap", "thesis"}));
+    app->add_option("--contact-distance", o->contact_distance,
+                    "Atoms of different molecules closer than this collide (Å) [default: 2.0]")
+        ->check(CLI::Range(0.1, 20.0));
+    app->add_option("-o,--output", o->output, "Output mmCIF file")->capture_default_str();
+    app->add_option("--report", o->report, "Write a JSON report");
+    app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
+    app->add_flag("--force", o->force, "Build even when the lipids do not fit the shells");
+    app->add_flag("-q,--quiet", o->quiet, "No progress or summary on stderr");
+    app->add_flag("--profile", o->profile, "Print the mean time of each stage per iteration");
+    return {app, [o, app] { return run_vesicle(*o, *app); }};
+}
+
+} // namespace declash::cli

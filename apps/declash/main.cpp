@@ -1,0 +1,29 @@
+// declash: one binary, one file per subcommand (cmd_*.cpp), dispatched here.
+#include <cstdio>
+#include <exception>
+
+#include <fmt/format.h>
+
+#include "cli_common.hpp"
+
+int main(int argc, char** argv) {
+    using namespace declash::cli;
+    CLI::App app{"declash: detect and resolve steric clashes between rigid molecules"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", "declash 0.1.0");
+    const Subcommand commands[] = {add_vesicle_command(app), add_check_command(app)};
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int code = app.exit(e);
+        return code == 0 ? exit_ok : exit_error;
+    }
+    try {
+        for (const Subcommand& c : commands)
+            if (c.app->parsed()) return c.run();
+    } catch (const std::exception& e) {
+        fmt::print(stderr, "declash: error: {}\n", e.what());
+        return exit_error;
+    }
+    return exit_error;
+}

@@ -1,0 +1,42 @@
+// Contact detection and per-atom reaction forces (thesis Alg. 4.4), by grid or brute force.
+//
+// Both passes share one force law per model (HOOMD-style evaluator), so they differ only in how
+// candidate pairs are found. Pairs of atoms with the same body id (same molecule) are skipped.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "declash/cell_grid.hpp"
+#include "declash/scene.hpp"
+#include "declash/settings.hpp"
+
+namespace declash {
+
+// Per-atom result of the contact pass. 28 bytes; written once per atom, in atom (molecule) order,
+// so the per-molecule sum that follows is a segmented sum over contiguous atoms.
+struct AtomContact {
+    float force[3];  // Å (thesis: force scaled by k_force; overlap: summed half-overlap pushes)
+    float torque[3]; // about the molecule's centre (thesis: scaled by k_torque)
+    uint32_t contacts; // atoms of other molecules closer than the contact distance
+};
+
+// Atom positions in molecule order plus what the force laws need about each atom's molecule.
+struct ContactInput {
+    const float* x;
+    const float* y;
+    const float* z;
+    const uint32_t* body;   // molecule index of each atom
+    const Vec3* centres;    // world position of each molecule's centre
+    size_t atoms;
+};
+
+// Grid pass: `grid` must have been built from the same positions and bodies.
+void contacts_grid(const CellGrid& grid, const ContactInput& in, const SolverSettings& settings,
+                   AtomContact* out, int threads);
+
+// Brute-force O(N^2) reference pass with the same force law.
+void contacts_brute_force(const ContactInput& in, const SolverSettings& settings, AtomContact* out,
+                          int threads);
+
+} // namespace declash

@@ -1,0 +1,73 @@
+// Scene data model: rigid molecule types (body-frame atoms) and their placed instances.
+//
+// A MoleculeType is defined once (its atoms relative to its own centre, the centroid of its
+// atoms) and shared by every instance. An instance is a type index, a world position of that
+// centre and a unit quaternion; world atom = position + rotate(orientation, body atom). This is
+// the thesis's instancing model (section 4.1): the solver moves instances, never atoms.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+
+namespace declash {
+
+using Vec3 = glm::vec3;
+using Quat = glm::quat;
+
+// One atom of a molecule type, in the body frame (Å, relative to the type's centroid).
+struct BodyAtom {
+    Vec3 position{0.0f};
+    std::string name;     // original atom name, written back unchanged
+    std::string element;  // element symbol as read (e.g. "C", "H", "P")
+    float radius = 1.0f;  // Å; the thesis model uses one radius for all atoms
+};
+
+// A rigid molecule: body-frame atoms plus the axis that points from its tail to its head.
+struct MoleculeType {
+    std::string name;             // residue name written to the output (e.g. "POP")
+    std::vector<BodyAtom> atoms;  // body frame: centroid at the origin
+    Vec3 up{0.0f, 1.0f, 0.0f};    // unit vector, body frame, tail -> head
+    float extent_below = 0.0f;    // Å from the centroid to the tail end, measured along -up (>= 0)
+    float extent_above = 0.0f;    // Å from the centroid to the head end, measured along +up (>= 0)
+    float head_height = 0.0f;     // Å from the tail end to the head atom along up (the surface
+                                  // where the area per lipid of a membrane is measured)
+    float bounding_radius = 0.0f; // Å, largest |body atom|
+    std::string source;           // where it came from (file and residue), for reports
+};
+
+// Which leaflet spring (Alg. 4.5) acts on a molecule.
+enum class Leaflet : int8_t {
+    none = 0,   // no spring: the molecule is free
+    outer = 1,  // head points away from the centre
+    inner = -1, // head points toward the centre
+};
+
+// One placed molecule. 48 bytes; hot data of the solver.
+struct Molecule {
+    uint32_t type = 0;               // index into Scene::types
+    Leaflet leaflet = Leaflet::none; // target orientation of the spring
+    Vec3 position{0.0f};             // Å, world position of the type's centroid
+    Quat orientation{1.0f, 0.0f, 0.0f, 0.0f}; // unit, body -> world
+    float target_radius = 0.0f;      // Å, distance from the scene centre the spring pulls to
+};
+
+struct Scene {
+    std::vector<MoleculeType> types;
+    std::vector<Molecule> molecules;
+    Vec3 centre{0.0f}; // Å, centre of the spheres the leaflet springs refer to
+
+    size_t atom_count() const;
+};
+
+// Shortest rotation taking unit vector `from` onto unit vector `to` (any half turn when opposite).
+Quat rotation_between(Vec3 from, Vec3 to);
+
+// First atom index of every molecule in the flat, molecule-ordered atom arrays
+// (size molecules+1; the atoms of molecule m are [offsets[m], offsets[m+1])).
+std::vector<uint32_t> atom_offsets(const Scene& scene);
+
+} // namespace declash

@@ -1,0 +1,64 @@
+// Solver settings: every parameter of one resolution run, with its unit and default.
+// The same struct is what a preset JSON file holds (see preset.hpp).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace declash {
+
+// How a pair of atoms in contact pushes its molecules.
+enum class ForceModel {
+    // Thesis Alg. 4.4/4.5 as published: per contact a unit-direction force scaled by
+    // 1/(d^2 + |local|^2) and k_force, a torque cross(local, dir) * k_torque; bang-bang springs.
+    thesis,
+    // declash's default: per contact a push proportional to the overlap depth, averaged over the
+    // molecule's contacting atoms as the least-squares rigid motion, with a capped step; springs
+    // proportional to the distance out of the leeway. See docs/force_models.md.
+    overlap,
+};
+
+const char* to_string(ForceModel model);
+bool parse_force_model(const std::string& text, ForceModel& out);
+
+// Step sizes of the thesis model (the thesis's slider ranges in brackets).
+struct ThesisForceSettings {
+    float k_force = 2.0f;           // [0, 10]   scale of the reaction force (Å per unit strength)
+    float k_torque = 0.0005f;       // [0, 0.01] scale of the reaction torque (rad per Å of lever)
+    float k_spring = 0.0005f;       // [0, 0.1]  scale of the position spring (fraction of |p|)
+    float k_spring_torque = 0.05f;  // [0, 1]    scale of the orientation spring (fraction of angle)
+};
+
+// Gains of the overlap model.
+struct OverlapForceSettings {
+    float translation_gain = 0.5f; // [0, 1] fraction of the mean contact push applied per step
+    float rotation_gain = 0.5f;    // [0, 1] fraction of the least-squares rotation applied per step
+    float max_step = 0.5f;         // Å, largest displacement of any atom of a molecule per step
+    float skin = 0.05f;            // Å, pushes aim this far beyond the contact distance
+    float centre_push = 0.5f;      // [0, 1] share of each push along the centre-centre direction
+    float spring_rate = 0.2f;      // [0, 1] fraction of the radial error corrected per step
+    float spring_angle_rate = 0.2f;// [0, 1] fraction of the tilt error corrected per step
+    // Every `trial_interval` iterations each colliding molecule tries one new pose: a random
+    // spin about its up axis and, when its type has interchangeable conformers (same residue
+    // name), a random conformer. The trial is kept when it overlaps its neighbours less.
+    // Pushes alone leave rigid lipids jammed at membrane densities. 0 = never.
+    uint32_t trial_interval = 5;   // iterations
+};
+
+struct SolverSettings {
+    ForceModel force_model = ForceModel::overlap;
+    float contact_distance = 2.0f; // Å, atoms of different molecules closer than this collide
+    float cell_size = 0.0f;        // Å, grid cell edge; 0 = the contact distance (never smaller)
+    float leeway_position = 3.0f;  // Å, epsilon1: allowed radial distance from the target radius
+    float leeway_angle = 25.0f;    // degrees, epsilon2: allowed tilt from the target orientation
+    uint32_t max_iterations = 2000;// iteration cap of a run
+    uint64_t seed = 1;             // random seed of the scene builder
+    int threads = 0;               // OpenMP threads; 0 = all available
+    ThesisForceSettings thesis;
+    OverlapForceSettings overlap;
+};
+
+// Throws std::invalid_argument naming the first parameter that is out of range.
+void validate(const SolverSettings& settings);
+
+} // namespace declash

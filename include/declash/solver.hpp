@@ -1,0 +1,118 @@
+// The clash-resolution solver: one call of step() is one iteration of the thesis's pipeline
+// (Figure 4.1), every stage timed into a StageProfile.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "declash/cell_grid.hpp"
+#include "declash/contacts.hpp"
+#include "declash/scene.hpp"
+#include "declash/settings.hpp"
+
+namespace declash {
+
+enum class NeighbourSearch { grid, brute_force };
+
+// Milliseconds spent in each stage of one step (or summed over many).
+struct StageProfile {
+    double transform = 0;   // body-frame atoms -> world positions
+    double cell_assign = 0; // bounding box, grid size, cell of each atom
+    double cell_count = 0;  // atoms per cell
+    double prefix_sum = 0;  // exclusive prefix sum over cells
+    double scatter = 0;     // counting-sort scatter into cell order
+    double contacts = 0;    // 27-cell scan, per-atom reaction force and torque
+    double accumulate = 0;  // per-molecule segmented sum, springs, status
+    double integrate = 0;   // position += force; orientation = quat(torque) * orientation
+    double pose_trials = 0; // overlap model: new spins / conformers for jammed molecules
+    double total() const;
+    void add(const StageProfile& other);
+
+    static constexpr int stage_count = 9;
+    static const char* stage_name(int stage);
+    double stage(int stage) const;
+};
+
+// State of the scene as measured by one step (before that step's move).
+struct StepStatus {
+    uint32_t iteration = 0;           // 1-based index of the step that measured this
+    uint32_t colliding_molecules = 0; // molecules with at least one atom in contact
+    uint32_t out_of_place = 0;        // molecules outside a leeway
+    uint64_t atom_contacts = 0;       // directed atom-atom contacts (each pair counted twice)
+    bool resting = false;             // nothing collides and everything is in place
+};
+
+class Solver {
+public:
+    Solver(Scene& scene, const SolverSettings& settings,
+           NeighbourSearch search = NeighbourSearch::grid);
+
+    // One iteration: transform, grid, contacts, per-molecule sums and springs, integrate.
+    // A resting scene is not moved. With move = false nothing is integrated (measure only) and
+    // the iteration counter does not advance.
+    StepStatus step(bool move = true);
+
+    uint32_t iterations() const { return iterations_; }
+    const StageProfile& last_profile() const { return last_; }
+    const StageProfile& total_profile() const { return total_; }
+    const SolverSettings& settings() const { return settings_; }
+    int threads() const { return threads_; }
+
+    // Per molecule, from the last step.
+    const std::vector<uint8_t>& colliding() const { return colliding_; }
+    const std::vector<uint8_t>& out_of_place() const { return out_of_place_; }
+    // Per atom in molecule order, from the last step (positions before its move).
+    const std::vector<float>& world_x() const { return x_; }
+    const std::vector<float>& world_y() const { return y_; }
+    const std::vector<float>& world_z() const { return z_; }
+    const std::vector<AtomContact>& atom_contacts() const { return contacts_; }
+    const std::vector<uint32_t>& atom_body() const { return body_; }
+    const CellGrid& grid() const { return grid_; }
+
+private:
+    void transform();
+    void build_grid();
+    void find_contacts();
+    StepStatus accumulate();
+    void integrate();
+    void try_new_poses();
+    double pose_overlap(uint32_t molecule, uint32_t type, const Quat& q, Vec3 position) const;
+
+    Scene& scene_;
+    SolverSettings settings_;
+    NeighbourSearch search_;
+    int threads_;
+    uint32_t iterations_ = 0;
+    StageProfile last_, total_;
+
+    // Body-frame atoms of all types, structure of arrays (type t: [type_first_[t], ...+1)).
+    std::vector<uint32_t> type_first_;
+    std::vector<float> body_x_, body_y_, body_z_;
+    std::vector<uint32_t> first_atom_; // per molecule + 1
+    std::vector<uint32_t> body_;       // per atom: molecule index
+    std::vector<float> x_, y_, z_;     // per atom: world position
+    std::vector<Vec3> centres_;        // per molecule: position at transform time
+    std::vector<AtomContact> contacts_;
+    CellGrid grid_;
+    // Per molecule motion of this step (translation Å, rotation vector rad).
+    std::vector<Vec3> translation_, rotation_;
+    std::vector<uint8_t> colliding_, out_of_place_;
+    std::vector<uint8_t> new_pose_;            // per molecule: a trial pose replaced this step's move
+    std::vector<std::vector<uint32_t>> twins_; // per type: types with the same residue name
+};
+
+struct RunResult {
+    uint32_t iterations = 0; // steps that moved molecules
+    bool converged = false;  // the final measured state is resting
+    StepStatus final_status; // measured on the final coordinates
+    double seconds = 0;
+    StageProfile total;      // summed over all steps
+};
+
+// Steps until the scene rests or the iteration cap is reached; the final status is always
+// measured on the final coordinates. progress (may be empty) is called after every step.
+RunResult run_until_rest(Solver& solver,
+                         const std::function<void(const StepStatus&, double seconds)>& progress);
+
+} // namespace declash

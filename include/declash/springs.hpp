@@ -1,0 +1,38 @@
+// Leaflet springs (thesis Alg. 4.5): per molecule, a force toward its target radius and a torque
+// toward its target orientation, active only outside the leeways epsilon1 (Å) and epsilon2 (deg).
+#pragma once
+
+#include "declash/scene.hpp"
+#include "declash/settings.hpp"
+
+namespace declash {
+
+// How far a molecule is from its place in its leaflet.
+struct LeafletError {
+    float radial = 0.0f;     // Å, distance from the centre minus the target radius
+    Vec3 radial_dir{0.0f};   // unit vector from the scene centre to the molecule
+    float angle = 0.0f;      // rad, between the molecule's up axis and its target direction
+    Vec3 axis{0.0f};         // unit rotation axis that turns the up axis toward the target
+};
+
+LeafletError leaflet_error(const Molecule& molecule, const MoleculeType& type, Vec3 centre);
+
+// True when the molecule is within both leeways (molecules without a leaflet always are).
+bool within_leeway(const Molecule& molecule, const LeafletError& error,
+                   const SolverSettings& settings);
+
+struct SpringResult {
+    Vec3 force{0.0f};  // Å per step (added to the position by the integrator)
+    Vec3 torque{0.0f}; // rotation vector, rad per step (axis * angle)
+};
+
+// Thesis Alg. 4.5: force = -+p * k_spring (p relative to the centre: magnitude grows with the
+// radius, not with the error); torque = axis * angle * k_spring_torque.
+SpringResult thesis_spring(const Molecule& molecule, const LeafletError& error, Vec3 centre,
+                           const SolverSettings& settings);
+
+// Overlap model: corrects a fraction of the radial error and of the tilt per step.
+SpringResult overlap_spring(const Molecule& molecule, const LeafletError& error,
+                            const SolverSettings& settings);
+
+} // namespace declash

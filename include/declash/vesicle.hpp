@@ -1,0 +1,62 @@
+// Vesicle builder (thesis 3.2 and 4.1): two concentric leaflets of lipids, tails facing.
+//
+// Each lipid's centre sits on its leaflet's sphere: outer leaflet at R + gap/2 + t, inner at
+// R - gap/2 - t, where R is the mid-plane radius and t the conformer's distance from its centre
+// to its tail end along its up axis (so tail ends of both leaflets lie gap/2 from the mid-plane).
+// Lipids per leaflet = area of the leaflet's head surface (the sphere through the mean head
+// atom, where membrane simulations measure the area per lipid) / area per lipid, so the inner
+// leaflet of a small vesicle holds fewer lipids than the outer one, as in real vesicles.
+// Positions are sampled by the inversion method (Alg. 4.2), then spread by a few rounds of
+// short-range repulsion on the sphere: uniform random points are Poisson-distributed, so many
+// lipids would start nearly on top of a neighbour (interpenetrating by most of their width),
+// which no rigid-body push untangles quickly. Every lipid gets a random conformer and a random
+// spin about its radial axis.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "declash/scene.hpp"
+
+namespace declash {
+
+// Unit-sphere samples from two uniform numbers in [0, 1).
+Vec3 sample_sphere_inversion(double r1, double r2); // Alg. 4.2: uniform over the sphere
+Vec3 sample_sphere_naive(double r1, double r2);     // Alg. 4.1: clusters at the poles
+
+struct VesicleRequest {
+    double radius = 0;          // Å, mid-plane radius; 0 = derive from the count
+    uint64_t lipids = 0;        // total lipids; 0 = derive
+    uint64_t atoms = 0;         // total atoms wanted (converted to lipids); 0 = derive
+    double area_per_lipid = 65; // Å^2 per lipid, both leaflets
+    double leaflet_gap = 2.0;   // Å between the tail ends of the two leaflets
+    int spread_iterations = 30; // rounds of repulsion after sampling; 0 = raw Alg. 4.2 samples
+};
+
+struct VesiclePlan {
+    double radius = 0;             // Å, mid-plane
+    uint64_t outer = 0, inner = 0; // lipids per leaflet
+    double outer_capacity = 0;     // lipids that fit the outer leaflet at the area per lipid
+    double inner_capacity = 0;
+    double outer_surface_radius = 0, inner_surface_radius = 0; // Å, mean head atom
+    double leaflet_gap = 2.0;
+    int spread_iterations = 30;
+    uint64_t expected_atoms = 0;
+    bool fits = true;              // false: more lipids requested than the shells hold
+    std::string problem;           // why it does not fit (empty when it fits)
+};
+
+// Sizes the vesicle. Throws std::invalid_argument when no vesicle can be built at all (radius too
+// small for any lipid, too few lipids for two leaflets, nonsense numbers); reports an over-full
+// request through fits/problem, which the caller may override (--force).
+VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleRequest& request);
+
+// Places the planned lipids. Types are the conformers (scene.types = lipids).
+Scene build_vesicle(std::vector<MoleculeType> lipids, const VesiclePlan& plan, uint64_t seed,
+                    int threads = 1);
+
+// Moves unit vectors apart on the unit sphere toward hexagonal spacing (deterministic).
+void spread_on_sphere(std::vector<Vec3>& points, int iterations, int threads);
+
+} // namespace declash

@@ -1,0 +1,167 @@
+// Cell grid build: the four preprocessing stages of thesis Table 5.2 on the CPU.
+//
+// Counting and scattering are split by cell range, not by atom range: thread t owns cells
+// [lo_t, hi_t) and scans all atoms, touching only its own cells. That needs no atomics and no
+// per-thread histograms (which would cost threads x cells of memory on a hollow vesicle whose
+// bounding box is mostly empty cells), and the scatter stays stable for any thread count.
+// Rejected: atomics (order within a cell would depend on timing, so the float sums of the pair
+// pass would too).
+#include "declash/cell_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include <omp.h>
+
+namespace declash {
+
+int64_t default_max_cells(size_t atoms) { return std::max<int64_t>(4096, int64_t(atoms) * 16); }
+
+namespace {
+// Flat cell indices and slot counts are 32-bit.
+constexpr int64_t cell_index_limit = int64_t(std::numeric_limits<uint32_t>::max()) - 1;
+} // namespace
+
+void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float* z, size_t n,
+                       float min_cell_size, int64_t max_cells, int threads) {
+    if (!(min_cell_size > 0.0f) || !std::isfinite(min_cell_size))
+        throw std::invalid_argument("cell size must be a positive number of Å");
+    if (n >= std::numeric_limits<uint32_t>::max())
+        throw std::invalid_argument("too many atoms for 32-bit indices");
+    float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    if (n > 0) {
+        float mn0 = x[0], mn1 = y[0], mn2 = z[0], mx0 = x[0], mx1 = y[0], mx2 = z[0];
+        bool finite = true;
+#pragma omp parallel for num_threads(threads) reduction(min : mn0, mn1, mn2) \
+    reduction(max : mx0, mx1, mx2) reduction(&& : finite) schedule(static)
+        for (size_t i = 0; i < n; ++i) {
+            finite = finite && std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]);
+            mn0 = std::min(mn0, x[i]); mx0 = std::max(mx0, x[i]);
+            mn1 = std::min(mn1, y[i]); mx1 = std::max(mx1, y[i]);
+            mn2 = std::min(mn2, z[i]); mx2 = std::max(mx2, z[i]);
+        }
+        if (!finite) throw std::runtime_error("an atom has a non-finite coordinate (NaN or inf)");
+        lo[0] = mn0; lo[1] = mn1; lo[2] = mn2;
+        hi[0] = mx0; hi[1] = mx1; hi[2] = mx2;
+    }
+    // Cell size: at least the minimum, and large enough that the padded box fits max_cells.
+    max_cells = std::min(max_cells, cell_index_limit);
+    double cell = min_cell_size;
+    auto cells_for = [&](double c) {
+        double total = 1.0;
+        for (int a = 0; a < 3; ++a) total *= std::floor((double(hi[a]) - lo[a]) / c) + 3.0;
+        return total;
+    };
+    while (cells_for(cell) > double(max_cells)) cell *= 1.25;
+    g.cell_size = float(cell);
+    for (int a = 0; a < 3; ++a) {
+        g.origin[a] = float(double(lo[a]) - cell); // one padding cell below the lowest atom
+        g.dims[a] = int64_t(std::floor((double(hi[a]) - lo[a]) / cell)) + 3;
+    }
+    g.atom_cell.resize(n);
+    const double inv = 1.0 / cell;
+    const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
+    const double o0 = g.origin[0], o1 = g.origin[1], o2 = g.origin[2];
+    const int64_t m0 = g.dims[0] - 2, m1 = g.dims[1] - 2, m2 = g.dims[2] - 2;
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (size_t i = 0; i < n; ++i) {
+        // Clamp to the interior so rounding at the top face can never reach the padding.
+        const int64_t cx = std::clamp<int64_t>(int64_t((x[i] - o0) * inv), 1, m0);
+        const int64_t cy = std::clamp<int64_t>(int64_t((y[i] - o1) * inv), 1, m1);
+        const int64_t cz = std::clamp<int64_t>(int64_t((z[i] - o2) * inv), 1, m2);
+        g.atom_cell[i] = uint32_t(cx + cy * nx + cz * nxy);
+    }
+}
+
+namespace {
+// Cells [lo, hi) owned by thread t of T.
+inline void owned_cells(int64_t cells, int t, int T, int64_t& lo, int64_t& hi) {
+    lo = cells * t / T;
+    hi = cells * (t + 1) / T;
+}
+} // namespace
+
+void grid_count(CellGrid& g, int threads) {
+    const int64_t cells = g.cell_count();
+    g.cell_start.assign(size_t(cells) + 1, 0);
+    uint32_t* count = g.cell_start.data() + 1;
+    const uint32_t* cell = g.atom_cell.data();
+    const size_t n = g.atom_cell.size();
+#pragma omp parallel num_threads(threads)
+    {
+        int64_t lo, hi;
+        owned_cells(cells, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
+        const uint32_t span = uint32_t(hi - lo), base = uint32_t(lo);
+        for (size_t i = 0; i < n; ++i) {
+            const uint32_t c = cell[i];
+            if (c - base < span) ++count[c];
+        }
+    }
+}
+
+void grid_prefix_sum(CellGrid& g, int threads) {
+    // Two passes over blocks: block totals, then each block adds its predecessors' total.
+    const int64_t cells = g.cell_count();
+    uint32_t* a = g.cell_start.data(); // a[0] = 0, a[c+1] = count of cell c
+    std::vector<uint64_t> block_total;
+#pragma omp parallel num_threads(threads)
+    {
+        const int T = omp_get_num_threads(), t = omp_get_thread_num();
+#pragma omp single
+        block_total.assign(size_t(T) + 1, 0);
+        int64_t lo, hi;
+        owned_cells(cells, t, T, lo, hi);
+        uint64_t sum = 0;
+        for (int64_t c = lo; c < hi; ++c) sum += a[c + 1];
+        block_total[size_t(t) + 1] = sum;
+#pragma omp barrier
+#pragma omp single
+        for (int k = 1; k <= T; ++k) block_total[size_t(k)] += block_total[size_t(k) - 1];
+        uint64_t run = block_total[size_t(t)];
+        for (int64_t c = lo; c < hi; ++c) {
+            run += a[c + 1];
+            a[c + 1] = uint32_t(run);
+        }
+    }
+}
+
+void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
+                  const uint32_t* body, int threads) {
+    const int64_t cells = g.cell_count();
+    const size_t n = g.atom_cell.size();
+    g.cursor.assign(g.cell_start.begin(), g.cell_start.end() - 1);
+    g.sorted_atom.resize(n);
+    g.atom_slot.resize(n);
+    g.x.resize(n); g.y.resize(n); g.z.resize(n); g.body.resize(n);
+    const uint32_t* cell = g.atom_cell.data();
+#pragma omp parallel num_threads(threads)
+    {
+        int64_t lo, hi;
+        owned_cells(cells, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
+        const uint32_t span = uint32_t(hi - lo), base = uint32_t(lo);
+        uint32_t* cursor = g.cursor.data();
+        for (size_t i = 0; i < n; ++i) {
+            const uint32_t c = cell[i];
+            if (c - base < span) {
+                const uint32_t s = cursor[c]++;
+                g.sorted_atom[s] = uint32_t(i);
+                g.atom_slot[i] = s;
+                g.x[s] = x[i]; g.y[s] = y[i]; g.z[s] = z[i];
+                g.body[s] = body[i];
+            }
+        }
+    }
+}
+
+void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float* z,
+                     const uint32_t* body, size_t n, float min_cell_size, int threads) {
+    grid_assign_cells(grid, x, y, z, n, min_cell_size, default_max_cells(n), threads);
+    grid_count(grid, threads);
+    grid_prefix_sum(grid, threads);
+    grid_scatter(grid, x, y, z, body, threads);
+}
+
+} // namespace declash

@@ -1,0 +1,96 @@
+// Clash check over the cell grid. Each unordered pair is visited once (from its lower sorted
+// slot); per-thread results are merged and sorted by (distance, atoms), so the report does not
+// depend on the number of threads.
+#include "declash/clash_check.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <tuple>
+
+#include <omp.h>
+
+#include "declash/cell_grid.hpp"
+
+namespace declash {
+
+namespace {
+bool closer(const ClashPair& a, const ClashPair& b) {
+    return std::tie(a.distance, a.atom_a, a.atom_b) < std::tie(b.distance, b.atom_a, b.atom_b);
+}
+} // namespace
+
+ClashReport find_clashes(const float* x, const float* y, const float* z, const uint32_t* body,
+                         size_t atoms, float tolerance, size_t keep, int threads) {
+    if (!(tolerance > 0.0f) || !std::isfinite(tolerance) || tolerance > 100.0f)
+        throw std::invalid_argument("the clash tolerance must be between 0 and 100 Å");
+    if (threads <= 0) threads = omp_get_max_threads();
+    ClashReport report;
+    report.atoms = atoms;
+    report.tolerance = tolerance;
+    report.search_radius = std::max(tolerance, 3.0f);
+    {
+        std::vector<uint32_t> ids(body, body + atoms);
+        std::sort(ids.begin(), ids.end());
+        report.bodies = uint64_t(std::unique(ids.begin(), ids.end()) - ids.begin());
+    }
+    if (atoms == 0) return report;
+    CellGrid grid;
+    build_cell_grid(grid, x, y, z, body, atoms, report.search_radius, threads);
+    const float tol2 = tolerance * tolerance;
+    uint64_t pairs = 0;
+    float min_d2 = std::numeric_limits<float>::infinity();
+    std::vector<uint8_t> in_clash(atoms, 0);
+    std::vector<ClashPair> closest;
+#pragma omp parallel num_threads(threads) reduction(+ : pairs) reduction(min : min_d2)
+    {
+        std::vector<ClashPair> mine; // kept as a max-heap of the `keep` closest
+        const int64_t n = int64_t(atoms);
+#pragma omp for schedule(dynamic, 4096)
+        for (int64_t s = 0; s < n; ++s) {
+            const uint32_t slot = uint32_t(s);
+            const uint32_t bi = grid.body[slot];
+            for_each_neighbour(grid, slot, report.search_radius,
+                               [&](uint32_t j, float, float, float, float d2) {
+                                   if (j < slot || grid.body[j] == bi) return;
+                                   min_d2 = std::min(min_d2, d2);
+                                   if (d2 >= tol2) return;
+                                   ++pairs;
+                                   const uint32_t a = grid.sorted_atom[slot],
+                                                  b = grid.sorted_atom[j];
+                                   std::atomic_ref<uint8_t>(in_clash[a]).store(1, std::memory_order_relaxed);
+                                   std::atomic_ref<uint8_t>(in_clash[b]).store(1, std::memory_order_relaxed);
+                                   if (keep == 0) return;
+                                   ClashPair p{std::min(a, b), std::max(a, b), std::sqrt(d2)};
+                                   if (mine.size() < keep) {
+                                       mine.push_back(p);
+                                       std::push_heap(mine.begin(), mine.end(), closer);
+                                   } else if (closer(p, mine.front())) {
+                                       std::pop_heap(mine.begin(), mine.end(), closer);
+                                       mine.back() = p;
+                                       std::push_heap(mine.begin(), mine.end(), closer);
+                                   }
+                               });
+        }
+#pragma omp critical
+        closest.insert(closest.end(), mine.begin(), mine.end());
+    }
+    std::sort(closest.begin(), closest.end(), closer);
+    if (closest.size() > keep) closest.resize(keep);
+    report.closest = std::move(closest);
+    report.clash_pairs = pairs;
+    if (std::isfinite(min_d2)) {
+        report.has_min_distance = true;
+        report.min_distance = std::sqrt(min_d2);
+    }
+    std::vector<uint32_t> clashing;
+    for (size_t i = 0; i < atoms; ++i)
+        if (in_clash[i]) clashing.push_back(body[i]);
+    std::sort(clashing.begin(), clashing.end());
+    report.bodies_in_clash = uint64_t(std::unique(clashing.begin(), clashing.end()) - clashing.begin());
+    return report;
+}
+
+} // namespace declash

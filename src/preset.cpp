@@ -1,0 +1,145 @@
+#include "declash/preset.hpp"
+
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+namespace declash {
+
+using nlohmann::json;
+
+namespace {
+constexpr const char* format_name = "declash-preset";
+constexpr int format_version = 1;
+
+[[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
+
+// Reads obj[key] into value when present, with a type check.
+template <class T>
+void read_field(const json& obj, const char* key, T& value, const std::string& where) {
+    auto it = obj.find(key);
+    if (it == obj.end()) return;
+    if constexpr (std::is_floating_point_v<T>) {
+        if (!it->is_number()) fail(where + key + " must be a number");
+    } else if constexpr (std::is_integral_v<T>) {
+        if (!it->is_number_integer() || (it->is_number_integer() && it->get<long long>() < 0))
+            fail(where + key + " must be a non-negative integer");
+    }
+    value = it->get<T>();
+}
+
+void reject_unknown(const json& obj, std::initializer_list<const char*> known,
+                    const std::string& where) {
+    for (auto it = obj.begin(); it != obj.end(); ++it) {
+        bool ok = false;
+        for (const char* k : known) ok = ok || it.key() == k;
+        if (!ok) fail("unknown preset key " + where + it.key());
+    }
+}
+} // namespace
+
+std::string preset_to_json(const SolverSettings& s) {
+    json j;
+    j["format"] = format_name;
+    j["version"] = format_version;
+    j["force_model"] = to_string(s.force_model);
+    j["contact_distance"] = s.contact_distance;
+    j["cell_size"] = s.cell_size;
+    j["leeway_position"] = s.leeway_position;
+    j["leeway_angle"] = s.leeway_angle;
+    j["max_iterations"] = s.max_iterations;
+    j["seed"] = s.seed;
+    j["threads"] = s.threads;
+    j["thesis"] = {{"k_force", s.thesis.k_force},
+                   {"k_torque", s.thesis.k_torque},
+                   {"k_spring", s.thesis.k_spring},
+                   {"k_spring_torque", s.thesis.k_spring_torque}};
+    j["overlap"] = {{"translation_gain", s.overlap.translation_gain},
+                    {"rotation_gain", s.overlap.rotation_gain},
+                    {"max_step", s.overlap.max_step},
+                    {"skin", s.overlap.skin},
+                    {"centre_push", s.overlap.centre_push},
+                    {"spring_rate", s.overlap.spring_rate},
+                    {"spring_angle_rate", s.overlap.spring_angle_rate},
+                    {"trial_interval", s.overlap.trial_interval}};
+    return j.dump(2) + "\n";
+}
+
+SolverSettings preset_from_json(const std::string& text, const SolverSettings& base) {
+    json j;
+    try {
+        j = json::parse(text);
+    } catch (const json::parse_error& e) {
+        fail(std::string("not valid JSON: ") + e.what());
+    }
+    if (!j.is_object()) fail("a preset must be a JSON object");
+    SolverSettings s = base;
+    try {
+        reject_unknown(j, {"format", "version", "force_model", "contact_distance", "cell_size",
+                           "leeway_position", "leeway_angle", "max_iterations", "seed", "threads",
+                           "thesis", "overlap"}, "");
+        if (j.contains("format") && j["format"] != format_name)
+            fail("\"format\" must be \"" + std::string(format_name) + "\"");
+        if (j.contains("version") && j["version"] != format_version)
+            fail("unsupported preset version " + j["version"].dump());
+        if (j.contains("force_model")) {
+            if (!j["force_model"].is_string() ||
+                !parse_force_model(j["force_model"].get<std::string>(), s.force_model))
+                fail("force_model must be \"overlap\" or \"thesis\"");
+        }
+        read_field(j, "contact_distance", s.contact_distance, "");
+        read_field(j, "cell_size", s.cell_size, "");
+        read_field(j, "leeway_position", s.leeway_position, "");
+        read_field(j, "leeway_angle", s.leeway_angle, "");
+        read_field(j, "max_iterations", s.max_iterations, "");
+        read_field(j, "seed", s.seed, "");
+        read_field(j, "threads", s.threads, "");
+        if (j.contains("thesis")) {
+            const json& t = j["thesis"];
+            if (!t.is_object()) fail("thesis must be an object");
+            reject_unknown(t, {"k_force", "k_torque", "k_spring", "k_spring_torque"}, "thesis.");
+            read_field(t, "k_force", s.thesis.k_force, "thesis.");
+            read_field(t, "k_torque", s.thesis.k_torque, "thesis.");
+            read_field(t, "k_spring", s.thesis.k_spring, "thesis.");
+            read_field(t, "k_spring_torque", s.thesis.k_spring_torque, "thesis.");
+        }
+        if (j.contains("overlap")) {
+            const json& o = j["overlap"];
+            if (!o.is_object()) fail("overlap must be an object");
+            reject_unknown(o, {"translation_gain", "rotation_gain", "max_step", "skin", "centre_push",
+                               "spring_rate", "spring_angle_rate", "trial_interval"}, "overlap.");
+            read_field(o, "translation_gain", s.overlap.translation_gain, "overlap.");
+            read_field(o, "rotation_gain", s.overlap.rotation_gain, "overlap.");
+            read_field(o, "max_step", s.overlap.max_step, "overlap.");
+            read_field(o, "skin", s.overlap.skin, "overlap.");
+            read_field(o, "centre_push", s.overlap.centre_push, "overlap.");
+            read_field(o, "spring_rate", s.overlap.spring_rate, "overlap.");
+            read_field(o, "spring_angle_rate", s.overlap.spring_angle_rate, "overlap.");
+            read_field(o, "trial_interval", s.overlap.trial_interval, "overlap.");
+        }
+    } catch (const json::exception& e) {
+        fail(std::string("bad preset value: ") + e.what());
+    }
+    try {
+        validate(s);
+    } catch (const std::invalid_argument& e) {
+        fail(e.what());
+    }
+    return s;
+}
+
+SolverSettings load_preset(const std::string& path, const SolverSettings& base) {
+    std::ifstream in(path);
+    if (!in) fail(path + ": cannot open preset");
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    try {
+        return preset_from_json(buffer.str(), base);
+    } catch (const std::runtime_error& e) {
+        fail(path + ": " + e.what());
+    }
+}
+
+} // namespace declash

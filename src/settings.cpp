@@ -1,0 +1,53 @@
+#include "declash/settings.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace declash {
+
+const char* to_string(ForceModel model) {
+    switch (model) {
+    case ForceModel::thesis: return "thesis";
+    case ForceModel::overlap: return "overlap";
+    }
+    return "?";
+}
+
+bool parse_force_model(const std::string& text, ForceModel& out) {
+    if (text == "thesis") { out = ForceModel::thesis; return true; }
+    if (text == "overlap") { out = ForceModel::overlap; return true; }
+    return false;
+}
+
+namespace {
+void check_range(const char* name, double value, double lo, double hi) {
+    if (!std::isfinite(value) || value < lo || value > hi)
+        throw std::invalid_argument(std::string(name) + " = " + std::to_string(value) +
+                                    " is outside [" + std::to_string(lo) + ", " +
+                                    std::to_string(hi) + "]");
+}
+} // namespace
+
+void validate(const SolverSettings& s) {
+    check_range("contact_distance", s.contact_distance, 0.1, 20.0);
+    if (s.cell_size != 0.0f) check_range("cell_size", s.cell_size, s.contact_distance, 1000.0);
+    check_range("leeway_position", s.leeway_position, 0.0, 1000.0);
+    check_range("leeway_angle", s.leeway_angle, 0.0, 180.0);
+    check_range("max_iterations", s.max_iterations, 0, 1e8);
+    check_range("threads", s.threads, 0, 1024);
+    check_range("thesis.k_force", s.thesis.k_force, 0.0, 10.0);
+    check_range("thesis.k_torque", s.thesis.k_torque, 0.0, 0.01);
+    check_range("thesis.k_spring", s.thesis.k_spring, 0.0, 0.1);
+    check_range("thesis.k_spring_torque", s.thesis.k_spring_torque, 0.0, 1.0);
+    check_range("overlap.translation_gain", s.overlap.translation_gain, 0.0, 1.0);
+    check_range("overlap.rotation_gain", s.overlap.rotation_gain, 0.0, 1.0);
+    check_range("overlap.max_step", s.overlap.max_step, 0.001, 10.0);
+    check_range("overlap.skin", s.overlap.skin, 0.0, 2.0);
+    check_range("overlap.centre_push", s.overlap.centre_push, 0.0, 1.0);
+    check_range("overlap.spring_rate", s.overlap.spring_rate, 0.0, 1.0);
+    check_range("overlap.trial_interval", s.overlap.trial_interval, 0, 1e6);
+    check_range("overlap.spring_angle_rate", s.overlap.spring_angle_rate, 0.0, 1.0);
+}
+
+} // namespace declash

@@ -1,0 +1,354 @@
+// The solver step. Reads top to bottom as the pipeline of thesis Figure 4.1:
+//   transform -> cell grid (assign, count, prefix sum, scatter) -> contacts -> accumulate
+//   (segmented per-molecule sum + springs + status) -> integrate.
+// Invariants: atoms of molecule m are [first_atom_[m], first_atom_[m+1]) in every per-atom array;
+// every parallel loop writes only its own elements and sums in a fixed order, so results are
+// bit-identical for any thread count. All buffers are owned and reused: no allocation inside a
+// step once the first step has sized them.
+#include "declash/solver.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
+#include <omp.h>
+
+#include "declash/springs.hpp"
+
+namespace declash {
+
+namespace {
+
+class StageTimer {
+public:
+    StageTimer() : last_(std::chrono::steady_clock::now()) {}
+    // Milliseconds since construction or the previous lap.
+    double lap() {
+        const auto now = std::chrono::steady_clock::now();
+        const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
+        last_ = now;
+        return ms;
+    }
+
+private:
+    std::chrono::steady_clock::time_point last_;
+};
+
+int resolve_threads(int requested) { return requested > 0 ? requested : omp_get_max_threads(); }
+
+} // namespace
+
+// ---- StageProfile ---------------------------------------------------------------------------
+
+double StageProfile::total() const {
+    double t = 0;
+    for (int s = 0; s < stage_count; ++s) t += stage(s);
+    return t;
+}
+
+void StageProfile::add(const StageProfile& o) {
+    transform += o.transform; cell_assign += o.cell_assign; cell_count += o.cell_count;
+    prefix_sum += o.prefix_sum; scatter += o.scatter; contacts += o.contacts;
+    accumulate += o.accumulate; integrate += o.integrate; pose_trials += o.pose_trials;
+}
+
+const char* StageProfile::stage_name(int s) {
+    static const char* names[stage_count] = {"transform", "cell_assign", "cell_count",
+                                             "prefix_sum", "scatter",     "contacts",
+                                             "accumulate", "integrate",   "pose_trials"};
+    return s >= 0 && s < stage_count ? names[s] : "?";
+}
+
+double StageProfile::stage(int s) const {
+    const double values[stage_count] = {transform, cell_assign, cell_count, prefix_sum, scatter,
+                                        contacts,  accumulate,  integrate,  pose_trials};
+    return s >= 0 && s < stage_count ? values[s] : 0.0;
+}
+
+// ---- Solver ---------------------------------------------------------------------------------
+
+Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch search)
+    : scene_(scene), settings_(settings), search_(search),
+      threads_(resolve_threads(settings.threads)) {
+    validate(settings_);
+    type_first_.assign(scene.types.size() + 1, 0);
+    for (size_t t = 0; t < scene.types.size(); ++t) {
+        if (scene.types[t].atoms.empty())
+            throw std::invalid_argument("molecule type '" + scene.types[t].name + "' has no atoms");
+        type_first_[t + 1] = type_first_[t] + uint32_t(scene.types[t].atoms.size());
+        for (const BodyAtom& a : scene.types[t].atoms) {
+            body_x_.push_back(a.position.x);
+            body_y_.push_back(a.position.y);
+            body_z_.push_back(a.position.z);
+        }
+    }
+    for (const Molecule& m : scene.molecules)
+        if (m.type >= scene.types.size())
+            throw std::invalid_argument("a molecule refers to a missing molecule type");
+    first_atom_ = atom_offsets(scene);
+    const size_t atoms = first_atom_.back();
+    const size_t molecules = scene.molecules.size();
+    body_.resize(atoms);
+    for (size_t m = 0; m < molecules; ++m)
+        std::fill(body_.begin() + first_atom_[m], body_.begin() + first_atom_[m + 1], uint32_t(m));
+    x_.resize(atoms); y_.resize(atoms); z_.resize(atoms);
+    contacts_.resize(atoms);
+    centres_.resize(molecules);
+    translation_.resize(molecules);
+    rotation_.resize(molecules);
+    colliding_.resize(molecules);
+    out_of_place_.resize(molecules);
+    new_pose_.resize(molecules);
+    twins_.resize(scene.types.size());
+    for (size_t a = 0; a < scene.types.size(); ++a)
+        for (size_t b = 0; b < scene.types.size(); ++b)
+            if (scene.types[a].name == scene.types[b].name &&
+                scene.types[a].atoms.size() == scene.types[b].atoms.size())
+                twins_[a].push_back(uint32_t(b));
+}
+
+StepStatus Solver::step(bool move) {
+    StageTimer timer;
+    StageProfile p;
+    transform();
+    p.transform = timer.lap();
+    if (search_ == NeighbourSearch::grid) {
+        const float cell = std::max(settings_.cell_size, settings_.contact_distance);
+        const size_t n = x_.size();
+        grid_assign_cells(grid_, x_.data(), y_.data(), z_.data(), n, cell, default_max_cells(n),
+                          threads_);
+        p.cell_assign = timer.lap();
+        grid_count(grid_, threads_);
+        p.cell_count = timer.lap();
+        grid_prefix_sum(grid_, threads_);
+        p.prefix_sum = timer.lap();
+        grid_scatter(grid_, x_.data(), y_.data(), z_.data(), body_.data(), threads_);
+        p.scatter = timer.lap();
+    }
+    find_contacts();
+    p.contacts = timer.lap();
+    StepStatus status = accumulate();
+    p.accumulate = timer.lap();
+    if (move && !status.resting) {
+        const uint32_t interval = settings_.overlap.trial_interval;
+        const bool trials = settings_.force_model == ForceModel::overlap && interval > 0 &&
+                            search_ == NeighbourSearch::grid && iterations_ % interval == interval - 1;
+        if (trials) try_new_poses();
+        p.pose_trials = timer.lap();
+        integrate();
+        if (trials) std::fill(new_pose_.begin(), new_pose_.end(), 0);
+        ++iterations_;
+    }
+    p.integrate = timer.lap();
+    status.iteration = iterations_;
+    last_ = p;
+    total_.add(p);
+    return status;
+}
+
+void Solver::transform() {
+    const int64_t molecules = int64_t(scene_.molecules.size());
+#pragma omp parallel for num_threads(threads_) schedule(static)
+    for (int64_t m = 0; m < molecules; ++m) {
+        const Molecule& mol = scene_.molecules[size_t(m)];
+        const glm::mat3 r = glm::mat3_cast(mol.orientation);
+        centres_[size_t(m)] = mol.position;
+        const uint32_t b0 = type_first_[mol.type];
+        const uint32_t first = first_atom_[size_t(m)], count = first_atom_[size_t(m) + 1] - first;
+        for (uint32_t k = 0; k < count; ++k) {
+            const float bx = body_x_[b0 + k], by = body_y_[b0 + k], bz = body_z_[b0 + k];
+            x_[first + k] = r[0][0] * bx + r[1][0] * by + r[2][0] * bz + mol.position.x;
+            y_[first + k] = r[0][1] * bx + r[1][1] * by + r[2][1] * bz + mol.position.y;
+            z_[first + k] = r[0][2] * bx + r[1][2] * by + r[2][2] * bz + mol.position.z;
+        }
+    }
+}
+
+void Solver::find_contacts() {
+    const ContactInput in{x_.data(), y_.data(), z_.data(), body_.data(), centres_.data(),
+                          x_.size()};
+    if (search_ == NeighbourSearch::grid)
+        contacts_grid(grid_, in, settings_, contacts_.data(), threads_);
+    else
+        contacts_brute_force(in, settings_, contacts_.data(), threads_);
+}
+
+StepStatus Solver::accumulate() {
+    const int64_t molecules = int64_t(scene_.molecules.size());
+    const bool thesis = settings_.force_model == ForceModel::thesis;
+    const OverlapForceSettings& ov = settings_.overlap;
+    uint32_t colliding = 0, out_of_place = 0;
+    uint64_t atom_contacts = 0;
+#pragma omp parallel for num_threads(threads_) schedule(static) \
+    reduction(+ : colliding, out_of_place, atom_contacts)
+    for (int64_t mi = 0; mi < molecules; ++mi) {
+        const size_t m = size_t(mi);
+        const Molecule& mol = scene_.molecules[m];
+        const MoleculeType& type = scene_.types[mol.type];
+        // Segmented sum over the molecule's contiguous atoms, in atom order.
+        double f[3] = {0, 0, 0}, t[3] = {0, 0, 0}, lever2 = 0;
+        uint32_t touching = 0;
+        uint64_t contacts = 0;
+        for (uint32_t a = first_atom_[m]; a < first_atom_[m + 1]; ++a) {
+            const AtomContact& c = contacts_[a];
+            if (c.contacts == 0) continue;
+            for (int k = 0; k < 3; ++k) {
+                f[k] += c.force[k];
+                t[k] += c.torque[k];
+            }
+            const float lx = x_[a] - mol.position.x, ly = y_[a] - mol.position.y,
+                        lz = z_[a] - mol.position.z;
+            lever2 += double(lx) * lx + double(ly) * ly + double(lz) * lz;
+            ++touching;
+            contacts += c.contacts;
+        }
+        const LeafletError error = leaflet_error(mol, type, scene_.centre);
+        const bool in_place = within_leeway(mol, error, settings_);
+        Vec3 move(0.0f), turn(0.0f);
+        if (thesis) {
+            const SpringResult spring = thesis_spring(mol, error, scene_.centre, settings_);
+            move = Vec3(float(f[0]), float(f[1]), float(f[2])) + spring.force;
+            turn = Vec3(float(t[0]), float(t[1]), float(t[2])) + spring.torque;
+        } else {
+            if (touching > 0) {
+                // Least-squares rigid motion for the desired atom pushes, decoupled: the mean
+                // push as translation and torque / sum of squared levers as rotation.
+                const double inv_n = 1.0 / touching;
+                move = Vec3(float(f[0] * inv_n), float(f[1] * inv_n), float(f[2] * inv_n)) *
+                       ov.translation_gain;
+                const double inv_l = 1.0 / std::max(lever2, 1e-6);
+                turn = Vec3(float(t[0] * inv_l), float(t[1] * inv_l), float(t[2] * inv_l)) *
+                       ov.rotation_gain;
+            }
+            const SpringResult spring = overlap_spring(mol, error, settings_);
+            move += spring.force;
+            turn += spring.torque;
+            // Cap the step: no atom moves more than max_step by translation or by rotation.
+            const float step = glm::length(move);
+            if (step > ov.max_step) move *= ov.max_step / step;
+            const float sweep = glm::length(turn) * std::max(type.bounding_radius, 1e-3f);
+            if (sweep > ov.max_step) turn *= ov.max_step / sweep;
+        }
+        translation_[m] = move;
+        rotation_[m] = turn;
+        colliding_[m] = touching > 0;
+        out_of_place_[m] = !in_place;
+        colliding += touching > 0;
+        out_of_place += !in_place;
+        atom_contacts += contacts;
+    }
+    StepStatus s;
+    s.colliding_molecules = colliding;
+    s.out_of_place = out_of_place;
+    s.atom_contacts = atom_contacts;
+    s.resting = colliding == 0 && out_of_place == 0;
+    return s;
+}
+
+void Solver::integrate() {
+    const int64_t molecules = int64_t(scene_.molecules.size());
+#pragma omp parallel for num_threads(threads_) schedule(static)
+    for (int64_t mi = 0; mi < molecules; ++mi) {
+        Molecule& mol = scene_.molecules[size_t(mi)];
+        if (new_pose_[size_t(mi)]) continue;
+        mol.position += translation_[size_t(mi)];
+        const Vec3 w = rotation_[size_t(mi)];
+        const float angle = glm::length(w);
+        if (angle > 0.0f)
+            mol.orientation = glm::normalize(glm::angleAxis(angle, w / angle) * mol.orientation);
+    }
+}
+
+namespace {
+// Counter-based random number in [0, 1) for (seed, molecule, iteration, draw): independent of
+// the thread that asks, so trials are deterministic.
+double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64_t draw) {
+    uint64_t z = seed * 0x9e3779b97f4a7c15ull ^ (molecule + 1) * 0xbf58476d1ce4e5b9ull ^
+                 (iteration + 1) * 0x94d049bb133111ebull ^ (draw + 1) * 0xd6e8feb86659fd93ull;
+    for (int k = 0; k < 2; ++k) {
+        z ^= z >> 31; z *= 0x7fb5d329728ea185ull; z ^= z >> 27; z *= 0x81dadef4bc2dd44dull; z ^= z >> 33;
+    }
+    return double(z >> 11) * 0x1.0p-53;
+}
+} // namespace
+
+// Sum of squared overlaps of the molecule's atoms in the given pose with all other atoms of the
+// current grid (the molecule's own atoms in the grid are skipped by body id).
+double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position) const {
+    const glm::mat3 r = glm::mat3_cast(q);
+    const float c = settings_.contact_distance;
+    double energy = 0;
+    for (uint32_t k = type_first_[type]; k < type_first_[type + 1]; ++k) {
+        const Vec3 w = r * Vec3(body_x_[k], body_y_[k], body_z_[k]) + position;
+        for_each_atom_near(grid_, w.x, w.y, w.z, c, [&](uint32_t j, float d2) {
+            if (grid_.body[j] == m) return;
+            const float gap = c - std::sqrt(d2);
+            energy += double(gap) * gap;
+        });
+    }
+    return energy;
+}
+
+void Solver::try_new_poses() {
+    const int64_t molecules = int64_t(scene_.molecules.size());
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 16)
+    for (int64_t mi = 0; mi < molecules; ++mi) {
+        const size_t m = size_t(mi);
+        if (!colliding_[m]) continue;
+        Molecule& mol = scene_.molecules[m];
+        const MoleculeType& old_type = scene_.types[mol.type];
+        const double before = pose_overlap(uint32_t(m), mol.type, mol.orientation, mol.position);
+        const auto& twins = twins_[mol.type];
+        const uint32_t type = twins[std::min<size_t>(
+            twins.size() - 1,
+            size_t(trial_random(settings_.seed, m, iterations_, 0) * double(twins.size())))];
+        const MoleculeType& new_type = scene_.types[type];
+        // Keep the world up axis; choose a new spin about it.
+        const Vec3 up_world = glm::normalize(mol.orientation * old_type.up);
+        const Vec3 new_up = glm::normalize(new_type.up);
+        const Quat align = rotation_between(new_up, up_world);
+        const float spin = float(2.0 * 3.14159265358979 * trial_random(settings_.seed, m, iterations_, 1));
+        const Quat q = glm::normalize(glm::angleAxis(spin, up_world) * align);
+        // Keep the tail end where it was: shift along up by the difference in tail extent.
+        const Vec3 position = mol.position + up_world * (new_type.extent_below - old_type.extent_below);
+        const double after = pose_overlap(uint32_t(m), type, q, position);
+        if (after < before) {
+            mol.target_radius += (mol.leaflet == Leaflet::outer ? 1.0f : mol.leaflet == Leaflet::inner ? -1.0f : 0.0f) *
+                                 (new_type.extent_below - old_type.extent_below);
+            mol.type = type;
+            mol.orientation = q;
+            mol.position = position;
+            new_pose_[m] = 1;
+        }
+    }
+}
+
+RunResult run_until_rest(Solver& solver,
+                         const std::function<void(const StepStatus&, double)>& progress) {
+    const auto start = std::chrono::steady_clock::now();
+    auto seconds = [&] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
+    RunResult result;
+    StepStatus status;
+    const uint32_t cap = solver.settings().max_iterations;
+    while (solver.iterations() < cap) {
+        status = solver.step();
+        if (progress) progress(status, seconds());
+        if (status.resting) break;
+    }
+    // The last step moved molecules after measuring them: measure the final coordinates.
+    if (!status.resting) status = solver.step(/*move=*/false);
+    result.iterations = solver.iterations();
+    result.converged = status.resting;
+    result.final_status = status;
+    result.seconds = seconds();
+    result.total = solver.total_profile();
+    return result;
+}
+
+} // namespace declash

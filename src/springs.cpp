@@ -1,0 +1,69 @@
+// Leaflet springs. Sign convention (checked by tests/test_springs.cpp): a rotation vector w
+// turns a world vector v by |w| about w/|w| (right hand), so the axis that turns the current up
+// axis toward the target is cross(current, target). The thesis prints cross(target, current);
+// with this integrator that would turn molecules away from their target.
+#include "declash/springs.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
+namespace declash {
+
+namespace {
+constexpr float degrees_per_radian = 57.29577951308232f;
+
+// Any unit vector perpendicular to v (v unit).
+Vec3 perpendicular(Vec3 v) {
+    const Vec3 other = std::fabs(v.x) < 0.9f ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+    return glm::normalize(glm::cross(v, other));
+}
+} // namespace
+
+LeafletError leaflet_error(const Molecule& m, const MoleculeType& type, Vec3 centre) {
+    LeafletError e;
+    if (m.leaflet == Leaflet::none) return e;
+    const Vec3 p = m.position - centre;
+    const float dist = glm::length(p);
+    e.radial = dist - m.target_radius;
+    e.radial_dir = dist > 1e-6f ? p / dist : Vec3(0, 0, 1);
+    const Vec3 target = m.leaflet == Leaflet::outer ? e.radial_dir : -e.radial_dir;
+    const Vec3 current = glm::normalize(m.orientation * type.up);
+    const float cosine = std::clamp(glm::dot(current, target), -1.0f, 1.0f);
+    e.angle = std::acos(cosine);
+    const Vec3 axis = glm::cross(current, target);
+    const float len = glm::length(axis);
+    e.axis = len > 1e-7f ? axis / len : perpendicular(current);
+    return e;
+}
+
+bool within_leeway(const Molecule& m, const LeafletError& e, const SolverSettings& s) {
+    if (m.leaflet == Leaflet::none) return true;
+    return std::fabs(e.radial) <= s.leeway_position &&
+           e.angle * degrees_per_radian <= s.leeway_angle;
+}
+
+SpringResult thesis_spring(const Molecule& m, const LeafletError& e, Vec3 centre,
+                           const SolverSettings& s) {
+    SpringResult r;
+    if (m.leaflet == Leaflet::none) return r;
+    const Vec3 p = m.position - centre;
+    if (e.radial > s.leeway_position) r.force = -p * s.thesis.k_spring;
+    else if (e.radial < -s.leeway_position) r.force = p * s.thesis.k_spring;
+    if (e.angle * degrees_per_radian > s.leeway_angle)
+        r.torque = e.axis * (e.angle * s.thesis.k_spring_torque);
+    return r;
+}
+
+SpringResult overlap_spring(const Molecule& m, const LeafletError& e, const SolverSettings& s) {
+    SpringResult r;
+    if (m.leaflet == Leaflet::none) return r;
+    if (std::fabs(e.radial) > s.leeway_position)
+        r.force = -e.radial_dir * (e.radial * s.overlap.spring_rate);
+    if (e.angle * degrees_per_radian > s.leeway_angle)
+        r.torque = e.axis * (e.angle * s.overlap.spring_angle_rate);
+    return r;
+}
+
+} // namespace declash

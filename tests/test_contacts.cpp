@@ -1,0 +1,86 @@
+// Grid and brute-force contact passes agree on a small vesicle: the same contacts per atom and
+// the same forces and torques (up to float summation order), for both force models.
+#include <cmath>
+
+#include "declash/contacts.hpp"
+#include "declash/solver.hpp"
+#include "test_util.hpp"
+
+namespace declash::test {
+namespace {
+
+void expect_same_contacts(ForceModel model) {
+    Scene a = small_vesicle(600, 65, 3);
+    Scene b = a;
+    SolverSettings s;
+    s.force_model = model;
+    Solver grid(a, s, NeighbourSearch::grid);
+    Solver brute(b, s, NeighbourSearch::brute_force);
+    grid.step(false);
+    brute.step(false);
+    const auto& g = grid.atom_contacts();
+    const auto& r = brute.atom_contacts();
+    ASSERT_EQ(g.size(), r.size());
+    uint64_t total = 0;
+    for (size_t i = 0; i < g.size(); ++i) {
+        ASSERT_EQ(g[i].contacts, r[i].contacts) << "atom " << i;
+        total += g[i].contacts;
+        for (int k = 0; k < 3; ++k) {
+            const float scale_f = 1e-4f * (1.0f + std::fabs(r[i].force[k]));
+            const float scale_t = 1e-4f * (1.0f + std::fabs(r[i].torque[k]));
+            ASSERT_NEAR(g[i].force[k], r[i].force[k], scale_f) << "atom " << i;
+            ASSERT_NEAR(g[i].torque[k], r[i].torque[k], scale_t) << "atom " << i;
+        }
+    }
+    EXPECT_GT(total, 1000u); // the scene really has contacts
+    EXPECT_EQ(grid.colliding(), brute.colliding());
+}
+
+TEST(Contacts, GridEqualsBruteForceThesisModel) {
+    DECLASH_REQUIRE_POPC();
+    expect_same_contacts(ForceModel::thesis);
+}
+
+TEST(Contacts, GridEqualsBruteForceOverlapModel) {
+    DECLASH_REQUIRE_POPC();
+    expect_same_contacts(ForceModel::overlap);
+}
+
+TEST(Contacts, ThesisForceOfOnePairMatchesEquation41) {
+    // Two one-atom molecules 1.5 Å apart on x: strength = 1 / (d^2 + |local|^2), local = 0.
+    Scene scene;
+    MoleculeType t;
+    t.name = "ATM";
+    t.atoms.push_back({Vec3(0), "X", "C", 1.0f});
+    scene.types = {t};
+    Molecule m1, m2;
+    m1.position = Vec3(0, 0, 0);
+    m2.position = Vec3(1.5f, 0, 0);
+    scene.molecules = {m1, m2};
+    SolverSettings s;
+    s.force_model = ForceModel::thesis;
+    s.thesis.k_force = 2.0f;
+    Solver solver(scene, s);
+    solver.step(false);
+    const auto& c = solver.atom_contacts();
+    EXPECT_NEAR(c[0].force[0], -2.0f / (1.5f * 1.5f), 1e-6);
+    EXPECT_NEAR(c[1].force[0], 2.0f / (1.5f * 1.5f), 1e-6);
+    EXPECT_EQ(c[0].contacts, 1u);
+}
+
+TEST(Contacts, CoincidentMoleculesAreStillPushedApart) {
+    Scene scene;
+    MoleculeType t;
+    t.name = "ATM";
+    t.atoms.push_back({Vec3(0), "X", "C", 1.0f});
+    scene.types = {t};
+    scene.molecules = {Molecule{}, Molecule{}};
+    SolverSettings s;
+    Solver solver(scene, s);
+    RunResult r = run_until_rest(solver, {});
+    EXPECT_TRUE(r.converged);
+    EXPECT_GE(glm::length(scene.molecules[0].position - scene.molecules[1].position), 2.0f);
+}
+
+} // namespace
+} // namespace declash::test

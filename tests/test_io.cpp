@@ -1,0 +1,181 @@
+// Structure reading/writing and vesicle planning, including bad input.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <glm/geometric.hpp>
+
+#include "declash/structure_io.hpp"
+#include "declash/vesicle.hpp"
+#include "test_util.hpp"
+
+namespace declash::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TempDir {
+    fs::path path;
+    TempDir() {
+        path = fs::temp_directory_path() /
+               ("declash_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+                "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(path);
+        fs::create_directories(path);
+    }
+    ~TempDir() { fs::remove_all(path); }
+    std::string file(const std::string& name, const std::string& text) const {
+        const fs::path p = path / name;
+        std::ofstream(p) << text;
+        return p.string();
+    }
+};
+
+const char* two_residues_pdb =
+    "ATOM      1  P   LIP A   1       0.000   0.000  10.000  1.00  0.00           P\n"
+    "ATOM      2  C1  LIP A   1       0.000   0.000   5.000  1.00  0.00           C\n"
+    "ATOM      3  C2  LIP A   1       0.000   0.000   0.000  1.00  0.00           C\n"
+    "ATOM      4  P   LIP A   2      10.000   0.000  10.000  1.00  0.00           P\n"
+    "ATOM      5  C1  LIP A   2      10.000   0.000   5.000  1.00  0.00           C\n"
+    "ATOM      6  C2  LIP A   2      10.000   0.000   0.000  1.00  0.00           C\n"
+    "HETATM    7  O   HOH A   3      20.000   0.000   0.000  1.00  0.00           O\n"
+    "END\n";
+
+TEST(StructureIO, ReadsPopcConformersWithHeadsUp) {
+    DECLASH_REQUIRE_POPC();
+    const auto types = popc_conformers();
+    ASSERT_EQ(types.size(), 128u);
+    for (const MoleculeType& t : types) {
+        ASSERT_EQ(t.atoms.size(), 134u);
+        EXPECT_EQ(t.name, "POP");
+        EXPECT_NEAR(glm::length(t.up), 1.0f, 1e-5f);
+        float p_height = 0, tail = 0;
+        Vec3 centroid(0.0f);
+        for (const BodyAtom& a : t.atoms) {
+            centroid += a.position;
+            if (a.name == "P") p_height = glm::dot(a.position, t.up);
+            if (a.name == "C218" || a.name == "C316") tail += 0.5f * glm::dot(a.position, t.up);
+        }
+        EXPECT_LT(glm::length(centroid / 134.0f), 1e-3f); // body frame centred
+        EXPECT_GT(p_height, 0.0f);
+        EXPECT_LT(tail, p_height - 10.0f); // the tail point lies well below the head
+        EXPECT_GT(t.head_height, 10.0f);
+        EXPECT_GT(t.extent_below + t.extent_above, 15.0f);
+    }
+}
+
+TEST(StructureIO, SelectsResiduesSkipsWaterAndUsesTheHeadAtom) {
+    TempDir dir;
+    const std::string path = dir.file("two.pdb", two_residues_pdb);
+    std::vector<std::string> notes;
+    MoleculeSelection sel = parse_molecule_spec(path); // no resname: most common non-water
+    const auto types = read_molecule_types(sel, &notes);
+    ASSERT_EQ(types.size(), 2u);
+    EXPECT_NEAR(types[0].up.z, 1.0f, 1e-5f); // centroid -> P
+    sel.head_atom = "C2";
+    EXPECT_NEAR(read_molecule_types(sel)[0].up.z, -1.0f, 1e-5f);
+    sel.head_atom = "NOPE";
+    EXPECT_THROW(read_molecule_types(sel), std::runtime_error);
+}
+
+TEST(StructureIO, ParsesFileAndResidueName) {
+    const MoleculeSelection a = parse_molecule_spec("/some/dir/file.pdb:POP");
+    EXPECT_EQ(a.path, "/some/dir/file.pdb");
+    EXPECT_EQ(a.residue_name, "POP");
+    const MoleculeSelection b = parse_molecule_spec("file.cif.gz");
+    EXPECT_EQ(b.path, "file.cif.gz");
+    EXPECT_TRUE(b.residue_name.empty());
+}
+
+TEST(StructureIO, BadInputIsAClearError) {
+    TempDir dir;
+    auto message = [](const MoleculeSelection& sel) {
+        try {
+            read_molecule_types(sel);
+        } catch (const std::runtime_error& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    MoleculeSelection sel;
+    sel.path = (dir.path / "missing.pdb").string();
+    EXPECT_NE(message(sel).find("no such file"), std::string::npos);
+    sel.path = dir.file("empty.pdb", "");
+    EXPECT_NE(message(sel).find("empty"), std::string::npos);
+    sel.path = dir.file("garbage.pdb", "this is not a structure\nat all\n");
+    EXPECT_NE(message(sel).find("no "), std::string::npos) << message(sel);
+    sel.path = dir.file("two.pdb", two_residues_pdb);
+    sel.residue_name = "POP";
+    EXPECT_NE(message(sel).find("no residue named 'POP'"), std::string::npos);
+    sel.residue_name.clear();
+    sel.path = dir.file("nan.pdb",
+                        "ATOM      1  P   LIP A   1         nan   0.000  10.000  1.00  0.00           P\n"
+                        "ATOM      2  C1  LIP A   1       0.000   0.000   5.000  1.00  0.00           C\n");
+    EXPECT_NE(message(sel).find("non-finite"), std::string::npos) << message(sel);
+    sel.path = dir.path.string();
+    EXPECT_NE(message(sel).find("directory"), std::string::npos);
+}
+
+TEST(StructureIO, WrittenMmcifReadsBackWithTheSameAtoms) {
+    DECLASH_REQUIRE_POPC();
+    TempDir dir;
+    Scene scene = small_vesicle(600, 65, 2);
+    const std::string out = (dir.path / "v.cif").string();
+    write_scene_mmcif(scene, out, "test");
+    const AtomTable t = read_atom_table(out);
+    ASSERT_EQ(t.x.size(), scene.atom_count());
+    EXPECT_EQ(t.residues.size(), scene.molecules.size());
+    EXPECT_EQ(t.atom_name[19], scene.types[scene.molecules[0].type].atoms[19].name);
+    // Coordinates survive to the precision mmCIF keeps (3 decimals).
+    const Molecule& m = scene.molecules[0];
+    const Vec3 w = m.orientation * scene.types[m.type].atoms[0].position + m.position;
+    EXPECT_NEAR(t.x[0], w.x, 1e-3);
+    EXPECT_NEAR(t.z[0], w.z, 1e-3);
+}
+
+TEST(StructureIO, OutputPathChecksAndAtomicWrites) {
+    TempDir dir;
+    EXPECT_THROW(check_output_path(dir.path.string(), true), std::runtime_error);
+    EXPECT_THROW(check_output_path((dir.path / "no/such/dir/x.cif").string(), true),
+                 std::runtime_error);
+    const std::string existing = dir.file("keep.cif", "precious");
+    EXPECT_THROW(check_output_path(existing, false), std::runtime_error);
+    EXPECT_NO_THROW(check_output_path(existing, true));
+    write_file_atomically(existing, "new");
+    std::ifstream in(existing);
+    std::string text((std::istreambuf_iterator<char>(in)), {});
+    EXPECT_EQ(text, "new");
+    size_t files = 0;
+    for (auto& e : fs::directory_iterator(dir.path)) (void)e, ++files;
+    EXPECT_EQ(files, 1u); // no temporary left behind
+}
+
+TEST(VesiclePlan, SizesAndRefusals) {
+    DECLASH_REQUIRE_POPC();
+    const auto types = popc_conformers();
+    VesicleRequest req;
+    req.lipids = 2000;
+    VesiclePlan plan = plan_vesicle(types, req);
+    EXPECT_EQ(plan.outer + plan.inner, 2000u);
+    EXPECT_GT(plan.outer, plan.inner);
+    EXPECT_TRUE(plan.fits);
+    // Inner and outer counts follow the head-surface areas.
+    EXPECT_NEAR(double(plan.outer) / double(plan.inner),
+                plan.outer_capacity / plan.inner_capacity, 0.01);
+    req = VesicleRequest{};
+    req.radius = 10; // smaller than one lipid
+    EXPECT_THROW(plan_vesicle(types, req), std::invalid_argument);
+    req = VesicleRequest{};
+    req.radius = 60;
+    req.lipids = 100000; // far more than the shells hold
+    plan = plan_vesicle(types, req);
+    EXPECT_FALSE(plan.fits);
+    EXPECT_FALSE(plan.problem.empty());
+    req = VesicleRequest{};
+    req.atoms = 1000000;
+    plan = plan_vesicle(types, req);
+    EXPECT_NEAR(double(plan.expected_atoms), 1e6, 200);
+}
+
+} // namespace
+} // namespace declash::test

@@ -1,0 +1,47 @@
+// Presets: JSON round trip, strict keys, range checks.
+#include "declash/preset.hpp"
+#include "test_util.hpp"
+
+namespace declash::test {
+namespace {
+
+TEST(Preset, RoundTripKeepsEveryValue) {
+    SolverSettings s;
+    s.force_model = ForceModel::thesis;
+    s.contact_distance = 2.5f;
+    s.cell_size = 3.0f;
+    s.leeway_position = 1.5f;
+    s.leeway_angle = 12.0f;
+    s.max_iterations = 77;
+    s.seed = 123456789012345ull;
+    s.thesis.k_force = 3.5f;
+    s.thesis.k_torque = 0.002f;
+    s.overlap.max_step = 0.25f;
+    s.overlap.trial_interval = 9;
+    const SolverSettings r = preset_from_json(preset_to_json(s));
+    EXPECT_EQ(preset_to_json(r), preset_to_json(s));
+    EXPECT_EQ(r.seed, s.seed);
+    EXPECT_EQ(r.force_model, ForceModel::thesis);
+    EXPECT_FLOAT_EQ(r.thesis.k_torque, 0.002f);
+}
+
+TEST(Preset, MissingKeysKeepTheBase) {
+    const SolverSettings r = preset_from_json(R"({"leeway_angle": 10})");
+    EXPECT_FLOAT_EQ(r.leeway_angle, 10.0f);
+    EXPECT_FLOAT_EQ(r.contact_distance, SolverSettings{}.contact_distance);
+}
+
+TEST(Preset, UnknownKeysBadTypesAndRangesAreErrors) {
+    EXPECT_THROW(preset_from_json(R"({"leeway_angel": 10})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"thesis": {"k_force": 11}})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"thesis": {"k_torque": 0.5}})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"contact_distance": "two"})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"max_iterations": -3})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"force_model": "magic"})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json("[1, 2]"), std::runtime_error);
+    EXPECT_THROW(preset_from_json("{ not json"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"cell_size": 1.0})"), std::runtime_error); // < contact
+}
+
+} // namespace
+} // namespace declash::test

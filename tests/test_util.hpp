@@ -1,0 +1,60 @@
+// Shared helpers of the unit tests: random points, the POPC conformers, small vesicles.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <vector>
+
+#include "declash/random.hpp"
+#include "declash/scene.hpp"
+#include "declash/structure_io.hpp"
+#include "declash/vesicle.hpp"
+
+namespace declash::test {
+
+struct Points {
+    std::vector<float> x, y, z;
+    std::vector<uint32_t> body;
+    size_t size() const { return x.size(); }
+};
+
+// n points uniform in [lo, hi)^3, body = i / per_body.
+inline Points random_points(size_t n, float lo, float hi, uint64_t seed, uint32_t per_body = 1) {
+    Random rng(seed);
+    Points p;
+    for (size_t i = 0; i < n; ++i) {
+        p.x.push_back(lo + float(rng.uniform()) * (hi - lo));
+        p.y.push_back(lo + float(rng.uniform()) * (hi - lo));
+        p.z.push_back(lo + float(rng.uniform()) * (hi - lo));
+        p.body.push_back(uint32_t(i / per_body));
+    }
+    return p;
+}
+
+inline bool have_popc() { return std::filesystem::exists(default_lipid_file); }
+
+inline std::vector<MoleculeType> popc_conformers() {
+    MoleculeSelection sel;
+    sel.path = default_lipid_file;
+    sel.residue_name = default_lipid_residue;
+    return read_molecule_types(sel);
+}
+
+#define DECLASH_REQUIRE_POPC()                                                                  \
+    do {                                                                                        \
+        if (!::declash::test::have_popc())                                                      \
+            GTEST_SKIP() << "POPC.pdb of Debian's python3-simtk is not installed";              \
+    } while (0)
+
+// A POPC vesicle of about `lipids` lipids on a radius that holds them at `apl`.
+inline Scene small_vesicle(uint64_t lipids, double apl, uint64_t seed) {
+    auto types = popc_conformers();
+    VesicleRequest req;
+    req.lipids = lipids;
+    req.area_per_lipid = apl;
+    const VesiclePlan plan = plan_vesicle(types, req);
+    return build_vesicle(std::move(types), plan, seed);
+}
+
+} // namespace declash::test
