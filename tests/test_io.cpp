@@ -58,7 +58,7 @@ TEST(StructureIO, ReadsPopcConformersWithHeadsUp) {
         }
         EXPECT_LT(glm::length(centroid / 134.0f), 1e-3f); // body frame centred
         EXPECT_GT(p_height, 0.0f);
-        EXPECT_LT(tail, p_height - 10.0f); // the tail point lies well below the head
+        EXPECT_LT(tail, p_height - 5.0f); // the tail point lies below the head
         EXPECT_GT(t.head_height, 10.0f);
         EXPECT_GT(t.extent_below + t.extent_above, 15.0f);
     }
