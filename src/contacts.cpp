@@ -36,6 +36,7 @@ struct Accumulator {
     float sum[3] = {0, 0, 0};   // law-specific weighted direction sum
     float dirs[3] = {0, 0, 0};  // sum of unit directions
     uint32_t contacts = 0;
+    float overlap2 = 0;         // sum of squared overlaps
 };
 
 // Thesis eq. 4.1: strength = 1 / (d^2 + |local|^2); force += dir * strength * k_force;
@@ -60,6 +61,7 @@ struct ThesisLaw {
             out.torque[k] = t[k] * k_torque;
         }
         out.contacts = acc.contacts;
+        out.overlap2 = acc.overlap2;
     }
 };
 
@@ -87,6 +89,7 @@ struct OverlapLaw {
             out.torque[k] = t[k];
         }
         out.contacts = acc.contacts;
+        out.overlap2 = acc.overlap2;
     }
 };
 
@@ -132,6 +135,7 @@ void grid_pass(const CellGrid& g, const ContactInput& in, float radius, const La
                                contact_direction(dx, dy, dz, d, body_i, body_j, dir);
                                centre_direction(in, body_i, body_j, dir, cdir);
                                law.pair(acc, local2, dir, cdir, d, d2);
+                               acc.overlap2 += (radius - d) * (radius - d);
                            });
         law.finish(acc, local, out[i]);
     }
@@ -159,6 +163,7 @@ void brute_pass(const ContactInput& in, float radius, const Law& law, AtomContac
             contact_direction(dx, dy, dz, d, body_i, in.body[j], dir);
             centre_direction(in, body_i, in.body[j], dir, cdir);
             law.pair(acc, local2, dir, cdir, d, d2);
+            acc.overlap2 += (radius - d) * (radius - d);
         }
         law.finish(acc, local, out[i]);
     }

@@ -63,7 +63,8 @@ std::string preset_to_json(const SolverSettings& s) {
                     {"centre_push", s.overlap.centre_push},
                     {"spring_rate", s.overlap.spring_rate},
                     {"spring_angle_rate", s.overlap.spring_angle_rate},
-                    {"trial_interval", s.overlap.trial_interval}};
+                    {"trial_interval", s.overlap.trial_interval},
+                    {"trials", s.overlap.trials}};
     return j.dump(2) + "\n";
 }
 
@@ -109,7 +110,7 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
             const json& o = j["overlap"];
             if (!o.is_object()) fail("overlap must be an object");
             reject_unknown(o, {"translation_gain", "rotation_gain", "max_step", "skin", "centre_push",
-                               "spring_rate", "spring_angle_rate", "trial_interval"}, "overlap.");
+                               "spring_rate", "spring_angle_rate", "trial_interval", "trials"}, "overlap.");
             read_field(o, "translation_gain", s.overlap.translation_gain, "overlap.");
             read_field(o, "rotation_gain", s.overlap.rotation_gain, "overlap.");
             read_field(o, "max_step", s.overlap.max_step, "overlap.");
@@ -118,6 +119,7 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
             read_field(o, "spring_rate", s.overlap.spring_rate, "overlap.");
             read_field(o, "spring_angle_rate", s.overlap.spring_angle_rate, "overlap.");
             read_field(o, "trial_interval", s.overlap.trial_interval, "overlap.");
+            read_field(o, "trials", s.overlap.trials, "overlap.");
         }
     } catch (const json::exception& e) {
         fail(std::string("bad preset value: ") + e.what());

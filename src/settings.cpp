@@ -47,6 +47,7 @@ void validate(const SolverSettings& s) {
     check_range("overlap.centre_push", s.overlap.centre_push, 0.0, 1.0);
     check_range("overlap.spring_rate", s.overlap.spring_rate, 0.0, 1.0);
     check_range("overlap.trial_interval", s.overlap.trial_interval, 0, 1e6);
+    check_range("overlap.trials", s.overlap.trials, 1, 64);
     check_range("overlap.spring_angle_rate", s.overlap.spring_angle_rate, 0.0, 1.0);
 }
 

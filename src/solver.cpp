@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <glm/geometric.hpp>
@@ -103,6 +104,7 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     colliding_.resize(molecules);
     out_of_place_.resize(molecules);
     new_pose_.resize(molecules);
+    overlap2_.resize(molecules);
     twins_.resize(scene.types.size());
     for (size_t a = 0; a < scene.types.size(); ++a)
         for (size_t b = 0; b < scene.types.size(); ++b)
@@ -190,7 +192,7 @@ StepStatus Solver::accumulate() {
         const Molecule& mol = scene_.molecules[m];
         const MoleculeType& type = scene_.types[mol.type];
         // Segmented sum over the molecule's contiguous atoms, in atom order.
-        double f[3] = {0, 0, 0}, t[3] = {0, 0, 0}, lever2 = 0;
+        double f[3] = {0, 0, 0}, t[3] = {0, 0, 0}, lever2 = 0, overlap2 = 0;
         uint32_t touching = 0;
         uint64_t contacts = 0;
         for (uint32_t a = first_atom_[m]; a < first_atom_[m + 1]; ++a) {
@@ -203,9 +205,11 @@ StepStatus Solver::accumulate() {
             const float lx = x_[a] - mol.position.x, ly = y_[a] - mol.position.y,
                         lz = z_[a] - mol.position.z;
             lever2 += double(lx) * lx + double(ly) * ly + double(lz) * lz;
+            overlap2 += c.overlap2;
             ++touching;
             contacts += c.contacts;
         }
+        overlap2_[m] = overlap2;
         const LeafletError error = leaflet_error(mol, type, scene_.centre);
         const bool in_place = within_leeway(mol, error, settings_);
         Vec3 move(0.0f), turn(0.0f);
@@ -277,8 +281,10 @@ double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64
 } // namespace
 
 // Sum of squared overlaps of the molecule's atoms in the given pose with all other atoms of the
-// current grid (the molecule's own atoms in the grid are skipped by body id).
-double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position) const {
+// current grid (the molecule's own atoms in the grid are skipped by body id). Stops early once
+// the sum reaches `bound` (most trial poses are far worse than the current one).
+double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position,
+                            double bound) const {
     const glm::mat3 r = glm::mat3_cast(q);
     const float c = settings_.contact_distance;
     double energy = 0;
@@ -289,39 +295,59 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
             const float gap = c - std::sqrt(d2);
             energy += double(gap) * gap;
         });
+        if (energy >= bound) break;
     }
     return energy;
 }
 
 void Solver::try_new_poses() {
     const int64_t molecules = int64_t(scene_.molecules.size());
+    const uint32_t trials = std::max<uint32_t>(1, settings_.overlap.trials);
+    const float max_tilt = glm::radians(settings_.leeway_angle) * 0.5f;
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 16)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         const size_t m = size_t(mi);
         if (!colliding_[m]) continue;
         Molecule& mol = scene_.molecules[m];
         const MoleculeType& old_type = scene_.types[mol.type];
-        const double before = pose_overlap(uint32_t(m), mol.type, mol.orientation, mol.position);
         const auto& twins = twins_[mol.type];
-        const uint32_t type = twins[std::min<size_t>(
-            twins.size() - 1,
-            size_t(trial_random(settings_.seed, m, iterations_, 0) * double(twins.size())))];
-        const MoleculeType& new_type = scene_.types[type];
-        // Keep the world up axis; choose a new spin about it.
-        const Vec3 up_world = glm::normalize(mol.orientation * old_type.up);
-        const Vec3 new_up = glm::normalize(new_type.up);
-        const Quat align = rotation_between(new_up, up_world);
-        const float spin = float(2.0 * 3.14159265358979 * trial_random(settings_.seed, m, iterations_, 1));
-        const Quat q = glm::normalize(glm::angleAxis(spin, up_world) * align);
-        // Keep the tail end where it was: shift along up by the difference in tail extent.
-        const Vec3 position = mol.position + up_world * (new_type.extent_below - old_type.extent_below);
-        const double after = pose_overlap(uint32_t(m), type, q, position);
-        if (after < before) {
-            mol.target_radius += (mol.leaflet == Leaflet::outer ? 1.0f : mol.leaflet == Leaflet::inner ? -1.0f : 0.0f) *
-                                 (new_type.extent_below - old_type.extent_below);
-            mol.type = type;
-            mol.orientation = q;
-            mol.position = position;
+        double best = overlap2_[m]; // the current pose, from the contact pass
+        uint32_t best_type = mol.type;
+        Quat best_q = mol.orientation;
+        Vec3 best_position = mol.position;
+        // The target direction of the up axis: radial for leaflet molecules, else the current one.
+        const Vec3 up_now = glm::normalize(mol.orientation * old_type.up);
+        const LeafletError error = leaflet_error(mol, old_type, scene_.centre);
+        const Vec3 up_target = mol.leaflet == Leaflet::none ? up_now
+                               : mol.leaflet == Leaflet::outer ? error.radial_dir
+                                                               : -error.radial_dir;
+        const Vec3 tail_end = mol.position - up_now * old_type.extent_below;
+        for (uint32_t t = 0; t < trials; ++t) {
+            auto draw = [&](uint64_t k) { return trial_random(settings_.seed, m, iterations_, 4 * t + k); };
+            const uint32_t type = twins[std::min<size_t>(twins.size() - 1, size_t(draw(0) * double(twins.size())))];
+            const MoleculeType& new_type = scene_.types[type];
+            // A new spin about the target axis, tilted by up to half the angular leeway.
+            const float spin = float(2.0 * 3.14159265358979 * draw(1));
+            const Vec3 side = glm::normalize(glm::cross(up_target, std::fabs(up_target.x) < 0.9f ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
+            const Vec3 tilt_axis = glm::angleAxis(float(2.0 * 3.14159265358979 * draw(2)), up_target) * side;
+            const Vec3 up = glm::angleAxis(max_tilt * float(draw(3)), tilt_axis) * up_target;
+            const Quat q = glm::normalize(glm::angleAxis(spin, up) * rotation_between(glm::normalize(new_type.up), up));
+            // Keep the tail end where it was.
+            const Vec3 position = tail_end + up * new_type.extent_below;
+            const double energy = pose_overlap(uint32_t(m), type, q, position, best);
+            if (energy < best) {
+                best = energy;
+                best_type = type;
+                best_q = q;
+                best_position = position;
+            }
+        }
+        if (best_type != mol.type || best_q != mol.orientation) {
+            const float sign = mol.leaflet == Leaflet::outer ? 1.0f : mol.leaflet == Leaflet::inner ? -1.0f : 0.0f;
+            mol.target_radius += sign * (scene_.types[best_type].extent_below - old_type.extent_below);
+            mol.type = best_type;
+            mol.orientation = best_q;
+            mol.position = best_position;
             new_pose_[m] = 1;
         }
     }

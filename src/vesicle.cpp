@@ -99,7 +99,11 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
     VesiclePlan plan;
     plan.leaflet_gap = req.leaflet_gap;
     plan.spread_iterations = std::clamp(req.spread_iterations, 0, 10000);
-    const double a = req.leaflet_gap / 2.0 + stats.mean_head; // mid-plane to the head surfaces
+    // Each leaflet is counted at its narrowest surface, so no depth of the membrane is denser
+    // than the area per lipid: the outer leaflet at its tail ends (mid-plane + a), the inner
+    // leaflet at its head ends (mid-plane - b).
+    const double a = req.leaflet_gap / 2.0;
+    const double b = req.leaflet_gap / 2.0 + stats.mean_length;
     uint64_t lipids_wanted = req.lipids;
     if (req.atoms > 0) {
         if (req.lipids > 0) throw std::invalid_argument("give either a lipid or an atom count");
@@ -109,9 +113,10 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
     double radius = req.radius;
     if (radius == 0.0) {
         if (lipids_wanted == 0) throw std::invalid_argument("give a radius, a lipid count or an atom count");
-        // 4 pi / apl * ((R + a)^2 + (R - a)^2) = N  =>  R^2 = N apl / (8 pi) - a^2
-        const double r2 = double(lipids_wanted) * req.area_per_lipid / (8.0 * pi) - a * a;
-        radius = r2 > 0 ? std::sqrt(r2) : 0.0;
+        // 4 pi / apl * ((R + a)^2 + (R - b)^2) = N, the larger root.
+        const double k = double(lipids_wanted) * req.area_per_lipid / (4.0 * pi);
+        const double disc = (b - a) * (b - a) - 2.0 * (a * a + b * b - k);
+        radius = disc > 0 ? ((b - a) + std::sqrt(disc)) / 2.0 : 0.0;
     }
     // The inner leaflet's head ends must stay clear of the centre.
     const double min_radius = req.leaflet_gap / 2.0 + stats.mean_length + 5.0;
@@ -124,7 +129,7 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
     }
     plan.radius = radius;
     plan.outer_surface_radius = radius + a;
-    plan.inner_surface_radius = std::max(0.0, radius - a);
+    plan.inner_surface_radius = std::max(0.0, radius - b);
     plan.outer_capacity = 4.0 * pi * plan.outer_surface_radius * plan.outer_surface_radius /
                           req.area_per_lipid;
     plan.inner_capacity = 4.0 * pi * plan.inner_surface_radius * plan.inner_surface_radius /

@@ -13,12 +13,13 @@
 
 namespace declash {
 
-// Per-atom result of the contact pass. 28 bytes; written once per atom, in atom (molecule) order,
+// Per-atom result of the contact pass. 32 bytes; written once per atom, in atom (molecule) order,
 // so the per-molecule sum that follows is a segmented sum over contiguous atoms.
 struct AtomContact {
     float force[3];  // Å (thesis: force scaled by k_force; overlap: summed half-overlap pushes)
     float torque[3]; // about the molecule's centre (thesis: scaled by k_torque)
     uint32_t contacts; // atoms of other molecules closer than the contact distance
+    float overlap2;    // Å^2, sum over those contacts of (contact distance - d)^2
 };
 
 // Atom positions in molecule order plus what the force laws need about each atom's molecule.

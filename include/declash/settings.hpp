@@ -42,7 +42,8 @@ struct OverlapForceSettings {
     // spin about its up axis and, when its type has interchangeable conformers (same residue
     // name), a random conformer. The trial is kept when it overlaps its neighbours less.
     // Pushes alone leave rigid lipids jammed at membrane densities. 0 = never.
-    uint32_t trial_interval = 5;   // iterations
+    uint32_t trial_interval = 2;   // iterations
+    uint32_t trials = 8;           // candidate poses per molecule and round; the best is kept
 };
 
 struct SolverSettings {

@@ -77,7 +77,8 @@ private:
     StepStatus accumulate();
     void integrate();
     void try_new_poses();
-    double pose_overlap(uint32_t molecule, uint32_t type, const Quat& q, Vec3 position) const;
+    double pose_overlap(uint32_t molecule, uint32_t type, const Quat& q, Vec3 position,
+                        double bound) const;
 
     Scene& scene_;
     SolverSettings settings_;
@@ -98,6 +99,7 @@ private:
     // Per molecule motion of this step (translation Å, rotation vector rad).
     std::vector<Vec3> translation_, rotation_;
     std::vector<uint8_t> colliding_, out_of_place_;
+    std::vector<double> overlap2_;             // per molecule: sum of squared overlaps (Å^2)
     std::vector<uint8_t> new_pose_;            // per molecule: a trial pose replaced this step's move
     std::vector<std::vector<uint32_t>> twins_; // per type: types with the same residue name
 };

@@ -3,9 +3,10 @@
 // Each lipid's centre sits on its leaflet's sphere: outer leaflet at R + gap/2 + t, inner at
 // R - gap/2 - t, where R is the mid-plane radius and t the conformer's distance from its centre
 // to its tail end along its up axis (so tail ends of both leaflets lie gap/2 from the mid-plane).
-// Lipids per leaflet = area of the leaflet's head surface (the sphere through the mean head
-// atom, where membrane simulations measure the area per lipid) / area per lipid, so the inner
-// leaflet of a small vesicle holds fewer lipids than the outer one, as in real vesicles.
+// Lipids per leaflet = area of the leaflet's narrowest sphere / area per lipid: the outer
+// leaflet at its tail ends, the inner leaflet at its head ends (rigid lipids cannot splay, so
+// the narrow end limits how many fit). The inner leaflet of a small vesicle holds far fewer
+// lipids than the outer one, as in real vesicles.
 // Positions are sampled by the inversion method (Alg. 4.2), then spread by a few rounds of
 // short-range repulsion on the sphere: uniform random points are Poisson-distributed, so many
 // lipids would start nearly on top of a neighbour (interpenetrating by most of their width),
@@ -39,7 +40,7 @@ struct VesiclePlan {
     uint64_t outer = 0, inner = 0; // lipids per leaflet
     double outer_capacity = 0;     // lipids that fit the outer leaflet at the area per lipid
     double inner_capacity = 0;
-    double outer_surface_radius = 0, inner_surface_radius = 0; // Å, mean head atom
+    double outer_surface_radius = 0, inner_surface_radius = 0; // Å, where they are counted
     double leaflet_gap = 2.0;
     int spread_iterations = 30;
     uint64_t expected_atoms = 0;

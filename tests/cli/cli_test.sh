@@ -1,0 +1,257 @@
+#!/usr/bin/env bash
+# End-to-end tests of the declash command line.
+# Usage: cli_test.sh PATH/TO/declash CASE
+#   CASE: roundtrip | check_finds_clashes | determinism | bad_input
+# Exit 0 pass, 1 fail, 77 skipped (a needed file or Python module is absent).
+# Each case runs in a fresh temporary directory that is removed on exit.
+set -euo pipefail
+
+if [[ $# -ne 2 ]]; then
+    echo "usage: $0 PATH/TO/declash CASE" >&2
+    exit 2
+fi
+DECLASH=$(realpath "$1")
+CASE=$2
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+CHECKER="$HERE/../../tools/independent_check.py"
+PYTHON=/usr/bin/python3
+# The lipid file `declash vesicle` reads by default (Debian package python3-simtk).
+POPC=/usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb
+SKIP=77
+
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+cd "$T"
+
+# ---- helpers ---------------------------------------------------------------------------------
+
+fail() { echo "FAIL [$CASE]: $*" >&2; exit 1; }
+skip() { echo "SKIP [$CASE]: $*"; exit "$SKIP"; }
+
+have_popc() { [[ -r $POPC ]]; }
+have_python() { [[ -x $PYTHON ]]; }
+have_checker_deps() { have_python && "$PYTHON" -c 'import gemmi, scipy.spatial, numpy' 2>/dev/null; }
+
+need_popc() { have_popc || skip "lipid file $POPC is absent (Debian package python3-simtk)"; }
+need_python() { have_python || skip "$PYTHON is absent"; }
+need_checker() {
+    need_python
+    have_checker_deps || skip "python3 modules gemmi/scipy/numpy are absent (python3-gemmi, python3-scipy)"
+}
+
+# json_get FILE KEY: prints a top-level field of a JSON file (true/false/null as JSON spells them).
+json_get() {
+    "$PYTHON" -c 'import json, sys
+v = json.load(open(sys.argv[1]))[sys.argv[2]]
+print(json.dumps(v) if isinstance(v, (bool, type(None))) else v)' "$1" "$2"
+}
+
+# expect_eq WHAT ACTUAL EXPECTED
+expect_eq() { [[ $2 == "$3" ]] || fail "$1: got '$2', expected '$3'"; }
+
+# expect_py WHAT EXPR ARGS...: passes when the Python expression (over a = sys.argv[1:]) is true.
+expect_py() {
+    local what=$1 expr=$2
+    shift 2
+    "$PYTHON" -c "import sys; a = sys.argv[1:]; sys.exit(0 if ($expr) else 1)" "$@" ||
+        fail "$what (values: $*)"
+}
+
+# run_rc VAR CMD...: runs CMD with stdout to out.txt, stderr to err.txt, stores its exit code in VAR.
+run_rc() {
+    local __var=$1
+    shift
+    local __rc=0
+    "$@" >out.txt 2>err.txt || __rc=$?
+    printf -v "$__var" '%s' "$__rc"
+}
+
+# No temporary files (names starting with '.') may be left behind in the case directory.
+no_stray_files() {
+    local stray
+    stray=$(find "$T" -maxdepth 1 -name '.*' ! -path "$T" -printf '%f\n')
+    [[ -z $stray ]] || fail "stray temporary files left in the output directory: $stray"
+}
+
+# ---- cases -----------------------------------------------------------------------------------
+
+# roundtrip: build a vesicle; its report, `declash check` and the independent checker agree
+# that the written file is clash-free at 2 Å.
+case_roundtrip() {
+    need_popc
+    need_checker
+    "$DECLASH" vesicle --lipids 600 --apl 130 --seed 3 -o "$T/v.cif" --report "$T/r.json" ||
+        fail "declash vesicle exited $?"
+    [[ -s $T/v.cif && -s $T/r.json ]] || fail "vesicle did not write v.cif and r.json"
+    local file_atoms
+    file_atoms=$(grep -cE '^(ATOM|HETATM) ' "$T/v.cif")
+    expect_eq "report converged" "$(json_get r.json converged)" true
+    expect_eq "report clashes_remaining" "$(json_get r.json clashes_remaining)" 0
+    expect_eq "report molecules_out_of_place" "$(json_get r.json molecules_out_of_place)" 0
+    expect_eq "report atoms vs atom records in v.cif" "$(json_get r.json atoms)" "$file_atoms"
+
+    "$DECLASH" check "$T/v.cif" --report "$T/c.json" || fail "declash check exited $?"
+    expect_eq "check clash_pairs" "$(json_get c.json clash_pairs)" 0
+    expect_eq "check atoms" "$(json_get c.json atoms)" "$file_atoms"
+
+    "$PYTHON" "$CHECKER" "$T/v.cif" >ind.json || fail "independent checker exited $?"
+    expect_eq "independent clash_pairs" "$(json_get ind.json clash_pairs)" 0
+    expect_eq "independent atoms" "$(json_get ind.json atoms)" "$file_atoms"
+    # 2.0 Å less a little for the precision of the written coordinates.
+    expect_py "independent min_distance >= 1.998" 'a[0] != "null" and float(a[0]) >= 1.998' \
+        "$(json_get ind.json min_distance)"
+    echo "ok: $file_atoms atoms, clash-free; independent check: $(cat ind.json)"
+    no_stray_files
+}
+
+# check_finds_clashes: the equilibrated POPC patch (lipids + water) has contacts under 2 Å;
+# `declash check` reports them (exit 1) and its counts match the independent checker's.
+case_check_finds_clashes() {
+    need_popc
+    need_checker
+    local tol rc
+    for tol in 2.0 1.0; do
+        run_rc rc "$DECLASH" check "$POPC" --tolerance "$tol" --report "$T/c$tol.json"
+        "$PYTHON" "$CHECKER" "$POPC" --tolerance "$tol" >"ind$tol.json" ||
+            fail "independent checker exited $? at tolerance $tol"
+        local ours theirs
+        ours=$(json_get "c$tol.json" clash_pairs)
+        theirs=$(json_get "ind$tol.json" clash_pairs)
+        expect_eq "clash_pairs at tolerance $tol (declash vs independent)" "$ours" "$theirs"
+        expect_eq "atoms (declash vs independent)" "$(json_get "c$tol.json" atoms)" \
+            "$(json_get "ind$tol.json" atoms)"
+        expect_py "min_distance agrees within 1e-3 at tolerance $tol" \
+            '"null" not in a and abs(float(a[0]) - float(a[1])) <= 1e-3' \
+            "$(json_get "c$tol.json" min_distance)" "$(json_get "ind$tol.json" min_distance)"
+        # Exit 1 exactly when there are clashes.
+        if [[ $ours -gt 0 ]]; then expect_eq "check exit code at $tol" "$rc" 1
+        else expect_eq "check exit code at $tol" "$rc" 0; fi
+        echo "ok: tolerance $tol: $ours clashing pairs, exit $rc," \
+            "min distance $(json_get "c$tol.json" min_distance) / $(json_get "ind$tol.json" min_distance)"
+    done
+    # The brief's fact: at 2 Å the patch does have clashes.
+    expect_py "POPC.pdb has clashes at 2 Å" 'int(a[0]) > 0' "$(json_get c2.0.json clash_pairs)"
+    no_stray_files
+}
+
+# determinism: the same run with 1 and 2 threads writes byte-identical mmCIF.
+case_determinism() {
+    need_popc
+    local n rc
+    for n in 1 2; do
+        rc=0
+        "$DECLASH" vesicle --lipids 400 --apl 130 --seed 5 --max-iterations 30 --threads "$n" \
+            -q -o "$T/t$n.cif" || rc=$?
+        # 30 iterations may not converge (exit 1); anything else is an error.
+        [[ $rc -eq 0 || $rc -eq 1 ]] || fail "vesicle --threads $n exited $rc"
+        [[ -s $T/t$n.cif ]] || fail "vesicle --threads $n wrote no file"
+    done
+    cmp "$T/t1.cif" "$T/t2.cif" || fail "--threads 1 and --threads 2 outputs differ"
+    echo "ok: --threads 1 and 2 wrote identical files ($(wc -c <"$T/t1.cif") bytes)"
+    no_stray_files
+}
+
+# bad_input: each bad request exits non-zero, says why on stderr, and writes nothing.
+# Sub-checks that need the POPC file are skipped (and the case reports a skip) when it is absent.
+BAD_SKIPPED=()
+SMALL=(--lipids 600 --apl 130 --max-iterations 5 -q)
+
+# expect_refused NAME OUT_FILE WORD_REGEX CMD...: CMD exits non-zero, stderr matches the
+# (case-insensitive, extended) regex, and OUT_FILE was not created. Sets LAST_RC.
+LAST_RC=
+expect_refused() {
+    local name=$1 out=$2 words=$3
+    shift 3
+    local rc
+    run_rc rc "$@"
+    LAST_RC=$rc
+    [[ $rc -ne 0 ]] || fail "$name: exited 0"
+    grep -qiE -- "$words" err.txt || fail "$name: stderr does not mention /$words/: $(cat err.txt)"
+    [[ -z $out || ! -e $out ]] || fail "$name: created $out"
+    no_stray_files
+    echo "ok: $name (exit $rc): $(head -n 1 err.txt)"
+}
+
+case_bad_input() {
+    # A lipid file that does not exist.
+    expect_refused "missing lipid file" "$T/o.cif" 'nonexistent\.pdb.*(no such|not found|exist)' \
+        "$DECLASH" vesicle --lipid /nonexistent.pdb "${SMALL[@]}" -o "$T/o.cif"
+
+    # A "PDB" of garbage lines.
+    printf 'this is not a PDB file\nnor is this line\n%% 12 34 56 $$$\n' >"$T/garbage.pdb"
+    expect_refused "malformed PDB" "$T/o.cif" 'garbage\.pdb.*(molecule|atom|residue|parse|read|format)' \
+        "$DECLASH" vesicle --lipid "$T/garbage.pdb" "${SMALL[@]}" -o "$T/o.cif"
+
+    # No residue of the requested name.
+    if have_popc; then
+        expect_refused "no residue named XYZ" "$T/o.cif" 'XYZ' \
+            "$DECLASH" vesicle --lipid "$POPC:XYZ" "${SMALL[@]}" -o "$T/o.cif"
+    else BAD_SKIPPED+=("no residue named XYZ"); fi
+
+    # A NaN coordinate: two residues, the x field (columns 31-38) of one atom is "nan".
+    cat >"$T/nan.pdb" <<'EOF'
+ATOM      1  P   LIP A   1       0.000   0.000  10.000  1.00  0.00           P
+ATOM      2  C1  LIP A   1       0.000   0.000   0.000  1.00  0.00           C
+ATOM      3  P   LIP A   2         nan   5.000  10.000  1.00  0.00           P
+ATOM      4  C1  LIP A   2       5.000   5.000   0.000  1.00  0.00           C
+END
+EOF
+    [[ $(cut -c31-38 "$T/nan.pdb" | sed -n 3p) == "     nan" ]] || fail "nan.pdb is mis-formatted"
+    expect_refused "NaN coordinate (vesicle)" "$T/o.cif" 'nan|finite|coordinate' \
+        "$DECLASH" vesicle --lipid "$T/nan.pdb" "${SMALL[@]}" -o "$T/o.cif"
+    expect_refused "NaN coordinate (check)" "$T/c.json" 'nan|finite|coordinate' \
+        "$DECLASH" check "$T/nan.pdb" --report "$T/c.json"
+    expect_eq "check on a NaN coordinate: exit" "$LAST_RC" 2
+
+    # A radius too small for any lipid.
+    if have_popc; then
+        expect_refused "radius 10" "$T/o.cif" 'radius' \
+            "$DECLASH" vesicle --radius 10 "${SMALL[@]}" -o "$T/o.cif"
+    else BAD_SKIPPED+=("radius 10"); fi
+
+    # A directory as the output.
+    expect_refused "directory as output" "" 'director' \
+        "$DECLASH" vesicle "${SMALL[@]}" -o "$T"
+
+    # An existing output file without --overwrite is left untouched.
+    echo precious >"$T/keep.cif"
+    expect_refused "existing output without --overwrite" "" 'exist|overwrite' \
+        "$DECLASH" vesicle "${SMALL[@]}" -o "$T/keep.cif"
+    expect_eq "keep.cif content" "$(cat "$T/keep.cif")" precious
+
+    # `declash check` on a missing file and on an empty file: exit 2 exactly.
+    local rc
+    run_rc rc "$DECLASH" check "$T/missing.pdb"
+    expect_eq "check on a missing file: exit" "$rc" 2
+    grep -qiE 'missing\.pdb.*(no such|not found|exist)' err.txt ||
+        fail "check on a missing file: stderr: $(cat err.txt)"
+    : >"$T/empty.pdb"
+    run_rc rc "$DECLASH" check "$T/empty.pdb"
+    expect_eq "check on an empty file: exit" "$rc" 2
+    grep -qiE 'empty' err.txt || fail "check on an empty file: stderr: $(cat err.txt)"
+    no_stray_files
+
+    # An over-full request is refused, pointing at --force.
+    if have_popc; then
+        expect_refused "over-full vesicle" "$T/o.cif" '--force' \
+            "$DECLASH" vesicle --radius 60 --lipids 100000 --apl 130 --max-iterations 5 -q -o "$T/o.cif"
+    else BAD_SKIPPED+=("over-full vesicle"); fi
+
+    # A preset with a misspelt key is refused, naming the key.
+    echo '{"leeway_angel": 3}' >"$T/bad_preset.json"
+    expect_refused "misspelt preset key" "$T/o.cif" 'leeway_angel' \
+        "$DECLASH" vesicle --preset "$T/bad_preset.json" "${SMALL[@]}" -o "$T/o.cif"
+
+    if [[ ${#BAD_SKIPPED[@]} -gt 0 ]]; then
+        skip "lipid file $POPC is absent; not run: ${BAD_SKIPPED[*]}"
+    fi
+}
+
+case "$CASE" in
+    roundtrip) case_roundtrip ;;
+    check_finds_clashes) case_check_finds_clashes ;;
+    determinism) case_determinism ;;
+    bad_input) case_bad_input ;;
+    *) echo "unknown case '$CASE'" >&2; exit 2 ;;
+esac
+echo "PASS [$CASE]"
