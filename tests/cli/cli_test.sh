@@ -75,12 +75,13 @@ no_stray_files() {
 
 # ---- cases -----------------------------------------------------------------------------------
 
-# roundtrip: build a vesicle; its report, `declash check` and the independent checker agree
-# that the written file is clash-free at 2 Å.
+# roundtrip: build a POPC vesicle of about 50k atoms at the default 65 Å² per lipid; its report
+# (converged, no clash, every lipid within its leeways), `declash check` and the independent
+# checker agree that the written file is clash-free at 2 Å.
 case_roundtrip() {
     need_popc
     need_checker
-    "$DECLASH" vesicle --lipids 600 --apl 130 --seed 3 -o "$T/v.cif" --report "$T/r.json" ||
+    "$DECLASH" vesicle --atoms 50000 --seed 3 -o "$T/v.cif" --report "$T/r.json" ||
         fail "declash vesicle exited $?"
     [[ -s $T/v.cif && -s $T/r.json ]] || fail "vesicle did not write v.cif and r.json"
     local file_atoms
