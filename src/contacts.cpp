@@ -8,6 +8,7 @@
 // force law is a template parameter, so the grid and brute-force passes share all force code.
 #include "declash/contacts.hpp"
 
+#include <atomic>
 #include <cmath>
 
 namespace declash {
@@ -115,29 +116,32 @@ inline void local_of(const ContactInput& in, uint32_t atom, float local[3]) {
 }
 
 template <class Law>
-void grid_pass(const CellGrid& g, const ContactInput& in, float radius, const Law& law,
-               AtomContact* out, int threads) {
-    const int64_t n = int64_t(in.atoms);
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 2048)
-    for (int64_t s = 0; s < n; ++s) {
-        const uint32_t i = g.sorted_atom[size_t(s)];
-        const uint32_t body_i = g.body[size_t(s)];
-        float local[3];
-        local_of(in, i, local);
-        const float local2 = local[0] * local[0] + local[1] * local[1] + local[2] * local[2];
-        Accumulator acc;
-        for_each_neighbour(g, uint32_t(s), radius,
-                           [&](uint32_t j, float dx, float dy, float dz, float d2) {
-                               const uint32_t body_j = g.body[j];
-                               if (body_j == body_i) return;
-                               const float d = std::sqrt(d2);
-                               float dir[3], cdir[3];
-                               contact_direction(dx, dy, dz, d, body_i, body_j, dir);
-                               centre_direction(in, body_i, body_j, dir, cdir);
-                               law.pair(acc, local2, dir, cdir, d, d2);
-                               acc.overlap2 += (radius - d) * (radius - d);
-                           });
-        law.finish(acc, local, out[i]);
+void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& subset,
+               float radius, const Law& law, AtomContact* out, int threads) {
+    const int64_t count = int64_t(subset.count);
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 8)
+    for (int64_t k = 0; k < count; ++k) {
+        const uint32_t body_i = subset.molecules[k];
+        for (uint32_t i = subset.first_atom[body_i]; i < subset.first_atom[body_i + 1]; ++i) {
+            const uint32_t s = g.atom_slot[i];
+            float local[3];
+            local_of(in, i, local);
+            const float local2 = local[0] * local[0] + local[1] * local[1] + local[2] * local[2];
+            Accumulator acc;
+            for_each_neighbour(g, s, radius, [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                const uint32_t body_j = g.body[j];
+                if (body_j == body_i) return;
+                if (subset.touched && !subset.evaluated[body_j])
+                    std::atomic_ref<uint8_t>(subset.touched[body_j]).store(1, std::memory_order_relaxed);
+                const float d = std::sqrt(d2);
+                float dir[3], cdir[3];
+                contact_direction(dx, dy, dz, d, body_i, body_j, dir);
+                centre_direction(in, body_i, body_j, dir, cdir);
+                law.pair(acc, local2, dir, cdir, d, d2);
+                acc.overlap2 += (radius - d) * (radius - d);
+            });
+            law.finish(acc, local, out[i]);
+        }
     }
 }
 
@@ -179,10 +183,10 @@ void with_law(const SolverSettings& s, Pass&& pass) {
 
 } // namespace
 
-void contacts_grid(const CellGrid& grid, const ContactInput& in, const SolverSettings& settings,
-                   AtomContact* out, int threads) {
+void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
+                   const SolverSettings& settings, AtomContact* out, int threads) {
     with_law(settings, [&](const auto& law) {
-        grid_pass(grid, in, settings.contact_distance, law, out, threads);
+        grid_pass(grid, in, subset, settings.contact_distance, law, out, threads);
     });
 }
 

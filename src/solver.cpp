@@ -105,6 +105,10 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     out_of_place_.resize(molecules);
     new_pose_.resize(molecules);
     overlap2_.resize(molecules);
+    moved_.assign(molecules, 1);
+    evaluated_.resize(molecules);
+    touched_.resize(molecules);
+    subset_.reserve(molecules);
     twins_.resize(scene.types.size());
     for (size_t a = 0; a < scene.types.size(); ++a)
         for (size_t b = 0; b < scene.types.size(); ++b)
@@ -131,7 +135,8 @@ StepStatus Solver::step(bool move) {
         grid_scatter(grid_, x_.data(), y_.data(), z_.data(), body_.data(), threads_);
         p.scatter = timer.lap();
     }
-    find_contacts();
+    find_contacts(/*everything=*/!move || evaluate_all_next_ || always_all_);
+    evaluate_all_next_ = false;
     p.contacts = timer.lap();
     StepStatus status = accumulate();
     p.accumulate = timer.lap();
@@ -170,13 +175,40 @@ void Solver::transform() {
     }
 }
 
-void Solver::find_contacts() {
+// Which atoms are evaluated: a molecule that neither moved in the last step nor collided in it
+// cannot have gained a contact, except with a molecule that moved, and that one finds the
+// contact from its side. So only molecules that moved or collided are evaluated, and then the
+// resting molecules they touched. Exact, not an approximation: the result equals a full pass
+// (tests/test_solver.cpp compares them); late in a run it skips most of the scene.
+void Solver::find_contacts(bool everything) {
     const ContactInput in{x_.data(), y_.data(), z_.data(), body_.data(), centres_.data(),
                           x_.size()};
-    if (search_ == NeighbourSearch::grid)
-        contacts_grid(grid_, in, settings_, contacts_.data(), threads_);
-    else
+    if (search_ == NeighbourSearch::brute_force) {
         contacts_brute_force(in, settings_, contacts_.data(), threads_);
+        return;
+    }
+    const size_t molecules = scene_.molecules.size();
+    subset_.clear();
+    if (everything) {
+        for (size_t m = 0; m < molecules; ++m) subset_.push_back(uint32_t(m));
+        contacts_grid(grid_, in, {subset_.data(), subset_.size(), first_atom_.data(), nullptr, nullptr},
+                      settings_, contacts_.data(), threads_);
+        return;
+    }
+    for (size_t m = 0; m < molecules; ++m) {
+        evaluated_[m] = colliding_[m] | moved_[m];
+        touched_[m] = 0;
+        if (evaluated_[m]) subset_.push_back(uint32_t(m));
+    }
+    contacts_grid(grid_, in,
+                  {subset_.data(), subset_.size(), first_atom_.data(), evaluated_.data(), touched_.data()},
+                  settings_, contacts_.data(), threads_);
+    subset_.clear();
+    for (size_t m = 0; m < molecules; ++m)
+        if (touched_[m]) subset_.push_back(uint32_t(m));
+    if (!subset_.empty())
+        contacts_grid(grid_, in, {subset_.data(), subset_.size(), first_atom_.data(), nullptr, nullptr},
+                      settings_, contacts_.data(), threads_);
 }
 
 StepStatus Solver::accumulate() {
@@ -258,9 +290,11 @@ void Solver::integrate() {
 #pragma omp parallel for num_threads(threads_) schedule(static)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         Molecule& mol = scene_.molecules[size_t(mi)];
-        if (new_pose_[size_t(mi)]) continue;
-        mol.position += translation_[size_t(mi)];
         const Vec3 w = rotation_[size_t(mi)];
+        const Vec3 t = translation_[size_t(mi)];
+        moved_[size_t(mi)] = new_pose_[size_t(mi)] || t != Vec3(0.0f) || w != Vec3(0.0f);
+        if (new_pose_[size_t(mi)]) continue;
+        mol.position += t;
         const float angle = glm::length(w);
         if (angle > 0.0f)
             mol.orientation = glm::normalize(glm::angleAxis(angle, w / angle) * mol.orientation);

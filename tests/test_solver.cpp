@@ -34,6 +34,25 @@ TEST(Solver, OneAndTwoThreadsGiveBitIdenticalCoordinates) {
     }
 }
 
+TEST(Solver, EvaluatingOnlyMovedMoleculesEqualsAFullPass) {
+    DECLASH_REQUIRE_POPC();
+    Scene a = small_vesicle(600, 65, 9);
+    Scene b = a;
+    Solver partial(a, SolverSettings{});
+    Solver full(b, SolverSettings{});
+    full.set_evaluate_all(true);
+    for (int i = 0; i < 60; ++i) {
+        const StepStatus sp = partial.step(), sf = full.step();
+        ASSERT_EQ(sp.colliding_molecules, sf.colliding_molecules) << "step " << i;
+        ASSERT_EQ(sp.atom_contacts, sf.atom_contacts) << "step " << i;
+        ASSERT_EQ(0, std::memcmp(partial.atom_contacts().data(), full.atom_contacts().data(),
+                                 full.atom_contacts().size() * sizeof(AtomContact)))
+            << "step " << i;
+    }
+    EXPECT_EQ(std::memcmp(partial.world_x().data(), full.world_x().data(),
+                          full.world_x().size() * sizeof(float)), 0);
+}
+
 TEST(Solver, StepProfileCoversEveryStage) {
     DECLASH_REQUIRE_POPC();
     Scene scene = small_vesicle(600, 65, 1);

@@ -32,9 +32,21 @@ struct ContactInput {
     size_t atoms;
 };
 
-// Grid pass: `grid` must have been built from the same positions and bodies.
-void contacts_grid(const CellGrid& grid, const ContactInput& in, const SolverSettings& settings,
-                   AtomContact* out, int threads);
+// The molecules whose atoms a grid pass evaluates (atoms of the others are left as they are).
+struct MoleculeSubset {
+    const uint32_t* molecules;  // molecule indices, ascending
+    size_t count;
+    const uint32_t* first_atom; // per molecule + 1: atom ranges
+    // Optional: for every contact with a molecule m that has evaluated[m] == 0, touched[m] is
+    // set to 1 (so the caller can evaluate it next). Both null = not tracked.
+    const uint8_t* evaluated;
+    uint8_t* touched;
+};
+
+// Grid pass over the atoms of `subset`: `grid` must have been built from the same positions
+// and bodies.
+void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
+                   const SolverSettings& settings, AtomContact* out, int threads);
 
 // Brute-force O(N^2) reference pass with the same force law.
 void contacts_brute_force(const ContactInput& in, const SolverSettings& settings, AtomContact* out,

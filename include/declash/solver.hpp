@@ -54,6 +54,11 @@ public:
     StepStatus step(bool move = true);
 
     uint32_t iterations() const { return iterations_; }
+    // Call after changing the scene's molecules from outside: the next step evaluates everything.
+    void invalidate() { evaluate_all_next_ = true; }
+    // Evaluate every atom each step (off by default: only molecules that moved or collided and
+    // those they touch, which gives the same contacts; tests compare the two).
+    void set_evaluate_all(bool all) { always_all_ = all; }
     const StageProfile& last_profile() const { return last_; }
     const StageProfile& total_profile() const { return total_; }
     const SolverSettings& settings() const { return settings_; }
@@ -73,7 +78,7 @@ public:
 private:
     void transform();
     void build_grid();
-    void find_contacts();
+    void find_contacts(bool everything);
     StepStatus accumulate();
     void integrate();
     void try_new_poses();
@@ -99,6 +104,10 @@ private:
     // Per molecule motion of this step (translation Å, rotation vector rad).
     std::vector<Vec3> translation_, rotation_;
     std::vector<uint8_t> colliding_, out_of_place_;
+    // Active set of the contact pass (see find_contacts).
+    bool evaluate_all_next_ = true, always_all_ = false;
+    std::vector<uint8_t> moved_, evaluated_, touched_;
+    std::vector<uint32_t> subset_;
     std::vector<double> overlap2_;             // per molecule: sum of squared overlaps (Å^2)
     std::vector<uint8_t> new_pose_;            // per molecule: a trial pose replaced this step's move
     std::vector<std::vector<uint32_t>> twins_; // per type: types with the same residue name
