@@ -1,6 +1,8 @@
 #include "declash/scene.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 
 #include <glm/geometric.hpp>
 
@@ -20,6 +22,42 @@ Quat rotation_between(Vec3 from, Vec3 to) {
     }
     const Vec3 axis = glm::cross(from, to);
     return glm::normalize(Quat(1.0f + c, axis.x, axis.y, axis.z));
+}
+
+namespace {
+// Spreads the low 21 bits of v so that two zero bits separate each.
+uint64_t spread_bits(uint64_t v) {
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffull;
+    v = (v | v << 16) & 0x1f0000ff0000ffull;
+    v = (v | v << 8) & 0x100f00f00f00f00full;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ull;
+    v = (v | v << 2) & 0x1249249249249249ull;
+    return v;
+}
+} // namespace
+
+void sort_molecules_spatially(Scene& scene) {
+    const size_t n = scene.molecules.size();
+    if (n < 2) return;
+    Vec3 lo = scene.molecules[0].position, hi = lo;
+    for (const Molecule& m : scene.molecules) {
+        lo = glm::min(lo, m.position);
+        hi = glm::max(hi, m.position);
+    }
+    const float extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z, 1e-3f});
+    const float scale = float((1u << 21) - 1) / extent;
+    std::vector<std::pair<uint64_t, uint32_t>> keys(n);
+    for (size_t i = 0; i < n; ++i) {
+        const Vec3 q = (scene.molecules[i].position - lo) * scale;
+        keys[i] = {spread_bits(uint64_t(q.x)) | spread_bits(uint64_t(q.y)) << 1 |
+                       spread_bits(uint64_t(q.z)) << 2,
+                   uint32_t(i)};
+    }
+    std::sort(keys.begin(), keys.end());
+    std::vector<Molecule> sorted(n);
+    for (size_t i = 0; i < n; ++i) sorted[i] = scene.molecules[keys[i].second];
+    scene.molecules = std::move(sorted);
 }
 
 std::vector<uint32_t> atom_offsets(const Scene& scene) {

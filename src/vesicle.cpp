@@ -192,6 +192,7 @@ Scene build_vesicle(std::vector<MoleculeType> lipids, const VesiclePlan& plan, u
     };
     place(plan.outer, Leaflet::outer);
     place(plan.inner, Leaflet::inner);
+    sort_molecules_spatially(scene);
     return scene;
 }
 

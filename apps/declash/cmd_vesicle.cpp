@@ -33,7 +33,7 @@ struct VesicleOptions {
     double contact_distance = 0;
     std::string output = "vesicle.cif";
     std::string report;
-    bool overwrite = false, force = false, quiet = false, profile = false;
+    bool overwrite = false, force = false, quiet = false, profile = false, plan_only = false;
 };
 
 constexpr uint64_t default_atoms = 1'000'000;
@@ -55,7 +55,7 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
     validate(settings);
 
     // Refuse unusable output paths before any long work.
-    check_output_path(o.output, o.overwrite);
+    if (!o.plan_only) check_output_path(o.output, o.overwrite);
     if (!o.report.empty()) check_output_path(o.report, o.overwrite);
     if (!o.save_preset.empty()) check_output_path(o.save_preset, o.overwrite);
 
@@ -95,6 +95,7 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
         fmt::print(stderr, "warning: {} (--force given: building it anyway)\n", plan.problem);
     }
     if (!o.save_preset.empty()) write_file_atomically(o.save_preset, preset_to_json(settings));
+    if (o.plan_only) return exit_ok;
 
     Scene scene = build_vesicle(std::move(lipids), plan, settings.seed);
     Solver solver(scene, settings);
@@ -206,6 +207,8 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     app->add_flag("--force", o->force, "Build even when the lipids do not fit the shells");
     app->add_flag("-q,--quiet", o->quiet, "No progress or summary on stderr");
     app->add_flag("--profile", o->profile, "Print the mean time of each stage per iteration");
+    app->add_flag("--plan-only", o->plan_only,
+                  "Print the vesicle plan (and write --save-preset), build nothing");
     return {app, [o, app] { return run_vesicle(*o, *app); }};
 }
 

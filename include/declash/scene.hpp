@@ -66,6 +66,11 @@ struct Scene {
 // Shortest rotation taking unit vector `from` onto unit vector `to` (any half turn when opposite).
 Quat rotation_between(Vec3 from, Vec3 to);
 
+// Reorders the molecules along a Morton (Z-order) curve of their positions, so molecules close in
+// the list are close in space and the contact pass, which walks molecules in list order, reads
+// neighbouring atoms from cache. Stable and deterministic.
+void sort_molecules_spatially(Scene& scene);
+
 // First atom index of every molecule in the flat, molecule-ordered atom arrays
 // (size molecules+1; the atoms of molecule m are [offsets[m], offsets[m+1])).
 std::vector<uint32_t> atom_offsets(const Scene& scene);
