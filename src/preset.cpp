@@ -1,5 +1,7 @@
 #include "declash/preset.hpp"
 
+#include <charconv>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -40,29 +42,38 @@ void reject_unknown(const json& obj, std::initializer_list<const char*> known,
 }
 } // namespace
 
+namespace {
+// A float as the shortest decimal that reads back to it (0.05f -> 0.05, not 0.0500000007).
+double tidy(float value) {
+    char buffer[32];
+    const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+    return std::strtod(std::string(buffer, result.ptr).c_str(), nullptr);
+}
+} // namespace
+
 std::string preset_to_json(const SolverSettings& s) {
     json j;
     j["format"] = format_name;
     j["version"] = format_version;
     j["force_model"] = to_string(s.force_model);
-    j["contact_distance"] = s.contact_distance;
-    j["cell_size"] = s.cell_size;
-    j["leeway_position"] = s.leeway_position;
-    j["leeway_angle"] = s.leeway_angle;
+    j["contact_distance"] = tidy(s.contact_distance);
+    j["cell_size"] = tidy(s.cell_size);
+    j["leeway_position"] = tidy(s.leeway_position);
+    j["leeway_angle"] = tidy(s.leeway_angle);
     j["max_iterations"] = s.max_iterations;
     j["seed"] = s.seed;
     j["threads"] = s.threads;
-    j["thesis"] = {{"k_force", s.thesis.k_force},
-                   {"k_torque", s.thesis.k_torque},
-                   {"k_spring", s.thesis.k_spring},
-                   {"k_spring_torque", s.thesis.k_spring_torque}};
-    j["overlap"] = {{"translation_gain", s.overlap.translation_gain},
-                    {"rotation_gain", s.overlap.rotation_gain},
-                    {"max_step", s.overlap.max_step},
-                    {"skin", s.overlap.skin},
-                    {"centre_push", s.overlap.centre_push},
-                    {"spring_rate", s.overlap.spring_rate},
-                    {"spring_angle_rate", s.overlap.spring_angle_rate},
+    j["thesis"] = {{"k_force", tidy(s.thesis.k_force)},
+                   {"k_torque", tidy(s.thesis.k_torque)},
+                   {"k_spring", tidy(s.thesis.k_spring)},
+                   {"k_spring_torque", tidy(s.thesis.k_spring_torque)}};
+    j["overlap"] = {{"translation_gain", tidy(s.overlap.translation_gain)},
+                    {"rotation_gain", tidy(s.overlap.rotation_gain)},
+                    {"max_step", tidy(s.overlap.max_step)},
+                    {"skin", tidy(s.overlap.skin)},
+                    {"centre_push", tidy(s.overlap.centre_push)},
+                    {"spring_rate", tidy(s.overlap.spring_rate)},
+                    {"spring_angle_rate", tidy(s.overlap.spring_angle_rate)},
                     {"trial_interval", s.overlap.trial_interval},
                     {"trials", s.overlap.trials}};
     return j.dump(2) + "\n";

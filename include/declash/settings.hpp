@@ -52,7 +52,7 @@ struct SolverSettings {
     float cell_size = 0.0f;        // Å, grid cell edge; 0 = the contact distance (never smaller)
     float leeway_position = 3.0f;  // Å, epsilon1: allowed radial distance from the target radius
     float leeway_angle = 25.0f;    // degrees, epsilon2: allowed tilt from the target orientation
-    uint32_t max_iterations = 2000;// iteration cap of a run
+    uint32_t max_iterations = 10000;// iteration cap of a run
     uint64_t seed = 1;             // random seed of the scene builder
     int threads = 0;               // OpenMP threads; 0 = all available
     ThesisForceSettings thesis;
