@@ -95,9 +95,13 @@ void grid_count(CellGrid& g, int threads) {
         int64_t lo, hi;
         owned_cells(cells, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
         const uint32_t span = uint32_t(hi - lo), base = uint32_t(lo);
+        // Branch-free: atoms of other threads' cells count into a private dummy slot (a branch
+        // here is mispredicted about half the time with two threads).
+        uint32_t dummy = 0;
         for (size_t i = 0; i < n; ++i) {
             const uint32_t c = cell[i];
-            if (c - base < span) ++count[c];
+            uint32_t* slot = c - base < span ? count + c : &dummy;
+            ++*slot;
         }
     }
 }

@@ -16,6 +16,10 @@
 #include <cstdint>
 #include <vector>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 namespace declash {
 
 struct CellGrid {
@@ -65,15 +69,44 @@ inline void for_each_neighbour(const CellGrid& g, uint32_t i, float radius, Visi
     const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
     const int64_t c = g.atom_cell[g.sorted_atom[i]];
     const uint32_t* start = g.cell_start.data();
+#if defined(__AVX512F__)
+    // 16 candidates per masked compare; hits are visited in ascending slot order, exactly as
+    // the scalar loop below does (same sums, same results).
+    const __m512 vx = _mm512_set1_ps(xi), vy = _mm512_set1_ps(yi), vz = _mm512_set1_ps(zi);
+    const __m512 vr2 = _mm512_set1_ps(r2);
+    alignas(64) float bx[16], by[16], bz[16], bd[16];
+#endif
     for (int64_t dz = -1; dz <= 1; ++dz) {
         for (int64_t dy = -1; dy <= 1; ++dy) {
             const int64_t row = c + dy * nx + dz * nxy; // centre cell of this x-row
             const uint32_t begin = start[row - 1], end = start[row + 2];
+#if defined(__AVX512F__)
+            for (uint32_t j = begin; j < end; j += 16) {
+                const uint32_t left = end - j;
+                const __mmask16 load = left >= 16 ? __mmask16(0xffff) : __mmask16((1u << left) - 1);
+                const __m512 ddx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(load, g.x.data() + j));
+                const __m512 ddy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(load, g.y.data() + j));
+                const __m512 ddz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(load, g.z.data() + j));
+                const __m512 d2 = _mm512_add_ps(
+                    _mm512_add_ps(_mm512_mul_ps(ddx, ddx), _mm512_mul_ps(ddy, ddy)),
+                    _mm512_mul_ps(ddz, ddz));
+                unsigned hit = _mm512_mask_cmp_ps_mask(load, d2, vr2, _CMP_LT_OQ);
+                if (!hit) continue;
+                _mm512_store_ps(bx, ddx); _mm512_store_ps(by, ddy);
+                _mm512_store_ps(bz, ddz); _mm512_store_ps(bd, d2);
+                while (hit) {
+                    const unsigned k = unsigned(__builtin_ctz(hit));
+                    hit &= hit - 1;
+                    if (j + k != i) visit(j + k, bx[k], by[k], bz[k], bd[k]);
+                }
+            }
+#else
             for (uint32_t j = begin; j < end; ++j) {
                 const float dx = xi - g.x[j], dyv = yi - g.y[j], dzv = zi - g.z[j];
                 const float d2 = dx * dx + dyv * dyv + dzv * dzv;
                 if (d2 < r2 && j != i) visit(j, dx, dyv, dzv, d2);
             }
+#endif
         }
     }
 }
