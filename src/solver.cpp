@@ -338,6 +338,10 @@ void Solver::try_new_poses() {
     const int64_t molecules = int64_t(scene_.molecules.size());
     const uint32_t trials = std::max<uint32_t>(1, settings_.overlap.trials);
     const float max_tilt = glm::radians(settings_.leeway_angle) * 0.5f;
+    constexpr double pi = 3.14159265358979323846;
+    auto perpendicular = [](Vec3 v) {
+        return glm::normalize(glm::cross(v, std::fabs(v.x) < 0.9f ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
+    };
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 16)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         const size_t m = size_t(mi);
@@ -356,18 +360,31 @@ void Solver::try_new_poses() {
                                : mol.leaflet == Leaflet::outer ? error.radial_dir
                                                                : -error.radial_dir;
         const Vec3 tail_end = mol.position - up_now * old_type.extent_below;
+        // A molecule that nearly fits (summed squared overlap below 1 Å^2) also tries small
+        // moves of its current pose; random poses rarely beat a near fit.
+        const bool nearly_fits = overlap2_[m] < 1.0;
         for (uint32_t t = 0; t < trials; ++t) {
-            auto draw = [&](uint64_t k) { return trial_random(settings_.seed, m, iterations_, 4 * t + k); };
-            const uint32_t type = twins[std::min<size_t>(twins.size() - 1, size_t(draw(0) * double(twins.size())))];
-            const MoleculeType& new_type = scene_.types[type];
-            // A new spin about the target axis, tilted by up to half the angular leeway.
-            const float spin = float(2.0 * 3.14159265358979 * draw(1));
-            const Vec3 side = glm::normalize(glm::cross(up_target, std::fabs(up_target.x) < 0.9f ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
-            const Vec3 tilt_axis = glm::angleAxis(float(2.0 * 3.14159265358979 * draw(2)), up_target) * side;
-            const Vec3 up = glm::angleAxis(max_tilt * float(draw(3)), tilt_axis) * up_target;
-            const Quat q = glm::normalize(glm::angleAxis(spin, up) * rotation_between(glm::normalize(new_type.up), up));
-            // Keep the tail end where it was.
-            const Vec3 position = tail_end + up * new_type.extent_below;
+            auto draw = [&](uint64_t k) { return trial_random(settings_.seed, m, iterations_, 8 * t + k); };
+            uint32_t type = mol.type;
+            Quat q;
+            Vec3 position;
+            if (!nearly_fits || t % 2 == 0) {
+                // Another conformer, any spin about the target axis, a tilt of up to half the
+                // angular leeway; the tail end stays where it is.
+                type = twins[std::min<size_t>(twins.size() - 1, size_t(draw(0) * double(twins.size())))];
+                const MoleculeType& new_type = scene_.types[type];
+                const float spin = float(2.0 * pi * draw(1));
+                const Vec3 tilt_axis = glm::angleAxis(float(2.0 * pi * draw(2)), up_target) * perpendicular(up_target);
+                const Vec3 up = glm::angleAxis(max_tilt * float(draw(3)), tilt_axis) * up_target;
+                q = glm::normalize(glm::angleAxis(spin, up) * rotation_between(glm::normalize(new_type.up), up));
+                position = tail_end + up * new_type.extent_below;
+            } else {
+                // A turn of up to 10 degrees and a shift of up to 0.5 Å of the current pose.
+                const Vec3 axis = glm::normalize(Vec3(float(draw(0)) - 0.5f, float(draw(1)) - 0.5f, float(draw(2)) - 0.5f) + Vec3(1e-6f));
+                q = glm::normalize(glm::angleAxis(glm::radians(10.0f) * float(draw(3)), axis) * mol.orientation);
+                const Vec3 shift = glm::normalize(Vec3(float(draw(4)) - 0.5f, float(draw(5)) - 0.5f, float(draw(6)) - 0.5f) + Vec3(1e-6f));
+                position = mol.position + shift * (0.5f * float(draw(7)));
+            }
             const double energy = pose_overlap(uint32_t(m), type, q, position, best);
             if (energy < best) {
                 best = energy;

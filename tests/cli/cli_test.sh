@@ -132,6 +132,12 @@ case_check_finds_clashes() {
     done
     # The brief's fact: at 2 Å the patch does have clashes.
     expect_py "POPC.pdb has clashes at 2 Å" 'int(a[0]) > 0' "$(json_get c2.0.json clash_pairs)"
+    # A gzipped copy reads the same.
+    gzip -c "$POPC" >"$T/patch.pdb.gz"
+    run_rc rc "$DECLASH" check "$T/patch.pdb.gz" --report "$T/gz.json"
+    expect_eq "check exit code on .pdb.gz" "$rc" 1
+    expect_eq "clash_pairs of .pdb.gz vs .pdb" "$(json_get gz.json clash_pairs)" \
+        "$(json_get c2.0.json clash_pairs)"
     no_stray_files
 }
 
