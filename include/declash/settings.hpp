@@ -34,7 +34,7 @@ struct OverlapForceSettings {
     float translation_gain = 0.5f; // [0, 1] fraction of the mean contact push applied per step
     float rotation_gain = 0.5f;    // [0, 1] fraction of the least-squares rotation applied per step
     float max_step = 0.5f;         // Å, largest displacement of any atom of a molecule per step
-    float skin = 0.05f;            // Å, pushes aim this far beyond the contact distance
+    float skin = 0.3f;             // Å, pushes aim this far beyond the contact distance
     float centre_push = 0.5f;      // [0, 1] share of each push along the centre-centre direction
     float spring_rate = 0.2f;      // [0, 1] fraction of the radial error corrected per step
     float spring_angle_rate = 0.2f;// [0, 1] fraction of the tilt error corrected per step
