@@ -43,7 +43,7 @@ struct OverlapForceSettings {
     // name), a random conformer. The trial is kept when it overlaps its neighbours less.
     // Pushes alone leave rigid lipids jammed at membrane densities. 0 = never.
     uint32_t trial_interval = 2;   // iterations
-    uint32_t trials = 8;           // candidate poses per molecule and round; the best is kept
+    uint32_t trials = 32;          // candidate poses per molecule and round; the best is kept
 };
 
 struct SolverSettings {
