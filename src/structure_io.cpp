@@ -309,6 +309,8 @@ void write_scene_mmcif(const Scene& scene, const std::string& path, const std::s
         chain.residues.push_back(std::move(res));
     }
     gemmi::setup_entities(st);
+    // Entity ids as the PDB writes them ("1", "2", ...) rather than gemmi's default names.
+    for (size_t e = 0; e < st.entities.size(); ++e) st.entities[e].name = std::to_string(e + 1);
     gemmi::assign_serial_numbers(st);
     gemmi::MmcifOutputGroups groups(false);
     groups.atoms = true;
