@@ -46,17 +46,24 @@ TEST(Contacts, GridEqualsBruteForceOverlapModel) {
     expect_same_contacts(ForceModel::overlap);
 }
 
-TEST(Contacts, ThesisForceOfOnePairMatchesEquation41) {
-    // Two one-atom molecules 1.5 Å apart on x: strength = 1 / (d^2 + |local|^2), local = 0.
+// One-atom molecules at the given positions.
+Scene single_atoms(std::initializer_list<Vec3> positions) {
     Scene scene;
     MoleculeType t;
     t.name = "ATM";
     t.atoms.push_back({Vec3(0), "X", "C", 1.0f});
     scene.types = {t};
-    Molecule m1, m2;
-    m1.position = Vec3(0, 0, 0);
-    m2.position = Vec3(1.5f, 0, 0);
-    scene.molecules = {m1, m2};
+    for (Vec3 p : positions) {
+        Molecule m;
+        m.position = p;
+        scene.molecules.push_back(m);
+    }
+    return scene;
+}
+
+TEST(Contacts, ThesisForceOfOnePairMatchesEquation41) {
+    // Two one-atom molecules 1.5 Å apart on x: strength = 1 / (d^2 + |local|^2), local = 0.
+    Scene scene = single_atoms({Vec3(0, 0, 0), Vec3(1.5f, 0, 0)});
     SolverSettings s;
     s.force_model = ForceModel::thesis;
     s.thesis.k_force = 2.0f;
@@ -69,12 +76,7 @@ TEST(Contacts, ThesisForceOfOnePairMatchesEquation41) {
 }
 
 TEST(Contacts, CoincidentMoleculesAreStillPushedApart) {
-    Scene scene;
-    MoleculeType t;
-    t.name = "ATM";
-    t.atoms.push_back({Vec3(0), "X", "C", 1.0f});
-    scene.types = {t};
-    scene.molecules = {Molecule{}, Molecule{}};
+    Scene scene = single_atoms({Vec3(0), Vec3(0)});
     SolverSettings s;
     Solver solver(scene, s);
     RunResult r = run_until_rest(solver, {});
