@@ -53,6 +53,29 @@ gemmi::Structure read_structure_checked(const std::string& path) {
     return st;
 }
 
+// Keeps, in every residue, the atoms without an alternate location and those of the first
+// alternate location that residue uses; returns how many atoms were dropped. (gemmi's
+// remove_alternative_conformations also drops atoms that merely share a name and residues that
+// share a number, which MD and Packmol files often have, so it is not used.)
+size_t keep_first_altloc(gemmi::Model& model) {
+    size_t dropped = 0;
+    for (gemmi::Chain& ch : model.chains)
+        for (gemmi::Residue& r : ch.residues) {
+            char first = '\0';
+            for (const gemmi::Atom& a : r.atoms)
+                if (a.altloc != '\0') { first = a.altloc; break; }
+            if (first == '\0') continue;
+            const size_t before = r.atoms.size();
+            r.atoms.erase(std::remove_if(r.atoms.begin(), r.atoms.end(),
+                                         [&](const gemmi::Atom& a) {
+                                             return a.altloc != '\0' && a.altloc != first;
+                                         }),
+                          r.atoms.end());
+            dropped += before - r.atoms.size();
+        }
+    return dropped;
+}
+
 bool is_water_or_ion(const gemmi::Residue& r) {
     if (gemmi::find_tabulated_residue(r.name).is_water()) return true;
     static const char* water_names[] = {"WAT", "TIP", "TIP3", "TIP4", "SOL", "SPC", "T3P"};
@@ -158,7 +181,9 @@ std::vector<MoleculeType> read_molecule_types(const MoleculeSelection& sel,
         notes->push_back(sel.path + ": " + std::to_string(st.models.size()) +
                          " models, using the first");
     gemmi::Model& model = st.models[0];
-    gemmi::remove_alternative_conformations(model);
+    if (const size_t dropped = keep_first_altloc(model); dropped > 0 && notes)
+        notes->push_back(sel.path + ": " + std::to_string(dropped) +
+                         " atoms of alternate locations skipped (first kept)");
     std::string name = sel.residue_name;
     std::map<std::string, size_t> counts;
     for (const gemmi::Chain& ch : model.chains)
@@ -191,11 +216,7 @@ AtomTable read_atom_table(const std::string& path) {
     if (st.models.size() > 1)
         table.notes.push_back(std::to_string(st.models.size()) + " models, checking the first");
     gemmi::Model& model = st.models[0];
-    size_t atoms_before = 0;
-    for (const gemmi::Chain& ch : model.chains)
-        for (const gemmi::Residue& r : ch.residues) atoms_before += r.atoms.size();
-    gemmi::remove_alternative_conformations(model);
-    size_t atoms_after = 0;
+    const size_t dropped = keep_first_altloc(model);
     for (const gemmi::Chain& ch : model.chains) {
         for (const gemmi::Residue& r : ch.residues) {
             const uint32_t index = uint32_t(table.residues.size());
@@ -209,12 +230,11 @@ AtomTable read_atom_table(const std::string& path) {
                 table.z.push_back(float(a.pos.z));
                 table.residue.push_back(index);
                 table.atom_name.push_back(a.name);
-                ++atoms_after;
             }
         }
     }
-    if (atoms_after < atoms_before)
-        table.notes.push_back(std::to_string(atoms_before - atoms_after) +
+    if (dropped > 0)
+        table.notes.push_back(std::to_string(dropped) +
                               " atoms of alternate locations skipped (first kept)");
     if (table.x.empty()) fail(path + ": no atoms found");
     return table;

@@ -78,6 +78,33 @@ TEST(StructureIO, SelectsResiduesSkipsWaterAndUsesTheHeadAtom) {
     EXPECT_THROW(read_molecule_types(sel), std::runtime_error);
 }
 
+TEST(StructureIO, KeepsTheFirstAltlocButNotOnlyUniqueNames) {
+    TempDir dir;
+    // Residue 1: atom names repeat without altlocs (as in MD and Packmol files) -> all kept.
+    // Residue 2: CB in altlocs A and B -> only A kept. Residue 2 of another name shares the
+    // number (Packmol's palmitoil does this) -> still its own residue.
+    const std::string path = dir.file(
+        "alt.pdb",
+        "HETATM    1  C   PAT A   1       0.000   0.000   0.000  1.00  0.00           C\n"
+        "HETATM    2  C   PAT A   1       1.500   0.000   0.000  1.00  0.00           C\n"
+        "HETATM    3  H   PAT A   1       2.500   0.000   0.000  1.00  0.00           H\n"
+        "ATOM      4  CA  ALA A   2      10.000   0.000   0.000  1.00  0.00           C\n"
+        "ATOM      5  CB AALA A   2      11.000   0.000   0.000  0.50  0.00           C\n"
+        "ATOM      6  CB BALA A   2      11.000   1.000   0.000  0.50  0.00           C\n"
+        "HETATM    7  O   PAH A   2      20.000   0.000   0.000  1.00  0.00           O\n"
+        "HETATM    8  O   PAH A   2      21.500   0.000   0.000  1.00  0.00           O\n");
+    MoleculeSelection sel;
+    sel.path = path;
+    sel.residue_name = "PAT";
+    EXPECT_EQ(read_molecule_types(sel).at(0).atoms.size(), 3u);
+    sel.residue_name = "ALA";
+    EXPECT_EQ(read_molecule_types(sel).at(0).atoms.size(), 2u);
+    const AtomTable t = read_atom_table(path);
+    EXPECT_EQ(t.x.size(), 7u);
+    EXPECT_EQ(t.residues.size(), 3u);
+    EXPECT_EQ(t.notes.size(), 1u); // one altloc atom skipped, and said so
+}
+
 TEST(StructureIO, ParsesFileAndResidueName) {
     const MoleculeSelection a = parse_molecule_spec("/some/dir/file.pdb:POP");
     EXPECT_EQ(a.path, "/some/dir/file.pdb");

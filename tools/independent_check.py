@@ -2,7 +2,7 @@
 """Independent clash counter for declash's end-to-end tests (does not use declash).
 
 Reads the first model of a PDB/mmCIF file (plain or .gz) with gemmi, keeps the first
-alternate location of each atom (as declash does), and with a scipy cKDTree counts the
+alternate location of each residue (as declash does), and with a scipy cKDTree counts the
 unordered pairs of atoms of different residues closer than --tolerance (strictly less),
 plus the minimum distance between atoms of different residues within max(tolerance, 3) Å
 (null if there is none). Prints one JSON object: {"atoms", "residues", "clash_pairs",
@@ -31,7 +31,16 @@ def main():
     if len(st) == 0:
         raise ValueError(f"{args.file}: no models")
     model = st[0]
-    model.remove_alternative_conformations()
+    # Keep atoms without an alternate location and those of each residue's first one.
+    # (gemmi's remove_alternative_conformations() would also drop atoms that only share a name.)
+    for chain in model:
+        for residue in chain:
+            altlocs = [a.altloc for a in residue if a.altloc != '\0']
+            if altlocs:
+                first = altlocs[0]
+                for i in reversed(range(len(residue))):
+                    if residue[i].altloc not in ('\0', first):
+                        del residue[i]
 
     # One integer per residue, assigned while walking chains and residues, so that two
     # residues that happen to share (chain, seqid, name) in different places stay distinct.
