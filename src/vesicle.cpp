@@ -155,6 +155,11 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
     if (plan.outer + plan.inner > 50'000'000)
         throw std::invalid_argument("more than 50 million lipids requested");
     plan.expected_atoms = uint64_t(std::llround(double(plan.outer + plan.inner) * stats.mean_atoms));
+    // Atom indices are 32-bit, and a run needs roughly 1 kB of memory per atom.
+    constexpr uint64_t max_atoms = 100'000'000;
+    if (plan.expected_atoms > max_atoms)
+        throw std::invalid_argument("the vesicle would have " + std::to_string(plan.expected_atoms) +
+                                    " atoms; declash builds at most " + std::to_string(max_atoms));
     return plan;
 }
 
