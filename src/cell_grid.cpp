@@ -29,8 +29,9 @@ void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float*
                        float min_cell_size, int64_t max_cells, int threads) {
     if (!(min_cell_size > 0.0f) || !std::isfinite(min_cell_size))
         throw std::invalid_argument("cell size must be a positive number of Å");
-    if (n >= std::numeric_limits<uint32_t>::max())
+    if (n >= size_t(std::numeric_limits<uint32_t>::max()) - 64) // headroom for 16-wide loops
         throw std::invalid_argument("too many atoms for 32-bit indices");
+    if (max_cells < 27) throw std::invalid_argument("a cell grid needs room for at least 27 cells");
     float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     if (n > 0) {
         float mn0 = x[0], mn1 = y[0], mn2 = z[0], mx0 = x[0], mx1 = y[0], mx2 = z[0];

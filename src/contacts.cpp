@@ -4,8 +4,8 @@
 // Each atom accumulates only its own force (the "full shell": every pair is visited from both
 // sides). That keeps writes private to the atom, so no atomics are needed and the result does not
 // depend on the thread count. Newton's third-law half shell was measured slower once vectorised
-// (shared/DESIGN.md). The loop over neighbours is written once (for_each_neighbour) and the
-// force law is a template parameter, so the grid and brute-force passes share all force code.
+// (shared/DESIGN.md). The force law is a template parameter and each contact goes through
+// add_contact, so the grid and brute-force passes differ only in how they find candidates.
 #include "declash/contacts.hpp"
 
 #include <atomic>
@@ -115,6 +115,19 @@ inline void local_of(const ContactInput& in, uint32_t atom, float local[3]) {
     local[2] = in.z[atom] - c.z;
 }
 
+// One contact of atom i (of body_i) with an atom of body_j at offset (dx, dy, dz) = pi - pj.
+template <class Law>
+inline void add_contact(const ContactInput& in, const Law& law, Accumulator& acc, float local2,
+                        uint32_t body_i, uint32_t body_j, float dx, float dy, float dz, float d2,
+                        float radius) {
+    const float d = std::sqrt(d2);
+    float dir[3], cdir[3];
+    contact_direction(dx, dy, dz, d, body_i, body_j, dir);
+    centre_direction(in, body_i, body_j, dir, cdir);
+    law.pair(acc, local2, dir, cdir, d, d2);
+    acc.overlap2 += (radius - d) * (radius - d);
+}
+
 template <class Law>
 void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& subset,
                float radius, const Law& law, AtomContact* out, int threads) {
@@ -133,12 +146,7 @@ void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& 
                 if (body_j == body_i) return;
                 if (subset.touched && !subset.evaluated[body_j])
                     std::atomic_ref<uint8_t>(subset.touched[body_j]).store(1, std::memory_order_relaxed);
-                const float d = std::sqrt(d2);
-                float dir[3], cdir[3];
-                contact_direction(dx, dy, dz, d, body_i, body_j, dir);
-                centre_direction(in, body_i, body_j, dir, cdir);
-                law.pair(acc, local2, dir, cdir, d, d2);
-                acc.overlap2 += (radius - d) * (radius - d);
+                add_contact(in, law, acc, local2, body_i, body_j, dx, dy, dz, d2, radius);
             });
             law.finish(acc, local, out[i]);
         }
@@ -162,12 +170,7 @@ void brute_pass(const ContactInput& in, float radius, const Law& law, AtomContac
             const float dx = xi - in.x[j], dy = yi - in.y[j], dz = zi - in.z[j];
             const float d2 = dx * dx + dy * dy + dz * dz;
             if (d2 >= r2 || in.body[j] == body_i) continue;
-            const float d = std::sqrt(d2);
-            float dir[3], cdir[3];
-            contact_direction(dx, dy, dz, d, body_i, in.body[j], dir);
-            centre_direction(in, body_i, in.body[j], dir, cdir);
-            law.pair(acc, local2, dir, cdir, d, d2);
-            acc.overlap2 += (radius - d) * (radius - d);
+            add_contact(in, law, acc, local2, body_i, in.body[j], dx, dy, dz, d2, radius);
         }
         law.finish(acc, local, out[i]);
     }

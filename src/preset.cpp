@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -25,11 +26,18 @@ void read_field(const json& obj, const char* key, T& value, const std::string& w
     if (it == obj.end()) return;
     if constexpr (std::is_floating_point_v<T>) {
         if (!it->is_number()) fail(where + key + " must be a number");
-    } else if constexpr (std::is_integral_v<T>) {
-        if (!it->is_number_integer() || (it->is_number_integer() && it->get<long long>() < 0))
-            fail(where + key + " must be a non-negative integer");
+        value = it->get<T>();
+    } else {
+        // Integers: checked against the field's range before narrowing (no silent wrap).
+        const bool fits = it->is_number_unsigned()
+                              ? it->get<uint64_t>() <= uint64_t(std::numeric_limits<T>::max())
+                              : it->is_number_integer() && it->get<int64_t>() >= 0 &&
+                                    uint64_t(it->get<int64_t>()) <= uint64_t(std::numeric_limits<T>::max());
+        if (!fits)
+            fail(where + key + " must be an integer between 0 and " +
+                 std::to_string(std::numeric_limits<T>::max()));
+        value = it->is_number_unsigned() ? T(it->get<uint64_t>()) : T(it->get<int64_t>());
     }
-    value = it->get<T>();
 }
 
 void reject_unknown(const json& obj, std::initializer_list<const char*> known,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
 
 #include <glm/geometric.hpp>
 
@@ -62,9 +63,27 @@ void sort_molecules_spatially(Scene& scene) {
 
 std::vector<uint32_t> atom_offsets(const Scene& scene) {
     std::vector<uint32_t> offsets(scene.molecules.size() + 1, 0);
-    for (size_t m = 0; m < scene.molecules.size(); ++m)
-        offsets[m + 1] = offsets[m] + uint32_t(scene.types[scene.molecules[m].type].atoms.size());
+    uint64_t total = 0;
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        total += scene.types[scene.molecules[m].type].atoms.size();
+        // Atom indices are 32-bit; keep headroom for the grid's vector loop.
+        if (total >= (uint64_t(1) << 32) - 64)
+            throw std::invalid_argument("more than 4 billion atoms: too many for 32-bit indices");
+        offsets[m + 1] = uint32_t(total);
+    }
     return offsets;
+}
+
+void world_coordinates(const Scene& scene, std::vector<float>& x, std::vector<float>& y,
+                       std::vector<float>& z) {
+    x.clear(); y.clear(); z.clear();
+    for (const Molecule& m : scene.molecules) {
+        const glm::mat3 r = glm::mat3_cast(m.orientation);
+        for (const BodyAtom& a : scene.types[m.type].atoms) {
+            const Vec3 w = world_point(r, m.position, a.position);
+            x.push_back(w.x); y.push_back(w.y); z.push_back(w.z);
+        }
+    }
 }
 
 } // namespace declash

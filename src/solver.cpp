@@ -167,10 +167,11 @@ void Solver::transform() {
         const uint32_t b0 = type_first_[mol.type];
         const uint32_t first = first_atom_[size_t(m)], count = first_atom_[size_t(m) + 1] - first;
         for (uint32_t k = 0; k < count; ++k) {
-            const float bx = body_x_[b0 + k], by = body_y_[b0 + k], bz = body_z_[b0 + k];
-            x_[first + k] = r[0][0] * bx + r[1][0] * by + r[2][0] * bz + mol.position.x;
-            y_[first + k] = r[0][1] * bx + r[1][1] * by + r[2][1] * bz + mol.position.y;
-            z_[first + k] = r[0][2] * bx + r[1][2] * by + r[2][2] * bz + mol.position.z;
+            const Vec3 w = world_point(r, mol.position,
+                                       Vec3(body_x_[b0 + k], body_y_[b0 + k], body_z_[b0 + k]));
+            x_[first + k] = w.x;
+            y_[first + k] = w.y;
+            z_[first + k] = w.z;
         }
     }
 }
@@ -323,7 +324,7 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
     const float c = settings_.contact_distance;
     double energy = 0;
     for (uint32_t k = type_first_[type]; k < type_first_[type + 1]; ++k) {
-        const Vec3 w = r * Vec3(body_x_[k], body_y_[k], body_z_[k]) + position;
+        const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
         for_each_atom_near(grid_, w.x, w.y, w.z, c, [&](uint32_t j, float d2) {
             if (grid_.body[j] == m) return;
             const float gap = c - std::sqrt(d2);

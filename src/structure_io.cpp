@@ -38,6 +38,8 @@ namespace {
 
 [[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
 
+fs::path directory_of(const fs::path& p) { return p.has_parent_path() ? p.parent_path() : fs::path("."); }
+
 gemmi::Structure read_structure_checked(const std::string& path) {
     std::error_code ec;
     if (!fs::exists(path, ec)) fail(path + ": no such file");
@@ -87,6 +89,7 @@ bool is_water_or_ion(const gemmi::Residue& r) {
 // Number n of a CHARMM-style tail carbon name "C<chain><n>" for chain '2' or '3', else -1.
 int tail_carbon_index(const std::string& name, char chain) {
     if (name.size() < 3 || name[0] != 'C' || name[1] != chain) return -1;
+    if (name.size() > 8) return -1; // no real tail carbon has that many digits
     int n = 0;
     for (size_t k = 2; k < name.size(); ++k) {
         if (name[k] < '0' || name[k] > '9') return -1;
@@ -245,7 +248,7 @@ void check_output_path(const std::string& path, bool overwrite) {
     std::error_code ec;
     const fs::path p(path);
     if (fs::is_directory(p, ec)) fail(path + ": is a directory; give a file name");
-    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    const fs::path dir = directory_of(p);
     if (!fs::is_directory(dir, ec)) fail(path + ": the directory " + dir.string() + " does not exist");
     if (access(dir.c_str(), W_OK) != 0) fail(path + ": the directory " + dir.string() + " is not writable");
     if (fs::exists(p, ec) && !overwrite)
@@ -253,12 +256,11 @@ void check_output_path(const std::string& path, bool overwrite) {
 }
 
 namespace {
-// Runs write(stream) into a temporary file beside `path`, then renames it over `path`.
+// Runs write(stream) into a new temporary file beside `path`; returns the temporary's name.
 template <class Write>
-void write_atomically(const std::string& path, Write&& write) {
+std::string write_temporary(const std::string& path, Write&& write) {
     const fs::path p(path);
-    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-    std::string tmp = (dir / ("." + p.filename().string() + ".tmpXXXXXX")).string();
+    std::string tmp = (directory_of(p) / ("." + p.filename().string() + ".tmpXXXXXX")).string();
     const int fd = mkstemp(tmp.data());
     if (fd < 0) fail(path + ": cannot create a temporary file: " + std::strerror(errno));
     close(fd);
@@ -274,36 +276,82 @@ void write_atomically(const std::string& path, Write&& write) {
         const mode_t mask = umask(0);
         umask(mask);
         chmod(tmp.c_str(), 0666 & ~mask);
-        if (std::rename(tmp.c_str(), path.c_str()) != 0)
-            fail(path + ": cannot rename the finished file into place: " + std::strerror(errno));
     } catch (...) {
         std::remove(tmp.c_str());
         throw;
     }
+    return tmp;
 }
 
-// Chain names: A..Z, a..z, 0..9, then two characters.
+// Moves a finished temporary into place. Without overwrite, a file that appeared at `path`
+// meanwhile is kept (link fails with EEXIST) instead of being replaced.
+void publish_file(const std::string& tmp, const std::string& path, bool overwrite) {
+    if (overwrite) {
+        if (std::rename(tmp.c_str(), path.c_str()) != 0)
+            fail(path + ": cannot move the finished file into place: " + std::strerror(errno));
+        return;
+    }
+    if (link(tmp.c_str(), path.c_str()) != 0)
+        fail(path + (errno == EEXIST ? ": appeared while declash ran; kept it (use --overwrite)"
+                                     : ": cannot move the finished file into place: " +
+                                           std::string(std::strerror(errno))));
+    unlink(tmp.c_str());
+}
+
+// Chain names: A..Z, a..z, 0..9, then two characters, then three, ... (never repeating).
 std::string chain_name(size_t index) {
     static const std::string symbols =
         "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
-    if (index < symbols.size()) return std::string(1, symbols[index]);
-    index -= symbols.size();
-    return std::string(1, symbols[(index / symbols.size()) % symbols.size()]) +
-           symbols[index % symbols.size()];
+    const size_t k = symbols.size();
+    size_t length = 1, block = k;
+    while (index >= block) {
+        index -= block;
+        ++length;
+        block *= k;
+    }
+    std::string name(length, 'A');
+    for (size_t i = length; i-- > 0; index /= k) name[i] = symbols[index % k];
+    return name;
 }
 } // namespace
 
-void write_file_atomically(const std::string& path, const std::string& text) {
-    write_atomically(path, [&](std::ostream& os) { os << text; });
+OutputBatch::OutputBatch(bool overwrite) : overwrite_(overwrite) {}
+
+OutputBatch::~OutputBatch() {
+    for (const Item& item : items_)
+        if (!item.tmp.empty()) std::remove(item.tmp.c_str());
 }
 
-void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title) {
+void OutputBatch::add_text(const std::string& path, const std::string& text) {
+    items_.push_back({path, write_temporary(path, [&](std::ostream& os) { os << text; })});
+}
+
+void OutputBatch::publish() {
+    if (!overwrite_)
+        for (const Item& item : items_)
+            if (fs::exists(item.path)) fail(item.path + ": exists already; pass --overwrite to replace it");
+    for (Item& item : items_) {
+        publish_file(item.tmp, item.path, overwrite_);
+        item.tmp.clear();
+    }
+}
+
+void write_file_atomically(const std::string& path, const std::string& text) {
+    OutputBatch batch(/*overwrite=*/true);
+    batch.add_text(path, text);
+    batch.publish();
+}
+
+void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
+                                  const std::string& title, const float* x, const float* y,
+                                  const float* z) {
     constexpr size_t residues_per_chain = 9999;
     gemmi::Structure st;
     st.name = "declash";
     st.info["_struct.title"] = title;
     st.models.emplace_back("1");
     gemmi::Model& model = st.models.back();
+    size_t atom = 0;
     for (size_t m = 0; m < scene.molecules.size(); ++m) {
         if (m % residues_per_chain == 0) model.chains.emplace_back(chain_name(m / residues_per_chain));
         gemmi::Chain& chain = model.chains.back();
@@ -314,10 +362,10 @@ void write_scene_mmcif(const Scene& scene, const std::string& path, const std::s
         res.seqid = gemmi::SeqId(int(m % residues_per_chain) + 1, ' ');
         res.het_flag = 'H';
         res.entity_type = gemmi::EntityType::NonPolymer;
-        const glm::mat3 r = glm::mat3_cast(mol.orientation);
         res.atoms.reserve(type.atoms.size());
         for (const BodyAtom& b : type.atoms) {
-            const Vec3 w = r * b.position + mol.position;
+            const Vec3 w(x[atom], y[atom], z[atom]);
+            ++atom;
             gemmi::Atom a;
             a.name = b.name;
             a.element = gemmi::Element(b.element);
@@ -343,9 +391,17 @@ void write_scene_mmcif(const Scene& scene, const std::string& path, const std::s
     groups.atom_type = true;
     groups.group_pdb = true;
     const gemmi::cif::Document doc = gemmi::make_mmcif_document(st, groups);
-    write_atomically(path, [&](std::ostream& os) {
-        gemmi::cif::write_cif_to_stream(os, doc, gemmi::cif::Style::PreferPairs);
-    });
+    items_.push_back({path, write_temporary(path, [&](std::ostream& os) {
+                          gemmi::cif::write_cif_to_stream(os, doc, gemmi::cif::Style::PreferPairs);
+                      })});
+}
+
+void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title) {
+    std::vector<float> x, y, z;
+    world_coordinates(scene, x, y, z);
+    OutputBatch batch(/*overwrite=*/true);
+    batch.add_scene_mmcif(path, scene, title, x.data(), y.data(), z.data());
+    batch.publish();
 }
 
 } // namespace declash

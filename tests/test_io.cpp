@@ -153,7 +153,7 @@ TEST(StructureIO, WrittenMmcifReadsBackWithTheSameAtoms) {
     ASSERT_EQ(t.x.size(), scene.atom_count());
     EXPECT_EQ(t.residues.size(), scene.molecules.size());
     EXPECT_EQ(t.atom_name[19], scene.types[scene.molecules[0].type].atoms[19].name);
-    // Coordinates survive to the precision mmCIF keeps (3 decimals).
+    // Coordinates survive (gemmi writes 9 significant digits).
     const Molecule& m = scene.molecules[0];
     const Vec3 w = m.orientation * scene.types[m.type].atoms[0].position + m.position;
     EXPECT_NEAR(t.x[0], w.x, 1e-3);
@@ -186,7 +186,7 @@ TEST(VesiclePlan, SizesAndRefusals) {
     EXPECT_EQ(plan.outer + plan.inner, 2000u);
     EXPECT_GT(plan.outer, plan.inner);
     EXPECT_TRUE(plan.fits);
-    // Inner and outer counts follow the head-surface areas.
+    // Inner and outer counts follow the areas of the leaflets' narrowest spheres.
     EXPECT_NEAR(double(plan.outer) / double(plan.inner),
                 plan.outer_capacity / plan.inner_capacity, 0.01);
     req = VesicleRequest{};

@@ -21,6 +21,9 @@ TEST(Preset, RoundTripKeepsEveryValue) {
     const SolverSettings r = preset_from_json(preset_to_json(s));
     EXPECT_EQ(preset_to_json(r), preset_to_json(s));
     EXPECT_EQ(r.seed, s.seed);
+    SolverSettings big;
+    big.seed = 18446744073709551615ull; // the largest seed reads back too
+    EXPECT_EQ(preset_from_json(preset_to_json(big)).seed, big.seed);
     EXPECT_EQ(r.force_model, ForceModel::thesis);
     EXPECT_FLOAT_EQ(r.thesis.k_torque, 0.002f);
 }
@@ -41,6 +44,11 @@ TEST(Preset, UnknownKeysBadTypesAndRangesAreErrors) {
     EXPECT_THROW(preset_from_json("[1, 2]"), std::runtime_error);
     EXPECT_THROW(preset_from_json("{ not json"), std::runtime_error);
     EXPECT_THROW(preset_from_json(R"({"cell_size": 1.0})"), std::runtime_error); // < contact
+    // Integers that do not fit their field are refused, not wrapped.
+    EXPECT_THROW(preset_from_json(R"({"max_iterations": 4294967296})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"overlap": {"trials": 4294967297}})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"threads": 4294967297})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"seed": 1.5})"), std::runtime_error);
 }
 
 } // namespace

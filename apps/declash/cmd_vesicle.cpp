@@ -1,6 +1,7 @@
 // declash vesicle: build a lipid-bilayer vesicle from real conformers, resolve its clashes,
 // write mmCIF and a JSON report.
 #include <chrono>
+#include <filesystem>
 #include <memory>
 #include <thread>
 
@@ -54,10 +55,19 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
     if (app.count("--contact-distance")) settings.contact_distance = float(o.contact_distance);
     validate(settings);
 
-    // Refuse unusable output paths before any long work.
-    if (!o.plan_only) check_output_path(o.output, o.overwrite);
-    if (!o.report.empty()) check_output_path(o.report, o.overwrite);
-    if (!o.save_preset.empty()) check_output_path(o.save_preset, o.overwrite);
+    // Refuse unusable or clashing output paths before any long work.
+    std::vector<std::string> outputs;
+    if (!o.plan_only) outputs.push_back(o.output);
+    if (!o.report.empty() && !o.plan_only) outputs.push_back(o.report);
+    if (!o.save_preset.empty()) outputs.push_back(o.save_preset);
+    for (size_t a = 0; a < outputs.size(); ++a) {
+        check_output_path(outputs[a], o.overwrite);
+        for (size_t b = 0; b < a; ++b)
+            if (std::filesystem::weakly_canonical(outputs[a]) ==
+                std::filesystem::weakly_canonical(outputs[b]))
+                throw std::invalid_argument(outputs[a] + " is named for two outputs");
+    }
+    OutputBatch files(o.overwrite); // published together at the end
 
     MoleculeSelection selection;
     if (o.lipid.empty()) {
@@ -94,10 +104,14 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
         }
         fmt::print(stderr, "warning: {} (--force given: building it anyway)\n", plan.problem);
     }
-    if (!o.save_preset.empty()) write_file_atomically(o.save_preset, preset_to_json(settings));
-    if (o.plan_only) return exit_ok;
+    if (!o.save_preset.empty()) files.add_text(o.save_preset, preset_to_json(settings));
+    if (o.plan_only) {
+        files.publish();
+        return exit_ok;
+    }
 
-    Scene scene = build_vesicle(std::move(lipids), plan, settings.seed);
+    Scene scene = build_vesicle(std::move(lipids), plan, settings.seed,
+                                settings.threads > 0 ? settings.threads : omp_get_max_threads());
     Solver solver(scene, settings);
     if (!o.quiet)
         fmt::print(stderr, "resolving {} atoms in {} molecules ({} model, {} threads)\n",
@@ -115,9 +129,12 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
                                            solver.world_x().size(), settings.contact_distance, 0,
                                            solver.threads());
     const double solve_seconds = result.seconds;
-    write_scene_mmcif(scene, o.output,
-                      fmt::format("declash vesicle: {} lipids, mid-plane radius {:.1f} A",
-                                  scene.molecules.size(), plan.radius));
+    // The file holds exactly the coordinates just verified.
+    files.add_scene_mmcif(o.output, scene,
+                          fmt::format("declash vesicle: {} lipids, mid-plane radius {:.1f} A",
+                                      scene.molecules.size(), plan.radius),
+                          solver.world_x().data(), solver.world_y().data(),
+                          solver.world_z().data());
     const double divisor = std::max<uint32_t>(1, result.iterations);
 
     nlohmann::json report;
@@ -147,7 +164,8 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
                          {"conformers", scene.types.size()}};
     report["output"] = o.output;
     report["settings"] = nlohmann::json::parse(preset_to_json(settings));
-    if (!o.report.empty()) write_file_atomically(o.report, report.dump(2) + "\n");
+    if (!o.report.empty()) files.add_text(o.report, report.dump(2) + "\n");
+    files.publish();
 
     if (!o.quiet) {
         fmt::print(stderr,
@@ -194,7 +212,7 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     app->add_option("--preset", o->preset, "Load solver settings from a preset JSON file")
         ->check(CLI::ExistingFile);
     app->add_option("--save-preset", o->save_preset, "Write the settings used as a preset JSON file");
-    app->add_option("--max-iterations", o->max_iterations, "Iteration cap [default: preset's, 2000]")
+    app->add_option("--max-iterations", o->max_iterations, "Iteration cap [default: preset's, 10000]")
         ->check(CLI::Range(int64_t(0), int64_t(100'000'000)));
     app->add_option("--model", o->model, "Force model: overlap (default) or thesis")
         ->check(CLI::IsMember({"overlap", "thesis"}));

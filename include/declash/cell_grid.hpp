@@ -59,8 +59,8 @@ void grid_scatter(CellGrid& grid, const float* x, const float* y, const float* z
 void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float* z,
                      const uint32_t* body, size_t n, float min_cell_size, int threads);
 
-// Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom j != i within `radius` of sorted
-// atom i (dx = x_i - x_j), scanning the 3x3 x-rows of neighbouring cells as contiguous slot ranges.
+// Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom j != i within `radius` (which must
+// not exceed g.cell_size) of sorted atom i (dx = x_i - x_j), scanning the 3x3 x-rows of neighbouring cells as contiguous slot ranges.
 // The visiting order is fixed by the grid, so sums over it are deterministic.
 template <class Visit>
 inline void for_each_neighbour(const CellGrid& g, uint32_t i, float radius, Visit&& visit) {
@@ -127,7 +127,8 @@ inline void for_each_atom_near(const CellGrid& g, float px, float py, float pz, 
     for (int a = 0; a < 3; ++a) {
         const float f = (p[a] - g.origin[a]) * inv;
         // Outside the interior only the nearest interior layer can hold atoms within reach.
-        c[a] = f < 1.0f ? 1 : f > float(g.dims[a] - 2) ? g.dims[a] - 2 : int64_t(f);
+        // (NaN takes the first branch, so the integer conversion below is always defined.)
+        c[a] = !(f >= 1.0f) ? 1 : f > float(g.dims[a] - 2) ? g.dims[a] - 2 : int64_t(f);
     }
     const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
     const int64_t centre = c[0] + c[1] * nx + c[2] * nxy;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
 namespace declash {
@@ -46,7 +47,7 @@ enum class Leaflet : int8_t {
     inner = -1, // head points toward the centre
 };
 
-// One placed molecule. 48 bytes; hot data of the solver.
+// One placed molecule. 40 bytes; hot data of the solver.
 struct Molecule {
     uint32_t type = 0;               // index into Scene::types
     Leaflet leaflet = Leaflet::none; // target orientation of the spring
@@ -62,6 +63,18 @@ struct Scene {
 
     size_t atom_count() const;
 };
+
+// World position of a body-frame point of a molecule: position + rotate(orientation, body).
+// The one place this transform is written (the solver and the writers call it).
+inline Vec3 world_point(const glm::mat3& rotation, Vec3 position, Vec3 body) {
+    return Vec3(rotation[0][0] * body.x + rotation[1][0] * body.y + rotation[2][0] * body.z + position.x,
+                rotation[0][1] * body.x + rotation[1][1] * body.y + rotation[2][1] * body.z + position.y,
+                rotation[0][2] * body.x + rotation[1][2] * body.y + rotation[2][2] * body.z + position.z);
+}
+
+// World coordinates of every atom, in molecule order.
+void world_coordinates(const Scene& scene, std::vector<float>& x, std::vector<float>& y,
+                       std::vector<float>& z);
 
 // Shortest rotation taking unit vector `from` onto unit vector `to` (any half turn when opposite).
 Quat rotation_between(Vec3 from, Vec3 to);

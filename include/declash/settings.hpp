@@ -38,10 +38,12 @@ struct OverlapForceSettings {
     float centre_push = 0.5f;      // [0, 1] share of each push along the centre-centre direction
     float spring_rate = 0.2f;      // [0, 1] fraction of the radial error corrected per step
     float spring_angle_rate = 0.2f;// [0, 1] fraction of the tilt error corrected per step
-    // Every `trial_interval` iterations each colliding molecule tries one new pose: a random
-    // spin about its up axis and, when its type has interchangeable conformers (same residue
-    // name), a random conformer. The trial is kept when it overlaps its neighbours less.
-    // Pushes alone leave rigid lipids jammed at membrane densities. 0 = never.
+    // Every `trial_interval` iterations each colliding molecule tries `trials` new poses: a
+    // random spin about its target axis, a tilt within half the angular leeway and, when its
+    // type has interchangeable conformers (same residue name and atom count), a random
+    // conformer; molecules that nearly fit also try small moves. The best trial is kept when it
+    // overlaps its neighbours less. Pushes alone leave rigid lipids jammed at membrane
+    // densities (docs/force_models.md). 0 = never.
     uint32_t trial_interval = 2;   // iterations
     uint32_t trials = 32;          // candidate poses per molecule and round; the best is kept
 };
@@ -53,7 +55,7 @@ struct SolverSettings {
     float leeway_position = 3.0f;  // Å, epsilon1: allowed radial distance from the target radius
     float leeway_angle = 25.0f;    // degrees, epsilon2: allowed tilt from the target orientation
     uint32_t max_iterations = 10000;// iteration cap of a run
-    uint64_t seed = 1;             // random seed of the scene builder
+    uint64_t seed = 1;             // random seed of the scene builder and of the pose trials
     int threads = 0;               // OpenMP threads; 0 = all available
     ThesisForceSettings thesis;
     OverlapForceSettings overlap;

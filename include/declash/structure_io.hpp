@@ -49,12 +49,34 @@ AtomTable read_atom_table(const std::string& path);
 // directory, or that exists while overwrite is false. Call before any long work.
 void check_output_path(const std::string& path, bool overwrite);
 
-// Writes the scene as mmCIF: one residue per molecule (chains of at most 9999 residues), the
-// original atom names and elements. Written to a temporary file next to `path` and renamed
-// into place, so a failure never leaves a partial file or touches an existing one.
-void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);
+// Output files of one run, each written to a temporary file beside its path and published
+// together by publish(): a run that fails before publishing leaves nothing behind, and without
+// overwrite no existing file (even one that appeared while the run went on) is replaced.
+class OutputBatch {
+public:
+    explicit OutputBatch(bool overwrite);
+    ~OutputBatch(); // removes temporaries that were not published
+    OutputBatch(const OutputBatch&) = delete;
+    OutputBatch& operator=(const OutputBatch&) = delete;
 
-// Writes text to path atomically in the same way (reports, presets).
+    void add_text(const std::string& path, const std::string& text);
+    // The scene as mmCIF: one residue per molecule (chains of at most 9999 residues), the
+    // original atom names and elements, and exactly the given world coordinates (per atom in
+    // molecule order, e.g. the ones the solver verified).
+    void add_scene_mmcif(const std::string& path, const Scene& scene, const std::string& title,
+                         const float* x, const float* y, const float* z);
+    void publish();
+
+private:
+    struct Item {
+        std::string path, tmp;
+    };
+    std::vector<Item> items_;
+    bool overwrite_;
+};
+
+// One-file conveniences (replace an existing file).
+void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);
 void write_file_atomically(const std::string& path, const std::string& text);
 
 } // namespace declash
