@@ -141,15 +141,16 @@ case_check_finds_clashes() {
     no_stray_files
 }
 
-# determinism: the same run with 1 and 2 threads writes byte-identical mmCIF.
+# determinism: the same run with 1 and 2 threads writes byte-identical mmCIF. A dense vesicle
+# (default 65 Å² per lipid) stopped before rest, so pushes and pose trials are both at work.
 case_determinism() {
     need_popc
     local n rc
     for n in 1 2; do
         rc=0
-        "$DECLASH" vesicle --lipids 400 --apl 130 --seed 5 --max-iterations 30 --threads "$n" \
+        "$DECLASH" vesicle --atoms 100000 --seed 5 --max-iterations 20 --threads "$n" \
             -q -o "$T/t$n.cif" || rc=$?
-        # 30 iterations may not converge (exit 1); anything else is an error.
+        # 20 iterations do not converge (exit 1); anything else is an error.
         [[ $rc -eq 0 || $rc -eq 1 ]] || fail "vesicle --threads $n exited $rc"
         [[ -s $T/t$n.cif ]] || fail "vesicle --threads $n wrote no file"
     done
