@@ -15,12 +15,14 @@ size_t Scene::atom_count() const {
     return n;
 }
 
+Vec3 any_perpendicular(Vec3 v) {
+    const Vec3 other = std::fabs(v.x) < 0.9f ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+    return glm::normalize(glm::cross(v, other));
+}
+
 Quat rotation_between(Vec3 from, Vec3 to) {
     const float c = glm::dot(from, to);
-    if (c < -0.999999f) {
-        const Vec3 other = std::fabs(from.x) < 0.9f ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-        return glm::angleAxis(3.14159265358979f, glm::normalize(glm::cross(from, other)));
-    }
+    if (c < -0.999999f) return glm::angleAxis(float(pi), any_perpendicular(from));
     const Vec3 axis = glm::cross(from, to);
     return glm::normalize(Quat(1.0f + c, axis.x, axis.y, axis.z));
 }

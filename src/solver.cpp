@@ -339,10 +339,6 @@ void Solver::try_new_poses() {
     const int64_t molecules = int64_t(scene_.molecules.size());
     const uint32_t trials = std::max<uint32_t>(1, settings_.overlap.trials);
     const float max_tilt = glm::radians(settings_.leeway_angle) * 0.5f;
-    constexpr double pi = 3.14159265358979323846;
-    auto perpendicular = [](Vec3 v) {
-        return glm::normalize(glm::cross(v, std::fabs(v.x) < 0.9f ? Vec3(1, 0, 0) : Vec3(0, 1, 0)));
-    };
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 16)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         const size_t m = size_t(mi);
@@ -357,9 +353,9 @@ void Solver::try_new_poses() {
         // The target direction of the up axis: radial for leaflet molecules, else the current one.
         const Vec3 up_now = glm::normalize(mol.orientation * old_type.up);
         const LeafletError error = leaflet_error(mol, old_type, scene_.centre);
-        const Vec3 up_target = mol.leaflet == Leaflet::none ? up_now
-                               : mol.leaflet == Leaflet::outer ? error.radial_dir
-                                                               : -error.radial_dir;
+        const Vec3 up_target = mol.leaflet == Leaflet::none
+                                   ? up_now
+                                   : error.radial_dir * leaflet_sign(mol.leaflet);
         const Vec3 tail_end = mol.position - up_now * old_type.extent_below;
         // A molecule that nearly fits (summed squared overlap below 1 Å^2) also tries small
         // moves of its current pose; random poses rarely beat a near fit.
@@ -375,7 +371,7 @@ void Solver::try_new_poses() {
                 type = twins[std::min<size_t>(twins.size() - 1, size_t(draw(0) * double(twins.size())))];
                 const MoleculeType& new_type = scene_.types[type];
                 const float spin = float(2.0 * pi * draw(1));
-                const Vec3 tilt_axis = glm::angleAxis(float(2.0 * pi * draw(2)), up_target) * perpendicular(up_target);
+                const Vec3 tilt_axis = glm::angleAxis(float(2.0 * pi * draw(2)), up_target) * any_perpendicular(up_target);
                 const Vec3 up = glm::angleAxis(max_tilt * float(draw(3)), tilt_axis) * up_target;
                 q = glm::normalize(glm::angleAxis(spin, up) * rotation_between(glm::normalize(new_type.up), up));
                 position = tail_end + up * new_type.extent_below;
@@ -395,8 +391,7 @@ void Solver::try_new_poses() {
             }
         }
         if (best_type != mol.type || best_q != mol.orientation) {
-            const float sign = mol.leaflet == Leaflet::outer ? 1.0f : mol.leaflet == Leaflet::inner ? -1.0f : 0.0f;
-            mol.target_radius += sign * (scene_.types[best_type].extent_below - old_type.extent_below);
+            mol.target_radius += leaflet_sign(mol.leaflet) * (scene_.types[best_type].extent_below - old_type.extent_below);
             mol.type = best_type;
             mol.orientation = best_q;
             mol.position = best_position;

@@ -14,11 +14,6 @@ namespace declash {
 namespace {
 constexpr float degrees_per_radian = 57.29577951308232f;
 
-// Any unit vector perpendicular to v (v unit).
-Vec3 perpendicular(Vec3 v) {
-    const Vec3 other = std::fabs(v.x) < 0.9f ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-    return glm::normalize(glm::cross(v, other));
-}
 } // namespace
 
 LeafletError leaflet_error(const Molecule& m, const MoleculeType& type, Vec3 centre) {
@@ -28,13 +23,13 @@ LeafletError leaflet_error(const Molecule& m, const MoleculeType& type, Vec3 cen
     const float dist = glm::length(p);
     e.radial = dist - m.target_radius;
     e.radial_dir = dist > 1e-6f ? p / dist : Vec3(0, 0, 1);
-    const Vec3 target = m.leaflet == Leaflet::outer ? e.radial_dir : -e.radial_dir;
+    const Vec3 target = e.radial_dir * leaflet_sign(m.leaflet);
     const Vec3 current = glm::normalize(m.orientation * type.up);
     const float cosine = std::clamp(glm::dot(current, target), -1.0f, 1.0f);
     e.angle = std::acos(cosine);
     const Vec3 axis = glm::cross(current, target);
     const float len = glm::length(axis);
-    e.axis = len > 1e-7f ? axis / len : perpendicular(current);
+    e.axis = len > 1e-7f ? axis / len : any_perpendicular(current);
     return e;
 }
 

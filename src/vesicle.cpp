@@ -14,7 +14,6 @@
 namespace declash {
 
 namespace {
-constexpr double pi = 3.14159265358979323846;
 
 struct LipidStats {
     double mean_below = 0; // Å, centre to tail end
@@ -186,9 +185,9 @@ Scene build_vesicle(std::vector<MoleculeType> lipids, const VesiclePlan& plan, u
             const double spin = rng.uniform();
             const Vec3 radial = radials[i];
             const float offset = half_gap + type.extent_below;
-            m.target_radius = float(plan.radius) + (leaflet == Leaflet::outer ? offset : -offset);
+            m.target_radius = float(plan.radius) + offset * leaflet_sign(leaflet);
             m.position = radial * m.target_radius;
-            const Vec3 head_dir = leaflet == Leaflet::outer ? radial : -radial;
+            const Vec3 head_dir = radial * leaflet_sign(leaflet);
             const Quat align = rotation_between(glm::normalize(type.up), head_dir);
             const Quat twist = glm::angleAxis(float(2.0 * pi * spin), head_dir);
             m.orientation = glm::normalize(twist * align);

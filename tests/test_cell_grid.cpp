@@ -93,7 +93,9 @@ TEST(CellGrid, CountingSortIsAStablePermutationWithContiguousCells) {
             ASSERT_LT(s, g.cell_start[c + 1]);
             ASSERT_EQ(g.atom_slot[atom], s);
             ASSERT_EQ(g.x[s], p.x[atom]);
-            if (s > 0 && g.atom_cell[g.sorted_atom[s - 1]] == c) ASSERT_LT(g.sorted_atom[s - 1], atom);
+            if (s > 0 && g.atom_cell[g.sorted_atom[s - 1]] == c) {
+                ASSERT_LT(g.sorted_atom[s - 1], atom); // stable: ascending atoms within a cell
+            }
         }
     }
 }

@@ -64,6 +64,15 @@ struct Scene {
     size_t atom_count() const;
 };
 
+constexpr double pi = 3.14159265358979323846;
+
+// +1 for the outer leaflet, -1 for the inner one, 0 for none: the sign of the head direction
+// relative to the radial direction.
+inline float leaflet_sign(Leaflet leaflet) { return float(int(leaflet)); }
+
+// Some unit vector perpendicular to the unit vector v (the same one every time for a given v).
+Vec3 any_perpendicular(Vec3 v);
+
 // World position of a body-frame point of a molecule: position + rotate(orientation, body).
 // The one place this transform is written (the solver and the writers call it).
 inline Vec3 world_point(const glm::mat3& rotation, Vec3 position, Vec3 body) {
