@@ -350,6 +350,7 @@ void Solver::try_new_poses() {
         uint32_t best_type = mol.type;
         Quat best_q = mol.orientation;
         Vec3 best_position = mol.position;
+        bool improved = false;
         // The target direction of the up axis: radial for leaflet molecules, else the current one.
         const Vec3 up_now = glm::normalize(mol.orientation * old_type.up);
         const LeafletError error = leaflet_error(mol, old_type, scene_.centre);
@@ -377,20 +378,24 @@ void Solver::try_new_poses() {
                 position = tail_end + up * new_type.extent_below;
             } else {
                 // A turn of up to 10 degrees and a shift of up to 0.5 Å of the current pose.
-                const Vec3 axis = glm::normalize(Vec3(float(draw(0)) - 0.5f, float(draw(1)) - 0.5f, float(draw(2)) - 0.5f) + Vec3(1e-6f));
-                q = glm::normalize(glm::angleAxis(glm::radians(10.0f) * float(draw(3)), axis) * mol.orientation);
-                const Vec3 shift = glm::normalize(Vec3(float(draw(4)) - 0.5f, float(draw(5)) - 0.5f, float(draw(6)) - 0.5f) + Vec3(1e-6f));
-                position = mol.position + shift * (0.5f * float(draw(7)));
+                auto direction = [&](uint64_t k) { // from draws k, k+1, k+2
+                    return glm::normalize(Vec3(float(draw(k)) - 0.5f, float(draw(k + 1)) - 0.5f,
+                                               float(draw(k + 2)) - 0.5f) + Vec3(1e-6f));
+                };
+                q = glm::normalize(glm::angleAxis(glm::radians(10.0f) * float(draw(3)), direction(0)) *
+                                   mol.orientation);
+                position = mol.position + direction(4) * (0.5f * float(draw(7)));
             }
             const double energy = pose_overlap(uint32_t(m), type, q, position, best);
             if (energy < best) {
+                improved = true;
                 best = energy;
                 best_type = type;
                 best_q = q;
                 best_position = position;
             }
         }
-        if (best_type != mol.type || best_q != mol.orientation) {
+        if (improved) {
             mol.target_radius += leaflet_sign(mol.leaflet) * (scene_.types[best_type].extent_below - old_type.extent_below);
             mol.type = best_type;
             mol.orientation = best_q;
