@@ -404,4 +404,8 @@ void write_scene_mmcif(const Scene& scene, const std::string& path, const std::s
     batch.publish();
 }
 
+float vdw_radius(const std::string& element) {
+    return gemmi::Element(element.c_str()).vdw_r();
+}
+
 } // namespace declash

@@ -75,6 +75,11 @@ private:
     bool overwrite_;
 };
 
+// Van der Waals radius (Å) of an element symbol ("C", "Fe", case-insensitive), from gemmi's
+// table: Bondi's radii for the common elements of biomolecules (H 1.20, C 1.70, N 1.55, O 1.52,
+// P 1.80, S 1.80). An unknown symbol gives 1.0 Å (gemmi's value for element X).
+float vdw_radius(const std::string& element);
+
 // One-file conveniences (replace an existing file).
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);
 void write_file_atomically(const std::string& path, const std::string& text);
