@@ -53,6 +53,7 @@ add_executable(declash
   apps/declash/cli_common.cpp
   apps/declash/cmd_vesicle.cpp
   apps/declash/cmd_check.cpp
+  apps/declash/cmd_bench.cpp
 )
 target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
 
@@ -60,4 +61,16 @@ target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohman
 if(DECLASH_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# ---- micro-benchmarks (Google Benchmark; built, never run by the tests) -------------------
+option(DECLASH_MICRO_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+if(DECLASH_MICRO_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_executable(declash_micro_bench bench/micro_kernels.cpp)
+    target_link_libraries(declash_micro_bench PRIVATE declash_core benchmark::benchmark)
+  else()
+    message(STATUS "Google Benchmark not found: declash_micro_bench is not built")
+  endif()
 endif()

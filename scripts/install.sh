@@ -12,6 +12,7 @@ packages=(
   libgtest-dev libbenchmark-dev
   python3-simtk            # the POPC conformers: /usr/lib/python3/dist-packages/openmm/app/data
   python3-gemmi python3-scipy python3-numpy   # the independent checker used by the tests
+  gnuplot-nox              # declash bench --plot
 )
 
 missing=()

@@ -1,11 +1,13 @@
 // Cell grid build: the four preprocessing stages of thesis Table 5.2 on the CPU.
 //
-// Counting and scattering are split by cell range, not by atom range: thread t owns cells
+// Hot path: called every iteration on every atom. Counting and scattering are split by cell range, not by atom range: thread t owns cells
 // [lo_t, hi_t) and scans all atoms, touching only its own cells. That needs no atomics and no
 // per-thread histograms (which would cost threads x cells of memory on a hollow vesicle whose
 // bounding box is mostly empty cells), and the scatter stays stable for any thread count.
 // Rejected: atomics (order within a cell would depend on timing, so the float sums of the pair
-// pass would too).
+// pass would too). The count array doubles as the scatter's write cursor (no copy of it): after
+// the scatter each cursor has advanced to the start of the next cell, which is exactly the
+// start array shifted by one.
 #include "declash/cell_grid.hpp"
 
 #include <algorithm>
@@ -62,19 +64,10 @@ void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float*
         g.origin[a] = float(double(lo[a]) - cell); // one padding cell below the lowest atom
         g.dims[a] = int64_t(std::floor((double(hi[a]) - lo[a]) / cell)) + 3;
     }
-    g.atom_cell.resize(n);
-    const double inv = 1.0 / cell;
-    const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
-    const double o0 = g.origin[0], o1 = g.origin[1], o2 = g.origin[2];
-    const int64_t m0 = g.dims[0] - 2, m1 = g.dims[1] - 2, m2 = g.dims[2] - 2;
+    g.inverse_cell = 1.0 / cell;
+    g.input_cell.resize(n);
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (size_t i = 0; i < n; ++i) {
-        // Clamp to the interior so rounding at the top face can never reach the padding.
-        const int64_t cx = std::clamp<int64_t>(int64_t((x[i] - o0) * inv), 1, m0);
-        const int64_t cy = std::clamp<int64_t>(int64_t((y[i] - o1) * inv), 1, m1);
-        const int64_t cz = std::clamp<int64_t>(int64_t((z[i] - o2) * inv), 1, m2);
-        g.atom_cell[i] = uint32_t(cx + cy * nx + cz * nxy);
-    }
+    for (size_t i = 0; i < n; ++i) g.input_cell[i] = g.cell_of(x[i], y[i], z[i]);
 }
 
 namespace {
@@ -87,10 +80,10 @@ inline void owned_cells(int64_t cells, int t, int T, int64_t& lo, int64_t& hi) {
 
 void grid_count(CellGrid& g, int threads) {
     const int64_t cells = g.cell_count();
-    g.cell_start.assign(size_t(cells) + 1, 0);
-    uint32_t* count = g.cell_start.data() + 1;
-    const uint32_t* cell = g.atom_cell.data();
-    const size_t n = g.atom_cell.size();
+    g.cell_start.assign(size_t(cells) + 2, 0);
+    uint32_t* count = g.cell_start.data() + 2; // count of cell c at cell_start[c + 2]
+    const uint32_t* cell = g.input_cell.data();
+    const size_t n = g.input_cell.size();
 #pragma omp parallel num_threads(threads)
     {
         int64_t lo, hi;
@@ -110,7 +103,8 @@ void grid_count(CellGrid& g, int threads) {
 void grid_prefix_sum(CellGrid& g, int threads) {
     // Two passes over blocks: block totals, then each block adds its predecessors' total.
     const int64_t cells = g.cell_count();
-    uint32_t* a = g.cell_start.data(); // a[0] = 0, a[c+1] = count of cell c
+    // In: a[c+2] = count of cell c. Out: a[c+2] = end of cell c, a[c+1] = start of cell c.
+    uint32_t* a = g.cell_start.data() + 1;
     std::vector<uint64_t> block_total;
 #pragma omp parallel num_threads(threads)
     {
@@ -134,26 +128,28 @@ void grid_prefix_sum(CellGrid& g, int threads) {
 }
 
 void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
-                  const uint32_t* body, int threads) {
+                  const uint32_t* body, const uint32_t* input_atom, int threads) {
     const int64_t cells = g.cell_count();
-    const size_t n = g.atom_cell.size();
-    g.cursor.assign(g.cell_start.begin(), g.cell_start.end() - 1);
+    const size_t n = g.input_cell.size();
     g.sorted_atom.resize(n);
     g.atom_slot.resize(n);
     g.x.resize(n); g.y.resize(n); g.z.resize(n); g.body.resize(n);
-    const uint32_t* cell = g.atom_cell.data();
+    const uint32_t* cell = g.input_cell.data();
+    // cursor[c] starts at the start of cell c and ends at the start of cell c + 1, so that
+    // afterwards cell_start[c] is the start of cell c for every c.
+    uint32_t* cursor = g.cell_start.data() + 1;
 #pragma omp parallel num_threads(threads)
     {
         int64_t lo, hi;
         owned_cells(cells, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
         const uint32_t span = uint32_t(hi - lo), base = uint32_t(lo);
-        uint32_t* cursor = g.cursor.data();
         for (size_t i = 0; i < n; ++i) {
             const uint32_t c = cell[i];
             if (c - base < span) {
                 const uint32_t s = cursor[c]++;
-                g.sorted_atom[s] = uint32_t(i);
-                g.atom_slot[i] = s;
+                const uint32_t atom = input_atom ? input_atom[i] : uint32_t(i);
+                g.sorted_atom[s] = atom;
+                g.atom_slot[atom] = s;
                 g.x[s] = x[i]; g.y[s] = y[i]; g.z[s] = z[i];
                 g.body[s] = body[i];
             }
@@ -166,7 +162,7 @@ void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float
     grid_assign_cells(grid, x, y, z, n, min_cell_size, default_max_cells(n), threads);
     grid_count(grid, threads);
     grid_prefix_sum(grid, threads);
-    grid_scatter(grid, x, y, z, body, threads);
+    grid_scatter(grid, x, y, z, body, nullptr, threads);
 }
 
 } // namespace declash

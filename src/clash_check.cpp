@@ -51,10 +51,9 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
 #pragma omp for schedule(dynamic, 4096)
         for (int64_t s = 0; s < n; ++s) {
             const uint32_t slot = uint32_t(s);
-            const uint32_t bi = grid.body[slot];
             for_each_neighbour(grid, slot, report.search_radius,
                                [&](uint32_t j, float, float, float, float d2) {
-                                   if (j < slot || grid.body[j] == bi) return;
+                                   if (j < slot) return;
                                    min_d2 = std::min(min_d2, d2);
                                    if (d2 >= tol2) return;
                                    ++pairs;

@@ -1,5 +1,11 @@
 // Contact pass: for every atom, every atom of another molecule within the contact distance, and
-// the force law's per-atom force and torque (thesis Alg. 4.4 and eq. 4.1 for the `thesis` model).
+// the force law's per-atom force and torque (thesis Alg. 4.4 and eq. 4.1 for the `thesis` model),
+// summed per molecule in the same pass (thesis: a separate "sum forces" shader with atomics).
+//
+// Hot path: the largest stage of an iteration. The pass walks molecules (Morton-sorted, so
+// neighbouring molecules are near in memory), and within each molecule its atoms in order; each
+// atom finds its candidates in the 9 x-rows of the grid around its cell. The per-molecule sum
+// is a plain sequential sum over the molecule's atoms: no atomics, nothing stored per atom.
 //
 // Each atom accumulates only its own force (the "full shell": every pair is visited from both
 // sides). That keeps writes private to the atom, so no atomics are needed and the result does not
@@ -10,6 +16,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <vector>
 
 namespace declash {
 
@@ -108,13 +115,6 @@ inline void centre_direction(const ContactInput& in, uint32_t body_i, uint32_t b
     }
 }
 
-inline void local_of(const ContactInput& in, uint32_t atom, float local[3]) {
-    const Vec3& c = in.centres[in.body[atom]];
-    local[0] = in.x[atom] - c.x;
-    local[1] = in.y[atom] - c.y;
-    local[2] = in.z[atom] - c.z;
-}
-
 // One contact of atom i (of body_i) with an atom of body_j at offset (dx, dy, dz) = pi - pj.
 template <class Law>
 inline void add_contact(const ContactInput& in, const Law& law, Accumulator& acc, float local2,
@@ -128,52 +128,86 @@ inline void add_contact(const ContactInput& in, const Law& law, Accumulator& acc
     acc.overlap2 += (radius - d) * (radius - d);
 }
 
-template <class Law>
-void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& subset,
-               float radius, const Law& law, AtomContact* out, int threads) {
+// Every molecule of `subset`: for each of its atoms, position_of(atom, p) gives its position and
+// for_candidates(atom, visit) calls visit(body_j, dx, dy, dz, d2) for every atom within `radius`
+// (its own molecule's included); the law turns the contacts into the atom's force and torque,
+// which are summed into the molecule's result.
+template <class Law, class Position, class Candidates>
+void molecule_pass(const ContactInput& in, const MoleculeSubset& subset, float radius,
+                   const Law& law, const ContactOutput& out, int threads, Position&& position_of,
+                   Candidates&& for_candidates) {
     const int64_t count = int64_t(subset.count);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 8)
     for (int64_t k = 0; k < count; ++k) {
         const uint32_t body_i = subset.molecules[k];
-        for (uint32_t i = subset.first_atom[body_i]; i < subset.first_atom[body_i + 1]; ++i) {
-            const uint32_t s = g.atom_slot[i];
-            float local[3];
-            local_of(in, i, local);
+        const Vec3 centre = in.centres[body_i];
+        MoleculeContact sum;
+        for (uint32_t i = in.first_atom[body_i]; i < in.first_atom[body_i + 1]; ++i) {
+            float p[3];
+            position_of(i, p);
+            const float local[3] = {p[0] - centre.x, p[1] - centre.y, p[2] - centre.z};
             const float local2 = local[0] * local[0] + local[1] * local[1] + local[2] * local[2];
             Accumulator acc;
-            for_each_neighbour(g, s, radius, [&](uint32_t j, float dx, float dy, float dz, float d2) {
-                const uint32_t body_j = g.body[j];
+            for_candidates(i, [&](uint32_t body_j, float dx, float dy, float dz, float d2) {
                 if (body_j == body_i) return;
                 if (subset.touched && !subset.evaluated[body_j])
                     std::atomic_ref<uint8_t>(subset.touched[body_j]).store(1, std::memory_order_relaxed);
                 add_contact(in, law, acc, local2, body_i, body_j, dx, dy, dz, d2, radius);
             });
-            law.finish(acc, local, out[i]);
+            AtomContact atom{};
+            if (acc.contacts > 0) {
+                law.finish(acc, local, atom);
+                for (int a = 0; a < 3; ++a) {
+                    sum.force[a] += atom.force[a];
+                    sum.torque[a] += atom.torque[a];
+                }
+                sum.lever2 += double(local[0]) * local[0] + double(local[1]) * local[1] +
+                              double(local[2]) * local[2];
+                sum.overlap2 += atom.overlap2;
+                ++sum.touching;
+                sum.contacts += atom.contacts;
+            }
+            if (out.atoms) out.atoms[i] = atom;
         }
+        out.molecules[body_i] = sum;
     }
 }
 
 template <class Law>
-void brute_pass(const ContactInput& in, float radius, const Law& law, AtomContact* out,
+void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& subset,
+               float radius, const Law& law, const ContactOutput& out, int threads) {
+    molecule_pass(
+        in, subset, radius, law, out, threads,
+        [&](uint32_t i, float p[3]) {
+            const uint32_t s = g.atom_slot[i];
+            p[0] = g.x[s]; p[1] = g.y[s]; p[2] = g.z[s];
+        },
+        [&](uint32_t i, auto&& visit) {
+            for_each_neighbour(g, g.atom_slot[i], radius,
+                               [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                                   visit(g.body[j], dx, dy, dz, d2);
+                               });
+        });
+}
+
+template <class Law>
+void brute_pass(const ContactInput& in, float radius, const Law& law, const ContactOutput& out,
                 int threads) {
-    const int64_t n = int64_t(in.atoms);
+    const int64_t n = int64_t(in.first_atom[in.molecules]);
     const float r2 = radius * radius;
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 64)
-    for (int64_t i = 0; i < n; ++i) {
-        const uint32_t body_i = in.body[i];
-        float local[3];
-        local_of(in, uint32_t(i), local);
-        const float local2 = local[0] * local[0] + local[1] * local[1] + local[2] * local[2];
-        const float xi = in.x[i], yi = in.y[i], zi = in.z[i];
-        Accumulator acc;
-        for (int64_t j = 0; j < n; ++j) {
-            const float dx = xi - in.x[j], dy = yi - in.y[j], dz = zi - in.z[j];
-            const float d2 = dx * dx + dy * dy + dz * dz;
-            if (d2 >= r2 || in.body[j] == body_i) continue;
-            add_contact(in, law, acc, local2, body_i, in.body[j], dx, dy, dz, d2, radius);
-        }
-        law.finish(acc, local, out[i]);
-    }
+    std::vector<uint32_t> all(in.molecules);
+    for (size_t m = 0; m < in.molecules; ++m) all[m] = uint32_t(m);
+    molecule_pass(
+        in, MoleculeSubset{all.data(), all.size()}, radius, law, out, threads,
+        [&](uint32_t i, float p[3]) { p[0] = in.x[i]; p[1] = in.y[i]; p[2] = in.z[i]; },
+        [&](uint32_t i, auto&& visit) {
+            const float xi = in.x[i], yi = in.y[i], zi = in.z[i];
+            for (int64_t j = 0; j < n; ++j) {
+                const float dx = xi - in.x[j], dy = yi - in.y[j], dz = zi - in.z[j];
+                const float d2 = dx * dx + dy * dy + dz * dz;
+                if (d2 < r2 && j != i) visit(in.body[j], dx, dy, dz, d2);
+            }
+        });
 }
 
 template <class Pass>
@@ -187,14 +221,14 @@ void with_law(const SolverSettings& s, Pass&& pass) {
 } // namespace
 
 void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
-                   const SolverSettings& settings, AtomContact* out, int threads) {
+                   const SolverSettings& settings, const ContactOutput& out, int threads) {
     with_law(settings, [&](const auto& law) {
         grid_pass(grid, in, subset, settings.contact_distance, law, out, threads);
     });
 }
 
-void contacts_brute_force(const ContactInput& in, const SolverSettings& settings, AtomContact* out,
-                          int threads) {
+void contacts_brute_force(const ContactInput& in, const SolverSettings& settings,
+                          const ContactOutput& out, int threads) {
     with_law(settings, [&](const auto& law) {
         brute_pass(in, settings.contact_distance, law, out, threads);
     });

@@ -1,10 +1,11 @@
 // The solver step. Reads top to bottom as the pipeline of thesis Figure 4.1:
 //   transform -> cell grid (assign, count, prefix sum, scatter) -> contacts -> accumulate
 //   (segmented per-molecule sum + springs + status) -> integrate.
-// Invariants: atoms of molecule m are [first_atom_[m], first_atom_[m+1]) in every per-atom array;
-// every parallel loop writes only its own elements and sums in a fixed order, so results are
-// bit-identical for any thread count. All buffers are owned and reused: no allocation inside a
-// step once the first step has sized them.
+// Invariants: atoms of molecule m are [first_atom_[m], first_atom_[m+1]) in atom order; the grid
+// input is in the previous step's cell order (molecule order on the first step); every parallel
+// loop writes only its own elements and sums in a fixed order, so results are bit-identical for
+// any thread count. All buffers are owned and reused: no allocation inside a step once the first
+// step has sized them.
 #include "declash/solver.hpp"
 
 #include <algorithm>
@@ -96,15 +97,20 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     body_.resize(atoms);
     for (size_t m = 0; m < molecules; ++m)
         std::fill(body_.begin() + first_atom_[m], body_.begin() + first_atom_[m + 1], uint32_t(m));
-    x_.resize(atoms); y_.resize(atoms); z_.resize(atoms);
-    contacts_.resize(atoms);
+    if (search_ == NeighbourSearch::brute_force) {
+        x_.resize(atoms); y_.resize(atoms); z_.resize(atoms);
+    } else {
+        in_x_.resize(atoms); in_y_.resize(atoms); in_z_.resize(atoms);
+        in_body_.resize(atoms); in_atom_.resize(atoms);
+    }
+    molecule_contacts_.resize(molecules);
     centres_.resize(molecules);
+    rotations_.resize(molecules);
     translation_.resize(molecules);
     rotation_.resize(molecules);
     colliding_.resize(molecules);
     out_of_place_.resize(molecules);
     new_pose_.resize(molecules);
-    overlap2_.resize(molecules);
     moved_.assign(molecules, 1);
     evaluated_.resize(molecules);
     touched_.resize(molecules);
@@ -117,6 +123,26 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
                 twins_[a].push_back(uint32_t(b));
 }
 
+namespace {
+template <class T>
+size_t bytes_of(const std::vector<T>& v) { return v.capacity() * sizeof(T); }
+} // namespace
+
+size_t Solver::memory_bytes() const {
+    size_t b = bytes_of(type_first_) + bytes_of(body_x_) + bytes_of(body_y_) + bytes_of(body_z_) +
+               bytes_of(first_atom_) + bytes_of(body_) + bytes_of(x_) + bytes_of(y_) + bytes_of(z_) +
+               bytes_of(centres_) + bytes_of(rotations_) + bytes_of(in_x_) + bytes_of(in_y_) +
+               bytes_of(in_z_) + bytes_of(in_body_) + bytes_of(in_atom_) +
+               bytes_of(molecule_contacts_) + bytes_of(atom_contacts_) + bytes_of(translation_) +
+               bytes_of(rotation_) + bytes_of(colliding_) + bytes_of(out_of_place_) +
+               bytes_of(moved_) + bytes_of(evaluated_) + bytes_of(touched_) + bytes_of(subset_) +
+               bytes_of(new_pose_);
+    b += bytes_of(grid_.input_cell) + bytes_of(grid_.cell_start) + bytes_of(grid_.sorted_atom) +
+         bytes_of(grid_.atom_slot) + bytes_of(grid_.x) + bytes_of(grid_.y) + bytes_of(grid_.z) +
+         bytes_of(grid_.body);
+    return b;
+}
+
 StepStatus Solver::step(bool move) {
     StageTimer timer;
     StageProfile p;
@@ -124,17 +150,20 @@ StepStatus Solver::step(bool move) {
     p.transform = timer.lap();
     if (search_ == NeighbourSearch::grid) {
         const float cell = std::max(settings_.cell_size, settings_.contact_distance);
-        const size_t n = x_.size();
-        grid_assign_cells(grid_, x_.data(), y_.data(), z_.data(), n, cell, default_max_cells(n),
-                          threads_);
+        const size_t n = in_x_.size();
+        grid_assign_cells(grid_, in_x_.data(), in_y_.data(), in_z_.data(), n, cell,
+                          default_max_cells(n), threads_);
         p.cell_assign = timer.lap();
         grid_count(grid_, threads_);
         p.cell_count = timer.lap();
         grid_prefix_sum(grid_, threads_);
         p.prefix_sum = timer.lap();
-        grid_scatter(grid_, x_.data(), y_.data(), z_.data(), body_.data(), threads_);
+        grid_scatter(grid_, in_x_.data(), in_y_.data(), in_z_.data(), in_body_.data(),
+                     in_atom_.data(), threads_);
         p.scatter = timer.lap();
+        have_cell_order_ = true;
     }
+    world_stale_ = search_ == NeighbourSearch::grid;
     find_contacts(/*everything=*/!move || evaluate_all_next_ || always_all_);
     evaluate_all_next_ = false;
     p.contacts = timer.lap();
@@ -162,18 +191,55 @@ void Solver::transform() {
 #pragma omp parallel for num_threads(threads_) schedule(static)
     for (int64_t m = 0; m < molecules; ++m) {
         const Molecule& mol = scene_.molecules[size_t(m)];
-        const glm::mat3 r = glm::mat3_cast(mol.orientation);
+        rotations_[size_t(m)] = glm::mat3_cast(mol.orientation);
         centres_[size_t(m)] = mol.position;
-        const uint32_t b0 = type_first_[mol.type];
-        const uint32_t first = first_atom_[size_t(m)], count = first_atom_[size_t(m) + 1] - first;
-        for (uint32_t k = 0; k < count; ++k) {
-            const Vec3 w = world_point(r, mol.position,
-                                       Vec3(body_x_[b0 + k], body_y_[b0 + k], body_z_[b0 + k]));
-            x_[first + k] = w.x;
-            y_[first + k] = w.y;
-            z_[first + k] = w.z;
-        }
     }
+    // World position of atom a of molecule m: the one transform of every path below.
+    auto world_of = [&](uint32_t m, uint32_t a) {
+        const uint32_t b = type_first_[scene_.molecules[m].type] + (a - first_atom_[m]);
+        return world_point(rotations_[m], centres_[m], Vec3(body_x_[b], body_y_[b], body_z_[b]));
+    };
+    if (search_ == NeighbourSearch::brute_force) {
+#pragma omp parallel for num_threads(threads_) schedule(static)
+        for (int64_t m = 0; m < molecules; ++m)
+            for (uint32_t a = first_atom_[size_t(m)]; a < first_atom_[size_t(m) + 1]; ++a) {
+                const Vec3 w = world_of(uint32_t(m), a);
+                x_[a] = w.x; y_[a] = w.y; z_[a] = w.z;
+            }
+        return;
+    }
+    if (have_cell_order_) {
+        // In the previous step's cell order: slot s holds the atom that sat in slot s.
+        const int64_t n = int64_t(in_x_.size());
+#pragma omp parallel for num_threads(threads_) schedule(static)
+        for (int64_t s = 0; s < n; ++s) {
+            const uint32_t a = grid_.sorted_atom[size_t(s)], m = grid_.body[size_t(s)];
+            const Vec3 w = world_of(m, a);
+            in_x_[size_t(s)] = w.x; in_y_[size_t(s)] = w.y; in_z_[size_t(s)] = w.z;
+            in_body_[size_t(s)] = m;
+            in_atom_[size_t(s)] = a;
+        }
+        return;
+    }
+#pragma omp parallel for num_threads(threads_) schedule(static)
+    for (int64_t m = 0; m < molecules; ++m)
+        for (uint32_t a = first_atom_[size_t(m)]; a < first_atom_[size_t(m) + 1]; ++a) {
+            const Vec3 w = world_of(uint32_t(m), a);
+            in_x_[a] = w.x; in_y_[a] = w.y; in_z_[a] = w.z;
+            in_body_[a] = uint32_t(m);
+            in_atom_[a] = a;
+        }
+}
+
+void Solver::sync_world() const {
+    if (!world_stale_) return;
+    const size_t n = grid_.atom_slot.size();
+    x_.resize(n); y_.resize(n); z_.resize(n);
+    for (size_t a = 0; a < n; ++a) {
+        const uint32_t s = grid_.atom_slot[a];
+        x_[a] = grid_.x[s]; y_[a] = grid_.y[s]; z_[a] = grid_.z[s];
+    }
+    world_stale_ = false;
 }
 
 // Which atoms are evaluated: a molecule that neither moved in the last step nor collided in it
@@ -182,18 +248,19 @@ void Solver::transform() {
 // resting molecules they touched. Exact, not an approximation: the result equals a full pass
 // (tests/test_solver.cpp compares them); late in a run it skips most of the scene.
 void Solver::find_contacts(bool everything) {
-    const ContactInput in{x_.data(), y_.data(), z_.data(), body_.data(), centres_.data(),
-                          x_.size()};
+    ContactInput in{centres_.data(), first_atom_.data(), scene_.molecules.size()};
+    if (record_atoms_) atom_contacts_.resize(body_.size());
+    const ContactOutput out{molecule_contacts_.data(), record_atoms_ ? atom_contacts_.data() : nullptr};
     if (search_ == NeighbourSearch::brute_force) {
-        contacts_brute_force(in, settings_, contacts_.data(), threads_);
+        in.x = x_.data(); in.y = y_.data(); in.z = z_.data(); in.body = body_.data();
+        contacts_brute_force(in, settings_, out, threads_);
         return;
     }
     const size_t molecules = scene_.molecules.size();
     subset_.clear();
     if (everything) {
         for (size_t m = 0; m < molecules; ++m) subset_.push_back(uint32_t(m));
-        contacts_grid(grid_, in, {subset_.data(), subset_.size(), first_atom_.data(), nullptr, nullptr},
-                      settings_, contacts_.data(), threads_);
+        contacts_grid(grid_, in, {subset_.data(), subset_.size()}, settings_, out, threads_);
         return;
     }
     for (size_t m = 0; m < molecules; ++m) {
@@ -201,15 +268,13 @@ void Solver::find_contacts(bool everything) {
         touched_[m] = 0;
         if (evaluated_[m]) subset_.push_back(uint32_t(m));
     }
-    contacts_grid(grid_, in,
-                  {subset_.data(), subset_.size(), first_atom_.data(), evaluated_.data(), touched_.data()},
-                  settings_, contacts_.data(), threads_);
+    contacts_grid(grid_, in, {subset_.data(), subset_.size(), evaluated_.data(), touched_.data()},
+                  settings_, out, threads_);
     subset_.clear();
     for (size_t m = 0; m < molecules; ++m)
         if (touched_[m]) subset_.push_back(uint32_t(m));
     if (!subset_.empty())
-        contacts_grid(grid_, in, {subset_.data(), subset_.size(), first_atom_.data(), nullptr, nullptr},
-                      settings_, contacts_.data(), threads_);
+        contacts_grid(grid_, in, {subset_.data(), subset_.size()}, settings_, out, threads_);
 }
 
 StepStatus Solver::accumulate() {
@@ -224,25 +289,13 @@ StepStatus Solver::accumulate() {
         const size_t m = size_t(mi);
         const Molecule& mol = scene_.molecules[m];
         const MoleculeType& type = scene_.types[mol.type];
-        // Segmented sum over the molecule's contiguous atoms, in atom order.
-        double f[3] = {0, 0, 0}, t[3] = {0, 0, 0}, lever2 = 0, overlap2 = 0;
-        uint32_t touching = 0;
-        uint64_t contacts = 0;
-        for (uint32_t a = first_atom_[m]; a < first_atom_[m + 1]; ++a) {
-            const AtomContact& c = contacts_[a];
-            if (c.contacts == 0) continue;
-            for (int k = 0; k < 3; ++k) {
-                f[k] += c.force[k];
-                t[k] += c.torque[k];
-            }
-            const float lx = x_[a] - mol.position.x, ly = y_[a] - mol.position.y,
-                        lz = z_[a] - mol.position.z;
-            lever2 += double(lx) * lx + double(ly) * ly + double(lz) * lz;
-            overlap2 += c.overlap2;
-            ++touching;
-            contacts += c.contacts;
-        }
-        overlap2_[m] = overlap2;
+        // The segmented sum over the molecule's atoms was done by the contact pass.
+        const MoleculeContact& c = molecule_contacts_[m];
+        const double* f = c.force;
+        const double* t = c.torque;
+        const double lever2 = c.lever2;
+        const uint32_t touching = c.touching;
+        const uint64_t contacts = c.contacts;
         const LeafletError error = leaflet_error(mol, type, scene_.centre);
         const bool in_place = within_leeway(mol, error, settings_);
         Vec3 move(0.0f), turn(0.0f);
@@ -325,8 +378,7 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
     double energy = 0;
     for (uint32_t k = type_first_[type]; k < type_first_[type + 1]; ++k) {
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
-        for_each_atom_near(grid_, w.x, w.y, w.z, c, [&](uint32_t j, float d2) {
-            if (grid_.body[j] == m) return;
+        for_each_atom_near(grid_, w.x, w.y, w.z, c, m, [&](uint32_t, float, float, float, float d2) {
             const float gap = c - std::sqrt(d2);
             energy += double(gap) * gap;
         });
@@ -346,7 +398,7 @@ void Solver::try_new_poses() {
         Molecule& mol = scene_.molecules[m];
         const MoleculeType& old_type = scene_.types[mol.type];
         const auto& twins = twins_[mol.type];
-        double best = overlap2_[m]; // the current pose, from the contact pass
+        double best = molecule_contacts_[m].overlap2; // the current pose, from the contact pass
         uint32_t best_type = mol.type;
         Quat best_q = mol.orientation;
         Vec3 best_position = mol.position;
@@ -360,7 +412,7 @@ void Solver::try_new_poses() {
         const Vec3 tail_end = mol.position - up_now * old_type.extent_below;
         // A molecule that nearly fits (summed squared overlap below 1 Å^2) also tries small
         // moves of its current pose; random poses rarely beat a near fit.
-        const bool nearly_fits = overlap2_[m] < 1.0;
+        const bool nearly_fits = best < 1.0;
         for (uint32_t t = 0; t < trials; ++t) {
             auto draw = [&](uint64_t k) { return trial_random(settings_.seed, m, iterations_, 8 * t + k); };
             uint32_t type = mol.type;

@@ -88,15 +88,56 @@ TEST(CellGrid, CountingSortIsAStablePermutationWithContiguousCells) {
         ASSERT_EQ(perm, identity);
         for (size_t s = 0; s < p.size(); ++s) {
             const uint32_t atom = g.sorted_atom[s];
-            const uint32_t c = g.atom_cell[atom];
+            const uint32_t c = g.input_cell[atom];
             ASSERT_GE(s, g.cell_start[c]);
             ASSERT_LT(s, g.cell_start[c + 1]);
             ASSERT_EQ(g.atom_slot[atom], s);
             ASSERT_EQ(g.x[s], p.x[atom]);
-            if (s > 0 && g.atom_cell[g.sorted_atom[s - 1]] == c) {
+            if (s > 0 && g.input_cell[g.sorted_atom[s - 1]] == c) {
                 ASSERT_LT(g.sorted_atom[s - 1], atom); // stable: ascending atoms within a cell
             }
         }
+    }
+}
+
+// The solver feeds the grid its atoms in the previous build's cell order, with atom ids that
+// are not the input positions: the result must still be the same pairs, a permutation of the
+// ids with atom_slot its inverse, and stable in input order within each cell.
+TEST(CellGrid, InputInAnyOrderWithAtomIdsGivesTheSamePairs) {
+    const Points p = random_points(8000, -15.0f, 15.0f, 21);
+    std::vector<uint32_t> order(p.size());
+    std::iota(order.begin(), order.end(), 0u);
+    Random rng(5);
+    for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[rng.below(i + 1)]);
+    Points q; // q's element k is atom order[k] of p
+    for (uint32_t a : order) {
+        q.x.push_back(p.x[a]); q.y.push_back(p.y[a]); q.z.push_back(p.z[a]); q.body.push_back(p.body[a]);
+    }
+    for (int threads : {1, 2}) {
+        CellGrid g;
+        grid_assign_cells(g, q.x.data(), q.y.data(), q.z.data(), q.size(), 2.0f,
+                          default_max_cells(q.size()), threads);
+        grid_count(g, threads);
+        grid_prefix_sum(g, threads);
+        grid_scatter(g, q.x.data(), q.y.data(), q.z.data(), q.body.data(), order.data(), threads);
+        std::vector<uint32_t> input_position(p.size());
+        for (size_t k = 0; k < order.size(); ++k) input_position[order[k]] = uint32_t(k);
+        for (uint32_t s = 0; s < p.size(); ++s) {
+            const uint32_t atom = g.sorted_atom[s];
+            ASSERT_EQ(g.atom_slot[atom], s);
+            ASSERT_EQ(g.x[s], p.x[atom]);
+            ASSERT_EQ(g.body[s], p.body[atom]);
+            if (s > 0 && g.cell_of(g.x[s - 1], g.y[s - 1], g.z[s - 1]) == g.cell_of(g.x[s], g.y[s], g.z[s])) {
+                ASSERT_LT(input_position[g.sorted_atom[s - 1]], input_position[atom]);
+            }
+        }
+        PairSet pairs;
+        for (uint32_t s = 0; s < p.size(); ++s)
+            for_each_neighbour(g, s, 2.0f, [&](uint32_t j, float, float, float, float) {
+                const uint32_t a = g.sorted_atom[s], b = g.sorted_atom[j];
+                pairs.insert({std::min(a, b), std::max(a, b)});
+            });
+        EXPECT_EQ(pairs, brute_pairs(p, 2.0f)) << threads << " threads";
     }
 }
 
@@ -106,11 +147,19 @@ TEST(CellGrid, PrefixSumMatchesSerialSum) {
     grid_assign_cells(g, p.x.data(), p.y.data(), p.z.data(), p.size(), 2.0f,
                       default_max_cells(p.size()), 2);
     std::vector<uint32_t> counts(size_t(g.cell_count()), 0);
-    for (uint32_t c : g.atom_cell) ++counts[c];
-    grid_count(g, 2);
-    for (size_t c = 0; c < counts.size(); ++c) ASSERT_EQ(g.cell_start[c + 1], counts[c]);
-    grid_prefix_sum(g, 2);
+    for (uint32_t c : g.input_cell) ++counts[c];
+    grid_count(g, 2); // count of cell c at cell_start[c + 2]
+    for (size_t c = 0; c < counts.size(); ++c) ASSERT_EQ(g.cell_start[c + 2], counts[c]);
+    grid_prefix_sum(g, 2); // start of cell c at cell_start[c + 1] until the scatter
     uint32_t run = 0;
+    for (size_t c = 0; c < counts.size(); ++c) {
+        ASSERT_EQ(g.cell_start[c + 1], run);
+        run += counts[c];
+    }
+    ASSERT_EQ(g.cell_start[counts.size() + 1], uint32_t(p.size()));
+    // The scatter uses the starts as cursors; afterwards start of cell c is at cell_start[c].
+    grid_scatter(g, p.x.data(), p.y.data(), p.z.data(), p.body.data(), nullptr, 2);
+    run = 0;
     for (size_t c = 0; c < counts.size(); ++c) {
         ASSERT_EQ(g.cell_start[c], run);
         run += counts[c];

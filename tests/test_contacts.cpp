@@ -9,13 +9,18 @@
 namespace declash::test {
 namespace {
 
-void expect_same_contacts(ForceModel model) {
+// moves_first: steps the grid solver takes before the comparison, so that its grid is built from
+// atoms in the previous step's cell order (the path every step after the first takes).
+void expect_same_contacts(ForceModel model, int moves_first = 0) {
     Scene a = small_vesicle(600, 65, 3);
-    Scene b = a;
     SolverSettings s;
     s.force_model = model;
     Solver grid(a, s, NeighbourSearch::grid);
+    for (int k = 0; k < moves_first; ++k) grid.step();
+    Scene b = a;
     Solver brute(b, s, NeighbourSearch::brute_force);
+    grid.record_atom_contacts(true);
+    brute.record_atom_contacts(true);
     grid.step(false);
     brute.step(false);
     const auto& g = grid.atom_contacts();
@@ -34,6 +39,16 @@ void expect_same_contacts(ForceModel model) {
     }
     EXPECT_GT(total, 1000u); // the scene really has contacts
     EXPECT_EQ(grid.colliding(), brute.colliding());
+    // The per-molecule sums the solver uses agree too.
+    const auto& gm = grid.molecule_contacts();
+    const auto& bm = brute.molecule_contacts();
+    ASSERT_EQ(gm.size(), bm.size());
+    for (size_t m = 0; m < gm.size(); ++m) {
+        ASSERT_EQ(gm[m].contacts, bm[m].contacts) << "molecule " << m;
+        ASSERT_EQ(gm[m].touching, bm[m].touching) << "molecule " << m;
+        for (int k = 0; k < 3; ++k)
+            ASSERT_NEAR(gm[m].force[k], bm[m].force[k], 1e-3 * (1.0 + std::fabs(bm[m].force[k])));
+    }
 }
 
 TEST(Contacts, GridEqualsBruteForceThesisModel) {
@@ -44,6 +59,12 @@ TEST(Contacts, GridEqualsBruteForceThesisModel) {
 TEST(Contacts, GridEqualsBruteForceOverlapModel) {
     DECLASH_REQUIRE_POPC();
     expect_same_contacts(ForceModel::overlap);
+}
+
+TEST(Contacts, GridFromThePreviousCellOrderEqualsBruteForce) {
+    DECLASH_REQUIRE_POPC();
+    expect_same_contacts(ForceModel::overlap, 6);
+    expect_same_contacts(ForceModel::thesis, 3);
 }
 
 // One-atom molecules at the given positions.
@@ -68,6 +89,7 @@ TEST(Contacts, ThesisForceOfOnePairMatchesEquation41) {
     s.force_model = ForceModel::thesis;
     s.thesis.k_force = 2.0f;
     Solver solver(scene, s);
+    solver.record_atom_contacts(true);
     solver.step(false);
     const auto& c = solver.atom_contacts();
     EXPECT_NEAR(c[0].force[0], -2.0f / (1.5f * 1.5f), 1e-6);

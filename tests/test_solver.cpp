@@ -41,6 +41,8 @@ TEST(Solver, EvaluatingOnlyMovedMoleculesEqualsAFullPass) {
     Solver partial(a, SolverSettings{});
     Solver full(b, SolverSettings{});
     full.set_evaluate_all(true);
+    partial.record_atom_contacts(true);
+    full.record_atom_contacts(true);
     for (int i = 0; i < 60; ++i) {
         const StepStatus sp = partial.step(), sf = full.step();
         ASSERT_EQ(sp.colliding_molecules, sf.colliding_molecules) << "step " << i;

@@ -13,8 +13,7 @@
 
 namespace declash {
 
-// Per-atom result of the contact pass. 32 bytes; written once per atom, in atom (molecule) order,
-// so the per-molecule sum that follows is a segmented sum over contiguous atoms.
+// Per-atom result of the contact pass (recorded only on request: tests, debugging views).
 struct AtomContact {
     float force[3];  // Å (thesis: force scaled by k_force; overlap: summed half-overlap pushes)
     float torque[3]; // about the molecule's centre (thesis: scaled by k_torque)
@@ -22,34 +21,52 @@ struct AtomContact {
     float overlap2;    // Å^2, sum over those contacts of (contact distance - d)^2
 };
 
-// Atom positions in molecule order plus what the force laws need about each atom's molecule.
-struct ContactInput {
-    const float* x;
-    const float* y;
-    const float* z;
-    const uint32_t* body;   // molecule index of each atom
-    const Vec3* centres;    // world position of each molecule's centre
-    size_t atoms;
+// Per-molecule sums over its atoms that have contacts, in atom order (so they do not depend on
+// the thread count): what the per-molecule stage needs, without storing anything per atom.
+struct MoleculeContact {
+    double force[3] = {0, 0, 0};
+    double torque[3] = {0, 0, 0};
+    double lever2 = 0;     // Å^2, sum of |atom - centre|^2 over touching atoms
+    double overlap2 = 0;   // Å^2, sum of the atoms' overlap2
+    uint32_t touching = 0; // atoms with at least one contact
+    uint64_t contacts = 0; // directed atom-atom contacts
 };
 
-// The molecules whose atoms a grid pass evaluates (atoms of the others are left as they are).
+// The molecules of a contact pass.
+struct ContactInput {
+    const Vec3* centres;        // per molecule: world position of its centre
+    const uint32_t* first_atom; // per molecule + 1: atom ranges
+    size_t molecules;
+    // Brute force only: positions and molecule of every atom, in atom order.
+    const float* x = nullptr;
+    const float* y = nullptr;
+    const float* z = nullptr;
+    const uint32_t* body = nullptr;
+};
+
+// The molecules a pass evaluates (the results of the others are left as they are).
 struct MoleculeSubset {
     const uint32_t* molecules;  // molecule indices, ascending
     size_t count;
-    const uint32_t* first_atom; // per molecule + 1: atom ranges
     // Optional: for every contact with a molecule m that has evaluated[m] == 0, touched[m] is
     // set to 1 (so the caller can evaluate it next). Both null = not tracked.
-    const uint8_t* evaluated;
-    uint8_t* touched;
+    const uint8_t* evaluated = nullptr;
+    uint8_t* touched = nullptr;
 };
 
-// Grid pass over the atoms of `subset`: `grid` must have been built from the same positions
-// and bodies.
-void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
-                   const SolverSettings& settings, AtomContact* out, int threads);
+// Where a pass writes: per-molecule sums (required) and per-atom results (optional, atom order).
+struct ContactOutput {
+    MoleculeContact* molecules;
+    AtomContact* atoms = nullptr;
+};
 
-// Brute-force O(N^2) reference pass with the same force law.
-void contacts_brute_force(const ContactInput& in, const SolverSettings& settings, AtomContact* out,
-                          int threads);
+// Grid pass over the atoms of `subset`; `grid` must have been built from the current positions
+// with atom ids = atom indices and body ids = molecule indices.
+void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
+                   const SolverSettings& settings, const ContactOutput& out, int threads);
+
+// Brute-force O(N^2) reference pass over all molecules with the same force law.
+void contacts_brute_force(const ContactInput& in, const SolverSettings& settings,
+                          const ContactOutput& out, int threads);
 
 } // namespace declash

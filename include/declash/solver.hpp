@@ -6,6 +6,8 @@
 #include <functional>
 #include <vector>
 
+#include <glm/mat3x3.hpp>
+
 #include "declash/cell_grid.hpp"
 #include "declash/contacts.hpp"
 #include "declash/scene.hpp"
@@ -55,7 +57,7 @@ public:
 
     uint32_t iterations() const { return iterations_; }
     // Call after changing the scene's molecules from outside: the next step evaluates everything.
-    void invalidate() { evaluate_all_next_ = true; }
+    void invalidate() { evaluate_all_next_ = true; have_cell_order_ = false; }
     // Evaluate every atom each step (off by default: only molecules that moved or collided and
     // those they touch, which gives the same contacts; tests compare the two).
     void set_evaluate_all(bool all) { always_all_ = all; }
@@ -63,20 +65,29 @@ public:
     const StageProfile& total_profile() const { return total_; }
     const SolverSettings& settings() const { return settings_; }
     int threads() const { return threads_; }
+    // Bytes held by the solver's own buffers (grid included), not counting the scene.
+    size_t memory_bytes() const;
 
     // Per molecule, from the last step.
     const std::vector<uint8_t>& colliding() const { return colliding_; }
     const std::vector<uint8_t>& out_of_place() const { return out_of_place_; }
-    // Per atom in molecule order, from the last step (positions before its move).
-    const std::vector<float>& world_x() const { return x_; }
-    const std::vector<float>& world_y() const { return y_; }
-    const std::vector<float>& world_z() const { return z_; }
-    const std::vector<AtomContact>& atom_contacts() const { return contacts_; }
+    const std::vector<MoleculeContact>& molecule_contacts() const { return molecule_contacts_; }
+    // Per atom in molecule order, from the last step (positions before its move). Gathered from
+    // the grid on first use after a step (the solver itself keeps atoms in cell order).
+    const std::vector<float>& world_x() const { sync_world(); return x_; }
+    const std::vector<float>& world_y() const { sync_world(); return y_; }
+    const std::vector<float>& world_z() const { sync_world(); return z_; }
     const std::vector<uint32_t>& atom_body() const { return body_; }
+    // Per-atom contact results in molecule order, filled by steps after
+    // record_atom_contacts(true) only (tests and debugging views; the solver needs only the
+    // per-molecule sums).
+    void record_atom_contacts(bool on) { record_atoms_ = on; }
+    const std::vector<AtomContact>& atom_contacts() const { return atom_contacts_; }
     const CellGrid& grid() const { return grid_; }
 
 private:
     void transform();
+    void sync_world() const;
     void build_grid();
     void find_contacts(bool everything);
     StepStatus accumulate();
@@ -97,9 +108,20 @@ private:
     std::vector<float> body_x_, body_y_, body_z_;
     std::vector<uint32_t> first_atom_; // per molecule + 1
     std::vector<uint32_t> body_;       // per atom: molecule index
-    std::vector<float> x_, y_, z_;     // per atom: world position
+    // Per atom in molecule order: world positions (brute force: written by transform; grid:
+    // gathered from the grid on request, see sync_world).
+    mutable std::vector<float> x_, y_, z_;
+    mutable bool world_stale_ = true;
     std::vector<Vec3> centres_;        // per molecule: position at transform time
-    std::vector<AtomContact> contacts_;
+    std::vector<glm::mat3> rotations_; // per molecule: rotation at transform time
+    // Grid input, written by transform in the previous step's cell order (so the counting sort
+    // reads and writes nearly sequentially): world position, molecule and atom index.
+    std::vector<float> in_x_, in_y_, in_z_;
+    std::vector<uint32_t> in_body_, in_atom_;
+    bool have_cell_order_ = false;     // grid_ holds a cell order of the current atoms
+    std::vector<MoleculeContact> molecule_contacts_;
+    bool record_atoms_ = false;
+    std::vector<AtomContact> atom_contacts_;
     CellGrid grid_;
     // Per molecule motion of this step (translation Å, rotation vector rad).
     std::vector<Vec3> translation_, rotation_;
@@ -108,7 +130,6 @@ private:
     bool evaluate_all_next_ = true, always_all_ = false;
     std::vector<uint8_t> moved_, evaluated_, touched_;
     std::vector<uint32_t> subset_;
-    std::vector<double> overlap2_;             // per molecule: sum of squared overlaps (Å^2)
     std::vector<uint8_t> new_pose_;            // per molecule: a trial pose replaced this step's move
     std::vector<std::vector<uint32_t>> twins_; // per type: types with the same residue name
 };

@@ -1,0 +1,395 @@
+// declash bench: the thesis's Table 5.1 (ms per iteration, grid vs brute force, by atom count),
+// Table 5.2 (ms per stage at 3M atoms) and Figure 5.1 (a log-y plot), measured on this machine.
+//
+// Each size is the vesicle a user gets from `declash vesicle --atoms N` (real POPC conformers at
+// the default area per lipid). An iteration is one full Solver::step() on every atom (the
+// solver's skipping of resting molecules is switched off, so every iteration does the work the
+// thesis's GPU did); it is timed with a steady clock after `--warmup` iterations.
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include "cli_common.hpp"
+#include "declash/solver.hpp"
+#include "declash/structure_io.hpp"
+#include "declash/vesicle.hpp"
+
+namespace declash::cli {
+
+namespace {
+
+struct BenchOptions {
+    std::string atoms = "50k,100k,200k,400k,1M,2M,4M";
+    std::string brute_max = "200k";
+    std::string stages_at = "3M";
+    int iterations = 20;
+    int warmup = 3;
+    int brute_iterations = 3;
+    int threads = -1;
+    uint64_t seed = 1;
+    std::string model = "thesis";
+    std::string csv, plot;
+    bool overwrite = false, quiet = false;
+};
+
+// The thesis's Table 5.1 (GTX 970, ms per iteration).
+struct ThesisRow {
+    uint64_t atoms;
+    double grid_ms, brute_ms;
+};
+constexpr ThesisRow thesis_table_5_1[] = {
+    {50'000, 9, 61},          {100'000, 10, 280},       {200'000, 11, 977},
+    {400'000, 16, 4'530},     {1'000'000, 28, 25'392},  {2'000'000, 44, 102'604},
+    {4'000'000, 78, 599'236},
+};
+
+// "50k", "1M", "1.5M", "200000" -> atoms.
+uint64_t parse_count(const std::string& text) {
+    std::string t = text;
+    double scale = 1;
+    if (!t.empty() && (t.back() == 'k' || t.back() == 'K')) { scale = 1e3; t.pop_back(); }
+    else if (!t.empty() && (t.back() == 'm' || t.back() == 'M')) { scale = 1e6; t.pop_back(); }
+    size_t used = 0;
+    double v = 0;
+    try {
+        v = std::stod(t, &used);
+    } catch (const std::exception&) {
+        used = 0;
+    }
+    if (t.empty() || used != t.size() || !(v * scale >= 1000) || v * scale > 2e9)
+        throw std::invalid_argument("'" + text + "' is not an atom count between 1k and 2000M "
+                                    "(e.g. 50k, 1M, 200000)");
+    return uint64_t(v * scale + 0.5);
+}
+
+std::vector<uint64_t> parse_counts(const std::string& list) {
+    std::vector<uint64_t> out;
+    std::stringstream ss(list);
+    for (std::string item; std::getline(ss, item, ',');) out.push_back(parse_count(item));
+    if (out.empty()) throw std::invalid_argument("--atoms needs at least one size");
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+std::string cpu_model() {
+    std::ifstream in("/proc/cpuinfo");
+    for (std::string line; std::getline(in, line);)
+        if (line.rfind("model name", 0) == 0) {
+            const size_t colon = line.find(':');
+            if (colon != std::string::npos) return line.substr(colon + 2);
+        }
+    return "unknown CPU";
+}
+
+// Peak resident memory since the last reset (VmHWM), in bytes.
+uint64_t peak_rss_bytes() {
+    std::ifstream in("/proc/self/status");
+    for (std::string line; std::getline(in, line);)
+        if (line.rfind("VmHWM:", 0) == 0) return uint64_t(std::stoull(line.substr(6))) * 1024;
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return uint64_t(u.ru_maxrss) * 1024;
+}
+uint64_t current_rss_bytes() {
+    std::ifstream in("/proc/self/status");
+    for (std::string line; std::getline(in, line);)
+        if (line.rfind("VmRSS:", 0) == 0) return uint64_t(std::stoull(line.substr(6))) * 1024;
+    return 0;
+}
+// Resets VmHWM to the current RSS (Linux: "5" to clear_refs), so each size gets its own peak.
+bool reset_peak_rss() {
+    std::ofstream out("/proc/self/clear_refs");
+    out << "5";
+    return bool(out.flush());
+}
+
+double process_cpu_ms() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
+}
+
+struct Timing {
+    double median = 0, min = 0, max = 0;
+    double contacts_per_atom = 0; // mean directed atom contacts per atom
+    double cpu_median = 0; // CPU time of all threads per iteration (robust to a busy machine)
+    StageProfile mean; // summed over the timed iterations
+};
+
+Timing time_iterations(Solver& solver, int warmup, int iterations) {
+    for (int k = 0; k < warmup; ++k) solver.step();
+    std::vector<double> ms, cpu;
+    StageProfile sum;
+    Timing t;
+    for (int k = 0; k < iterations; ++k) {
+        const double c0 = process_cpu_ms();
+        const auto t0 = std::chrono::steady_clock::now();
+        const StepStatus status = solver.step();
+        t.contacts_per_atom += double(status.atom_contacts) / double(std::max<size_t>(1, solver.world_x().size())) / iterations;
+        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        cpu.push_back(process_cpu_ms() - c0);
+        sum.add(solver.last_profile());
+    }
+    std::sort(ms.begin(), ms.end());
+    std::sort(cpu.begin(), cpu.end());
+    t.cpu_median = cpu[cpu.size() / 2];
+    const size_t n = ms.size();
+    t.median = n % 2 ? ms[n / 2] : 0.5 * (ms[n / 2 - 1] + ms[n / 2]);
+    t.min = ms.front();
+    t.max = ms.back();
+    t.mean = sum; // summed; divided by the iteration count where printed
+    return t;
+}
+
+struct Row {
+    uint64_t atoms = 0, molecules = 0;
+    Timing grid;
+    bool brute_run = false;
+    Timing brute;
+    uint64_t peak_rss = 0, baseline_rss = 0;
+    size_t solver_bytes = 0;
+};
+
+std::string fmt_or_empty(bool have, double v, const char* spec = "{:.3f}") {
+    return have ? fmt::format(fmt::runtime(spec), v) : std::string();
+}
+
+void write_plot(const std::string& path, const std::vector<Row>& rows, const std::string& title) {
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::temp_directory_path() /
+                         fmt::format("declash-plot-{}-{}", getpid(), std::chrono::steady_clock::now().time_since_epoch().count());
+    fs::create_directories(dir);
+    {
+        std::ofstream ours(dir / "ours.dat"), thesis(dir / "thesis.dat");
+        for (const Row& r : rows)
+            ours << r.atoms << ' ' << r.grid.median << ' '
+                 << (r.brute_run ? fmt::format("{}", r.brute.median) : std::string("NaN")) << '\n';
+        for (const ThesisRow& t : thesis_table_5_1)
+            thesis << t.atoms << ' ' << t.grid_ms << ' ' << t.brute_ms << '\n';
+        std::ofstream gp(dir / "plot.gp");
+        gp << "set terminal pngcairo size 1000,650 enhanced font 'sans,11'\n"
+           << "set output '" << path << "'\n"
+           << "set title '" << title << "'\n"
+           << "set xlabel 'atoms (millions)'\nset ylabel 'ms per iteration (log scale)'\n"
+           << "set logscale y\nset grid\nset key top left\nset datafile missing 'NaN'\n"
+           << "plot '" << (dir / "ours.dat").string() << "' using ($1/1e6):2 with linespoints lw 2 pt 7 title 'declash grid (this machine)', "
+           << "'' using ($1/1e6):3 with linespoints lw 2 pt 5 title 'declash brute force (this machine)', "
+           << "'" << (dir / "thesis.dat").string() << "' using ($1/1e6):2 with linespoints dt 2 lw 2 pt 6 title 'thesis FFRNN (GTX 970)', "
+           << "'' using ($1/1e6):3 with linespoints dt 2 lw 2 pt 4 title 'thesis brute force (GTX 970)'\n";
+    }
+    const std::string command = fmt::format("gnuplot '{}' 2>&1", (dir / "plot.gp").string());
+    std::string output;
+    int status = -1;
+    if (FILE* p = popen(command.c_str(), "r")) {
+        char buf[256];
+        while (fgets(buf, sizeof buf, p)) output += buf;
+        status = pclose(p);
+    }
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+    if (status != 0)
+        throw std::runtime_error("gnuplot failed to write " + path +
+                                 (output.empty() ? std::string(" (is gnuplot installed?)") : ": " + output));
+}
+
+int run_bench(const BenchOptions& o, CLI::App& app) {
+    const std::vector<uint64_t> sizes = parse_counts(o.atoms);
+    const uint64_t brute_max = o.brute_max == "0" ? 0 : parse_count(o.brute_max);
+    const bool want_stages = o.stages_at != "0";
+    const uint64_t stages_at = want_stages ? parse_count(o.stages_at) : 0;
+    SolverSettings settings;
+    if (!parse_force_model(o.model, settings.force_model))
+        throw std::invalid_argument("--model must be 'overlap' or 'thesis'");
+    settings.seed = o.seed;
+    if (app.count("--threads")) settings.threads = o.threads;
+    validate(settings);
+    std::vector<std::string> outputs;
+    if (!o.csv.empty()) outputs.push_back(o.csv);
+    if (!o.plot.empty()) outputs.push_back(o.plot);
+    for (const std::string& path : outputs) check_output_path(path, o.overwrite);
+    if (outputs.size() == 2 && std::filesystem::weakly_canonical(outputs[0]) ==
+                                   std::filesystem::weakly_canonical(outputs[1]))
+        throw std::invalid_argument("--csv and --plot name the same file");
+    const int threads = settings.threads > 0 ? settings.threads : omp_get_max_threads();
+
+    MoleculeSelection selection;
+    selection.path = default_lipid_file;
+    selection.residue_name = default_lipid_residue;
+    selection.atom_radius = settings.contact_distance / 2.0f;
+    const std::vector<MoleculeType> lipids = read_molecule_types(selection);
+
+    const std::string machine = fmt::format("{}, {} hardware threads, {} threads used", cpu_model(),
+                                            std::thread::hardware_concurrency(), threads);
+    fmt::print("declash bench: {} model, every atom every iteration; {} warm-up + {} timed "
+               "iterations (brute force: {})\nmachine: {}\n\n",
+               to_string(settings.force_model), o.warmup, o.iterations, o.brute_iterations, machine);
+    std::fflush(stdout);
+
+    auto make_scene = [&](uint64_t atoms) {
+        VesicleRequest request;
+        request.atoms = atoms;
+        request.leaflet_gap = settings.contact_distance;
+        const VesiclePlan plan = plan_vesicle(lipids, request);
+        return build_vesicle(lipids, plan, settings.seed, threads);
+    };
+
+    std::vector<Row> rows;
+    for (uint64_t atoms : sizes) {
+        Row r;
+        reset_peak_rss();
+        r.baseline_rss = current_rss_bytes();
+        Scene scene = make_scene(atoms);
+        r.atoms = scene.atom_count();
+        r.molecules = scene.molecules.size();
+        if (!o.quiet) fmt::print(stderr, "  {} atoms: grid...\n", r.atoms);
+        {
+            Scene work = scene;
+            Solver solver(work, settings);
+            solver.set_evaluate_all(true);
+            r.grid = time_iterations(solver, o.warmup, o.iterations);
+            r.solver_bytes = solver.memory_bytes();
+            r.peak_rss = peak_rss_bytes();
+        }
+        if (r.atoms <= brute_max) {
+            if (!o.quiet) fmt::print(stderr, "  {} atoms: brute force...\n", r.atoms);
+            Scene work = scene;
+            Solver solver(work, settings, NeighbourSearch::brute_force);
+            r.brute = time_iterations(solver, std::min(1, o.warmup), o.brute_iterations);
+            r.brute_run = true;
+        }
+        rows.push_back(r);
+    }
+
+    // Table 5.1
+    fmt::print("Table 5.1: ms per iteration (median [min, max]) — this machine vs the thesis's GTX 970\n");
+    fmt::print("{:>10} {:>9} {:>26} {:>12} {:>11} {:>11} {:>12} {:>12} {:>9} {:>9} {:>9}\n", "atoms",
+               "molecules", "grid ms", "brute ms", "brute/grid", "RSS MB", "B/atom RSS",
+               "B/atom solv", "thesis", "th.brute", "cpu ms");
+    for (const Row& r : rows) {
+        const ThesisRow* t = nullptr;
+        for (const ThesisRow& tr : thesis_table_5_1)
+            if (tr.atoms * 95 <= r.atoms * 100 && r.atoms * 100 <= tr.atoms * 105) t = &tr;
+        const double extra = double(r.peak_rss > r.baseline_rss ? r.peak_rss - r.baseline_rss : 0);
+        fmt::print("{:>10} {:>9} {:>26} {:>12} {:>11} {:>11.1f} {:>12.1f} {:>12.1f} {:>9} {:>9} {:>9.3f}\n",
+                   r.atoms, r.molecules,
+                   fmt::format("{:.3f} [{:.3f}, {:.3f}]", r.grid.median, r.grid.min, r.grid.max),
+                   r.brute_run ? fmt::format("{:.1f}", r.brute.median) : std::string("not run"),
+                   r.brute_run ? fmt::format("{:.1f}", r.brute.median / r.grid.median) : std::string("-"),
+                   double(r.peak_rss) / 1e6, extra / double(r.atoms),
+                   double(r.solver_bytes) / double(r.atoms),
+                   t ? fmt::format("{:g}", t->grid_ms) : std::string("-"),
+                   t ? fmt::format("{:g}", t->brute_ms) : std::string("-"), r.grid.cpu_median);
+    }
+    fmt::print("(cpu ms: median CPU time of all threads per grid iteration; RSS MB: peak resident memory of the process while this size ran; B/atom RSS: that "
+               "peak minus the memory before the scene was built, per atom; B/atom solv: the "
+               "solver's own buffers per atom)\n\n");
+    std::fflush(stdout);
+
+    // Table 5.2
+    if (want_stages) {
+        if (!o.quiet) fmt::print(stderr, "  {} atoms: stages...\n", stages_at);
+        Scene scene = make_scene(stages_at);
+        Solver solver(scene, settings);
+        solver.set_evaluate_all(true);
+        const Timing t = time_iterations(solver, o.warmup, o.iterations);
+        const double k = double(o.iterations);
+        const StageProfile& p = t.mean;
+        struct StageRow {
+            const char* name;
+            double ms;
+            const char* thesis;
+        };
+        const StageRow stage_rows[] = {
+            {"transform atoms to world", p.transform / k, "-"},
+            {"cell of each atom + count", (p.cell_assign + p.cell_count) / k, "1 (insert atoms)"},
+            {"prefix sum", p.prefix_sum / k, "8"},
+            {"counting-sort scatter", p.scatter / k, "3 (sort particles)"},
+            {"contacts and forces", p.contacts / k, "40 (detect collisions)"},
+            {"per-molecule sum + springs", p.accumulate / k, "7 + 0"},
+            {"pose trials (overlap model)", p.pose_trials / k, "-"},
+            {"integrate", p.integrate / k, "1 (apply forces)"},
+        };
+        fmt::print("Table 5.2: mean ms per stage at {} atoms ({} molecules), {} iterations\n",
+                   scene.atom_count(), scene.molecules.size(), o.iterations);
+        fmt::print("{:<30} {:>10}   {}\n", "stage", "this (ms)", "thesis GTX 970 at 3M (ms)");
+        for (const StageRow& s : stage_rows)
+            fmt::print("{:<30} {:>10.3f}   {}\n", s.name, s.ms, s.thesis);
+        fmt::print("{:<30} {:>10.3f}   {}\n", "sum of stages", p.total() / k, "60 (12 + 48)");
+        fmt::print("{:<30} {:>10.3f}   (median wall time of one step)\n", "iteration", t.median);
+        fmt::print("{:<30} {:>10.2f}\n\n", "contacts per atom", t.contacts_per_atom);
+    }
+
+    if (!o.csv.empty()) {
+        std::string csv = "atoms,molecules,grid_ms_median,grid_ms_min,grid_ms_max,brute_ms_median,"
+                          "brute_over_grid,peak_rss_bytes,bytes_per_atom_rss,solver_bytes_per_atom,"
+                          "thesis_grid_ms,thesis_brute_ms,threads,model,grid_cpu_ms_median\n";
+        for (const Row& r : rows) {
+            const ThesisRow* t = nullptr;
+            for (const ThesisRow& tr : thesis_table_5_1)
+                if (tr.atoms * 95 <= r.atoms * 100 && r.atoms * 100 <= tr.atoms * 105) t = &tr;
+            const double extra = double(r.peak_rss > r.baseline_rss ? r.peak_rss - r.baseline_rss : 0);
+            csv += fmt::format("{},{},{:.4f},{:.4f},{:.4f},{},{},{},{:.1f},{:.1f},{},{},{},{},{:.4f}\n",
+                               r.atoms, r.molecules, r.grid.median, r.grid.min, r.grid.max,
+                               fmt_or_empty(r.brute_run, r.brute.median),
+                               fmt_or_empty(r.brute_run, r.brute.median / r.grid.median, "{:.2f}"),
+                               r.peak_rss, extra / double(r.atoms),
+                               double(r.solver_bytes) / double(r.atoms),
+                               t ? fmt::format("{:g}", t->grid_ms) : "",
+                               t ? fmt::format("{:g}", t->brute_ms) : "", threads,
+                               to_string(settings.force_model), r.grid.cpu_median);
+        }
+        OutputBatch files(o.overwrite);
+        files.add_text(o.csv, csv);
+        files.publish();
+        fmt::print("wrote {}\n", o.csv);
+    }
+    if (!o.plot.empty()) {
+        if (std::filesystem::exists(o.plot) && !o.overwrite)
+            throw std::runtime_error(o.plot + " exists (use --overwrite)");
+        write_plot(o.plot, rows, fmt::format("declash vs thesis (Figure 5.1): {}", cpu_model()));
+        fmt::print("wrote {}\n", o.plot);
+    }
+    return exit_ok;
+}
+
+} // namespace
+
+Subcommand add_bench_command(CLI::App& parent) {
+    CLI::App* app = parent.add_subcommand(
+        "bench", "Measure ms per iteration by atom count (thesis Tables 5.1, 5.2, Figure 5.1)");
+    auto o = std::make_shared<BenchOptions>();
+    app->add_option("--atoms", o->atoms, "Comma-separated sizes (k, M suffixes)")->capture_default_str();
+    app->add_option("--brute-max", o->brute_max, "Largest size also run by brute force (0: none)")
+        ->capture_default_str();
+    app->add_option("--stages-at", o->stages_at, "Size of the per-stage table (0: no table)")
+        ->capture_default_str();
+    app->add_option("--iterations", o->iterations, "Timed iterations per size")
+        ->capture_default_str()->check(CLI::Range(1, 100000));
+    app->add_option("--warmup", o->warmup, "Untimed iterations before timing")
+        ->capture_default_str()->check(CLI::Range(0, 100000));
+    app->add_option("--brute-iterations", o->brute_iterations, "Timed brute-force iterations")
+        ->capture_default_str()->check(CLI::Range(1, 1000));
+    app->add_option("--threads", o->threads, "Threads [default: all cores]")->check(CLI::Range(1, 1024));
+    app->add_option("--seed", o->seed, "Scene seed")->capture_default_str();
+    app->add_option("--model", o->model, "Force model: thesis (as the thesis measured) or overlap")
+        ->capture_default_str()->check(CLI::IsMember({"overlap", "thesis"}));
+    app->add_option("--csv", o->csv, "Write one CSV row per size");
+    app->add_option("--plot", o->plot, "Write a PNG plot like the thesis's Figure 5.1 (gnuplot)");
+    app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
+    app->add_flag("-q,--quiet", o->quiet, "No progress on stderr");
+    return {app, [o, app] { return run_bench(*o, *app); }};
+}
+
+} // namespace declash::cli
