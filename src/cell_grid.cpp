@@ -51,20 +51,26 @@ void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float*
         hi[0] = mx0; hi[1] = mx1; hi[2] = mx2;
     }
     // Cell size: at least the minimum, and large enough that the padded box fits max_cells.
+    // Cells are twice as wide in y and z as they are long in x (see cell_grid.hpp), plus a
+    // relative 1e-5: an atom in one half of a cell is then farther than the search radius from
+    // the far face by a margin that no rounding of its cell coordinate can eat up.
     max_cells = std::min(max_cells, cell_index_limit);
     double cell = min_cell_size;
+    auto edge = [&](double c, int axis) { return axis == 0 ? c : 2.0 * c * (1.0 + 1e-5); };
     auto cells_for = [&](double c) {
         double total = 1.0;
-        for (int a = 0; a < 3; ++a) total *= std::floor((double(hi[a]) - lo[a]) / c) + 3.0;
+        for (int a = 0; a < 3; ++a) total *= std::floor((double(hi[a]) - lo[a]) / edge(c, a)) + 3.0;
         return total;
     };
     while (cells_for(cell) > double(max_cells)) cell *= 1.25;
     g.cell_size = float(cell);
+    g.cell_size_yz = float(edge(cell, 1));
     for (int a = 0; a < 3; ++a) {
-        g.origin[a] = float(double(lo[a]) - cell); // one padding cell below the lowest atom
-        g.dims[a] = int64_t(std::floor((double(hi[a]) - lo[a]) / cell)) + 3;
+        const double e = edge(cell, a);
+        g.origin[a] = float(double(lo[a]) - e); // one padding cell below the lowest atom
+        g.dims[a] = int64_t(std::floor((double(hi[a]) - lo[a]) / e)) + 3;
+        g.inverse_cell[a] = 1.0 / e;
     }
-    g.inverse_cell = 1.0 / cell;
     g.input_cell.resize(n);
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (size_t i = 0; i < n; ++i) g.input_cell[i] = g.cell_of(x[i], y[i], z[i]);

@@ -5,6 +5,8 @@
 #include <set>
 #include <utility>
 
+#include <glm/geometric.hpp>
+
 #include "declash/cell_grid.hpp"
 #include "test_util.hpp"
 
@@ -139,6 +141,28 @@ TEST(CellGrid, InputInAnyOrderWithAtomIdsGivesTheSamePairs) {
             });
         EXPECT_EQ(pairs, brute_pairs(p, 2.0f)) << threads << " threads";
     }
+}
+
+// Pairs just inside and just outside the search radius, in every direction and at every
+// position within a cell (the y/z half-cell choice of the 2 x 2 row scan is tested here).
+TEST(CellGrid, PairsAtTheSearchRadiusAreFoundExactly) {
+    Random rng(17);
+    Points p;
+    const float r = 2.0f;
+    for (int k = 0; k < 4000; ++k) {
+        const Vec3 a(float(rng.uniform() * 40.0 - 20.0), float(rng.uniform() * 40.0 - 20.0),
+                     float(rng.uniform() * 40.0 - 20.0));
+        Vec3 dir(float(rng.uniform() - 0.5), float(rng.uniform() - 0.5), float(rng.uniform() - 0.5));
+        dir = glm::normalize(dir + Vec3(1e-6f));
+        const float d = r * float(1.0 + (rng.uniform() - 0.5) * 2e-4); // within 0.01 % of r
+        const Vec3 b = a + dir * d;
+        for (const Vec3& v : {a, b}) {
+            p.x.push_back(v.x); p.y.push_back(v.y); p.z.push_back(v.z);
+            p.body.push_back(uint32_t(p.body.size()));
+        }
+    }
+    EXPECT_EQ(grid_pairs(p, r, r, 1), brute_pairs(p, r));
+    EXPECT_EQ(grid_pairs(p, r, r, 2), brute_pairs(p, r));
 }
 
 TEST(CellGrid, PrefixSumMatchesSerialSum) {

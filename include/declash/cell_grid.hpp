@@ -1,4 +1,10 @@
-// Uniform cell grid for the fixed-radius neighbour search (Hoetzlein's FFRNN, thesis 3.1/4.2).
+// Cell grid for the fixed-radius neighbour search (Hoetzlein's FFRNN, thesis 3.1/4.2).
+//
+// Cells are `cell_size` long in x and twice that across in y and z. A search of radius
+// r <= cell_size then needs 2 x 2 rows of 3 cells instead of the thesis's 3 x 3 x 3 cells: in y
+// (and z) the neighbours lie in the atom's cell and in the one on the side of the half the atom
+// sits in. The rows hold about as many candidates as the 27 cubes, but there are 4 of them, not
+// 9, and each is one contiguous slot range; the grid has 4 times fewer cells.
 //
 // Built every iteration in four stages: cell of each input atom, count per cell, exclusive prefix
 // sum, stable counting-sort scatter. The grid always spans the bounding box of all atoms plus one
@@ -25,10 +31,11 @@
 namespace declash {
 
 struct CellGrid {
-    float cell_size = 0.0f;             // Å
+    float cell_size = 0.0f;             // Å, cell length in x (the largest search radius)
+    float cell_size_yz = 0.0f;          // Å, cell width in y and z (2 * cell_size * (1 + 1e-5))
     float origin[3] = {0, 0, 0};        // Å, min corner of cell (0,0,0) (a padding cell)
     int64_t dims[3] = {0, 0, 0};        // cells per axis, padding included
-    double inverse_cell = 0.0;          // 1 / cell_size
+    double inverse_cell[3] = {0, 0, 0}; // 1 / cell edge per axis
     std::vector<uint32_t> input_cell;   // per input element: flat cell index
     // Per cell: the first slot (cell_count() + 2 entries; cell_start[c + 1] is the end of cell c).
     // One entry more than the cells so the scatter can use the array as its own write cursor.
@@ -43,13 +50,14 @@ struct CellGrid {
     // Flat cell of a point inside the grid's box, clamped to the interior (the one formula used
     // when assigning atoms and when finding an atom's cell again from its position).
     uint32_t cell_of(float px, float py, float pz) const {
-        const int64_t cx = clamp_axis(int64_t((double(px) - origin[0]) * inverse_cell), 0);
-        const int64_t cy = clamp_axis(int64_t((double(py) - origin[1]) * inverse_cell), 1);
-        const int64_t cz = clamp_axis(int64_t((double(pz) - origin[2]) * inverse_cell), 2);
-        return uint32_t(cx + cy * dims[0] + cz * dims[0] * dims[1]);
+        int64_t c[3];
+        const float p[3] = {px, py, pz};
+        for (int a = 0; a < 3; ++a) c[a] = axis_cell((double(p[a]) - origin[a]) * inverse_cell[a], a);
+        return uint32_t(c[0] + c[1] * dims[0] + c[2] * dims[0] * dims[1]);
     }
-    int64_t clamp_axis(int64_t c, int axis) const {
-        return c < 1 ? 1 : c > dims[axis] - 2 ? dims[axis] - 2 : c;
+    // Interior cell index along an axis for a position in cell units (NaN -> 1).
+    int64_t axis_cell(double f, int axis) const {
+        return !(f >= 1.0) ? 1 : f >= double(dims[axis] - 2) ? dims[axis] - 2 : int64_t(f);
     }
 };
 
@@ -75,15 +83,24 @@ void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float
                      const uint32_t* body, size_t n, float min_cell_size, int threads);
 
 // Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom j within sqrt(r2) of the point p
-// (dx = px - x_j) whose body id is not `skip_body` (UINT32_MAX: none), scanning the 3x3 x-rows of
-// cells around `cell` as contiguous slot ranges. `cell` must be an interior cell and sqrt(r2)
-// must not exceed g.cell_size. Hits are visited in ascending slot order, so sums over them are
+// (dx = px - x_j) whose body id is not `skip_body` (UINT32_MAX: none), scanning 2 x 2 x-rows of
+// 3 cells as contiguous slot ranges. sqrt(r2) must not exceed g.cell_size; p may lie outside
+// the grid (only the nearest interior layer can then hold atoms within reach). Hits are visited in ascending slot order, so sums over them are
 // deterministic. Atoms of the skipped body are masked out inside the vector compare: in a
 // molecule most atoms within reach are bonded neighbours, so most rows then have no hit at all.
 template <class Visit>
-inline void for_each_in_rows(const CellGrid& g, int64_t cell, float px, float py, float pz,
-                             float r2, uint32_t skip_body, Visit&& visit) {
+inline void for_each_in_rows(const CellGrid& g, float px, float py, float pz, float r2,
+                             uint32_t skip_body, Visit&& visit) {
     const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
+    // The atom's cell, and in y and z the neighbouring cell on the side of its half (outside the
+    // grid: the side toward the point, whose neighbour is the empty padding).
+    const double fx = (double(px) - g.origin[0]) * g.inverse_cell[0];
+    const double fy = (double(py) - g.origin[1]) * g.inverse_cell[1];
+    const double fz = (double(pz) - g.origin[2]) * g.inverse_cell[2];
+    const int64_t cx = g.axis_cell(fx, 0), cy = g.axis_cell(fy, 1), cz = g.axis_cell(fz, 2);
+    const int64_t y0 = fy - double(cy) >= 0.5 ? cy : cy - 1;
+    const int64_t z0 = fz - double(cz) >= 0.5 ? cz : cz - 1;
+    const int64_t cell = cx + y0 * nx + z0 * nxy;
     const uint32_t* __restrict start = g.cell_start.data();
     const float* __restrict gx = g.x.data();
     const float* __restrict gy = g.y.data();
@@ -95,8 +112,8 @@ inline void for_each_in_rows(const CellGrid& g, int64_t cell, float px, float py
     const __m512 vr2 = _mm512_set1_ps(r2);
     const __m512i vskip = _mm512_set1_epi32(int(skip_body));
 #endif
-    for (int64_t dz = -1; dz <= 1; ++dz) {
-        for (int64_t dy = -1; dy <= 1; ++dy) {
+    for (int64_t dz = 0; dz <= 1; ++dz) {
+        for (int64_t dy = 0; dy <= 1; ++dy) {
             const int64_t row = cell + dy * nx + dz * nxy; // centre cell of this x-row
             const uint32_t begin = start[row - 1], end = start[row + 2];
 #if defined(__AVX512F__)
@@ -142,8 +159,7 @@ inline void for_each_in_rows(const CellGrid& g, int64_t cell, float px, float py
 // within `radius` (which must not exceed g.cell_size) of atom i (dx = x_i - x_j).
 template <class Visit>
 inline void for_each_neighbour(const CellGrid& g, uint32_t i, float radius, Visit&& visit) {
-    const float xi = g.x[i], yi = g.y[i], zi = g.z[i];
-    for_each_in_rows(g, g.cell_of(xi, yi, zi), xi, yi, zi, radius * radius, g.body[i], visit);
+    for_each_in_rows(g, g.x[i], g.y[i], g.z[i], radius * radius, g.body[i], visit);
 }
 
 // Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom of a body other than skip_body
@@ -153,14 +169,7 @@ inline void for_each_neighbour(const CellGrid& g, uint32_t i, float radius, Visi
 template <class Visit>
 inline void for_each_atom_near(const CellGrid& g, float px, float py, float pz, float radius,
                                uint32_t skip_body, Visit&& visit) {
-    int64_t c[3];
-    const float p[3] = {px, py, pz};
-    for (int a = 0; a < 3; ++a) {
-        const double f = (double(p[a]) - g.origin[a]) * g.inverse_cell;
-        c[a] = !(f >= 1.0) ? 1 : f > double(g.dims[a] - 2) ? g.dims[a] - 2 : int64_t(f);
-    }
-    const int64_t cell = c[0] + c[1] * g.dims[0] + c[2] * g.dims[0] * g.dims[1];
-    for_each_in_rows(g, cell, px, py, pz, radius * radius, skip_body, visit);
+    for_each_in_rows(g, px, py, pz, radius * radius, skip_body, visit);
 }
 
 } // namespace declash
