@@ -36,7 +36,7 @@ struct BenchOptions {
     std::string stages_at = "3M";
     int iterations = 20;
     int warmup = 3;
-    int brute_iterations = 3;
+    int brute_iterations = 2;
     int threads = -1;
     uint64_t seed = 1;
     std::string model = "thesis";
@@ -241,7 +241,12 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
         VesicleRequest request;
         request.atoms = atoms;
         request.leaflet_gap = settings.contact_distance;
-        const VesiclePlan plan = plan_vesicle(lipids, request);
+        VesiclePlan plan;
+        try {
+            plan = plan_vesicle(lipids, request);
+        } catch (const std::invalid_argument& e) {
+            throw std::invalid_argument(fmt::format("size {}: {}", atoms, e.what()));
+        }
         return build_vesicle(lipids, plan, settings.seed, threads);
     };
 
@@ -262,11 +267,11 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
             r.solver_bytes = solver.memory_bytes();
             r.peak_rss = peak_rss_bytes();
         }
-        if (r.atoms <= brute_max) {
+        if (atoms <= brute_max) { // the requested size (the vesicle's count is close to it)
             if (!o.quiet) fmt::print(stderr, "  {} atoms: brute force...\n", r.atoms);
             Scene work = scene;
             Solver solver(work, settings, NeighbourSearch::brute_force);
-            r.brute = time_iterations(solver, std::min(1, o.warmup), o.brute_iterations);
+            r.brute = time_iterations(solver, 0, o.brute_iterations); // nothing to warm up
             r.brute_run = true;
         }
         rows.push_back(r);

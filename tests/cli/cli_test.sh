@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end tests of the declash command line.
 # Usage: cli_test.sh PATH/TO/declash CASE
-#   CASE: roundtrip | check_finds_clashes | determinism | bad_input
+#   CASE: roundtrip | check_finds_clashes | determinism | bad_input | bench
 # Exit 0 pass, 1 fail, 77 skipped (a needed file or Python module is absent).
 # Each case runs in a fresh temporary directory that is removed on exit.
 set -euo pipefail
@@ -255,7 +255,45 @@ EOF
     fi
 }
 
+# declash bench on small sizes: the tables are printed, the CSV has the issue's leading columns
+# and one row per size with the brute force run exactly where asked, and the plot is a PNG.
+# Timings are never asserted.
+case_bench() {
+    need_popc
+    need_python
+    run_rc rc "$DECLASH" bench --atoms 30k,40k --brute-max 30k --iterations 2 --warmup 1 \
+        --brute-iterations 1 --stages-at 40k --csv b.csv --plot b.png -q
+    [[ $rc -eq 0 ]] || fail "bench exited $rc: $(cat err.txt)"
+    grep -q "Table 5.1" out.txt || fail "no Table 5.1 in the output"
+    grep -q "Table 5.2" out.txt || fail "no Table 5.2 in the output"
+    grep -q "machine:" out.txt || fail "the machine is not printed"
+    "$PYTHON" - b.csv <<'PY' || fail "CSV content"
+import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+lead = "atoms,molecules,grid_ms_median,grid_ms_min,grid_ms_max,brute_ms_median,brute_over_grid,peak_rss_bytes".split(",")
+assert rows[0][:8] == lead, rows[0]
+assert len(rows) == 3, rows
+small, large = rows[1], rows[2]
+assert 28000 <= int(small[0]) <= 32000 and 38000 <= int(large[0]) <= 42000, (small[0], large[0])
+for r in (small, large):
+    assert float(r[3]) <= float(r[2]) <= float(r[4]), r   # min <= median <= max
+    assert int(r[7]) > 0
+assert small[5] != "" and float(small[6]) > 0     # brute force run at 30k
+assert large[5] == "" and large[6] == ""          # ... and not beyond --brute-max
+PY
+    if command -v gnuplot >/dev/null; then
+        head -c 8 b.png | od -An -tx1 | tr -d ' \n' | grep -q 89504e470d0a1a0a || fail "b.png is not a PNG"
+    fi
+    # Existing outputs are kept without --overwrite; bad sizes are refused.
+    run_rc rc "$DECLASH" bench --atoms 30k --brute-max 0 --stages-at 0 --iterations 1 --csv b.csv -q
+    [[ $rc -eq 2 ]] || fail "overwrote b.csv without --overwrite (exit $rc)"
+    run_rc rc "$DECLASH" bench --atoms 3x -q
+    [[ $rc -eq 2 ]] || fail "accepted --atoms 3x (exit $rc)"
+    grep -q "not an atom count" err.txt || fail "unclear message for --atoms 3x: $(cat err.txt)"
+}
+
 case "$CASE" in
+    bench) case_bench ;;
     roundtrip) case_roundtrip ;;
     check_finds_clashes) case_check_finds_clashes ;;
     determinism) case_determinism ;;
