@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 
 #include <glm/geometric.hpp>
@@ -115,6 +116,15 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     evaluated_.resize(molecules);
     touched_.resize(molecules);
     subset_.reserve(molecules);
+    // Per type, its atoms in a golden-ratio stride (a permutation: the stride is coprime to n).
+    trial_order_.resize(body_x_.size());
+    for (size_t t = 0; t < scene.types.size(); ++t) {
+        const uint32_t n = type_first_[t + 1] - type_first_[t];
+        uint32_t stride = std::max<uint32_t>(1, uint32_t(std::lround(0.618 * n)));
+        while (std::gcd(stride, n) != 1) ++stride;
+        for (uint32_t i = 0; i < n; ++i)
+            trial_order_[type_first_[t] + i] = type_first_[t] + uint32_t((uint64_t(i) * stride) % n);
+    }
     twins_.resize(scene.types.size());
     for (size_t a = 0; a < scene.types.size(); ++a)
         for (size_t b = 0; b < scene.types.size(); ++b)
@@ -370,13 +380,17 @@ double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64
 
 // Sum of squared overlaps of the molecule's atoms in the given pose with all other atoms of the
 // current grid (the molecule's own atoms in the grid are skipped by body id). Stops early once
-// the sum reaches `bound` (most trial poses are far worse than the current one).
+// the sum reaches `bound` (most trial poses are far worse than the current one). Atoms are
+// visited in a strided order that spreads over the whole molecule: overlaps are local (a tail
+// end, a head group), so a bad pose is found out after a few atoms wherever its overlap is
+// (measured: 55 of 134 atoms per rejected trial in chain order).
 double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position,
                             double bound) const {
     const glm::mat3 r = glm::mat3_cast(q);
     const float c = settings_.contact_distance;
     double energy = 0;
-    for (uint32_t k = type_first_[type]; k < type_first_[type + 1]; ++k) {
+    for (uint32_t i = type_first_[type]; i < type_first_[type + 1]; ++i) {
+        const uint32_t k = trial_order_[i];
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
         for_each_atom_near(grid_, w.x, w.y, w.z, c, m, [&](uint32_t, float, float, float, float d2) {
             const float gap = c - std::sqrt(d2);

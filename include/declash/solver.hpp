@@ -106,6 +106,7 @@ private:
     // Body-frame atoms of all types, structure of arrays (type t: [type_first_[t], ...+1)).
     std::vector<uint32_t> type_first_;
     std::vector<float> body_x_, body_y_, body_z_;
+    std::vector<uint32_t> trial_order_; // per type: its atoms in the order pose trials check them
     std::vector<uint32_t> first_atom_; // per molecule + 1
     std::vector<uint32_t> body_;       // per atom: molecule index
     // Per atom in molecule order: world positions (brute force: written by transform; grid:
