@@ -27,29 +27,16 @@ namespace {
 constexpr int64_t cell_index_limit = int64_t(std::numeric_limits<uint32_t>::max()) - 1;
 } // namespace
 
-void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float* z, size_t n,
-                       float min_cell_size, int64_t max_cells, int threads) {
+void grid_set_box(CellGrid& g, const float lo[3], const float hi[3], size_t n, float min_cell_size,
+                  int64_t max_cells) {
     if (!(min_cell_size > 0.0f) || !std::isfinite(min_cell_size))
         throw std::invalid_argument("cell size must be a positive number of Å");
     if (n >= size_t(std::numeric_limits<uint32_t>::max()) - 64) // headroom for 16-wide loops
         throw std::invalid_argument("too many atoms for 32-bit indices");
     if (max_cells < 27) throw std::invalid_argument("a cell grid needs room for at least 27 cells");
-    float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
-    if (n > 0) {
-        float mn0 = x[0], mn1 = y[0], mn2 = z[0], mx0 = x[0], mx1 = y[0], mx2 = z[0];
-        bool finite = true;
-#pragma omp parallel for num_threads(threads) reduction(min : mn0, mn1, mn2) \
-    reduction(max : mx0, mx1, mx2) reduction(&& : finite) schedule(static)
-        for (size_t i = 0; i < n; ++i) {
-            finite = finite && std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]);
-            mn0 = std::min(mn0, x[i]); mx0 = std::max(mx0, x[i]);
-            mn1 = std::min(mn1, y[i]); mx1 = std::max(mx1, y[i]);
-            mn2 = std::min(mn2, z[i]); mx2 = std::max(mx2, z[i]);
-        }
-        if (!finite) throw std::runtime_error("an atom has a non-finite coordinate (NaN or inf)");
-        lo[0] = mn0; lo[1] = mn1; lo[2] = mn2;
-        hi[0] = mx0; hi[1] = mx1; hi[2] = mx2;
-    }
+    for (int a = 0; a < 3; ++a)
+        if (!std::isfinite(lo[a]) || !std::isfinite(hi[a]) || !(lo[a] <= hi[a]))
+            throw std::runtime_error("an atom has a non-finite coordinate (NaN or inf)");
     // Cell size: at least the minimum, and large enough that the padded box fits max_cells.
     // Cells are twice as wide in y and z as they are long in x (see cell_grid.hpp), plus a
     // relative 1e-5: an atom in one half of a cell is then farther than the search radius from
@@ -71,6 +58,27 @@ void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float*
         g.dims[a] = int64_t(std::floor((double(hi[a]) - lo[a]) / e)) + 3;
         g.inverse_cell[a] = 1.0 / e;
     }
+}
+
+void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float* z, size_t n,
+                       float min_cell_size, int64_t max_cells, int threads) {
+    float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    if (n > 0) {
+        float mn0 = x[0], mn1 = y[0], mn2 = z[0], mx0 = x[0], mx1 = y[0], mx2 = z[0];
+        bool finite = true;
+#pragma omp parallel for num_threads(threads) reduction(min : mn0, mn1, mn2) \
+    reduction(max : mx0, mx1, mx2) reduction(&& : finite) schedule(static)
+        for (size_t i = 0; i < n; ++i) {
+            finite = finite && std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]);
+            mn0 = std::min(mn0, x[i]); mx0 = std::max(mx0, x[i]);
+            mn1 = std::min(mn1, y[i]); mx1 = std::max(mx1, y[i]);
+            mn2 = std::min(mn2, z[i]); mx2 = std::max(mx2, z[i]);
+        }
+        if (!finite) throw std::runtime_error("an atom has a non-finite coordinate (NaN or inf)");
+        lo[0] = mn0; lo[1] = mn1; lo[2] = mn2;
+        hi[0] = mx0; hi[1] = mx1; hi[2] = mx2;
+    }
+    grid_set_box(g, lo, hi, n, min_cell_size, max_cells);
     g.input_cell.resize(n);
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (size_t i = 0; i < n; ++i) g.input_cell[i] = g.cell_of(x[i], y[i], z[i]);

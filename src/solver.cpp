@@ -116,6 +116,16 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     evaluated_.resize(molecules);
     touched_.resize(molecules);
     subset_.reserve(molecules);
+    // Per type, the box of its body-frame atoms (centre and half extents), for the grid's box.
+    for (const MoleculeType& t : scene.types) {
+        Vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+        for (const BodyAtom& a : t.atoms) {
+            lo = glm::min(lo, a.position);
+            hi = glm::max(hi, a.position);
+        }
+        type_box_centre_.push_back(0.5f * (lo + hi));
+        type_box_half_.push_back(0.5f * (hi - lo));
+    }
     // Per type, its atoms in a golden-ratio stride (a permutation: the stride is coprime to n).
     trial_order_.resize(body_x_.size());
     for (size_t t = 0; t < scene.types.size(); ++t) {
@@ -156,14 +166,11 @@ size_t Solver::memory_bytes() const {
 StepStatus Solver::step(bool move) {
     StageTimer timer;
     StageProfile p;
-    transform();
-    p.transform = timer.lap();
     if (search_ == NeighbourSearch::grid) {
-        const float cell = std::max(settings_.cell_size, settings_.contact_distance);
-        const size_t n = in_x_.size();
-        grid_assign_cells(grid_, in_x_.data(), in_y_.data(), in_z_.data(), n, cell,
-                          default_max_cells(n), threads_);
+        set_grid_box();
         p.cell_assign = timer.lap();
+        transform(); // also the cell of every atom
+        p.transform = timer.lap();
         grid_count(grid_, threads_);
         p.cell_count = timer.lap();
         grid_prefix_sum(grid_, threads_);
@@ -172,6 +179,9 @@ StepStatus Solver::step(bool move) {
                      in_atom_.data(), threads_);
         p.scatter = timer.lap();
         have_cell_order_ = true;
+    } else {
+        transform();
+        p.transform = timer.lap();
     }
     world_stale_ = search_ == NeighbourSearch::grid;
     find_contacts(/*everything=*/!move || evaluate_all_next_ || always_all_);
@@ -228,6 +238,7 @@ void Solver::transform() {
             in_x_[size_t(s)] = w.x; in_y_[size_t(s)] = w.y; in_z_[size_t(s)] = w.z;
             in_body_[size_t(s)] = m;
             in_atom_[size_t(s)] = a;
+            grid_.input_cell[size_t(s)] = grid_.cell_of(w.x, w.y, w.z);
         }
         return;
     }
@@ -238,7 +249,43 @@ void Solver::transform() {
             in_x_[a] = w.x; in_y_[a] = w.y; in_z_[a] = w.z;
             in_body_[a] = uint32_t(m);
             in_atom_[a] = a;
+            grid_.input_cell[a] = grid_.cell_of(w.x, w.y, w.z);
         }
+}
+
+// The grid's box from the molecules alone (no pass over the atoms): the world box of each
+// molecule's rotated body-frame box, which holds all its atoms, widened by a hair so that float
+// rounding of the atom positions cannot leave it. Sized before the transform, so that the
+// transform can write each atom's cell as it writes its position.
+void Solver::set_grid_box() {
+    const int64_t molecules = int64_t(scene_.molecules.size());
+    float lo0 = 0, lo1 = 0, lo2 = 0, hi0 = 0, hi1 = 0, hi2 = 0;
+    if (molecules > 0) {
+        lo0 = lo1 = lo2 = std::numeric_limits<float>::max();
+        hi0 = hi1 = hi2 = -std::numeric_limits<float>::max();
+    }
+    bool finite = true;
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(min : lo0, lo1, lo2) \
+    reduction(max : hi0, hi1, hi2) reduction(&& : finite)
+    for (int64_t m = 0; m < molecules; ++m) {
+        const Molecule& mol = scene_.molecules[size_t(m)];
+        const glm::mat3 r = glm::mat3_cast(mol.orientation);
+        const Vec3 c = mol.position + r * type_box_centre_[mol.type];
+        const Vec3 h = glm::mat3(glm::abs(r[0]), glm::abs(r[1]), glm::abs(r[2])) * type_box_half_[mol.type];
+        const Vec3 margin = Vec3(0.01f) + 1e-5f * glm::abs(c);
+        const Vec3 lo = c - h - margin, hi = c + h + margin;
+        finite = finite && std::isfinite(lo.x) && std::isfinite(lo.y) && std::isfinite(lo.z) &&
+                 std::isfinite(hi.x) && std::isfinite(hi.y) && std::isfinite(hi.z);
+        lo0 = std::min(lo0, lo.x); lo1 = std::min(lo1, lo.y); lo2 = std::min(lo2, lo.z);
+        hi0 = std::max(hi0, hi.x); hi1 = std::max(hi1, hi.y); hi2 = std::max(hi2, hi.z);
+    }
+    if (!finite)
+        throw std::runtime_error("a molecule has a non-finite position or orientation (NaN or inf)");
+    const float lo[3] = {lo0, lo1, lo2}, hi[3] = {hi0, hi1, hi2};
+    const size_t n = in_x_.size();
+    grid_set_box(grid_, lo, hi, n, std::max(settings_.cell_size, settings_.contact_distance),
+                 default_max_cells(n));
+    grid_.input_cell.resize(n);
 }
 
 void Solver::sync_world() const {

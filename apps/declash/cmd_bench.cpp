@@ -128,7 +128,7 @@ struct Timing {
     StageProfile mean; // summed over the timed iterations
 };
 
-Timing time_iterations(Solver& solver, int warmup, int iterations) {
+Timing time_iterations(Solver& solver, size_t atoms, int warmup, int iterations) {
     for (int k = 0; k < warmup; ++k) solver.step();
     std::vector<double> ms, cpu;
     StageProfile sum;
@@ -137,7 +137,7 @@ Timing time_iterations(Solver& solver, int warmup, int iterations) {
         const double c0 = process_cpu_ms();
         const auto t0 = std::chrono::steady_clock::now();
         const StepStatus status = solver.step();
-        t.contacts_per_atom += double(status.atom_contacts) / double(std::max<size_t>(1, solver.world_x().size())) / iterations;
+        t.contacts_per_atom += double(status.atom_contacts) / double(std::max<size_t>(1, atoms)) / iterations;
         ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
         cpu.push_back(process_cpu_ms() - c0);
         sum.add(solver.last_profile());
@@ -263,7 +263,7 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
             Scene work = scene;
             Solver solver(work, settings);
             solver.set_evaluate_all(true);
-            r.grid = time_iterations(solver, o.warmup, o.iterations);
+            r.grid = time_iterations(solver, r.atoms, o.warmup, o.iterations);
             r.solver_bytes = solver.memory_bytes();
             r.peak_rss = peak_rss_bytes();
         }
@@ -271,7 +271,7 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
             if (!o.quiet) fmt::print(stderr, "  {} atoms: brute force...\n", r.atoms);
             Scene work = scene;
             Solver solver(work, settings, NeighbourSearch::brute_force);
-            r.brute = time_iterations(solver, 0, o.brute_iterations); // nothing to warm up
+            r.brute = time_iterations(solver, r.atoms, 0, o.brute_iterations); // nothing to warm up
             r.brute_run = true;
         }
         rows.push_back(r);
@@ -308,7 +308,7 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
         Scene scene = make_scene(stages_at);
         Solver solver(scene, settings);
         solver.set_evaluate_all(true);
-        const Timing t = time_iterations(solver, o.warmup, o.iterations);
+        const Timing t = time_iterations(solver, scene.atom_count(), o.warmup, o.iterations);
         const double k = double(o.iterations);
         const StageProfile& p = t.mean;
         struct StageRow {

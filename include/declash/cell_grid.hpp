@@ -65,6 +65,11 @@ struct CellGrid {
 // cells from costing more than the atoms themselves.
 int64_t default_max_cells(size_t atoms);
 
+// Cell size, dimensions and origin for atoms that all lie in the box [lo, hi] (Å), n atoms.
+// Throws std::runtime_error for a non-finite or empty box, std::invalid_argument for bad sizes.
+void grid_set_box(CellGrid& grid, const float lo[3], const float hi[3], size_t n,
+                  float min_cell_size, int64_t max_cells);
+
 // Stage 1: bounding box, cell size and dimensions, and the cell of every input atom.
 // Throws std::runtime_error on a non-finite coordinate.
 void grid_assign_cells(CellGrid& grid, const float* x, const float* y, const float* z, size_t n,

@@ -86,6 +86,7 @@ public:
     const CellGrid& grid() const { return grid_; }
 
 private:
+    void set_grid_box();
     void transform();
     void sync_world() const;
     void build_grid();
@@ -107,6 +108,7 @@ private:
     std::vector<uint32_t> type_first_;
     std::vector<float> body_x_, body_y_, body_z_;
     std::vector<uint32_t> trial_order_; // per type: its atoms in the order pose trials check them
+    std::vector<Vec3> type_box_centre_, type_box_half_; // per type: box of its body-frame atoms
     std::vector<uint32_t> first_atom_; // per molecule + 1
     std::vector<uint32_t> body_;       // per atom: molecule index
     // Per atom in molecule order: world positions (brute force: written by transform; grid:
