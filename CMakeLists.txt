@@ -32,6 +32,7 @@ endif()
 
 # ---- library ------------------------------------------------------------------------------
 add_library(declash_core STATIC
+  src/assembly.cpp
   src/cell_grid.cpp
   src/clash_check.cpp
   src/contacts.cpp

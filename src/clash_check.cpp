@@ -17,20 +17,47 @@
 namespace declash {
 
 namespace {
+// Worse clash first: larger overlap, then shorter distance, then atom indices.
 bool closer(const ClashPair& a, const ClashPair& b) {
-    return std::tie(a.distance, a.atom_a, a.atom_b) < std::tie(b.distance, b.atom_a, b.atom_b);
+    return std::tie(b.overlap, a.distance, a.atom_a, a.atom_b) <
+           std::tie(a.overlap, b.distance, b.atom_a, b.atom_b);
 }
 } // namespace
 
 ClashReport find_clashes(const float* x, const float* y, const float* z, const uint32_t* body,
                          size_t atoms, float tolerance, size_t keep, int threads) {
-    if (!(tolerance > 0.0f) || !std::isfinite(tolerance) || tolerance > 100.0f)
+    ClashCriterion criterion;
+    criterion.distance = tolerance;
+    return find_clashes(x, y, z, body, atoms, criterion, keep, threads);
+}
+
+ClashReport find_clashes(const float* x, const float* y, const float* z, const uint32_t* body,
+                         size_t atoms, const ClashCriterion& criterion, size_t keep, int threads) {
+    const float tolerance = criterion.distance;
+    const float* radius = criterion.radius;
+    if (!radius && (!(tolerance > 0.0f) || !std::isfinite(tolerance) || tolerance > 100.0f))
         throw std::invalid_argument("the clash tolerance must be between 0 and 100 Å");
+    const float slack = criterion.overlap_tolerance;
+    if (radius && (!(slack >= 0.0f) || slack > 10.0f))
+        throw std::invalid_argument("the allowed overlap must be between 0 and 10 Å");
     if (threads <= 0) threads = omp_get_max_threads();
     ClashReport report;
     report.atoms = atoms;
     report.tolerance = tolerance;
-    report.search_radius = std::max(tolerance, 3.0f);
+    report.radii = radius != nullptr;
+    report.overlap_tolerance = radius ? slack : 0.0f;
+    // The largest clash distance of any pair bounds the search.
+    float largest = tolerance;
+    if (radius) {
+        float r = 0.0f;
+        for (size_t i = 0; i < atoms; ++i) {
+            if (!(radius[i] >= 0.0f) || radius[i] > 100.0f)
+                throw std::invalid_argument("atom radii must be between 0 and 100 Å");
+            r = std::max(r, radius[i]);
+        }
+        largest = 2.0f * r - slack;
+    }
+    report.search_radius = std::max(largest, 3.0f);
     {
         std::vector<uint32_t> ids(body, body + atoms);
         std::sort(ids.begin(), ids.end());
@@ -56,14 +83,17 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
                                [&](uint32_t j, float, float, float, float d2) {
                                    if (j < slot || grid.body[j] == bi) return;
                                    min_d2 = std::min(min_d2, d2);
-                                   if (d2 >= tol2) return;
-                                   ++pairs;
                                    const uint32_t a = grid.sorted_atom[slot],
                                                   b = grid.sorted_atom[j];
+                                   // The pair's clash distance (uniform or r_a + r_b - slack).
+                                   const float limit = radius ? radius[a] + radius[b] - slack : tolerance;
+                                   if (radius ? !(limit > 0.0f) || d2 >= limit * limit : d2 >= tol2) return;
+                                   ++pairs;
                                    std::atomic_ref<uint8_t>(in_clash[a]).store(1, std::memory_order_relaxed);
                                    std::atomic_ref<uint8_t>(in_clash[b]).store(1, std::memory_order_relaxed);
                                    if (keep == 0) return;
-                                   ClashPair p{std::min(a, b), std::max(a, b), std::sqrt(d2)};
+                                   const float d = std::sqrt(d2);
+                                   ClashPair p{std::min(a, b), std::max(a, b), d, limit - d};
                                    if (mine.size() < keep) {
                                        mine.push_back(p);
                                        std::push_heap(mine.begin(), mine.end(), closer);

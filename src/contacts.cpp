@@ -8,6 +8,7 @@
 // add_contact, so the grid and brute-force passes differ only in how they find candidates.
 #include "declash/contacts.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 
@@ -45,8 +46,8 @@ struct Accumulator {
 struct ThesisLaw {
     float k_force, k_torque;
     void pair(Accumulator& acc, float local2, const float dir[3], const float centre_dir[3], float d,
-              float d2) const {
-        (void)d; (void)centre_dir;
+              float d2, float threshold) const {
+        (void)d; (void)centre_dir; (void)threshold;
         const float strength = 1.0f / (d2 + local2);
         for (int k = 0; k < 3; ++k) {
             acc.sum[k] += dir[k] * strength;
@@ -72,12 +73,12 @@ struct ThesisLaw {
 // the many contacts cancel and pure atom pushes leave both molecules stuck, while every contact
 // between two molecules agrees on the centre direction.
 struct OverlapLaw {
-    float target;      // contact distance + skin
+    float skin;        // Å, the push aims at the pair's contact distance + skin
     float centre_part; // weight of the centre-centre direction in [0, 1]
     void pair(Accumulator& acc, float local2, const float dir[3], const float centre_dir[3], float d,
-              float d2) const {
+              float d2, float threshold) const {
         (void)local2; (void)d2;
-        const float push = 0.5f * (target - d);
+        const float push = 0.5f * (threshold + skin - d);
         const float a = push * (1.0f - centre_part), c = push * centre_part;
         for (int k = 0; k < 3; ++k) acc.sum[k] += dir[k] * a + centre_dir[k] * c;
         ++acc.contacts;
@@ -115,22 +116,52 @@ inline void local_of(const ContactInput& in, uint32_t atom, float local[3]) {
     local[2] = in.z[atom] - c.z;
 }
 
-// One contact of atom i (of body_i) with an atom of body_j at offset (dx, dy, dz) = pi - pj.
+// The contact distance of the pair of input atoms (i, j): the one place it is defined, used by
+// the grid and the brute-force pass. Uniform: the thesis's contact distance; per-atom radii:
+// r_i + r_j - tolerance (a pair whose threshold is not positive is never in contact).
+struct PairThreshold {
+    const float* radius; // per input atom, or null
+    float uniform;       // Å
+    float tolerance;     // Å
+    float operator()(uint32_t i, uint32_t j) const {
+        return radius ? radius[i] + radius[j] - tolerance : uniform;
+    }
+    // The largest threshold over all pairs (the search distance of the grid).
+    float max(size_t atoms) const {
+        if (!radius) return uniform;
+        float r = 0.0f;
+        for (size_t i = 0; i < atoms; ++i) r = std::max(r, radius[i]);
+        return 2.0f * r - tolerance;
+    }
+};
+
+PairThreshold pair_threshold(const ContactInput& in, const SolverSettings& s) {
+    return {in.radius, s.contact_distance, s.radii.tolerance};
+}
+
+// Whether a pair at squared distance d2 with this threshold is a contact.
+inline bool in_contact(float d2, float threshold) {
+    return threshold > 0.0f && d2 < threshold * threshold;
+}
+
+// One contact (in_contact is true) of atom i (of body_i) with an atom of body_j at offset
+// (dx, dy, dz) = pi - pj.
 template <class Law>
 inline void add_contact(const ContactInput& in, const Law& law, Accumulator& acc, float local2,
                         uint32_t body_i, uint32_t body_j, float dx, float dy, float dz, float d2,
-                        float radius) {
+                        float threshold) {
     const float d = std::sqrt(d2);
     float dir[3], cdir[3];
     contact_direction(dx, dy, dz, d, body_i, body_j, dir);
     centre_direction(in, body_i, body_j, dir, cdir);
-    law.pair(acc, local2, dir, cdir, d, d2);
-    acc.overlap2 += (radius - d) * (radius - d);
+    law.pair(acc, local2, dir, cdir, d, d2, threshold);
+    acc.overlap2 += (threshold - d) * (threshold - d);
 }
 
 template <class Law>
 void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& subset,
-               float radius, const Law& law, AtomContact* out, int threads) {
+               const PairThreshold& threshold, const Law& law, AtomContact* out, int threads) {
+    const float radius = threshold.max(in.atoms); // search distance: the largest threshold
     const int64_t count = int64_t(subset.count);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 8)
     for (int64_t k = 0; k < count; ++k) {
@@ -144,9 +175,12 @@ void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& 
             for_each_neighbour(g, s, radius, [&](uint32_t j, float dx, float dy, float dz, float d2) {
                 const uint32_t body_j = g.body[j];
                 if (body_j == body_i) return;
+                // The search used the largest threshold: keep the pairs within their own.
+                const float t = in.radius ? threshold(i, g.sorted_atom[j]) : radius;
+                if (in.radius && !in_contact(d2, t)) return;
                 if (subset.touched && !subset.evaluated[body_j])
                     std::atomic_ref<uint8_t>(subset.touched[body_j]).store(1, std::memory_order_relaxed);
-                add_contact(in, law, acc, local2, body_i, body_j, dx, dy, dz, d2, radius);
+                add_contact(in, law, acc, local2, body_i, body_j, dx, dy, dz, d2, t);
             });
             law.finish(acc, local, out[i]);
         }
@@ -154,9 +188,10 @@ void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& 
 }
 
 template <class Law>
-void brute_pass(const ContactInput& in, float radius, const Law& law, AtomContact* out,
-                int threads) {
+void brute_pass(const ContactInput& in, const PairThreshold& threshold, const Law& law,
+                AtomContact* out, int threads) {
     const int64_t n = int64_t(in.atoms);
+    const float radius = threshold.max(in.atoms);
     const float r2 = radius * radius;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 64)
     for (int64_t i = 0; i < n; ++i) {
@@ -170,7 +205,9 @@ void brute_pass(const ContactInput& in, float radius, const Law& law, AtomContac
             const float dx = xi - in.x[j], dy = yi - in.y[j], dz = zi - in.z[j];
             const float d2 = dx * dx + dy * dy + dz * dz;
             if (d2 >= r2 || in.body[j] == body_i) continue;
-            add_contact(in, law, acc, local2, body_i, in.body[j], dx, dy, dz, d2, radius);
+            const float t = threshold(uint32_t(i), uint32_t(j));
+            if (in.radius && !in_contact(d2, t)) continue;
+            add_contact(in, law, acc, local2, body_i, in.body[j], dx, dy, dz, d2, t);
         }
         law.finish(acc, local, out[i]);
     }
@@ -181,22 +218,26 @@ void with_law(const SolverSettings& s, Pass&& pass) {
     if (s.force_model == ForceModel::thesis)
         pass(ThesisLaw{s.thesis.k_force, s.thesis.k_torque});
     else
-        pass(OverlapLaw{s.contact_distance + s.overlap.skin, s.overlap.centre_push});
+        pass(OverlapLaw{s.overlap.skin, s.overlap.centre_push});
 }
 
 } // namespace
 
+float max_contact_distance(const ContactInput& in, const SolverSettings& settings) {
+    return pair_threshold(in, settings).max(in.atoms);
+}
+
 void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
                    const SolverSettings& settings, AtomContact* out, int threads) {
     with_law(settings, [&](const auto& law) {
-        grid_pass(grid, in, subset, settings.contact_distance, law, out, threads);
+        grid_pass(grid, in, subset, pair_threshold(in, settings), law, out, threads);
     });
 }
 
 void contacts_brute_force(const ContactInput& in, const SolverSettings& settings, AtomContact* out,
                           int threads) {
     with_law(settings, [&](const auto& law) {
-        brute_pass(in, settings.contact_distance, law, out, threads);
+        brute_pass(in, pair_threshold(in, settings), law, out, threads);
     });
 }
 

@@ -84,6 +84,10 @@ std::string preset_to_json(const SolverSettings& s) {
                     {"spring_angle_rate", tidy(s.overlap.spring_angle_rate)},
                     {"trial_interval", s.overlap.trial_interval},
                     {"trials", s.overlap.trials}};
+    j["radii"] = {{"mode", to_string(s.radii.mode)},
+                  {"scale", tidy(s.radii.scale)},
+                  {"tolerance", tidy(s.radii.tolerance)}};
+    j["anchor"] = {{"rate", tidy(s.anchor.rate)}, {"angle_rate", tidy(s.anchor.angle_rate)}};
     return j.dump(2) + "\n";
 }
 
@@ -99,7 +103,7 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
     try {
         reject_unknown(j, {"format", "version", "force_model", "contact_distance", "cell_size",
                            "leeway_position", "leeway_angle", "max_iterations", "seed", "threads",
-                           "thesis", "overlap"}, "");
+                           "thesis", "overlap", "radii", "anchor"}, "");
         if (j.contains("format") && j["format"] != format_name)
             fail("\"format\" must be \"" + std::string(format_name) + "\"");
         if (j.contains("version") && j["version"] != format_version)
@@ -139,6 +143,23 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
             read_field(o, "spring_angle_rate", s.overlap.spring_angle_rate, "overlap.");
             read_field(o, "trial_interval", s.overlap.trial_interval, "overlap.");
             read_field(o, "trials", s.overlap.trials, "overlap.");
+        }
+        if (j.contains("radii")) {
+            const json& r = j["radii"];
+            if (!r.is_object()) fail("radii must be an object");
+            reject_unknown(r, {"mode", "scale", "tolerance"}, "radii.");
+            if (r.contains("mode") &&
+                (!r["mode"].is_string() || !parse_radius_mode(r["mode"].get<std::string>(), s.radii.mode)))
+                fail("radii.mode must be \"uniform\" or \"vdw\"");
+            read_field(r, "scale", s.radii.scale, "radii.");
+            read_field(r, "tolerance", s.radii.tolerance, "radii.");
+        }
+        if (j.contains("anchor")) {
+            const json& a = j["anchor"];
+            if (!a.is_object()) fail("anchor must be an object");
+            reject_unknown(a, {"rate", "angle_rate"}, "anchor.");
+            read_field(a, "rate", s.anchor.rate, "anchor.");
+            read_field(a, "angle_rate", s.anchor.angle_rate, "anchor.");
         }
     } catch (const json::exception& e) {
         fail(std::string("bad preset value: ") + e.what());

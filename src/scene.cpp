@@ -41,6 +41,8 @@ uint64_t spread_bits(uint64_t v) {
 } // namespace
 
 void sort_molecules_spatially(Scene& scene) {
+    if (!scene.anchors.empty() || !scene.fixed.empty())
+        throw std::invalid_argument("sort_molecules_spatially: the scene has per-molecule anchors or fixed flags");
     const size_t n = scene.molecules.size();
     if (n < 2) return;
     Vec3 lo = scene.molecules[0].position, hi = lo;

@@ -20,6 +20,20 @@ bool parse_force_model(const std::string& text, ForceModel& out) {
     return false;
 }
 
+const char* to_string(RadiusMode mode) {
+    switch (mode) {
+    case RadiusMode::uniform: return "uniform";
+    case RadiusMode::vdw: return "vdw";
+    }
+    return "?";
+}
+
+bool parse_radius_mode(const std::string& text, RadiusMode& out) {
+    if (text == "uniform") { out = RadiusMode::uniform; return true; }
+    if (text == "vdw") { out = RadiusMode::vdw; return true; }
+    return false;
+}
+
 namespace {
 void check_range(const char* name, double value, double lo, double hi) {
     if (!std::isfinite(value) || value < lo || value > hi)
@@ -49,6 +63,10 @@ void validate(const SolverSettings& s) {
     check_range("overlap.trial_interval", s.overlap.trial_interval, 0, 1e6);
     check_range("overlap.trials", s.overlap.trials, 1, 64);
     check_range("overlap.spring_angle_rate", s.overlap.spring_angle_rate, 0.0, 1.0);
+    check_range("radii.scale", s.radii.scale, 0.1, 3.0);
+    check_range("radii.tolerance", s.radii.tolerance, 0.0, 2.0);
+    check_range("anchor.rate", s.anchor.rate, 0.0, 1.0);
+    check_range("anchor.angle_rate", s.anchor.angle_rate, 0.0, 1.0);
 }
 
 } // namespace declash

@@ -19,6 +19,7 @@
 #include <omp.h>
 
 #include "declash/springs.hpp"
+#include "declash/structure_io.hpp"
 
 namespace declash {
 
@@ -90,6 +91,13 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     for (const Molecule& m : scene.molecules)
         if (m.type >= scene.types.size())
             throw std::invalid_argument("a molecule refers to a missing molecule type");
+    if ((!scene.anchors.empty() && scene.anchors.size() != scene.molecules.size()) ||
+        (!scene.fixed.empty() && scene.fixed.size() != scene.molecules.size()))
+        throw std::invalid_argument("the scene's anchors and fixed flags must be empty or one per molecule");
+    if (settings_.radii.mode == RadiusMode::vdw)
+        for (const MoleculeType& t : scene.types)
+            for (const BodyAtom& a : t.atoms)
+                body_radius_.push_back(vdw_radius(a.element) * settings_.radii.scale);
     first_atom_ = atom_offsets(scene);
     const size_t atoms = first_atom_.back();
     const size_t molecules = scene.molecules.size();
@@ -121,9 +129,11 @@ StepStatus Solver::step(bool move) {
     StageTimer timer;
     StageProfile p;
     transform();
+    update_radii();
+    search_distance_ = max_contact_distance(contact_input(), settings_);
     p.transform = timer.lap();
     if (search_ == NeighbourSearch::grid) {
-        const float cell = std::max(settings_.cell_size, settings_.contact_distance);
+        const float cell = std::max(settings_.cell_size, search_distance_);
         const size_t n = x_.size();
         grid_assign_cells(grid_, x_.data(), y_.data(), z_.data(), n, cell, default_max_cells(n),
                           threads_);
@@ -176,14 +186,30 @@ void Solver::transform() {
     }
 }
 
+// Per-element radii of the world atoms, from their molecules' current types (pose trials may
+// change a molecule's type).
+void Solver::update_radii() {
+    if (body_radius_.empty()) return;
+    radius_.resize(x_.size());
+    for (size_t m = 0; m < scene_.molecules.size(); ++m) {
+        const uint32_t b0 = type_first_[scene_.molecules[m].type];
+        std::copy_n(body_radius_.begin() + b0, first_atom_[m + 1] - first_atom_[m],
+                    radius_.begin() + first_atom_[m]);
+    }
+}
+
+ContactInput Solver::contact_input() const {
+    return {x_.data(), y_.data(), z_.data(), body_.data(), centres_.data(), x_.size(),
+            radius_.empty() ? nullptr : radius_.data()};
+}
+
 // Which atoms are evaluated: a molecule that neither moved in the last step nor collided in it
 // cannot have gained a contact, except with a molecule that moved, and that one finds the
 // contact from its side. So only molecules that moved or collided are evaluated, and then the
 // resting molecules they touched. Exact, not an approximation: the result equals a full pass
 // (tests/test_solver.cpp compares them); late in a run it skips most of the scene.
 void Solver::find_contacts(bool everything) {
-    const ContactInput in{x_.data(), y_.data(), z_.data(), body_.data(), centres_.data(),
-                          x_.size()};
+    const ContactInput in = contact_input();
     if (search_ == NeighbourSearch::brute_force) {
         contacts_brute_force(in, settings_, contacts_.data(), threads_);
         return;
@@ -250,6 +276,7 @@ StepStatus Solver::accumulate() {
             const SpringResult spring = thesis_spring(mol, error, scene_.centre, settings_);
             move = Vec3(float(f[0]), float(f[1]), float(f[2])) + spring.force;
             turn = Vec3(float(t[0]), float(t[1]), float(t[2])) + spring.torque;
+            if (!scene_.anchors.empty()) add_anchor_spring(m, move, turn);
         } else {
             if (touching > 0) {
                 // Least-squares rigid motion for the desired atom pushes, decoupled: the mean
@@ -264,11 +291,16 @@ StepStatus Solver::accumulate() {
             const SpringResult spring = overlap_spring(mol, error, settings_);
             move += spring.force;
             turn += spring.torque;
+            if (!scene_.anchors.empty()) add_anchor_spring(m, move, turn);
             // Cap the step: no atom moves more than max_step by translation or by rotation.
             const float step = glm::length(move);
             if (step > ov.max_step) move *= ov.max_step / step;
             const float sweep = glm::length(turn) * std::max(type.bounding_radius, 1e-3f);
             if (sweep > ov.max_step) turn *= ov.max_step / sweep;
+        }
+        if (!scene_.fixed.empty() && scene_.fixed[m]) { // never moves, needs nothing resolved
+            move = turn = Vec3(0.0f);
+            touching = 0;
         }
         translation_[m] = move;
         rotation_[m] = turn;
@@ -286,11 +318,22 @@ StepStatus Solver::accumulate() {
     return s;
 }
 
+// The anchor spring (declash resolve) of molecule m, added to its move of this step.
+void Solver::add_anchor_spring(size_t m, Vec3& move, Vec3& turn) const {
+    const SpringResult anchor = anchor_spring(scene_.molecules[m], scene_.anchors[m], settings_);
+    move += anchor.force;
+    turn += anchor.torque;
+}
+
 void Solver::integrate() {
     const int64_t molecules = int64_t(scene_.molecules.size());
 #pragma omp parallel for num_threads(threads_) schedule(static)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         Molecule& mol = scene_.molecules[size_t(mi)];
+        if (!scene_.fixed.empty() && scene_.fixed[size_t(mi)]) {
+            moved_[size_t(mi)] = 0;
+            continue;
+        }
         const Vec3 w = rotation_[size_t(mi)];
         const Vec3 t = translation_[size_t(mi)];
         moved_[size_t(mi)] = new_pose_[size_t(mi)] || t != Vec3(0.0f) || w != Vec3(0.0f);
@@ -321,13 +364,17 @@ double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64
 double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position,
                             double bound) const {
     const glm::mat3 r = glm::mat3_cast(q);
-    const float c = settings_.contact_distance;
+    const bool radii = !body_radius_.empty();
+    const float c = radii ? search_distance_ : settings_.contact_distance;
     double energy = 0;
     for (uint32_t k = type_first_[type]; k < type_first_[type + 1]; ++k) {
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
         for_each_atom_near(grid_, w.x, w.y, w.z, c, [&](uint32_t j, float d2) {
             if (grid_.body[j] == m) return;
-            const float gap = c - std::sqrt(d2);
+            // The pair's contact distance (per-element radii: r_k + r_j - tolerance).
+            const float t = radii ? body_radius_[k] + radius_[grid_.sorted_atom[j]] - settings_.radii.tolerance : c;
+            const float gap = t - std::sqrt(d2);
+            if (radii && !(gap > 0.0f)) return;
             energy += double(gap) * gap;
         });
         if (energy >= bound) break;

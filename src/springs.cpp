@@ -61,4 +61,30 @@ SpringResult overlap_spring(const Molecule& m, const LeafletError& e, const Solv
     return r;
 }
 
+// ---- Anchor springs --------------------------------------------------------------------------
+
+AnchorError anchor_error(const Molecule& m, const Anchor& anchor) {
+    AnchorError e;
+    e.offset = m.position - anchor.position;
+    e.distance = glm::length(e.offset);
+    // World-frame rotation that takes the current orientation to the anchor's (shortest way).
+    Quat q = anchor.orientation * glm::conjugate(m.orientation);
+    if (q.w < 0.0f) q = -q;
+    const Vec3 v(q.x, q.y, q.z);
+    const float s = glm::length(v);
+    e.angle = 2.0f * std::atan2(s, q.w);
+    e.axis = s > 1e-9f ? v / s : Vec3(1, 0, 0);
+    return e;
+}
+
+SpringResult anchor_spring(const Molecule& m, const Anchor& anchor, const SolverSettings& s) {
+    SpringResult r;
+    const AnchorError e = anchor_error(m, anchor);
+    if (e.distance > s.leeway_position)
+        r.force = -e.offset * ((e.distance - s.leeway_position) / e.distance * s.anchor.rate);
+    const float leeway = s.leeway_angle / degrees_per_radian;
+    if (e.angle > leeway) r.torque = e.axis * ((e.angle - leeway) * s.anchor.angle_rate);
+    return r;
+}
+
 } // namespace declash

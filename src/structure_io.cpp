@@ -233,6 +233,7 @@ AtomTable read_atom_table(const std::string& path) {
                 table.z.push_back(float(a.pos.z));
                 table.residue.push_back(index);
                 table.atom_name.push_back(a.name);
+                table.element.push_back(a.element.name());
             }
         }
     }

@@ -18,6 +18,11 @@ TEST(Preset, RoundTripKeepsEveryValue) {
     s.thesis.k_torque = 0.002f;
     s.overlap.max_step = 0.25f;
     s.overlap.trial_interval = 9;
+    s.radii.mode = RadiusMode::vdw;
+    s.radii.scale = 0.9f;
+    s.radii.tolerance = 0.25f;
+    s.anchor.rate = 0.05f;
+    s.anchor.angle_rate = 0.03f;
     const SolverSettings r = preset_from_json(preset_to_json(s));
     EXPECT_EQ(preset_to_json(r), preset_to_json(s));
     EXPECT_EQ(r.seed, s.seed);
@@ -26,6 +31,9 @@ TEST(Preset, RoundTripKeepsEveryValue) {
     EXPECT_EQ(preset_from_json(preset_to_json(big)).seed, big.seed);
     EXPECT_EQ(r.force_model, ForceModel::thesis);
     EXPECT_FLOAT_EQ(r.thesis.k_torque, 0.002f);
+    EXPECT_EQ(r.radii.mode, RadiusMode::vdw);
+    EXPECT_FLOAT_EQ(r.radii.tolerance, 0.25f);
+    EXPECT_FLOAT_EQ(r.anchor.angle_rate, 0.03f);
 }
 
 TEST(Preset, MissingKeysKeepTheBase) {
@@ -49,6 +57,10 @@ TEST(Preset, UnknownKeysBadTypesAndRangesAreErrors) {
     EXPECT_THROW(preset_from_json(R"({"overlap": {"trials": 4294967297}})"), std::runtime_error);
     EXPECT_THROW(preset_from_json(R"({"threads": 4294967297})"), std::runtime_error);
     EXPECT_THROW(preset_from_json(R"({"seed": 1.5})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"radii": {"mode": "big"}})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"radii": {"scale": 0}})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"radii": {"radius": 1}})"), std::runtime_error);
+    EXPECT_THROW(preset_from_json(R"({"anchor": {"rate": 2}})"), std::runtime_error);
 }
 
 } // namespace

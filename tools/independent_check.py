@@ -3,10 +3,13 @@
 
 Reads the first model of a PDB/mmCIF file (plain or .gz) with gemmi, keeps the first
 alternate location of each residue (as declash does), and with a scipy cKDTree counts the
-unordered pairs of atoms of different residues closer than --tolerance (strictly less),
-plus the minimum distance between atoms of different residues within max(tolerance, 3) Å
-(null if there is none). Prints one JSON object: {"atoms", "residues", "clash_pairs",
-"min_distance"}. Exit 0 on success (clashes or not), 2 on any error (also: no atoms).
+unordered pairs of atoms of different bodies (--rigid residue: residues; chain: chains by
+name) that clash: with --radii uniform closer than --tolerance (default 2.0 Å), with --radii
+vdw closer than r1 + r2 - tolerance (default 0.4 Å), r = gemmi's van der Waals radius of the
+element times --radius-scale (strictly less in both cases). Also the minimum distance between
+atoms of different bodies within max(largest clash distance, 3) Å (null if there is none).
+Prints one JSON object: {"atoms", "residues", "bodies", "clash_pairs", "min_distance",
+"max_overlap"}. Exit 0 on success (clashes or not), 2 on any error (also: no atoms).
 """
 import argparse
 import json
@@ -17,11 +20,20 @@ import sys
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("file", help="PDB or mmCIF file (.gz ok)")
-    parser.add_argument("--tolerance", type=float, default=2.0,
-                        help="clash distance in Å (default 2.0)")
+    parser.add_argument("--tolerance", type=float, default=None,
+                        help="uniform: clash distance in Å (default 2.0); vdw: allowed overlap "
+                             "in Å (default 0.4)")
+    parser.add_argument("--radii", choices=("uniform", "vdw"), default="uniform")
+    parser.add_argument("--radius-scale", type=float, default=1.0)
+    parser.add_argument("--rigid", choices=("residue", "chain"), default="residue")
     args = parser.parse_args()
-    if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
+    vdw = args.radii == "vdw"
+    if args.tolerance is None:
+        args.tolerance = 0.4 if vdw else 2.0
+    if not math.isfinite(args.tolerance) or args.tolerance < 0 or (not vdw and args.tolerance == 0):
         raise ValueError("--tolerance must be a positive number")
+    if not (args.radius_scale > 0 and math.isfinite(args.radius_scale)):
+        raise ValueError("--radius-scale must be a positive number")
 
     import gemmi
     import numpy as np
@@ -44,36 +56,54 @@ def main():
 
     # One integer per residue, assigned while walking chains and residues, so that two
     # residues that happen to share (chain, seqid, name) in different places stay distinct.
-    coords, residue_of_atom = [], []
+    # With --rigid chain, one integer per chain name instead.
+    coords, body_of_atom, radius_of_atom = [], [], []
     n_residues = 0
+    chain_ids = {}
     for chain in model:
         for residue in chain:
+            if args.rigid == "chain":
+                body = chain_ids.setdefault(chain.name, len(chain_ids))
+            else:
+                body = n_residues
             for atom in residue:
                 coords.append((atom.pos.x, atom.pos.y, atom.pos.z))
-                residue_of_atom.append(n_residues)
+                body_of_atom.append(body)
+                radius_of_atom.append(atom.element.vdw_r * args.radius_scale)
             n_residues += 1
     xyz = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
-    res = np.asarray(residue_of_atom, dtype=np.int64)
+    res = np.asarray(body_of_atom, dtype=np.int64)
+    rad = np.asarray(radius_of_atom, dtype=np.float64)
     if len(xyz) == 0:
         raise ValueError(f"{args.file}: no atoms")
     if not np.all(np.isfinite(xyz)):
         raise ValueError(f"{args.file}: non-finite coordinates")
 
-    clash_pairs, min_distance = 0, None
+    clash_pairs, min_distance, max_overlap = 0, None, None
     if len(xyz) > 1:
-        search = max(args.tolerance, 3.0)
+        largest = 2 * rad.max() - args.tolerance if vdw else args.tolerance
+        search = max(largest, 3.0)
         pairs = cKDTree(xyz).query_pairs(search, output_type="ndarray")
         if len(pairs):
             pairs = pairs[res[pairs[:, 0]] != res[pairs[:, 1]]]
         if len(pairs):
             d = np.linalg.norm(xyz[pairs[:, 0]] - xyz[pairs[:, 1]], axis=1)
-            d = d[d <= search]
-            clash_pairs = int(np.count_nonzero(d < args.tolerance))
+            keep = d <= search
+            d, pairs = d[keep], pairs[keep]
+            if vdw:
+                limit = rad[pairs[:, 0]] + rad[pairs[:, 1]] - args.tolerance
+            else:
+                limit = np.full(len(d), args.tolerance)
+            clashing = d < limit
+            clash_pairs = int(np.count_nonzero(clashing))
+            if clash_pairs:
+                max_overlap = float((limit - d)[clashing].max())
             if len(d):
                 min_distance = float(d.min())
 
     print(json.dumps({"atoms": int(len(xyz)), "residues": n_residues,
-                      "clash_pairs": clash_pairs, "min_distance": min_distance}))
+                      "bodies": int(len(np.unique(res))), "clash_pairs": clash_pairs,
+                      "min_distance": min_distance, "max_overlap": max_overlap}))
     return 0
 
 

@@ -30,7 +30,14 @@ struct ContactInput {
     const uint32_t* body;   // molecule index of each atom
     const Vec3* centres;    // world position of each molecule's centre
     size_t atoms;
+    // Optional per-atom radii (Å, already scaled; molecule order): a pair is in contact when
+    // d < r_i + r_j - settings.radii.tolerance. Null: the uniform contact_distance (the thesis).
+    const float* radius = nullptr;
 };
+
+// Largest contact distance any pair of `in` can have: the grid's cell size must be at least
+// this (the contact_distance when in.radius is null, else 2 * max radius - tolerance).
+float max_contact_distance(const ContactInput& in, const SolverSettings& settings);
 
 // The molecules whose atoms a grid pass evaluates (atoms of the others are left as they are).
 struct MoleculeSubset {

@@ -47,6 +47,12 @@ enum class Leaflet : int8_t {
     inner = -1, // head points toward the centre
 };
 
+// The input pose of a molecule that the anchor spring (springs.hpp) pulls it back toward.
+struct Anchor {
+    Vec3 position{0.0f};                      // Å
+    Quat orientation{1.0f, 0.0f, 0.0f, 0.0f}; // unit, body -> world
+};
+
 // One placed molecule. 40 bytes; hot data of the solver.
 struct Molecule {
     uint32_t type = 0;               // index into Scene::types
@@ -60,6 +66,9 @@ struct Scene {
     std::vector<MoleculeType> types;
     std::vector<Molecule> molecules;
     Vec3 centre{0.0f}; // Å, centre of the spheres the leaflet springs refer to
+    // Optional per-molecule arrays, empty when unused (kept out of the 40-byte Molecule):
+    std::vector<Anchor> anchors; // declash resolve: the pose the anchor spring pulls back to
+    std::vector<uint8_t> fixed;  // 1 = never moves (still pushes the others)
 
     size_t atom_count() const;
 };
@@ -90,7 +99,8 @@ Quat rotation_between(Vec3 from, Vec3 to);
 
 // Reorders the molecules along a Morton (Z-order) curve of their positions, so molecules close in
 // the list are close in space and the contact pass, which walks molecules in list order, reads
-// neighbouring atoms from cache. Stable and deterministic.
+// neighbouring atoms from cache. Stable and deterministic. Throws std::invalid_argument when the
+// scene has anchors or fixed flags (they would have to be permuted too).
 void sort_molecules_spatially(Scene& scene);
 
 // First atom index of every molecule in the flat, molecule-ordered atom arrays

@@ -48,6 +48,31 @@ struct OverlapForceSettings {
     uint32_t trials = 32;          // candidate poses per molecule and round; the best is kept
 };
 
+// Which contact distance a pair of atoms has.
+enum class RadiusMode {
+    uniform, // the thesis: one contact distance for every pair (SolverSettings::contact_distance)
+    vdw,     // per element: contact when d < r_i + r_j - tolerance, r = van der Waals radius * scale
+};
+
+const char* to_string(RadiusMode mode);
+bool parse_radius_mode(const std::string& text, RadiusMode& out);
+
+// Per-element radii (used when mode == vdw; contact_distance is then unused by the contact pass).
+struct RadiiSettings {
+    RadiusMode mode = RadiusMode::uniform; // the vesicle default stays the thesis's uniform one
+    float scale = 1.0f;      // [0.1, 3] factor on the tabulated van der Waals radii (Bondi)
+    float tolerance = 0.4f;  // Å, overlap allowed before two atoms count as in contact
+};
+
+// Anchor springs (declash resolve): each body is pulled back toward its input pose, only for
+// the part of its displacement beyond the leeways (leeway_position Å, leeway_angle degrees).
+// Kept weaker than the contact push at contact (see docs/resolve.md) so springs never hold a
+// clash open.
+struct AnchorSettings {
+    float rate = 0.01f;       // [0, 1] fraction of the distance beyond the leeway corrected per step
+    float angle_rate = 0.01f; // [0, 1] fraction of the angle beyond the leeway corrected per step
+};
+
 struct SolverSettings {
     ForceModel force_model = ForceModel::overlap;
     float contact_distance = 2.0f; // Å, atoms of different molecules closer than this collide
@@ -59,6 +84,8 @@ struct SolverSettings {
     int threads = 0;               // OpenMP threads; 0 = all available
     ThesisForceSettings thesis;
     OverlapForceSettings overlap;
+    RadiiSettings radii;
+    AnchorSettings anchor;
 };
 
 // Throws std::invalid_argument naming the first parameter that is out of range.

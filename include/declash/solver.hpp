@@ -77,9 +77,12 @@ public:
 
 private:
     void transform();
+    void update_radii();
+    ContactInput contact_input() const;
     void build_grid();
     void find_contacts(bool everything);
     StepStatus accumulate();
+    void add_anchor_spring(size_t molecule, Vec3& move, Vec3& turn) const;
     void integrate();
     void try_new_poses();
     double pose_overlap(uint32_t molecule, uint32_t type, const Quat& q, Vec3 position,
@@ -99,6 +102,10 @@ private:
     std::vector<uint32_t> body_;       // per atom: molecule index
     std::vector<float> x_, y_, z_;     // per atom: world position
     std::vector<Vec3> centres_;        // per molecule: position at transform time
+    // Per-element radii (settings.radii.mode == vdw; both empty otherwise): scaled van der Waals
+    // radius of every body atom of every type (indexed like body_x_), and of every world atom.
+    std::vector<float> body_radius_, radius_;
+    float search_distance_ = 0; // Å, largest contact distance of any pair (grid cell size floor)
     std::vector<AtomContact> contacts_;
     CellGrid grid_;
     // Per molecule motion of this step (translation Å, rotation vector rad).

@@ -35,4 +35,23 @@ SpringResult thesis_spring(const Molecule& molecule, const LeafletError& error, 
 SpringResult overlap_spring(const Molecule& molecule, const LeafletError& error,
                             const SolverSettings& settings);
 
+// ---- Anchor springs (declash resolve) ------------------------------------------------------
+// A molecule with an anchor is pulled back toward the anchor's pose, only for the part of its
+// displacement beyond leeway_position (Å) and of its rotation beyond leeway_angle (degrees),
+// at the rates of SolverSettings::anchor. Anchored molecules count as in place wherever they are
+// (resolving the clashes comes first; the report gives the displacements).
+
+// How far a molecule is from its anchor pose.
+struct AnchorError {
+    Vec3 offset{0.0f};   // Å, position - anchor position
+    float distance = 0;  // Å, |offset|
+    float angle = 0;     // rad, [0, pi]: rotation from the current orientation to the anchor's
+    Vec3 axis{0.0f};     // unit world axis of that rotation (any unit vector when angle = 0)
+};
+
+AnchorError anchor_error(const Molecule& molecule, const Anchor& anchor);
+
+SpringResult anchor_spring(const Molecule& molecule, const Anchor& anchor,
+                           const SolverSettings& settings);
+
 } // namespace declash

@@ -40,6 +40,7 @@ struct AtomTable {
     std::vector<float> x, y, z;
     std::vector<uint32_t> residue;     // index into residues
     std::vector<std::string> atom_name;
+    std::vector<std::string> element;  // element symbol as gemmi reads it ("X" when unknown)
     std::vector<ResidueLabel> residues;
     std::vector<std::string> notes;    // choices made while reading (models, altlocs)
 };

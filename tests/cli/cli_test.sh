@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end tests of the declash command line.
 # Usage: cli_test.sh PATH/TO/declash CASE
-#   CASE: roundtrip | check_finds_clashes | determinism | bad_input
+#   CASE: roundtrip | check_finds_clashes | determinism | bad_input, or one of
+#         tests/cli/resolve_cases.sh (check_vdw_radii, resolve_*)
 # Exit 0 pass, 1 fail, 77 skipped (a needed file or Python module is absent).
 # Each case runs in a fresh temporary directory that is removed on exit.
 set -euo pipefail
@@ -255,11 +256,9 @@ EOF
     fi
 }
 
-case "$CASE" in
-    roundtrip) case_roundtrip ;;
-    check_finds_clashes) case_check_finds_clashes ;;
-    determinism) case_determinism ;;
-    bad_input) case_bad_input ;;
-    *) echo "unknown case '$CASE'" >&2; exit 2 ;;
-esac
+# The cases of `declash resolve` and of per-element radii (same helpers, own file).
+source "$HERE/resolve_cases.sh"
+
+if declare -F "case_$CASE" >/dev/null; then "case_$CASE"
+else echo "unknown case '$CASE'" >&2; exit 2; fi
 echo "PASS [$CASE]"
