@@ -42,6 +42,7 @@ add_library(declash_core STATIC
   src/settings.cpp
   src/solver.cpp
   src/springs.cpp
+  src/structure_edit.cpp
   src/structure_io.cpp
   src/vesicle.cpp
 )
@@ -54,6 +55,7 @@ add_executable(declash
   apps/declash/cli_common.cpp
   apps/declash/cmd_vesicle.cpp
   apps/declash/cmd_check.cpp
+  apps/declash/cmd_resolve.cpp
 )
 target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
 

@@ -9,6 +9,7 @@
 #include <gemmi/resinfo.hpp>
 #include <gemmi/to_cif.hpp>
 #include <gemmi/to_mmcif.hpp>
+#include <gemmi/to_pdb.hpp> // compiled here for src/structure_edit.cpp too
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -41,10 +42,7 @@ namespace {
 fs::path directory_of(const fs::path& p) { return p.has_parent_path() ? p.parent_path() : fs::path("."); }
 
 gemmi::Structure read_structure_checked(const std::string& path) {
-    std::error_code ec;
-    if (!fs::exists(path, ec)) fail(path + ": no such file");
-    if (fs::is_directory(path, ec)) fail(path + ": is a directory, not a structure file");
-    if (fs::file_size(path, ec) == 0 && !ec) fail(path + ": the file is empty");
+    check_input_file(path);
     gemmi::Structure st;
     try {
         st = gemmi::read_structure(gemmi::MaybeGzipped(path), gemmi::CoorFormat::Detect);
@@ -242,6 +240,13 @@ AtomTable read_atom_table(const std::string& path) {
                               " atoms of alternate locations skipped (first kept)");
     if (table.x.empty()) fail(path + ": no atoms found");
     return table;
+}
+
+void check_input_file(const std::string& path) {
+    std::error_code ec;
+    if (!fs::exists(path, ec)) fail(path + ": no such file");
+    if (fs::is_directory(path, ec)) fail(path + ": is a directory, not a structure file");
+    if (fs::file_size(path, ec) == 0 && !ec) fail(path + ": the file is empty");
 }
 
 void check_output_path(const std::string& path, bool overwrite) {

@@ -42,5 +42,6 @@ struct Subcommand {
 };
 Subcommand add_vesicle_command(CLI::App& parent);
 Subcommand add_check_command(CLI::App& parent);
+Subcommand add_resolve_command(CLI::App& parent);
 
 } // namespace declash::cli

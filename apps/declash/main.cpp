@@ -11,7 +11,8 @@ int main(int argc, char** argv) {
     CLI::App app{"declash: detect and resolve steric clashes between rigid molecules"};
     app.require_subcommand(1);
     app.set_version_flag("--version", "declash 0.1.0");
-    const Subcommand commands[] = {add_vesicle_command(app), add_check_command(app)};
+    const Subcommand commands[] = {add_vesicle_command(app), add_check_command(app),
+                                   add_resolve_command(app)};
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -61,7 +61,8 @@ bool parse_radius_mode(const std::string& text, RadiusMode& out);
 struct RadiiSettings {
     RadiusMode mode = RadiusMode::uniform; // the vesicle default stays the thesis's uniform one
     float scale = 1.0f;      // [0.1, 3] factor on the tabulated van der Waals radii (Bondi)
-    float tolerance = 0.4f;  // Å, overlap allowed before two atoms count as in contact
+    float tolerance = 0.4f;  // Å, [-1, 2] overlap allowed before two atoms count as in contact
+                             // (negative: a clearance required beyond the radii)
 };
 
 // Anchor springs (declash resolve): each body is pulled back toward its input pose, only for

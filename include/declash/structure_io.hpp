@@ -46,6 +46,10 @@ struct AtomTable {
 };
 AtomTable read_atom_table(const std::string& path);
 
+// Refuses (std::runtime_error, naming the path) an input path that does not exist, is a
+// directory or is an empty file.
+void check_input_file(const std::string& path);
+
 // Refuses (std::runtime_error) an output path that is a directory, in a missing or unwritable
 // directory, or that exists while overwrite is false. Call before any long work.
 void check_output_path(const std::string& path, bool overwrite);

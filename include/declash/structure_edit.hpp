@@ -1,0 +1,78 @@
+// A structure file read for editing: its atoms for the solver, and a writer that changes only
+// the coordinates of the atoms it is told to move (declash resolve). mmCIF input keeps its
+// whole document: only the Cartn_x/y/z values of moved atoms' _atom_site rows are replaced, so
+// every other category survives. PDB input is kept as a gemmi structure and written back as PDB
+// (gemmi regenerates the records it knows: CRYST1, atoms with names, numbers, occupancies and
+// B factors, TER, SEQRES, SSBOND/LINK, ...). gemmi is included only by src/structure_edit.cpp.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "declash/structure_io.hpp"
+
+namespace declash {
+
+// The rigid motion of one body in double precision: new = rotation * (old - from) + to.
+struct RigidMotion {
+    double rotation[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}; // row-major
+    double from[3] = {0, 0, 0};
+    double to[3] = {0, 0, 0};
+    bool identity = true; // the body did not move: its atoms keep their input values exactly
+};
+
+enum class StructureFormat { pdb, mmcif };
+
+// Format of a path from its extension (.pdb/.ent or .cif/.mmcif, each optionally .gz).
+// Throws std::runtime_error for any other extension.
+StructureFormat structure_format_from_path(const std::string& path);
+
+class EditableStructure {
+public:
+    // Reads PDB or mmCIF (plain or .gz; the format from the content). Throws std::runtime_error
+    // naming the file on any problem (missing, empty, unreadable, no atoms, non-finite
+    // coordinates). Only the first model is edited; its atoms are table().
+    explicit EditableStructure(const std::string& path);
+    ~EditableStructure();
+    EditableStructure(const EditableStructure&) = delete;
+    EditableStructure& operator=(const EditableStructure&) = delete;
+
+    StructureFormat input_format() const;
+
+    // Atoms of the first model that take part in clashes (no alternate location, or the first
+    // one of their residue), with their residues; coordinates as floats, as `declash check`
+    // reads them. notes: several models, alternate locations, unit cell.
+    const AtomTable& table() const;
+
+    // Input coordinates (Å, double) of the table's atoms.
+    const std::vector<double>& x() const;
+    const std::vector<double>& y() const;
+    const std::vector<double>& z() const;
+
+    // Moves every atom of the first model (alternate locations included) by the motion of its
+    // residue: motions[body_of_residue[r]] for the residue r of table().residues. Computed from
+    // the input coordinates each time (calling it twice does not add up the motions).
+    void apply_motions(const std::vector<uint32_t>& body_of_residue,
+                       const std::vector<RigidMotion>& motions);
+
+    // Coordinates of the table's atoms as the output file will hold them (rounded to 0.001 Å
+    // for moved atoms; unmoved atoms keep their input values).
+    void output_coordinates(std::vector<double>& x, std::vector<double>& y,
+                            std::vector<double>& z) const;
+
+    // The file text in `format` (gzip-compressed when gzip is true), with the current coordinates.
+    // Throws std::runtime_error when the coordinates do not fit the format (PDB: -999.999 to
+    // 9999.999 Å).
+    std::string text(StructureFormat format, bool gzip) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+// Adds the structure to the batch at `path`, in the format of its extension.
+void add_structure(OutputBatch& batch, const std::string& path, const EditableStructure& structure);
+
+} // namespace declash

@@ -1,0 +1,285 @@
+// Editing the coordinates of a structure file in place, through gemmi (the second and last
+// translation unit that includes gemmi's headers; the writers' implementations are compiled in
+// src/structure_io.cpp).
+#include "declash/structure_edit.hpp"
+
+#include <gemmi/cif.hpp>
+#include <gemmi/fileutil.hpp>
+#include <gemmi/gz.hpp>
+#include <gemmi/mmcif.hpp>
+#include <gemmi/mmread.hpp>
+#include <gemmi/pdb.hpp>
+#include <gemmi/to_cif.hpp>
+#include <gemmi/to_mmcif.hpp>
+#include <gemmi/to_pdb.hpp>
+#include <zlib.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace declash {
+
+namespace {
+
+[[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
+
+bool ends_with_ci(const std::string& s, const std::string& suffix) {
+    if (s.size() < suffix.size()) return false;
+    for (size_t k = 0; k < suffix.size(); ++k)
+        if (std::tolower(static_cast<unsigned char>(s[s.size() - suffix.size() + k])) != suffix[k])
+            return false;
+    return true;
+}
+
+std::string gzip_compress(const std::string& text) {
+    z_stream zs{};
+    if (deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK)
+        fail("cannot start gzip compression");
+    std::string out(deflateBound(&zs, uLong(text.size())) + 64, '\0');
+    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text.data()));
+    zs.avail_in = uInt(text.size());
+    zs.next_out = reinterpret_cast<Bytef*>(out.data());
+    zs.avail_out = uInt(out.size());
+    const int rc = deflate(&zs, Z_FINISH);
+    const size_t written = zs.total_out;
+    deflateEnd(&zs);
+    if (rc != Z_STREAM_END) fail("gzip compression failed");
+    out.resize(written);
+    return out;
+}
+
+// A coordinate rounded to the 0.001 Å of the written files.
+double round_milli(double v) { return std::round(v * 1000.0) / 1000.0; }
+
+std::string format_milli(double v) {
+    char buf[48];
+    std::snprintf(buf, sizeof buf, "%.3f", v);
+    return buf;
+}
+
+} // namespace
+
+StructureFormat structure_format_from_path(const std::string& path) {
+    std::string p = path;
+    if (ends_with_ci(p, ".gz")) p.resize(p.size() - 3);
+    if (ends_with_ci(p, ".cif") || ends_with_ci(p, ".mmcif")) return StructureFormat::mmcif;
+    if (ends_with_ci(p, ".pdb") || ends_with_ci(p, ".ent")) return StructureFormat::pdb;
+    fail(path + ": cannot tell the output format from the extension (use .cif, .mmcif, .pdb or "
+                ".ent, optionally with .gz)");
+}
+
+struct EditableStructure::Impl {
+    std::string path;
+    StructureFormat format = StructureFormat::pdb;
+    gemmi::cif::Document doc; // mmCIF input only
+    gemmi::Structure st;
+    // Every atom of the first model (alternate locations included), in model order.
+    std::vector<gemmi::Atom*> atoms;
+    std::vector<uint32_t> residue_of;   // per atom: index into table.residues
+    std::vector<gemmi::Position> input; // per atom: input position
+    std::vector<size_t> row;            // mmCIF: per atom, its _atom_site row
+    std::vector<std::string> input_text[3]; // mmCIF: per atom, the input Cartn_x/y/z values
+    std::vector<uint8_t> moved;         // per atom
+    std::vector<uint32_t> primary;      // table atom -> index into atoms
+    AtomTable table;
+    std::vector<double> x, y, z;        // table atoms, input
+
+    gemmi::cif::Table atom_site() {
+        return doc.blocks.at(0).find("_atom_site.", {"id", "Cartn_x", "Cartn_y", "Cartn_z",
+                                                      "?pdbx_PDB_model_num"});
+    }
+    void map_rows();
+};
+
+// Maps every atom of the first model to its _atom_site row by _atom_site.id (gemmi groups rows
+// into residues, so model order is not row order).
+void EditableStructure::Impl::map_rows() {
+    gemmi::cif::Table t = atom_site();
+    const std::string& model_name = st.models[0].name;
+    std::unordered_map<int, size_t> by_id;
+    for (size_t r = 0; r < t.length(); ++r) {
+        gemmi::cif::Table::Row rw = t[r];
+        if (rw.has(4) && gemmi::cif::as_string(rw[4]) != model_name) continue;
+        const std::string id = gemmi::cif::as_string(rw[0]);
+        char* end = nullptr;
+        const long v = std::strtol(id.c_str(), &end, 10);
+        if (id.empty() || *end != '\0' || !by_id.emplace(int(v), r).second)
+            fail(path + ": _atom_site.id values of the first model are not unique integers ('" + id +
+                 "'); cannot edit the file in place");
+    }
+    row.resize(atoms.size());
+    for (int k = 0; k < 3; ++k) input_text[k].resize(atoms.size());
+    for (size_t a = 0; a < atoms.size(); ++a) {
+        auto it = by_id.find(atoms[a]->serial);
+        if (it == by_id.end()) fail(path + ": cannot find the _atom_site row of atom " + atoms[a]->name);
+        row[a] = it->second;
+        gemmi::cif::Table::Row rw = t[it->second];
+        for (int k = 0; k < 3; ++k) input_text[k][a] = rw[1 + k];
+    }
+}
+
+EditableStructure::EditableStructure(const std::string& path) : impl_(std::make_unique<Impl>()) {
+    Impl& m = *impl_;
+    m.path = path;
+    check_input_file(path);
+    try {
+        gemmi::MaybeGzipped input(path);
+        gemmi::CharArray mem = gemmi::read_into_buffer(input);
+        const gemmi::CoorFormat found =
+            gemmi::coor_format_from_content(mem.data(), mem.data() + mem.size());
+        if (found == gemmi::CoorFormat::Mmcif) {
+            m.format = StructureFormat::mmcif;
+            m.doc = gemmi::cif::read_memory(mem.data(), mem.size(), path.c_str());
+            m.st = gemmi::make_structure(m.doc);
+        } else if (found == gemmi::CoorFormat::Pdb) {
+            m.format = StructureFormat::pdb;
+            m.st = gemmi::read_pdb_from_memory(mem.data(), mem.size(), path);
+        } else {
+            fail("neither PDB nor mmCIF");
+        }
+    } catch (const std::exception& e) {
+        fail(path + ": cannot read as PDB or mmCIF: " + e.what());
+    }
+    if (m.st.models.empty()) fail(path + ": no atoms found (not a PDB or mmCIF coordinate file?)");
+    if (m.st.models.size() > 1)
+        m.table.notes.push_back(std::to_string(m.st.models.size()) +
+                                " models: the first is resolved, the others are written unchanged");
+    if (m.st.cell.is_crystal())
+        m.table.notes.push_back("the unit cell is kept in the output, but periodic images are not "
+                                "considered (bodies may clash with images of others)");
+    gemmi::Model& model = m.st.models[0];
+    size_t skipped = 0, hydrogens = 0, unknown = 0;
+    for (gemmi::Chain& ch : model.chains) {
+        for (gemmi::Residue& r : ch.residues) {
+            const uint32_t index = uint32_t(m.table.residues.size());
+            m.table.residues.push_back({ch.name, r.name, r.seqid.str()});
+            char first = '\0';
+            for (const gemmi::Atom& a : r.atoms)
+                if (a.altloc != '\0') { first = a.altloc; break; }
+            for (gemmi::Atom& a : r.atoms) {
+                if (!std::isfinite(a.pos.x) || !std::isfinite(a.pos.y) || !std::isfinite(a.pos.z))
+                    fail(path + ": atom " + a.name + " of " + r.name + " " + ch.name + "/" +
+                         r.seqid.str() + " has a non-finite coordinate");
+                m.atoms.push_back(&a);
+                m.residue_of.push_back(index);
+                m.input.push_back(a.pos);
+                if (a.altloc != '\0' && a.altloc != first) { ++skipped; continue; }
+                m.primary.push_back(uint32_t(m.atoms.size() - 1));
+                m.table.x.push_back(float(a.pos.x));
+                m.table.y.push_back(float(a.pos.y));
+                m.table.z.push_back(float(a.pos.z));
+                m.x.push_back(a.pos.x);
+                m.y.push_back(a.pos.y);
+                m.z.push_back(a.pos.z);
+                m.table.residue.push_back(index);
+                m.table.atom_name.push_back(a.name);
+                m.table.element.push_back(a.element.name());
+                hydrogens += a.element.is_hydrogen();
+                unknown += a.element == gemmi::El::X;
+            }
+        }
+    }
+    if (m.table.x.empty()) fail(path + ": no atoms found");
+    if (skipped > 0)
+        m.table.notes.push_back(std::to_string(skipped) + " atoms of other alternate locations: "
+                                "not used for clashes, moved with their residue's body");
+    if (hydrogens == 0)
+        m.table.notes.push_back("no hydrogen atoms: clashes are between the atoms present only");
+    if (unknown > 0)
+        m.table.notes.push_back(std::to_string(unknown) + " atoms of unknown element (radius 1.0 Å)");
+    m.moved.assign(m.atoms.size(), 0);
+    if (m.format == StructureFormat::mmcif) m.map_rows();
+}
+
+EditableStructure::~EditableStructure() = default;
+
+StructureFormat EditableStructure::input_format() const { return impl_->format; }
+const AtomTable& EditableStructure::table() const { return impl_->table; }
+const std::vector<double>& EditableStructure::x() const { return impl_->x; }
+const std::vector<double>& EditableStructure::y() const { return impl_->y; }
+const std::vector<double>& EditableStructure::z() const { return impl_->z; }
+
+void EditableStructure::apply_motions(const std::vector<uint32_t>& body_of_residue,
+                                      const std::vector<RigidMotion>& motions) {
+    Impl& m = *impl_;
+    if (body_of_residue.size() != m.table.residues.size())
+        throw std::invalid_argument("apply_motions: one body per residue is needed");
+    for (size_t a = 0; a < m.atoms.size(); ++a) {
+        const uint32_t body = body_of_residue[m.residue_of[a]];
+        if (body >= motions.size()) throw std::invalid_argument("apply_motions: body without a motion");
+        const RigidMotion& mo = motions[body];
+        gemmi::Atom& atom = *m.atoms[a];
+        m.moved[a] = !mo.identity;
+        if (mo.identity) {
+            atom.pos = m.input[a];
+        } else {
+            const double p[3] = {m.input[a].x - mo.from[0], m.input[a].y - mo.from[1],
+                                 m.input[a].z - mo.from[2]};
+            double q[3];
+            for (int i = 0; i < 3; ++i)
+                q[i] = round_milli(mo.rotation[i][0] * p[0] + mo.rotation[i][1] * p[1] +
+                                   mo.rotation[i][2] * p[2] + mo.to[i]);
+            atom.pos = gemmi::Position(q[0], q[1], q[2]);
+        }
+    }
+    if (m.format != StructureFormat::mmcif) return;
+    gemmi::cif::Table t = m.atom_site();
+    for (size_t a = 0; a < m.atoms.size(); ++a) {
+        gemmi::cif::Table::Row rw = t[m.row[a]];
+        const gemmi::Position& p = m.atoms[a]->pos;
+        const double v[3] = {p.x, p.y, p.z};
+        for (int k = 0; k < 3; ++k) rw[1 + k] = m.moved[a] ? format_milli(v[k]) : m.input_text[k][a];
+    }
+}
+
+void EditableStructure::output_coordinates(std::vector<double>& x, std::vector<double>& y,
+                                           std::vector<double>& z) const {
+    const Impl& m = *impl_;
+    x.resize(m.primary.size());
+    y.resize(m.primary.size());
+    z.resize(m.primary.size());
+    for (size_t i = 0; i < m.primary.size(); ++i) {
+        const gemmi::Position& p = m.atoms[m.primary[i]]->pos;
+        x[i] = p.x;
+        y[i] = p.y;
+        z[i] = p.z;
+    }
+}
+
+std::string EditableStructure::text(StructureFormat format, bool gzip) const {
+    const Impl& m = *impl_;
+    std::ostringstream os;
+    try {
+        if (format == StructureFormat::pdb) {
+            for (const gemmi::Model& model : m.st.models)
+                for (const gemmi::Chain& ch : model.chains)
+                    for (const gemmi::Residue& r : ch.residues)
+                        for (const gemmi::Atom& a : r.atoms)
+                            for (double v : {a.pos.x, a.pos.y, a.pos.z})
+                                if (!(v >= -999.999 && v <= 9999.999))
+                                    fail("coordinate " + format_milli(v) + " of atom " + a.name +
+                                         " does not fit the PDB format (-999.999 to 9999.999 Å); "
+                                         "write mmCIF (.cif) instead");
+            gemmi::write_pdb(m.st, os);
+        } else if (m.format == StructureFormat::mmcif) {
+            gemmi::cif::write_cif_to_stream(os, m.doc, gemmi::cif::Style::Simple);
+        } else {
+            const gemmi::cif::Document doc = gemmi::make_mmcif_document(m.st);
+            gemmi::cif::write_cif_to_stream(os, doc, gemmi::cif::Style::Simple);
+        }
+    } catch (const std::runtime_error& e) {
+        fail(std::string("cannot write the structure: ") + e.what());
+    }
+    return gzip ? gzip_compress(os.str()) : os.str();
+}
+
+void add_structure(OutputBatch& batch, const std::string& path, const EditableStructure& structure) {
+    batch.add_text(path, structure.text(structure_format_from_path(path), ends_with_ci(path, ".gz")));
+}
+
+} // namespace declash
