@@ -154,6 +154,7 @@ EditableStructure::EditableStructure(const std::string& path) : impl_(std::make_
                                 "considered (bodies may clash with images of others)");
     gemmi::Model& model = m.st.models[0];
     size_t skipped = 0, hydrogens = 0, unknown = 0;
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
     for (gemmi::Chain& ch : model.chains) {
         for (gemmi::Residue& r : ch.residues) {
             const uint32_t index = uint32_t(m.table.residues.size());
@@ -170,9 +171,8 @@ EditableStructure::EditableStructure(const std::string& path) : impl_(std::make_
                 m.input.push_back(a.pos);
                 if (a.altloc != '\0' && a.altloc != first) { ++skipped; continue; }
                 m.primary.push_back(uint32_t(m.atoms.size() - 1));
-                m.table.x.push_back(float(a.pos.x));
-                m.table.y.push_back(float(a.pos.y));
-                m.table.z.push_back(float(a.pos.z));
+                const double p[3] = {a.pos.x, a.pos.y, a.pos.z};
+                for (int k = 0; k < 3; ++k) { lo[k] = std::min(lo[k], p[k]); hi[k] = std::max(hi[k], p[k]); }
                 m.x.push_back(a.pos.x);
                 m.y.push_back(a.pos.y);
                 m.z.push_back(a.pos.z);
@@ -184,7 +184,18 @@ EditableStructure::EditableStructure(const std::string& path) : impl_(std::make_
             }
         }
     }
-    if (m.table.x.empty()) fail(path + ": no atoms found");
+    if (m.x.empty()) fail(path + ": no atoms found");
+    for (int k = 0; k < 3; ++k) m.table.origin[k] = 0.5 * (lo[k] + hi[k]);
+    for (size_t i = 0; i < m.x.size(); ++i) {
+        m.table.x.push_back(float(m.x[i] - m.table.origin[0]));
+        m.table.y.push_back(float(m.y[i] - m.table.origin[1]));
+        m.table.z.push_back(float(m.z[i] - m.table.origin[2]));
+    }
+    const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+    if (extent > 1e5)
+        m.table.notes.push_back("the atoms span " + std::to_string(long(extent)) +
+                                " Å: the solver's float coordinates are precise to about " +
+                                std::to_string(extent * 6e-8).substr(0, 6) + " Å there");
     if (skipped > 0)
         m.table.notes.push_back(std::to_string(skipped) + " atoms of other alternate locations: "
                                 "not used for clashes, moved with their residue's body");
@@ -266,6 +277,18 @@ std::string EditableStructure::text(StructureFormat format, bool gzip) const {
                                          " does not fit the PDB format (-999.999 to 9999.999 Å); "
                                          "write mmCIF (.cif) instead");
             gemmi::write_pdb(m.st, os);
+            // gemmi always writes CRYST1 (a 1 Å "P 1" cell when there is none): leave it out
+            // when the input had neither a cell nor a space group.
+            if (!m.st.cell.is_crystal() && m.st.spacegroup_hm.empty()) {
+                std::string pdb = os.str();
+                const size_t at = pdb.rfind("CRYST1", 0) == 0 ? 0 : pdb.find("\nCRYST1");
+                if (at != std::string::npos) {
+                    const size_t begin = at == 0 ? 0 : at + 1;
+                    const size_t end = pdb.find('\n', begin);
+                    pdb.erase(begin, end == std::string::npos ? std::string::npos : end - begin + 1);
+                }
+                return gzip ? gzip_compress(pdb) : pdb;
+            }
         } else if (m.format == StructureFormat::mmcif) {
             gemmi::cif::write_cif_to_stream(os, m.doc, gemmi::cif::Style::Simple);
         } else {

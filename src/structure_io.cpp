@@ -218,6 +218,16 @@ AtomTable read_atom_table(const std::string& path) {
         table.notes.push_back(std::to_string(st.models.size()) + " models, checking the first");
     gemmi::Model& model = st.models[0];
     const size_t dropped = keep_first_altloc(model);
+    // The bounding-box centre becomes the origin of the float coordinates.
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    for (const gemmi::Chain& ch : model.chains)
+        for (const gemmi::Residue& r : ch.residues)
+            for (const gemmi::Atom& a : r.atoms) {
+                const double p[3] = {a.pos.x, a.pos.y, a.pos.z};
+                for (int k = 0; k < 3; ++k)
+                    if (std::isfinite(p[k])) { lo[k] = std::min(lo[k], p[k]); hi[k] = std::max(hi[k], p[k]); }
+            }
+    for (int k = 0; k < 3; ++k) table.origin[k] = lo[k] <= hi[k] ? 0.5 * (lo[k] + hi[k]) : 0.0;
     for (const gemmi::Chain& ch : model.chains) {
         for (const gemmi::Residue& r : ch.residues) {
             const uint32_t index = uint32_t(table.residues.size());
@@ -226,9 +236,9 @@ AtomTable read_atom_table(const std::string& path) {
                 if (!std::isfinite(a.pos.x) || !std::isfinite(a.pos.y) || !std::isfinite(a.pos.z))
                     fail(path + ": atom " + a.name + " of " + residue_label(ch, r) +
                          " has a non-finite coordinate");
-                table.x.push_back(float(a.pos.x));
-                table.y.push_back(float(a.pos.y));
-                table.z.push_back(float(a.pos.z));
+                table.x.push_back(float(a.pos.x - table.origin[0]));
+                table.y.push_back(float(a.pos.y - table.origin[1]));
+                table.z.push_back(float(a.pos.z - table.origin[2]));
                 table.residue.push_back(index);
                 table.atom_name.push_back(a.name);
                 table.element.push_back(a.element.name());

@@ -156,8 +156,8 @@ TEST(StructureIO, WrittenMmcifReadsBackWithTheSameAtoms) {
     // Coordinates survive (gemmi writes 9 significant digits).
     const Molecule& m = scene.molecules[0];
     const Vec3 w = m.orientation * scene.types[m.type].atoms[0].position + m.position;
-    EXPECT_NEAR(t.x[0], w.x, 1e-3);
-    EXPECT_NEAR(t.z[0], w.z, 1e-3);
+    EXPECT_NEAR(t.x[0] + t.origin[0], w.x, 1e-3);
+    EXPECT_NEAR(t.z[0] + t.origin[2], w.z, 1e-3);
 }
 
 TEST(StructureIO, OutputPathChecksAndAtomicWrites) {

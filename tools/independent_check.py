@@ -9,7 +9,8 @@ vdw closer than r1 + r2 - tolerance (default 0.4 Å), r = gemmi's van der Waals 
 element times --radius-scale (strictly less in both cases). Also the minimum distance between
 atoms of different bodies within max(largest clash distance, 3) Å (null if there is none).
 Prints one JSON object: {"atoms", "residues", "bodies", "clash_pairs", "min_distance",
-"max_overlap"}. Exit 0 on success (clashes or not), 2 on any error (also: no atoms).
+"max_overlap", "near_limit_pairs" (pairs within 1e-4 Å of their clash distance, which a float
+implementation may count either way)}. Exit 0 on success (clashes or not), 2 on any error (also: no atoms).
 """
 import argparse
 import json
@@ -79,7 +80,7 @@ def main():
     if not np.all(np.isfinite(xyz)):
         raise ValueError(f"{args.file}: non-finite coordinates")
 
-    clash_pairs, min_distance, max_overlap = 0, None, None
+    clash_pairs, min_distance, max_overlap, near_limit = 0, None, None, 0
     if len(xyz) > 1:
         largest = 2 * rad.max() - args.tolerance if vdw else args.tolerance
         search = max(largest, 3.0)
@@ -96,6 +97,8 @@ def main():
                 limit = np.full(len(d), args.tolerance)
             clashing = d < limit
             clash_pairs = int(np.count_nonzero(clashing))
+            # Pairs this close to their limit may fall either way in float arithmetic.
+            near_limit = int(np.count_nonzero(np.abs(d - limit) < 1e-4))
             if clash_pairs:
                 max_overlap = float((limit - d)[clashing].max())
             if len(d):
@@ -103,7 +106,8 @@ def main():
 
     print(json.dumps({"atoms": int(len(xyz)), "residues": n_residues,
                       "bodies": int(len(np.unique(res))), "clash_pairs": clash_pairs,
-                      "min_distance": min_distance, "max_overlap": max_overlap}))
+                      "min_distance": min_distance, "max_overlap": max_overlap,
+                      "near_limit_pairs": near_limit}))
     return 0
 
 

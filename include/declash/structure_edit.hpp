@@ -42,8 +42,9 @@ public:
     StructureFormat input_format() const;
 
     // Atoms of the first model that take part in clashes (no alternate location, or the first
-    // one of their residue), with their residues; coordinates as floats, as `declash check`
-    // reads them. notes: several models, alternate locations, unit cell.
+    // one of their residue), with their residues; float coordinates relative to the table's
+    // origin, as `declash check` reads them. notes: several models, alternate locations, unit
+    // cell, missing hydrogens, unknown elements, a very large extent.
     const AtomTable& table() const;
 
     // Input coordinates (Å, double) of the table's atoms.

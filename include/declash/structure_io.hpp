@@ -37,7 +37,10 @@ struct ResidueLabel {
     std::string chain, name, seqid; // seqid includes the insertion code
 };
 struct AtomTable {
+    // Å, relative to `origin` (the centre of the atoms' bounding box), so that floats keep
+    // their precision in files placed far from 0; file coordinate = origin + x.
     std::vector<float> x, y, z;
+    double origin[3] = {0, 0, 0};
     std::vector<uint32_t> residue;     // index into residues
     std::vector<std::string> atom_name;
     std::vector<std::string> element;  // element symbol as gemmi reads it ("X" when unknown)

@@ -5,7 +5,7 @@ centred on the points of a cubic lattice with spacing SPACING Å and turned by a
 diameter the copies interpenetrate: a crowded assembly for `declash resolve` tests. Uses
 python3-gemmi and numpy only (independent of declash).
 
-usage: make_crowded_copies.py IN OUT --copies 8 --spacing 22 --seed 1 [--cell]
+usage: make_crowded_copies.py IN OUT --copies 8 --spacing 22 --seed 1 [--cell] [--no-hydrogens]
 """
 import argparse
 import math
@@ -33,9 +33,12 @@ def main():
     p.add_argument("--spacing", type=float, default=22.0)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--cell", action="store_true", help="give the output a unit cell (CRYST1)")
+    p.add_argument("--no-hydrogens", action="store_true", help="leave out the hydrogen atoms")
     args = p.parse_args()
     rng = np.random.default_rng(args.seed)
     src = gemmi.read_structure(args.input)
+    if args.no_hydrogens:
+        src.remove_hydrogens()
     chain = src[0][0]
     xyz = np.array([[a.pos.x, a.pos.y, a.pos.z] for r in chain for a in r])
     centre = xyz.mean(axis=0)

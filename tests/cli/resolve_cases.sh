@@ -17,8 +17,9 @@ import json, sys
 ours, theirs = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
 rc, what = int(sys.argv[3]), sys.argv[4]
 problems = []
-if ours["clash_pairs"] != theirs["clash_pairs"]:
-    problems.append(f"clash_pairs {ours['clash_pairs']} vs {theirs['clash_pairs']}")
+if abs(ours["clash_pairs"] - theirs["clash_pairs"]) > theirs["near_limit_pairs"]:
+    problems.append(f"clash_pairs {ours['clash_pairs']} vs {theirs['clash_pairs']} "
+                    f"({theirs['near_limit_pairs']} pairs at the limit)")
 if ours["molecules"] != theirs["bodies"]:
     problems.append(f"bodies {ours['molecules']} vs {theirs['bodies']}")
 if (ours["min_distance"] is None) != (theirs["min_distance"] is None) or (
@@ -128,5 +129,141 @@ PY
     run_rc rc "$DECLASH" resolve crowded.cif -o converted.pdb --rigid chain -q
     expect_eq "resolve mmCIF -> PDB exit" "$rc" 0
     "$PYTHON" "$COMPARE" crowded.cif converted.pdb >/dev/null || fail "converted.pdb differs beyond coordinates"
+    no_stray_files
+}
+
+# A small molecule of 6 atoms (residue LIG) as PDB records: write_lig CHAIN SEQ DX DY DZ
+write_lig() {
+    local chain=$1 seq=$2 dx=$3 dy=$4 dz=$5 k=0 name el x y z
+    while read -r name el x y z; do
+        k=$((k + 1))
+        printf 'HETATM%5d  %-3s LIG %s%4d    %8.3f%8.3f%8.3f  1.00 20.00          %2s\n' \
+            $(( (seq - 1) * 6 + k )) "$name" "$chain" "$seq" \
+            "$(echo "$x + $dx" | bc -l)" "$(echo "$y + $dy" | bc -l)" "$(echo "$z + $dz" | bc -l)" "$el"
+    done <<'LIG'
+C1 C 0.000 0.000 0.000
+C2 C 1.520 0.000 0.000
+O1 O 2.100 1.200 0.000
+N1 N -0.600 -1.300 0.300
+H1 H -0.400 0.600 0.800
+H2 H 1.900 -0.600 -0.800
+LIG
+}
+
+# mmCIF _atom_site of LIG residues: write_lig_cif FILE then lines "CHAIN SEQ DX DY DZ".
+write_lig_cif() {
+    local file=$1 id=0 chain seq dx dy dz name el x y z
+    {
+        printf 'data_test\n_cell.length_a 5\n_cell.length_b 5\n_cell.length_c 5\n'
+        printf '_cell.angle_alpha 90\n_cell.angle_beta 90\n_cell.angle_gamma 90\n'
+        printf 'loop_\n'
+        for c in group_PDB id type_symbol label_atom_id label_alt_id label_comp_id label_asym_id \
+                 label_seq_id Cartn_x Cartn_y Cartn_z occupancy B_iso_or_equiv auth_seq_id \
+                 auth_asym_id pdbx_PDB_model_num; do printf '_atom_site.%s\n' "$c"; done
+        while read -r chain seq dx dy dz; do
+            while read -r name el x y z; do
+                id=$((id + 1))
+                printf 'HETATM %d %s %s . LIG %s . %.3f %.3f %.3f 1 20 %d %s 1\n' "$id" "$el" "$name" \
+                    "$chain" "$(echo "$x + $dx" | bc -l)" "$(echo "$y + $dy" | bc -l)" \
+                    "$(echo "$z + $dz" | bc -l)" "$seq" "$chain"
+            done <<'LIG'
+C1 C 0.000 0.000 0.000
+C2 C 1.520 0.000 0.000
+O1 O 2.100 1.200 0.000
+N1 N -0.600 -1.300 0.300
+H1 H -0.400 0.600 0.800
+H2 H 1.900 -0.600 -0.800
+LIG
+        done
+    } >"$file"
+}
+
+# resolve_bad_input: degenerate and bad inputs of `declash resolve`: each either works and
+# says what it chose, or exits 2 with a message and writes nothing.
+case_resolve_bad_input() {
+    need_checker
+    local rc
+    # Two identical molecules at exactly the same place (distance zero) are still separated.
+    { write_lig A 1 0 0 0; write_lig A 2 0 0 0; echo END; } >twins.pdb
+    run_rc rc "$DECLASH" resolve twins.pdb -o twins_out.pdb --report tw.json
+    expect_eq "identical molecules at one place: exit (stderr: $(tail -n 2 err.txt))" "$rc" 0
+    expect_py "identical molecules: the input clashes" 'int(a[0]) > 0' \
+        "$("$PYTHON" -c 'import json,sys; print(json.load(open(sys.argv[1]))["clashes_before"]["pairs"])' tw.json)"
+    resolve_clean twins_out.pdb --radii vdw
+    "$PYTHON" "$COMPARE" twins.pdb twins_out.pdb >/dev/null || fail "twins_out.pdb differs beyond coordinates"
+    echo "ok: identical molecules at one place separated"
+
+    # Three copies on top of each other, plus a distant molecule that must not move at all.
+    { write_lig A 1 0 0 0; write_lig A 2 0 0 0; write_lig B 1 0 0 0; write_lig C 1 40 0 0; echo END; } >stack.pdb
+    run_rc rc "$DECLASH" resolve stack.pdb -o stack_out.pdb
+    expect_eq "three coincident molecules: exit" "$rc" 0
+    resolve_clean stack_out.pdb --radii vdw
+    "$PYTHON" "$COMPARE" stack.pdb stack_out.pdb --unchanged-chains C >/dev/null ||
+        fail "the distant molecule moved (or records changed)"
+
+    # Coordinates of 1e6 Å (mmCIF; PDB cannot hold them): resolved, precise to the file's
+    # 0.001 Å (the solver works relative to the centre of the atoms); refused as PDB.
+    printf 'A 1 1000000 1000000 1000000\nA 2 1000000.5 1000000 1000000\nB 1 1000000 1000001 1000000\nB 2 1000000.3 1000000.2 1000000\n' |
+        write_lig_cif far.cif
+    run_rc rc "$DECLASH" resolve far.cif -o far_out.cif
+    expect_eq "coordinates of 1e6 Å: exit (stderr: $(tail -n 2 err.txt))" "$rc" 0
+    resolve_clean far_out.cif --radii vdw
+    "$PYTHON" "$COMPARE" far.cif far_out.cif >/dev/null || fail "far_out.cif differs beyond coordinates"
+    expect_refused "1e6 Å written as PDB" "$T/far_out.pdb" 'PDB format|fit' \
+        "$DECLASH" resolve far.cif -o "$T/far_out.pdb"
+    expect_eq "1e6 Å as PDB: exit" "$LAST_RC" 2
+
+    # A body larger than the whole (5 Å) unit cell: resolved without periodic images, said so.
+    printf 'A 1 0 0 0\nA 2 0.5 0.5 0\nA 3 1 0 0.5\n' | write_lig_cif small_cell.cif
+    run_rc rc "$DECLASH" resolve small_cell.cif -o small_cell_out.cif --rigid residue
+    expect_eq "body larger than the cell: exit" "$rc" 0
+    grep -qi 'periodic' err.txt || fail "no note about periodic images: $(cat err.txt)"
+    resolve_clean small_cell_out.cif --radii vdw
+
+    # No hydrogens: works, and says so.
+    if [[ -r $BPTI ]]; then
+        "$PYTHON" "$MAKE_COPIES" "$BPTI" noh.pdb --copies 2 --spacing 20 --seed 3 --no-hydrogens
+        run_rc rc "$DECLASH" resolve noh.pdb -o noh_out.pdb --rigid chain
+        expect_eq "no hydrogens: exit" "$rc" 0
+        grep -qi 'no hydrogen' err.txt || fail "no note about missing hydrogens: $(cat err.txt)"
+        resolve_clean noh_out.pdb --radii vdw --rigid chain
+    fi
+
+    # Every body fixed: nothing moves, the clashes stay (exit 1), said so; the file is written.
+    run_rc rc "$DECLASH" resolve twins.pdb -o all_fixed.pdb --fixed A
+    expect_eq "all bodies fixed: exit" "$rc" 1
+    grep -qi 'every body is fixed' err.txt || fail "no note that every body is fixed: $(cat err.txt)"
+    "$PYTHON" "$COMPARE" twins.pdb all_fixed.pdb >fx.json || fail "all_fixed.pdb differs beyond coordinates"
+    expect_eq "all fixed: moved atoms" "$(json_get fx.json moved_atoms)" 0
+
+    # --fixed naming nothing that exists; malformed --fixed.
+    expect_refused "--fixed Z (no such chain)" "$T/o.pdb" 'matches no' \
+        "$DECLASH" resolve twins.pdb -o "$T/o.pdb" --fixed Z
+    expect_eq "--fixed Z: exit" "$LAST_RC" 2
+    expect_refused "--fixed A/99 (no such residue)" "$T/o.pdb" 'matches no' \
+        "$DECLASH" resolve twins.pdb -o "$T/o.pdb" --fixed A/99
+    expect_refused "--fixed A/x" "$T/o.pdb" 'CHAIN' "$DECLASH" resolve twins.pdb -o "$T/o.pdb" --fixed A/x
+
+    # NaN coordinates, an empty file, a missing file, a truncated mmCIF: exit 2, nothing written.
+    cat >"$T/nan.pdb" <<'PDB'
+ATOM      1  C1  LIG A   1       0.000   0.000  10.000  1.00  0.00           C
+ATOM      2  C1  LIG A   2         nan   5.000  10.000  1.00  0.00           C
+END
+PDB
+    expect_refused "NaN coordinate (resolve)" "$T/o.pdb" 'nan|finite' "$DECLASH" resolve "$T/nan.pdb" -o "$T/o.pdb"
+    expect_eq "NaN: exit" "$LAST_RC" 2
+    : >"$T/empty.pdb"
+    expect_refused "empty file (resolve)" "$T/o.pdb" 'empty' "$DECLASH" resolve "$T/empty.pdb" -o "$T/o.pdb"
+    expect_refused "missing file (resolve)" "$T/o.pdb" 'no such' "$DECLASH" resolve "$T/missing.pdb" -o "$T/o.pdb"
+    head -c 600 far.cif >"$T/truncated.cif"
+    expect_refused "truncated mmCIF (resolve)" "$T/o.cif" 'truncated\.cif' \
+        "$DECLASH" resolve "$T/truncated.cif" -o "$T/o.cif"
+
+    # Output: an unknown extension, an existing file without --overwrite (left untouched).
+    expect_refused "unknown output extension" "$T/o.xyz" 'extension' "$DECLASH" resolve twins.pdb -o "$T/o.xyz"
+    echo precious >"$T/keep.pdb"
+    expect_refused "existing output without --overwrite" "" 'exist|overwrite' \
+        "$DECLASH" resolve twins.pdb -o "$T/keep.pdb"
+    expect_eq "keep.pdb content" "$(cat "$T/keep.pdb")" precious
     no_stray_files
 }
