@@ -32,6 +32,7 @@ endif()
 
 # ---- library ------------------------------------------------------------------------------
 add_library(declash_core STATIC
+  src/assembly.cpp
   src/cell_grid.cpp
   src/clash_check.cpp
   src/contacts.cpp
@@ -41,6 +42,7 @@ add_library(declash_core STATIC
   src/settings.cpp
   src/solver.cpp
   src/springs.cpp
+  src/structure_edit.cpp
   src/structure_io.cpp
   src/vesicle.cpp
 )
@@ -54,6 +56,7 @@ add_executable(declash
   apps/declash/cmd_vesicle.cpp
   apps/declash/cmd_check.cpp
   apps/declash/cmd_bench.cpp
+  apps/declash/cmd_resolve.cpp
 )
 target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
 

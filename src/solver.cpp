@@ -21,6 +21,7 @@
 #include <omp.h>
 
 #include "declash/springs.hpp"
+#include "declash/structure_io.hpp"
 
 namespace declash {
 
@@ -92,6 +93,13 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     for (const Molecule& m : scene.molecules)
         if (m.type >= scene.types.size())
             throw std::invalid_argument("a molecule refers to a missing molecule type");
+    if ((!scene.anchors.empty() && scene.anchors.size() != scene.molecules.size()) ||
+        (!scene.fixed.empty() && scene.fixed.size() != scene.molecules.size()))
+        throw std::invalid_argument("the scene's anchors and fixed flags must be empty or one per molecule");
+    if (settings_.radii.mode == RadiusMode::vdw)
+        for (const MoleculeType& t : scene.types)
+            for (const BodyAtom& a : t.atoms)
+                body_radius_.push_back(vdw_radius(a.element) * settings_.radii.scale);
     first_atom_ = atom_offsets(scene);
     const size_t atoms = first_atom_.back();
     const size_t molecules = scene.molecules.size();
@@ -166,6 +174,8 @@ size_t Solver::memory_bytes() const {
 StepStatus Solver::step(bool move) {
     StageTimer timer;
     StageProfile p;
+    update_radii();
+    search_distance_ = max_contact_distance(contact_input(), settings_);
     if (search_ == NeighbourSearch::grid) {
         set_grid_box();
         p.cell_assign = timer.lap();
@@ -283,7 +293,7 @@ void Solver::set_grid_box() {
         throw std::runtime_error("a molecule has a non-finite position or orientation (NaN or inf)");
     const float lo[3] = {lo0, lo1, lo2}, hi[3] = {hi0, hi1, hi2};
     const size_t n = in_x_.size();
-    grid_set_box(grid_, lo, hi, n, std::max(settings_.cell_size, settings_.contact_distance),
+    grid_set_box(grid_, lo, hi, n, std::max(settings_.cell_size, search_distance_),
                  default_max_cells(n));
     grid_.input_cell.resize(n);
 }
@@ -299,13 +309,31 @@ void Solver::sync_world() const {
     world_stale_ = false;
 }
 
+// Per-element radii of the world atoms, from their molecules' current types (pose trials may
+// change a molecule's type).
+void Solver::update_radii() {
+    if (body_radius_.empty()) return;
+    radius_.resize(body_.size());
+    for (size_t m = 0; m < scene_.molecules.size(); ++m) {
+        const uint32_t b0 = type_first_[scene_.molecules[m].type];
+        std::copy_n(body_radius_.begin() + b0, first_atom_[m + 1] - first_atom_[m],
+                    radius_.begin() + first_atom_[m]);
+    }
+}
+
+ContactInput Solver::contact_input() const {
+    ContactInput in{centres_.data(), first_atom_.data(), scene_.molecules.size()};
+    in.radius = radius_.empty() ? nullptr : radius_.data();
+    return in;
+}
+
 // Which atoms are evaluated: a molecule that neither moved in the last step nor collided in it
 // cannot have gained a contact, except with a molecule that moved, and that one finds the
 // contact from its side. So only molecules that moved or collided are evaluated, and then the
 // resting molecules they touched. Exact, not an approximation: the result equals a full pass
 // (tests/test_solver.cpp compares them); late in a run it skips most of the scene.
 void Solver::find_contacts(bool everything) {
-    ContactInput in{centres_.data(), first_atom_.data(), scene_.molecules.size()};
+    ContactInput in = contact_input();
     if (record_atoms_) atom_contacts_.resize(body_.size());
     const ContactOutput out{molecule_contacts_.data(), record_atoms_ ? atom_contacts_.data() : nullptr};
     if (search_ == NeighbourSearch::brute_force) {
@@ -351,7 +379,7 @@ StepStatus Solver::accumulate() {
         const double* f = c.force;
         const double* t = c.torque;
         const double lever2 = c.lever2;
-        const uint32_t touching = c.touching;
+        uint32_t touching = c.touching;
         const uint64_t contacts = c.contacts;
         const LeafletError error = leaflet_error(mol, type, scene_.centre);
         const bool in_place = within_leeway(mol, error, settings_);
@@ -360,6 +388,7 @@ StepStatus Solver::accumulate() {
             const SpringResult spring = thesis_spring(mol, error, scene_.centre, settings_);
             move = Vec3(float(f[0]), float(f[1]), float(f[2])) + spring.force;
             turn = Vec3(float(t[0]), float(t[1]), float(t[2])) + spring.torque;
+            if (!scene_.anchors.empty()) add_anchor_spring(m, move, turn);
         } else {
             if (touching > 0) {
                 // Least-squares rigid motion for the desired atom pushes, decoupled: the mean
@@ -374,11 +403,16 @@ StepStatus Solver::accumulate() {
             const SpringResult spring = overlap_spring(mol, error, settings_);
             move += spring.force;
             turn += spring.torque;
+            if (!scene_.anchors.empty()) add_anchor_spring(m, move, turn);
             // Cap the step: no atom moves more than max_step by translation or by rotation.
             const float step = glm::length(move);
             if (step > ov.max_step) move *= ov.max_step / step;
             const float sweep = glm::length(turn) * std::max(type.bounding_radius, 1e-3f);
             if (sweep > ov.max_step) turn *= ov.max_step / sweep;
+        }
+        if (!scene_.fixed.empty() && scene_.fixed[m]) { // never moves, needs nothing resolved
+            move = turn = Vec3(0.0f);
+            touching = 0;
         }
         translation_[m] = move;
         rotation_[m] = turn;
@@ -396,11 +430,22 @@ StepStatus Solver::accumulate() {
     return s;
 }
 
+// The anchor spring (declash resolve) of molecule m, added to its move of this step.
+void Solver::add_anchor_spring(size_t m, Vec3& move, Vec3& turn) const {
+    const SpringResult anchor = anchor_spring(scene_.molecules[m], scene_.anchors[m], settings_);
+    move += anchor.force;
+    turn += anchor.torque;
+}
+
 void Solver::integrate() {
     const int64_t molecules = int64_t(scene_.molecules.size());
 #pragma omp parallel for num_threads(threads_) schedule(static)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         Molecule& mol = scene_.molecules[size_t(mi)];
+        if (!scene_.fixed.empty() && scene_.fixed[size_t(mi)]) {
+            moved_[size_t(mi)] = 0;
+            continue;
+        }
         const Vec3 w = rotation_[size_t(mi)];
         const Vec3 t = translation_[size_t(mi)];
         moved_[size_t(mi)] = new_pose_[size_t(mi)] || t != Vec3(0.0f) || w != Vec3(0.0f);
@@ -434,13 +479,17 @@ double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64
 double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position,
                             double bound) const {
     const glm::mat3 r = glm::mat3_cast(q);
-    const float c = settings_.contact_distance;
+    const bool radii = !body_radius_.empty();
+    const float c = radii ? search_distance_ : settings_.contact_distance;
     double energy = 0;
     for (uint32_t i = type_first_[type]; i < type_first_[type + 1]; ++i) {
         const uint32_t k = trial_order_[i];
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
-        for_each_atom_near(grid_, w.x, w.y, w.z, c, m, [&](uint32_t, float, float, float, float d2) {
-            const float gap = c - std::sqrt(d2);
+        for_each_atom_near(grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+            // The pair's contact distance (per-element radii: r_k + r_j - tolerance).
+            const float t = radii ? body_radius_[k] + radius_[grid_.sorted_atom[j]] - settings_.radii.tolerance : c;
+            const float gap = t - std::sqrt(d2);
+            if (radii && !(gap > 0.0f)) return;
             energy += double(gap) * gap;
         });
         if (energy >= bound) break;

@@ -42,7 +42,14 @@ struct ContactInput {
     const float* y = nullptr;
     const float* z = nullptr;
     const uint32_t* body = nullptr;
+    // Optional per-atom radii (Å, already scaled; atom order): a pair is in contact when
+    // d < r_i + r_j - settings.radii.tolerance. Null: the uniform contact_distance (the thesis).
+    const float* radius = nullptr;
 };
+
+// Largest contact distance any pair of `in` can have: the grid's cell size must be at least
+// this (the contact_distance when in.radius is null, else 2 * max radius - tolerance).
+float max_contact_distance(const ContactInput& in, const SolverSettings& settings);
 
 // The molecules a pass evaluates (the results of the others are left as they are).
 struct MoleculeSubset {

@@ -89,9 +89,12 @@ private:
     void set_grid_box();
     void transform();
     void sync_world() const;
+    void update_radii();
+    ContactInput contact_input() const;
     void build_grid();
     void find_contacts(bool everything);
     StepStatus accumulate();
+    void add_anchor_spring(size_t molecule, Vec3& move, Vec3& turn) const;
     void integrate();
     void try_new_poses();
     double pose_overlap(uint32_t molecule, uint32_t type, const Quat& q, Vec3 position,
@@ -125,6 +128,10 @@ private:
     std::vector<MoleculeContact> molecule_contacts_;
     bool record_atoms_ = false;
     std::vector<AtomContact> atom_contacts_;
+    // Per-element radii (settings.radii.mode == vdw; both empty otherwise): scaled van der Waals
+    // radius of every body atom of every type (indexed like body_x_), and of every atom (atom order).
+    std::vector<float> body_radius_, radius_;
+    float search_distance_ = 0; // Å, largest contact distance of any pair (grid cell size floor)
     CellGrid grid_;
     // Per molecule motion of this step (translation Å, rotation vector rad).
     std::vector<Vec3> translation_, rotation_;

@@ -37,13 +37,21 @@ struct ResidueLabel {
     std::string chain, name, seqid; // seqid includes the insertion code
 };
 struct AtomTable {
+    // Å, relative to `origin` (the centre of the atoms' bounding box), so that floats keep
+    // their precision in files placed far from 0; file coordinate = origin + x.
     std::vector<float> x, y, z;
+    double origin[3] = {0, 0, 0};
     std::vector<uint32_t> residue;     // index into residues
     std::vector<std::string> atom_name;
+    std::vector<std::string> element;  // element symbol as gemmi reads it ("X" when unknown)
     std::vector<ResidueLabel> residues;
     std::vector<std::string> notes;    // choices made while reading (models, altlocs)
 };
 AtomTable read_atom_table(const std::string& path);
+
+// Refuses (std::runtime_error, naming the path) an input path that does not exist, is a
+// directory or is an empty file.
+void check_input_file(const std::string& path);
 
 // Refuses (std::runtime_error) an output path that is a directory, in a missing or unwritable
 // directory, or that exists while overwrite is false. Call before any long work.
