@@ -42,6 +42,7 @@ add_library(declash_core STATIC
   src/solver.cpp
   src/springs.cpp
   src/structure_io.cpp
+  src/lipid_mix.cpp
   src/vesicle.cpp
 )
 target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_DIR})

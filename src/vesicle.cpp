@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -39,7 +40,93 @@ LipidStats lipid_stats(const std::vector<MoleculeType>& lipids) {
     return s;
 }
 
+// Validates the species (conformers, fractions) and returns the stats of each.
+std::vector<LipidStats> species_stats(const std::vector<LipidSpecies>& species) {
+    if (species.empty()) throw std::invalid_argument("no lipid species to build a vesicle from");
+    std::vector<LipidStats> stats;
+    double sum = 0;
+    for (const LipidSpecies& s : species) {
+        if (!(s.fraction > 0.0 && s.fraction <= 1.0))
+            throw std::invalid_argument("lipid species '" + s.name +
+                                        "' needs a fraction in (0, 1], got " +
+                                        std::to_string(s.fraction));
+        sum += s.fraction;
+        stats.push_back(lipid_stats(s.conformers));
+    }
+    if (std::fabs(sum - 1.0) > 1e-6)
+        throw std::invalid_argument("the lipid fractions sum to " + std::to_string(sum) +
+                                    ", not 1");
+    return stats;
+}
+
+std::vector<LipidSpecies> one_species(std::vector<MoleculeType> lipids) {
+    std::vector<LipidSpecies> species(1);
+    species[0].name = lipids.empty() ? std::string() : lipids.front().name;
+    species[0].conformers = std::move(lipids);
+    return species;
+}
+
+// A depth of the inner leaflet where one species' head ends lie: at radius R - depth, a share
+// `fraction` of the inner lipids (that species and every longer one) passes through.
+struct InnerConstraint {
+    double depth = 0;    // Å below the mid-plane: gap/2 + species length
+    double fraction = 0; // sum of the fractions of the species at least that long
+};
+
+std::vector<InnerConstraint> inner_constraints(const std::vector<LipidSpecies>& species,
+                                               const std::vector<LipidStats>& stats,
+                                               double leaflet_gap) {
+    std::vector<InnerConstraint> constraints;
+    for (size_t k = 0; k < species.size(); ++k) {
+        InnerConstraint c;
+        c.depth = leaflet_gap / 2.0 + stats[k].mean_length;
+        for (size_t s = 0; s < species.size(); ++s)
+            if (stats[s].mean_length >= stats[k].mean_length) c.fraction += species[s].fraction;
+        constraints.push_back(c);
+    }
+    return constraints;
+}
+
+// Lipids the inner leaflet holds at mid-plane radius R: the tightest of its constraints.
+// Sets `surface_radius` to the radius of that constraint's sphere.
+double inner_capacity(const std::vector<InnerConstraint>& constraints, double radius, double apl,
+                      double& surface_radius) {
+    double capacity = std::numeric_limits<double>::infinity();
+    for (const InnerConstraint& c : constraints) {
+        const double r = std::max(0.0, radius - c.depth);
+        const double holds = 4.0 * pi * r * r / (apl * c.fraction);
+        if (holds < capacity) {
+            capacity = holds;
+            surface_radius = r;
+        }
+    }
+    return capacity;
+}
+
 } // namespace
+
+std::vector<uint64_t> largest_remainder(uint64_t total, const std::vector<double>& fractions) {
+    std::vector<uint64_t> counts(fractions.size(), 0);
+    if (fractions.empty()) return counts;
+    std::vector<std::pair<double, size_t>> remainders;
+    uint64_t assigned = 0;
+    for (size_t s = 0; s < fractions.size(); ++s) {
+        const double exact = fractions[s] * double(total);
+        counts[s] = uint64_t(std::floor(exact));
+        assigned += counts[s];
+        remainders.push_back({exact - std::floor(exact), s});
+    }
+    // Largest remainder first; equal remainders in list order.
+    std::stable_sort(remainders.begin(), remainders.end(),
+                     [](const auto& a, const auto& b) { return a.first > b.first; });
+    for (size_t k = 0; assigned < total; k = (k + 1) % remainders.size(), ++assigned)
+        ++counts[remainders[k].second];
+    while (assigned > total) { // fractions summing to a hair above 1
+        for (size_t s = counts.size(); s-- > 0 && assigned > total;)
+            if (counts[s] > 0) { --counts[s]; --assigned; }
+    }
+    return counts;
+}
 
 void spread_on_sphere(std::vector<Vec3>& points, int iterations, int threads) {
     const size_t n = points.size();
@@ -86,7 +173,20 @@ Vec3 sample_sphere_naive(double r1, double r2) {
 }
 
 VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleRequest& req) {
-    const LipidStats stats = lipid_stats(lipids);
+    return plan_vesicle(one_species(lipids), req);
+}
+
+VesiclePlan plan_vesicle(const std::vector<LipidSpecies>& species, const VesicleRequest& req) {
+    const std::vector<LipidStats> per_species = species_stats(species);
+    // Fraction-weighted means over the species.
+    LipidStats stats;
+    double max_length = 0;
+    for (size_t s = 0; s < species.size(); ++s) {
+        stats.mean_length += species[s].fraction * per_species[s].mean_length;
+        stats.mean_atoms += species[s].fraction * per_species[s].mean_atoms;
+        max_length = std::max(max_length, per_species[s].mean_length);
+    }
+    if (species.size() == 1) stats = per_species[0];
     if (!(req.area_per_lipid >= 10.0 && req.area_per_lipid <= 1000.0))
         throw std::invalid_argument("area per lipid must be between 10 and 1000 Å^2, got " +
                                     std::to_string(req.area_per_lipid));
@@ -100,9 +200,10 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
     plan.spread_iterations = std::clamp(req.spread_iterations, 0, 10000);
     // Each leaflet is counted at its narrowest surface, so no depth of the membrane is denser
     // than the area per lipid: the outer leaflet at its tail ends (mid-plane + a), the inner
-    // leaflet at its head ends (mid-plane - b).
+    // leaflet at the head ends of each species (mid-plane - depth, see inner_constraints).
     const double a = req.leaflet_gap / 2.0;
-    const double b = req.leaflet_gap / 2.0 + stats.mean_length;
+    const std::vector<InnerConstraint> constraints =
+        inner_constraints(species, per_species, req.leaflet_gap);
     uint64_t lipids_wanted = req.lipids;
     if (req.atoms > 0) {
         if (req.lipids > 0) throw std::invalid_argument("give either a lipid or an atom count");
@@ -112,13 +213,19 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
     double radius = req.radius;
     if (radius == 0.0) {
         if (lipids_wanted == 0) throw std::invalid_argument("give a radius, a lipid count or an atom count");
-        // 4 pi / apl * ((R + a)^2 + (R - b)^2) = N, the larger root.
+        // Per constraint (depth b, share f, c = 1/f): 4 pi / apl * ((R + a)^2 + c (R - b)^2) = N,
+        // the larger root; the capacity is the smallest over the constraints, so the radius
+        // that holds N is the largest root.
         const double k = double(lipids_wanted) * req.area_per_lipid / (4.0 * pi);
-        const double disc = (b - a) * (b - a) - 2.0 * (a * a + b * b - k);
-        radius = disc > 0 ? ((b - a) + std::sqrt(disc)) / 2.0 : 0.0;
+        radius = 0.0;
+        for (const InnerConstraint& con : constraints) {
+            const double b = con.depth, c = 1.0 / con.fraction;
+            const double disc = (c * b - a) * (c * b - a) - (1.0 + c) * (a * a + c * b * b - k);
+            if (disc > 0) radius = std::max(radius, ((c * b - a) + std::sqrt(disc)) / (1.0 + c));
+        }
     }
     // The inner leaflet's head ends must stay clear of the centre.
-    const double min_radius = req.leaflet_gap / 2.0 + stats.mean_length + 5.0;
+    const double min_radius = req.leaflet_gap / 2.0 + max_length + 5.0;
     if (radius < min_radius) {
         throw std::invalid_argument(
             "a vesicle of mid-plane radius " + std::to_string(radius) +
@@ -128,11 +235,10 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
     }
     plan.radius = radius;
     plan.outer_surface_radius = radius + a;
-    plan.inner_surface_radius = std::max(0.0, radius - b);
     plan.outer_capacity = 4.0 * pi * plan.outer_surface_radius * plan.outer_surface_radius /
                           req.area_per_lipid;
-    plan.inner_capacity = 4.0 * pi * plan.inner_surface_radius * plan.inner_surface_radius /
-                          req.area_per_lipid;
+    plan.inner_capacity =
+        inner_capacity(constraints, radius, req.area_per_lipid, plan.inner_surface_radius);
     const double capacity = plan.outer_capacity + plan.inner_capacity;
     if (lipids_wanted == 0) {
         plan.outer = uint64_t(std::llround(plan.outer_capacity));
@@ -153,7 +259,15 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
         throw std::invalid_argument("too few lipids to fill two leaflets");
     if (plan.outer + plan.inner > 50'000'000)
         throw std::invalid_argument("more than 50 million lipids requested");
-    plan.expected_atoms = uint64_t(std::llround(double(plan.outer + plan.inner) * stats.mean_atoms));
+    std::vector<double> fractions;
+    for (const LipidSpecies& s : species) fractions.push_back(s.fraction);
+    plan.outer_by_species = largest_remainder(plan.outer, fractions);
+    plan.inner_by_species = largest_remainder(plan.inner, fractions);
+    double atoms = 0;
+    for (size_t s = 0; s < species.size(); ++s)
+        atoms += double(plan.outer_by_species[s] + plan.inner_by_species[s]) *
+                 per_species[s].mean_atoms;
+    plan.expected_atoms = uint64_t(std::llround(atoms));
     // Atom indices are 32-bit, and a run needs roughly 1 kB of memory per atom.
     constexpr uint64_t max_atoms = 100'000'000;
     if (plan.expected_atoms > max_atoms)
@@ -164,13 +278,40 @@ VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleR
 
 Scene build_vesicle(std::vector<MoleculeType> lipids, const VesiclePlan& plan, uint64_t seed,
                     int threads) {
-    lipid_stats(lipids); // validates
+    return build_vesicle(one_species(std::move(lipids)), plan, seed, threads);
+}
+
+Scene build_vesicle(std::vector<LipidSpecies> species, const VesiclePlan& plan, uint64_t seed,
+                    int threads) {
+    species_stats(species); // validates
+    if (plan.outer_by_species.size() != species.size() ||
+        plan.inner_by_species.size() != species.size())
+        throw std::invalid_argument("the vesicle plan was made for another list of species");
     Scene scene;
-    scene.types = std::move(lipids);
+    std::vector<uint32_t> first_type;       // per species: its first conformer in scene.types
+    std::vector<uint64_t> conformer_count;  // per species
+    for (LipidSpecies& s : species) {
+        first_type.push_back(uint32_t(scene.types.size()));
+        conformer_count.push_back(s.conformers.size());
+        for (MoleculeType& t : s.conformers) {
+            t.name = s.name;
+            scene.types.push_back(std::move(t));
+        }
+    }
     scene.molecules.reserve(plan.outer + plan.inner);
     Random rng(seed);
+    // The species order of each leaflet comes from a stream of its own, so a one-species
+    // vesicle draws exactly what it drew before species existed.
+    Random shuffle_rng(seed ^ 0x6d69786564ull);
     const float half_gap = float(plan.leaflet_gap / 2.0);
-    auto place = [&](uint64_t count, Leaflet leaflet) {
+    auto place = [&](uint64_t count, const std::vector<uint64_t>& by_species, Leaflet leaflet) {
+        std::vector<uint32_t> species_of(count);
+        size_t next = 0;
+        for (size_t s = 0; s < by_species.size(); ++s)
+            for (uint64_t k = 0; k < by_species[s] && next < count; ++k) species_of[next++] = uint32_t(s);
+        if (next != count) throw std::invalid_argument("the vesicle plan's species counts do not add up");
+        if (species.size() > 1)
+            for (size_t i = count; i > 1; --i) std::swap(species_of[i - 1], species_of[shuffle_rng.below(i)]);
         std::vector<Vec3> radials(count);
         for (Vec3& r : radials) {
             const double r1 = rng.uniform(), r2 = rng.uniform();
@@ -179,7 +320,8 @@ Scene build_vesicle(std::vector<MoleculeType> lipids, const VesiclePlan& plan, u
         spread_on_sphere(radials, plan.spread_iterations, threads);
         for (uint64_t i = 0; i < count; ++i) {
             Molecule m;
-            m.type = uint32_t(rng.below(scene.types.size()));
+            const uint32_t s = species_of[i];
+            m.type = first_type[s] + uint32_t(rng.below(conformer_count[s]));
             m.leaflet = leaflet;
             const MoleculeType& type = scene.types[m.type];
             const double spin = rng.uniform();
@@ -194,8 +336,8 @@ Scene build_vesicle(std::vector<MoleculeType> lipids, const VesiclePlan& plan, u
             scene.molecules.push_back(m);
         }
     };
-    place(plan.outer, Leaflet::outer);
-    place(plan.inner, Leaflet::inner);
+    place(plan.outer, plan.outer_by_species, Leaflet::outer);
+    place(plan.inner, plan.inner_by_species, Leaflet::inner);
     sort_molecules_spatially(scene);
     return scene;
 }

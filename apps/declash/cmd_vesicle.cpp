@@ -10,6 +10,7 @@
 
 #include "cli_common.hpp"
 #include "declash/clash_check.hpp"
+#include "declash/lipid_mix.hpp"
 #include "declash/preset.hpp"
 #include "declash/solver.hpp"
 #include "declash/structure_io.hpp"
@@ -69,17 +70,19 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
     }
     OutputBatch files(o.overwrite); // published together at the end
 
-    MoleculeSelection selection;
-    if (o.lipid.empty()) {
-        selection.path = default_lipid_file;
-        selection.residue_name = default_lipid_residue;
-    } else {
-        selection = parse_molecule_spec(o.lipid);
-    }
-    selection.head_atom = o.head_atom;
-    selection.atom_radius = settings.contact_distance / 2.0f;
     std::vector<std::string> notes;
-    std::vector<MoleculeType> lipids = read_molecule_types(selection, &notes);
+    std::vector<LipidSpeciesSpec> specs;
+    if (o.lipid.empty()) {
+        LipidSpeciesSpec popc;
+        popc.selection.path = default_lipid_file;
+        popc.selection.residue_name = default_lipid_residue;
+        popc.label = default_lipid_residue;
+        specs.push_back(popc);
+    } else {
+        specs = parse_lipid_mix(o.lipid, &notes);
+    }
+    std::vector<LipidSpecies> species =
+        read_lipid_mix(specs, o.head_atom, settings.contact_distance / 2.0f, &notes);
     for (const std::string& n : notes) fmt::print(stderr, "note: {}\n", n);
 
     VesicleRequest request;
@@ -89,14 +92,18 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
     if (o.radius == 0 && o.lipids == 0 && o.atoms == 0) request.atoms = default_atoms;
     request.area_per_lipid = o.apl;
     request.leaflet_gap = settings.contact_distance;
-    const VesiclePlan plan = plan_vesicle(lipids, request);
-    if (!o.quiet)
+    const VesiclePlan plan = plan_vesicle(species, request);
+    if (!o.quiet) {
+        for (size_t s = 0; s < species.size(); ++s)
+            fmt::print(stderr, "vesicle: {} conformers of {} from {} ({:.4g} of each leaflet: "
+                               "{} outer, {} inner)\n",
+                       species[s].conformers.size(), species[s].name, specs[s].selection.path,
+                       species[s].fraction, plan.outer_by_species[s], plan.inner_by_species[s]);
         fmt::print(stderr,
-                   "vesicle: {} conformers of {} from {}\n"
                    "  mid-plane radius {:.1f} Å, {} outer + {} inner lipids (~{} atoms), "
                    "{:.1f} Å² per lipid\n",
-                   lipids.size(), lipids.front().name, selection.path, plan.radius, plan.outer,
-                   plan.inner, plan.expected_atoms, o.apl);
+                   plan.radius, plan.outer, plan.inner, plan.expected_atoms, o.apl);
+    }
     if (!plan.fits) {
         if (!o.force) {
             fmt::print(stderr, "declash: error: {}; use --force to build it anyway\n", plan.problem);
@@ -110,7 +117,16 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
         return exit_ok;
     }
 
-    Scene scene = build_vesicle(std::move(lipids), plan, settings.seed,
+    nlohmann::json species_report = nlohmann::json::array();
+    for (size_t s = 0; s < species.size(); ++s)
+        species_report.push_back({{"name", species[s].name},
+                                  {"source", specs[s].selection.path},
+                                  {"residue_in_file", species[s].conformers.front().name},
+                                  {"fraction", species[s].fraction},
+                                  {"conformers", species[s].conformers.size()},
+                                  {"outer_lipids", plan.outer_by_species[s]},
+                                  {"inner_lipids", plan.inner_by_species[s]}});
+    Scene scene = build_vesicle(std::move(species), plan, settings.seed,
                                 settings.threads > 0 ? settings.threads : omp_get_max_threads());
     Solver solver(scene, settings);
     if (!o.quiet)
@@ -159,9 +175,8 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
                          {"outer_lipids", plan.outer},
                          {"inner_lipids", plan.inner},
                          {"area_per_lipid", o.apl},
-                         {"lipid_source", selection.path},
-                         {"residue_name", scene.types.front().name},
-                         {"conformers", scene.types.size()}};
+                         {"conformers", scene.types.size()},
+                         {"species", species_report}};
     report["output"] = o.output;
     report["settings"] = nlohmann::json::parse(preset_to_json(settings));
     if (!o.report.empty()) files.add_text(o.report, report.dump(2) + "\n");
@@ -192,8 +207,10 @@ Subcommand add_vesicle_command(CLI::App& parent) {
         "vesicle", "Build a lipid-bilayer vesicle, resolve its clashes, write mmCIF");
     auto o = std::make_shared<VesicleOptions>();
     app->add_option("--lipid", o->lipid,
-                    "Lipid source FILE[:RESNAME] (PDB/mmCIF, .gz ok); each residue is one "
-                    "conformer [default: Debian python3-simtk POPC.pdb:POP]");
+                    "Lipid species: NAME or FILE[:RESNAME] (PDB/mmCIF, .gz ok; each residue is one "
+                    "conformer), or a mix SPECIES:FRACTION,... (e.g. POPC:0.7,DOPC:0.2,POPE:0.1); "
+                    "NAME is one of POPC DPPC DOPC POPE DMPC DLPC DLPE (Debian python3-simtk) "
+                    "[default: POPC.pdb:POP]");
     app->add_option("--head", o->head_atom, "Head atom name for the up axis [default: P]");
     auto* radius = app->add_option("--radius", o->radius, "Mid-plane radius (Å)")
                        ->check(CLI::Range(1.0, 1e5));

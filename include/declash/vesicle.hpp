@@ -12,6 +12,14 @@
 // lipids would start nearly on top of a neighbour (interpenetrating by most of their width),
 // which no rigid-body push untangles quickly. Every lipid gets a random conformer and a random
 // spin about its radial axis.
+//
+// Mixed membranes: each species (LipidSpecies) keeps its own conformers, lengths and up axes.
+// Every leaflet holds its species in the requested fractions, rounded by largest remainder (the
+// counts add up exactly and each is within 1 of fraction * leaflet count), in positions shuffled
+// by the seed. The inner leaflet is counted at every depth where one species' head ends lie: at
+// the head-end sphere of species k, that species and every longer one pass through, so
+// (sum of their fractions) * inner * area per lipid <= that sphere's area; the tightest depth
+// decides. One area per lipid serves all species (see README, "Mixed membranes").
 #pragma once
 
 #include <cstdint>
@@ -35,6 +43,13 @@ struct VesicleRequest {
     int spread_iterations = 30; // rounds of repulsion after sampling; 0 = raw Alg. 4.2 samples
 };
 
+// One lipid species of a membrane: its conformers (types) and its share of every leaflet.
+struct LipidSpecies {
+    std::string name;                     // residue name written for every lipid of the species
+    std::vector<MoleculeType> conformers; // each with its own up axis and extents
+    double fraction = 1.0;                // share of each leaflet, (0, 1]; shares sum to 1
+};
+
 struct VesiclePlan {
     double radius = 0;             // Å, mid-plane
     uint64_t outer = 0, inner = 0; // lipids per leaflet
@@ -44,6 +59,7 @@ struct VesiclePlan {
     double leaflet_gap = 2.0;
     int spread_iterations = 30;
     uint64_t expected_atoms = 0;
+    std::vector<uint64_t> outer_by_species, inner_by_species; // lipids per species and leaflet
     bool fits = true;              // false: more lipids requested than the shells hold
     std::string problem;           // why it does not fit (empty when it fits)
 };
@@ -51,11 +67,22 @@ struct VesiclePlan {
 // Sizes the vesicle. Throws std::invalid_argument when no vesicle can be built at all (radius too
 // small for any lipid, too few lipids for two leaflets, nonsense numbers); reports an over-full
 // request through fits/problem, which the caller may override (--force).
+// Fractions must be positive and sum to 1 (within 1e-6).
+VesiclePlan plan_vesicle(const std::vector<LipidSpecies>& species, const VesicleRequest& request);
+// One species made of these conformers.
 VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleRequest& request);
 
-// Places the planned lipids. Types are the conformers (scene.types = lipids).
+// Places the planned lipids. scene.types = the conformers of every species, species by species;
+// each lipid gets its planned species and a random conformer of it.
+Scene build_vesicle(std::vector<LipidSpecies> species, const VesiclePlan& plan, uint64_t seed,
+                    int threads = 1);
 Scene build_vesicle(std::vector<MoleculeType> lipids, const VesiclePlan& plan, uint64_t seed,
                     int threads = 1);
+
+// Splits `total` into integer counts in proportion to `fractions` (which sum to 1) by the
+// largest-remainder method: counts sum to total, each within 1 of fraction * total; ties go to
+// the earlier entry.
+std::vector<uint64_t> largest_remainder(uint64_t total, const std::vector<double>& fractions);
 
 // Moves unit vectors apart on the unit sphere toward hexagonal spacing (deterministic).
 void spread_on_sphere(std::vector<Vec3>& points, int iterations, int threads);
