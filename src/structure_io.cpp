@@ -11,6 +11,7 @@
 #include <gemmi/to_mmcif.hpp>
 
 #include <sys/stat.h>
+#include <zlib.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -22,6 +23,7 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 
 #include <glm/geometric.hpp>
@@ -256,19 +258,40 @@ void check_output_path(const std::string& path, bool overwrite) {
 }
 
 namespace {
-// Runs write(stream) into a new temporary file beside `path`; returns the temporary's name.
-template <class Write>
-std::string write_temporary(const std::string& path, Write&& write) {
+bool ends_with_gz(const std::string& path) {
+    return path.size() > 3 && path.compare(path.size() - 3, 3, ".gz") == 0;
+}
+
+// Writes `text` to `file`, gzip-compressed at `gzip_output_level` (a speed-for-size choice:
+// level 1 compresses 1M atoms of mmCIF in about a second to 30 % of the text; level 6, gzip's
+// default, takes four times longer for 23 %).
+void write_gzip(const std::string& file, const std::string& path, const std::string& text) {
+    gzFile gz = gzopen(file.c_str(), ("wb" + std::to_string(gzip_output_level)).c_str());
+    if (!gz) fail(path + ": cannot write " + file);
+    bool ok = true;
+    for (size_t done = 0; ok && done < text.size();) {
+        const unsigned chunk = unsigned(std::min<size_t>(text.size() - done, size_t(1) << 30));
+        ok = gzwrite(gz, text.data() + done, chunk) == int(chunk);
+        done += chunk;
+    }
+    if (gzclose(gz) != Z_OK || !ok) fail(path + ": write failed (disk full?)");
+}
+
+// Writes `text` into a new temporary file beside `path` (gzip-compressed when `path` ends in
+// .gz); returns the temporary's name.
+std::string write_temporary(const std::string& path, const std::string& text) {
     const fs::path p(path);
     std::string tmp = (directory_of(p) / ("." + p.filename().string() + ".tmpXXXXXX")).string();
     const int fd = mkstemp(tmp.data());
     if (fd < 0) fail(path + ": cannot create a temporary file: " + std::strerror(errno));
     close(fd);
     try {
-        {
+        if (ends_with_gz(path)) {
+            write_gzip(tmp, path, text);
+        } else {
             std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
             if (!os) fail(path + ": cannot write " + tmp);
-            write(os);
+            os.write(text.data(), std::streamsize(text.size()));
             os.flush();
             if (!os) fail(path + ": write failed (disk full?)");
         }
@@ -313,6 +336,113 @@ std::string chain_name(size_t index) {
     for (size_t i = length; i-- > 0; index /= k) name[i] = symbols[index % k];
     return name;
 }
+
+// The rows of _atom_site exactly as gemmi's writer (add_cif_atoms, group_PDB on) formats them,
+// appended straight to `out` instead of through a cif::Document of one string per value: for
+// 1M atoms that document alone is some 19 million strings. Structures with calc flags, TLS groups
+// or anisotropic B (which add columns or loops) return false and are left to gemmi.
+bool append_atom_site(std::string& out, const gemmi::Structure& st) {
+    for (const gemmi::Model& model : st.models)
+        for (const gemmi::Chain& chain : model.chains)
+            for (const gemmi::Residue& res : chain.residues)
+                for (const gemmi::Atom& atom : res.atoms)
+                    if (atom.calc_flag != gemmi::CalcFlag::NotSet || atom.tls_group_id >= 0 ||
+                        atom.aniso.nonzero())
+                        return false;
+    std::map<std::string, std::string> entity_of_subchain;
+    for (const gemmi::Entity& ent : st.entities)
+        for (const std::string& sub : ent.subchains)
+            entity_of_subchain.emplace(sub, gemmi::cif::quote(ent.name));
+    out += "\nloop_";
+    for (const char* tag : {"group_PDB", "id", "type_symbol", "label_atom_id", "label_alt_id",
+                            "label_comp_id", "label_asym_id", "label_entity_id", "label_seq_id",
+                            "pdbx_PDB_ins_code", "Cartn_x", "Cartn_y", "Cartn_z", "occupancy",
+                            "B_iso_or_equiv", "pdbx_formal_charge", "auth_seq_id",
+                            "auth_asym_id", "pdbx_PDB_model_num"}) {
+        out += "\n_atom_site.";
+        out += tag;
+    }
+    size_t serial = 0;
+    for (const gemmi::Model& model : st.models) {
+        const std::string model_name = model.name.empty() ? "?" : gemmi::cif::quote(model.name);
+        for (const gemmi::Chain& chain : model.chains) {
+            const std::string chain_name = gemmi::cif::quote(chain.name);
+            for (const gemmi::Residue& res : chain.residues) {
+                // One residue's columns that do not change from atom to atom.
+                std::string entity_id;
+                if (auto it = entity_of_subchain.find(res.subchain); it != entity_of_subchain.end())
+                    entity_id = it->second;
+                else
+                    entity_id = res.entity_id.empty() ? "." : gemmi::cif::quote(res.entity_id);
+                const std::string comp = gemmi::cif::quote(res.name);
+                const std::string subchain = res.subchain.empty() ? "." : gemmi::cif::quote(res.subchain);
+                const std::string seq_columns = entity_id + " " + res.label_seq.str('.') + " " +
+                                                std::string(1, res.seqid.has_icode() ? res.seqid.icode : '?');
+                const std::string auth_columns = res.seqid.num.str() + " " + chain_name + " " + model_name;
+                const char* group = res.het_flag != 'H' ? "\nATOM " : "\nHETATM ";
+                for (const gemmi::Atom& atom : res.atoms) {
+                    out += group;
+                    out += std::to_string(++serial);
+                    out += ' ';
+                    out += atom.element.uname();
+                    out += ' ';
+                    out += gemmi::cif::quote(atom.name);
+                    out += ' ';
+                    out += atom.altloc_or('.');
+                    out += ' ';
+                    out += comp;
+                    out += ' ';
+                    out += subchain;
+                    out += ' ';
+                    out += seq_columns;
+                    for (double c : {atom.pos.x, atom.pos.y, atom.pos.z}) {
+                        out += ' ';
+                        out += gemmi::to_str(c); // gemmi's own number format
+                    }
+                    out += ' ';
+                    out += gemmi::to_str(atom.occ);
+                    out += ' ';
+                    out += gemmi::to_str(atom.b_iso);
+                    out += ' ';
+                    out += atom.charge == 0 ? std::string("?") : std::to_string(atom.charge);
+                    out += ' ';
+                    out += auth_columns;
+                }
+            }
+        }
+    }
+    out += '\n';
+    return true;
+}
+
+// The mmCIF text declash writes for a structure: entry, entity, struct_asym, title, chem_comp,
+// atom_type and atom_site with group_PDB.
+std::string mmcif_text(const gemmi::Structure& st, MmcifRows rows) {
+    gemmi::MmcifOutputGroups groups(false);
+    groups.block_name = true;
+    groups.entry = true;
+    groups.entity = true;
+    groups.struct_asym = true;
+    groups.title_keywords = true;
+    groups.chem_comp = true;
+    groups.atom_type = true;
+    groups.group_pdb = true;
+    std::ostringstream header;
+    gemmi::cif::write_cif_to_stream(header, gemmi::make_mmcif_document(st, groups),
+                                    gemmi::cif::Style::PreferPairs);
+    std::string text = header.str();
+    size_t atoms = 0;
+    for (const gemmi::Model& model : st.models)
+        for (const gemmi::Chain& chain : model.chains)
+            for (const gemmi::Residue& res : chain.residues) atoms += res.atoms.size();
+    text.reserve(text.size() + 100 * atoms); // about 87 bytes per atom row
+    if (rows == MmcifRows::fast && append_atom_site(text, st)) return text;
+    groups.atoms = true; // gemmi writes what the fast rows do not cover
+    std::ostringstream full;
+    gemmi::cif::write_cif_to_stream(full, gemmi::make_mmcif_document(st, groups),
+                                    gemmi::cif::Style::PreferPairs);
+    return full.str();
+}
 } // namespace
 
 OutputBatch::OutputBatch(bool overwrite) : overwrite_(overwrite) {}
@@ -323,7 +453,7 @@ OutputBatch::~OutputBatch() {
 }
 
 void OutputBatch::add_text(const std::string& path, const std::string& text) {
-    items_.push_back({path, write_temporary(path, [&](std::ostream& os) { os << text; })});
+    items_.push_back({path, write_temporary(path, text)});
 }
 
 void OutputBatch::publish() {
@@ -342,9 +472,8 @@ void write_file_atomically(const std::string& path, const std::string& text) {
     batch.publish();
 }
 
-void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
-                                  const std::string& title, const float* x, const float* y,
-                                  const float* z) {
+std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
+                             const float* y, const float* z, MmcifRows rows) {
     constexpr size_t residues_per_chain = 9999;
     gemmi::Structure st;
     st.name = "declash";
@@ -380,20 +509,13 @@ void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
     // Entity ids as the PDB writes them ("1", "2", ...) rather than gemmi's default names.
     for (size_t e = 0; e < st.entities.size(); ++e) st.entities[e].name = std::to_string(e + 1);
     gemmi::assign_serial_numbers(st);
-    gemmi::MmcifOutputGroups groups(false);
-    groups.atoms = true;
-    groups.block_name = true;
-    groups.entry = true;
-    groups.entity = true;
-    groups.struct_asym = true;
-    groups.title_keywords = true;
-    groups.chem_comp = true;
-    groups.atom_type = true;
-    groups.group_pdb = true;
-    const gemmi::cif::Document doc = gemmi::make_mmcif_document(st, groups);
-    items_.push_back({path, write_temporary(path, [&](std::ostream& os) {
-                          gemmi::cif::write_cif_to_stream(os, doc, gemmi::cif::Style::PreferPairs);
-                      })});
+    return mmcif_text(st, rows);
+}
+
+void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
+                                  const std::string& title, const float* x, const float* y,
+                                  const float* z) {
+    items_.push_back({path, write_temporary(path, scene_mmcif_text(scene, title, x, y, z))});
 }
 
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title) {

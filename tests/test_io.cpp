@@ -160,6 +160,60 @@ TEST(StructureIO, WrittenMmcifReadsBackWithTheSameAtoms) {
     EXPECT_NEAR(t.z[0], w.z, 1e-3);
 }
 
+// The fast _atom_site rows against gemmi's own document writer: the same bytes, for a real
+// vesicle and for names that need CIF quoting, several chains and an unknown element.
+TEST(StructureIO, FastAtomSiteRowsAreGemmisBytes) {
+    Scene scene;
+    MoleculeType t;
+    t.name = "NUC";
+    for (const char* name : {"C1'", "O\"2", "H 1", "P", "XX"}) {
+        BodyAtom a;
+        a.name = name;
+        a.element = std::string(name) == "XX" ? "Q" : std::string(1, name[0]);
+        a.position = Vec3(float(t.atoms.size()) * 1.25f, -3.5f, 1e-7f);
+        t.atoms.push_back(a);
+    }
+    scene.types = {t};
+    for (int m = 0; m < 10001; ++m) { // more than one chain of 9999 residues
+        Molecule mol;
+        mol.position = Vec3(float(m) * 0.1f, 12345.678f, -0.001f);
+        scene.molecules.push_back(mol);
+    }
+    std::vector<float> x, y, z;
+    world_coordinates(scene, x, y, z);
+    const std::string fast = scene_mmcif_text(scene, "quoting 'test'", x.data(), y.data(), z.data());
+    EXPECT_EQ(fast, scene_mmcif_text(scene, "quoting 'test'", x.data(), y.data(), z.data(),
+                                     MmcifRows::gemmi));
+    EXPECT_NE(fast.find("\"C1'\""), std::string::npos) << "a name that needs quoting";
+    EXPECT_NE(fast.find("'H 1'"), std::string::npos);
+    if (have_popc()) {
+        const Scene v = small_vesicle(300, 65, 4);
+        world_coordinates(v, x, y, z);
+        EXPECT_EQ(scene_mmcif_text(v, "v", x.data(), y.data(), z.data()),
+                  scene_mmcif_text(v, "v", x.data(), y.data(), z.data(), MmcifRows::gemmi));
+    }
+}
+
+TEST(StructureIO, GzipOutputReadsBackLikePlain) {
+    DECLASH_REQUIRE_POPC();
+    TempDir dir;
+    const Scene scene = small_vesicle(300, 65, 2);
+    const std::string plain = (dir.path / "v.cif").string(), gz = (dir.path / "v.cif.gz").string();
+    write_scene_mmcif(scene, plain, "t");
+    write_scene_mmcif(scene, gz, "t");
+    std::ifstream in(gz, std::ios::binary);
+    unsigned char magic[2] = {0, 0};
+    in.read(reinterpret_cast<char*>(magic), 2);
+    EXPECT_EQ(magic[0], 0x1f); // gzip
+    EXPECT_EQ(magic[1], 0x8b);
+    EXPECT_LT(fs::file_size(gz), fs::file_size(plain) / 2);
+    const AtomTable a = read_atom_table(plain), b = read_atom_table(gz);
+    EXPECT_EQ(a.x, b.x);
+    EXPECT_EQ(a.z, b.z);
+    EXPECT_EQ(a.atom_name, b.atom_name);
+    EXPECT_EQ(a.residue, b.residue);
+}
+
 TEST(StructureIO, OutputPathChecksAndAtomicWrites) {
     TempDir dir;
     EXPECT_THROW(check_output_path(dir.path.string(), true), std::runtime_error);

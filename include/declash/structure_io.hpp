@@ -49,7 +49,10 @@ AtomTable read_atom_table(const std::string& path);
 // directory, or that exists while overwrite is false. Call before any long work.
 void check_output_path(const std::string& path, bool overwrite);
 
-// Output files of one run, each written to a temporary file beside its path and published
+// gzip level of every output whose path ends in .gz (see docs/io.md for the measured trade-off).
+constexpr int gzip_output_level = 1;
+
+// Output files of one run (a path ending in .gz is written gzip-compressed), each written to a temporary file beside its path and published
 // together by publish(): a run that fails before publishing leaves nothing behind, and without
 // overwrite no existing file (even one that appeared while the run went on) is replaced.
 class OutputBatch {
@@ -79,6 +82,13 @@ private:
 // table: Bondi's radii for the common elements of biomolecules (H 1.20, C 1.70, N 1.55, O 1.52,
 // P 1.80, S 1.80). An unknown symbol gives 1.0 Å (gemmi's value for element X).
 float vdw_radius(const std::string& element);
+
+// The mmCIF text add_scene_mmcif writes. Its _atom_site rows are formatted straight into the
+// text (`fast`, the default), or by gemmi's document writer (`gemmi`: the same bytes, about
+// twice the time and far more memory; kept as the reference the fast rows are tested against).
+enum class MmcifRows { fast, gemmi };
+std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
+                             const float* y, const float* z, MmcifRows rows = MmcifRows::fast);
 
 // One-file conveniences (replace an existing file).
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);
