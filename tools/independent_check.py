@@ -8,8 +8,10 @@ name) that clash: with --radii uniform closer than --tolerance (default 2.0 Å),
 vdw closer than r1 + r2 - tolerance (default 0.4 Å), r = gemmi's van der Waals radius of the
 element times --radius-scale (strictly less in both cases). Also the minimum distance between
 atoms of different bodies within max(largest clash distance, 3) Å (null if there is none).
-Prints one JSON object: {"atoms", "residues", "bodies", "clash_pairs", "min_distance",
-"max_overlap"}. Exit 0 on success (clashes or not), 2 on any error (also: no atoms).
+Also the clashscore as `declash check` defines it, counted separately: 1000 * (pairs of atoms of
+different bodies whose van der Waals overlap r1 + r2 - d is at least 0.4 Å, gemmi's radii
+unscaled) / atoms. Prints one JSON object: {"atoms", "residues", "bodies", "clash_pairs",
+"min_distance", "max_overlap", "serious_overlaps", "clashscore"}. Exit 0 on success (clashes or not), 2 on any error (also: no atoms).
 """
 import argparse
 import json
@@ -101,9 +103,21 @@ def main():
             if len(d):
                 min_distance = float(d.min())
 
+    # Clashscore: its own search, unscaled radii, overlap >= 0.4 Å (inclusive).
+    serious = 0
+    if len(xyz) > 1:
+        bondi = np.asarray([r / args.radius_scale for r in radius_of_atom])
+        pairs = cKDTree(xyz).query_pairs(2 * bondi.max() - 0.4, output_type="ndarray")
+        if len(pairs):
+            pairs = pairs[res[pairs[:, 0]] != res[pairs[:, 1]]]
+            d = np.linalg.norm(xyz[pairs[:, 0]] - xyz[pairs[:, 1]], axis=1)
+            serious = int(np.count_nonzero(bondi[pairs[:, 0]] + bondi[pairs[:, 1]] - d >= 0.4))
+
     print(json.dumps({"atoms": int(len(xyz)), "residues": n_residues,
                       "bodies": int(len(np.unique(res))), "clash_pairs": clash_pairs,
-                      "min_distance": min_distance, "max_overlap": max_overlap}))
+                      "min_distance": min_distance, "max_overlap": max_overlap,
+                      "serious_overlaps": serious,
+                      "clashscore": 1000.0 * serious / len(xyz)}))
     return 0
 
 

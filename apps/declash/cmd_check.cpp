@@ -1,6 +1,8 @@
 // declash check: count pairs of atoms of different residues (or chains) closer than a uniform
-// distance or than their van der Waals radii allow.
+// distance or than their van der Waals radii allow, and the clashscore (MolProbity-style:
+// serious van der Waals overlaps per 1000 atoms).
 // Exit 0 when clash-free, 1 when not, 2 on error.
+#include <cmath>
 #include <memory>
 
 #include <fmt/format.h>
@@ -13,6 +15,10 @@
 namespace declash::cli {
 
 namespace {
+
+// Clashscore as MolProbity defines it: overlaps r1 + r2 - d of at least this many Å between
+// atoms of different bodies, with unscaled van der Waals radii, per 1000 atoms.
+constexpr float serious_overlap = 0.4f;
 
 struct CheckOptions {
     std::string input;
@@ -51,9 +57,34 @@ int run_check(const CheckOptions& o) {
     const ClashReport r = find_clashes(table.x.data(), table.y.data(), table.z.data(), body.data(),
                                        table.x.size(), criterion, std::max<size_t>(o.top, 100),
                                        o.threads);
+    // Clashscore: its own pass with Bondi radii (unscaled) and an inclusive 0.4 Å cutoff (one
+    // float step below 0.4, as find_clashes counts overlaps strictly greater than its allowance).
+    const std::vector<float> bondi = vdw_radii(table.element, 1.0f);
+    ClashCriterion serious;
+    serious.radius = bondi.data();
+    serious.overlap_tolerance = std::nextafter(serious_overlap, 0.0f);
+    const ClashReport cs = find_clashes(table.x.data(), table.y.data(), table.z.data(), body.data(),
+                                        table.x.size(), serious, o.top, o.threads);
+    const double clashscore = 1000.0 * double(cs.clash_pairs) / double(std::max<uint64_t>(cs.atoms, 1));
     auto describe = [&](uint32_t atom) {
         const ResidueLabel& res = table.residues[table.residue[atom]];
         return fmt::format("{}/{} {} {}", res.chain, res.seqid, res.name, table.atom_name[atom]);
+    };
+    // The van der Waals overlap r1 + r2 - d of a pair (find_clashes' overlap is beyond its allowance).
+    auto vdw_overlap = [&](const ClashPair& p) { return bondi[p.atom_a] + bondi[p.atom_b] - p.distance; };
+    auto pairs_json = [&](const std::vector<ClashPair>& list, bool serious_list) {
+        nlohmann::json pairs = nlohmann::json::array();
+        for (const ClashPair& p : list) {
+            nlohmann::json pair = {{"distance", p.distance},
+                                   {"overlap", serious_list ? vdw_overlap(p) : p.overlap}};
+            for (const auto& [key, atom] : {std::pair{"a", p.atom_a}, std::pair{"b", p.atom_b}}) {
+                const ResidueLabel& res = table.residues[table.residue[atom]];
+                pair[key] = {{"chain", res.chain}, {"residue", res.name}, {"seq", res.seqid},
+                             {"atom", table.atom_name[atom]}, {"element", table.element[atom]}};
+            }
+            pairs.push_back(pair);
+        }
+        return pairs;
     };
     const char* bodies = unit == RigidUnit::chain ? "chains" : "residues";
     fmt::print("{}: {} atoms in {} {}\n", o.input, r.atoms, r.bodies, bodies);
@@ -73,6 +104,15 @@ int run_check(const CheckOptions& o) {
     for (size_t k = 0; k < shown; ++k)
         fmt::print("  {:>8.3f} Å  overlap {:6.3f} Å  {:<24} {}\n", r.closest[k].distance,
                    r.closest[k].overlap, describe(r.closest[k].atom_a), describe(r.closest[k].atom_b));
+    fmt::print("clashscore {:.2f}: {} serious overlaps (van der Waals overlap >= {:.1f} Å between "
+               "different {}, Bondi radii incl. hydrogen) per 1000 of {} atoms\n",
+               clashscore, cs.clash_pairs, serious_overlap, bodies, cs.atoms);
+    const size_t serious_shown = std::min(o.top, cs.closest.size());
+    if (serious_shown > 0) fmt::print("worst serious overlaps:\n");
+    for (size_t k = 0; k < serious_shown; ++k)
+        fmt::print("  overlap {:6.3f} Å  {:>8.3f} Å  {:<24} {}\n", vdw_overlap(cs.closest[k]),
+                   cs.closest[k].distance, describe(cs.closest[k].atom_a),
+                   describe(cs.closest[k].atom_b));
 
     if (!o.report.empty()) {
         nlohmann::json j;
@@ -88,18 +128,16 @@ int run_check(const CheckOptions& o) {
         j["min_distance"] = r.has_min_distance ? nlohmann::json(r.min_distance)
                                                : nlohmann::json(nullptr);
         j["min_distance_search_radius"] = r.search_radius;
-        nlohmann::json pairs = nlohmann::json::array();
-        for (const ClashPair& p : r.closest) {
-            const ResidueLabel& a = table.residues[table.residue[p.atom_a]];
-            const ResidueLabel& b = table.residues[table.residue[p.atom_b]];
-            pairs.push_back({{"distance", p.distance},
-                             {"overlap", p.overlap},
-                             {"a", {{"chain", a.chain}, {"residue", a.name}, {"seq", a.seqid},
-                                    {"atom", table.atom_name[p.atom_a]}}},
-                             {"b", {{"chain", b.chain}, {"residue", b.name}, {"seq", b.seqid},
-                                    {"atom", table.atom_name[p.atom_b]}}}});
-        }
-        j["closest_pairs"] = pairs;
+        j["closest_pairs"] = pairs_json(r.closest, false);
+        // The worst `top` serious overlaps (every one is counted in serious_overlaps); their
+        // "overlap" is the van der Waals overlap r1 + r2 - d.
+        j["clashscore"] = {{"value", clashscore},
+                           {"serious_overlaps", cs.clash_pairs},
+                           {"atoms", cs.atoms},
+                           {"overlap_cutoff", double(serious_overlap)},
+                           {"radii", "Bondi van der Waals (gemmi), unscaled, hydrogens as in the file"},
+                           {"bodies", o.rigid},
+                           {"worst_pairs", pairs_json(cs.closest, true)}};
         j["notes"] = table.notes;
         write_file_atomically(o.report, j.dump(2) + "\n");
     }
@@ -124,8 +162,9 @@ Subcommand add_check_command(CLI::App& parent) {
         ->capture_default_str()->check(CLI::Range(0.1, 3.0));
     app->add_option("--rigid", o->rigid, "Pairs within one residue or one chain (by chain name) never clash")
         ->capture_default_str()->check(CLI::IsMember({"residue", "chain"}));
-    app->add_option("--report", o->report, "Write a JSON report");
-    app->add_option("--top", o->top, "Closest pairs to print")->capture_default_str();
+    app->add_option("--report,--json", o->report, "Write a JSON report (counts, worst pairs, clashscore)");
+    app->add_option("--top", o->top, "Worst pairs to print (and of the clashscore, to report)")
+        ->capture_default_str();
     app->add_option("--threads", o->threads, "Threads [default: all cores]")
         ->check(CLI::Range(1, 1024));
     app->add_flag("--overwrite", o->overwrite, "Replace an existing report");

@@ -83,3 +83,100 @@ PY
         "$DECLASH" vesicle --lipid POPC:0.5,POPC:0.5 "${SMALL[@]}" -o "$T/o.cif"
     no_stray_files
 }
+
+# clashscore: 1000 * (pairs of atoms of different bodies with van der Waals overlap >= 0.4 Å) /
+# atoms. (1) A constructed file with a known number of such pairs, isolated 30 Å apart: C-C
+# pairs (Bondi 1.70 + 1.70) at overlaps 0.2, 0.35, 0.45, 0.6 and 1.0 Å, an H-H pair (1.20 + 1.20)
+# at 0.5 Å and an N-O pair (1.55 + 1.52) at 0.3 Å, one pair inside one residue (never counted)
+# and one between two residues of one chain (counted with --rigid residue, not with chain).
+# (2) The shared data files and a crowded two-copy BPTI: equal to the independent checker's count.
+case_clashscore() {
+    need_checker
+    "$PYTHON" - "$T/known.pdb" <<'PY'
+import sys
+rows = []  # (chain, resseq, resname, atom, element, x)
+def pair(k, chain_a, res_a, chain_b, res_b, el_a, el_b, distance, name_b="BBB"):
+    y = 30.0 * k
+    rows.append((chain_a, res_a, "AAA", el_a + "1", el_a, 0.0, y))
+    rows.append((chain_b, res_b, name_b, el_b + "2", el_b, distance, y))
+pair(0, "A", 1, "B", 1, "C", "C", 3.4 - 0.2)
+pair(1, "A", 2, "B", 2, "C", "C", 3.4 - 0.35)
+pair(2, "A", 3, "B", 3, "C", "C", 3.4 - 0.45)   # serious
+pair(3, "A", 4, "B", 4, "C", "C", 3.4 - 0.6)    # serious
+pair(4, "A", 5, "B", 5, "C", "C", 3.4 - 1.0)    # serious, the worst
+pair(5, "A", 6, "B", 6, "H", "H", 2.4 - 0.5)    # serious
+pair(6, "A", 7, "B", 7, "N", "O", 3.07 - 0.3)
+pair(7, "A", 8, "A", 8, "C", "C", 3.4 - 0.8, "AAA")  # one residue: never
+pair(8, "A", 9, "A", 10, "C", "C", 3.4 - 0.7)   # one chain: residue bodies only
+with open(sys.argv[1], "w") as f:
+    for i, (ch, seq, name, atom, el, x, y) in enumerate(rows, 1):
+        f.write(f"HETATM{i:5d} {atom:<4s} {name:3s} {ch}{seq:4d}    {x:8.3f}{y:8.3f}{0.0:8.3f}  1.00  0.00          {el:>2s}\n")
+    f.write("END\n")
+PY
+    local unit expected
+    for unit in residue chain; do
+        [[ $unit == residue ]] && expected=5 || expected=4
+        local rc
+        run_rc rc "$DECLASH" check "$T/known.pdb" --rigid "$unit" --top 3 --json "$T/k.json" --overwrite
+        [[ $rc -eq 0 || $rc -eq 1 ]] || fail "check known.pdb exited $rc: $(cat err.txt)"
+        grep -q "^clashscore " out.txt || fail "no clashscore line in the text output: $(cat out.txt)"
+        "$PYTHON" - "$T/k.json" "$expected" <<'PY' || fail "clashscore of known.pdb --rigid $unit"
+import json, sys
+cs, expected = json.load(open(sys.argv[1]))["clashscore"], int(sys.argv[2])
+assert cs["serious_overlaps"] == expected, cs
+assert cs["atoms"] == 18, cs
+assert abs(cs["value"] - 1000.0 * expected / 18) < 1e-9, cs
+worst = cs["worst_pairs"][0]
+assert abs(worst["overlap"] - 1.0) < 2e-3 and abs(worst["distance"] - 2.4) < 2e-3, worst
+assert (worst["a"]["chain"], worst["a"]["seq"], worst["a"]["residue"], worst["a"]["atom"]) == ("A", "5", "AAA", "C1"), worst
+assert (worst["b"]["chain"], worst["b"]["residue"], worst["b"]["atom"]) == ("B", "BBB", "C2"), worst
+assert len(cs["worst_pairs"]) == 3 and cs["worst_pairs"][1]["overlap"] >= cs["worst_pairs"][2]["overlap"]
+PY
+        "$PYTHON" "$CHECKER" "$T/known.pdb" --rigid "$unit" >ind.json || fail "checker exited $?"
+        expect_eq "independent serious overlaps, known.pdb --rigid $unit" \
+            "$(json_get ind.json serious_overlaps)" "$expected"
+        echo "ok: known.pdb --rigid $unit: $expected serious overlaps, clashscore $(json_get ind.json clashscore)"
+    done
+
+    local files=()
+    local f
+    for f in "$HERE/../../../shared/data/"*.pdb "$POPC"; do [[ -r $f ]] && files+=("$f"); done
+    if [[ -r $HERE/../../../shared/data/openmm_bpti.pdb ]]; then
+        # Two BPTI copies 6 Å apart in chains A and B: many serious overlaps between chains.
+        "$PYTHON" - "$HERE/../../../shared/data/openmm_bpti.pdb" "$T/two_bpti.pdb" <<'PY'
+import sys, gemmi
+st = gemmi.read_structure(sys.argv[1])
+st.setup_entities()
+model = st[0]
+copy = model[0].clone()
+copy.name = "B"
+for res in copy:
+    for a in res:
+        a.pos = gemmi.Position(a.pos.x + 6.0, a.pos.y, a.pos.z)
+model.add_chain(copy)
+st.write_pdb(sys.argv[2])
+PY
+        files+=("$T/two_bpti.pdb")
+    fi
+    [[ ${#files[@]} -gt 0 ]] || skip "no structure files to compare clashscores on"
+    for f in "${files[@]}"; do
+        for unit in residue chain; do
+            run_rc rc "$DECLASH" check "$f" --rigid "$unit" --json "$T/c.json" --overwrite
+            [[ $rc -eq 0 || $rc -eq 1 ]] || fail "check $f exited $rc: $(cat err.txt)"
+            "$PYTHON" "$CHECKER" "$f" --rigid "$unit" >ind.json || fail "checker exited $? on $f"
+            "$PYTHON" - "$T/c.json" ind.json <<'PY' || fail "clashscore of $f --rigid $unit differs"
+import json, sys
+ours, theirs = json.load(open(sys.argv[1]))["clashscore"], json.load(open(sys.argv[2]))
+assert ours["serious_overlaps"] == theirs["serious_overlaps"], (ours["serious_overlaps"], theirs["serious_overlaps"])
+assert abs(ours["value"] - theirs["clashscore"]) < 1e-9
+PY
+            echo "ok: $(basename "$f") --rigid $unit: clashscore $(json_get ind.json clashscore)" \
+                "($(json_get ind.json serious_overlaps) serious overlaps)"
+        done
+    done
+    if [[ -e $T/two_bpti.pdb ]]; then
+        run_rc rc "$DECLASH" check "$T/two_bpti.pdb" --rigid chain --json "$T/c.json" --overwrite
+        "$PYTHON" -c 'import json,sys; sys.exit(0 if json.load(open(sys.argv[1]))["clashscore"]["serious_overlaps"] > 0 else 1)' \
+            "$T/c.json" || fail "two overlapping BPTI copies show no serious overlap between chains"
+    fi
+}
