@@ -2,6 +2,7 @@
 #define GEMMI_WRITE_IMPLEMENTATION
 #include "declash/structure_io.hpp"
 
+#include <gemmi/fileutil.hpp>
 #include <gemmi/gz.hpp>
 #include <gemmi/mmread.hpp>
 #include <gemmi/modify.hpp>
@@ -25,6 +26,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
@@ -42,18 +44,163 @@ namespace {
 
 fs::path directory_of(const fs::path& p) { return p.has_parent_path() ? p.parent_path() : fs::path("."); }
 
-gemmi::Structure read_structure_checked(const std::string& path) {
+// The element gemmi's PDB reader infers for an atom name when the element columns (77-78) are
+// blank: the name is put into columns 13-16 of an ATOM record where a PDB writer puts it (a
+// name of 4 characters or one starting with a digit from column 13, a shorter one from column
+// 14, as PDB files write one-letter elements) and gemmi reads that record. Cached per name.
+gemmi::Element element_from_atom_name(const std::string& name,
+                                      std::map<std::string, gemmi::Element>& cache) {
+    if (auto it = cache.find(name); it != cache.end()) return it->second;
+    const bool from_column_13 = name.size() >= 4 || (!name.empty() && std::isdigit(static_cast<unsigned char>(name[0])));
+    std::string field = from_column_13 ? name.substr(0, 4) : " " + name;
+    field.resize(4, ' ');
+    std::string record = "ATOM      1 " + field + " UNK A   1       0.000   0.000   0.000  1.00  0.00\n";
+    gemmi::Element element(gemmi::El::X);
+    try {
+        const gemmi::Structure one = gemmi::read_pdb_from_memory(record.data(), record.size(), "name");
+        element = one.models.at(0).chains.at(0).residues.at(0).atoms.at(0).element;
+    } catch (const std::exception&) {
+        // a name gemmi cannot place: the element stays unknown
+    }
+    cache.emplace(name, element);
+    return element;
+}
+
+// PDB text: how many ATOM/HETATM records leave the element columns 77-78 blank, and whether
+// the last record is one a complete file ends with.
+struct PdbScan {
+    size_t blank_elements = 0;
+    bool ends_cleanly = true;
+};
+PdbScan scan_pdb(const char* data, size_t size) {
+    PdbScan scan;
+    std::string last;
+    for (size_t start = 0; start < size;) {
+        size_t end = start;
+        while (end < size && data[end] != '\n') ++end;
+        std::string_view line(data + start, end - start);
+        if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+        if (line.substr(0, 6) == "ATOM  " || line.substr(0, 6) == "HETATM") {
+            const std::string_view el = line.size() > 76 ? line.substr(76, 2) : std::string_view();
+            if (el.find_first_not_of(' ') == std::string_view::npos) ++scan.blank_elements;
+        }
+        if (line.find_first_not_of(' ') != std::string_view::npos) last = std::string(line.substr(0, 6));
+        start = end + 1;
+    }
+    while (!last.empty() && last.back() == ' ') last.pop_back();
+    scan.ends_cleanly = !(last == "ATOM" || last == "HETATM" || last == "ANISOU" || last == "TER" ||
+                          last == "MODEL" || last == "SIGATM" || last == "SIGUIJ");
+    return scan;
+}
+
+// Adds _atom_site.type_symbol ('?' everywhere) to an mmCIF block that lacks it (gemmi requires
+// the column); returns the number of rows it was added to.
+size_t add_missing_type_symbol(gemmi::cif::Document& doc) {
+    if (doc.blocks.empty()) return 0;
+    gemmi::cif::Block& block = doc.blocks[0];
+    // find_loop_item() matches lower-case tags only (gemmi 0.5.7 does not lower-case its argument).
+    const gemmi::cif::Item* item = block.find_loop_item("_atom_site.cartn_x");
+    if (!item || block.find_loop_item("_atom_site.type_symbol")) return 0;
+    gemmi::cif::Loop& loop = const_cast<gemmi::cif::Item*>(item)->loop;
+    const size_t width = loop.width(), rows = loop.length();
+    std::vector<std::string> values;
+    values.reserve(rows * (width + 1));
+    for (size_t r = 0; r < rows; ++r) {
+        for (size_t c = 0; c < width; ++c) values.push_back(std::move(loop.values[r * width + c]));
+        values.emplace_back("?");
+    }
+    loop.tags.emplace_back("_atom_site.type_symbol");
+    loop.values = std::move(values);
+    return rows;
+}
+
+// gemmi reads no atoms at all from an _atom_site loop that lacks one of these columns: name them.
+void require_atom_site_columns(const gemmi::cif::Document& doc, const std::string& path) {
+    if (doc.blocks.empty()) return;
+    const gemmi::cif::Block& block = doc.blocks[0];
+    if (!block.find_loop_item("_atom_site.cartn_x")) return;
+    std::string missing;
+    for (const char* column : {"id", "type_symbol", "label_alt_id", "label_asym_id", "Cartn_x",
+                               "Cartn_y", "Cartn_z", "occupancy", "B_iso_or_equiv", "auth_seq_id"})
+        if (!block.find_loop_item(gemmi::to_lower(std::string("_atom_site.") + column)))
+            missing += std::string(missing.empty() ? "" : ", ") + "_atom_site." + column;
+    if (!missing.empty()) fail(path + ": the atom_site loop lacks " + missing);
+}
+
+void note(std::vector<std::string>* notes, const std::string& text) {
+    if (notes) notes->push_back(text);
+}
+
+// Reads a PDB or mmCIF file (plain or gzip) with gemmi, refusing what cannot be read with a
+// message naming the file, and noting (in `notes`) what was inferred: elements from atom names,
+// a PDB file that ends without END.
+gemmi::Structure read_structure_checked(const std::string& path,
+                                        std::vector<std::string>* notes = nullptr) {
     std::error_code ec;
     if (!fs::exists(path, ec)) fail(path + ": no such file");
     if (fs::is_directory(path, ec)) fail(path + ": is a directory, not a structure file");
     if (fs::file_size(path, ec) == 0 && !ec) fail(path + ": the file is empty");
-    gemmi::Structure st;
+    gemmi::MaybeGzipped input(path);
+    gemmi::CharArray text;
     try {
-        st = gemmi::read_structure(gemmi::MaybeGzipped(path), gemmi::CoorFormat::Detect);
+        text = gemmi::read_into_buffer(input);
+    } catch (const std::exception& e) {
+        fail(path + (input.is_compressed() ? ": cannot decompress (a truncated or damaged gzip file?): "
+                                           : ": cannot read: ") + e.what());
+    }
+    if (text.size() == 0) fail(path + ": the file is empty" + (input.is_compressed() ? " once decompressed" : ""));
+    gemmi::Structure st;
+    size_t blank_elements = 0;
+    try {
+        const gemmi::CoorFormat format = gemmi::coor_format_from_content(text.data(), text.data() + text.size());
+        if (format == gemmi::CoorFormat::Pdb) {
+            const PdbScan scan = scan_pdb(text.data(), text.size());
+            blank_elements = scan.blank_elements;
+            if (!scan.ends_cleanly)
+                note(notes, path + ": ends without an END record; if it was cut short, atoms are missing");
+            st = gemmi::read_pdb_from_memory(text.data(), text.size(), path);
+        } else if (format == gemmi::CoorFormat::Mmcif) {
+            gemmi::cif::Document doc = gemmi::cif::read_memory(text.data(), text.size(), path.c_str());
+            blank_elements = add_missing_type_symbol(doc);
+            require_atom_site_columns(doc, path);
+            st = gemmi::make_structure_from_doc(doc, true);
+        } else {
+            fail("neither PDB nor mmCIF");
+        }
     } catch (const std::exception& e) {
         fail(path + ": cannot read as PDB or mmCIF: " + e.what());
     }
     if (st.models.empty()) fail(path + ": no atoms found (not a PDB or mmCIF coordinate file?)");
+    // Elements gemmi left unknown (an mmCIF without or with '?' in type_symbol, an unknown
+    // symbol in either format): inferred from the atom name as gemmi's PDB reader does.
+    std::map<std::string, gemmi::Element> cache;
+    size_t inferred = 0, unknown = 0;
+    std::string example;
+    for (gemmi::Model& model : st.models)
+        for (gemmi::Chain& ch : model.chains)
+            for (gemmi::Residue& r : ch.residues)
+                for (gemmi::Atom& a : r.atoms) {
+                    if (a.element != gemmi::El::X) continue;
+                    a.element = element_from_atom_name(a.name, cache);
+                    if (a.element == gemmi::El::X) {
+                        ++unknown;
+                    } else {
+                        if (example.empty()) example = a.name + " -> " + a.element.name();
+                        ++inferred;
+                    }
+                }
+    if (blank_elements > 0 && st.input_format == gemmi::CoorFormat::Pdb)
+        note(notes, path + ": " + std::to_string(blank_elements) +
+                        " atoms without an element symbol (columns 77-78 blank): inferred from "
+                        "their names as gemmi does");
+    if (inferred > 0)
+        note(notes, path + ": " + std::to_string(inferred) +
+                        " atoms with a missing or unknown element symbol: inferred from their "
+                        "names as gemmi's PDB reader does (e.g. " + example + ")");
+    if (unknown > 0)
+        note(notes, path + ": " + std::to_string(unknown) +
+                        " atoms of unknown element (not inferable from the name): van der Waals "
+                        "radius 1.0 Å");
     return st;
 }
 
@@ -130,7 +277,7 @@ MoleculeType make_type(const gemmi::Chain& ch, const gemmi::Residue& r,
         b.position = Vec3(float(a.pos.x - centroid.x), float(a.pos.y - centroid.y),
                           float(a.pos.z - centroid.z));
         b.name = a.name;
-        b.element = a.element == gemmi::El::X ? std::string(a.name.substr(0, 1)) : a.element.name();
+        b.element = a.element.name(); // "X" when neither the file nor the name tells
         b.radius = sel.atom_radius;
         t.atoms.push_back(b);
         if (!sel.head_atom.empty() ? a.name == sel.head_atom : (!head && a.name == "P")) head = &a;
@@ -181,7 +328,7 @@ MoleculeSelection parse_molecule_spec(const std::string& spec) {
 
 std::vector<MoleculeType> read_molecule_types(const MoleculeSelection& sel,
                                               std::vector<std::string>* notes) {
-    gemmi::Structure st = read_structure_checked(sel.path);
+    gemmi::Structure st = read_structure_checked(sel.path, notes);
     if (st.models.size() > 1 && notes)
         notes->push_back(sel.path + ": " + std::to_string(st.models.size()) +
                          " models, using the first");
@@ -216,8 +363,8 @@ std::vector<MoleculeType> read_molecule_types(const MoleculeSelection& sel,
 }
 
 AtomTable read_atom_table(const std::string& path) {
-    gemmi::Structure st = read_structure_checked(path);
     AtomTable table;
+    gemmi::Structure st = read_structure_checked(path, &table.notes);
     if (st.models.size() > 1)
         table.notes.push_back(std::to_string(st.models.size()) + " models, checking the first");
     gemmi::Model& model = st.models[0];

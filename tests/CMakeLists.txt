@@ -17,7 +17,7 @@ gtest_discover_tests(declash_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # ---- end-to-end tests of the declash command line (tests/cli/cli_test.sh) -----------------
 # Exit 77 = skipped (the Debian POPC.pdb or python3-gemmi/scipy is absent).
-foreach(case roundtrip check_finds_clashes determinism bad_input check_vdw_radii mixed_vesicle clashscore)
+foreach(case roundtrip check_finds_clashes determinism bad_input check_vdw_radii mixed_vesicle clashscore reading_bad_input)
   add_test(NAME cli_${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)

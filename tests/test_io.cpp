@@ -1,4 +1,5 @@
 // Structure reading/writing and vesicle planning, including bad input.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -102,7 +103,9 @@ TEST(StructureIO, KeepsTheFirstAltlocButNotOnlyUniqueNames) {
     const AtomTable t = read_atom_table(path);
     EXPECT_EQ(t.x.size(), 7u);
     EXPECT_EQ(t.residues.size(), 3u);
-    EXPECT_EQ(t.notes.size(), 1u); // one altloc atom skipped, and said so
+    EXPECT_EQ(std::count_if(t.notes.begin(), t.notes.end(),
+                            [](const std::string& n) { return n.find("alternate locations") != std::string::npos; }),
+              1); // one altloc atom skipped, and said so
 }
 
 TEST(StructureIO, ParsesFileAndResidueName) {
@@ -256,6 +259,170 @@ TEST(VesiclePlan, SizesAndRefusals) {
     req.atoms = 1000000;
     plan = plan_vesicle(types, req);
     EXPECT_NEAR(double(plan.expected_atoms), 1e6, 200);
+}
+
+} // namespace
+} // namespace declash::test
+
+namespace declash::test {
+namespace {
+
+// Reading bad input (issue 5, item 6): each case either reads with a note saying what was
+// chosen, or is refused with a message naming the file.
+
+bool has_note(const std::vector<std::string>& notes, const std::string& words) {
+    for (const std::string& n : notes)
+        if (n.find(words) != std::string::npos) return true;
+    return false;
+}
+
+std::string read_error(const std::string& path) {
+    try {
+        read_atom_table(path);
+    } catch (const std::runtime_error& e) {
+        return e.what();
+    }
+    return "no error";
+}
+
+std::string types_error(const std::string& path) {
+    try {
+        MoleculeSelection sel;
+        sel.path = path;
+        read_molecule_types(sel);
+    } catch (const std::runtime_error& e) {
+        return e.what();
+    }
+    return "no error";
+}
+
+TEST(ReadingBadInput, MissingElementColumnsAreInferredFromNamesAndSaid) {
+    TempDir dir;
+    // Columns 77-78 blank: " CA " (column 14) is carbon, "FE  " (column 13) iron, "1HB " and
+    // "HG21" hydrogen, " OXT" oxygen.
+    const std::string pdb = dir.file(
+        "noel.pdb",
+        "ATOM      1  CA  ALA A   1       0.000   0.000   0.000  1.00  0.00\n"
+        "ATOM      2 1HB  ALA A   1       1.000   0.000   0.000  1.00  0.00\n"
+        "ATOM      3  HG21ALA A   1       2.000   0.000   0.000  1.00  0.00\n"
+        "ATOM      4  OXT ALA A   1       3.000   0.000   0.000  1.00  0.00\n"
+        "HETATM    5 FE   HEM A   2      10.000   0.000   0.000  1.00  0.00\n"
+        "HETATM    6  C1  HEM A   2      11.000   0.000   0.000  1.00  0.00          Qq\n"
+        "END\n");
+    const AtomTable t = read_atom_table(pdb);
+    EXPECT_EQ(t.element, (std::vector<std::string>{"C", "H", "H", "O", "Fe", "C"}));
+    EXPECT_TRUE(has_note(t.notes, "5 atoms without an element symbol")) << t.notes.size();
+    EXPECT_TRUE(has_note(t.notes, "1 atoms with a missing or unknown element symbol"));
+    std::vector<std::string> notes;
+    MoleculeSelection sel;
+    sel.path = pdb;
+    sel.residue_name = "HEM";
+    EXPECT_EQ(read_molecule_types(sel, &notes).at(0).atoms.at(0).element, "Fe");
+    EXPECT_TRUE(has_note(notes, "without an element symbol"));
+
+    // mmCIF without _atom_site.type_symbol: the same names, unpadded, as a PDB writer pads them.
+    const std::string cif = dir.file(
+        "nosym.cif",
+        "data_x\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.label_atom_id\n_atom_site.label_alt_id\n"
+        "_atom_site.label_comp_id\n_atom_site.label_asym_id\n_atom_site.label_seq_id\n"
+        "_atom_site.Cartn_x\n_atom_site.Cartn_y\n_atom_site.Cartn_z\n_atom_site.occupancy\n"
+        "_atom_site.B_iso_or_equiv\n_atom_site.auth_seq_id\n"
+        "ATOM 1 CA . ALA A 1 0 0 0 1 0 1\nATOM 2 HG21 . ALA A 1 1 0 0 1 0 1\n"
+        "ATOM 3 OXT . ALA A 1 2 0 0 1 0 1\nATOM 4 1HB . ALA A 1 3 0 0 1 0 1\n");
+    const AtomTable c = read_atom_table(cif);
+    EXPECT_EQ(c.element, (std::vector<std::string>{"C", "H", "O", "H"}));
+    EXPECT_TRUE(has_note(c.notes, "4 atoms with a missing or unknown element symbol"));
+    // Without columns gemmi needs, the message names them.
+    std::string without_occupancy = read_error(dir.file("noocc.cif", [&] {
+        std::string text = std::string(std::istreambuf_iterator<char>(std::ifstream(cif).rdbuf()), {});
+        text.replace(text.find("_atom_site.occupancy"), 20, "_atom_site.something");
+        return text;
+    }()));
+    EXPECT_NE(without_occupancy.find("lacks _atom_site.occupancy"), std::string::npos) << without_occupancy;
+}
+
+TEST(ReadingBadInput, TruncatedFilesAreRefusedOrNoted) {
+    TempDir dir;
+    const std::string whole =
+        "ATOM      1  P   LIP A   1       0.000   0.000  10.000  1.00  0.00           P\n"
+        "ATOM      2  C1  LIP A   1       0.000   0.000   5.000  1.00  0.00           C\n"
+        "ATOM      3  P   LIP A   2      10.000   0.000  10.000  1.00  0.00           P\n"
+        "ATOM      4  C1  LIP A   2      10.000   0.000   5.000  1.00  0.00           C\n"
+        "END\n";
+    // Cut inside a coordinate: refused.
+    const std::string cut_line = dir.file("cut.pdb", whole.substr(0, whole.find("10.000   0.000   5") + 3));
+    EXPECT_NE(read_error(cut_line).find("cut.pdb"), std::string::npos);
+    EXPECT_NE(read_error(cut_line).find("too short"), std::string::npos) << read_error(cut_line);
+    EXPECT_NE(types_error(cut_line).find("too short"), std::string::npos);
+    // Cut at the end of a line: nothing says so but the missing END, which is noted.
+    const std::string cut_record = dir.file("cut2.pdb", whole.substr(0, whole.find("ATOM      4")));
+    const AtomTable t = read_atom_table(cut_record);
+    EXPECT_EQ(t.x.size(), 3u);
+    EXPECT_TRUE(has_note(t.notes, "without an END record"));
+    EXPECT_FALSE(has_note(read_atom_table(dir.file("whole.pdb", whole)).notes, "END"));
+    // mmCIF cut inside the atom_site loop: refused.
+    if (have_popc()) {
+        const Scene v = small_vesicle(300, 65, 1);
+        std::vector<float> x, y, z;
+        world_coordinates(v, x, y, z);
+        const std::string text = scene_mmcif_text(v, "t", x.data(), y.data(), z.data());
+        const std::string cif = dir.file("cut.cif", text.substr(0, text.size() / 2 + 7));
+        EXPECT_NE(read_error(cif).find("Wrong number of values"), std::string::npos) << read_error(cif);
+        EXPECT_NE(types_error(cif).find("cut.cif"), std::string::npos);
+        // A gzip file cut short: refused as such.
+        const std::string gz = (dir.path / "v.cif.gz").string();
+        write_scene_mmcif(v, gz, "t");
+        fs::resize_file(gz, fs::file_size(gz) / 2);
+        EXPECT_NE(read_error(gz).find("truncated or damaged gzip"), std::string::npos) << read_error(gz);
+        EXPECT_NE(types_error(gz).find("truncated or damaged gzip"), std::string::npos);
+    }
+}
+
+TEST(ReadingBadInput, EmptyFilesAreRefused) {
+    TempDir dir;
+    EXPECT_NE(read_error(dir.file("empty.cif", "")).find("empty"), std::string::npos);
+    EXPECT_NE(types_error(dir.file("empty.pdb", "")).find("empty"), std::string::npos);
+    // Only blank lines / a gzip of nothing: no atoms, or empty once decompressed.
+    EXPECT_NE(read_error(dir.file("blank.pdb", "\n\n  \n")).find("blank.pdb"), std::string::npos);
+    const std::string gz = (dir.path / "empty.pdb.gz").string();
+    {
+        // An empty gzip member: the 10-byte header, an empty deflate block, CRC 0, size 0.
+        const unsigned char empty_gzip[] = {0x1f, 0x8b, 8, 0, 0, 0, 0, 0, 0, 3, 3, 0,
+                                            0,    0,    0, 0, 0, 0, 0, 0};
+        std::ofstream(gz, std::ios::binary).write(reinterpret_cast<const char*>(empty_gzip), sizeof empty_gzip);
+    }
+    EXPECT_NE(read_error(gz).find("empty once decompressed"), std::string::npos) << read_error(gz);
+}
+
+TEST(ReadingBadInput, SeveralModelsUseTheFirstAndSaySo) {
+    TempDir dir;
+    const std::string path = dir.file(
+        "models.pdb",
+        "MODEL        1\n"
+        "ATOM      1  P   LIP A   1       0.000   0.000  10.000  1.00  0.00           P\n"
+        "ATOM      2  C1  LIP A   1       0.000   0.000   5.000  1.00  0.00           C\n"
+        "ENDMDL\nMODEL        2\n"
+        "ATOM      1  P   LIP A   1       7.000   0.000  10.000  1.00  0.00           P\n"
+        "ATOM      2  C1  LIP A   1       7.000   0.000   5.000  1.00  0.00           C\n"
+        "ATOM      3  C2  LIP A   1       7.000   0.000   0.000  1.00  0.00           C\n"
+        "ENDMDL\nEND\n");
+    const AtomTable t = read_atom_table(path);
+    ASSERT_EQ(t.x.size(), 2u);
+    EXPECT_EQ(t.x[0], 0.0f); // the first model's coordinates
+    EXPECT_TRUE(has_note(t.notes, "2 models"));
+    std::vector<std::string> notes;
+    MoleculeSelection sel;
+    sel.path = path;
+    EXPECT_EQ(read_molecule_types(sel, &notes).at(0).atoms.size(), 2u);
+    EXPECT_TRUE(has_note(notes, "2 models, using the first"));
+    // Alternate locations: the molecule reader says so too.
+    notes.clear();
+    sel.path = dir.file("alt.pdb",
+                        "ATOM      1  CA  ALA A   2      10.000   0.000   0.000  1.00  0.00           C\n"
+                        "ATOM      2  CB AALA A   2      11.000   0.000   0.000  0.50  0.00           C\n"
+                        "ATOM      3  CB BALA A   2      11.000   1.000   0.000  0.50  0.00           C\n");
+    EXPECT_EQ(read_molecule_types(sel, &notes).at(0).atoms.size(), 2u);
+    EXPECT_TRUE(has_note(notes, "alternate locations skipped (first kept)"));
 }
 
 } // namespace

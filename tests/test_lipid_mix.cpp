@@ -1,5 +1,6 @@
 // Mixed-lipid vesicles: parsing the --lipid list, largest-remainder counts, the plan's leaflet
 // capacities for species of different lengths (against the analytic value), and the built scene.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -174,7 +175,9 @@ TEST(LipidMix, FileSpeciesWithTheSameResidueNameAreToldApart) {
     ASSERT_EQ(species.size(), 2u);
     EXPECT_EQ(species[0].name, "LIP");
     EXPECT_EQ(species[1].name, "SECOND");
-    EXPECT_EQ(notes.size(), 1u);
+    EXPECT_EQ(std::count_if(notes.begin(), notes.end(),
+                            [](const std::string& n) { return n.find("writing SECOND") != std::string::npos; }),
+              1);
     specs = parse_lipid_mix((dir / "first.pdb").string() + ":0.5," + (dir / "first.pdb").string() + ":0.5");
     EXPECT_THROW(read_lipid_mix(specs, "", 1.0f), std::invalid_argument);
     fs::remove_all(dir);

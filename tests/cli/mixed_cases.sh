@@ -180,3 +180,63 @@ PY
             "$T/c.json" || fail "two overlapping BPTI copies show no serious overlap between chains"
     fi
 }
+
+# reading_bad_input: what `declash check` and the molecule reader of `declash vesicle` do with
+# files that are incomplete or odd: each reads with a note saying what was chosen, or is refused
+# (exit 2) with a message naming the file, writing nothing.
+case_reading_bad_input() {
+    local rc
+    # Two lipid-like residues without element columns (77-78), in two models.
+    cat >"$T/noel.pdb" <<'EOF2'
+MODEL        1
+ATOM      1  P   LIP A   1       0.000   0.000  10.000  1.00  0.00
+ATOM      2  C21 LIP A   1       0.000   0.000   5.000  1.00  0.00
+ATOM      3  C31 LIP A   1       0.000   1.000   5.000  1.00  0.00
+ATOM      4  P   LIP A   2      10.000   0.000  10.000  1.00  0.00
+ATOM      5  C21 LIP A   2      10.000   0.000   5.000  1.00  0.00
+ATOM      6  C31 LIP A   2      10.000   1.000   5.000  1.00  0.00
+ENDMDL
+MODEL        2
+ATOM      1  P   LIP A   1       3.000   0.000  10.000  1.00  0.00
+ENDMDL
+END
+EOF2
+    run_rc rc "$DECLASH" check "$T/noel.pdb" --json "$T/c.json"
+    expect_eq "check noel.pdb exit" "$rc" 0
+    grep -qi 'without an element symbol.*inferred' err.txt || fail "check: no element note: $(cat err.txt)"
+    grep -qi '2 models.*first' err.txt || fail "check: no models note: $(cat err.txt)"
+    expect_eq "check noel.pdb atoms (first model)" "$(json_get c.json atoms)" 6
+    "$PYTHON" -c 'import json,sys; n=json.load(open(sys.argv[1]))["notes"]; sys.exit(0 if any("inferred" in x for x in n) else 1)' \
+        "$T/c.json" || fail "the JSON report does not carry the element note"
+    run_rc rc "$DECLASH" vesicle --lipid "$T/noel.pdb" --lipids 200 --apl 200 --max-iterations 1 -q -o "$T/v.cif"
+    [[ $rc -eq 0 || $rc -eq 1 ]] || fail "vesicle from noel.pdb exited $rc: $(cat err.txt)"
+    grep -qi 'without an element symbol.*inferred' err.txt || fail "vesicle: no element note: $(cat err.txt)"
+    grep -qi '2 models, using the first' err.txt || fail "vesicle: no models note: $(cat err.txt)"
+    rm -f "$T/v.cif" "$T/c.json"
+
+    # Cut inside a line: refused by both readers.
+    head -c 120 "$T/noel.pdb" >"$T/cut.pdb" # inside the y coordinate of atom 2
+    expect_refused "check: PDB cut inside a line" "" 'cut\.pdb.*too short' "$DECLASH" check "$T/cut.pdb"
+    expect_eq "check on a cut PDB: exit" "$LAST_RC" 2
+    expect_refused "vesicle: PDB cut inside a line" "$T/o.cif" 'cut\.pdb.*too short' \
+        "$DECLASH" vesicle --lipid "$T/cut.pdb" "${SMALL[@]}" -o "$T/o.cif"
+    # Cut at a line end: read, with a note that END is missing.
+    head -n 4 "$T/noel.pdb" >"$T/cut2.pdb"
+    run_rc rc "$DECLASH" check "$T/cut2.pdb"
+    expect_eq "check on a PDB cut at a line end: exit" "$rc" 0
+    grep -qi 'without an END record' err.txt || fail "no note on the missing END: $(cat err.txt)"
+    # A gzip file cut short, and a gzip of nothing.
+    gzip -c "$T/noel.pdb" >"$T/full.pdb.gz"
+    head -c 60 "$T/full.pdb.gz" >"$T/cut.pdb.gz"
+    expect_refused "check: truncated gzip" "" 'cut\.pdb\.gz.*truncated or damaged gzip' \
+        "$DECLASH" check "$T/cut.pdb.gz"
+    expect_eq "check on a truncated gzip: exit" "$LAST_RC" 2
+    expect_refused "vesicle: truncated gzip" "$T/o.cif" 'truncated or damaged gzip' \
+        "$DECLASH" vesicle --lipid "$T/cut.pdb.gz" "${SMALL[@]}" -o "$T/o.cif"
+    printf '' | gzip -c >"$T/nothing.pdb.gz"
+    expect_refused "check: gzip of nothing" "" 'empty once decompressed' "$DECLASH" check "$T/nothing.pdb.gz"
+    : >"$T/empty.cif"
+    expect_refused "vesicle: empty file" "$T/o.cif" 'empty\.cif.*empty' \
+        "$DECLASH" vesicle --lipid "$T/empty.cif" "${SMALL[@]}" -o "$T/o.cif"
+    no_stray_files
+}
