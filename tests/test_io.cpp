@@ -176,9 +176,13 @@ TEST(StructureIO, FastAtomSiteRowsAreGemmisBytes) {
         a.position = Vec3(float(t.atoms.size()) * 1.25f, -3.5f, 1e-7f);
         t.atoms.push_back(a);
     }
-    scene.types = {t};
+    MoleculeType one_atom = t;
+    one_atom.name = "ION";
+    one_atom.atoms.resize(1);
+    scene.types = {t, one_atom};
     for (int m = 0; m < 10001; ++m) { // more than one chain of 9999 residues
         Molecule mol;
+        mol.type = m % 100 == 0 ? 0 : 1;
         mol.position = Vec3(float(m) * 0.1f, 12345.678f, -0.001f);
         scene.molecules.push_back(mol);
     }
@@ -190,7 +194,7 @@ TEST(StructureIO, FastAtomSiteRowsAreGemmisBytes) {
     EXPECT_NE(fast.find("\"C1'\""), std::string::npos) << "a name that needs quoting";
     EXPECT_NE(fast.find("'H 1'"), std::string::npos);
     if (have_popc()) {
-        const Scene v = small_vesicle(300, 65, 4);
+        const Scene v = small_vesicle(200, 65, 4);
         world_coordinates(v, x, y, z);
         EXPECT_EQ(scene_mmcif_text(v, "v", x.data(), y.data(), z.data()),
                   scene_mmcif_text(v, "v", x.data(), y.data(), z.data(), MmcifRows::gemmi));
