@@ -44,6 +44,7 @@ add_library(declash_core STATIC
   src/springs.cpp
   src/structure_edit.cpp
   src/structure_io.cpp
+  src/lipid_mix.cpp
   src/vesicle.cpp
 )
 target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_DIR})

@@ -12,7 +12,6 @@
 #include <gemmi/to_cif.hpp>
 #include <gemmi/to_mmcif.hpp>
 #include <gemmi/to_pdb.hpp>
-#include <zlib.h>
 
 #include <algorithm>
 #include <cctype>
@@ -34,23 +33,6 @@ bool ends_with_ci(const std::string& s, const std::string& suffix) {
         if (std::tolower(static_cast<unsigned char>(s[s.size() - suffix.size() + k])) != suffix[k])
             return false;
     return true;
-}
-
-std::string gzip_compress(const std::string& text) {
-    z_stream zs{};
-    if (deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK)
-        fail("cannot start gzip compression");
-    std::string out(deflateBound(&zs, uLong(text.size())) + 64, '\0');
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text.data()));
-    zs.avail_in = uInt(text.size());
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    zs.avail_out = uInt(out.size());
-    const int rc = deflate(&zs, Z_FINISH);
-    const size_t written = zs.total_out;
-    deflateEnd(&zs);
-    if (rc != Z_STREAM_END) fail("gzip compression failed");
-    out.resize(written);
-    return out;
 }
 
 // A coordinate rounded to the 0.001 Å of the written files.
@@ -262,7 +244,7 @@ void EditableStructure::output_coordinates(std::vector<double>& x, std::vector<d
     }
 }
 
-std::string EditableStructure::text(StructureFormat format, bool gzip) const {
+std::string EditableStructure::text(StructureFormat format) const {
     const Impl& m = *impl_;
     std::ostringstream os;
     try {
@@ -287,7 +269,7 @@ std::string EditableStructure::text(StructureFormat format, bool gzip) const {
                     const size_t end = pdb.find('\n', begin);
                     pdb.erase(begin, end == std::string::npos ? std::string::npos : end - begin + 1);
                 }
-                return gzip ? gzip_compress(pdb) : pdb;
+                return pdb;
             }
         } else if (m.format == StructureFormat::mmcif) {
             gemmi::cif::write_cif_to_stream(os, m.doc, gemmi::cif::Style::Simple);
@@ -298,11 +280,12 @@ std::string EditableStructure::text(StructureFormat format, bool gzip) const {
     } catch (const std::runtime_error& e) {
         fail(std::string("cannot write the structure: ") + e.what());
     }
-    return gzip ? gzip_compress(os.str()) : os.str();
+    return os.str();
 }
 
 void add_structure(OutputBatch& batch, const std::string& path, const EditableStructure& structure) {
-    batch.add_text(path, structure.text(structure_format_from_path(path), ends_with_ci(path, ".gz")));
+    // OutputBatch compresses a path ending in .gz.
+    batch.add_text(path, structure.text(structure_format_from_path(path)));
 }
 
 } // namespace declash

@@ -2,6 +2,7 @@
 #define GEMMI_WRITE_IMPLEMENTATION
 #include "declash/structure_io.hpp"
 
+#include <gemmi/fileutil.hpp>
 #include <gemmi/gz.hpp>
 #include <gemmi/mmread.hpp>
 #include <gemmi/modify.hpp>
@@ -12,6 +13,7 @@
 #include <gemmi/to_pdb.hpp> // compiled here for src/structure_edit.cpp too
 
 #include <sys/stat.h>
+#include <zlib.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -23,7 +25,9 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
@@ -41,15 +45,160 @@ namespace {
 
 fs::path directory_of(const fs::path& p) { return p.has_parent_path() ? p.parent_path() : fs::path("."); }
 
-gemmi::Structure read_structure_checked(const std::string& path) {
-    check_input_file(path);
-    gemmi::Structure st;
+// The element gemmi's PDB reader infers for an atom name when the element columns (77-78) are
+// blank: the name is put into columns 13-16 of an ATOM record where a PDB writer puts it (a
+// name of 4 characters or one starting with a digit from column 13, a shorter one from column
+// 14, as PDB files write one-letter elements) and gemmi reads that record. Cached per name.
+gemmi::Element element_from_atom_name(const std::string& name,
+                                      std::map<std::string, gemmi::Element>& cache) {
+    if (auto it = cache.find(name); it != cache.end()) return it->second;
+    const bool from_column_13 = name.size() >= 4 || (!name.empty() && std::isdigit(static_cast<unsigned char>(name[0])));
+    std::string field = from_column_13 ? name.substr(0, 4) : " " + name;
+    field.resize(4, ' ');
+    std::string record = "ATOM      1 " + field + " UNK A   1       0.000   0.000   0.000  1.00  0.00\n";
+    gemmi::Element element(gemmi::El::X);
     try {
-        st = gemmi::read_structure(gemmi::MaybeGzipped(path), gemmi::CoorFormat::Detect);
+        const gemmi::Structure one = gemmi::read_pdb_from_memory(record.data(), record.size(), "name");
+        element = one.models.at(0).chains.at(0).residues.at(0).atoms.at(0).element;
+    } catch (const std::exception&) {
+        // a name gemmi cannot place: the element stays unknown
+    }
+    cache.emplace(name, element);
+    return element;
+}
+
+// PDB text: how many ATOM/HETATM records leave the element columns 77-78 blank, and whether
+// the last record is one a complete file ends with.
+struct PdbScan {
+    size_t blank_elements = 0;
+    bool ends_cleanly = true;
+};
+PdbScan scan_pdb(const char* data, size_t size) {
+    PdbScan scan;
+    std::string last;
+    for (size_t start = 0; start < size;) {
+        size_t end = start;
+        while (end < size && data[end] != '\n') ++end;
+        std::string_view line(data + start, end - start);
+        if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+        if (line.substr(0, 6) == "ATOM  " || line.substr(0, 6) == "HETATM") {
+            const std::string_view el = line.size() > 76 ? line.substr(76, 2) : std::string_view();
+            if (el.find_first_not_of(' ') == std::string_view::npos) ++scan.blank_elements;
+        }
+        if (line.find_first_not_of(' ') != std::string_view::npos) last = std::string(line.substr(0, 6));
+        start = end + 1;
+    }
+    while (!last.empty() && last.back() == ' ') last.pop_back();
+    scan.ends_cleanly = !(last == "ATOM" || last == "HETATM" || last == "ANISOU" || last == "TER" ||
+                          last == "MODEL" || last == "SIGATM" || last == "SIGUIJ");
+    return scan;
+}
+
+// Adds _atom_site.type_symbol ('?' everywhere) to an mmCIF block that lacks it (gemmi requires
+// the column); returns the number of rows it was added to.
+size_t add_missing_type_symbol(gemmi::cif::Document& doc) {
+    if (doc.blocks.empty()) return 0;
+    gemmi::cif::Block& block = doc.blocks[0];
+    // find_loop_item() matches lower-case tags only (gemmi 0.5.7 does not lower-case its argument).
+    const gemmi::cif::Item* item = block.find_loop_item("_atom_site.cartn_x");
+    if (!item || block.find_loop_item("_atom_site.type_symbol")) return 0;
+    gemmi::cif::Loop& loop = const_cast<gemmi::cif::Item*>(item)->loop;
+    const size_t width = loop.width(), rows = loop.length();
+    std::vector<std::string> values;
+    values.reserve(rows * (width + 1));
+    for (size_t r = 0; r < rows; ++r) {
+        for (size_t c = 0; c < width; ++c) values.push_back(std::move(loop.values[r * width + c]));
+        values.emplace_back("?");
+    }
+    loop.tags.emplace_back("_atom_site.type_symbol");
+    loop.values = std::move(values);
+    return rows;
+}
+
+// gemmi reads no atoms at all from an _atom_site loop that lacks one of these columns: name them.
+void require_atom_site_columns(const gemmi::cif::Document& doc, const std::string& path) {
+    if (doc.blocks.empty()) return;
+    const gemmi::cif::Block& block = doc.blocks[0];
+    if (!block.find_loop_item("_atom_site.cartn_x")) return;
+    std::string missing;
+    for (const char* column : {"id", "type_symbol", "label_alt_id", "label_asym_id", "Cartn_x",
+                               "Cartn_y", "Cartn_z", "occupancy", "B_iso_or_equiv", "auth_seq_id"})
+        if (!block.find_loop_item(gemmi::to_lower(std::string("_atom_site.") + column)))
+            missing += std::string(missing.empty() ? "" : ", ") + "_atom_site." + column;
+    if (!missing.empty()) fail(path + ": the atom_site loop lacks " + missing);
+}
+
+void note(std::vector<std::string>* notes, const std::string& text) {
+    if (notes) notes->push_back(text);
+}
+
+// Reads a PDB or mmCIF file (plain or gzip) with gemmi, refusing what cannot be read with a
+// message naming the file, and noting (in `notes`) what was inferred: elements from atom names,
+// a PDB file that ends without END.
+gemmi::Structure read_structure_checked(const std::string& path,
+                                        std::vector<std::string>* notes = nullptr) {
+    check_input_file(path);
+    gemmi::MaybeGzipped input(path);
+    gemmi::CharArray text;
+    try {
+        text = gemmi::read_into_buffer(input);
+    } catch (const std::exception& e) {
+        fail(path + (input.is_compressed() ? ": cannot decompress (a truncated or damaged gzip file?): "
+                                           : ": cannot read: ") + e.what());
+    }
+    if (text.size() == 0) fail(path + ": the file is empty" + (input.is_compressed() ? " once decompressed" : ""));
+    gemmi::Structure st;
+    size_t blank_elements = 0;
+    try {
+        const gemmi::CoorFormat format = gemmi::coor_format_from_content(text.data(), text.data() + text.size());
+        if (format == gemmi::CoorFormat::Pdb) {
+            const PdbScan scan = scan_pdb(text.data(), text.size());
+            blank_elements = scan.blank_elements;
+            if (!scan.ends_cleanly)
+                note(notes, path + ": ends without an END record; if it was cut short, atoms are missing");
+            st = gemmi::read_pdb_from_memory(text.data(), text.size(), path);
+        } else if (format == gemmi::CoorFormat::Mmcif) {
+            gemmi::cif::Document doc = gemmi::cif::read_memory(text.data(), text.size(), path.c_str());
+            blank_elements = add_missing_type_symbol(doc);
+            require_atom_site_columns(doc, path);
+            st = gemmi::make_structure_from_doc(doc, true);
+        } else {
+            fail("neither PDB nor mmCIF");
+        }
     } catch (const std::exception& e) {
         fail(path + ": cannot read as PDB or mmCIF: " + e.what());
     }
     if (st.models.empty()) fail(path + ": no atoms found (not a PDB or mmCIF coordinate file?)");
+    // Elements gemmi left unknown (an mmCIF without or with '?' in type_symbol, an unknown
+    // symbol in either format): inferred from the atom name as gemmi's PDB reader does.
+    std::map<std::string, gemmi::Element> cache;
+    size_t inferred = 0, unknown = 0;
+    std::string example;
+    for (gemmi::Model& model : st.models)
+        for (gemmi::Chain& ch : model.chains)
+            for (gemmi::Residue& r : ch.residues)
+                for (gemmi::Atom& a : r.atoms) {
+                    if (a.element != gemmi::El::X) continue;
+                    a.element = element_from_atom_name(a.name, cache);
+                    if (a.element == gemmi::El::X) {
+                        ++unknown;
+                    } else {
+                        if (example.empty()) example = a.name + " -> " + a.element.name();
+                        ++inferred;
+                    }
+                }
+    if (blank_elements > 0 && st.input_format == gemmi::CoorFormat::Pdb)
+        note(notes, path + ": " + std::to_string(blank_elements) +
+                        " atoms without an element symbol (columns 77-78 blank): inferred from "
+                        "their names as gemmi does");
+    if (inferred > 0)
+        note(notes, path + ": " + std::to_string(inferred) +
+                        " atoms with a missing or unknown element symbol: inferred from their "
+                        "names as gemmi's PDB reader does (e.g. " + example + ")");
+    if (unknown > 0)
+        note(notes, path + ": " + std::to_string(unknown) +
+                        " atoms of unknown element (not inferable from the name): van der Waals "
+                        "radius 1.0 Å");
     return st;
 }
 
@@ -126,7 +275,7 @@ MoleculeType make_type(const gemmi::Chain& ch, const gemmi::Residue& r,
         b.position = Vec3(float(a.pos.x - centroid.x), float(a.pos.y - centroid.y),
                           float(a.pos.z - centroid.z));
         b.name = a.name;
-        b.element = a.element == gemmi::El::X ? std::string(a.name.substr(0, 1)) : a.element.name();
+        b.element = a.element.name(); // "X" when neither the file nor the name tells
         b.radius = sel.atom_radius;
         t.atoms.push_back(b);
         if (!sel.head_atom.empty() ? a.name == sel.head_atom : (!head && a.name == "P")) head = &a;
@@ -177,7 +326,7 @@ MoleculeSelection parse_molecule_spec(const std::string& spec) {
 
 std::vector<MoleculeType> read_molecule_types(const MoleculeSelection& sel,
                                               std::vector<std::string>* notes) {
-    gemmi::Structure st = read_structure_checked(sel.path);
+    gemmi::Structure st = read_structure_checked(sel.path, notes);
     if (st.models.size() > 1 && notes)
         notes->push_back(sel.path + ": " + std::to_string(st.models.size()) +
                          " models, using the first");
@@ -212,8 +361,8 @@ std::vector<MoleculeType> read_molecule_types(const MoleculeSelection& sel,
 }
 
 AtomTable read_atom_table(const std::string& path) {
-    gemmi::Structure st = read_structure_checked(path);
     AtomTable table;
+    gemmi::Structure st = read_structure_checked(path, &table.notes);
     if (st.models.size() > 1)
         table.notes.push_back(std::to_string(st.models.size()) + " models, checking the first");
     gemmi::Model& model = st.models[0];
@@ -272,19 +421,40 @@ void check_output_path(const std::string& path, bool overwrite) {
 }
 
 namespace {
-// Runs write(stream) into a new temporary file beside `path`; returns the temporary's name.
-template <class Write>
-std::string write_temporary(const std::string& path, Write&& write) {
+bool ends_with_gz(const std::string& path) {
+    return path.size() > 3 && path.compare(path.size() - 3, 3, ".gz") == 0;
+}
+
+// Writes `text` to `file`, gzip-compressed at `gzip_output_level` (a speed-for-size choice:
+// level 1 compresses 1M atoms of mmCIF in about a second to 30 % of the text; level 6, gzip's
+// default, takes four times longer for 23 %).
+void write_gzip(const std::string& file, const std::string& path, const std::string& text) {
+    gzFile gz = gzopen(file.c_str(), ("wb" + std::to_string(gzip_output_level)).c_str());
+    if (!gz) fail(path + ": cannot write " + file);
+    bool ok = true;
+    for (size_t done = 0; ok && done < text.size();) {
+        const unsigned chunk = unsigned(std::min<size_t>(text.size() - done, size_t(1) << 30));
+        ok = gzwrite(gz, text.data() + done, chunk) == int(chunk);
+        done += chunk;
+    }
+    if (gzclose(gz) != Z_OK || !ok) fail(path + ": write failed (disk full?)");
+}
+
+// Writes `text` into a new temporary file beside `path` (gzip-compressed when `path` ends in
+// .gz); returns the temporary's name.
+std::string write_temporary(const std::string& path, const std::string& text) {
     const fs::path p(path);
     std::string tmp = (directory_of(p) / ("." + p.filename().string() + ".tmpXXXXXX")).string();
     const int fd = mkstemp(tmp.data());
     if (fd < 0) fail(path + ": cannot create a temporary file: " + std::strerror(errno));
     close(fd);
     try {
-        {
+        if (ends_with_gz(path)) {
+            write_gzip(tmp, path, text);
+        } else {
             std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
             if (!os) fail(path + ": cannot write " + tmp);
-            write(os);
+            os.write(text.data(), std::streamsize(text.size()));
             os.flush();
             if (!os) fail(path + ": write failed (disk full?)");
         }
@@ -329,6 +499,113 @@ std::string chain_name(size_t index) {
     for (size_t i = length; i-- > 0; index /= k) name[i] = symbols[index % k];
     return name;
 }
+
+// The rows of _atom_site exactly as gemmi's writer (add_cif_atoms, group_PDB on) formats them,
+// appended straight to `out` instead of through a cif::Document of one string per value: for
+// 1M atoms that document alone is some 19 million strings. Structures with calc flags, TLS groups
+// or anisotropic B (which add columns or loops) return false and are left to gemmi.
+bool append_atom_site(std::string& out, const gemmi::Structure& st) {
+    for (const gemmi::Model& model : st.models)
+        for (const gemmi::Chain& chain : model.chains)
+            for (const gemmi::Residue& res : chain.residues)
+                for (const gemmi::Atom& atom : res.atoms)
+                    if (atom.calc_flag != gemmi::CalcFlag::NotSet || atom.tls_group_id >= 0 ||
+                        atom.aniso.nonzero())
+                        return false;
+    std::map<std::string, std::string> entity_of_subchain;
+    for (const gemmi::Entity& ent : st.entities)
+        for (const std::string& sub : ent.subchains)
+            entity_of_subchain.emplace(sub, gemmi::cif::quote(ent.name));
+    out += "\nloop_";
+    for (const char* tag : {"group_PDB", "id", "type_symbol", "label_atom_id", "label_alt_id",
+                            "label_comp_id", "label_asym_id", "label_entity_id", "label_seq_id",
+                            "pdbx_PDB_ins_code", "Cartn_x", "Cartn_y", "Cartn_z", "occupancy",
+                            "B_iso_or_equiv", "pdbx_formal_charge", "auth_seq_id",
+                            "auth_asym_id", "pdbx_PDB_model_num"}) {
+        out += "\n_atom_site.";
+        out += tag;
+    }
+    size_t serial = 0;
+    for (const gemmi::Model& model : st.models) {
+        const std::string model_name = model.name.empty() ? "?" : gemmi::cif::quote(model.name);
+        for (const gemmi::Chain& chain : model.chains) {
+            const std::string chain_name = gemmi::cif::quote(chain.name);
+            for (const gemmi::Residue& res : chain.residues) {
+                // One residue's columns that do not change from atom to atom.
+                std::string entity_id;
+                if (auto it = entity_of_subchain.find(res.subchain); it != entity_of_subchain.end())
+                    entity_id = it->second;
+                else
+                    entity_id = res.entity_id.empty() ? "." : gemmi::cif::quote(res.entity_id);
+                const std::string comp = gemmi::cif::quote(res.name);
+                const std::string subchain = res.subchain.empty() ? "." : gemmi::cif::quote(res.subchain);
+                const std::string seq_columns = entity_id + " " + res.label_seq.str('.') + " " +
+                                                std::string(1, res.seqid.has_icode() ? res.seqid.icode : '?');
+                const std::string auth_columns = res.seqid.num.str() + " " + chain_name + " " + model_name;
+                const char* group = res.het_flag != 'H' ? "\nATOM " : "\nHETATM ";
+                for (const gemmi::Atom& atom : res.atoms) {
+                    out += group;
+                    out += std::to_string(++serial);
+                    out += ' ';
+                    out += atom.element.uname();
+                    out += ' ';
+                    out += gemmi::cif::quote(atom.name);
+                    out += ' ';
+                    out += atom.altloc_or('.');
+                    out += ' ';
+                    out += comp;
+                    out += ' ';
+                    out += subchain;
+                    out += ' ';
+                    out += seq_columns;
+                    for (double c : {atom.pos.x, atom.pos.y, atom.pos.z}) {
+                        out += ' ';
+                        out += gemmi::to_str(c); // gemmi's own number format
+                    }
+                    out += ' ';
+                    out += gemmi::to_str(atom.occ);
+                    out += ' ';
+                    out += gemmi::to_str(atom.b_iso);
+                    out += ' ';
+                    out += atom.charge == 0 ? std::string("?") : std::to_string(atom.charge);
+                    out += ' ';
+                    out += auth_columns;
+                }
+            }
+        }
+    }
+    out += '\n';
+    return true;
+}
+
+// The mmCIF text declash writes for a structure: entry, entity, struct_asym, title, chem_comp,
+// atom_type and atom_site with group_PDB.
+std::string mmcif_text(const gemmi::Structure& st, MmcifRows rows) {
+    gemmi::MmcifOutputGroups groups(false);
+    groups.block_name = true;
+    groups.entry = true;
+    groups.entity = true;
+    groups.struct_asym = true;
+    groups.title_keywords = true;
+    groups.chem_comp = true;
+    groups.atom_type = true;
+    groups.group_pdb = true;
+    std::ostringstream header;
+    gemmi::cif::write_cif_to_stream(header, gemmi::make_mmcif_document(st, groups),
+                                    gemmi::cif::Style::PreferPairs);
+    std::string text = header.str();
+    size_t atoms = 0;
+    for (const gemmi::Model& model : st.models)
+        for (const gemmi::Chain& chain : model.chains)
+            for (const gemmi::Residue& res : chain.residues) atoms += res.atoms.size();
+    text.reserve(text.size() + 100 * atoms); // about 87 bytes per atom row
+    if (rows == MmcifRows::fast && append_atom_site(text, st)) return text;
+    groups.atoms = true; // gemmi writes what the fast rows do not cover
+    std::ostringstream full;
+    gemmi::cif::write_cif_to_stream(full, gemmi::make_mmcif_document(st, groups),
+                                    gemmi::cif::Style::PreferPairs);
+    return full.str();
+}
 } // namespace
 
 OutputBatch::OutputBatch(bool overwrite) : overwrite_(overwrite) {}
@@ -339,7 +616,7 @@ OutputBatch::~OutputBatch() {
 }
 
 void OutputBatch::add_text(const std::string& path, const std::string& text) {
-    items_.push_back({path, write_temporary(path, [&](std::ostream& os) { os << text; })});
+    items_.push_back({path, write_temporary(path, text)});
 }
 
 void OutputBatch::publish() {
@@ -358,9 +635,8 @@ void write_file_atomically(const std::string& path, const std::string& text) {
     batch.publish();
 }
 
-void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
-                                  const std::string& title, const float* x, const float* y,
-                                  const float* z) {
+std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
+                             const float* y, const float* z, MmcifRows rows) {
     constexpr size_t residues_per_chain = 9999;
     gemmi::Structure st;
     st.name = "declash";
@@ -396,20 +672,13 @@ void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
     // Entity ids as the PDB writes them ("1", "2", ...) rather than gemmi's default names.
     for (size_t e = 0; e < st.entities.size(); ++e) st.entities[e].name = std::to_string(e + 1);
     gemmi::assign_serial_numbers(st);
-    gemmi::MmcifOutputGroups groups(false);
-    groups.atoms = true;
-    groups.block_name = true;
-    groups.entry = true;
-    groups.entity = true;
-    groups.struct_asym = true;
-    groups.title_keywords = true;
-    groups.chem_comp = true;
-    groups.atom_type = true;
-    groups.group_pdb = true;
-    const gemmi::cif::Document doc = gemmi::make_mmcif_document(st, groups);
-    items_.push_back({path, write_temporary(path, [&](std::ostream& os) {
-                          gemmi::cif::write_cif_to_stream(os, doc, gemmi::cif::Style::PreferPairs);
-                      })});
+    return mmcif_text(st, rows);
+}
+
+void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
+                                  const std::string& title, const float* x, const float* y,
+                                  const float* z) {
+    items_.push_back({path, write_temporary(path, scene_mmcif_text(scene, title, x, y, z))});
 }
 
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title) {

@@ -63,10 +63,10 @@ public:
     void output_coordinates(std::vector<double>& x, std::vector<double>& y,
                             std::vector<double>& z) const;
 
-    // The file text in `format` (gzip-compressed when gzip is true), with the current coordinates.
+    // The file text in `format` with the current coordinates (OutputBatch gzips a .gz path).
     // Throws std::runtime_error when the coordinates do not fit the format (PDB: -999.999 to
     // 9999.999 Å).
-    std::string text(StructureFormat format, bool gzip) const;
+    std::string text(StructureFormat format) const;
 
 private:
     struct Impl;

@@ -2,7 +2,8 @@
 # End-to-end tests of the declash command line.
 # Usage: cli_test.sh PATH/TO/declash CASE
 #   CASE: roundtrip | check_finds_clashes | determinism | bad_input | bench, or one of
-#         tests/cli/resolve_cases.sh (check_vdw_radii, resolve_*)
+#         tests/cli/resolve_cases.sh (check_vdw_radii, resolve_*) or
+#         tests/cli/mixed_cases.sh (mixed_vesicle, clashscore, reading_*)
 # Exit 0 pass, 1 fail, 77 skipped (a needed file or Python module is absent).
 # Each case runs in a fresh temporary directory that is removed on exit.
 set -euo pipefail
@@ -295,6 +296,8 @@ PY
 
 # The cases of `declash resolve` and of per-element radii (same helpers, own file).
 source "$HERE/resolve_cases.sh"
+# Mixed membranes, clashscores and reading bad input (same helpers, own file).
+source "$HERE/mixed_cases.sh"
 
 if declare -F "case_$CASE" >/dev/null; then "case_$CASE"
 else echo "unknown case '$CASE'" >&2; exit 2; fi
