@@ -10,6 +10,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(DECLASH_TESTS "Build the GoogleTest suite" ON)
+option(DECLASH_VIEWER "Build declash-view when GLFW, libepoxy and Dear ImGui are found" ON)
 option(DECLASH_NATIVE "Optimise for this machine's CPU (-march=native)" ON)
 set(DECLASH_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
 
@@ -55,6 +56,9 @@ add_executable(declash
   apps/declash/cmd_check.cpp
 )
 target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# ---- viewer (apps/declash-view/CMakeLists.txt) ----------------------------------------------
+add_subdirectory(apps/declash-view)
 
 # ---- tests --------------------------------------------------------------------------------
 if(DECLASH_TESTS)

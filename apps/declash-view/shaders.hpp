@@ -1,0 +1,15 @@
+// declash-view: GLSL 4.50 sources of the view, compiled into the binary (shaders.cpp).
+#pragma once
+
+namespace declash::view::shaders {
+
+// The two instanced vertex shaders are compiled as {instancing, sphere_vertex} and
+// {instancing, atom_point_vertex}: instancing holds the #version line and the shared code.
+extern const char* const instancing;
+extern const char* const sphere_vertex;   // instanced sphere impostor quads
+extern const char* const sphere_fragment; // ray-cast sphere, lit, writes gl_FragDepth
+extern const char* const atom_point_vertex; // one point per atom (debug view), same instancing
+extern const char* const line_vertex;     // world-space lines and points with a colour
+extern const char* const flat_fragment;   // the interpolated colour
+
+} // namespace declash::view::shaders

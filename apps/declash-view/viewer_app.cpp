@@ -1,0 +1,646 @@
+// declash-view: the application loop, panels, input and headless mode (see viewer_app.hpp).
+#include "viewer_app.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <stdexcept>
+
+#include <epoxy/gl.h>
+#define GLFW_INCLUDE_NONE
+#include <GLFW/glfw3.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+#include <fmt/format.h>
+#include <imgui.h>
+#include <stb_image_write.h>
+
+#include "camera.hpp"
+#include "declash/preset.hpp"
+#include "declash/structure_io.hpp"
+#include "solver_worker.hpp"
+
+namespace declash::view {
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+double ms_between(clock_type::time_point a, clock_type::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+double median(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    const size_t h = v.size() / 2;
+    return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
+
+// A text field bound to a std::string (ImGui 1.86 edits char buffers).
+struct PathField {
+    char text[1024] = {};
+    void set(const std::string& s) { std::snprintf(text, sizeof text, "%s", s.c_str()); }
+    std::string get() const { return text; }
+};
+
+struct GlfwSession {
+    GlfwSession() {
+        glfwSetErrorCallback([](int code, const char* text) {
+            std::fprintf(stderr, "declash-view: GLFW error %d: %s\n", code, text);
+        });
+        if (!glfwInit())
+            throw std::runtime_error("cannot initialise GLFW (no display? for pictures without one "
+                                     "run the headless mode under xvfb-run -a)");
+    }
+    ~GlfwSession() { glfwTerminate(); }
+};
+
+// Offscreen colour + depth target of the headless mode.
+struct Framebuffer {
+    GLuint fbo = 0, colour = 0, depth = 0;
+    Framebuffer(int w, int h) {
+        glCreateFramebuffers(1, &fbo);
+        glCreateRenderbuffers(1, &colour);
+        glCreateRenderbuffers(1, &depth);
+        glNamedRenderbufferStorage(colour, GL_RGBA8, w, h);
+        glNamedRenderbufferStorage(depth, GL_DEPTH_COMPONENT24, w, h);
+        glNamedFramebufferRenderbuffer(fbo, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour);
+        glNamedFramebufferRenderbuffer(fbo, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth);
+        if (glCheckNamedFramebufferStatus(fbo, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+            throw std::runtime_error("cannot create an offscreen framebuffer");
+    }
+    ~Framebuffer() {
+        glDeleteFramebuffers(1, &fbo);
+        glDeleteRenderbuffers(1, &colour);
+        glDeleteRenderbuffers(1, &depth);
+    }
+};
+
+class Viewer {
+public:
+    explicit Viewer(const ViewerConfig& config);
+    ~Viewer();
+    int run();
+
+private:
+    void rebuild(const SceneSetup& setup, const SolverSettings& settings);
+    void apply_settings(const SolverSettings& settings);
+    void start_worker(bool paused);
+    void reset_view() { camera_ = OrbitCamera(); camera_.frame(built_.scene.centre, scene_reach_); }
+    void render_frame(int width, int height);
+    void draw_panels();
+    void editor_panel();
+    void stats_panel();
+    void help_panel();
+    void handle_input();
+    std::string png_of_current_frame(int width, int height) const;
+    void export_model(const std::string& path, bool overwrite) const;
+    void save_preset(const std::string& path, bool overwrite) const;
+    void save_screenshot(const std::string& path, bool overwrite, int width, int height) const;
+    void note(const std::string& message);
+    int run_headless();
+    int run_interactive();
+
+    ViewerConfig config_;
+    GlfwSession glfw_;
+    GLFWwindow* window_ = nullptr;
+    bool imgui_ready_ = false;
+    std::unique_ptr<Renderer> renderer_;
+    std::unique_ptr<Framebuffer> framebuffer_;
+
+    SceneSetup setup_;          // what the scene was built from
+    SolverSettings settings_;   // what the solver runs with
+    SceneSetup edit_setup_;     // the editor's values (applied by "Update setup")
+    SolverSettings edit_settings_;
+    BuiltScene built_;
+    std::vector<Leaflet> leaflets_; // per molecule (fixed for a built scene)
+    std::unique_ptr<SolverWorker> worker_;
+    SceneSnapshot snapshot_;
+    std::vector<double> step_ms_; // of every snapshot shown (for the stats)
+
+    OrbitCamera camera_;
+    float scene_reach_ = 1.0f; // Å from the scene centre to the farthest atom (for framing)
+    ViewOptions view_;
+    Palette palette_;
+    bool show_help_ = false, paused_ = false, overwrite_ = false;
+    bool screenshot_requested_ = false;
+    PathField lipid_field_, preset_field_, export_field_, screenshot_field_;
+    std::string message_;
+};
+
+Viewer::Viewer(const ViewerConfig& config) : config_(config) {
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 4);
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 5);
+    glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+    glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
+    glfwWindowHint(GLFW_VISIBLE, config.headless ? GLFW_FALSE : GLFW_TRUE);
+    window_ = glfwCreateWindow(config.width, config.height, "declash-view", nullptr, nullptr);
+    if (!window_)
+        throw std::runtime_error("cannot open an OpenGL 4.5 core window (driver too old? Mesa's "
+                                 "llvmpipe provides 4.5)");
+    glfwMakeContextCurrent(window_);
+    glfwSwapInterval(config.headless ? 0 : 1);
+    if (epoxy_gl_version() < 45)
+        throw std::runtime_error(fmt::format("OpenGL 4.5 is needed, the context has {}.{}",
+                                             epoxy_gl_version() / 10, epoxy_gl_version() % 10));
+    IMGUI_CHECKVERSION();
+    ImGui::CreateContext();
+    ImGui::GetIO().IniFilename = nullptr; // no imgui.ini left behind
+    ImGui::StyleColorsDark();
+    ImGui_ImplGlfw_InitForOpenGL(window_, true);
+    ImGui_ImplOpenGL3_Init("#version 450");
+    imgui_ready_ = true;
+    renderer_ = std::make_unique<Renderer>();
+    if (config.headless) framebuffer_ = std::make_unique<Framebuffer>(config.width, config.height);
+
+    view_ = config.view;
+    paused_ = config.start_paused;
+    overwrite_ = config.overwrite;
+    edit_setup_ = config.setup;
+    edit_settings_ = config.settings;
+    lipid_field_.set(config.setup.lipid);
+    preset_field_.set(config.save_preset.empty() ? "declash-view-preset.json" : config.save_preset);
+    export_field_.set(config.export_path.empty() ? "declash-view.cif" : config.export_path);
+    screenshot_field_.set(config.screenshot.empty() ? "declash-view.png" : config.screenshot);
+    rebuild(config.setup, config.settings);
+}
+
+Viewer::~Viewer() {
+    worker_.reset(); // joins the solver thread before the scene goes
+    renderer_.reset();
+    framebuffer_.reset();
+    if (imgui_ready_) {
+        ImGui_ImplOpenGL3_Shutdown();
+        ImGui_ImplGlfw_Shutdown();
+        ImGui::DestroyContext();
+    }
+    if (window_) glfwDestroyWindow(window_);
+}
+
+void Viewer::note(const std::string& message) {
+    message_ = message;
+    if (!config_.quiet) std::fprintf(stderr, "declash-view: %s\n", message.c_str());
+}
+
+void Viewer::rebuild(const SceneSetup& setup, const SolverSettings& settings) {
+    validate(settings);
+    BuiltScene next = build_scene(setup, settings); // throws; the old scene keeps running
+    worker_.reset();
+    built_ = std::move(next);
+    setup_ = setup;
+    settings_ = settings;
+    leaflets_.clear();
+    for (const Molecule& m : built_.scene.molecules) leaflets_.push_back(m.leaflet);
+    renderer_->set_scene(built_.scene);
+    scene_reach_ = 1.0f;
+    for (const Molecule& m : built_.scene.molecules)
+        scene_reach_ = std::max(scene_reach_, glm::length(m.position - built_.scene.centre) +
+                                                  built_.scene.types[m.type].bounding_radius);
+    reset_view();
+    step_ms_.clear();
+    start_worker(paused_);
+    if (!config_.quiet)
+        std::fprintf(stderr, "declash-view: %zu lipids (%zu atoms) from %s, mid-plane radius %.1f Å\n%s",
+                     built_.scene.molecules.size(), built_.scene.atom_count(),
+                     built_.lipid_path.c_str(), built_.plan.radius, built_.notes.c_str());
+}
+
+void Viewer::apply_settings(const SolverSettings& settings) {
+    validate(settings); // throws std::invalid_argument naming the parameter
+    worker_.reset();    // stops at a step boundary
+    settings_ = settings;
+    start_worker(paused_);
+}
+
+void Viewer::start_worker(bool paused) {
+    worker_ = std::make_unique<SolverWorker>(built_.scene, settings_);
+    worker_->set_collect_sorted_atoms(view_.sorted_order);
+    snapshot_.version = 0; // versions start again with the new worker
+    worker_->start(paused);
+}
+
+void Viewer::render_frame(int width, int height) {
+    if (worker_->take_latest(snapshot_)) {
+        renderer_->update_instances(snapshot_);
+        if (snapshot_.iterations > 0) step_ms_.push_back(snapshot_.step_ms);
+    }
+    if (framebuffer_) glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_->fbo);
+    glViewport(0, 0, width, height);
+    glClearColor(palette_.background[0], palette_.background[1], palette_.background[2], 1.0f);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    const float aspect = float(width) / float(std::max(1, height));
+    renderer_->draw(camera_.view(), camera_.projection(aspect), view_, palette_);
+    if (config_.show_ui) {
+        ImGui_ImplOpenGL3_NewFrame();
+        ImGui_ImplGlfw_NewFrame();
+        ImGuiIO& io = ImGui::GetIO();
+        if (framebuffer_) { // the offscreen image, not the (hidden) window, is the display
+            io.DisplaySize = ImVec2(float(width), float(height));
+            io.DisplayFramebufferScale = ImVec2(1, 1);
+        }
+        ImGui::NewFrame();
+        draw_panels();
+        ImGui::Render();
+        ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+    }
+}
+
+std::string Viewer::png_of_current_frame(int width, int height) const {
+    std::vector<unsigned char> pixels(size_t(width) * size_t(height) * 3);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    if (framebuffer_) {
+        glBindFramebuffer(GL_READ_FRAMEBUFFER, framebuffer_->fbo);
+        glReadBuffer(GL_COLOR_ATTACHMENT0);
+    } else {
+        glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+        glReadBuffer(GL_BACK);
+    }
+    glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, pixels.data());
+    std::string png;
+    stbi_flip_vertically_on_write(1); // OpenGL rows run bottom-up
+    const int ok = stbi_write_png_to_func(
+        [](void* context, void* data, int size) {
+            static_cast<std::string*>(context)->append(static_cast<const char*>(data), size_t(size));
+        },
+        &png, width, height, 3, pixels.data(), width * 3);
+    if (!ok) throw std::runtime_error("PNG encoding failed");
+    return png;
+}
+
+void Viewer::save_screenshot(const std::string& path, bool overwrite, int width, int height) const {
+    check_output_path(path, overwrite);
+    OutputBatch files(overwrite);
+    files.add_text(path, png_of_current_frame(width, height));
+    files.publish();
+}
+
+void Viewer::export_model(const std::string& path, bool overwrite) const {
+    if (snapshot_.version == 0 || snapshot_.positions.size() != built_.scene.molecules.size())
+        throw std::runtime_error("nothing to export yet (the solver has not measured the scene)");
+    check_output_path(path, overwrite);
+    // The model as shown: the snapshot's poses and conformers (the worker owns the live scene).
+    Scene model;
+    model.types = built_.scene.types; // never changed by the solver
+    model.centre = built_.scene.centre;
+    model.molecules.resize(snapshot_.positions.size());
+    for (size_t m = 0; m < model.molecules.size(); ++m) {
+        Molecule& mol = model.molecules[m];
+        mol.type = snapshot_.types[m];
+        mol.leaflet = leaflets_[m];
+        mol.position = snapshot_.positions[m];
+        mol.orientation = snapshot_.orientations[m];
+    }
+    std::vector<float> x, y, z;
+    world_coordinates(model, x, y, z);
+    OutputBatch files(overwrite);
+    files.add_scene_mmcif(path, model, vesicle_title(model, built_.plan), x.data(), y.data(), z.data());
+    files.publish();
+}
+
+void Viewer::save_preset(const std::string& path, bool overwrite) const {
+    check_output_path(path, overwrite);
+    OutputBatch files(overwrite);
+    files.add_text(path, preset_to_json(settings_));
+    files.publish();
+}
+
+// ---- panels -------------------------------------------------------------------------------
+
+void Viewer::draw_panels() {
+    editor_panel();
+    stats_panel();
+    if (show_help_) help_panel();
+}
+
+void Viewer::editor_panel() {
+    ImGui::SetNextWindowPos(ImVec2(10, 10), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(360, 0), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Editor");
+    // Each action reports its error in the message line instead of stopping the viewer.
+    auto attempt = [&](const char* what, auto&& action) {
+        try {
+            action();
+        } catch (const std::exception& e) {
+            note(fmt::format("{} failed: {}", what, e.what()));
+        }
+    };
+
+    if (ImGui::CollapsingHeader("Setup", ImGuiTreeNodeFlags_DefaultOpen)) {
+        ImGui::InputText("molecule file", lipid_field_.text, sizeof lipid_field_.text);
+        if (ImGui::IsItemHovered())
+            ImGui::SetTooltip("FILE[:RESNAME], PDB or mmCIF; empty = Debian's POPC conformers");
+        ImGui::InputScalar("molecules", ImGuiDataType_U64, &edit_setup_.lipids);
+        if (ImGui::IsItemHovered()) ImGui::SetTooltip("total lipids; 0 = from atoms or radius");
+        ImGui::InputScalar("atoms", ImGuiDataType_U64, &edit_setup_.atoms);
+        ImGui::InputDouble("sphere radius (A)", &edit_setup_.radius, 0, 0, "%.1f");
+        if (ImGui::IsItemHovered()) ImGui::SetTooltip("mid-plane radius; 0 = from the count");
+        ImGui::InputDouble("area per lipid (A^2)", &edit_setup_.area_per_lipid, 0, 0, "%.1f");
+        ImGui::Checkbox("force (over-full shells)", &edit_setup_.force);
+        if (ImGui::Button("Update setup")) {
+            edit_setup_.lipid = lipid_field_.get();
+            SceneSetup s = edit_setup_;
+            if (s.lipids > 0) s.atoms = 0; // the molecule count wins, as --lipids excludes --atoms
+            attempt("update setup", [&] { rebuild(s, edit_settings_); note("scene rebuilt"); });
+        }
+        ImGui::SameLine();
+        if (ImGui::Button("Load molecule file")) {
+            edit_setup_.lipid = lipid_field_.get();
+            attempt("load molecule file", [&] { rebuild(edit_setup_, edit_settings_); note("loaded " + edit_setup_.lipid); });
+        }
+    }
+
+    if (ImGui::CollapsingHeader("Solver", ImGuiTreeNodeFlags_DefaultOpen)) {
+        SolverSettings& s = edit_settings_;
+        bool changed = false; // applied when a control is released, the solver restarts
+        auto applied = [&] { changed |= ImGui::IsItemDeactivatedAfterEdit(); };
+        int model = s.force_model == ForceModel::overlap ? 0 : 1;
+        if (ImGui::Combo("force model", &model, "overlap\0thesis\0")) {
+            s.force_model = model == 0 ? ForceModel::overlap : ForceModel::thesis;
+            changed = true;
+        }
+        ImGui::TextDisabled("thesis model force steps");
+        ImGui::SliderFloat("k_force", &s.thesis.k_force, 0.0f, 10.0f, "%.3f"), applied();
+        ImGui::SliderFloat("k_torque", &s.thesis.k_torque, 0.0f, 0.01f, "%.5f"), applied();
+        ImGui::SliderFloat("k_spring", &s.thesis.k_spring, 0.0f, 0.1f, "%.4f"), applied();
+        ImGui::SliderFloat("k_spring_torque", &s.thesis.k_spring_torque, 0.0f, 1.0f, "%.3f"), applied();
+        if (ImGui::TreeNode("overlap model gains")) {
+            ImGui::SliderFloat("translation gain", &s.overlap.translation_gain, 0.0f, 1.0f), applied();
+            ImGui::SliderFloat("rotation gain", &s.overlap.rotation_gain, 0.0f, 1.0f), applied();
+            ImGui::SliderFloat("max step (A)", &s.overlap.max_step, 0.01f, 2.0f), applied();
+            ImGui::SliderFloat("spring rate", &s.overlap.spring_rate, 0.0f, 1.0f), applied();
+            ImGui::SliderFloat("spring angle rate", &s.overlap.spring_angle_rate, 0.0f, 1.0f), applied();
+            int interval = int(s.overlap.trial_interval), trials = int(s.overlap.trials);
+            if (ImGui::SliderInt("trial interval", &interval, 0, 20)) s.overlap.trial_interval = uint32_t(interval);
+            applied();
+            if (ImGui::SliderInt("trials", &trials, 1, 128)) s.overlap.trials = uint32_t(trials);
+            applied();
+            ImGui::TreePop();
+        }
+        ImGui::SliderFloat("leeway position (A)", &s.leeway_position, 0.0f, 20.0f, "%.2f"), applied();
+        ImGui::SliderFloat("leeway angle (deg)", &s.leeway_angle, 0.0f, 90.0f, "%.1f"), applied();
+        ImGui::SliderFloat("contact distance (A)", &s.contact_distance, 0.5f, 5.0f, "%.2f"), applied();
+        ImGui::SliderFloat("cell size (A)", &s.cell_size, 0.0f, 20.0f, "%.2f"), applied();
+        if (ImGui::IsItemHovered()) ImGui::SetTooltip("0 = the contact distance (never smaller)");
+        ImGui::InputScalar("max iterations", ImGuiDataType_U32, &s.max_iterations), applied();
+        ImGui::InputScalar("seed", ImGuiDataType_U64, &s.seed), applied();
+        if (ImGui::IsItemHovered()) ImGui::SetTooltip("pose trials now; vesicle placement on Update setup");
+        if (changed) attempt("apply settings", [&] { apply_settings(s); });
+    }
+
+    if (ImGui::CollapsingHeader("Run", ImGuiTreeNodeFlags_DefaultOpen)) {
+        if (ImGui::Button(paused_ ? "Resume" : "Pause")) {
+            paused_ = !paused_;
+            worker_->set_paused(paused_);
+        }
+        ImGui::SameLine();
+        if (ImGui::Button("Single step")) worker_->request_step();
+        ImGui::SameLine();
+        if (ImGui::Button("Reset")) attempt("reset", [&] { rebuild(setup_, settings_); });
+    }
+
+    if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) {
+        int colour = int(view_.colour);
+        ImGui::RadioButton("state", &colour, 0);
+        ImGui::SameLine();
+        ImGui::RadioButton("molecule type", &colour, 1);
+        ImGui::SameLine();
+        ImGui::RadioButton("leaflet", &colour, 2);
+        view_.colour = ColourMode(colour);
+        ImGui::SliderFloat("atom size", &view_.radius_scale, 0.2f, 2.0f, "%.2f");
+        ImGui::Checkbox("grid (every 10th cell)", &view_.show_grid);
+        ImGui::SameLine();
+        ImGui::Checkbox("axes", &view_.show_axes);
+        ImGui::Checkbox("spheres", &view_.spheres);
+        ImGui::SameLine();
+        ImGui::Checkbox("molecule centres", &view_.molecule_centres);
+        ImGui::Checkbox("atom positions", &view_.atom_points);
+        ImGui::SameLine();
+        if (ImGui::Checkbox("sorted cell order", &view_.sorted_order))
+            worker_->set_collect_sorted_atoms(view_.sorted_order);
+        if (ImGui::Button("Reset view")) reset_view();
+    }
+
+    if (ImGui::CollapsingHeader("Files", ImGuiTreeNodeFlags_DefaultOpen)) {
+        ImGui::Checkbox("overwrite existing files", &overwrite_);
+        ImGui::InputText("preset", preset_field_.text, sizeof preset_field_.text);
+        if (ImGui::Button("Save preset"))
+            attempt("save preset", [&] { save_preset(preset_field_.get(), overwrite_); note("wrote " + preset_field_.get()); });
+        ImGui::SameLine();
+        if (ImGui::Button("Load preset"))
+            attempt("load preset", [&] {
+                edit_settings_ = load_preset(preset_field_.get());
+                apply_settings(edit_settings_);
+                note("loaded " + preset_field_.get());
+            });
+        ImGui::InputText("model", export_field_.text, sizeof export_field_.text);
+        if (ImGui::Button("Export mmCIF"))
+            attempt("export", [&] { export_model(export_field_.get(), overwrite_); note("wrote " + export_field_.get()); });
+        ImGui::InputText("screenshot", screenshot_field_.text, sizeof screenshot_field_.text);
+        if (ImGui::Button("Save screenshot")) screenshot_requested_ = true;
+    }
+    if (!message_.empty()) ImGui::TextWrapped("%s", message_.c_str());
+    ImGui::End();
+}
+
+void Viewer::stats_panel() {
+    const ImGuiIO& io = ImGui::GetIO();
+    ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - 330, 10), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(320, 0), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Stats");
+    const SceneSnapshot& s = snapshot_;
+    ImGui::Text("atoms            %zu", built_.scene.atom_count());
+    ImGui::Text("molecules        %zu", built_.scene.molecules.size());
+    ImGui::Text("colliding        %u", s.status.colliding_molecules);
+    ImGui::Text("out of place     %u", s.status.out_of_place);
+    ImGui::Text("iteration        %u", s.iterations);
+    const char* state = s.version == 0 ? "measuring..."
+                        : s.resting    ? "at rest"
+                        : s.capped     ? "iteration cap reached"
+                        : paused_      ? "paused"
+                                       : "running";
+    ImGui::Text("solver           %s", state);
+    ImGui::Text("last step        %.1f ms", s.step_ms);
+    ImGui::Text("frames/second    %.1f", io.Framerate);
+    if (ImGui::BeginTable("stages", 2, ImGuiTableFlags_BordersInnerH)) {
+        for (int k = 0; k < StageProfile::stage_count; ++k) {
+            ImGui::TableNextRow();
+            ImGui::TableNextColumn();
+            ImGui::TextUnformatted(StageProfile::stage_name(k));
+            ImGui::TableNextColumn();
+            ImGui::Text("%8.2f ms", s.profile.stage(k));
+        }
+        ImGui::EndTable();
+    }
+    ImGui::Separator();
+    auto swatch = [](const char* id, const float* rgb, const char* text) {
+        ImGui::ColorButton(id, ImVec4(rgb[0], rgb[1], rgb[2], 1.0f), ImGuiColorEditFlags_NoTooltip,
+                           ImVec2(14, 14));
+        ImGui::SameLine();
+        ImGui::TextUnformatted(text);
+    };
+    switch (view_.colour) {
+    case ColourMode::state:
+        swatch("##colliding", palette_.colliding, "colliding (atoms closer than the contact distance)");
+        swatch("##place", palette_.out_of_place, "free of contacts, outside a leeway");
+        swatch("##rest", palette_.at_rest, "at rest");
+        break;
+    case ColourMode::leaflet:
+        swatch("##outer", palette_.outer_leaflet, "outer leaflet");
+        swatch("##inner", palette_.inner_leaflet, "inner leaflet");
+        swatch("##none", palette_.no_leaflet, "no leaflet");
+        break;
+    case ColourMode::molecule_type:
+        ImGui::TextUnformatted("one hue per molecule type (conformer)");
+        break;
+    }
+    ImGui::TextDisabled("F1: help");
+    ImGui::End();
+}
+
+void Viewer::help_panel() {
+    ImGui::SetNextWindowPos(ImVec2(380, 10), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Help", &show_help_, ImGuiWindowFlags_AlwaysAutoResize);
+    static const char* const lines[][2] = {
+        {"left drag", "orbit"},           {"right / middle drag", "pan"},
+        {"wheel", "zoom"},                {"Space", "pause / resume the solver"},
+        {"N", "single step"},             {"F5", "reset the scene (rebuild it)"},
+        {"R", "reset the view"},          {"C", "next colour mode"},
+        {"G", "grid"},                    {"X", "axes"},
+        {"U", "hide / show the panels"},  {"P", "save a screenshot"},
+        {"F1 or H", "this help"},         {"Esc", "quit"},
+    };
+    if (ImGui::BeginTable("keys", 2)) {
+        for (const auto& l : lines) {
+            ImGui::TableNextRow();
+            ImGui::TableNextColumn();
+            ImGui::TextUnformatted(l[0]);
+            ImGui::TableNextColumn();
+            ImGui::TextUnformatted(l[1]);
+        }
+        ImGui::EndTable();
+    }
+    ImGui::End();
+}
+
+// ---- input --------------------------------------------------------------------------------
+
+void Viewer::handle_input() {
+    const ImGuiIO& io = ImGui::GetIO();
+    if (!io.WantCaptureMouse) {
+        if (io.MouseDown[0] && !io.KeyShift) camera_.orbit(io.MouseDelta.x, io.MouseDelta.y);
+        if (io.MouseDown[1] || io.MouseDown[2] || (io.MouseDown[0] && io.KeyShift))
+            camera_.pan(io.MouseDelta.x, io.MouseDelta.y, io.DisplaySize.y);
+        if (io.MouseWheel != 0) camera_.zoom(io.MouseWheel);
+    }
+    if (io.WantCaptureKeyboard) return;
+    auto pressed = [](int key) { return ImGui::IsKeyPressed(key, false); };
+    if (pressed(GLFW_KEY_SPACE)) {
+        paused_ = !paused_;
+        worker_->set_paused(paused_);
+    }
+    if (pressed(GLFW_KEY_N)) worker_->request_step();
+    if (pressed(GLFW_KEY_F5)) {
+        try {
+            rebuild(setup_, settings_);
+        } catch (const std::exception& e) {
+            note(std::string("reset failed: ") + e.what());
+        }
+    }
+    if (pressed(GLFW_KEY_R)) reset_view();
+    if (pressed(GLFW_KEY_C)) view_.colour = ColourMode((int(view_.colour) + 1) % 3);
+    if (pressed(GLFW_KEY_G)) view_.show_grid = !view_.show_grid;
+    if (pressed(GLFW_KEY_X)) view_.show_axes = !view_.show_axes;
+    if (pressed(GLFW_KEY_U)) config_.show_ui = !config_.show_ui;
+    if (pressed(GLFW_KEY_P)) screenshot_requested_ = true;
+    if (pressed(GLFW_KEY_F1) || pressed(GLFW_KEY_H)) show_help_ = !show_help_;
+    if (pressed(GLFW_KEY_ESCAPE)) glfwSetWindowShouldClose(window_, GLFW_TRUE);
+}
+
+// ---- loops --------------------------------------------------------------------------------
+
+int Viewer::run_interactive() {
+    while (!glfwWindowShouldClose(window_)) {
+        glfwPollEvents();
+        int width = 0, height = 0;
+        glfwGetFramebufferSize(window_, &width, &height);
+        if (width == 0 || height == 0) { // minimised
+            glfwWaitEventsTimeout(0.1);
+            continue;
+        }
+        // With the panels hidden ImGui gets no frame, so the keys (U to bring them back) and
+        // the camera need one anyway.
+        if (!config_.show_ui) {
+            ImGui_ImplOpenGL3_NewFrame();
+            ImGui_ImplGlfw_NewFrame();
+            ImGui::NewFrame();
+            ImGui::EndFrame();
+        }
+        handle_input();
+        render_frame(width, height);
+        if (screenshot_requested_) {
+            screenshot_requested_ = false;
+            try {
+                save_screenshot(screenshot_field_.get(), overwrite_, width, height);
+                note("wrote " + screenshot_field_.get());
+            } catch (const std::exception& e) {
+                note(std::string("screenshot failed: ") + e.what());
+            }
+        }
+        glfwSwapBuffers(window_);
+    }
+    return 0; // the destructor stops the solver thread at its step boundary
+}
+
+int Viewer::run_headless() {
+    const int w = config_.width, h = config_.height;
+    OutputBatch files(config_.overwrite); // everything published together at the end
+    if (!config_.save_preset.empty()) files.add_text(config_.save_preset, preset_to_json(settings_));
+    worker_->wait_newer(0); // the first frame shows the measured initial state
+    std::vector<double> frame_ms;
+    for (int frame = 1;; ++frame) {
+        const auto t0 = clock_type::now();
+        render_frame(w, h);
+        glFinish();
+        frame_ms.push_back(ms_between(t0, clock_type::now()));
+        if (frame == 1 && !config_.screenshot_first.empty())
+            files.add_text(config_.screenshot_first, png_of_current_frame(w, h));
+        const bool settled = snapshot_.resting || snapshot_.capped;
+        if (frame >= config_.frames && (!config_.until_rest || settled)) break;
+        // Until rest, one frame per solver step (a software renderer would otherwise take the
+        // cores from the solver while drawing the same poses again).
+        if (config_.until_rest && frame >= config_.frames) worker_->wait_newer(snapshot_.version);
+    }
+    if (!config_.screenshot.empty()) files.add_text(config_.screenshot, png_of_current_frame(w, h));
+    if (!config_.export_path.empty()) export_model(config_.export_path, config_.overwrite);
+    files.publish();
+    if (!config_.quiet) {
+        std::vector<double> later(frame_ms.begin() + (frame_ms.size() > 1 ? 1 : 0), frame_ms.end());
+        std::fprintf(stderr,
+                     "declash-view: %zu frames of %dx%d, median frame %.1f ms (first excluded); "
+                     "solver %u iterations, median %.1f ms per step; %s\n",
+                     frame_ms.size(), w, h, median(later), snapshot_.iterations, median(step_ms_),
+                     snapshot_.resting ? "at rest" : snapshot_.capped ? "iteration cap reached" : "still running");
+    }
+    if (config_.until_rest && !snapshot_.resting) return 1;
+    return 0;
+}
+
+int Viewer::run() { return config_.headless ? run_headless() : run_interactive(); }
+
+} // namespace
+
+int run_viewer(const ViewerConfig& config) {
+    try {
+        Viewer viewer(config);
+        return viewer.run();
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "declash-view: error: %s\n", e.what());
+        return 2;
+    }
+}
+
+} // namespace declash::view
