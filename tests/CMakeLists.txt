@@ -20,3 +20,6 @@ foreach(case roundtrip check_finds_clashes determinism bad_input)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
 endforeach()
+
+# ---- declash-view (tests/view) -------------------------------------------------------------
+add_subdirectory(view)

@@ -1,0 +1,15 @@
+# Tests of declash-view: unit tests of its solver worker and scene setup (no OpenGL, always
+# built), and end-to-end tests of the program under xvfb-run with Mesa's llvmpipe
+# (tests/view/view_test.sh; exit 77 = skipped when xvfb-run or the POPC file is absent).
+add_executable(declash_view_tests ../test_main.cpp test_solver_worker.cpp)
+target_link_libraries(declash_view_tests PRIVATE declash_view_model GTest::gtest)
+gtest_discover_tests(declash_view_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
+if(TARGET declash-view)
+  foreach(case frames_show_state preset_matches_cli bad_input)
+    add_test(NAME view_${case}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/view_test.sh $<TARGET_FILE:declash-view>
+                     $<TARGET_FILE:declash> ${case})
+    set_tests_properties(view_${case} PROPERTIES LABELS e2e TIMEOUT 600 SKIP_RETURN_CODE 77)
+  endforeach()
+endif()

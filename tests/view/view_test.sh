@@ -1,0 +1,157 @@
+#!/usr/bin/env bash
+# End-to-end tests of declash-view in its headless mode, under xvfb-run with Mesa's llvmpipe.
+# Usage: view_test.sh PATH/TO/declash-view PATH/TO/declash CASE
+#   CASE: frames_show_state | preset_matches_cli | bad_input
+# Exit 0 pass, 1 fail, 77 skipped (xvfb-run, python3 or the POPC file is absent).
+# Frame rates are never asserted (software rendering is slow). Each case runs in a fresh
+# temporary directory that is removed on exit.
+set -euo pipefail
+
+if [[ $# -ne 3 ]]; then
+    echo "usage: $0 PATH/TO/declash-view PATH/TO/declash CASE" >&2
+    exit 2
+fi
+VIEW=$(realpath "$1")
+DECLASH=$(realpath "$2")
+CASE=$3
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+PNG_STATS="$HERE/png_stats.py"
+CHECKER="$HERE/../../tools/independent_check.py"
+PYTHON=/usr/bin/python3
+POPC=/usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb
+BACKGROUND=12141c # the viewer's background colour (Palette::background)
+SKIP=77
+# The smallest POPC vesicle the builder makes (224 lipids, ~30k atoms) resolves in about 30 steps.
+SMALL=(--lipids 224)
+
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+cd "$T"
+
+fail() { echo "FAIL [$CASE]: $*" >&2; exit 1; }
+skip() { echo "SKIP [$CASE]: $*"; exit "$SKIP"; }
+need_display() {
+    command -v xvfb-run >/dev/null || skip "xvfb-run is absent (Debian package xvfb)"
+}
+need_popc() { [[ -r $POPC ]] || skip "lipid file $POPC is absent (Debian package python3-simtk)"; }
+need_python() { [[ -x $PYTHON ]] || skip "$PYTHON is absent"; }
+
+# view ARGS...: declash-view on a 24-bit virtual screen, software rendering.
+view() {
+    LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x1024x24" "$VIEW" "$@"
+}
+
+# json_get FILE KEY
+json_get() { "$PYTHON" -c 'import json, sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])' "$1" "$2"; }
+expect_eq() { [[ $2 == "$3" ]] || fail "$1: got '$2', expected '$3'"; }
+# expect_py WHAT EXPR ARGS...: passes when the Python expression (over a = sys.argv[1:]) is true.
+expect_py() {
+    local what=$1 expr=$2
+    shift 2
+    "$PYTHON" -c "import sys; a = sys.argv[1:]; sys.exit(0 if ($expr) else 1)" "$@" ||
+        fail "$what (values: $*)"
+}
+stats() { "$PYTHON" "$PNG_STATS" "$1" "$BACKGROUND" >"$1.json" || fail "cannot decode $1"; }
+
+# frames_show_state: the first frame of a fresh vesicle shows colliding (red) molecules; the frame
+# after the solver rests shows none and is green; both PNGs have the size asked for and are
+# pictures (many colours, neither all background nor empty of it). The panels render too.
+case_frames_show_state() {
+    need_display
+    need_popc
+    need_python
+    view "${SMALL[@]}" --seed 3 --until-rest --width 640 --height 480 --no-ui \
+        --screenshot-first first.png --screenshot last.png 2>err.txt ||
+        fail "declash-view exited $?: $(cat err.txt)"
+    grep -q "at rest" err.txt || fail "the viewer did not report rest: $(cat err.txt)"
+    stats first.png
+    stats last.png
+    for f in first last; do
+        expect_eq "$f.png width" "$(json_get $f.png.json width)" 640
+        expect_eq "$f.png height" "$(json_get $f.png.json height)" 480
+        expect_py "$f.png has many colours" 'int(a[0]) >= 64' "$(json_get $f.png.json colours)"
+        expect_py "$f.png is neither blank nor all molecule" '0.05 < float(a[0]) < 0.95' \
+            "$(json_get $f.png.json background_fraction)"
+    done
+    expect_py "first frame shows colliding molecules (red pixels)" 'int(a[0]) >= 1000' \
+        "$(json_get first.png.json red)"
+    expect_eq "red pixels after rest" "$(json_get last.png.json red)" 0
+    expect_py "frame after rest is green" 'int(a[0]) >= 1000' "$(json_get last.png.json green)"
+
+    # With the panels (the default) at the default screenshot size of the README.
+    view "${SMALL[@]}" --frames 2 --width 1024 --height 768 --screenshot ui.png 2>err.txt ||
+        fail "declash-view with panels exited $?: $(cat err.txt)"
+    stats ui.png
+    expect_eq "ui.png width" "$(json_get ui.png.json width)" 1024
+    expect_eq "ui.png height" "$(json_get ui.png.json height)" 768
+    expect_py "ui.png has many colours" 'int(a[0]) >= 64' "$(json_get ui.png.json colours)"
+    echo "ok: first $(cat first.png.json); last $(cat last.png.json); panels $(cat ui.png.json)"
+}
+
+# preset_matches_cli: a preset (with non-default values) loaded by the viewer and saved back by
+# it gives, in `declash vesicle --preset`, the file the viewer exports after rest, byte for byte;
+# another seed gives another file (so the comparison can fail).
+case_preset_matches_cli() {
+    need_display
+    need_popc
+    need_python
+    "$PYTHON" - <<'PY'
+import json
+p = {"format": "declash-preset", "version": 1, "leeway_position": 3.5, "leeway_angle": 30.0,
+     "seed": 4}
+json.dump(p, open("custom.json", "w"))
+PY
+    view --preset custom.json "${SMALL[@]}" --until-rest --no-ui --width 320 --height 240 \
+        --save-preset saved.json --export view.cif 2>err.txt ||
+        fail "declash-view exited $?: $(cat err.txt)"
+    expect_eq "saved preset leeway_position" "$(json_get saved.json leeway_position)" 3.5
+    expect_eq "saved preset seed" "$(json_get saved.json seed)" 4
+    "$DECLASH" vesicle --preset saved.json "${SMALL[@]}" -o cli.cif -q ||
+        fail "declash vesicle --preset saved.json exited $?"
+    cmp view.cif cli.cif || fail "the viewer's export differs from declash vesicle with its preset"
+    "$DECLASH" vesicle --preset saved.json --seed 5 "${SMALL[@]}" -o other.cif -q ||
+        fail "declash vesicle --seed 5 exited $?"
+    if cmp -s view.cif other.cif; then fail "another seed gave the same file"; fi
+    if "$PYTHON" -c 'import gemmi, scipy.spatial, numpy' 2>/dev/null; then
+        "$PYTHON" "$CHECKER" view.cif >ind.json || fail "independent checker exited $?"
+        expect_eq "independent clash_pairs of the export" "$(json_get ind.json clash_pairs)" 0
+    fi
+    echo "ok: viewer export == declash vesicle --preset saved.json ($(grep -cE '^(ATOM|HETATM) ' view.cif) atoms)"
+}
+
+# bad_input: bad options and unusable outputs exit 2 with a message and write nothing.
+case_bad_input() {
+    local rc
+    expect_rc2() { # WHAT ARGS...
+        local what=$1
+        shift
+        rc=0
+        "$@" >out.txt 2>err.txt || rc=$?
+        expect_eq "exit code of $what" "$rc" 2
+        [[ -s err.txt ]] || fail "$what: no message on stderr"
+    }
+    expect_rc2 "unknown option" "$VIEW" --no-such-option
+    expect_rc2 "--lipids with --atoms" "$VIEW" --lipids 300 --atoms 40000 --frames 1
+    expect_rc2 "missing preset" "$VIEW" --preset missing.json --frames 1
+    echo '{"format": "declash-preset", "version": 1, "no_such_key": 1}' >bad.json
+    expect_rc2 "preset with an unknown key" "$VIEW" --preset bad.json --frames 1
+    grep -q no_such_key err.txt || fail "the message does not name the bad key: $(cat err.txt)"
+    expect_rc2 "tiny width" "$VIEW" --width 10 --frames 1 --screenshot a.png
+    expect_rc2 "screenshot in a missing directory" "$VIEW" --frames 1 --screenshot nodir/a.png
+    echo keep >exists.png
+    expect_rc2 "existing screenshot without --overwrite" "$VIEW" --frames 1 --screenshot exists.png
+    expect_eq "existing file untouched" "$(cat exists.png)" keep
+    expect_rc2 "one path for two outputs" "$VIEW" --frames 1 --screenshot a.png --screenshot-first a.png
+    [[ ! -e a.png ]] || fail "a.png was written despite the error"
+    # No display at all: a clear message, not a crash.
+    expect_rc2 "no display" env -u DISPLAY -u WAYLAND_DISPLAY "$VIEW" --frames 1 --screenshot a.png
+    if command -v xvfb-run >/dev/null; then
+        expect_rc2 "missing lipid file" view --lipid missing.pdb --frames 1 --screenshot a.png
+        grep -q missing.pdb err.txt || fail "the message does not name the file: $(cat err.txt)"
+        expect_rc2 "vesicle too small" view --lipids 20 --frames 1 --screenshot a.png
+    fi
+    [[ ! -e a.png ]] || fail "a.png was written despite the errors"
+    echo "ok: bad input refused with exit 2"
+}
+
+"case_$CASE"
