@@ -12,6 +12,8 @@ packages=(
   libgtest-dev libbenchmark-dev
   python3-simtk            # the POPC conformers: /usr/lib/python3/dist-packages/openmm/app/data
   python3-gemmi python3-scipy python3-numpy   # the independent checker used by the tests
+  libglfw3-dev libimgui-dev libepoxy-dev      # declash-view (GLFW, Dear ImGui 1.86, OpenGL loader)
+  xvfb xauth libgl1-mesa-dri                  # its headless tests: X server + Mesa llvmpipe
 )
 
 missing=()

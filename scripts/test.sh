@@ -11,6 +11,6 @@ cmake --build build -j"$jobs"
 
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DDECLASH_SANITIZE=address,undefined \
       -DDECLASH_NATIVE=OFF
-cmake --build build-asan -j"$jobs" --target declash_tests
+cmake --build build-asan -j"$jobs" --target declash_tests declash_view_tests
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
    ctest --output-on-failure -j"$jobs" -L unit)

@@ -10,7 +10,7 @@ namespace declash::view {
 
 void OrbitCamera::frame(glm::vec3 centre, float radius) {
     target = centre;
-    distance = std::max(1.0f, radius / std::sin(fov_y / 2.0f) * 1.05f);
+    distance = std::max(1.0f, radius / std::sin(fov_y / 2.0f) * 1.15f);
 }
 
 void OrbitCamera::orbit(float dx, float dy) {

@@ -151,6 +151,7 @@ Viewer::Viewer(const ViewerConfig& config) : config_(config) {
     ImGui::CreateContext();
     ImGui::GetIO().IniFilename = nullptr; // no imgui.ini left behind
     ImGui::StyleColorsDark();
+    ImGui::GetStyle().Colors[ImGuiCol_WindowBg].w = 0.8f; // the scene shows through the panels
     ImGui_ImplGlfw_InitForOpenGL(window_, true);
     ImGui_ImplOpenGL3_Init("#version 450");
     imgui_ready_ = true;
@@ -318,8 +319,9 @@ void Viewer::draw_panels() {
 
 void Viewer::editor_panel() {
     ImGui::SetNextWindowPos(ImVec2(10, 10), ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize(ImVec2(360, 0), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(380, 0), ImGuiCond_FirstUseEver);
     ImGui::Begin("Editor");
+    ImGui::PushItemWidth(170); // leaves room for the labels
     // Each action reports its error in the message line instead of stopping the viewer.
     auto attempt = [&](const char* what, auto&& action) {
         try {
@@ -402,7 +404,7 @@ void Viewer::editor_panel() {
         if (ImGui::Button("Reset")) attempt("reset", [&] { rebuild(setup_, settings_); });
     }
 
-    if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (ImGui::CollapsingHeader("View")) {
         int colour = int(view_.colour);
         ImGui::RadioButton("state", &colour, 0);
         ImGui::SameLine();
@@ -424,7 +426,7 @@ void Viewer::editor_panel() {
         if (ImGui::Button("Reset view")) reset_view();
     }
 
-    if (ImGui::CollapsingHeader("Files", ImGuiTreeNodeFlags_DefaultOpen)) {
+    if (ImGui::CollapsingHeader("Files")) {
         ImGui::Checkbox("overwrite existing files", &overwrite_);
         ImGui::InputText("preset", preset_field_.text, sizeof preset_field_.text);
         if (ImGui::Button("Save preset"))
@@ -443,13 +445,14 @@ void Viewer::editor_panel() {
         if (ImGui::Button("Save screenshot")) screenshot_requested_ = true;
     }
     if (!message_.empty()) ImGui::TextWrapped("%s", message_.c_str());
+    ImGui::PopItemWidth();
     ImGui::End();
 }
 
 void Viewer::stats_panel() {
     const ImGuiIO& io = ImGui::GetIO();
-    ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - 330, 10), ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize(ImVec2(320, 0), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - 290, 10), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(280, 0), ImGuiCond_FirstUseEver);
     ImGui::Begin("Stats");
     const SceneSnapshot& s = snapshot_;
     ImGui::Text("atoms            %zu", built_.scene.atom_count());
@@ -484,8 +487,8 @@ void Viewer::stats_panel() {
     };
     switch (view_.colour) {
     case ColourMode::state:
-        swatch("##colliding", palette_.colliding, "colliding (atoms closer than the contact distance)");
-        swatch("##place", palette_.out_of_place, "free of contacts, outside a leeway");
+        swatch("##colliding", palette_.colliding, "colliding");
+        swatch("##place", palette_.out_of_place, "out of place (no contact)");
         swatch("##rest", palette_.at_rest, "at rest");
         break;
     case ColourMode::leaflet:
