@@ -177,6 +177,20 @@ MoleculeSelection parse_molecule_spec(const std::string& spec) {
     return sel;
 }
 
+MoleculeSelection lipid_selection(const std::string& spec, const std::string& head_atom,
+                                  float atom_radius) {
+    MoleculeSelection sel;
+    if (spec.empty()) {
+        sel.path = default_lipid_file;
+        sel.residue_name = default_lipid_residue;
+    } else {
+        sel = parse_molecule_spec(spec);
+    }
+    sel.head_atom = head_atom;
+    sel.atom_radius = atom_radius;
+    return sel;
+}
+
 std::vector<MoleculeType> read_molecule_types(const MoleculeSelection& sel,
                                               std::vector<std::string>* notes) {
     gemmi::Structure st = read_structure_checked(sel.path);

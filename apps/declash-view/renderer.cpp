@@ -14,21 +14,25 @@ namespace declash::view {
 
 namespace {
 
+// Throws with the info log of a shader or program whose compile / link status is false.
+template <class GetIv, class GetLog>
+void check_status(GLuint object, GLenum status, GetIv get_iv, GetLog get_log, const char* what) {
+    GLint ok = 0;
+    get_iv(object, status, &ok);
+    if (ok) return;
+    GLint length = 0;
+    get_iv(object, GL_INFO_LOG_LENGTH, &length);
+    std::string log(size_t(std::max(length, 1)), '\0');
+    get_log(object, length, nullptr, log.data());
+    throw std::runtime_error(std::string(what) + " failed: " + log);
+}
+
 GLuint compile(GLenum kind, std::initializer_list<const char*> sources) {
     const GLuint shader = glCreateShader(kind);
     std::vector<const char*> parts(sources);
     glShaderSource(shader, GLsizei(parts.size()), parts.data(), nullptr);
     glCompileShader(shader);
-    GLint ok = 0;
-    glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
-    if (!ok) {
-        GLint length = 0;
-        glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &length);
-        std::string log(size_t(std::max(length, 1)), '\0');
-        glGetShaderInfoLog(shader, length, nullptr, log.data());
-        glDeleteShader(shader);
-        throw std::runtime_error("shader compilation failed: " + log);
-    }
+    check_status(shader, GL_COMPILE_STATUS, glGetShaderiv, glGetShaderInfoLog, "shader compilation");
     return shader;
 }
 
@@ -52,16 +56,7 @@ GLuint Renderer::program(std::initializer_list<const char*> vertex, const char* 
     glLinkProgram(p);
     glDeleteShader(vs);
     glDeleteShader(fs);
-    GLint ok = 0;
-    glGetProgramiv(p, GL_LINK_STATUS, &ok);
-    if (!ok) {
-        GLint length = 0;
-        glGetProgramiv(p, GL_INFO_LOG_LENGTH, &length);
-        std::string log(size_t(std::max(length, 1)), '\0');
-        glGetProgramInfoLog(p, length, nullptr, log.data());
-        glDeleteProgram(p);
-        throw std::runtime_error("shader link failed: " + log);
-    }
+    check_status(p, GL_LINK_STATUS, glGetProgramiv, glGetProgramInfoLog, "shader link");
     return p;
 }
 

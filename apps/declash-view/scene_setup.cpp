@@ -11,15 +11,8 @@
 namespace declash::view {
 
 BuiltScene build_scene(const SceneSetup& setup, const SolverSettings& settings) {
-    MoleculeSelection selection;
-    if (setup.lipid.empty()) {
-        selection.path = default_lipid_file;
-        selection.residue_name = default_lipid_residue;
-    } else {
-        selection = parse_molecule_spec(setup.lipid);
-    }
-    selection.head_atom = setup.head_atom;
-    selection.atom_radius = settings.contact_distance / 2.0f;
+    const MoleculeSelection selection =
+        lipid_selection(setup.lipid, setup.head_atom, settings.contact_distance / 2.0f);
     std::vector<std::string> notes;
     std::vector<MoleculeType> lipids = read_molecule_types(selection, &notes);
 

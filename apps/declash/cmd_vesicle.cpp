@@ -69,15 +69,8 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
     }
     OutputBatch files(o.overwrite); // published together at the end
 
-    MoleculeSelection selection;
-    if (o.lipid.empty()) {
-        selection.path = default_lipid_file;
-        selection.residue_name = default_lipid_residue;
-    } else {
-        selection = parse_molecule_spec(o.lipid);
-    }
-    selection.head_atom = o.head_atom;
-    selection.atom_radius = settings.contact_distance / 2.0f;
+    const MoleculeSelection selection =
+        lipid_selection(o.lipid, o.head_atom, settings.contact_distance / 2.0f);
     std::vector<std::string> notes;
     std::vector<MoleculeType> lipids = read_molecule_types(selection, &notes);
     for (const std::string& n : notes) fmt::print(stderr, "note: {}\n", n);

@@ -24,6 +24,11 @@ struct MoleculeSelection {
 // "FILE[:RESNAME]" -> path and residue name.
 MoleculeSelection parse_molecule_spec(const std::string& spec);
 
+// The lipid of a vesicle: `spec` as "FILE[:RESNAME]", or the default lipid file and residue when
+// it is empty; every atom gets `atom_radius` (Å). Shared by `declash vesicle` and the viewer.
+MoleculeSelection lipid_selection(const std::string& spec, const std::string& head_atom,
+                                  float atom_radius);
+
 // One molecule type per selected residue (first model; first alternate location). The up axis
 // runs from the tail point to the head atom: the tail point is the midpoint of the two terminal
 // tail carbons (CHARMM/Lipid-style names C2n and C3n, largest n) when both exist, otherwise the

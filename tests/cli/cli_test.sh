@@ -25,8 +25,8 @@ cd "$T"
 
 # ---- helpers ---------------------------------------------------------------------------------
 
-fail() { echo "FAIL [$CASE]: $*" >&2; exit 1; }
-skip() { echo "SKIP [$CASE]: $*"; exit "$SKIP"; }
+# fail, skip, json_get, expect_eq, expect_py (shared with tests/view/view_test.sh).
+source "$HERE/../e2e_common.sh"
 
 have_popc() { [[ -r $POPC ]]; }
 have_python() { [[ -x $PYTHON ]]; }
@@ -37,24 +37,6 @@ need_python() { have_python || skip "$PYTHON is absent"; }
 need_checker() {
     need_python
     have_checker_deps || skip "python3 modules gemmi/scipy/numpy are absent (python3-gemmi, python3-scipy)"
-}
-
-# json_get FILE KEY: prints a top-level field of a JSON file (true/false/null as JSON spells them).
-json_get() {
-    "$PYTHON" -c 'import json, sys
-v = json.load(open(sys.argv[1]))[sys.argv[2]]
-print(json.dumps(v) if isinstance(v, (bool, type(None))) else v)' "$1" "$2"
-}
-
-# expect_eq WHAT ACTUAL EXPECTED
-expect_eq() { [[ $2 == "$3" ]] || fail "$1: got '$2', expected '$3'"; }
-
-# expect_py WHAT EXPR ARGS...: passes when the Python expression (over a = sys.argv[1:]) is true.
-expect_py() {
-    local what=$1 expr=$2
-    shift 2
-    "$PYTHON" -c "import sys; a = sys.argv[1:]; sys.exit(0 if ($expr) else 1)" "$@" ||
-        fail "$what (values: $*)"
 }
 
 # run_rc VAR CMD...: runs CMD with stdout to out.txt, stderr to err.txt, stores its exit code in VAR.

@@ -24,6 +24,23 @@ SolverSettings one_thread() {
 bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 bool same_bits(const Quat& a, const Quat& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
+// A small vesicle and an identical copy for the reference run, single-threaded settings.
+struct TwinScenes {
+    Scene scene, reference;
+    SolverSettings settings = one_thread();
+    explicit TwinScenes(uint64_t seed) : scene(test::small_vesicle(224, 65, seed)), reference(scene) {}
+};
+
+// The snapshot shows exactly the poses and conformers of the scene (bit for bit).
+void expect_poses_of(const SceneSnapshot& snap, const Scene& scene) {
+    ASSERT_EQ(snap.positions.size(), scene.molecules.size());
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        ASSERT_TRUE(same_bits(snap.positions[m], scene.molecules[m].position)) << "molecule " << m;
+        ASSERT_TRUE(same_bits(snap.orientations[m], scene.molecules[m].orientation)) << "molecule " << m;
+        ASSERT_EQ(snap.types[m], scene.molecules[m].type) << "molecule " << m;
+    }
+}
+
 // Waits for snapshots until the worker's solver has settled (rest or cap).
 SceneSnapshot settled(SolverWorker& worker) {
     SceneSnapshot snap;
@@ -36,10 +53,8 @@ SceneSnapshot settled(SolverWorker& worker) {
 
 TEST(SolverWorker, RestsWhereRunUntilRestRests) {
     DECLASH_REQUIRE_POPC();
-    Scene scene = test::small_vesicle(224, 65, 5);
-    Scene reference = scene;
-    const SolverSettings settings = one_thread();
-
+    TwinScenes twins(5);
+    auto& [scene, reference, settings] = twins;
     SolverWorker worker(scene, settings);
     worker.start();
     const SceneSnapshot snap = settled(worker);
@@ -50,24 +65,16 @@ TEST(SolverWorker, RestsWhereRunUntilRestRests) {
     ASSERT_TRUE(result.converged);
     EXPECT_TRUE(snap.resting);
     EXPECT_EQ(snap.iterations, result.iterations);
-    ASSERT_EQ(snap.positions.size(), reference.molecules.size());
-    for (size_t m = 0; m < reference.molecules.size(); ++m) {
-        ASSERT_TRUE(same_bits(snap.positions[m], reference.molecules[m].position)) << "molecule " << m;
-        ASSERT_TRUE(same_bits(snap.orientations[m], reference.molecules[m].orientation)) << "molecule " << m;
-        ASSERT_EQ(snap.types[m], reference.molecules[m].type);
-        ASSERT_EQ(snap.state[m], MoleculeState::at_rest);
-    }
+    expect_poses_of(snap, reference);
+    for (MoleculeState s : snap.state) ASSERT_EQ(s, MoleculeState::at_rest);
     // The poses it published are the scene's own after the stop.
-    for (size_t m = 0; m < scene.molecules.size(); ++m)
-        ASSERT_TRUE(same_bits(snap.positions[m], scene.molecules[m].position));
+    expect_poses_of(snap, scene);
 }
 
 TEST(SolverWorker, PausedWorkerShowsTheInitialStateAndStepsOnRequest) {
     DECLASH_REQUIRE_POPC();
-    Scene scene = test::small_vesicle(224, 65, 7);
-    Scene reference = scene;
-    const SolverSettings settings = one_thread();
-
+    TwinScenes twins(7);
+    auto& [scene, reference, settings] = twins;
     SolverWorker worker(scene, settings);
     worker.start(/*paused=*/true);
     SceneSnapshot snap;
@@ -101,8 +108,7 @@ TEST(SolverWorker, PausedWorkerShowsTheInitialStateAndStepsOnRequest) {
 
     Solver solver(reference, settings);
     solver.step();
-    for (size_t m = 0; m < reference.molecules.size(); ++m)
-        ASSERT_TRUE(same_bits(snap.positions[m], reference.molecules[m].position)) << "molecule " << m;
+    expect_poses_of(snap, reference);
 }
 
 TEST(SolverWorker, StopsMidRunAndRestartsWithNewSettings) {

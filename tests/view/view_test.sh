@@ -28,8 +28,8 @@ T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 cd "$T"
 
-fail() { echo "FAIL [$CASE]: $*" >&2; exit 1; }
-skip() { echo "SKIP [$CASE]: $*"; exit "$SKIP"; }
+# fail, skip, json_get, expect_eq, expect_py (shared with tests/cli/cli_test.sh).
+source "$HERE/../e2e_common.sh"
 need_display() {
     command -v xvfb-run >/dev/null || skip "xvfb-run is absent (Debian package xvfb)"
 }
@@ -41,16 +41,6 @@ view() {
     LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x1024x24" "$VIEW" "$@"
 }
 
-# json_get FILE KEY
-json_get() { "$PYTHON" -c 'import json, sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])' "$1" "$2"; }
-expect_eq() { [[ $2 == "$3" ]] || fail "$1: got '$2', expected '$3'"; }
-# expect_py WHAT EXPR ARGS...: passes when the Python expression (over a = sys.argv[1:]) is true.
-expect_py() {
-    local what=$1 expr=$2
-    shift 2
-    "$PYTHON" -c "import sys; a = sys.argv[1:]; sys.exit(0 if ($expr) else 1)" "$@" ||
-        fail "$what (values: $*)"
-}
 stats() { "$PYTHON" "$PNG_STATS" "$1" "$BACKGROUND" >"$1.json" || fail "cannot decode $1"; }
 
 # frames_show_state: the first frame of a fresh vesicle shows colliding (red) molecules; the frame
