@@ -56,6 +56,11 @@ int parse_and_run(int argc, char** argv) {
     app.add_flag("--paused", c.start_paused, "Start with the solver paused");
     app.add_flag("--grid", c.view.show_grid, "Show every 10th cell of the grid");
     app.add_flag("--axes", c.view.show_axes, "Show the axes");
+    app.add_flag("--centres", c.view.molecule_centres, "Debug view: a point at each molecule's centre");
+    app.add_flag("--atom-points", c.view.atom_points, "Debug view: every atom as a point");
+    app.add_flag("--sorted-order", c.view.sorted_order, "Debug view: a line through the atoms in cell order");
+    bool no_spheres = false;
+    app.add_flag("--no-spheres", no_spheres, "Do not draw the atoms as spheres (with the debug views)");
     app.add_option("--frames", c.frames, "Headless: render this many frames (solver running)")
         ->check(CLI::Range(1, 1'000'000));
     app.add_flag("--until-rest", c.until_rest,
@@ -73,6 +78,7 @@ int parse_and_run(int argc, char** argv) {
     }
     try {
         c.show_ui = !no_ui;
+        c.view.spheres = !no_spheres;
         c.view.colour = colour == "type" ? ColourMode::molecule_type
                         : colour == "leaflet" ? ColourMode::leaflet : ColourMode::state;
         if (!preset.empty()) c.settings = load_preset(preset);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -28,6 +29,10 @@ namespace declash::view {
 namespace {
 
 using clock_type = std::chrono::steady_clock;
+
+// Set by SIGINT / SIGTERM: the interactive loop closes the window as if its close box was hit.
+volatile std::sig_atomic_t close_requested = 0;
+extern "C" void request_close(int) { close_requested = 1; }
 
 double ms_between(clock_type::time_point a, clock_type::time_point b) {
     return std::chrono::duration<double, std::milli>(b - a).count();
@@ -566,7 +571,10 @@ void Viewer::handle_input() {
 // ---- loops --------------------------------------------------------------------------------
 
 int Viewer::run_interactive() {
-    while (!glfwWindowShouldClose(window_)) {
+    std::signal(SIGINT, request_close);
+    std::signal(SIGTERM, request_close);
+    uint64_t frames = 0;
+    while (!glfwWindowShouldClose(window_) && !close_requested) {
         glfwPollEvents();
         int width = 0, height = 0;
         glfwGetFramebufferSize(window_, &width, &height);
@@ -594,7 +602,12 @@ int Viewer::run_interactive() {
             }
         }
         glfwSwapBuffers(window_);
+        ++frames;
     }
+    if (!config_.quiet)
+        std::fprintf(stderr, "declash-view: closed after %llu frames at iteration %u (%s)\n",
+                     static_cast<unsigned long long>(frames), snapshot_.iterations,
+                     snapshot_.resting ? "at rest" : "still running");
     return 0; // the destructor stops the solver thread at its step boundary
 }
 

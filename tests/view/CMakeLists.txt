@@ -6,7 +6,7 @@ target_link_libraries(declash_view_tests PRIVATE declash_view_model GTest::gtest
 gtest_discover_tests(declash_view_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 if(TARGET declash-view)
-  foreach(case frames_show_state preset_matches_cli bad_input)
+  foreach(case frames_show_state preset_matches_cli interactive_closes_cleanly bad_input)
     add_test(NAME view_${case}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/view_test.sh $<TARGET_FILE:declash-view>
                      $<TARGET_FILE:declash> ${case})

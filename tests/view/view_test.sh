@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end tests of declash-view in its headless mode, under xvfb-run with Mesa's llvmpipe.
 # Usage: view_test.sh PATH/TO/declash-view PATH/TO/declash CASE
-#   CASE: frames_show_state | preset_matches_cli | bad_input
+#   CASE: frames_show_state | preset_matches_cli | interactive_closes_cleanly | bad_input
 # Exit 0 pass, 1 fail, 77 skipped (xvfb-run, python3 or the POPC file is absent).
 # Frame rates are never asserted (software rendering is slow). Each case runs in a fresh
 # temporary directory that is removed on exit.
@@ -91,12 +91,13 @@ p = {"format": "declash-preset", "version": 1, "leeway_position": 3.5, "leeway_a
      "seed": 4}
 json.dump(p, open("custom.json", "w"))
 PY
-    view --preset custom.json "${SMALL[@]}" --until-rest --no-ui --width 320 --height 240 \
-        --save-preset saved.json --export view.cif 2>err.txt ||
+    # The viewer's solver on 1 thread, the CLI's on 2: the result must not depend on it.
+    view --preset custom.json "${SMALL[@]}" --threads 1 --until-rest --no-ui --width 320 \
+        --height 240 --save-preset saved.json --export view.cif 2>err.txt ||
         fail "declash-view exited $?: $(cat err.txt)"
     expect_eq "saved preset leeway_position" "$(json_get saved.json leeway_position)" 3.5
     expect_eq "saved preset seed" "$(json_get saved.json seed)" 4
-    "$DECLASH" vesicle --preset saved.json "${SMALL[@]}" -o cli.cif -q ||
+    "$DECLASH" vesicle --preset saved.json --threads 2 "${SMALL[@]}" -o cli.cif -q ||
         fail "declash vesicle --preset saved.json exited $?"
     cmp view.cif cli.cif || fail "the viewer's export differs from declash vesicle with its preset"
     "$DECLASH" vesicle --preset saved.json --seed 5 "${SMALL[@]}" -o other.cif -q ||
@@ -106,7 +107,31 @@ PY
         "$PYTHON" "$CHECKER" view.cif >ind.json || fail "independent checker exited $?"
         expect_eq "independent clash_pairs of the export" "$(json_get ind.json clash_pairs)" 0
     fi
+    # A run that hits its iteration cap before rest: --until-rest exits 1 and says so.
+    echo '{"format": "declash-preset", "version": 1, "max_iterations": 2}' >capped.json
+    local rc=0
+    view --preset capped.json "${SMALL[@]}" --until-rest --no-ui --width 320 --height 240 \
+        --export capped.cif 2>err.txt || rc=$?
+    expect_eq "exit code at the iteration cap" "$rc" 1
+    grep -q "iteration cap reached" err.txt || fail "no cap message: $(cat err.txt)"
+    grep -q "solver 2 iterations" err.txt || fail "not 2 iterations: $(cat err.txt)"
     echo "ok: viewer export == declash vesicle --preset saved.json ($(grep -cE '^(ATOM|HETATM) ' view.cif) atoms)"
+}
+
+# interactive_closes_cleanly: the window mode runs on a (virtual) display with the solver going,
+# and SIGTERM mid-run closes it like the close box: exit 0, frames drawn, solver stopped.
+case_interactive_closes_cleanly() {
+    need_display
+    need_popc
+    # The viewer runs for 8 s; then SIGTERM to its own pid.
+    LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x1024x24" bash -c \
+        '"$1" --atoms 100000 --width 800 --height 600 2>err.txt & pid=$!; sleep 8; kill -TERM $pid; wait $pid' \
+        _ "$VIEW" || fail "declash-view exited $? after SIGTERM: $(cat err.txt)"
+    grep -q "closed after" err.txt || fail "no closing report: $(cat err.txt)"
+    expect_py "frames drawn before the close" 'int(a[0]) >= 1' \
+        "$(sed -n 's/.*closed after \([0-9]*\) frames.*/\1/p' err.txt)"
+    ! grep -qi "error" err.txt || fail "errors in the log: $(cat err.txt)"
+    echo "ok: $(grep 'closed after' err.txt)"
 }
 
 # bad_input: bad options and unusable outputs exit 2 with a message and write nothing.
