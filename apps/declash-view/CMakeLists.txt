@@ -1,8 +1,9 @@
 # declash-view: the interactive viewer and editor (GLFW, OpenGL 4.5 core via libepoxy, Dear ImGui).
-# The solver worker and scene setup (no OpenGL) are a library of their own, built and unit-tested
+# The solver worker, scene setup and camera (no OpenGL) are a library of their own, built and unit-tested
 # always; the program itself only when its packages are found (DECLASH_VIEWER).
 
 add_library(declash_view_model STATIC
+  camera.cpp
   scene_setup.cpp
   solver_worker.cpp
 )
@@ -16,17 +17,11 @@ if(DECLASH_VIEWER)
     pkg_check_modules(DECLASH_VIEW_GL IMPORTED_TARGET imgui glfw3 epoxy)
   endif()
   if(DECLASH_VIEW_GL_FOUND)
-    add_executable(declash-view
-      main.cpp
-      viewer_app.cpp
-      renderer.cpp
-      shaders.cpp
-      camera.cpp
-    )
-    target_link_libraries(declash-view PRIVATE declash_view_model PkgConfig::DECLASH_VIEW_GL
-                          fmt::fmt CLI11::CLI11 ${CMAKE_DL_LIBS})
-    # Where the build's own binaries are, for the end-to-end test (tests/view).
-    set(DECLASH_VIEW_BUILT ON PARENT_SCOPE)
+    # The OpenGL drawing, shared by the program and its render test (tests/view).
+    add_library(declash_view_gl STATIC renderer.cpp shaders.cpp offscreen.cpp)
+    target_link_libraries(declash_view_gl PUBLIC declash_view_model PkgConfig::DECLASH_VIEW_GL)
+    add_executable(declash-view main.cpp viewer_app.cpp)
+    target_link_libraries(declash-view PRIVATE declash_view_gl fmt::fmt CLI11::CLI11 ${CMAKE_DL_LIBS})
   else()
     message(STATUS "declash-view is not built: install libglfw3-dev libimgui-dev libepoxy-dev "
                    "(or configure with -DDECLASH_VIEWER=OFF to silence this)")

@@ -10,7 +10,7 @@ namespace declash::view {
 
 void OrbitCamera::frame(glm::vec3 centre, float radius) {
     target = centre;
-    distance = std::max(1.0f, radius / std::sin(fov_y / 2.0f) * 1.15f);
+    distance = std::max(1.0f, radius / std::sin(fov / 2.0f) * 1.15f);
 }
 
 void OrbitCamera::orbit(float dx, float dy) {
@@ -18,9 +18,9 @@ void OrbitCamera::orbit(float dx, float dy) {
     pitch = std::clamp(pitch + dy * 0.005f, -1.55f, 1.55f);
 }
 
-void OrbitCamera::pan(float dx, float dy, float viewport_height) {
-    // Moves the target so that the point under the mouse follows it.
-    const float world_per_pixel = 2.0f * distance * std::tan(fov_y / 2.0f) / std::max(1.0f, viewport_height);
+void OrbitCamera::pan(float dx, float dy, float viewport_width, float viewport_height) {
+    const float h = std::max(1.0f, viewport_height), aspect = std::max(1.0f, viewport_width) / h;
+    const float world_per_pixel = 2.0f * distance * std::tan(fov_y(aspect) / 2.0f) / h;
     const glm::mat4 v = view();
     const glm::vec3 right(v[0][0], v[1][0], v[2][0]), up(v[0][1], v[1][1], v[2][1]);
     target += (-dx * right + dy * up) * world_per_pixel;
@@ -37,9 +37,14 @@ glm::vec3 OrbitCamera::eye() const {
 
 glm::mat4 OrbitCamera::view() const { return glm::lookAt(eye(), target, glm::vec3(0, 1, 0)); }
 
+float OrbitCamera::fov_y(float aspect) const {
+    // In a tall viewport the field of view holds across its width instead.
+    return aspect >= 1.0f ? fov : 2.0f * std::atan(std::tan(fov / 2.0f) / aspect);
+}
+
 glm::mat4 OrbitCamera::projection(float aspect) const {
     const float near_plane = std::max(0.1f, distance * 0.01f);
-    return glm::perspective(fov_y, aspect, near_plane, distance * 4.0f + 100.0f);
+    return glm::perspective(fov_y(aspect), aspect, near_plane, distance * 4.0f + 100.0f);
 }
 
 } // namespace declash::view

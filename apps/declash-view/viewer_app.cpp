@@ -20,6 +20,7 @@
 #include <stb_image_write.h>
 
 #include "camera.hpp"
+#include "offscreen.hpp"
 #include "declash/preset.hpp"
 #include "declash/structure_io.hpp"
 #include "solver_worker.hpp"
@@ -64,27 +65,6 @@ struct GlfwSession {
     ~GlfwSession() { glfwTerminate(); }
 };
 
-// Offscreen colour + depth target of the headless mode.
-struct Framebuffer {
-    GLuint fbo = 0, colour = 0, depth = 0;
-    Framebuffer(int w, int h) {
-        glCreateFramebuffers(1, &fbo);
-        glCreateRenderbuffers(1, &colour);
-        glCreateRenderbuffers(1, &depth);
-        glNamedRenderbufferStorage(colour, GL_RGBA8, w, h);
-        glNamedRenderbufferStorage(depth, GL_DEPTH_COMPONENT24, w, h);
-        glNamedFramebufferRenderbuffer(fbo, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour);
-        glNamedFramebufferRenderbuffer(fbo, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth);
-        if (glCheckNamedFramebufferStatus(fbo, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
-            throw std::runtime_error("cannot create an offscreen framebuffer");
-    }
-    ~Framebuffer() {
-        glDeleteFramebuffers(1, &fbo);
-        glDeleteRenderbuffers(1, &colour);
-        glDeleteRenderbuffers(1, &depth);
-    }
-};
-
 class Viewer {
 public:
     explicit Viewer(const ViewerConfig& config);
@@ -115,7 +95,7 @@ private:
     GLFWwindow* window_ = nullptr;
     bool imgui_ready_ = false;
     std::unique_ptr<Renderer> renderer_;
-    std::unique_ptr<Framebuffer> framebuffer_;
+    std::unique_ptr<OffscreenTarget> framebuffer_;
 
     SceneSetup setup_;          // what the scene was built from
     SolverSettings settings_;   // what the solver runs with
@@ -161,7 +141,7 @@ Viewer::Viewer(const ViewerConfig& config) : config_(config) {
     ImGui_ImplOpenGL3_Init("#version 450");
     imgui_ready_ = true;
     renderer_ = std::make_unique<Renderer>();
-    if (config.headless) framebuffer_ = std::make_unique<Framebuffer>(config.width, config.height);
+    if (config.headless) framebuffer_ = std::make_unique<OffscreenTarget>(config.width, config.height);
 
     view_ = config.view;
     paused_ = config.start_paused;
@@ -234,7 +214,7 @@ void Viewer::render_frame(int width, int height) {
         renderer_->update_instances(snapshot_);
         if (snapshot_.iterations > 0) step_ms_.push_back(snapshot_.step_ms);
     }
-    if (framebuffer_) glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_->fbo);
+    if (framebuffer_) glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_->framebuffer());
     glViewport(0, 0, width, height);
     glClearColor(palette_.background[0], palette_.background[1], palette_.background[2], 1.0f);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -256,18 +236,10 @@ void Viewer::render_frame(int width, int height) {
 }
 
 std::string Viewer::png_of_current_frame(int width, int height) const {
-    std::vector<unsigned char> pixels(size_t(width) * size_t(height) * 3);
-    glPixelStorei(GL_PACK_ALIGNMENT, 1);
-    if (framebuffer_) {
-        glBindFramebuffer(GL_READ_FRAMEBUFFER, framebuffer_->fbo);
-        glReadBuffer(GL_COLOR_ATTACHMENT0);
-    } else {
-        glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
-        glReadBuffer(GL_BACK);
-    }
-    glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, pixels.data());
+    const std::vector<uint8_t> pixels =
+        framebuffer_ ? read_rgb(framebuffer_->framebuffer(), GL_COLOR_ATTACHMENT0, width, height)
+                     : read_rgb(0, GL_BACK, width, height);
     std::string png;
-    stbi_flip_vertically_on_write(1); // OpenGL rows run bottom-up
     const int ok = stbi_write_png_to_func(
         [](void* context, void* data, int size) {
             static_cast<std::string*>(context)->append(static_cast<const char*>(data), size_t(size));
@@ -541,7 +513,7 @@ void Viewer::handle_input() {
     if (!io.WantCaptureMouse) {
         if (io.MouseDown[0] && !io.KeyShift) camera_.orbit(io.MouseDelta.x, io.MouseDelta.y);
         if (io.MouseDown[1] || io.MouseDown[2] || (io.MouseDown[0] && io.KeyShift))
-            camera_.pan(io.MouseDelta.x, io.MouseDelta.y, io.DisplaySize.y);
+            camera_.pan(io.MouseDelta.x, io.MouseDelta.y, io.DisplaySize.x, io.DisplaySize.y);
         if (io.MouseWheel != 0) camera_.zoom(io.MouseWheel);
     }
     if (io.WantCaptureKeyboard) return;

@@ -1,7 +1,7 @@
 # Tests of declash-view: unit tests of its solver worker and scene setup (no OpenGL, always
 # built), and end-to-end tests of the program under xvfb-run with Mesa's llvmpipe
 # (tests/view/view_test.sh; exit 77 = skipped when xvfb-run or the POPC file is absent).
-add_executable(declash_view_tests ../test_main.cpp test_solver_worker.cpp)
+add_executable(declash_view_tests ../test_main.cpp test_camera.cpp test_solver_worker.cpp)
 target_link_libraries(declash_view_tests PRIVATE declash_view_model GTest::gtest)
 gtest_discover_tests(declash_view_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
@@ -12,4 +12,13 @@ if(TARGET declash-view)
                      $<TARGET_FILE:declash> ${case})
     set_tests_properties(view_${case} PROPERTIES LABELS e2e TIMEOUT 600 SKIP_RETURN_CODE 77)
   endforeach()
+endif()
+
+# Pixel test of the sphere impostors against a CPU ray tracer (needs a display: xvfb-run).
+if(TARGET declash_view_gl)
+  add_executable(declash_view_render_test test_render.cpp)
+  target_link_libraries(declash_view_render_test PRIVATE declash_view_gl GTest::gtest)
+  add_test(NAME view_render_matches_ray_tracer
+           COMMAND bash -c "command -v xvfb-run >/dev/null || { echo 'SKIP: xvfb-run is absent'; exit 77; }; LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s '-screen 0 1280x1024x24' \"$0\"" $<TARGET_FILE:declash_view_render_test>)
+  set_tests_properties(view_render_matches_ray_tracer PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()
