@@ -85,6 +85,8 @@ int parse_and_run(int argc, char** argv) {
         if (app.count("--seed")) c.settings.seed = seed;
         if (app.count("--threads")) c.settings.threads = threads;
         validate(c.settings);
+        if (c.until_rest && c.start_paused)
+            throw std::invalid_argument("--until-rest with --paused would wait for ever");
         const std::vector<std::string> outputs_given = {c.screenshot, c.screenshot_first, c.save_preset, c.export_path};
         c.headless = c.frames > 0 || c.until_rest;
         bool any_output = false;

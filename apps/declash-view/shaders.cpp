@@ -62,6 +62,9 @@ void main() {
 )";
 
 const char* const sphere_fragment = R"(#version 450 core
+// The hit lies behind the square on the same eye ray (the square is on the sphere's tangent plane
+// nearest the eye), so the written depth only ever grows: the early depth test stays valid.
+layout(depth_greater) out float gl_FragDepth;
 in vec3 sphere_centre;
 in float sphere_radius;
 in vec3 quad_point;

@@ -151,6 +151,7 @@ case_bad_input() {
     echo '{"format": "declash-preset", "version": 1, "no_such_key": 1}' >bad.json
     expect_rc2 "preset with an unknown key" "$VIEW" --preset bad.json --frames 1
     grep -q no_such_key err.txt || fail "the message does not name the bad key: $(cat err.txt)"
+    expect_rc2 "--until-rest with --paused" "$VIEW" --until-rest --paused --screenshot a.png
     expect_rc2 "tiny width" "$VIEW" --width 10 --frames 1 --screenshot a.png
     expect_rc2 "screenshot in a missing directory" "$VIEW" --frames 1 --screenshot nodir/a.png
     echo keep >exists.png
