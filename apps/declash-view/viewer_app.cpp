@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <future>
 #include <memory>
 #include <stdexcept>
 
@@ -72,7 +73,12 @@ public:
     int run();
 
 private:
+    // Builds the scene now (start-up, headless) or on a background thread while the current
+    // scene keeps running (the editor); install_scene() swaps the built scene in.
     void rebuild(const SceneSetup& setup, const SolverSettings& settings);
+    void start_rebuild(const SceneSetup& setup, const SolverSettings& settings);
+    void finish_rebuild(); // installs a finished background build, reports its error
+    void install_scene(BuiltScene next, const SceneSetup& setup, const SolverSettings& settings);
     void apply_settings(const SolverSettings& settings);
     void start_worker(bool paused);
     void reset_view() { camera_ = OrbitCamera(); camera_.frame(built_.scene.centre, scene_reach_); }
@@ -104,6 +110,9 @@ private:
     BuiltScene built_;
     std::vector<Leaflet> leaflets_; // per molecule (fixed for a built scene)
     std::unique_ptr<SolverWorker> worker_;
+    std::future<BuiltScene> pending_build_; // a background build (editor), if any
+    SceneSetup pending_setup_;
+    SolverSettings pending_settings_;
     SceneSnapshot snapshot_;
     std::vector<double> step_ms_; // of every snapshot shown (for the stats)
 
@@ -174,8 +183,32 @@ void Viewer::note(const std::string& message) {
 
 void Viewer::rebuild(const SceneSetup& setup, const SolverSettings& settings) {
     validate(settings);
-    BuiltScene next = build_scene(setup, settings); // throws; the old scene keeps running
-    worker_.reset();
+    install_scene(build_scene(setup, settings), setup, settings);
+}
+
+void Viewer::start_rebuild(const SceneSetup& setup, const SolverSettings& settings) {
+    if (pending_build_.valid()) throw std::runtime_error("a scene is being built already");
+    validate(settings);
+    pending_setup_ = setup;
+    pending_settings_ = settings;
+    pending_build_ = std::async(std::launch::async, [setup, settings] { return build_scene(setup, settings); });
+    note("building the scene (the current one keeps running)...");
+}
+
+void Viewer::finish_rebuild() {
+    if (!pending_build_.valid() ||
+        pending_build_.wait_for(std::chrono::seconds(0)) != std::future_status::ready)
+        return;
+    try {
+        install_scene(pending_build_.get(), pending_setup_, pending_settings_);
+        note("scene rebuilt");
+    } catch (const std::exception& e) {
+        note(std::string("building the scene failed: ") + e.what());
+    }
+}
+
+void Viewer::install_scene(BuiltScene next, const SceneSetup& setup, const SolverSettings& settings) {
+    worker_.reset(); // stops the old scene's solver before its scene goes
     built_ = std::move(next);
     setup_ = setup;
     settings_ = settings;
@@ -323,12 +356,12 @@ void Viewer::editor_panel() {
             edit_setup_.lipid = lipid_field_.get();
             SceneSetup s = edit_setup_;
             if (s.lipids > 0) s.atoms = 0; // the molecule count wins, as --lipids excludes --atoms
-            attempt("update setup", [&] { rebuild(s, edit_settings_); note("scene rebuilt"); });
+            attempt("update setup", [&] { start_rebuild(s, edit_settings_); });
         }
         ImGui::SameLine();
         if (ImGui::Button("Load molecule file")) {
             edit_setup_.lipid = lipid_field_.get();
-            attempt("load molecule file", [&] { rebuild(edit_setup_, edit_settings_); note("loaded " + edit_setup_.lipid); });
+            attempt("load molecule file", [&] { start_rebuild(edit_setup_, edit_settings_); });
         }
     }
 
@@ -378,7 +411,7 @@ void Viewer::editor_panel() {
         ImGui::SameLine();
         if (ImGui::Button("Single step")) worker_->request_step();
         ImGui::SameLine();
-        if (ImGui::Button("Reset")) attempt("reset", [&] { rebuild(setup_, settings_); });
+        if (ImGui::Button("Reset")) attempt("reset", [&] { start_rebuild(setup_, settings_); });
     }
 
     if (ImGui::CollapsingHeader("View")) {
@@ -525,7 +558,7 @@ void Viewer::handle_input() {
     if (pressed(GLFW_KEY_N)) worker_->request_step();
     if (pressed(GLFW_KEY_F5)) {
         try {
-            rebuild(setup_, settings_);
+            start_rebuild(setup_, settings_);
         } catch (const std::exception& e) {
             note(std::string("reset failed: ") + e.what());
         }
@@ -563,6 +596,7 @@ int Viewer::run_interactive() {
             ImGui::EndFrame();
         }
         handle_input();
+        finish_rebuild();
         render_frame(width, height);
         if (screenshot_requested_) {
             screenshot_requested_ = false;
