@@ -13,7 +13,7 @@ packages=(
   python3-simtk            # the POPC conformers: /usr/lib/python3/dist-packages/openmm/app/data
   python3-gemmi python3-scipy python3-numpy   # the independent checker used by the tests
   libglfw3-dev libimgui-dev libepoxy-dev      # declash-view (GLFW, Dear ImGui 1.86, OpenGL loader)
-  xvfb xauth libgl1-mesa-dri                  # its headless tests: X server + Mesa llvmpipe
+  xvfb xauth libgl1-mesa-dri libx11-dev       # its tests: X server, Mesa llvmpipe, Xlib (key presses)
 )
 
 missing=()

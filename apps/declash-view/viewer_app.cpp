@@ -243,9 +243,14 @@ void Viewer::start_worker(bool paused) {
 }
 
 void Viewer::render_frame(int width, int height) {
+    const bool was_settled = snapshot_.version > 0 && (snapshot_.resting || snapshot_.capped);
     if (worker_->take_latest(snapshot_)) {
         renderer_->update_instances(snapshot_);
         if (snapshot_.iterations > 0) step_ms_.push_back(snapshot_.step_ms);
+        if (!was_settled && (snapshot_.resting || snapshot_.capped))
+            note(fmt::format("solver {} after {} iterations",
+                             snapshot_.resting ? "at rest" : "stopped at its iteration cap",
+                             snapshot_.iterations));
     }
     if (framebuffer_) glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_->framebuffer());
     glViewport(0, 0, width, height);

@@ -6,11 +6,21 @@ target_link_libraries(declash_view_tests PRIVATE declash_view_model GTest::gtest
 gtest_discover_tests(declash_view_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 if(TARGET declash-view)
-  foreach(case frames_show_state preset_matches_cli interactive_closes_cleanly bad_input)
+  # Presses keys in the viewer's window (interactive_keys); needs Xlib (libx11-dev).
+  find_package(X11)
+  set(send_keys "")
+  if(X11_FOUND)
+    add_executable(x11_send_keys x11_send_keys.cpp)
+    target_link_libraries(x11_send_keys PRIVATE X11::X11)
+    set(send_keys "X11_SEND_KEYS=$<TARGET_FILE:x11_send_keys>")
+  endif()
+  foreach(case frames_show_state preset_matches_cli interactive_closes_cleanly interactive_keys
+          bad_input)
     add_test(NAME view_${case}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/view_test.sh $<TARGET_FILE:declash-view>
                      $<TARGET_FILE:declash> ${case})
-    set_tests_properties(view_${case} PROPERTIES LABELS e2e TIMEOUT 600 SKIP_RETURN_CODE 77)
+    set_tests_properties(view_${case} PROPERTIES LABELS e2e TIMEOUT 600 SKIP_RETURN_CODE 77
+                         ENVIRONMENT "${send_keys}")
   endforeach()
 endif()
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end tests of declash-view in its headless mode, under xvfb-run with Mesa's llvmpipe.
 # Usage: view_test.sh PATH/TO/declash-view PATH/TO/declash CASE
-#   CASE: frames_show_state | preset_matches_cli | interactive_closes_cleanly | bad_input
+#   CASE: frames_show_state | preset_matches_cli | interactive_closes_cleanly | interactive_keys |
+#         bad_input
 # Exit 0 pass, 1 fail, 77 skipped (xvfb-run, python3 or the POPC file is absent).
 # Frame rates are never asserted (software rendering is slow). Each case runs in a fresh
 # temporary directory that is removed on exit.
@@ -132,6 +133,70 @@ case_interactive_closes_cleanly() {
         "$(sed -n 's/.*closed after \([0-9]*\) frames.*/\1/p' err.txt)"
     ! grep -qi "error" err.txt || fail "errors in the log: $(cat err.txt)"
     echo "ok: $(grep 'closed after' err.txt)"
+}
+
+# interactive_keys: the window mode under its keyboard shortcuts (keys sent with
+# tests/view/x11_send_keys, path in $X11_SEND_KEYS): P writes a screenshot of the window's size;
+# paused, F5 rebuilds the scene in the background without running it; Space resumes and the
+# solver rests after as many iterations as `declash vesicle` needs for the same vesicle.
+case_interactive_keys() {
+    need_display
+    need_popc
+    need_python
+    [[ -x ${X11_SEND_KEYS:-} ]] || skip "the x11_send_keys helper was not built (libx11-dev)"
+    LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x1024x24" \
+        bash "${BASH_SOURCE[0]}" "$VIEW" "$DECLASH" interactive_keys_on_display
+}
+
+# The part of interactive_keys that runs on the virtual display.
+case_interactive_keys_on_display() {
+    "$VIEW" "${SMALL[@]}" --paused --width 640 --height 480 2>err.txt &
+    local pid=$! i
+    # wait_for TEXT: polls the viewer's log (up to 2 minutes).
+    wait_for() {
+        for ((i = 0; i < 240; ++i)); do
+            grep -q "$1" err.txt && return 0
+            kill -0 "$pid" 2>/dev/null || break
+            sleep 0.5
+        done
+        kill -TERM "$pid" 2>/dev/null || true
+        fail "no '$1' in the viewer's log: $(cat err.txt)"
+    }
+    keys() { "$X11_SEND_KEYS" declash-view "$@" || fail "x11_send_keys $* exited $?"; }
+    # press_until KEY TEXT: presses KEY until TEXT is in the log (a key that arrives while the
+    # viewer is still starting up can go unseen).
+    press_until() {
+        local try
+        for ((try = 0; try < 12; ++try)); do
+            keys "$1"
+            for ((i = 0; i < 10; ++i)); do
+                grep -q "$2" err.txt && return 0
+                sleep 0.5
+            done
+        done
+        kill -TERM "$pid" 2>/dev/null || true
+        fail "key $1 did not lead to '$2': $(cat err.txt)"
+    }
+    wait_for "lipids ("
+    press_until p "wrote declash-view.png"
+    press_until F5 "scene rebuilt"
+    sleep 2
+    ! grep -q "solver at rest" err.txt || fail "the solver ran while paused: $(cat err.txt)"
+    press_until space "solver at rest"
+    kill -TERM "$pid"
+    local rc=0
+    wait "$pid" || rc=$?
+    expect_eq "exit code after SIGTERM" "$rc" 0
+    grep -q "closed after" err.txt || fail "no closing report: $(cat err.txt)"
+    stats declash-view.png
+    expect_eq "screenshot width" "$(json_get declash-view.png.json width)" 640
+    expect_eq "screenshot height" "$(json_get declash-view.png.json height)" 480
+    expect_py "screenshot has many colours" 'int(a[0]) >= 64' "$(json_get declash-view.png.json colours)"
+    local ours cli
+    ours=$(sed -n 's/.*solver at rest after \([0-9]*\) iterations.*/\1/p' err.txt)
+    "$DECLASH" vesicle "${SMALL[@]}" -o cli.cif --report cli.json -q || fail "declash vesicle exited $?"
+    expect_eq "iterations to rest (viewer vs declash vesicle)" "$ours" "$(json_get cli.json iterations)"
+    echo "ok: keys P, F5, Space; $(grep 'solver at rest' err.txt)"
 }
 
 # bad_input: bad options and unusable outputs exit 2 with a message and write nothing.
