@@ -568,11 +568,17 @@ void Viewer::handle_input() {
             note(std::string("reset failed: ") + e.what());
         }
     }
-    if (pressed(GLFW_KEY_R)) reset_view();
+    if (pressed(GLFW_KEY_R)) {
+        reset_view();
+        note("view reset");
+    }
     if (pressed(GLFW_KEY_C)) view_.colour = ColourMode((int(view_.colour) + 1) % 3);
     if (pressed(GLFW_KEY_G)) view_.show_grid = !view_.show_grid;
     if (pressed(GLFW_KEY_X)) view_.show_axes = !view_.show_axes;
-    if (pressed(GLFW_KEY_U)) config_.show_ui = !config_.show_ui;
+    if (pressed(GLFW_KEY_U)) {
+        config_.show_ui = !config_.show_ui;
+        note(config_.show_ui ? "panels shown" : "panels hidden");
+    }
     if (pressed(GLFW_KEY_P)) screenshot_requested_ = true;
     if (pressed(GLFW_KEY_F1) || pressed(GLFW_KEY_H)) show_help_ = !show_help_;
     if (pressed(GLFW_KEY_ESCAPE)) glfwSetWindowShouldClose(window_, GLFW_TRUE);

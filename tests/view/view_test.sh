@@ -135,10 +135,11 @@ case_interactive_closes_cleanly() {
     echo "ok: $(grep 'closed after' err.txt)"
 }
 
-# interactive_keys: the window mode under its keyboard shortcuts (keys sent with
+# interactive_keys: the window mode under its keyboard shortcuts and mouse (sent with
 # tests/view/x11_send_keys, path in $X11_SEND_KEYS): P writes a screenshot of the window's size;
 # paused, F5 rebuilds the scene in the background without running it; Space resumes and the
-# solver rests after as many iterations as `declash vesicle` needs for the same vesicle.
+# solver rests after as many iterations as `declash vesicle` needs for the same vesicle; a left
+# drag orbits the camera and R resets the view exactly.
 case_interactive_keys() {
     need_display
     need_popc
@@ -163,14 +164,15 @@ case_interactive_keys_on_display() {
         fail "no '$1' in the viewer's log: $(cat err.txt)"
     }
     keys() { "$X11_SEND_KEYS" declash-view "$@" || fail "x11_send_keys $* exited $?"; }
-    # press_until KEY TEXT: presses KEY until TEXT is in the log (a key that arrives while the
-    # viewer is still starting up can go unseen).
+    # press_until KEY TEXT: presses KEY until TEXT appears once more in the log (a key that
+    # arrives while the viewer is still starting up can go unseen).
     press_until() {
-        local try
+        local try seen
+        seen=$(grep -c "$2" err.txt || true)
         for ((try = 0; try < 12; ++try)); do
             keys "$1"
             for ((i = 0; i < 10; ++i)); do
-                grep -q "$2" err.txt && return 0
+                (($(grep -c "$2" err.txt || true) > seen)) && return 0
                 sleep 0.5
             done
         done
@@ -183,6 +185,20 @@ case_interactive_keys_on_display() {
     sleep 2
     ! grep -q "solver at rest" err.txt || fail "the solver ran while paused: $(cat err.txt)"
     press_until space "solver at rest"
+    # Camera: with the panels hidden (U) and the scene at rest the picture depends on the view
+    # only: a drag (orbit) changes it, R (reset view) brings back the very same pixels.
+    mv declash-view.png panels.png
+    press_until u "panels hidden"
+    press_until p "wrote declash-view.png"
+    mv declash-view.png before.png
+    keys drag:300,240,420,200
+    press_until p "wrote declash-view.png"
+    mv declash-view.png orbited.png
+    press_until r "view reset"
+    press_until p "wrote declash-view.png"
+    if cmp -s before.png orbited.png; then fail "dragging the mouse did not change the view"; fi
+    cmp before.png declash-view.png || fail "R did not restore the view"
+    mv panels.png declash-view.png
     kill -TERM "$pid"
     local rc=0
     wait "$pid" || rc=$?

@@ -1,7 +1,9 @@
-// Test helper: presses keys in a window of the X display, found by its title, with
-// XSendEvent (so the viewer's keyboard shortcuts can be driven under xvfb-run).
-// Usage: x11_send_keys TITLE [KEYSYM...]   (e.g. F5 space n p; none: only look for the window);
-// exit 0 sent, 1 window not found,
+// Test helper: presses keys and drags the mouse in a window of the X display, found by its
+// title, with XSendEvent (so the viewer's shortcuts and camera can be driven under xvfb-run).
+// Usage: x11_send_keys TITLE [ACTION...]; an action is a keysym (F5, space, p) or
+// drag:X0,Y0,X1,Y1 (left button, window pixels: focuses the window and moves the pointer);
+// none: only look for the window.
+// Exit 0 sent, 1 window not found,
 // 2 usage or no display. Each key is held for 0.7 s: Dear ImGui 1.86 samples key states once a
 // frame, so a press released within the same frame would go unseen.
 #include <X11/Xlib.h>
@@ -49,7 +51,47 @@ int main(int argc, char** argv) {
         XCloseDisplay(display);
         return 1;
     }
+    const auto hold = [] { std::this_thread::sleep_for(std::chrono::milliseconds(700)); };
     for (int a = 2; a < argc; ++a) {
+        int x0, y0, x1, y1;
+        if (std::sscanf(argv[a], "drag:%d,%d,%d,%d", &x0, &y0, &x1, &y1) == 4) {
+            XEvent e{};
+            auto send = [&](int type, long mask, int x, int y) {
+                e.type = type;
+                if (type == MotionNotify) {
+                    e.xmotion = XMotionEvent{};
+                    e.xmotion.type = type;
+                    e.xmotion.display = display;
+                    e.xmotion.window = window;
+                    e.xmotion.x = x;
+                    e.xmotion.y = y;
+                    e.xmotion.state = Button1Mask;
+                    e.xmotion.same_screen = True;
+                } else {
+                    e.xbutton = XButtonEvent{};
+                    e.xbutton.type = type;
+                    e.xbutton.display = display;
+                    e.xbutton.window = window;
+                    e.xbutton.x = x;
+                    e.xbutton.y = y;
+                    e.xbutton.button = Button1;
+                    e.xbutton.same_screen = True;
+                }
+                // GLFW reads the pointer position from the server: move the real pointer too.
+                if (type == MotionNotify) XWarpPointer(display, None, window, 0, 0, 0, 0, x, y);
+                XSendEvent(display, window, True, mask, &e);
+                XFlush(display);
+                hold();
+            };
+            // Dear ImGui 1.86 reads the pointer only while the window has the input focus.
+            XSetInputFocus(display, window, RevertToParent, CurrentTime);
+            send(MotionNotify, PointerMotionMask, x0, y0);
+            send(ButtonPress, ButtonPressMask, x0, y0);
+            for (int k = 1; k <= 4; ++k)
+                send(MotionNotify, PointerMotionMask, x0 + (x1 - x0) * k / 4, y0 + (y1 - y0) * k / 4);
+            send(ButtonRelease, ButtonReleaseMask, x1, y1);
+            continue;
+        }
         const KeySym sym = XStringToKeysym(argv[a]);
         if (sym == NoSymbol) {
             std::fprintf(stderr, "x11_send_keys: unknown key '%s'\n", argv[a]);
@@ -69,7 +111,7 @@ int main(int argc, char** argv) {
             XSendEvent(display, window, True, type == KeyPress ? KeyPressMask : KeyReleaseMask,
                        reinterpret_cast<XEvent*>(&key));
             XFlush(display);
-            std::this_thread::sleep_for(std::chrono::milliseconds(700));
+            hold();
         }
     }
     XCloseDisplay(display);
