@@ -74,6 +74,12 @@ bool SolverWorker::wait_newer(uint64_t seen) const {
     return latest_.version > seen;
 }
 
+bool SolverWorker::wait_newer_for(uint64_t seen, std::chrono::milliseconds timeout) const {
+    std::unique_lock<std::mutex> lock(snapshot_mutex_);
+    snapshot_cv_.wait_for(lock, timeout, [&] { return latest_.version > seen || thread_done_; });
+    return latest_.version > seen;
+}
+
 void SolverWorker::run() {
     using clock = std::chrono::steady_clock;
     auto ms_since = [](clock::time_point t) {

@@ -5,6 +5,7 @@
 // then a new SolverWorker (a Solver's settings are fixed at construction).
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <memory>
@@ -69,6 +70,8 @@ public:
     bool take_latest(SceneSnapshot& out) const;
     // Blocks until a snapshot with version > seen exists or the worker stopped; false if stopped.
     bool wait_newer(uint64_t seen) const;
+    // The same, giving up after `timeout`; true when a newer snapshot exists.
+    bool wait_newer_for(uint64_t seen, std::chrono::milliseconds timeout) const;
 
     const Solver& solver() const { return *solver_; } // only while stopped
     const SolverSettings& settings() const { return solver_->settings(); }

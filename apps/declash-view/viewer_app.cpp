@@ -587,8 +587,6 @@ void Viewer::handle_input() {
 // ---- loops --------------------------------------------------------------------------------
 
 int Viewer::run_interactive() {
-    std::signal(SIGINT, request_close);
-    std::signal(SIGTERM, request_close);
     uint64_t frames = 0;
     while (!glfwWindowShouldClose(window_) && !close_requested) {
         glfwPollEvents();
@@ -632,9 +630,17 @@ int Viewer::run_headless() {
     const int w = config_.width, h = config_.height;
     OutputBatch files(config_.overwrite); // everything published together at the end
     if (!config_.save_preset.empty()) files.add_text(config_.save_preset, preset_to_json(settings_));
-    worker_->wait_newer(0); // the first frame shows the measured initial state
+    // wait_for_snapshot(v): until a snapshot newer than v exists; false when interrupted.
+    auto wait_for_snapshot = [&](uint64_t seen) {
+        while (!worker_->wait_newer_for(seen, std::chrono::milliseconds(100)))
+            if (close_requested || !worker_->running()) return false;
+        return !close_requested;
+    };
+    if (!wait_for_snapshot(0)) // the first frame shows the measured initial state
+        throw std::runtime_error("interrupted before the first frame; nothing written");
     std::vector<double> frame_ms;
     for (int frame = 1;; ++frame) {
+        if (close_requested) throw std::runtime_error("interrupted; nothing written");
         const auto t0 = clock_type::now();
         render_frame(w, h);
         glFinish();
@@ -645,7 +651,8 @@ int Viewer::run_headless() {
         if (frame >= config_.frames && (!config_.until_rest || settled)) break;
         // Until rest, one frame per solver step (a software renderer would otherwise take the
         // cores from the solver while drawing the same poses again).
-        if (config_.until_rest && frame >= config_.frames) worker_->wait_newer(snapshot_.version);
+        if (config_.until_rest && frame >= config_.frames && !wait_for_snapshot(snapshot_.version))
+            throw std::runtime_error("interrupted; nothing written");
     }
     if (!config_.screenshot.empty()) files.add_text(config_.screenshot, png_of_current_frame(w, h));
     if (!config_.export_path.empty()) export_model(config_.export_path, config_.overwrite);
@@ -667,6 +674,10 @@ int Viewer::run() { return config_.headless ? run_headless() : run_interactive()
 } // namespace
 
 int run_viewer(const ViewerConfig& config) {
+    // Ctrl+C / SIGTERM: the window closes as if its close box was hit; a headless run stops
+    // without publishing anything. Set before the (possibly long) scene build.
+    std::signal(SIGINT, request_close);
+    std::signal(SIGTERM, request_close);
     try {
         Viewer viewer(config);
         return viewer.run();

@@ -120,7 +120,8 @@ PY
 }
 
 # interactive_closes_cleanly: the window mode runs on a (virtual) display with the solver going,
-# and SIGTERM mid-run closes it like the close box: exit 0, frames drawn, solver stopped.
+# and SIGTERM mid-run closes it like the close box: exit 0, frames drawn, solver stopped. A
+# headless run interrupted that way exits 2 and leaves no file behind.
 case_interactive_closes_cleanly() {
     need_display
     need_popc
@@ -133,6 +134,15 @@ case_interactive_closes_cleanly() {
         "$(sed -n 's/.*closed after \([0-9]*\) frames.*/\1/p' err.txt)"
     ! grep -qi "error" err.txt || fail "errors in the log: $(cat err.txt)"
     echo "ok: $(grep 'closed after' err.txt)"
+    # A headless run interrupted the same way publishes nothing and says so (exit 2).
+    local rc=0
+    LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x1024x24" bash -c \
+        '"$1" --atoms 100000 --until-rest --screenshot cut.png --export cut.cif 2>err.txt & pid=$!; sleep 3; kill -TERM $pid; wait $pid' \
+        _ "$VIEW" || rc=$?
+    expect_eq "exit code of an interrupted headless run" "$rc" 2
+    grep -q "interrupted" err.txt || fail "no message about the interruption: $(cat err.txt)"
+    [[ ! -e cut.png && ! -e cut.cif ]] || fail "an interrupted run left outputs"
+    [[ -z $(find . -maxdepth 1 -name '.*' ! -name .) ]] || fail "temporary files left: $(ls -a)"
 }
 
 # interactive_keys: the window mode under its keyboard shortcuts and mouse (sent with
@@ -146,7 +156,7 @@ case_interactive_keys() {
     need_python
     [[ -x ${X11_SEND_KEYS:-} ]] || skip "the x11_send_keys helper was not built (libx11-dev)"
     LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x1024x24" \
-        bash "${BASH_SOURCE[0]}" "$VIEW" "$DECLASH" interactive_keys_on_display
+        bash "$HERE/view_test.sh" "$VIEW" "$DECLASH" interactive_keys_on_display
 }
 
 # The part of interactive_keys that runs on the virtual display.
