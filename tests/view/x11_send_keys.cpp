@@ -33,6 +33,15 @@ Window find_window(Display* display, Window root, const char* title) {
     return found;
 }
 
+// The fields motion and button events share.
+template <class Event>
+Event pointer_event(Display* display, Window window, int type, int x, int y) {
+    Event e{};
+    e.type = type, e.display = display, e.window = window;
+    e.x = x, e.y = y, e.same_screen = True;
+    return e;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -57,25 +66,12 @@ int main(int argc, char** argv) {
         if (std::sscanf(argv[a], "drag:%d,%d,%d,%d", &x0, &y0, &x1, &y1) == 4) {
             XEvent e{};
             auto send = [&](int type, long mask, int x, int y) {
-                e.type = type;
                 if (type == MotionNotify) {
-                    e.xmotion = XMotionEvent{};
-                    e.xmotion.type = type;
-                    e.xmotion.display = display;
-                    e.xmotion.window = window;
-                    e.xmotion.x = x;
-                    e.xmotion.y = y;
+                    e.xmotion = pointer_event<XMotionEvent>(display, window, type, x, y);
                     e.xmotion.state = Button1Mask;
-                    e.xmotion.same_screen = True;
                 } else {
-                    e.xbutton = XButtonEvent{};
-                    e.xbutton.type = type;
-                    e.xbutton.display = display;
-                    e.xbutton.window = window;
-                    e.xbutton.x = x;
-                    e.xbutton.y = y;
+                    e.xbutton = pointer_event<XButtonEvent>(display, window, type, x, y);
                     e.xbutton.button = Button1;
-                    e.xbutton.same_screen = True;
                 }
                 // GLFW reads the pointer position from the server: move the real pointer too.
                 if (type == MotionNotify) XWarpPointer(display, None, window, 0, 0, 0, 0, x, y);
