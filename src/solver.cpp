@@ -276,7 +276,7 @@ StepStatus Solver::accumulate() {
             const SpringResult spring = thesis_spring(mol, error, scene_.centre, settings_);
             move = Vec3(float(f[0]), float(f[1]), float(f[2])) + spring.force;
             turn = Vec3(float(t[0]), float(t[1]), float(t[2])) + spring.torque;
-            if (!scene_.anchors.empty()) add_anchor_spring(m, move, turn);
+            if (!scene_.anchors.empty() && touching > 0) add_anchor_spring(m, move, turn);
         } else {
             if (touching > 0) {
                 // Least-squares rigid motion for the desired atom pushes, decoupled: the mean
@@ -291,7 +291,7 @@ StepStatus Solver::accumulate() {
             const SpringResult spring = overlap_spring(mol, error, settings_);
             move += spring.force;
             turn += spring.torque;
-            if (!scene_.anchors.empty()) add_anchor_spring(m, move, turn);
+            if (!scene_.anchors.empty() && touching > 0) add_anchor_spring(m, move, turn);
             // Cap the step: no atom moves more than max_step by translation or by rotation.
             const float step = glm::length(move);
             if (step > ov.max_step) move *= ov.max_step / step;
@@ -318,11 +318,18 @@ StepStatus Solver::accumulate() {
     return s;
 }
 
-// The anchor spring (declash resolve) of molecule m, added to its move of this step.
+// The anchor spring (declash resolve) of colliding molecule m, added to its contact push of
+// this step (move, turn), each part at most half as long as the push, so the sum still moves
+// along the push: the spring biases how a clash is resolved, it never holds it open. A molecule
+// without contacts is not pulled (pulling it back would make new contacts forever).
 void Solver::add_anchor_spring(size_t m, Vec3& move, Vec3& turn) const {
     const SpringResult anchor = anchor_spring(scene_.molecules[m], scene_.anchors[m], settings_);
-    move += anchor.force;
-    turn += anchor.torque;
+    auto capped = [](Vec3 pull, Vec3 push) {
+        const float limit = 0.5f * glm::length(push), length = glm::length(pull);
+        return length > limit ? pull * (limit / length) : pull;
+    };
+    move += capped(anchor.force, move);
+    turn += capped(anchor.torque, turn);
 }
 
 void Solver::integrate() {

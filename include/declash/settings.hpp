@@ -65,10 +65,10 @@ struct RadiiSettings {
                              // (negative: a clearance required beyond the radii)
 };
 
-// Anchor springs (declash resolve): each body is pulled back toward its input pose, only for
-// the part of its displacement beyond the leeways (leeway_position Å, leeway_angle degrees).
-// Kept weaker than the contact push at contact (see docs/resolve.md) so springs never hold a
-// clash open.
+// Anchor springs (declash resolve): a colliding body is pulled back toward its input pose, for
+// the part of its displacement beyond the leeways (leeway_position Å, leeway_angle degrees),
+// capped at half its contact push so that springs never hold a clash open; a body without
+// contacts is not pulled.
 struct AnchorSettings {
     float rate = 0.01f;       // [0, 1] fraction of the distance beyond the leeway corrected per step
     float angle_rate = 0.01f; // [0, 1] fraction of the angle beyond the leeway corrected per step

@@ -38,8 +38,10 @@ SpringResult overlap_spring(const Molecule& molecule, const LeafletError& error,
 // ---- Anchor springs (declash resolve) ------------------------------------------------------
 // A molecule with an anchor is pulled back toward the anchor's pose, only for the part of its
 // displacement beyond leeway_position (Å) and of its rotation beyond leeway_angle (degrees),
-// at the rates of SolverSettings::anchor. Anchored molecules count as in place wherever they are
-// (resolving the clashes comes first; the report gives the displacements).
+// at the rates of SolverSettings::anchor. The solver applies it to colliding molecules only,
+// capped at half of their contact push (Solver::add_anchor_spring). Anchored molecules count as
+// in place wherever they are (resolving the clashes comes first; the report gives the
+// displacements).
 
 // How far a molecule is from its anchor pose.
 struct AnchorError {

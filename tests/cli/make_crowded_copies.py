@@ -46,7 +46,7 @@ def main():
     st = gemmi.Structure()
     st.name = "crowded"
     model = gemmi.Model("1")
-    names = "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+    names = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789"
     for k in range(args.copies):
         cell = np.array([k % side, (k // side) % side, k // (side * side)], dtype=float)
         shift = cell * args.spacing
