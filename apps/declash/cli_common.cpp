@@ -50,4 +50,47 @@ std::string profile_table(const StageProfile& p, double divisor) {
     return out;
 }
 
+void add_clash_rule_options(CLI::App* app, const std::shared_ptr<ClashRuleOptions>& o) {
+    app->add_option("--radii", o->radii,
+                    "uniform (one clash distance) or vdw (per-element van der Waals radii, Bondi)")
+        ->capture_default_str()->check(CLI::IsMember({"uniform", "vdw"}));
+    app->add_option("--radius-scale", o->radius_scale, "Factor on the van der Waals radii (--radii vdw)")
+        ->capture_default_str()->check(CLI::Range(0.1, 3.0));
+    app->add_option("--tolerance", o->tolerance,
+                    "uniform radii: the clash distance (Å) [default: 2.0]; vdw radii: the overlap "
+                    "allowed, clash when d < r1 + r2 - tolerance (Å) [default: 0.4]")
+        ->check(CLI::Range(0.0, 100.0))
+        ->each([o](const std::string&) { o->tolerance_given = true; });
+    app->add_option("--rigid", o->rigid,
+                    "One body per residue or per chain (by chain name); pairs within a body never clash")
+        ->capture_default_str()->check(CLI::IsMember({"residue", "chain"}));
+}
+
+ClashCriterion ClashRule::criterion() const {
+    ClashCriterion c;
+    if (mode == RadiusMode::vdw) {
+        c.radius = radius.data();
+        c.overlap_tolerance = float(tolerance);
+    } else {
+        c.distance = float(tolerance);
+    }
+    return c;
+}
+
+ClashRule make_clash_rule(const ClashRuleOptions& o, const std::vector<std::string>& elements,
+                          double uniform_max) {
+    ClashRule r;
+    if (!parse_radius_mode(o.radii, r.mode)) throw std::runtime_error("--radii must be uniform or vdw");
+    if (!parse_rigid_unit(o.rigid, r.unit)) throw std::runtime_error("--rigid must be residue or chain");
+    const bool vdw = r.mode == RadiusMode::vdw;
+    r.tolerance = o.tolerance_given ? o.tolerance : vdw ? 0.4 : 2.0;
+    if (vdw && r.tolerance > 2.0)
+        throw std::runtime_error("--tolerance with --radii vdw (the overlap allowed) must be at most 2 Å");
+    if (!vdw && !(r.tolerance > 0.0 && r.tolerance <= uniform_max))
+        throw std::runtime_error(fmt::format("--tolerance with --radii uniform (the clash distance) must "
+                                             "be more than 0 and at most {} Å", uniform_max));
+    if (vdw) r.radius = vdw_radii(elements, float(o.radius_scale));
+    return r;
+}
+
 } // namespace declash::cli

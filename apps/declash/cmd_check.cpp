@@ -16,11 +16,7 @@ namespace {
 
 struct CheckOptions {
     std::string input;
-    double tolerance = 2.0; // uniform: clash distance; vdw: allowed overlap (default 0.4)
-    bool tolerance_given = false;
-    std::string radii = "uniform";
-    double radius_scale = 1.0;
-    std::string rigid = "residue";
+    std::shared_ptr<ClashRuleOptions> rule = std::make_shared<ClashRuleOptions>(ClashRuleOptions{"uniform"});
     std::string report;
     size_t top = 10;
     int threads = 0;
@@ -28,39 +24,28 @@ struct CheckOptions {
 };
 
 int run_check(const CheckOptions& o) {
-    RadiusMode mode = RadiusMode::uniform;
-    RigidUnit unit = RigidUnit::residue;
-    if (!parse_radius_mode(o.radii, mode)) throw std::runtime_error("--radii must be uniform or vdw");
-    if (!parse_rigid_unit(o.rigid, unit)) throw std::runtime_error("--rigid must be residue or chain");
-    const bool vdw = mode == RadiusMode::vdw;
-    const double tolerance = o.tolerance_given ? o.tolerance : vdw ? 0.4 : 2.0;
-    if (vdw && tolerance > 10.0) throw std::runtime_error("--tolerance with --radii vdw is the allowed overlap: at most 10 Å");
+    make_clash_rule(*o.rule, {}, 100.0); // option errors before reading the file
     if (!o.report.empty()) check_output_path(o.report, o.overwrite);
     const AtomTable table = read_atom_table(o.input);
     for (const std::string& n : table.notes) fmt::print(stderr, "note: {}\n", n);
+    const ClashRule rule = make_clash_rule(*o.rule, table.element, 100.0);
+    const bool vdw = rule.mode == RadiusMode::vdw;
+    const double tolerance = rule.tolerance;
+    const RigidUnit unit = rule.unit;
     const std::vector<uint32_t> body = atom_bodies(table, unit);
-    std::vector<float> radius;
-    ClashCriterion criterion;
-    if (vdw) {
-        radius = vdw_radii(table.element, float(o.radius_scale));
-        criterion.radius = radius.data();
-        criterion.overlap_tolerance = float(tolerance);
-    } else {
-        criterion.distance = float(tolerance);
-    }
     const ClashReport r = find_clashes(table.x.data(), table.y.data(), table.z.data(), body.data(),
-                                       table.x.size(), criterion, std::max<size_t>(o.top, 100),
+                                       table.x.size(), rule.criterion(), std::max<size_t>(o.top, 100),
                                        o.threads);
     auto describe = [&](uint32_t atom) {
         const ResidueLabel& res = table.residues[table.residue[atom]];
         return fmt::format("{}/{} {} {}", res.chain, res.seqid, res.name, table.atom_name[atom]);
     };
-    const char* bodies = unit == RigidUnit::chain ? "chains" : "residues";
+    const char* bodies = rule.bodies();
     fmt::print("{}: {} atoms in {} {}\n", o.input, r.atoms, r.bodies, bodies);
     if (vdw)
         fmt::print("{} clashing pairs (atoms of different {} overlapping by more than {:.2f} Å, "
                    "van der Waals radii x {:.2f}) in {} {}\n",
-                   r.clash_pairs, bodies, tolerance, o.radius_scale, r.bodies_in_clash, bodies);
+                   r.clash_pairs, bodies, tolerance, o.rule->radius_scale, r.bodies_in_clash, bodies);
     else
         fmt::print("{} clashing pairs (atoms of different {} closer than {:.2f} Å) in {} {}\n",
                    r.clash_pairs, bodies, tolerance, r.bodies_in_clash, bodies);
@@ -80,9 +65,9 @@ int run_check(const CheckOptions& o) {
         j["atoms"] = r.atoms;
         j["molecules"] = r.bodies;
         j["tolerance"] = tolerance;
-        j["radii"] = o.radii;
-        j["radius_scale"] = o.radius_scale;
-        j["rigid"] = o.rigid;
+        j["radii"] = o.rule->radii;
+        j["radius_scale"] = o.rule->radius_scale;
+        j["rigid"] = o.rule->rigid;
         j["clash_pairs"] = r.clash_pairs;
         j["molecules_in_clash"] = r.bodies_in_clash;
         j["min_distance"] = r.has_min_distance ? nlohmann::json(r.min_distance)
@@ -113,17 +98,7 @@ Subcommand add_check_command(CLI::App& parent) {
         "check", "Count clashes between residues of a PDB/mmCIF file (exit 0 clean, 1 clashes, 2 error)");
     auto o = std::make_shared<CheckOptions>();
     app->add_option("file", o->input, "PDB or mmCIF file (.gz ok)")->required();
-    app->add_option("--tolerance", o->tolerance,
-                    "uniform radii: the clash distance (Å) [default: 2.0]; vdw radii: the overlap "
-                    "allowed, clash when d < r1 + r2 - tolerance (Å) [default: 0.4]")
-        ->check(CLI::Range(0.0, 100.0))
-        ->each([o](const std::string&) { o->tolerance_given = true; });
-    app->add_option("--radii", o->radii, "uniform (one clash distance) or vdw (per-element van der Waals radii, Bondi)")
-        ->capture_default_str()->check(CLI::IsMember({"uniform", "vdw"}));
-    app->add_option("--radius-scale", o->radius_scale, "Factor on the van der Waals radii (--radii vdw)")
-        ->capture_default_str()->check(CLI::Range(0.1, 3.0));
-    app->add_option("--rigid", o->rigid, "Pairs within one residue or one chain (by chain name) never clash")
-        ->capture_default_str()->check(CLI::IsMember({"residue", "chain"}));
+    add_clash_rule_options(app, o->rule);
     app->add_option("--report", o->report, "Write a JSON report");
     app->add_option("--top", o->top, "Closest pairs to print")->capture_default_str();
     app->add_option("--threads", o->threads, "Threads [default: all cores]")

@@ -27,14 +27,10 @@ constexpr double rounding_margin = 0.002; // Å
 
 struct ResolveOptions {
     std::string input, output, report;
-    std::string rigid = "residue";
     std::string fixed;
     double leeway = 1.0;        // Å
     double leeway_angle = 10.0; // degrees
-    std::string radii = "vdw";
-    double radius_scale = 1.0;
-    double tolerance = 0.4;     // vdw: allowed overlap; uniform: contact distance (default 2.0)
-    bool tolerance_given = false;
+    std::shared_ptr<ClashRuleOptions> rule = std::make_shared<ClashRuleOptions>(ClashRuleOptions{"vdw"});
     uint32_t max_iterations = 20000;
     uint64_t seed = 1;
     int threads = 0;
@@ -57,15 +53,7 @@ double median(std::vector<double> v) {
 }
 
 int run_resolve(const ResolveOptions& o) {
-    RadiusMode mode = RadiusMode::vdw;
-    RigidUnit unit = RigidUnit::residue;
-    if (!parse_radius_mode(o.radii, mode)) throw std::runtime_error("--radii must be uniform or vdw");
-    if (!parse_rigid_unit(o.rigid, unit)) throw std::runtime_error("--rigid must be residue or chain");
-    const bool vdw = mode == RadiusMode::vdw;
-    const double tolerance = o.tolerance_given ? o.tolerance : vdw ? 0.4 : 2.0;
-    if (vdw && tolerance > 2.0) throw std::runtime_error("--tolerance with --radii vdw (the allowed overlap) must be at most 2 Å");
-    if (!vdw && !(tolerance >= 0.1 && tolerance <= 20.0))
-        throw std::runtime_error("--tolerance with --radii uniform (the contact distance) must be between 0.1 and 20 Å");
+    make_clash_rule(*o.rule, {}, 20.0); // option errors before any work
     structure_format_from_path(o.output); // refuse an unknown extension before any work
     check_output_path(o.output, o.overwrite);
     if (!o.report.empty()) {
@@ -75,6 +63,11 @@ int run_resolve(const ResolveOptions& o) {
 
     EditableStructure structure(o.input);
     const AtomTable& table = structure.table();
+    const ClashRule rule = make_clash_rule(*o.rule, table.element, 20.0);
+    const RadiusMode mode = rule.mode;
+    const RigidUnit unit = rule.unit;
+    const bool vdw = mode == RadiusMode::vdw;
+    const double tolerance = rule.tolerance;
     std::vector<std::string> notes = table.notes;
     const std::vector<uint8_t> fixed_residues =
         o.fixed.empty() ? std::vector<uint8_t>{} : select_residues(table.residues, o.fixed);
@@ -86,15 +79,7 @@ int run_resolve(const ResolveOptions& o) {
     if (bodies == 1) notes.push_back("the structure is a single rigid body: there is nothing to resolve");
 
     // The user's clash criterion, for the counts before and after.
-    std::vector<float> radius;
-    ClashCriterion criterion;
-    if (vdw) {
-        radius = vdw_radii(table.element, float(o.radius_scale));
-        criterion.radius = radius.data();
-        criterion.overlap_tolerance = float(tolerance);
-    } else {
-        criterion.distance = float(tolerance);
-    }
+    const ClashCriterion criterion = rule.criterion();
     auto count_clashes = [&](const std::vector<double>& x, const std::vector<double>& y,
                              const std::vector<double>& z, size_t keep) {
         std::vector<float> fx, fy, fz;
@@ -125,7 +110,7 @@ int run_resolve(const ResolveOptions& o) {
     SolverSettings s;
     s.force_model = ForceModel::overlap;
     s.radii.mode = mode;
-    s.radii.scale = float(o.radius_scale);
+    s.radii.scale = float(o.rule->radius_scale);
     s.radii.tolerance = float(tolerance - rounding_margin);
     s.contact_distance = float(vdw ? SolverSettings{}.contact_distance : tolerance + rounding_margin);
     s.leeway_position = float(o.leeway);
@@ -177,9 +162,9 @@ int run_resolve(const ResolveOptions& o) {
         nlohmann::json j;
         j["input"] = o.input;
         j["output"] = o.output;
-        j["rigid"] = o.rigid;
-        j["radii"] = o.radii;
-        j["radius_scale"] = o.radius_scale;
+        j["rigid"] = o.rule->rigid;
+        j["radii"] = o.rule->radii;
+        j["radius_scale"] = o.rule->radius_scale;
         j["tolerance"] = tolerance;
         j["leeway"] = o.leeway;
         j["leeway_angle"] = o.leeway_angle;
@@ -246,22 +231,12 @@ Subcommand add_resolve_command(CLI::App& parent) {
     auto o = std::make_shared<ResolveOptions>();
     app->add_option("input", o->input, "PDB or mmCIF file (.gz ok)")->required();
     app->add_option("-o,--output", o->output, "Output file; format from the extension (.cif, .mmcif, .pdb, .ent; .gz ok)")->required();
-    app->add_option("--rigid", o->rigid, "Each residue or each chain (by name) is one rigid body")
-        ->capture_default_str()->check(CLI::IsMember({"residue", "chain"}));
     app->add_option("--fixed", o->fixed, "Chains or residues that never move: A, A/12, A/10-20, comma-separated");
     app->add_option("--leeway", o->leeway, "Å a body may move before its anchor spring pulls it back")
         ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
     app->add_option("--leeway-angle", o->leeway_angle, "Degrees a body may turn before its spring turns it back")
         ->capture_default_str()->check(CLI::Range(0.0, 180.0));
-    app->add_option("--radii", o->radii, "vdw (per-element van der Waals radii, Bondi) or uniform (one contact distance)")
-        ->capture_default_str()->check(CLI::IsMember({"uniform", "vdw"}));
-    app->add_option("--radius-scale", o->radius_scale, "Factor on the van der Waals radii")
-        ->capture_default_str()->check(CLI::Range(0.1, 3.0));
-    app->add_option("--tolerance", o->tolerance,
-                    "vdw: overlap allowed, clash when d < r1 + r2 - tolerance (Å) [default: 0.4]; "
-                    "uniform: the contact distance (Å) [default: 2.0]")
-        ->check(CLI::Range(0.0, 20.0))
-        ->each([o](const std::string&) { o->tolerance_given = true; });
+    add_clash_rule_options(app, o->rule);
     app->add_option("--report", o->report, "Write a JSON report");
     app->add_option("--max-iterations", o->max_iterations, "Iteration cap")->capture_default_str()
         ->check(CLI::Range(0, 100000000));
