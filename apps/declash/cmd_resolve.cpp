@@ -76,6 +76,14 @@ int run_resolve(const ResolveOptions& o) {
     const size_t bodies = assembly.scene.molecules.size();
     const size_t fixed_bodies = size_t(std::count(assembly.fixed.begin(), assembly.fixed.end(), 1));
     if (fixed_bodies == bodies) notes.push_back("every body is fixed: nothing can move");
+    if (!fixed_residues.empty()) {
+        size_t widened = 0; // fixed bodies with residues the selection did not name
+        for (size_t r = 0; r < fixed_residues.size(); ++r)
+            widened += !fixed_residues[r] && assembly.fixed[assembly.body_of_residue[r]];
+        if (widened > 0)
+            notes.push_back(fmt::format("--fixed fixes whole bodies: {} residues not named are fixed "
+                                        "with the {} they belong to", widened, rule.bodies()));
+    }
     if (bodies == 1) notes.push_back("the structure is a single rigid body: there is nothing to resolve");
 
     // The user's clash criterion, for the counts before and after.
@@ -158,6 +166,28 @@ int run_resolve(const ResolveOptions& o) {
     OutputBatch batch(o.overwrite);
     add_structure(batch, o.output, structure);
     const bool clean = after.clash_pairs == 0;
+    // Clashes between two fixed bodies cannot be resolved: count them apart.
+    uint64_t between_fixed = 0;
+    if (!clean && fixed_bodies >= 2) {
+        std::vector<double> fx, fy, fz;
+        std::vector<uint32_t> fbody;
+        std::vector<float> fradius;
+        for (size_t i = 0; i < ox.size(); ++i)
+            if (assembly.fixed[assembly.body_of_atom[i]]) {
+                fx.push_back(ox[i]); fy.push_back(oy[i]); fz.push_back(oz[i]);
+                fbody.push_back(assembly.body_of_atom[i]);
+                if (vdw) fradius.push_back(rule.radius[i]);
+            }
+        std::vector<float> sx, sy, sz;
+        shifted_coordinates(assembly, fx, fy, fz, sx, sy, sz);
+        ClashCriterion c = criterion;
+        if (vdw) c.radius = fradius.data();
+        between_fixed = find_clashes(sx.data(), sy.data(), sz.data(), fbody.data(), sx.size(), c, 0,
+                                     o.threads).clash_pairs;
+        if (between_fixed > 0)
+            notes.push_back(fmt::format("{} of the remaining clashing pairs are between fixed bodies, "
+                                        "which never move", between_fixed));
+    }
     if (!o.report.empty()) {
         nlohmann::json j;
         j["input"] = o.input;
@@ -175,6 +205,7 @@ int run_resolve(const ResolveOptions& o) {
         j["clashes_before"] = clash_json(before);
         j["clashes_after"] = clash_json(after);
         j["clash_free"] = clean;
+        j["clash_pairs_between_fixed_bodies"] = between_fixed;
         j["converged"] = run.converged;
         j["iterations"] = run.iterations;
         j["seconds"] = run.seconds;
@@ -203,6 +234,7 @@ int run_resolve(const ResolveOptions& o) {
     }
     batch.publish();
 
+    if (between_fixed > 0) fmt::print(stderr, "note: {}\n", notes.back());
     fmt::print("{} -> {}: {} atoms in {} bodies ({} fixed), {} moved\n", o.input, o.output,
                table.x.size(), bodies, fixed_bodies, moved);
     fmt::print("clashing pairs before {} (in {} bodies), after {} (in {} bodies); {} iterations, {:.2f} s{}\n",

@@ -229,6 +229,13 @@ case_resolve_bad_input() {
     grep -qi 'every body is fixed' err.txt || fail "no note that every body is fixed: $(cat err.txt)"
     "$PYTHON" "$COMPARE" twins.pdb all_fixed.pdb >fx.json || fail "all_fixed.pdb differs beyond coordinates"
     expect_eq "all fixed: moved atoms" "$(json_get fx.json moved_atoms)" 0
+    # Two fixed chains clashing with each other: reported apart; the free chain still resolves.
+    { write_lig A 1 0 0 0; write_lig B 1 0.2 0 0; write_lig C 1 0.4 0.3 0; echo END; } >fixed2.pdb
+    run_rc rc "$DECLASH" resolve fixed2.pdb -o fixed2_out.pdb --fixed A,B --report f2.json
+    expect_eq "two clashing fixed bodies: exit" "$rc" 1
+    expect_eq "clashes between fixed bodies" "$(json_get f2.json clash_pairs_between_fixed_bodies)" \
+        "$("$PYTHON" -c 'import json,sys; print(json.load(open(sys.argv[1]))["clashes_after"]["pairs"])' f2.json)"
+    "$PYTHON" "$COMPARE" fixed2.pdb fixed2_out.pdb --unchanged-chains A,B >/dev/null || fail "a fixed chain moved"
 
     # --fixed naming nothing that exists; malformed --fixed.
     expect_refused "--fixed Z (no such chain)" "$T/o.pdb" 'matches no' \
