@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <string_view>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -86,6 +87,10 @@ struct EditableStructure::Impl {
     std::vector<std::string> input_text[3]; // mmCIF: per atom, the input Cartn_x/y/z values
     std::vector<uint8_t> moved;         // per atom
     std::vector<uint32_t> primary;      // table atom -> index into atoms
+    // PDB input: the file text and, per atom, the offset of its ATOM/HETATM line (empty when
+    // the lines could not be matched to the atoms one to one: then gemmi writes the PDB).
+    std::string pdb_text;
+    std::vector<size_t> pdb_line;
     AtomTable table;
     std::vector<double> x, y, z;        // table atoms, input
 
@@ -94,6 +99,7 @@ struct EditableStructure::Impl {
                                                       "?pdbx_PDB_model_num"});
     }
     void map_rows();
+    void map_pdb_lines();
 };
 
 // Maps every atom of the first model to its _atom_site row by _atom_site.id (gemmi groups rows
@@ -123,6 +129,38 @@ void EditableStructure::Impl::map_rows() {
     }
 }
 
+// Walks the ATOM/HETATM lines of the first model next to the atoms in model order; when every
+// line names its atom (atom name, alternate location, residue name) the text can be edited in
+// place, keeping every other record (REMARK, CONECT, ...) exactly.
+void EditableStructure::Impl::map_pdb_lines() {
+    std::vector<size_t> lines;
+    size_t at = 0;
+    while (at < pdb_text.size()) {
+        size_t end = pdb_text.find('\n', at);
+        if (end == std::string::npos) end = pdb_text.size();
+        const std::string_view line(pdb_text.data() + at, end - at);
+        if (line.substr(0, 6) == "ENDMDL") break;
+        if ((line.substr(0, 6) == "ATOM  " || line.substr(0, 6) == "HETATM") && line.size() >= 54)
+            lines.push_back(at);
+        at = end + 1;
+    }
+    if (lines.size() != atoms.size()) return;
+    auto field = [&](size_t line, size_t from, size_t length) {
+        std::string f = pdb_text.substr(line + from, length);
+        const size_t a = f.find_first_not_of(' '), b = f.find_last_not_of(' ');
+        return a == std::string::npos ? std::string() : f.substr(a, b - a + 1);
+    };
+    for (size_t k = 0; k < atoms.size(); ++k) {
+        const gemmi::Atom& a = *atoms[k];
+        const ResidueLabel& r = table.residues[residue_of[k]];
+        const char alt = pdb_text[lines[k] + 16];
+        if (field(lines[k], 12, 4) != a.name || field(lines[k], 17, 3) != r.name ||
+            (alt == ' ' ? '\0' : alt) != a.altloc)
+            return;
+    }
+    pdb_line = std::move(lines);
+}
+
 EditableStructure::EditableStructure(const std::string& path) : impl_(std::make_unique<Impl>()) {
     Impl& m = *impl_;
     m.path = path;
@@ -139,6 +177,7 @@ EditableStructure::EditableStructure(const std::string& path) : impl_(std::make_
         } else if (found == gemmi::CoorFormat::Pdb) {
             m.format = StructureFormat::pdb;
             m.st = gemmi::read_pdb_from_memory(mem.data(), mem.size(), path);
+            m.pdb_text.assign(mem.data(), mem.size());
         } else {
             fail("neither PDB nor mmCIF");
         }
@@ -205,6 +244,7 @@ EditableStructure::EditableStructure(const std::string& path) : impl_(std::make_
         m.table.notes.push_back(std::to_string(unknown) + " atoms of unknown element (radius 1.0 Å)");
     m.moved.assign(m.atoms.size(), 0);
     if (m.format == StructureFormat::mmcif) m.map_rows();
+    else m.map_pdb_lines();
 }
 
 EditableStructure::~EditableStructure() = default;
@@ -276,19 +316,23 @@ std::string EditableStructure::text(StructureFormat format, bool gzip) const {
                                     fail("coordinate " + format_milli(v) + " of atom " + a.name +
                                          " does not fit the PDB format (-999.999 to 9999.999 Å); "
                                          "write mmCIF (.cif) instead");
-            gemmi::write_pdb(m.st, os);
-            // gemmi always writes CRYST1 (a 1 Å "P 1" cell when there is none): leave it out
-            // when the input had neither a cell nor a space group.
-            if (!m.st.cell.is_crystal() && m.st.spacegroup_hm.empty()) {
-                std::string pdb = os.str();
-                const size_t at = pdb.rfind("CRYST1", 0) == 0 ? 0 : pdb.find("\nCRYST1");
-                if (at != std::string::npos) {
-                    const size_t begin = at == 0 ? 0 : at + 1;
-                    const size_t end = pdb.find('\n', begin);
-                    pdb.erase(begin, end == std::string::npos ? std::string::npos : end - begin + 1);
+            if (!m.pdb_line.empty()) {
+                // PDB to PDB: the input text with the coordinate columns (31-54) of moved atoms
+                // replaced; every other record stays as it was.
+                std::string pdb = m.pdb_text;
+                for (size_t k = 0; k < m.atoms.size(); ++k) {
+                    if (!m.moved[k]) continue;
+                    const gemmi::Position& p = m.atoms[k]->pos;
+                    char buf[32];
+                    std::snprintf(buf, sizeof buf, "%8.3f%8.3f%8.3f", p.x, p.y, p.z);
+                    pdb.replace(m.pdb_line[k] + 30, 24, buf, 24);
                 }
                 return gzip ? gzip_compress(pdb) : pdb;
             }
+            // gemmi writes a 1 Å "P 1" CRYST1 when there is no cell: not when the input had none.
+            gemmi::PdbWriteOptions options;
+            options.cryst1_record = m.st.cell.is_crystal() || !m.st.spacegroup_hm.empty();
+            gemmi::write_pdb(m.st, os, options);
         } else if (m.format == StructureFormat::mmcif) {
             gemmi::cif::write_cif_to_stream(os, m.doc, gemmi::cif::Style::Simple);
         } else {

@@ -1,9 +1,11 @@
 // A structure file read for editing: its atoms for the solver, and a writer that changes only
 // the coordinates of the atoms it is told to move (declash resolve). mmCIF input keeps its
 // whole document: only the Cartn_x/y/z values of moved atoms' _atom_site rows are replaced, so
-// every other category survives. PDB input is kept as a gemmi structure and written back as PDB
-// (gemmi regenerates the records it knows: CRYST1, atoms with names, numbers, occupancies and
-// B factors, TER, SEQRES, SSBOND/LINK, ...). gemmi is included only by src/structure_edit.cpp.
+// every other category survives. PDB input written as PDB is edited in place as text too (only
+// columns 31-54 of moved atoms' ATOM/HETATM lines change; REMARK, CONECT, ... stay), unless its
+// lines cannot be matched one to one to the atoms gemmi read: then gemmi writes the PDB (the
+// records it knows: CRYST1, atoms, TER, SEQRES, SSBOND/LINK; not CONECT). Conversions between
+// the formats go through gemmi. gemmi is included only by src/structure_edit.cpp.
 #pragma once
 
 #include <cstdint>

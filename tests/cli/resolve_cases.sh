@@ -109,6 +109,9 @@ print("ok: displacement", r["displacement"], "rotation", r["rotation_degrees"],
       "iterations", r["iterations"])
 PY
     "$PYTHON" "$COMPARE" crowded.pdb resolved.pdb >cmp.json || fail "resolved.pdb differs beyond coordinates"
+    # PDB to PDB is edited as text: every byte outside the coordinate columns 31-54 is kept.
+    cmp <(cut -c1-30,55- crowded.pdb) <(cut -c1-30,55- resolved.pdb) ||
+        fail "resolved.pdb differs from crowded.pdb outside the coordinate columns"
     echo "ok: only coordinates changed: $(cat cmp.json)"
     # Determinism: 1 thread writes the same file as 2.
     "$DECLASH" resolve crowded.pdb -o resolved1.pdb --rigid chain --threads 1 -q >/dev/null ||
@@ -178,13 +181,16 @@ case_resolve_bad_input() {
     need_checker
     local rc
     # Two identical molecules at exactly the same place (distance zero) are still separated.
-    { write_lig A 1 0 0 0; write_lig A 2 0 0 0; echo END; } >twins.pdb
+    { echo 'REMARK  99 TWO IDENTICAL MOLECULES'; write_lig A 1 0 0 0; write_lig A 2 0 0 0
+      echo 'CONECT    1    2'; echo END; } >twins.pdb
     run_rc rc "$DECLASH" resolve twins.pdb -o twins_out.pdb --report tw.json
     expect_eq "identical molecules at one place: exit (stderr: $(tail -n 2 err.txt))" "$rc" 0
     expect_py "identical molecules: the input clashes" 'int(a[0]) > 0' \
         "$("$PYTHON" -c 'import json,sys; print(json.load(open(sys.argv[1]))["clashes_before"]["pairs"])' tw.json)"
     resolve_clean twins_out.pdb --radii vdw
     "$PYTHON" "$COMPARE" twins.pdb twins_out.pdb >/dev/null || fail "twins_out.pdb differs beyond coordinates"
+    cmp <(cut -c1-30,55- twins.pdb) <(cut -c1-30,55- twins_out.pdb) ||
+        fail "twins_out.pdb lost records (REMARK, CONECT) or changed columns other than coordinates"
     echo "ok: identical molecules at one place separated"
 
     # Three copies on top of each other, plus a distant molecule that must not move at all.
