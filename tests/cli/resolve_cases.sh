@@ -143,6 +143,9 @@ N1 N -0.600 -1.300 0.300
 H1 H -0.400 0.600 0.800
 H2 H 1.900 -0.600 -0.800'
 
+# a + b with 3 decimals (awk: part of every Debian system, unlike bc).
+add() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.3f", a + b }'; }
+
 # The molecule as PDB records, shifted: write_lig CHAIN SEQ DX DY DZ
 write_lig() {
     local chain=$1 seq=$2 dx=$3 dy=$4 dz=$5 k=0 name el x y z
@@ -150,7 +153,7 @@ write_lig() {
         k=$((k + 1))
         printf 'HETATM%5d  %-3s LIG %s%4d    %8.3f%8.3f%8.3f  1.00 20.00          %2s\n' \
             $(( (seq - 1) * 6 + k )) "$name" "$chain" "$seq" \
-            "$(echo "$x + $dx" | bc -l)" "$(echo "$y + $dy" | bc -l)" "$(echo "$z + $dz" | bc -l)" "$el"
+            "$(add "$x" "$dx")" "$(add "$y" "$dy")" "$(add "$z" "$dz")" "$el"
     done <<<"$LIG_ATOMS"
 }
 
@@ -168,8 +171,7 @@ write_lig_cif() {
             while read -r name el x y z; do
                 id=$((id + 1))
                 printf 'HETATM %d %s %s . LIG %s . %.3f %.3f %.3f 1 20 %d %s 1\n' "$id" "$el" "$name" \
-                    "$chain" "$(echo "$x + $dx" | bc -l)" "$(echo "$y + $dy" | bc -l)" \
-                    "$(echo "$z + $dz" | bc -l)" "$seq" "$chain"
+                    "$chain" "$(add "$x" "$dx")" "$(add "$y" "$dy")" "$(add "$z" "$dz")" "$seq" "$chain"
             done <<<"$LIG_ATOMS"
         done
     } >"$file"
