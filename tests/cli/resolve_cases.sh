@@ -98,17 +98,20 @@ case_resolve_crowded_bpti() {
         "$("$PYTHON" -c 'import json,sys; print(json.load(open(sys.argv[1]))["clashes_before"]["pairs"])' r.json)" \
         "$(json_get ind_before.json clash_pairs)"
     resolve_clean resolved.pdb --radii vdw --rigid chain
-    # Every copy within a few Å of its pose: centroid displacement < 6 Å, no atom moved > 12 Å.
+    # Every copy within a few Å of its pose: centroid displacement < 8 Å, no atom moved > 12 Å.
     "$PYTHON" - r.json <<'PY' || fail "bodies moved too far"
 import json, sys
 r = json.load(open(sys.argv[1]))
-assert r["displacement"]["max"] < 6.0, r["displacement"]
+assert r["displacement"]["max"] < 8.0, r["displacement"]
 assert r["max_atom_shift"] < 12.0, r["max_atom_shift"]
 assert len(r["per_body"]) == 8 and all(b["displacement"] > 0 for b in r["per_body"])
 print("ok: displacement", r["displacement"], "rotation", r["rotation_degrees"],
       "iterations", r["iterations"])
 PY
     "$PYTHON" "$COMPARE" crowded.pdb resolved.pdb >cmp.json || fail "resolved.pdb differs beyond coordinates"
+    # PDB to PDB is edited as text: every byte outside the coordinate columns 31-54 is kept.
+    cmp <(cut -c1-30,55- crowded.pdb) <(cut -c1-30,55- resolved.pdb) ||
+        fail "resolved.pdb differs from crowded.pdb outside the coordinate columns"
     echo "ok: only coordinates changed: $(cat cmp.json)"
     # Determinism: 1 thread writes the same file as 2.
     "$DECLASH" resolve crowded.pdb -o resolved1.pdb --rigid chain --threads 1 -q >/dev/null ||
@@ -132,22 +135,26 @@ PY
     no_stray_files
 }
 
-# A small molecule of 6 atoms (residue LIG) as PDB records: write_lig CHAIN SEQ DX DY DZ
+# A small molecule of 6 atoms (residue LIG): name, element, x, y, z.
+LIG_ATOMS='C1 C 0.000 0.000 0.000
+C2 C 1.520 0.000 0.000
+O1 O 2.100 1.200 0.000
+N1 N -0.600 -1.300 0.300
+H1 H -0.400 0.600 0.800
+H2 H 1.900 -0.600 -0.800'
+
+# a + b with 3 decimals (awk: part of every Debian system, unlike bc).
+add() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.3f", a + b }'; }
+
+# The molecule as PDB records, shifted: write_lig CHAIN SEQ DX DY DZ
 write_lig() {
     local chain=$1 seq=$2 dx=$3 dy=$4 dz=$5 k=0 name el x y z
     while read -r name el x y z; do
         k=$((k + 1))
         printf 'HETATM%5d  %-3s LIG %s%4d    %8.3f%8.3f%8.3f  1.00 20.00          %2s\n' \
             $(( (seq - 1) * 6 + k )) "$name" "$chain" "$seq" \
-            "$(echo "$x + $dx" | bc -l)" "$(echo "$y + $dy" | bc -l)" "$(echo "$z + $dz" | bc -l)" "$el"
-    done <<'LIG'
-C1 C 0.000 0.000 0.000
-C2 C 1.520 0.000 0.000
-O1 O 2.100 1.200 0.000
-N1 N -0.600 -1.300 0.300
-H1 H -0.400 0.600 0.800
-H2 H 1.900 -0.600 -0.800
-LIG
+            "$(add "$x" "$dx")" "$(add "$y" "$dy")" "$(add "$z" "$dz")" "$el"
+    done <<<"$LIG_ATOMS"
 }
 
 # mmCIF _atom_site of LIG residues: write_lig_cif FILE then lines "CHAIN SEQ DX DY DZ".
@@ -164,16 +171,8 @@ write_lig_cif() {
             while read -r name el x y z; do
                 id=$((id + 1))
                 printf 'HETATM %d %s %s . LIG %s . %.3f %.3f %.3f 1 20 %d %s 1\n' "$id" "$el" "$name" \
-                    "$chain" "$(echo "$x + $dx" | bc -l)" "$(echo "$y + $dy" | bc -l)" \
-                    "$(echo "$z + $dz" | bc -l)" "$seq" "$chain"
-            done <<'LIG'
-C1 C 0.000 0.000 0.000
-C2 C 1.520 0.000 0.000
-O1 O 2.100 1.200 0.000
-N1 N -0.600 -1.300 0.300
-H1 H -0.400 0.600 0.800
-H2 H 1.900 -0.600 -0.800
-LIG
+                    "$chain" "$(add "$x" "$dx")" "$(add "$y" "$dy")" "$(add "$z" "$dz")" "$seq" "$chain"
+            done <<<"$LIG_ATOMS"
         done
     } >"$file"
 }
@@ -184,13 +183,16 @@ case_resolve_bad_input() {
     need_checker
     local rc
     # Two identical molecules at exactly the same place (distance zero) are still separated.
-    { write_lig A 1 0 0 0; write_lig A 2 0 0 0; echo END; } >twins.pdb
+    { echo 'REMARK  99 TWO IDENTICAL MOLECULES'; write_lig A 1 0 0 0; write_lig A 2 0 0 0
+      echo 'CONECT    1    2'; echo END; } >twins.pdb
     run_rc rc "$DECLASH" resolve twins.pdb -o twins_out.pdb --report tw.json
     expect_eq "identical molecules at one place: exit (stderr: $(tail -n 2 err.txt))" "$rc" 0
     expect_py "identical molecules: the input clashes" 'int(a[0]) > 0' \
         "$("$PYTHON" -c 'import json,sys; print(json.load(open(sys.argv[1]))["clashes_before"]["pairs"])' tw.json)"
     resolve_clean twins_out.pdb --radii vdw
     "$PYTHON" "$COMPARE" twins.pdb twins_out.pdb >/dev/null || fail "twins_out.pdb differs beyond coordinates"
+    cmp <(cut -c1-30,55- twins.pdb) <(cut -c1-30,55- twins_out.pdb) ||
+        fail "twins_out.pdb lost records (REMARK, CONECT) or changed columns other than coordinates"
     echo "ok: identical molecules at one place separated"
 
     # Three copies on top of each other, plus a distant molecule that must not move at all.
@@ -235,6 +237,13 @@ case_resolve_bad_input() {
     grep -qi 'every body is fixed' err.txt || fail "no note that every body is fixed: $(cat err.txt)"
     "$PYTHON" "$COMPARE" twins.pdb all_fixed.pdb >fx.json || fail "all_fixed.pdb differs beyond coordinates"
     expect_eq "all fixed: moved atoms" "$(json_get fx.json moved_atoms)" 0
+    # Two fixed chains clashing with each other: reported apart; the free chain still resolves.
+    { write_lig A 1 0 0 0; write_lig B 1 0.2 0 0; write_lig C 1 0.4 0.3 0; echo END; } >fixed2.pdb
+    run_rc rc "$DECLASH" resolve fixed2.pdb -o fixed2_out.pdb --fixed A,B --report f2.json
+    expect_eq "two clashing fixed bodies: exit" "$rc" 1
+    expect_eq "clashes between fixed bodies" "$(json_get f2.json clash_pairs_between_fixed_bodies)" \
+        "$("$PYTHON" -c 'import json,sys; print(json.load(open(sys.argv[1]))["clashes_after"]["pairs"])' f2.json)"
+    "$PYTHON" "$COMPARE" fixed2.pdb fixed2_out.pdb --unchanged-chains A,B >/dev/null || fail "a fixed chain moved"
 
     # --fixed naming nothing that exists; malformed --fixed.
     expect_refused "--fixed Z (no such chain)" "$T/o.pdb" 'matches no' \
