@@ -134,10 +134,12 @@ case_interactive_closes_cleanly() {
         "$(sed -n 's/.*closed after \([0-9]*\) frames.*/\1/p' err.txt)"
     ! grep -qi "error" err.txt || fail "errors in the log: $(cat err.txt)"
     echo "ok: $(grep 'closed after' err.txt)"
-    # A headless run interrupted the same way publishes nothing and says so (exit 2).
+    # A headless run interrupted the same way publishes nothing and says so (exit 2). It is asked
+    # for far more frames than software rendering draws in 3 s (a run until rest may finish
+    # first on a fast machine).
     local rc=0
     LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x1024x24" bash -c \
-        '"$1" --atoms 100000 --until-rest --screenshot cut.png --export cut.cif 2>err.txt & pid=$!; sleep 3; kill -TERM $pid; wait $pid' \
+        '"$1" --atoms 100000 --frames 1000000 --screenshot cut.png --export cut.cif 2>err.txt & pid=$!; sleep 3; kill -TERM $pid; wait $pid' \
         _ "$VIEW" || rc=$?
     expect_eq "exit code of an interrupted headless run" "$rc" 2
     grep -q "interrupted" err.txt || fail "no message about the interruption: $(cat err.txt)"
