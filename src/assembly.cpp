@@ -1,6 +1,8 @@
 // Assemblies: rigid-body grouping of a structure's atoms and their per-element radii.
 #include "declash/assembly.hpp"
 
+#include "declash/enum_names.hpp"
+
 #include <algorithm>
 #include <cstdint>
 #include <cstdlib>
@@ -12,18 +14,14 @@
 
 namespace declash {
 
-const char* to_string(RigidUnit unit) {
-    switch (unit) {
-    case RigidUnit::residue: return "residue";
-    case RigidUnit::chain: return "chain";
-    }
-    return "?";
-}
+namespace {
+constexpr EnumNames<RigidUnit, 2> rigid_unit_names = {{RigidUnit::residue, "residue"},
+                                                      {RigidUnit::chain, "chain"}};
+} // namespace
 
+const char* to_string(RigidUnit unit) { return enum_name(rigid_unit_names, unit); }
 bool parse_rigid_unit(const std::string& text, RigidUnit& out) {
-    if (text == "residue") { out = RigidUnit::residue; return true; }
-    if (text == "chain") { out = RigidUnit::chain; return true; }
-    return false;
+    return parse_enum_name(rigid_unit_names, text, out);
 }
 
 std::vector<uint32_t> residue_bodies(const std::vector<ResidueLabel>& residues, RigidUnit unit) {

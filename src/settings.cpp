@@ -1,37 +1,27 @@
 #include "declash/settings.hpp"
 
+#include "declash/enum_names.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
 namespace declash {
 
-const char* to_string(ForceModel model) {
-    switch (model) {
-    case ForceModel::thesis: return "thesis";
-    case ForceModel::overlap: return "overlap";
-    }
-    return "?";
-}
+namespace {
+constexpr EnumNames<ForceModel, 2> force_model_names = {{ForceModel::thesis, "thesis"},
+                                                        {ForceModel::overlap, "overlap"}};
+constexpr EnumNames<RadiusMode, 2> radius_mode_names = {{RadiusMode::uniform, "uniform"},
+                                                        {RadiusMode::vdw, "vdw"}};
+} // namespace
 
+const char* to_string(ForceModel model) { return enum_name(force_model_names, model); }
 bool parse_force_model(const std::string& text, ForceModel& out) {
-    if (text == "thesis") { out = ForceModel::thesis; return true; }
-    if (text == "overlap") { out = ForceModel::overlap; return true; }
-    return false;
+    return parse_enum_name(force_model_names, text, out);
 }
-
-const char* to_string(RadiusMode mode) {
-    switch (mode) {
-    case RadiusMode::uniform: return "uniform";
-    case RadiusMode::vdw: return "vdw";
-    }
-    return "?";
-}
-
+const char* to_string(RadiusMode mode) { return enum_name(radius_mode_names, mode); }
 bool parse_radius_mode(const std::string& text, RadiusMode& out) {
-    if (text == "uniform") { out = RadiusMode::uniform; return true; }
-    if (text == "vdw") { out = RadiusMode::vdw; return true; }
-    return false;
+    return parse_enum_name(radius_mode_names, text, out);
 }
 
 namespace {
