@@ -23,10 +23,8 @@ const Scene& vesicle(uint64_t atoms) {
     static std::map<uint64_t, std::unique_ptr<Scene>> cache;
     auto& slot = cache[atoms];
     if (!slot) {
-        MoleculeSelection selection;
-        selection.path = default_lipid_file;
-        selection.residue_name = default_lipid_residue;
-        const std::vector<MoleculeType> lipids = read_molecule_types(selection);
+        const std::vector<MoleculeType> lipids =
+            read_molecule_types(lipid_selection("", "", SolverSettings{}.contact_distance / 2.0f));
         VesicleRequest request;
         request.atoms = atoms;
         slot = std::make_unique<Scene>(build_vesicle(lipids, plan_vesicle(lipids, request), 1, 2));

@@ -55,6 +55,13 @@ constexpr ThesisRow thesis_table_5_1[] = {
     {4'000'000, 78, 599'236},
 };
 
+// The thesis's row for a vesicle of `atoms` (within 5 % of its size), or null.
+const ThesisRow* thesis_row_near(uint64_t atoms) {
+    for (const ThesisRow& t : thesis_table_5_1)
+        if (t.atoms * 95 <= atoms * 100 && atoms * 100 <= t.atoms * 105) return &t;
+    return nullptr;
+}
+
 // "50k", "1M", "1.5M", "200000" -> atoms.
 uint64_t parse_count(const std::string& text) {
     std::string t = text;
@@ -160,6 +167,10 @@ struct Row {
     Timing brute;
     uint64_t peak_rss = 0, baseline_rss = 0;
     size_t solver_bytes = 0;
+    // Peak resident memory beyond what was resident before the scene was built, per atom.
+    double rss_bytes_per_atom() const {
+        return double(peak_rss > baseline_rss ? peak_rss - baseline_rss : 0) / double(atoms);
+    }
 };
 
 std::string fmt_or_empty(bool have, double v, const char* spec = "{:.3f}") {
@@ -224,11 +235,8 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
         throw std::invalid_argument("--csv and --plot name the same file");
     const int threads = settings.threads > 0 ? settings.threads : omp_get_max_threads();
 
-    MoleculeSelection selection;
-    selection.path = default_lipid_file;
-    selection.residue_name = default_lipid_residue;
-    selection.atom_radius = settings.contact_distance / 2.0f;
-    const std::vector<MoleculeType> lipids = read_molecule_types(selection);
+    const std::vector<MoleculeType> lipids =
+        read_molecule_types(lipid_selection("", "", settings.contact_distance / 2.0f));
 
     const std::string machine = fmt::format("{}, {} hardware threads, {} threads used", cpu_model(),
                                             std::thread::hardware_concurrency(), threads);
@@ -283,16 +291,13 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
                "molecules", "grid ms", "brute ms", "brute/grid", "RSS MB", "B/atom RSS",
                "B/atom solv", "thesis", "th.brute", "cpu ms");
     for (const Row& r : rows) {
-        const ThesisRow* t = nullptr;
-        for (const ThesisRow& tr : thesis_table_5_1)
-            if (tr.atoms * 95 <= r.atoms * 100 && r.atoms * 100 <= tr.atoms * 105) t = &tr;
-        const double extra = double(r.peak_rss > r.baseline_rss ? r.peak_rss - r.baseline_rss : 0);
+        const ThesisRow* t = thesis_row_near(r.atoms);
         fmt::print("{:>10} {:>9} {:>26} {:>12} {:>11} {:>11.1f} {:>12.1f} {:>12.1f} {:>9} {:>9} {:>9.3f}\n",
                    r.atoms, r.molecules,
                    fmt::format("{:.3f} [{:.3f}, {:.3f}]", r.grid.median, r.grid.min, r.grid.max),
                    r.brute_run ? fmt::format("{:.1f}", r.brute.median) : std::string("not run"),
                    r.brute_run ? fmt::format("{:.1f}", r.brute.median / r.grid.median) : std::string("-"),
-                   double(r.peak_rss) / 1e6, extra / double(r.atoms),
+                   double(r.peak_rss) / 1e6, r.rss_bytes_per_atom(),
                    double(r.solver_bytes) / double(r.atoms),
                    t ? fmt::format("{:g}", t->grid_ms) : std::string("-"),
                    t ? fmt::format("{:g}", t->brute_ms) : std::string("-"), r.grid.cpu_median);
@@ -341,15 +346,12 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
                           "brute_over_grid,peak_rss_bytes,bytes_per_atom_rss,solver_bytes_per_atom,"
                           "thesis_grid_ms,thesis_brute_ms,threads,model,grid_cpu_ms_median\n";
         for (const Row& r : rows) {
-            const ThesisRow* t = nullptr;
-            for (const ThesisRow& tr : thesis_table_5_1)
-                if (tr.atoms * 95 <= r.atoms * 100 && r.atoms * 100 <= tr.atoms * 105) t = &tr;
-            const double extra = double(r.peak_rss > r.baseline_rss ? r.peak_rss - r.baseline_rss : 0);
+            const ThesisRow* t = thesis_row_near(r.atoms);
             csv += fmt::format("{},{},{:.4f},{:.4f},{:.4f},{},{},{},{:.1f},{:.1f},{},{},{},{},{:.4f}\n",
                                r.atoms, r.molecules, r.grid.median, r.grid.min, r.grid.max,
                                fmt_or_empty(r.brute_run, r.brute.median),
                                fmt_or_empty(r.brute_run, r.brute.median / r.grid.median, "{:.2f}"),
-                               r.peak_rss, extra / double(r.atoms),
+                               r.peak_rss, r.rss_bytes_per_atom(),
                                double(r.solver_bytes) / double(r.atoms),
                                t ? fmt::format("{:g}", t->grid_ms) : "",
                                t ? fmt::format("{:g}", t->brute_ms) : "", threads,

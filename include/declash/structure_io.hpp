@@ -25,7 +25,7 @@ struct MoleculeSelection {
 MoleculeSelection parse_molecule_spec(const std::string& spec);
 
 // The lipid of a vesicle: `spec` as "FILE[:RESNAME]", or the default lipid file and residue when
-// it is empty; every atom gets `atom_radius` (Å). Shared by `declash vesicle` and the viewer.
+// it is empty; every atom gets `atom_radius` (Å). Used by the viewer and the benchmarks.
 MoleculeSelection lipid_selection(const std::string& spec, const std::string& head_atom,
                                   float atom_radius);
 
