@@ -121,22 +121,18 @@ inline void centre_direction(const ContactInput& in, uint32_t body_i, uint32_t b
 // r_i + r_j - tolerance (a pair whose threshold is not positive is never in contact).
 struct PairThreshold {
     const float* radius; // per atom, or null
+    float max_radius;    // Å, the largest of radius[]
     float uniform;       // Å
     float tolerance;     // Å
     float operator()(uint32_t i, uint32_t j) const {
         return radius ? radius[i] + radius[j] - tolerance : uniform;
     }
     // The largest threshold over all pairs (the search distance of the grid).
-    float max(size_t atoms) const {
-        if (!radius) return uniform;
-        float r = 0.0f;
-        for (size_t i = 0; i < atoms; ++i) r = std::max(r, radius[i]);
-        return 2.0f * r - tolerance;
-    }
+    float max() const { return radius ? 2.0f * max_radius - tolerance : uniform; }
 };
 
 PairThreshold pair_threshold(const ContactInput& in, const SolverSettings& s) {
-    return {in.radius, s.contact_distance, s.radii.tolerance};
+    return {in.radius, in.max_radius, s.contact_distance, s.radii.tolerance};
 }
 
 // Whether a pair at squared distance d2 with this threshold is a contact.
@@ -210,7 +206,7 @@ template <class Law>
 void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& subset,
                const PairThreshold& threshold, const Law& law, const ContactOutput& out,
                int threads) {
-    const float radius = threshold.max(in.first_atom[in.molecules]); // search distance
+    const float radius = threshold.max(); // search distance
     molecule_pass(
         in, subset, threshold, law, out, threads,
         [&](uint32_t i, float p[3]) {
@@ -229,7 +225,7 @@ template <class Law>
 void brute_pass(const ContactInput& in, const PairThreshold& threshold, const Law& law,
                 const ContactOutput& out, int threads) {
     const int64_t n = int64_t(in.first_atom[in.molecules]);
-    const float radius = threshold.max(size_t(n));
+    const float radius = threshold.max();
     const float r2 = radius * radius;
     std::vector<uint32_t> all(in.molecules);
     for (size_t m = 0; m < in.molecules; ++m) all[m] = uint32_t(m);
@@ -257,7 +253,7 @@ void with_law(const SolverSettings& s, Pass&& pass) {
 } // namespace
 
 float max_contact_distance(const ContactInput& in, const SolverSettings& settings) {
-    return pair_threshold(in, settings).max(in.first_atom[in.molecules]);
+    return pair_threshold(in, settings).max();
 }
 
 void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,

@@ -238,29 +238,26 @@ void Solver::transform() {
             }
         return;
     }
+    // Grid input element i: atom a of molecule m, its world position and its cell.
+    auto write_input = [&](size_t i, uint32_t m, uint32_t a) {
+        const Vec3 w = world_of(m, a);
+        in_x_[i] = w.x; in_y_[i] = w.y; in_z_[i] = w.z;
+        in_body_[i] = m;
+        in_atom_[i] = a;
+        grid_.input_cell[i] = grid_.cell_of(w.x, w.y, w.z);
+    };
     if (have_cell_order_) {
         // In the previous step's cell order: slot s holds the atom that sat in slot s.
         const int64_t n = int64_t(in_x_.size());
 #pragma omp parallel for num_threads(threads_) schedule(static)
-        for (int64_t s = 0; s < n; ++s) {
-            const uint32_t a = grid_.sorted_atom[size_t(s)], m = grid_.body[size_t(s)];
-            const Vec3 w = world_of(m, a);
-            in_x_[size_t(s)] = w.x; in_y_[size_t(s)] = w.y; in_z_[size_t(s)] = w.z;
-            in_body_[size_t(s)] = m;
-            in_atom_[size_t(s)] = a;
-            grid_.input_cell[size_t(s)] = grid_.cell_of(w.x, w.y, w.z);
-        }
+        for (int64_t s = 0; s < n; ++s)
+            write_input(size_t(s), grid_.body[size_t(s)], grid_.sorted_atom[size_t(s)]);
         return;
     }
 #pragma omp parallel for num_threads(threads_) schedule(static)
     for (int64_t m = 0; m < molecules; ++m)
-        for (uint32_t a = first_atom_[size_t(m)]; a < first_atom_[size_t(m) + 1]; ++a) {
-            const Vec3 w = world_of(uint32_t(m), a);
-            in_x_[a] = w.x; in_y_[a] = w.y; in_z_[a] = w.z;
-            in_body_[a] = uint32_t(m);
-            in_atom_[a] = a;
-            grid_.input_cell[a] = grid_.cell_of(w.x, w.y, w.z);
-        }
+        for (uint32_t a = first_atom_[size_t(m)]; a < first_atom_[size_t(m) + 1]; ++a)
+            write_input(a, uint32_t(m), a);
 }
 
 // The grid's box from the molecules alone (no pass over the atoms): the world box of each
@@ -319,11 +316,13 @@ void Solver::update_radii() {
         std::copy_n(body_radius_.begin() + b0, first_atom_[m + 1] - first_atom_[m],
                     radius_.begin() + first_atom_[m]);
     }
+    max_radius_ = radius_.empty() ? 0.0f : *std::max_element(radius_.begin(), radius_.end());
 }
 
 ContactInput Solver::contact_input() const {
     ContactInput in{centres_.data(), first_atom_.data(), scene_.molecules.size()};
     in.radius = radius_.empty() ? nullptr : radius_.data();
+    in.max_radius = max_radius_;
     return in;
 }
 

@@ -45,6 +45,7 @@ struct ContactInput {
     // Optional per-atom radii (Å, already scaled; atom order): a pair is in contact when
     // d < r_i + r_j - settings.radii.tolerance. Null: the uniform contact_distance (the thesis).
     const float* radius = nullptr;
+    float max_radius = 0.0f; // Å, the largest of radius[] (set with radius)
 };
 
 // Largest contact distance any pair of `in` can have: the grid's cell size must be at least

@@ -131,6 +131,7 @@ private:
     // Per-element radii (settings.radii.mode == vdw; both empty otherwise): scaled van der Waals
     // radius of every body atom of every type (indexed like body_x_), and of every atom (atom order).
     std::vector<float> body_radius_, radius_;
+    float max_radius_ = 0; // Å, the largest of radius_
     float search_distance_ = 0; // Å, largest contact distance of any pair (grid cell size floor)
     CellGrid grid_;
     // Per molecule motion of this step (translation Å, rotation vector rad).
