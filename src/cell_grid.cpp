@@ -1,7 +1,8 @@
 // Cell grid build: the four preprocessing stages of thesis Table 5.2 on the CPU.
 //
-// Hot path: called every iteration on every atom. Counting and scattering are split by cell range, not by atom range: thread t owns cells
-// [lo_t, hi_t) and scans all atoms, touching only its own cells. That needs no atomics and no
+// Hot path: called every iteration on every atom. Counting and scattering are split by cell
+// range, not by atom range: thread t owns cells [lo_t, hi_t) and scans all atoms, touching only
+// its own cells. That needs no atomics and no
 // per-thread histograms (which would cost threads x cells of memory on a hollow vesicle whose
 // bounding box is mostly empty cells), and the scatter stays stable for any thread count.
 // Rejected: atomics (order within a cell would depend on timing, so the float sums of the pair
