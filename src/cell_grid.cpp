@@ -2,9 +2,9 @@
 //
 // Hot path: called every iteration on every atom. Counting and scattering are split by cell
 // range, not by atom range: thread t owns cells [lo_t, hi_t) and scans all atoms, touching only
-// its own cells. That needs no atomics and no
-// per-thread histograms (which would cost threads x cells of memory on a hollow vesicle whose
-// bounding box is mostly empty cells), and the scatter stays stable for any thread count.
+// its own cells. That needs no atomics and no per-thread histograms (which would cost threads x
+// cells of memory on a hollow vesicle whose bounding box is mostly empty cells), and the scatter
+// stays stable for any thread count.
 // Rejected: atomics (order within a cell would depend on timing, so the float sums of the pair
 // pass would too). The count array doubles as the scatter's write cursor (no copy of it): after
 // the scatter each cursor has advanced to the start of the next cell, which is exactly the
