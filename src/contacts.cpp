@@ -4,7 +4,7 @@
 //
 // Hot path: the largest stage of an iteration. The pass walks molecules (Morton-sorted, so
 // neighbouring molecules are near in memory), and within each molecule its atoms in order; each
-// atom finds its candidates in the 9 x-rows of the grid around its cell. The per-molecule sum
+// atom finds its candidates in the 2 x 2 x-rows of the grid around it (cell_grid.hpp). The per-molecule sum
 // is a plain sequential sum over the molecule's atoms: no atomics, nothing stored per atom.
 //
 // Each atom accumulates only its own force (the "full shell": every pair is visited from both
@@ -14,7 +14,6 @@
 // add_contact, so the grid and brute-force passes differ only in how they find candidates.
 #include "declash/contacts.hpp"
 
-#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <vector>
