@@ -8,7 +8,7 @@
 //
 // Built every iteration in four stages: cell of each input atom, count per cell, exclusive prefix
 // sum, stable counting-sort scatter. The grid always spans the bounding box of all atoms plus one
-// empty cell on every side, so the 27-cell scan never needs a bounds test and no atom is ever
+// empty cell on every side, so the row scan never needs a bounds test and no atom is ever
 // dropped (the thesis ignored atoms outside a fixed grid). Cells are at least `min_cell_size`;
 // when the box would need more than `max_cells`, cells grow instead (a search over larger cells
 // is still exact, only slower).

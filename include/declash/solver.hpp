@@ -24,7 +24,7 @@ struct StageProfile {
     double cell_count = 0;  // atoms per cell
     double prefix_sum = 0;  // exclusive prefix sum over cells
     double scatter = 0;     // counting-sort scatter into cell order
-    double contacts = 0;    // 27-cell scan, per-atom reaction force and torque
+    double contacts = 0;    // neighbour scan, reaction forces and torques, per-molecule sums
     double accumulate = 0;  // per-molecule segmented sum, springs, status
     double integrate = 0;   // position += force; orientation = quat(torque) * orientation
     double pose_trials = 0; // overlap model: new spins / conformers for jammed molecules
