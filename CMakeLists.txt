@@ -33,20 +33,20 @@ endif()
 
 # ---- library ------------------------------------------------------------------------------
 add_library(declash_core STATIC
-  src/assembly.cpp
-  src/cell_grid.cpp
-  src/clash_check.cpp
-  src/contacts.cpp
-  src/preset.cpp
-  src/random.cpp
-  src/scene.cpp
-  src/settings.cpp
-  src/solver.cpp
-  src/springs.cpp
-  src/structure_edit.cpp
-  src/structure_io.cpp
-  src/lipid_mix.cpp
-  src/vesicle.cpp
+  src/builders/assembly.cpp
+  src/engine/cell_grid.cpp
+  src/engine/clash_check.cpp
+  src/engine/contacts.cpp
+  src/engine/preset.cpp
+  src/engine/random.cpp
+  src/engine/scene.cpp
+  src/engine/settings.cpp
+  src/engine/solver.cpp
+  src/engine/springs.cpp
+  src/io/structure_edit.cpp
+  src/io/structure_io.cpp
+  src/builders/lipid_mix.cpp
+  src/builders/vesicle.cpp
 )
 target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_DIR})
 target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)

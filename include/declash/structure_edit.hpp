@@ -5,7 +5,7 @@
 // columns 31-54 of moved atoms' ATOM/HETATM lines change; REMARK, CONECT, ... stay), unless its
 // lines cannot be matched one to one to the atoms gemmi read: then gemmi writes the PDB (the
 // records it knows: CRYST1, atoms, TER, SEQRES, SSBOND/LINK; not CONECT). Conversions between
-// the formats go through gemmi. gemmi is included only by src/structure_edit.cpp.
+// the formats go through gemmi. gemmi is included only by src/io/structure_edit.cpp.
 #pragma once
 
 #include <cstdint>

@@ -1,5 +1,5 @@
 // Reading molecules from PDB/mmCIF (plain or .gz) and writing scenes as mmCIF, through gemmi.
-// gemmi is included only by src/structure_io.cpp (its headers compile slowly).
+// gemmi is included only by src/io/structure_io.cpp (its headers compile slowly).
 #pragma once
 
 #include <cstdint>
