@@ -62,6 +62,18 @@ struct Molecule {
     float target_radius = 0.0f;      // Å, distance from the scene centre the spring pulls to
 };
 
+// An orthorhombic periodic box (Packmol's `pbc`): space repeats with period hi - lo on every
+// axis. Two atoms are compared at their minimum image: d = r_i - r_j - L * round((r_i - r_j) / L)
+// per axis. Molecule positions are never wrapped by the solver (a molecule's atoms stay a rigid
+// copy in one piece; writers and checkers apply the minimum image). Enabled when hi > lo on
+// every axis; every edge must be at least twice the largest contact distance (the solver refuses
+// smaller boxes, where an atom could touch two images of the same atom).
+struct PeriodicBox {
+    Vec3 lo{0.0f}, hi{0.0f}; // Å, corners
+    bool enabled() const { return hi.x > lo.x && hi.y > lo.y && hi.z > lo.z; }
+    Vec3 length() const { return hi - lo; }
+};
+
 struct Scene {
     std::vector<MoleculeType> types;
     std::vector<Molecule> molecules;
@@ -69,6 +81,7 @@ struct Scene {
     // Optional per-molecule arrays, empty when unused (kept out of the 40-byte Molecule):
     std::vector<Anchor> anchors; // declash resolve: the pose the anchor spring pulls back to
     std::vector<uint8_t> fixed;  // 1 = never moves (still pushes the others)
+    PeriodicBox periodic;        // disabled by default: open space
 
     size_t atom_count() const;
 };

@@ -40,6 +40,8 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
     const float slack = criterion.overlap_tolerance;
     if (radius && (!(slack >= 0.0f) || slack > 10.0f))
         throw std::invalid_argument("the allowed overlap must be between 0 and 10 Å");
+    if (criterion.periodic && criterion.periodic->enabled())
+        throw std::invalid_argument("periodic boxes are not supported by the clash check yet");
     if (threads <= 0) threads = omp_get_max_threads();
     ClashReport report;
     report.atoms = atoms;

@@ -79,6 +79,8 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     : scene_(scene), settings_(settings), search_(search),
       threads_(resolve_threads(settings.threads)) {
     validate(settings_);
+    if (scene.periodic.enabled())
+        throw std::invalid_argument("periodic boxes are not supported by the solver yet");
     type_first_.assign(scene.types.size() + 1, 0);
     for (size_t t = 0; t < scene.types.size(); ++t) {
         if (scene.types[t].atoms.empty())
