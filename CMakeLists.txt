@@ -36,6 +36,7 @@ add_library(declash_core STATIC
   src/builders/assembly.cpp
   src/engine/cell_grid.cpp
   src/engine/clash_check.cpp
+  src/engine/constraints.cpp
   src/engine/contacts.cpp
   src/engine/preset.cpp
   src/engine/random.cpp
@@ -47,6 +48,9 @@ add_library(declash_core STATIC
   src/io/structure_io.cpp
   src/builders/lipid_mix.cpp
   src/builders/vesicle.cpp
+  src/builders/pack.cpp
+  src/builders/pack_input.cpp
+  src/io/pack_output.cpp
 )
 target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_DIR})
 target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
@@ -59,6 +63,7 @@ add_executable(declash
   apps/declash/cmd_check.cpp
   apps/declash/cmd_bench.cpp
   apps/declash/cmd_resolve.cpp
+  apps/declash/cmd_pack.cpp
 )
 target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
 

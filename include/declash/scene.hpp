@@ -14,6 +14,8 @@
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
+#include "declash/constraints.hpp"
+
 namespace declash {
 
 using Vec3 = glm::vec3;
@@ -82,6 +84,9 @@ struct Scene {
     std::vector<Anchor> anchors; // declash resolve: the pose the anchor spring pulls back to
     std::vector<uint8_t> fixed;  // 1 = never moves (still pushes the others)
     PeriodicBox periodic;        // disabled by default: open space
+    // Per type (empty, or one per type): the regions its atoms must stay in (constraints.hpp);
+    // the solver turns violations into pushes like contacts.
+    std::vector<ConstraintSet> type_constraints;
 
     size_t atom_count() const;
 };

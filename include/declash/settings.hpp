@@ -52,6 +52,7 @@ struct OverlapForceSettings {
 enum class RadiusMode {
     uniform, // the thesis: one contact distance for every pair (SolverSettings::contact_distance)
     vdw,     // per element: contact when d < r_i + r_j - tolerance, r = van der Waals radius * scale
+    atom,    // per atom: the same rule with r = BodyAtom::radius * scale (Packmol's `radius`)
 };
 
 const char* to_string(RadiusMode mode);
@@ -81,6 +82,7 @@ struct SolverSettings {
     float leeway_position = 3.0f;  // Å, epsilon1: allowed radial distance from the target radius
     float leeway_angle = 25.0f;    // degrees, epsilon2: allowed tilt from the target orientation
     uint32_t max_iterations = 10000;// iteration cap of a run
+    float constraint_margin = 0.02f;// Å, region pushes aim this deep inside a region's edge
     uint64_t seed = 1;             // random seed of the scene builder and of the pose trials
     int threads = 0;               // OpenMP threads; 0 = all available
     ThesisForceSettings thesis;

@@ -95,6 +95,9 @@ private:
     void find_contacts(bool everything);
     StepStatus accumulate();
     void add_anchor_spring(size_t molecule, Vec3& move, Vec3& turn) const;
+    bool add_constraint_pushes(size_t molecule, double* force, double* torque, double& lever2,
+                               uint32_t& pushed) const;
+    double pose_constraint_energy(uint32_t type, const glm::mat3& rotation, Vec3 position) const;
     void integrate();
     void try_new_poses();
     double pose_overlap(uint32_t molecule, uint32_t type, const Quat& q, Vec3 position,

@@ -150,7 +150,7 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
             reject_unknown(r, {"mode", "scale", "tolerance"}, "radii.");
             if (r.contains("mode") &&
                 (!r["mode"].is_string() || !parse_radius_mode(r["mode"].get<std::string>(), s.radii.mode)))
-                fail("radii.mode must be \"uniform\" or \"vdw\"");
+                fail("radii.mode must be \"uniform\", \"vdw\" or \"atom\"");
             read_field(r, "scale", s.radii.scale, "radii.");
             read_field(r, "tolerance", s.radii.tolerance, "radii.");
         }

@@ -11,8 +11,9 @@ namespace declash {
 namespace {
 constexpr EnumNames<ForceModel, 2> force_model_names = {{ForceModel::thesis, "thesis"},
                                                         {ForceModel::overlap, "overlap"}};
-constexpr EnumNames<RadiusMode, 2> radius_mode_names = {{RadiusMode::uniform, "uniform"},
-                                                        {RadiusMode::vdw, "vdw"}};
+constexpr EnumNames<RadiusMode, 3> radius_mode_names = {{RadiusMode::uniform, "uniform"},
+                                                        {RadiusMode::vdw, "vdw"},
+                                                        {RadiusMode::atom, "atom"}};
 } // namespace
 
 const char* to_string(ForceModel model) { return enum_name(force_model_names, model); }

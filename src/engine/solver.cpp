@@ -92,6 +92,16 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
             body_z_.push_back(a.position.z);
         }
     }
+    if (!scene.type_constraints.empty()) {
+        if (scene.type_constraints.size() != scene.types.size())
+            throw std::invalid_argument("the scene's constraint sets must be empty or one per molecule type");
+        for (size_t t = 0; t < scene.types.size(); ++t)
+            for (const ConstraintSet::Entry& e : scene.type_constraints[t].entries)
+                for (uint32_t a : e.atoms)
+                    if (a >= scene.types[t].atoms.size())
+                        throw std::invalid_argument("a constraint names an atom that molecule type '" +
+                                                    scene.types[t].name + "' does not have");
+    }
     for (const Molecule& m : scene.molecules)
         if (m.type >= scene.types.size())
             throw std::invalid_argument("a molecule refers to a missing molecule type");
@@ -102,6 +112,13 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
         for (const MoleculeType& t : scene.types)
             for (const BodyAtom& a : t.atoms)
                 body_radius_.push_back(vdw_radius(a.element) * settings_.radii.scale);
+    if (settings_.radii.mode == RadiusMode::atom)
+        for (const MoleculeType& t : scene.types)
+            for (const BodyAtom& a : t.atoms) {
+                if (!(a.radius >= 0.0f) || !std::isfinite(a.radius))
+                    throw std::invalid_argument("atom radii must be finite and not negative");
+                body_radius_.push_back(a.radius * settings_.radii.scale);
+            }
     first_atom_ = atom_offsets(scene);
     const size_t atoms = first_atom_.back();
     const size_t molecules = scene.molecules.size();
@@ -145,10 +162,13 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
         for (uint32_t i = 0; i < n; ++i)
             trial_order_[type_first_[t] + i] = type_first_[t] + uint32_t((uint64_t(i) * stride) % n);
     }
+    // Interchangeable conformers: the same residue name and atom count. Types with region
+    // constraints are never interchanged (each carries its own regions, e.g. one per Packmol
+    // structure).
     twins_.resize(scene.types.size());
     for (size_t a = 0; a < scene.types.size(); ++a)
         for (size_t b = 0; b < scene.types.size(); ++b)
-            if (scene.types[a].name == scene.types[b].name &&
+            if ((a == b || scene.type_constraints.empty()) && scene.types[a].name == scene.types[b].name &&
                 scene.types[a].atoms.size() == scene.types[b].atoms.size())
                 twins_[a].push_back(uint32_t(b));
 }
@@ -377,13 +397,20 @@ StepStatus Solver::accumulate() {
         const MoleculeType& type = scene_.types[mol.type];
         // The segmented sum over the molecule's atoms was done by the contact pass.
         const MoleculeContact& c = molecule_contacts_[m];
-        const double* f = c.force;
-        const double* t = c.torque;
-        const double lever2 = c.lever2;
+        double f[3] = {c.force[0], c.force[1], c.force[2]};
+        double t[3] = {c.torque[0], c.torque[1], c.torque[2]};
+        double lever2 = c.lever2;
         uint32_t touching = c.touching;
         const uint64_t contacts = c.contacts;
         const LeafletError error = leaflet_error(mol, type, scene_.centre);
-        const bool in_place = within_leeway(mol, error, settings_);
+        bool in_place = within_leeway(mol, error, settings_);
+        // Region constraints: every atom outside its region (or within the margin of its edge)
+        // pushes its molecule like a contact does, by the correction that takes it inside.
+        uint32_t pushed = 0;
+        if (!scene_.type_constraints.empty() && !scene_.type_constraints[mol.type].entries.empty()) {
+            const bool violated = add_constraint_pushes(m, f, t, lever2, pushed);
+            in_place = in_place && !violated;
+        }
         Vec3 move(0.0f), turn(0.0f);
         if (thesis) {
             const SpringResult spring = thesis_spring(mol, error, scene_.centre, settings_);
@@ -391,10 +418,10 @@ StepStatus Solver::accumulate() {
             turn = Vec3(float(t[0]), float(t[1]), float(t[2])) + spring.torque;
             if (!scene_.anchors.empty() && touching > 0) add_anchor_spring(m, move, turn);
         } else {
-            if (touching > 0) {
+            if (touching + pushed > 0) {
                 // Least-squares rigid motion for the desired atom pushes, decoupled: the mean
                 // push as translation and torque / sum of squared levers as rotation.
-                const double inv_n = 1.0 / touching;
+                const double inv_n = 1.0 / (touching + pushed);
                 move = Vec3(float(f[0] * inv_n), float(f[1] * inv_n), float(f[2] * inv_n)) *
                        ov.translation_gain;
                 const double inv_l = 1.0 / std::max(lever2, 1e-6);
@@ -411,9 +438,12 @@ StepStatus Solver::accumulate() {
             const float sweep = glm::length(turn) * std::max(type.bounding_radius, 1e-3f);
             if (sweep > ov.max_step) turn *= ov.max_step / sweep;
         }
+        if (!scene_.type_constraints.empty() && scene_.type_constraints[mol.type].fixed_orientation)
+            turn = Vec3(0.0f);
         if (!scene_.fixed.empty() && scene_.fixed[m]) { // never moves, needs nothing resolved
             move = turn = Vec3(0.0f);
             touching = 0;
+            in_place = true;
         }
         translation_[m] = move;
         rotation_[m] = turn;
@@ -429,6 +459,58 @@ StepStatus Solver::accumulate() {
     s.atom_contacts = atom_contacts;
     s.resting = colliding == 0 && out_of_place == 0;
     return s;
+}
+
+// Adds the region pushes of molecule m's atoms to its sums (force: the corrections; torque:
+// lever x correction; lever2: squared levers) and counts the pushed atoms. Returns whether some
+// atom is outside its region (a correction longer than the margin).
+bool Solver::add_constraint_pushes(size_t m, double* f, double* t, double& lever2,
+                                   uint32_t& pushed) const {
+    const Molecule& mol = scene_.molecules[m];
+    const ConstraintSet& set = scene_.type_constraints[mol.type];
+    const glm::mat3 r = glm::mat3_cast(mol.orientation);
+    const uint32_t b0 = type_first_[mol.type], n = type_first_[mol.type + 1] - b0;
+    const float margin = settings_.constraint_margin;
+    bool violated = false;
+    auto push = [&](const Constraint& con, uint32_t a) {
+        const Vec3 lever = r * Vec3(body_x_[b0 + a], body_y_[b0 + a], body_z_[b0 + a]);
+        const Vec3 d = con.correction(mol.position + lever, margin);
+        if (d == Vec3(0.0f)) return;
+        violated = violated || glm::length(d) > margin * 1.01f;
+        const Vec3 tq = glm::cross(lever, d);
+        f[0] += d.x; f[1] += d.y; f[2] += d.z;
+        t[0] += tq.x; t[1] += tq.y; t[2] += tq.z;
+        lever2 += glm::dot(lever, lever);
+        ++pushed;
+    };
+    for (const ConstraintSet::Entry& e : set.entries) {
+        if (e.atoms.empty())
+            for (uint32_t a = 0; a < n; ++a) push(e.constraint, a);
+        else
+            for (uint32_t a : e.atoms) push(e.constraint, a);
+    }
+    return violated;
+}
+
+// Sum of squared corrections of a pose's atoms out of their regions (0 inside): the part of a
+// pose trial's energy that keeps trials within the regions.
+double Solver::pose_constraint_energy(uint32_t type, const glm::mat3& r, Vec3 position) const {
+    if (scene_.type_constraints.empty()) return 0.0;
+    const ConstraintSet& set = scene_.type_constraints[type];
+    const uint32_t b0 = type_first_[type], n = type_first_[type + 1] - b0;
+    double energy = 0.0;
+    auto add = [&](const Constraint& con, uint32_t a) {
+        const Vec3 w = world_point(r, position, Vec3(body_x_[b0 + a], body_y_[b0 + a], body_z_[b0 + a]));
+        const Vec3 d = con.correction(w, 0.0f);
+        energy += double(glm::dot(d, d));
+    };
+    for (const ConstraintSet::Entry& e : set.entries) {
+        if (e.atoms.empty())
+            for (uint32_t a = 0; a < n; ++a) add(e.constraint, a);
+        else
+            for (uint32_t a : e.atoms) add(e.constraint, a);
+    }
+    return energy;
 }
 
 // The anchor spring (declash resolve) of colliding molecule m, added to its contact push of
@@ -489,7 +571,8 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
     const glm::mat3 r = glm::mat3_cast(q);
     const bool radii = !body_radius_.empty();
     const float c = radii ? search_distance_ : settings_.contact_distance;
-    double energy = 0;
+    double energy = pose_constraint_energy(type, r, position);
+    if (energy >= bound) return energy;
     for (uint32_t i = type_first_[type]; i < type_first_[type + 1]; ++i) {
         const uint32_t k = trial_order_[i];
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
@@ -514,9 +597,12 @@ void Solver::try_new_poses() {
         const size_t m = size_t(mi);
         if (!colliding_[m]) continue;
         Molecule& mol = scene_.molecules[m];
+        if (!scene_.type_constraints.empty() && scene_.type_constraints[mol.type].fixed_orientation) continue;
         const MoleculeType& old_type = scene_.types[mol.type];
         const auto& twins = twins_[mol.type];
-        double best = molecule_contacts_[m].overlap2; // the current pose, from the contact pass
+        // The current pose, from the contact pass, plus its region violations.
+        double best = molecule_contacts_[m].overlap2 +
+                      pose_constraint_energy(mol.type, glm::mat3_cast(mol.orientation), mol.position);
         uint32_t best_type = mol.type;
         Quat best_q = mol.orientation;
         Vec3 best_position = mol.position;

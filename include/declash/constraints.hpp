@@ -1,0 +1,66 @@
+// Geometric constraints on atoms: Packmol's region shapes (inside/outside box, cube, sphere,
+// ellipsoid, cylinder; over/above/below a plane), each with two measures:
+//  - penalty(): Packmol's own per-atom penalty (its comprest.f90 formulas, scale 1 and scale2
+//    0.01), which its success test compares with `precision`. This is how a result is judged.
+//  - correction(): the displacement that takes the atom to the nearest point of the allowed
+//    region plus a small margin inside it (zero when it is already there). The solver sums these
+//    over a molecule's atoms into a rigid-body step, exactly as it sums contact pushes, so one
+//    mechanism drives both clashes and regions.
+// Coordinates are Å. A ConstraintSet says which atoms of a molecule type a constraint applies to.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+namespace declash {
+
+using Vec3 = glm::vec3;
+
+enum class ConstraintShape : uint8_t {
+    box,       // p: xmin ymin zmin xmax ymax zmax
+    cube,      // p: xmin ymin zmin side
+    sphere,    // p: cx cy cz radius
+    ellipsoid, // p: cx cy cz a b c d   ((x-cx)/a)^2 + ((y-cy)/b)^2 + ((z-cz)/c)^2 <= d^2
+    cylinder,  // p: ax ay az vx vy vz radius length (axis from a along unit v, length l)
+    plane,     // p: a b c d   the plane a x + b y + c z = d
+};
+
+struct Constraint {
+    ConstraintShape shape = ConstraintShape::box;
+    // inside (box, cube, sphere, ellipsoid, cylinder) / above (plane: a·x >= d) when false;
+    // outside / below (a·x <= d) when true.
+    bool outside = false;
+    double p[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+
+    // Packmol's per-atom penalty at x (>= 0; 0 inside the allowed region).
+    double penalty(const double x[3]) const;
+    // The displacement (Å) that moves x to the allowed region, `margin` Å deep inside it where the
+    // shape allows; zero when x is already at least that deep.
+    Vec3 correction(Vec3 x, float margin) const;
+    // A box that holds the allowed region, when the region is bounded (inside box, cube, sphere,
+    // ellipsoid, cylinder). False for unbounded regions (outside ..., planes).
+    bool bounds(Vec3& lo, Vec3& hi) const;
+    // Volume of the allowed region, when bounded (Å^3); negative when unbounded.
+    double volume() const;
+    // Human-readable form, in the input's words ("inside sphere 0 0 0 50").
+    std::string describe() const;
+};
+
+// Constraints of one molecule type: each applies to all its atoms (atoms empty) or to the listed
+// atom indices (0-based, in the type's atom order).
+struct ConstraintSet {
+    struct Entry {
+        Constraint constraint;
+        std::vector<uint32_t> atoms; // empty: every atom
+    };
+    std::vector<Entry> entries;
+    // Packmol's constrain_rotation: the molecule keeps the orientation it was placed with (the
+    // solver only translates it).
+    bool fixed_orientation = false;
+    bool empty() const { return entries.empty() && !fixed_orientation; }
+};
+
+} // namespace declash

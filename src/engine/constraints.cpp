@@ -1,0 +1,235 @@
+// Constraint measures. penalty() follows Packmol's per-atom penalties term for term (its
+// comprest.f90; scale = 1, scale2 = 0.01), including their quirks (the outside-box penalty picks
+// the face by comparing with half the edge length; the outside-ellipsoid term has no scale2),
+// because Packmol's success test is defined on them. correction() is declash's own: the
+// shortest move into the allowed region (radial for spheres and ellipsoids), `margin` deep.
+#include "declash/constraints.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+
+namespace declash {
+
+namespace {
+constexpr double scale = 1.0, scale2 = 0.01;
+
+double sq(double v) { return v * v; }
+
+// Packmol's outside-box penalty: the sum of the distances to the chosen faces while inside.
+double outside_box_penalty(const double x[3], const double lo[3], const double hi[3]) {
+    for (int k = 0; k < 3; ++k)
+        if (!(x[k] > lo[k] && x[k] < hi[k])) return 0.0;
+    double f = 0.0;
+    for (int k = 0; k < 3; ++k) {
+        const double half = (hi[k] - lo[k]) / 2;
+        f += x[k] <= half ? x[k] - lo[k] : hi[k] - x[k];
+    }
+    return scale * f;
+}
+
+Vec3 unit_or_x(Vec3 v) {
+    const float l = glm::length(v);
+    return l > 1e-12f ? v / l : Vec3(1, 0, 0);
+}
+} // namespace
+
+double Constraint::penalty(const double x[3]) const {
+    switch (shape) {
+    case ConstraintShape::box:
+    case ConstraintShape::cube: {
+        double lo[3], hi[3];
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = p[k];
+            hi[k] = shape == ConstraintShape::box ? p[3 + k] : p[k] + p[3];
+        }
+        if (outside) return outside_box_penalty(x, lo, hi);
+        double f = 0.0;
+        for (int k = 0; k < 3; ++k) f += sq(std::min(x[k] - lo[k], 0.0)) + sq(std::max(x[k] - hi[k], 0.0));
+        return scale * f;
+    }
+    case ConstraintShape::sphere: {
+        const double w = sq(x[0] - p[0]) + sq(x[1] - p[1]) + sq(x[2] - p[2]) - sq(p[3]);
+        const double a = outside ? std::min(w, 0.0) : std::max(w, 0.0);
+        return scale2 * a * a;
+    }
+    case ConstraintShape::ellipsoid: {
+        const double w = sq(x[0] - p[0]) / sq(p[3]) + sq(x[1] - p[1]) / sq(p[4]) +
+                         sq(x[2] - p[2]) / sq(p[5]) - sq(p[6]);
+        return outside ? sq(std::min(w, 0.0)) : scale2 * sq(std::max(w, 0.0));
+    }
+    case ConstraintShape::cylinder: {
+        const double a[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
+        const double w = p[3] * a[0] + p[4] * a[1] + p[5] * a[2]; // p[3..5] is a unit vector
+        const double d = sq(a[0] - p[3] * w) + sq(a[1] - p[4] * w) + sq(a[2] - p[5] * w);
+        if (outside)
+            return scale2 * sq(std::min(-w, 0.0)) * sq(std::min(w - p[7], 0.0)) *
+                   sq(std::min(d - sq(p[6]), 0.0));
+        return scale2 * (sq(std::max(-w, 0.0)) + sq(std::max(w - p[7], 0.0)) +
+                         sq(std::max(d - sq(p[6]), 0.0)));
+    }
+    case ConstraintShape::plane: {
+        const double w = p[0] * x[0] + p[1] * x[1] + p[2] * x[2] - p[3];
+        return scale * sq(outside ? std::max(w, 0.0) : std::min(w, 0.0));
+    }
+    }
+    return 0.0;
+}
+
+Vec3 Constraint::correction(Vec3 x, float m) const {
+    const Vec3 zero(0.0f);
+    switch (shape) {
+    case ConstraintShape::box:
+    case ConstraintShape::cube: {
+        Vec3 lo, hi;
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = float(p[k]);
+            hi[k] = float(shape == ConstraintShape::box ? p[3 + k] : p[k] + p[3]);
+        }
+        if (!outside) {
+            Vec3 target = x;
+            for (int k = 0; k < 3; ++k) {
+                const float a = lo[k] + m, b = hi[k] - m;
+                target[k] = a <= b ? std::clamp(x[k], a, b) : 0.5f * (lo[k] + hi[k]);
+            }
+            return target - x;
+        }
+        // Outside: leave through the nearest face when within `m` of the box.
+        float best = 1e30f;
+        Vec3 move = zero;
+        for (int k = 0; k < 3; ++k) {
+            if (!(x[k] > lo[k] - m && x[k] < hi[k] + m)) return zero;
+        }
+        for (int k = 0; k < 3; ++k) {
+            const float down = x[k] - (lo[k] - m), up = (hi[k] + m) - x[k];
+            if (down < best) { best = down; move = zero; move[k] = -down; }
+            if (up < best) { best = up; move = zero; move[k] = up; }
+        }
+        return move;
+    }
+    case ConstraintShape::sphere: {
+        const Vec3 c{float(p[0]), float(p[1]), float(p[2])};
+        const float r = float(p[3]);
+        const Vec3 d = x - c;
+        const float l = glm::length(d);
+        if (!outside) {
+            const float target = std::max(0.0f, r - m);
+            return l > target ? c + unit_or_x(d) * target - x : zero;
+        }
+        const float target = r + m;
+        return l < target ? c + unit_or_x(d) * target - x : zero;
+    }
+    case ConstraintShape::ellipsoid: {
+        // Radial in the ellipsoid's scaled frame: s = |(x - c) / axes|, the region is s <= d.
+        const Vec3 c{float(p[0]), float(p[1]), float(p[2])};
+        const Vec3 axes{float(p[3]), float(p[4]), float(p[5])};
+        const float dd = float(p[6]);
+        const Vec3 u = (x - c) / axes;
+        const float s = glm::length(u);
+        const float depth = m / std::max(1e-6f, std::min({axes.x, axes.y, axes.z}));
+        if (!outside) {
+            const float target = std::max(0.0f, dd - depth);
+            return s > target ? c + unit_or_x(u) * target * axes - x : zero;
+        }
+        const float target = dd + depth;
+        return s < target ? c + unit_or_x(u) * target * axes - x : zero;
+    }
+    case ConstraintShape::cylinder: {
+        const Vec3 a{float(p[0]), float(p[1]), float(p[2])};
+        const Vec3 v{float(p[3]), float(p[4]), float(p[5])};
+        const float radius = float(p[6]), length = float(p[7]);
+        const Vec3 rel = x - a;
+        const float w = glm::dot(v, rel);
+        const Vec3 radial = rel - v * w;
+        const float rl = glm::length(radial);
+        if (!outside) {
+            Vec3 move = zero;
+            const float w0 = m, w1 = length - m;
+            const float wt = w0 <= w1 ? std::clamp(w, w0, w1) : 0.5f * length;
+            move += v * (wt - w);
+            const float rt = std::max(0.0f, radius - m);
+            if (rl > rt) move += unit_or_x(radial) * (rt - rl);
+            return move;
+        }
+        if (w < -m || w > length + m || rl > radius + m) return zero;
+        const float down = w + m, up = length + m - w, out = radius + m - rl;
+        if (down <= up && down <= out) return -v * down;
+        if (up <= out) return v * up;
+        return unit_or_x(radial) * out;
+    }
+    case ConstraintShape::plane: {
+        const Vec3 n{float(p[0]), float(p[1]), float(p[2])};
+        const float nl = glm::length(n);
+        if (!(nl > 0.0f)) return zero;
+        const float s = (glm::dot(n, x) - float(p[3])) / nl; // signed distance
+        if (!outside) return s < m ? n / nl * (m - s) : zero;
+        return s > -m ? -n / nl * (s + m) : zero;
+    }
+    }
+    return zero;
+}
+
+bool Constraint::bounds(Vec3& lo, Vec3& hi) const {
+    if (outside) return false;
+    switch (shape) {
+    case ConstraintShape::box:
+        lo = Vec3(float(p[0]), float(p[1]), float(p[2]));
+        hi = Vec3(float(p[3]), float(p[4]), float(p[5]));
+        return true;
+    case ConstraintShape::cube:
+        lo = Vec3(float(p[0]), float(p[1]), float(p[2]));
+        hi = lo + Vec3(float(p[3]));
+        return true;
+    case ConstraintShape::sphere:
+        lo = Vec3(float(p[0] - p[3]), float(p[1] - p[3]), float(p[2] - p[3]));
+        hi = Vec3(float(p[0] + p[3]), float(p[1] + p[3]), float(p[2] + p[3]));
+        return true;
+    case ConstraintShape::ellipsoid:
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = float(p[k] - std::abs(p[3 + k] * p[6]));
+            hi[k] = float(p[k] + std::abs(p[3 + k] * p[6]));
+        }
+        return true;
+    case ConstraintShape::cylinder:
+        for (int k = 0; k < 3; ++k) {
+            const double e0 = p[k], e1 = p[k] + p[3 + k] * p[7];
+            // The disc of radius r around the axis extends r * sqrt(1 - v_k^2) along axis k.
+            const double r = p[6] * std::sqrt(std::max(0.0, 1.0 - p[3 + k] * p[3 + k]));
+            lo[k] = float(std::min(e0, e1) - r);
+            hi[k] = float(std::max(e0, e1) + r);
+        }
+        return true;
+    case ConstraintShape::plane:
+        return false;
+    }
+    return false;
+}
+
+double Constraint::volume() const {
+    if (outside) return -1.0;
+    switch (shape) {
+    case ConstraintShape::box:
+        return std::max(0.0, p[3] - p[0]) * std::max(0.0, p[4] - p[1]) * std::max(0.0, p[5] - p[2]);
+    case ConstraintShape::cube: return std::pow(std::max(0.0, p[3]), 3);
+    case ConstraintShape::sphere: return 4.0 / 3.0 * M_PI * std::pow(p[3], 3);
+    case ConstraintShape::ellipsoid:
+        return 4.0 / 3.0 * M_PI * std::abs(p[3] * p[4] * p[5]) * std::pow(std::abs(p[6]), 3);
+    case ConstraintShape::cylinder: return M_PI * p[6] * p[6] * p[7];
+    case ConstraintShape::plane: return -1.0;
+    }
+    return -1.0;
+}
+
+std::string Constraint::describe() const {
+    static const char* names[] = {"box", "cube", "sphere", "ellipsoid", "cylinder", "plane"};
+    static const int counts[] = {6, 4, 4, 7, 8, 4};
+    const int s = int(shape);
+    std::string text = shape == ConstraintShape::plane ? (outside ? "below plane" : "over plane")
+                                                       : std::string(outside ? "outside " : "inside ") + names[s];
+    for (int k = 0; k < counts[s]; ++k) text += fmt::format(" {:g}", p[k]);
+    return text;
+}
+
+} // namespace declash
