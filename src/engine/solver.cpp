@@ -617,12 +617,24 @@ void Solver::try_new_poses() {
         // A molecule that nearly fits (summed squared overlap below 1 Å^2) also tries small
         // moves of its current pose; random poses rarely beat a near fit.
         const bool nearly_fits = best < 1.0;
+        const bool constrained = !scene_.type_constraints.empty() && !scene_.type_constraints[mol.type].entries.empty();
         for (uint32_t t = 0; t < trials; ++t) {
             auto draw = [&](uint64_t k) { return trial_random(settings_.seed, m, iterations_, 8 * t + k); };
             uint32_t type = mol.type;
             Quat q;
             Vec3 position;
-            if (!nearly_fits || t % 2 == 0) {
+            if (constrained && t % 4 == 3) {
+                // Packings (region constraints): a jump of up to two contact distances in any
+                // direction with any orientation (Shoemake's uniform quaternion), which frees a
+                // molecule caught between its region's wall and its neighbours.
+                const double u1 = draw(0), u2 = 2 * pi * draw(1), u3 = 2 * pi * draw(2);
+                const double qa = std::sqrt(1 - u1), qb = std::sqrt(u1);
+                q = glm::normalize(Quat(float(qb * std::cos(u3)), float(qa * std::sin(u2)),
+                                        float(qa * std::cos(u2)), float(qb * std::sin(u3))));
+                const Vec3 dir = glm::normalize(Vec3(float(draw(3)) - 0.5f, float(draw(4)) - 0.5f,
+                                                     float(draw(5)) - 0.5f) + Vec3(1e-6f));
+                position = mol.position + dir * (2.0f * settings_.contact_distance * float(draw(6)));
+            } else if (!nearly_fits || t % 2 == 0) {
                 // Another conformer, any spin about the target axis, a tilt of up to half the
                 // angular leeway; the tail end stays where it is.
                 type = twins[std::min<size_t>(twins.size() - 1, size_t(draw(0) * double(twins.size())))];

@@ -1,0 +1,36 @@
+// Writers of `declash pack` results in Packmol's formats: PDB as Packmol writes it (its records
+// kept from the structure files, chains, residue numbers per `resnumbers`, CRYST1, CONECT,
+// hexadecimal serials past 99,999 atoms) and plain xyz. Coordinates are given per atom in
+// molecule order and written with 3 decimals (PDB) or 6 (xyz) exactly as passed: the caller
+// rounds first (round_to_pdb) so that the file it re-checks is the file written.
+#pragma once
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "declash/pack.hpp"
+
+namespace declash {
+
+// Rounds a coordinate to the 0.001 Å a PDB file holds (the written text is then exact).
+double round_to_pdb(double v);
+
+// Streams the PDB to `out` (nothing is held in memory but one line). Throws std::runtime_error
+// when a coordinate does not fit PDB's 8 columns (|x| >= 10000 or x <= -1000).
+void write_pack_pdb(std::FILE* out, const PackInput& input, const PackScene& pack,
+                    const std::vector<PackStructureFile>& files, const double* x, const double* y,
+                    const double* z, const std::string& title);
+
+// Streams a plain xyz file: the atom count, a title, then "  El  x y z" per atom.
+void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,
+                    const double* x, const double* y, const double* z, const std::string& title);
+
+// Packmol's chain letter for a 1-based chain counter: A..Z, 1..9, 0, then '#'.
+char packmol_chain_letter(int counter);
+
+// Packmol's residue number rule when `resnumbers` is not given: 0 for a file with one residue,
+// 1 otherwise.
+int default_resnumbers(const PackStructureFile& file);
+
+} // namespace declash

@@ -1,0 +1,540 @@
+// The scene of a Packmol input and Packmol's success test (see pack.hpp).
+//
+// Placement: structures that share the same whole-molecule regions are placed together on one
+// jittered cubic lattice over the region's bounding box, spaced so that the region holds about
+// as many lattice points as molecules, points near fixed molecules left out. This starts the
+// solver far closer to a packing than uniform random centres (which overlap everywhere at liquid
+// density). Orientations are uniform random (Shoemake), or drawn inside constrain_rotation's
+// bounds with Packmol's own Euler convention. Everything is driven by one seeded Random, so the
+// scene does not depend on the thread count.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <unordered_set>
+
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
+
+#include "declash/clash_check.hpp"
+#include "declash/pack.hpp"
+#include "declash/random.hpp"
+
+namespace declash {
+
+Quat packmol_fixed_rotation(double a, double b, double g) {
+    // Packmol's eulerfixed: columns v1, v2, v3 of the matrix, world = sum_k coor_k * v_k.
+    const double c1 = std::cos(a), s1 = std::sin(a), c2 = std::cos(b), s2 = std::sin(b),
+                 c3 = std::cos(g), s3 = std::sin(g);
+    const glm::dmat3 m(glm::dvec3(c2 * c3, c1 * s3 + c3 * s1 * s2, s1 * s3 - c1 * c3 * s2),
+                       glm::dvec3(-c2 * s3, c1 * c3 - s1 * s2 * s3, c1 * s2 * s3 + c3 * s1),
+                       glm::dvec3(s2, -c2 * s1, c1 * c2));
+    return Quat(glm::normalize(glm::quat_cast(m)));
+}
+
+namespace {
+
+// Packmol's eulerrmat (the rotation of free molecules): beta about y, gama about z, teta about x.
+Quat packmol_free_rotation(double beta, double gama, double teta) {
+    const double cb = std::cos(beta), sb = std::sin(beta), cg = std::cos(gama), sg = std::sin(gama),
+                 ct = std::cos(teta), st = std::sin(teta);
+    const glm::dmat3 m(glm::dvec3(-sb * sg * ct + cb * cg, -sb * cg * ct - cb * sg, sb * st),
+                       glm::dvec3(cb * sg * ct + sb * cg, cb * cg * ct - sb * sg, -cb * st),
+                       glm::dvec3(sg * st, cg * st, ct));
+    return Quat(glm::normalize(glm::quat_cast(m)));
+}
+
+Quat random_rotation(Random& rng) {
+    // Shoemake's uniform quaternion.
+    const double u1 = rng.uniform(), u2 = 2 * pi * rng.uniform(), u3 = 2 * pi * rng.uniform();
+    const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+    return glm::normalize(Quat(float(b * std::cos(u3)), float(a * std::sin(u2)), float(a * std::cos(u2)),
+                               float(b * std::sin(u3))));
+}
+
+struct Box {
+    Vec3 lo{-std::numeric_limits<float>::max()}, hi{std::numeric_limits<float>::max()};
+    bool bounded = false;
+    void intersect(Vec3 l, Vec3 h) {
+        lo = glm::max(lo, l);
+        hi = glm::min(hi, h);
+        bounded = true;
+    }
+    double volume() const {
+        const Vec3 d = glm::max(hi - lo, Vec3(0.0f));
+        return double(d.x) * d.y * d.z;
+    }
+};
+
+bool satisfies(const std::vector<const Constraint*>& cs, Vec3 p) {
+    for (const Constraint* c : cs)
+        if (c->correction(p, 0.0f) != Vec3(0.0f)) return false;
+    return true;
+}
+
+// Packed cell key for a spatial hash.
+uint64_t cell_key(int64_t i, int64_t j, int64_t k) {
+    return (uint64_t(i + (1 << 20)) << 42) | (uint64_t(j + (1 << 20)) << 21) | uint64_t(k + (1 << 20));
+}
+
+// A lower bound of the volume (Å^3) of the union of balls of radius r around the atoms: voxels
+// that lie wholly inside some ball. Molecules whose atoms keep `2 r` from every atom of every
+// other molecule have disjoint unions, so the sum of these bounds is volume that must fit.
+double union_volume_lower_bound(const MoleculeType& t, double r) {
+    Vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+    for (const BodyAtom& a : t.atoms) {
+        lo = glm::min(lo, a.position);
+        hi = glm::max(hi, a.position);
+    }
+    lo -= Vec3(float(r));
+    hi += Vec3(float(r));
+    const Vec3 ext = hi - lo;
+    double h = r / 8;
+    while (double(ext.x / h + 1) * (ext.y / h + 1) * (ext.z / h + 1) > 2e7) h *= 1.25;
+    const int64_t n[3] = {int64_t(ext.x / h) + 1, int64_t(ext.y / h) + 1, int64_t(ext.z / h) + 1};
+    std::vector<uint8_t> inside(size_t(n[0] * n[1] * n[2]), 0);
+    const double reach = r - h * std::sqrt(3.0) / 2; // the voxel centre this close: wholly inside
+    if (reach <= 0) return 0.0;
+    for (const BodyAtom& a : t.atoms) {
+        const Vec3 c = (a.position - lo) / float(h);
+        const int64_t rr = int64_t(std::ceil(reach / h)) + 1;
+        for (int64_t k = std::max<int64_t>(0, int64_t(c.z) - rr); k < std::min<int64_t>(n[2], int64_t(c.z) + rr + 1); ++k)
+            for (int64_t j = std::max<int64_t>(0, int64_t(c.y) - rr); j < std::min<int64_t>(n[1], int64_t(c.y) + rr + 1); ++j)
+                for (int64_t i = std::max<int64_t>(0, int64_t(c.x) - rr); i < std::min<int64_t>(n[0], int64_t(c.x) + rr + 1); ++i) {
+                    const double dx = (i + 0.5 - c.x) * h, dy = (j + 0.5 - c.y) * h, dz = (k + 0.5 - c.z) * h;
+                    if (dx * dx + dy * dy + dz * dz <= reach * reach) inside[size_t(i + n[0] * (j + n[1] * k))] = 1;
+                }
+    }
+    size_t count = 0;
+    for (uint8_t v : inside) count += v;
+    return double(count) * h * h * h;
+}
+
+// An upper bound of the volume the balls of radius r around points of the region can fill:
+// the smallest of the regions on every atom, each grown by r (boxes and cylinders by their
+// grown bounding box, spheres and ellipsoids by a grown bounding sphere or box).
+double grown_region_volume(const std::vector<const Constraint*>& whole, double r) {
+    double v = std::numeric_limits<double>::infinity();
+    for (const Constraint* c : whole) {
+        Vec3 lo, hi;
+        if (!c->bounds(lo, hi)) continue;
+        const Vec3 e = hi - lo;
+        double grown = (e.x + 2 * r) * (e.y + 2 * r) * (e.z + 2 * r);
+        if (c->shape == ConstraintShape::sphere) grown = 4.0 / 3.0 * pi * std::pow(c->p[3] + r, 3);
+        v = std::min(v, grown);
+    }
+    return v;
+}
+
+} // namespace
+
+PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
+                           uint64_t seed) {
+    if (files.size() != input.structures.size())
+        throw std::invalid_argument("build_pack_scene: one structure file per structure");
+    PackScene pack;
+    Scene& scene = pack.scene;
+    const double half_tol = input.tolerance / 2;
+    const size_t ns = input.structures.size();
+    // ---- one molecule type per structure ----
+    std::vector<Vec3> centroid(ns);
+    for (size_t s = 0; s < ns; ++s) {
+        const PackStructureFile& f = files[s];
+        const PackStructure& st = input.structures[s];
+        MoleculeType t;
+        t.name = f.residue_name.empty() ? "MOL" : f.residue_name;
+        t.source = f.path;
+        glm::dvec3 c(0.0);
+        for (size_t a = 0; a < f.x.size(); ++a) c += glm::dvec3(f.x[a], f.y[a], f.z[a]);
+        c /= double(f.x.size());
+        centroid[s] = Vec3(c);
+        const float radius = float(st.radius > 0 ? st.radius : half_tol);
+        if (st.radius > 0 && std::abs(st.radius - half_tol) > 1e-9) pack.uniform_radius = false;
+        for (size_t a = 0; a < f.x.size(); ++a) {
+            BodyAtom b;
+            b.position = Vec3(glm::dvec3(f.x[a], f.y[a], f.z[a]) - c);
+            b.name = f.names[a];
+            b.element = f.elements[a];
+            b.radius = radius;
+            t.bounding_radius = std::max(t.bounding_radius, glm::length(b.position));
+            t.atoms.push_back(std::move(b));
+        }
+        t.up = Vec3(0, 0, 1);
+        for (const BodyAtom& b : t.atoms) {
+            t.extent_below = std::max(t.extent_below, -b.position.z);
+            t.extent_above = std::max(t.extent_above, b.position.z);
+        }
+        t.head_height = t.extent_below + t.extent_above;
+        for (const auto& e : st.constraints)
+            for (uint32_t a : e.atoms)
+                if (a >= f.x.size())
+                    throw PackInputError(st.line, fmt::format("'atoms' names atom {}, but '{}' has {} atoms",
+                                                              a + 1, st.path, f.x.size()));
+        scene.types.push_back(std::move(t));
+        ConstraintSet set;
+        for (const auto& e : st.constraints) set.entries.push_back(e);
+        if (input.periodic && !st.fixed) {
+            // Packmol adds the periodic box as an inside-box constraint of every free atom.
+            Constraint box;
+            box.shape = ConstraintShape::box;
+            for (int k = 0; k < 3; ++k) {
+                box.p[k] = input.pbc_lo[k];
+                box.p[3 + k] = input.pbc_hi[k];
+            }
+            set.entries.push_back({box, {}});
+        }
+        set.fixed_orientation = st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2];
+        scene.type_constraints.push_back(std::move(set));
+    }
+    if (input.periodic) {
+        scene.periodic.lo = Vec3(float(input.pbc_lo[0]), float(input.pbc_lo[1]), float(input.pbc_lo[2]));
+        scene.periodic.hi = Vec3(float(input.pbc_hi[0]), float(input.pbc_hi[1]), float(input.pbc_hi[2]));
+    }
+    // ---- molecules in output order; fixed ones posed ----
+    uint64_t total = 0;
+    for (const PackStructure& st : input.structures) total += st.number;
+    if (total > 2000000000ull) throw PackInputError(0, "more than 2e9 molecules");
+    scene.molecules.reserve(total);
+    scene.fixed.reserve(total);
+    std::vector<Vec3> fixed_atoms;
+    for (size_t s = 0; s < ns; ++s) {
+        const PackStructure& st = input.structures[s];
+        for (uint64_t c = 0; c < st.number; ++c) {
+            Molecule m;
+            m.type = uint32_t(s);
+            if (st.fixed) {
+                const double* f = st.fixed_pose;
+                m.orientation = packmol_fixed_rotation(f[3], f[4], f[5]);
+                const Vec3 xcm{float(f[0]), float(f[1]), float(f[2])};
+                // Without `center`, Packmol rotates the file's own coordinates about the origin.
+                m.position = st.center ? xcm : xcm + glm::mat3_cast(m.orientation) * centroid[s];
+                const glm::mat3 r = glm::mat3_cast(m.orientation);
+                for (const BodyAtom& b : scene.types[s].atoms) {
+                    const Vec3 w = world_point(r, m.position, b.position);
+                    if (input.periodic)
+                        for (int k = 0; k < 3; ++k)
+                            if (w[k] < input.pbc_lo[k] || w[k] > input.pbc_hi[k])
+                                throw PackInputError(st.line, fmt::format(
+                                    "the fixed molecule '{}' is outside the periodic box: an atom has {} = {:.3f}, not in [{:g}, {:g}]",
+                                    st.path, "xyz"[k], w[k], input.pbc_lo[k], input.pbc_hi[k]));
+                    fixed_atoms.push_back(w);
+                }
+            }
+            scene.molecules.push_back(m);
+            scene.fixed.push_back(st.fixed ? 1 : 0);
+            pack.structure_of.push_back(uint32_t(s));
+            pack.copy_of.push_back(uint32_t(c));
+        }
+    }
+    // ---- the region of every free structure, grouped by identical regions ----
+    Random rng(seed);
+    std::map<std::string, std::vector<size_t>> groups; // region text -> structures
+    std::vector<std::string> order;
+    for (size_t s = 0; s < ns; ++s) {
+        if (input.structures[s].fixed) continue;
+        std::string key;
+        for (const auto& e : scene.type_constraints[s].entries) {
+            key += e.constraint.describe();
+            for (uint32_t a : e.atoms) key += fmt::format(",{}", a);
+            key += ";";
+        }
+        if (!groups.count(key)) order.push_back(key);
+        groups[key].push_back(s);
+    }
+    // Bounding box of everything bounded in the input, for regions bounded by nothing (planes).
+    Box everything;
+    bool any_bounded = false;
+    for (size_t s = 0; s < ns; ++s)
+        for (const auto& e : scene.type_constraints[s].entries) {
+            Vec3 lo, hi;
+            if (e.constraint.bounds(lo, hi)) {
+                if (!any_bounded) { everything.lo = lo; everything.hi = hi; }
+                everything.lo = glm::min(everything.lo, lo);
+                everything.hi = glm::max(everything.hi, hi);
+                any_bounded = true;
+            }
+        }
+    for (const Vec3& w : fixed_atoms) {
+        if (!any_bounded) { everything.lo = everything.hi = w; any_bounded = true; }
+        everything.lo = glm::min(everything.lo, w);
+        everything.hi = glm::max(everything.hi, w);
+    }
+    for (const std::string& key : order) {
+        const std::vector<size_t>& members = groups[key];
+        const size_t s0 = members[0];
+        const PackStructure& st0 = input.structures[s0];
+        float reach = 0; // largest molecule radius in the group
+        uint64_t count = 0, atoms = 0;
+        for (size_t s : members) {
+            reach = std::max(reach, scene.types[s].bounding_radius);
+            count += input.structures[s].number;
+            atoms += input.structures[s].number * scene.types[s].atoms.size();
+        }
+        Box box;
+        std::vector<const Constraint*> whole; // constraints on every atom: the centre obeys them too
+        for (const auto& e : scene.type_constraints[s0].entries) {
+            Vec3 lo, hi;
+            if (e.atoms.empty()) whole.push_back(&e.constraint);
+            if (e.constraint.bounds(lo, hi)) {
+                if (e.atoms.empty()) box.intersect(lo, hi);
+                else box.intersect(lo - Vec3(reach), hi + Vec3(reach));
+            }
+        }
+        if (!box.bounded) {
+            if (!any_bounded)
+                throw PackInputError(st0.line, "this structure's region is unbounded (only planes or 'outside' regions) and nothing else in the input bounds it: add an 'inside box' or 'pbc'");
+            box.intersect(everything.lo - Vec3(reach), everything.hi + Vec3(reach));
+            pack.notes.push_back(fmt::format("structure '{}' (line {}): its region is unbounded; molecules start in the box of the other regions", st0.path, st0.line));
+        }
+        for (int k = 0; k < 3; ++k)
+            if (!(box.hi[k] > box.lo[k]))
+                throw PackInputError(st0.line, "the region of this structure is empty (its constraints do not overlap)");
+        // Feasible fraction of the box, by 4096 samples.
+        uint32_t inside = 0;
+        const uint32_t samples = 4096;
+        for (uint32_t i = 0; i < samples; ++i) {
+            const Vec3 p = box.lo + (box.hi - box.lo) * Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+            inside += satisfies(whole, p);
+        }
+        if (inside == 0)
+            throw PackInputError(st0.line, "the region of this structure is empty (no point satisfies all its constraints)");
+        const double volume = box.volume() * inside / samples;
+        // Molecules whose atoms keep `tolerance` apart have disjoint unions of balls of radius
+        // tolerance / 2 around their atoms, and those unions lie in the region grown by that
+        // radius: more union volume than that is infeasible for certain.
+        {
+            double needed = 0;
+            for (size_t s : members)
+                needed += double(input.structures[s].number) * union_volume_lower_bound(scene.types[s], half_tol);
+            double room = grown_region_volume(whole, half_tol);
+            if (input.periodic)
+                room = std::min(room, (input.pbc_hi[0] - input.pbc_lo[0]) * (input.pbc_hi[1] - input.pbc_lo[1]) *
+                                          (input.pbc_hi[2] - input.pbc_lo[2]));
+            if (std::isfinite(room) && needed > room)
+                throw PackInputError(st0.line, fmt::format(
+                    "infeasible: {} molecules ({} atoms) need at least {:.0f} Å^3 at tolerance {:g} Å, but their region holds at most {:.0f} Å^3",
+                    count, atoms, needed, input.tolerance, room));
+        }
+        // Fixed atoms to keep clear of.
+        const double clear = reach + input.tolerance;
+        // Lattice spacing for about `count` points in the region; shrink until enough.
+        double spacing = std::cbrt(volume / double(count));
+        std::vector<Vec3> points;
+        for (int attempt = 0; attempt < 40; ++attempt) {
+            points.clear();
+            std::unordered_set<uint64_t> blocked;
+            const double cell = std::max({spacing, clear / 3, 1e-3}); // at most 7^3 cells per fixed atom
+            if (!fixed_atoms.empty()) {
+                const int r = int(std::ceil(clear / cell));
+                for (const Vec3& w : fixed_atoms) {
+                    const int64_t i = int64_t(std::floor((w.x - box.lo.x) / cell)), j = int64_t(std::floor((w.y - box.lo.y) / cell)),
+                                  k = int64_t(std::floor((w.z - box.lo.z) / cell));
+                    if (std::abs(i) > (1 << 19) || std::abs(j) > (1 << 19) || std::abs(k) > (1 << 19)) continue;
+                    for (int a = -r; a <= r; ++a)
+                        for (int b = -r; b <= r; ++b)
+                            for (int c = -r; c <= r; ++c) blocked.insert(cell_key(i + a, j + b, k + c));
+                }
+            }
+            const Vec3 offset = Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) * float(spacing);
+            const Vec3 extent = box.hi - box.lo;
+            const int64_t n[3] = {int64_t(extent.x / spacing) + 1, int64_t(extent.y / spacing) + 1, int64_t(extent.z / spacing) + 1};
+            if (double(n[0]) * n[1] * n[2] > 4e8)
+                throw PackInputError(st0.line, "the region of this structure is too large for its number of molecules");
+            for (int64_t k = 0; k < n[2]; ++k)
+                for (int64_t j = 0; j < n[1]; ++j)
+                    for (int64_t i = 0; i < n[0]; ++i) {
+                        const Vec3 p = box.lo + offset + Vec3(float(i), float(j), float(k)) * float(spacing);
+                        if (p.x > box.hi.x || p.y > box.hi.y || p.z > box.hi.z) continue;
+                        if (!satisfies(whole, p)) continue;
+                        if (!blocked.empty()) {
+                            const uint64_t key2 = cell_key(int64_t(std::floor((p.x - box.lo.x) / cell)),
+                                                           int64_t(std::floor((p.y - box.lo.y) / cell)),
+                                                           int64_t(std::floor((p.z - box.lo.z) / cell)));
+                            if (blocked.count(key2)) continue;
+                        }
+                        points.push_back(p);
+                    }
+            if (points.size() >= count) break;
+            spacing *= 0.93;
+        }
+        if (points.size() < count) {
+            // Too few lattice points (a tiny or thin region): uniform random points instead.
+            pack.notes.push_back(fmt::format("structure '{}' (line {}): its region is small for {} molecules; they start at random points", st0.path, st0.line, count));
+            while (points.size() < count) {
+                const Vec3 p = box.lo + (box.hi - box.lo) * Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+                if (satisfies(whole, p) || points.size() % 1000000 == 999999) points.push_back(p);
+            }
+        }
+        // Random subset in random order (Fisher-Yates with the portable generator), jittered.
+        for (size_t i = 0; i < count; ++i) std::swap(points[i], points[i + rng.below(points.size() - i)]);
+        size_t next = 0;
+        const float jitter = float(0.1 * spacing);
+        for (size_t mi = 0; mi < scene.molecules.size(); ++mi) {
+            const uint32_t s = pack.structure_of[mi];
+            if (std::find(members.begin(), members.end(), s) == members.end()) continue;
+            Molecule& m = scene.molecules[mi];
+            const PackStructure& st = input.structures[s];
+            Vec3 p = points[next++];
+            const Vec3 j = Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) - Vec3(0.5f);
+            if (satisfies(whole, p + j * (2 * jitter))) p += j * (2 * jitter);
+            m.position = p;
+            if (st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2]) {
+                // eulerrmat's angles: beta about y, gama about z, teta about x.
+                double angle[3];
+                for (int a = 0; a < 3; ++a) {
+                    angle[a] = st.rotation_constrained[a]
+                                   ? (st.rotation_bounds[a][0] + (2 * rng.uniform() - 1) * st.rotation_bounds[a][1]) * pi / 180
+                                   : 2 * pi * rng.uniform();
+                }
+                m.orientation = packmol_free_rotation(angle[1], angle[2], angle[0]);
+            } else {
+                m.orientation = random_rotation(rng);
+            }
+        }
+    }
+    // ---- per-atom radii in molecule order ----
+    pack.atom_radius.reserve(scene.atom_count());
+    for (const Molecule& m : scene.molecules)
+        for (const BodyAtom& b : scene.types[m.type].atoms) pack.atom_radius.push_back(b.radius);
+    return pack;
+}
+
+PackCheck check_packing(const PackInput& input, const PackScene& pack, const float* x,
+                        const float* y, const float* z, int threads) {
+    const Scene& scene = pack.scene;
+    const std::vector<uint32_t> first = atom_offsets(scene);
+    const size_t atoms = first.back();
+    PackCheck check;
+    // Pairs: fixed molecules share one body id, so fixed-fixed pairs never count (as in Packmol).
+    std::vector<uint32_t> body(atoms);
+    const uint32_t fixed_body = uint32_t(scene.molecules.size());
+    std::vector<uint32_t> molecule_of(atoms);
+    for (size_t m = 0; m < scene.molecules.size(); ++m)
+        for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
+            body[a] = scene.fixed[m] ? fixed_body : uint32_t(m);
+            molecule_of[a] = uint32_t(m);
+        }
+    ClashCriterion criterion;
+    const double tol2 = input.tolerance * input.tolerance;
+    if (pack.uniform_radius) {
+        // Packmol: a pair fails when tol^2 - d^2 >= precision.
+        criterion.distance = float(std::sqrt(std::max(tol2 - input.precision, 1e-12)));
+    } else {
+        criterion.radius = pack.atom_radius.data(); // d < r_i + r_j (stricter than Packmol's)
+        criterion.overlap_tolerance = 0.0f;
+    }
+    if (scene.periodic.enabled()) criterion.periodic = &scene.periodic;
+    const ClashReport r = find_clashes(x, y, z, body.data(), atoms, criterion, 8, threads);
+    check.distance_violations = r.clash_pairs;
+    check.min_distance = r.has_min_distance ? r.min_distance : -1.0;
+    if (r.has_min_distance && pack.uniform_radius)
+        check.max_distance_measure = std::max(0.0, tol2 - double(r.min_distance) * r.min_distance);
+    for (const ClashPair& p : r.closest) {
+        PackViolation v;
+        v.what = "distance";
+        v.molecule_a = molecule_of[p.atom_a];
+        v.atom_a = p.atom_a - first[v.molecule_a];
+        v.molecule_b = molecule_of[p.atom_b];
+        v.atom_b = p.atom_b - first[v.molecule_b];
+        v.value = p.distance;
+        check.worst.push_back(v);
+    }
+    // Constraints, atom by atom, with Packmol's penalties.
+    std::vector<PackViolation> bad;
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        const uint32_t t = scene.molecules[m].type;
+        if (scene.type_constraints.empty()) break;
+        const ConstraintSet& set = scene.type_constraints[t];
+        const uint32_t n = first[m + 1] - first[m];
+        auto test = [&](const Constraint& c, uint32_t a) {
+            const uint32_t i = first[m] + a;
+            const double p[3] = {double(x[i]), double(y[i]), double(z[i])};
+            const double f = c.penalty(p);
+            check.max_penalty = std::max(check.max_penalty, f);
+            if (f >= input.precision) {
+                ++check.constraint_violations;
+                if (bad.size() < 64) bad.push_back({"constraint", uint32_t(m), a, 0, 0, f, c.describe()});
+            }
+        };
+        for (const ConstraintSet::Entry& e : set.entries) {
+            if (e.atoms.empty())
+                for (uint32_t a = 0; a < n; ++a) test(e.constraint, a);
+            else
+                for (uint32_t a : e.atoms) test(e.constraint, a);
+        }
+    }
+    std::sort(bad.begin(), bad.end(), [](const PackViolation& a, const PackViolation& b) { return a.value > b.value; });
+    for (size_t i = 0; i < bad.size() && i < 8; ++i) check.worst.push_back(bad[i]);
+    check.passed = check.distance_violations == 0 && check.constraint_violations == 0;
+    return check;
+}
+
+} // namespace declash
+
+namespace declash {
+
+SolverSettings pack_solver_settings(const PackInput& input, const PackScene& pack, uint64_t seed,
+                                    int threads) {
+    SolverSettings s;
+    s.force_model = ForceModel::overlap;
+    s.seed = seed;
+    s.threads = threads;
+    s.leeway_angle = 180.0f; // pose trials tilt up to 90 degrees: orientations are free
+    if (pack.uniform_radius) {
+        s.contact_distance = float(input.tolerance + pack_rounding_clearance);
+    } else {
+        s.radii.mode = RadiusMode::atom;
+        s.radii.tolerance = -float(pack_rounding_clearance);
+        float largest = 0;
+        for (float r : pack.atom_radius) largest = std::max(largest, r);
+        s.contact_distance = 2 * largest + float(pack_rounding_clearance);
+    }
+    s.max_iterations = 20000;
+    if (input.nloop > 0 || input.maxit > 0) {
+        // Packmol's budget: nloop optimisations of maxit iterations each.
+        const int64_t nloop = input.nloop > 0 ? input.nloop : 200 * int64_t(input.structures.size());
+        const int64_t maxit = input.maxit > 0 ? input.maxit : 20;
+        s.max_iterations = uint32_t(std::clamp<int64_t>(nloop * maxit, 1, 1000000));
+    }
+    return s;
+}
+
+PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
+                       const std::function<void(const StepStatus&, double)>& progress) {
+    const auto start = std::chrono::steady_clock::now();
+    auto seconds = [&] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
+    PackRunResult r;
+    r.best_unresolved = std::numeric_limits<uint32_t>::max();
+    uint32_t best_at = 0;
+    StepStatus status;
+    const uint32_t cap = solver.settings().max_iterations;
+    while (solver.iterations() < cap) {
+        status = solver.step();
+        if (progress) progress(status, seconds());
+        if (status.resting) break;
+        const uint32_t unresolved = status.colliding_molecules + status.out_of_place;
+        if (unresolved < r.best_unresolved) {
+            r.best_unresolved = unresolved;
+            best_at = solver.iterations();
+        } else if (stall_iterations > 0 && solver.iterations() - best_at >= stall_iterations) {
+            r.stalled = true;
+            break;
+        }
+    }
+    if (!status.resting) status = solver.step(/*move=*/false);
+    r.best_unresolved = std::min(r.best_unresolved, status.colliding_molecules + status.out_of_place);
+    r.run.iterations = solver.iterations();
+    r.run.converged = status.resting;
+    r.run.final_status = status;
+    r.run.seconds = seconds();
+    r.run.total = solver.total_profile();
+    return r;
+}
+
+} // namespace declash
