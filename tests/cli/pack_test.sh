@@ -1,0 +1,192 @@
+#!/usr/bin/env bash
+# End-to-end tests of `declash pack` against Packmol's own test suite (../shared/packmol-suite,
+# Packmol's testing folder, MIT) and the independent checker tools/pack_check.py (gemmi + numpy +
+# scipy, none of declash's code).
+# Usage: pack_test.sh PATH/TO/declash CASE
+#   CASE: suite | expected_failures | conect | determinism | stdin | bad_input
+# Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
+set -euo pipefail
+
+if [[ $# -ne 2 ]]; then
+    echo "usage: $0 PATH/TO/declash CASE" >&2
+    exit 2
+fi
+DECLASH=$(realpath "$1")
+CASE=$2
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+CHECKER="$HERE/../../tools/pack_check.py"
+SUITE=$(realpath -m "$HERE/../../../shared/packmol-suite")
+PYTHON=/usr/bin/python3
+SKIP=77
+
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+source "$HERE/../e2e_common.sh"
+
+need_suite() { [[ -d $SUITE/input_files ]] || skip "Packmol's suite is absent ($SUITE)"; }
+need_checker() {
+    "$PYTHON" -c 'import gemmi, scipy.spatial, numpy' 2>/dev/null ||
+        skip "the checker needs python3-gemmi, python3-scipy and python3-numpy"
+}
+
+# The inputs Packmol expects to succeed (all but the two that must fail).
+good_inputs() {
+    local f
+    for f in "$SUITE"/input_files/*.inp; do
+        case $(basename "$f" .inp) in
+            water_box_failed | protein_outside_pbc_error) ;;
+            *) echo "$f" ;;
+        esac
+    done
+}
+
+# pack NAME [ARGS...]: runs an input of the suite from the suite's folder (its paths are relative
+# to it, as `packmol < input_files/NAME.inp` runs them), writing into $T.
+pack() {
+    local name=$1
+    shift
+    (cd "$SUITE" && "$DECLASH" pack "input_files/$name.inp" -o "$T/$name.pdb" --report "$T/$name.json" -q "$@")
+}
+
+case $CASE in
+suite)
+    # Every input Packmol expects to succeed: exit 0, the report's success, and the independent
+    # checker's verdict on the written file (counts, rigidity, fixed poses, distances at minimum
+    # image under pbc, Packmol's constraint penalties, CRYST1).
+    need_suite
+    need_checker
+    n=0
+    for f in $(good_inputs); do
+        name=$(basename "$f" .inp)
+        rc=0
+        pack "$name" --threads 2 || rc=$?
+        expect_eq "$name: exit status" "$rc" 0
+        expect_eq "$name: report success" "$(json_get "$T/$name.json" success)" true
+        (cd "$SUITE" && "$PYTHON" "$CHECKER" "input_files/$name.inp" "$T/$name.pdb" --coord-slack 0 > "$T/$name.check") ||
+            { cat "$T/$name.check" >&2; fail "$name: the independent checker rejects the output"; }
+        n=$((n + 1))
+    done
+    [[ $n -ge 19 ]] || fail "only $n suite inputs found"
+    echo "PASS [$CASE]: $n inputs"
+    ;;
+expected_failures)
+    # water_box_failed: 2 waters in a 3 x 3 x 1 Å box with Packmol's budget nloop 1, maxit 2:
+    # it must fail, exit 1, and write the best try to OUTPUT_FORCED (as Packmol does), not OUTPUT.
+    need_suite
+    rc=0
+    pack water_box_failed 2> "$T/err" || rc=$?
+    expect_eq "water_box_failed: exit status" "$rc" 1
+    grep -q "FAILED" "$T/err" || fail "water_box_failed: no failure message"
+    [[ -s $T/water_box_failed.pdb_FORCED ]] || fail "water_box_failed: no OUTPUT_FORCED"
+    [[ ! -e $T/water_box_failed.pdb ]] || fail "water_box_failed: a failed packing was written to OUTPUT"
+    expect_eq "water_box_failed: report success" "$(json_get "$T/water_box_failed.json" success)" false
+    # protein_outside_pbc_error: a fixed protein sticks out of the periodic box: refused, exit 2,
+    # nothing written.
+    rc=0
+    pack protein_outside_pbc_error 2> "$T/err" || rc=$?
+    expect_eq "protein_outside_pbc_error: exit status" "$rc" 2
+    grep -q "outside the periodic box" "$T/err" || fail "protein_outside_pbc_error: message: $(cat "$T/err")"
+    [[ ! -e $T/protein_outside_pbc_error.pdb && ! -e $T/protein_outside_pbc_error.pdb_FORCED ]] ||
+        fail "protein_outside_pbc_error: something was written"
+    echo "PASS [$CASE]"
+    ;;
+conect)
+    # The CONECT records equal those of Packmol's own outputs (output_files/), and so does every
+    # column of the atom records except the coordinates.
+    need_suite
+    for pair in benzene2:benzene2.pdb water_box_conect:water_connect.pdb; do
+        name=${pair%%:*}
+        expected=$SUITE/output_files/${pair#*:}
+        pack "$name"
+        diff <(grep '^CONECT' "$T/$name.pdb") <(grep '^CONECT' "$expected") > /dev/null ||
+            fail "$name: CONECT differs from $expected"
+        [[ $(grep -c '^CONECT' "$T/$name.pdb") -gt 0 ]] || fail "$name: no CONECT written"
+        diff <(grep -E '^(ATOM|HETATM)' "$T/$name.pdb" | cut -c1-30,55-80) \
+             <(grep -E '^(ATOM|HETATM)' "$expected" | cut -c1-30,55-80) > /dev/null ||
+            fail "$name: atom records (apart from coordinates) differ from $expected"
+    done
+    echo "PASS [$CASE]"
+    ;;
+determinism)
+    # 1 and 2 threads write identical bytes (open and periodic inputs).
+    need_suite
+    for name in mixture spherical water_box_pbc; do
+        pack "$name" --threads 1
+        mv "$T/$name.pdb" "$T/$name.1.pdb"
+        pack "$name" --threads 2
+        cmp -s "$T/$name.1.pdb" "$T/$name.pdb" || fail "$name: 1 and 2 threads differ"
+    done
+    echo "PASS [$CASE]"
+    ;;
+stdin)
+    # Read from standard input, as `packmol < input` (paths relative to the working directory).
+    need_suite
+    (cd "$SUITE" && "$DECLASH" pack -o "$T/stdin.pdb" -q < input_files/water_box.inp) || fail "stdin: exit $?"
+    (cd "$SUITE" && "$DECLASH" pack input_files/water_box.inp -o "$T/file.pdb" -q)
+    # Identical but for the TITLE, which names the input.
+    cmp -s <(grep -v '^TITLE' "$T/stdin.pdb") <(grep -v '^TITLE' "$T/file.pdb") ||
+        fail "stdin: differs from the same input read from a file"
+    # xyz output by extension.
+    (cd "$SUITE" && "$DECLASH" pack input_files/water_box.inp -o "$T/w.xyz" -q)
+    expect_eq "xyz atom count" "$(head -1 "$T/w.xyz")" 3000
+    expect_eq "xyz lines" "$(wc -l < "$T/w.xyz")" 3002
+    echo "PASS [$CASE]"
+    ;;
+bad_input)
+    # Each bad input: exit 2, its message, and nothing written.
+    cd "$T"
+    printf 'HETATM    1  O   HOH     1       0.000   0.000   0.000\nHETATM    2  H   HOH     1       0.957   0.000   0.000\nHETATM    3  H   HOH     1      -0.240   0.927   0.000\nEND\n' > w.pdb
+    printf 'HETATM    1  O   HOH     1       0.000   0.000\n' > truncated.pdb
+    printf 'HETATM    1  O   HOH     1         nan   0.000   0.000\n' > nan.pdb
+    : > empty.pdb
+    body() { printf 'tolerance 2.0\noutput out.pdb\nstructure %s\n  number %s\n  %s\nend structure\n' "$1" "$2" "$3"; }
+    check_bad() { # NAME MESSAGE_REGEX (input on stdin)
+        local name=$1 regex=$2 rc=0
+        cat > "$name.inp"
+        "$DECLASH" pack "$name.inp" -q > out.txt 2> err.txt || rc=$?
+        [[ $rc -eq 2 ]] || fail "$name: exit $rc, expected 2 ($(cat err.txt))"
+        grep -Eq "$regex" err.txt || fail "$name: message '$(cat err.txt)' does not match /$regex/"
+        [[ ! -e out.pdb && ! -e out.pdb_FORCED ]] || fail "$name: something was written"
+    }
+    body w.pdb 10 'inside box 0 0 0 20 20 20' | sed 's/^tolerance 2.0/tolerance 2.0\nfrobnicate 3/' |
+        check_bad unknown_keyword "line 2: unknown keyword 'frobnicate'"
+    body missing.pdb 10 'inside box 0 0 0 20 20 20' | check_bad missing_file "line 3: .*does not exist"
+    body w.pdb 0 'inside box 0 0 0 20 20 20' | check_bad number_zero "line 4: 'number' must be at least 1"
+    body w.pdb 10 'inside sphere 0 0 0 -5' | check_bad negative_radius "line 5: the sphere's radius must be positive"
+    body w.pdb 10 'inside box 0 0 0 -20 20 20' | check_bad empty_box "line 5: the box is empty"
+    body w.pdb 100 'inside box 0 0 0 4 4 4' | check_bad box_too_small "infeasible"
+    body truncated.pdb 10 'inside box 0 0 0 20 20 20' | check_bad truncated_file "no coordinates in columns 31-54"
+    body nan.pdb 10 'inside box 0 0 0 20 20 20' | check_bad nan_coordinate "not finite|no coordinates"
+    body empty.pdb 10 'inside box 0 0 0 20 20 20' | check_bad empty_file "has no atoms"
+    body w.pdb 10 'inside box 0 0 0 20 20 abc' | check_bad not_a_number "'abc' is not a number"
+    body w.pdb 10 'over plane 0 0 1 5' | check_bad unbounded_region "unbounded"
+    printf 'tolerance 2.0\noutput out.pdb\nstructure w.pdb\n  number 3\n  inside box 0 0 0 9 9 9\n' |
+        check_bad unclosed_structure "not closed by 'end structure'"
+    printf 'tolerance 2.0\noutput out.pdb\nstructure w.pdb\n  number 2\n  atoms 1 7\n  inside box 0 0 0 9 9 9\n  end atoms\nend structure\n' |
+        check_bad atom_index "names atom 7, but 'w.pdb' has 3 atoms"
+    printf 'tolerance 2.0\noutput out.pdb\n' | check_bad no_structure "no 'structure' block"
+    printf 'tolerance 2.0\noutput out.pdb\nstructure w.pdb\n  number 2\n  fixed 0 0 0 0 0 0\nend structure\n' |
+        check_bad fixed_number "fixed structure must have 'number 1'"
+    printf 'tolerance 2.0\noutput out.pdb\npbc 10 10\nstructure w.pdb\n  number 2\nend structure\n' |
+        check_bad pbc_numbers "'pbc' is incomplete|'pbc' takes 3 numbers"
+    # An existing output is kept without --overwrite.
+    body w.pdb 4 'inside box 0 0 0 20 20 20' > ok.inp
+    echo keep > out.pdb
+    rc=0
+    "$DECLASH" pack ok.inp -q 2> err.txt || rc=$?
+    expect_eq "existing output: exit" "$rc" 2
+    grep -q "exists already" err.txt || fail "existing output: message $(cat err.txt)"
+    expect_eq "existing output kept" "$(cat out.pdb)" keep
+    "$DECLASH" pack ok.inp -q --overwrite || fail "--overwrite: exit $?"
+    grep -q '^HETATM' out.pdb || fail "--overwrite did not write the packing"
+    # Tuning keywords are accepted with a note, never an error.
+    sed 's/^tolerance 2.0/tolerance 2.0\nmovefrac 0.05\ndiscale 1.5/' ok.inp > tune.inp
+    "$DECLASH" pack tune.inp -o tune.pdb 2> err.txt || fail "tuning keywords: exit $?"
+    grep -q "'movefrac' tunes Packmol's optimiser" err.txt || fail "tuning keywords: no note"
+    echo "PASS [$CASE]"
+    ;;
+*)
+    echo "unknown case: $CASE" >&2
+    exit 2
+    ;;
+esac
