@@ -53,7 +53,7 @@ add_library(declash_core STATIC
   src/io/pack_output.cpp
 )
 target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_DIR})
-target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
+target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm PRIVATE fmt::fmt nlohmann_json::nlohmann_json ZLIB::ZLIB)
 
 # ---- command-line tool --------------------------------------------------------------------
 add_executable(declash

@@ -4,6 +4,7 @@ add_executable(declash_tests
   test_main.cpp
   test_assembly.cpp
   test_cell_grid.cpp
+  test_constraints.cpp
   test_contacts.cpp
   test_io.cpp
   test_lipid_mix.cpp

@@ -1,0 +1,171 @@
+// Region constraints: Packmol's penalties against hand-computed values, the corrections against
+// their definition (after the move the point is inside, at least the margin deep; a point deep
+// inside is not moved), the solver pulling rigid molecules into their regions, and Packmol's
+// Euler convention for fixed molecules against rotations composed by hand.
+#include <cmath>
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/gtx/rotate_vector.hpp>
+#include <gtest/gtest.h>
+
+#include "declash/constraints.hpp"
+#include "declash/pack.hpp"
+#include "declash/random.hpp"
+#include "declash/solver.hpp"
+
+using namespace declash;
+
+namespace {
+Constraint make(ConstraintShape shape, bool outside, std::initializer_list<double> p) {
+    Constraint c;
+    c.shape = shape;
+    c.outside = outside;
+    int k = 0;
+    for (double v : p) c.p[k++] = v;
+    return c;
+}
+double penalty(const Constraint& c, Vec3 x) {
+    const double p[3] = {x.x, x.y, x.z};
+    return c.penalty(p);
+}
+} // namespace
+
+TEST(Constraints, PenaltiesMatchPackmolsFormulas) {
+    const Constraint box = make(ConstraintShape::box, false, {0, 0, 0, 10, 10, 10});
+    EXPECT_DOUBLE_EQ(penalty(box, {5, 5, 5}), 0.0);
+    EXPECT_NEAR(penalty(box, {-1, 12, 5}), 1.0 + 4.0, 1e-6); // squared distances outside
+    const Constraint sphere = make(ConstraintShape::sphere, false, {0, 0, 0, 5});
+    EXPECT_NEAR(penalty(sphere, {6, 0, 0}), 0.01 * std::pow(36.0 - 25.0, 2), 1e-6);
+    EXPECT_DOUBLE_EQ(penalty(sphere, {4, 0, 0}), 0.0);
+    const Constraint out_sphere = make(ConstraintShape::sphere, true, {0, 0, 0, 5});
+    EXPECT_NEAR(penalty(out_sphere, {3, 0, 0}), 0.01 * std::pow(9.0 - 25.0, 2), 1e-6);
+    const Constraint above = make(ConstraintShape::plane, false, {0, 0, 2, 4}); // 2z >= 4
+    EXPECT_NEAR(penalty(above, {0, 0, 1}), std::pow(2.0 - 4.0, 2), 1e-6);
+    EXPECT_DOUBLE_EQ(penalty(above, {0, 0, 3}), 0.0);
+    const Constraint below = make(ConstraintShape::plane, true, {0, 0, 1, 4}); // z <= 4
+    EXPECT_NEAR(penalty(below, {0, 0, 5}), 1.0, 1e-6);
+    const Constraint cyl = make(ConstraintShape::cylinder, false, {0, 0, 0, 0, 0, 1, 2, 10});
+    EXPECT_NEAR(penalty(cyl, {3, 0, 5}), 0.01 * std::pow(9.0 - 4.0, 2), 1e-6);
+    EXPECT_NEAR(penalty(cyl, {0, 0, 12}), 0.01 * 4.0, 1e-6);
+    const Constraint ell = make(ConstraintShape::ellipsoid, false, {0, 0, 0, 2, 1, 1, 1});
+    EXPECT_NEAR(penalty(ell, {4, 0, 0}), 0.01 * std::pow(4.0 - 1.0, 2), 1e-6);
+}
+
+TEST(Constraints, CorrectionsMoveIntoTheRegionAndLeaveDeepPointsAlone) {
+    const Constraint shapes[] = {
+        make(ConstraintShape::box, false, {-3, -2, -1, 4, 5, 6}),
+        make(ConstraintShape::box, true, {-3, -2, -1, 4, 5, 6}),
+        make(ConstraintShape::cube, false, {1, 1, 1, 5}),
+        make(ConstraintShape::sphere, false, {1, 2, 3, 6}),
+        make(ConstraintShape::sphere, true, {1, 2, 3, 6}),
+        make(ConstraintShape::ellipsoid, false, {0, 0, 0, 3, 2, 1, 2}),
+        make(ConstraintShape::ellipsoid, true, {0, 0, 0, 3, 2, 1, 2}),
+        make(ConstraintShape::cylinder, false, {0, 0, -4, 0, 0, 1, 3, 8}),
+        make(ConstraintShape::cylinder, true, {0, 0, -4, 0, 0, 1, 3, 8}),
+        make(ConstraintShape::plane, false, {1, 1, 0, 2}),
+        make(ConstraintShape::plane, true, {1, 1, 0, 2}),
+    };
+    Random rng(7);
+    const float margin = 0.05f;
+    for (const Constraint& c : shapes) {
+        for (int i = 0; i < 2000; ++i) {
+            const Vec3 x(float(rng.uniform() * 24 - 12), float(rng.uniform() * 24 - 12), float(rng.uniform() * 24 - 12));
+            const Vec3 d = c.correction(x, margin);
+            const Vec3 moved = x + d;
+            EXPECT_LT(penalty(c, moved), 1e-9) << c.describe() << " at " << x.x << " " << x.y << " " << x.z;
+            // At the moved point, no further correction beyond rounding: it is margin deep.
+            EXPECT_LT(glm::length(c.correction(moved, margin * 0.9f)), 1e-3f) << c.describe();
+            // A point with no penalty needs no more than the margin.
+            if (penalty(c, x) == 0.0 && c.shape != ConstraintShape::ellipsoid)
+                EXPECT_LE(glm::length(d), margin * 1.01f + 1e-5f) << c.describe();
+        }
+    }
+}
+
+TEST(Constraints, SolverPullsRigidMoleculesIntoTheirRegions) {
+    // Ten 4-atom rods start outside a sphere; the solver brings every atom inside and keeps the
+    // atoms with the tail constraint (atom 0) below a plane, which needs rotation (torque).
+    Scene scene;
+    MoleculeType t;
+    t.name = "ROD";
+    for (int a = 0; a < 4; ++a) {
+        BodyAtom b;
+        b.position = Vec3(0, 0, 1.5f * float(a) - 2.25f);
+        b.element = "C";
+        t.atoms.push_back(b);
+    }
+    t.bounding_radius = 2.25f;
+    scene.types.push_back(t);
+    ConstraintSet set;
+    set.entries.push_back({make(ConstraintShape::sphere, false, {0, 0, 0, 12}), {}});
+    set.entries.push_back({make(ConstraintShape::plane, true, {0, 0, 1, 0}), {0}}); // atom 0: z <= 0
+    set.entries.push_back({make(ConstraintShape::plane, false, {0, 0, 1, 1}), {3}}); // atom 3: z >= 1
+    scene.type_constraints.push_back(set);
+    Random rng(3);
+    for (int i = 0; i < 10; ++i) {
+        Molecule m;
+        m.position = Vec3(float(rng.uniform() * 40 - 20), float(rng.uniform() * 40 - 20), 25.0f);
+        m.orientation = glm::angleAxis(float(rng.uniform() * 6.28), glm::normalize(Vec3(1, float(rng.uniform()), 0)));
+        scene.molecules.push_back(m);
+    }
+    SolverSettings s;
+    s.threads = 1;
+    s.contact_distance = 2.0f;
+    s.leeway_angle = 180.0f;
+    Solver solver(scene, s);
+    const RunResult r = run_until_rest(solver, nullptr);
+    ASSERT_TRUE(r.converged) << r.iterations;
+    std::vector<float> x, y, z;
+    world_coordinates(scene, x, y, z);
+    for (size_t i = 0; i < x.size(); ++i) {
+        for (const ConstraintSet::Entry& e : set.entries) {
+            const uint32_t a = uint32_t(i % 4);
+            if (!e.atoms.empty() && e.atoms[0] != a) continue;
+            EXPECT_LT(penalty(e.constraint, Vec3(x[i], y[i], z[i])), 1e-9) << e.constraint.describe() << " atom " << i;
+        }
+    }
+}
+
+TEST(Constraints, PackmolFixedEulerConventionIsRxRyRz) {
+    // Packmol's eulerfixed: counter-clockwise about x by a, then the matrix Rx(a) Ry(b) Rz(g).
+    const double a = 0.3, b = -1.1, g = 2.2;
+    const Quat q = packmol_fixed_rotation(a, b, g);
+    const Vec3 v(0.3f, -0.7f, 1.9f);
+    const Vec3 by_hand = glm::rotateX(glm::rotateY(glm::rotateZ(v, float(g)), float(b)), float(a));
+    const Vec3 got = q * v;
+    EXPECT_NEAR(got.x, by_hand.x, 1e-5);
+    EXPECT_NEAR(got.y, by_hand.y, 1e-5);
+    EXPECT_NEAR(got.z, by_hand.z, 1e-5);
+    // A rotation about x alone by 90 degrees takes y to z.
+    const Vec3 yz = packmol_fixed_rotation(pi / 2, 0, 0) * Vec3(0, 1, 0);
+    EXPECT_NEAR(yz.z, 1.0, 1e-6);
+}
+
+TEST(PackInput, ParsesPackmolsKeywordsAndRefusesUnknownOnes) {
+    const PackInput in = parse_pack_input(
+        "tolerance 2.5\nseed 42\nprecision 0.02\npbc -10 -10 -10 10 10 10\noutput o.pdb\nnloop 3\n"
+        "structure w.pdb # comment\n  number 7\n  inside cylinder 0 0 0 0 0 2 3 8\n"
+        "  atoms 1 3\n    below plane 0 0 1 2.\n  end atoms\n  resnumbers 2\n  chain B\nend structure\n");
+    EXPECT_DOUBLE_EQ(in.tolerance, 2.5);
+    EXPECT_EQ(in.seed, 42u);
+    EXPECT_TRUE(in.periodic);
+    EXPECT_DOUBLE_EQ(in.pbc_lo[0], -10);
+    EXPECT_EQ(in.nloop, 3);
+    ASSERT_EQ(in.structures.size(), 1u);
+    const PackStructure& s = in.structures[0];
+    EXPECT_EQ(s.number, 7u);
+    ASSERT_EQ(s.constraints.size(), 2u);
+    EXPECT_EQ(s.constraints[0].constraint.shape, ConstraintShape::cylinder);
+    EXPECT_DOUBLE_EQ(s.constraints[0].constraint.p[5], 1.0); // direction normalised
+    EXPECT_EQ(s.constraints[1].atoms, (std::vector<uint32_t>{0, 2}));
+    EXPECT_TRUE(s.constraints[1].constraint.outside);
+    EXPECT_EQ(s.resnumbers, 2);
+    EXPECT_EQ(s.chain, 'B');
+    try {
+        parse_pack_input("output o.pdb\nstructure w.pdb\n  numbr 3\nend structure\n");
+        FAIL() << "an unknown keyword was accepted";
+    } catch (const PackInputError& e) {
+        EXPECT_EQ(e.line, 3);
+    }
+    EXPECT_THROW(parse_pack_input("output o.pdb\nstructure w.pdb\n inside box 0 0 0 1 1\nend structure\n"), PackInputError);
+}
