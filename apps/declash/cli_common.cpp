@@ -32,15 +32,6 @@ void Progress::finish() {
     printed_line_ = false;
 }
 
-nlohmann::json profile_json(const StageProfile& p, double divisor) {
-    nlohmann::json j = nlohmann::json::object();
-    const double d = divisor > 0 ? divisor : 1.0;
-    for (int s = 0; s < StageProfile::stage_count; ++s)
-        j[StageProfile::stage_name(s)] = p.stage(s) / d;
-    j["total"] = p.total() / d;
-    return j;
-}
-
 std::string profile_table(const StageProfile& p, double divisor) {
     const double d = divisor > 0 ? divisor : 1.0;
     std::string out;
@@ -64,33 +55,6 @@ void add_clash_rule_options(CLI::App* app, const std::shared_ptr<ClashRuleOption
     app->add_option("--rigid", o->rigid,
                     "One body per residue or per chain (by chain name); pairs within a body never clash")
         ->capture_default_str()->check(CLI::IsMember({"residue", "chain"}));
-}
-
-ClashCriterion ClashRule::criterion() const {
-    ClashCriterion c;
-    if (mode == RadiusMode::vdw) {
-        c.radius = radius.data();
-        c.overlap_tolerance = float(tolerance);
-    } else {
-        c.distance = float(tolerance);
-    }
-    return c;
-}
-
-ClashRule make_clash_rule(const ClashRuleOptions& o, const std::vector<std::string>& elements,
-                          double uniform_max) {
-    ClashRule r;
-    if (!parse_radius_mode(o.radii, r.mode)) throw std::runtime_error("--radii must be uniform or vdw");
-    if (!parse_rigid_unit(o.rigid, r.unit)) throw std::runtime_error("--rigid must be residue or chain");
-    const bool vdw = r.mode == RadiusMode::vdw;
-    r.tolerance = o.tolerance_given ? o.tolerance : vdw ? 0.4 : 2.0;
-    if (vdw && r.tolerance > 2.0)
-        throw std::runtime_error("--tolerance with --radii vdw (the overlap allowed) must be at most 2 Å");
-    if (!vdw && !(r.tolerance > 0.0 && r.tolerance <= uniform_max))
-        throw std::runtime_error(fmt::format("--tolerance with --radii uniform (the clash distance) must "
-                                             "be more than 0 and at most {} Å", uniform_max));
-    if (vdw) r.radius = vdw_radii(elements, float(o.radius_scale));
-    return r;
 }
 
 } // namespace declash::cli

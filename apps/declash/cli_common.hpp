@@ -12,6 +12,7 @@
 
 #include "declash/assembly.hpp"
 #include "declash/clash_check.hpp"
+#include "declash/runs.hpp"
 #include "declash/solver.hpp"
 
 namespace declash::cli {
@@ -36,34 +37,13 @@ private:
     bool printed_line_ = false;
 };
 
-// Stage profile as {"transform": ms, ...} divided by `divisor` (e.g. iterations).
-nlohmann::json profile_json(const StageProfile& profile, double divisor);
+// Stage profile as a table of milliseconds divided by `divisor` (profile_json is in runs.hpp).
 std::string profile_table(const StageProfile& profile, double divisor);
 
 // The clash rule options shared by `check` and `resolve`: --radii, --radius-scale, --tolerance
 // (uniform: the clash distance, default 2.0 Å; vdw: the overlap allowed, default 0.4 Å), --rigid.
-struct ClashRuleOptions {
-    std::string radii;        // "uniform" or "vdw"
-    double radius_scale = 1.0;
-    double tolerance = 0.0;
-    bool tolerance_given = false;
-    std::string rigid = "residue";
-};
+// ClashRuleOptions, ClashRule and make_clash_rule are in the library (declash/runs.hpp).
 void add_clash_rule_options(CLI::App* app, const std::shared_ptr<ClashRuleOptions>& options);
-
-// The parsed rule with the per-atom radii of `elements` (vdw). criterion() points into radius.
-struct ClashRule {
-    RadiusMode mode = RadiusMode::uniform;
-    RigidUnit unit = RigidUnit::residue;
-    double tolerance = 2.0; // Å, as described above
-    std::vector<float> radius;
-    ClashCriterion criterion() const;
-    const char* bodies() const { return unit == RigidUnit::chain ? "chains" : "residues"; }
-};
-// Throws std::runtime_error for a tolerance out of range (vdw: 0 to 2 Å; uniform: more than 0,
-// at most uniform_max Å).
-ClashRule make_clash_rule(const ClashRuleOptions& options, const std::vector<std::string>& elements,
-                          double uniform_max);
 
 // A subcommand: registers its options on `app` and returns the exit code when run.
 struct Subcommand {

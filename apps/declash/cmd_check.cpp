@@ -10,15 +10,12 @@
 #include "cli_common.hpp"
 #include "declash/assembly.hpp"
 #include "declash/clash_check.hpp"
+#include "declash/runs.hpp"
 #include "declash/structure_io.hpp"
 
 namespace declash::cli {
 
 namespace {
-
-// Clashscore as MolProbity defines it: overlaps r1 + r2 - d of at least this many Å between
-// atoms of different bodies, with unscaled van der Waals radii, per 1000 atoms.
-constexpr float serious_overlap = 0.4f;
 
 struct CheckOptions {
     std::string input;
@@ -34,42 +31,20 @@ int run_check(const CheckOptions& o) {
     if (!o.report.empty()) check_output_path(o.report, o.overwrite);
     const AtomTable table = read_atom_table(o.input);
     for (const std::string& n : table.notes) fmt::print(stderr, "note: {}\n", n);
-    const ClashRule rule = make_clash_rule(*o.rule, table.element, 100.0);
+    const CheckRun run = run_check_job(table, o.input, *o.rule, o.top, o.threads);
+    const ClashRule& rule = run.rule;
     const bool vdw = rule.mode == RadiusMode::vdw;
     const double tolerance = rule.tolerance;
-    const std::vector<uint32_t> body = atom_bodies(table, rule.unit);
-    const ClashReport r = find_clashes(table.x.data(), table.y.data(), table.z.data(), body.data(),
-                                       table.x.size(), rule.criterion(), std::max<size_t>(o.top, 100),
-                                       o.threads);
-    // Clashscore: its own pass with Bondi radii (unscaled) and an inclusive 0.4 Å cutoff (one
-    // float step below 0.4, as find_clashes counts overlaps strictly greater than its allowance).
-    const std::vector<float> bondi = vdw_radii(table.element, 1.0f);
-    ClashCriterion serious;
-    serious.radius = bondi.data();
-    serious.overlap_tolerance = std::nextafter(serious_overlap, 0.0f);
-    const ClashReport cs = find_clashes(table.x.data(), table.y.data(), table.z.data(), body.data(),
-                                        table.x.size(), serious, o.top, o.threads);
-    const double clashscore = 1000.0 * double(cs.clash_pairs) / double(std::max<uint64_t>(cs.atoms, 1));
+    const ClashReport& r = run.clashes;
+    const ClashReport& cs = run.serious;
+    const std::vector<float>& bondi = run.bondi;
+    const double clashscore = run.clashscore;
     auto describe = [&](uint32_t atom) {
         const ResidueLabel& res = table.residues[table.residue[atom]];
         return fmt::format("{}/{} {} {}", res.chain, res.seqid, res.name, table.atom_name[atom]);
     };
     // The van der Waals overlap r1 + r2 - d of a pair (find_clashes' overlap is beyond its allowance).
     auto vdw_overlap = [&](const ClashPair& p) { return bondi[p.atom_a] + bondi[p.atom_b] - p.distance; };
-    auto pairs_json = [&](const std::vector<ClashPair>& list, bool serious_list) {
-        nlohmann::json pairs = nlohmann::json::array();
-        for (const ClashPair& p : list) {
-            nlohmann::json pair = {{"distance", p.distance},
-                                   {"overlap", serious_list ? vdw_overlap(p) : p.overlap}};
-            for (const auto& [key, atom] : {std::pair{"a", p.atom_a}, std::pair{"b", p.atom_b}}) {
-                const ResidueLabel& res = table.residues[table.residue[atom]];
-                pair[key] = {{"chain", res.chain}, {"residue", res.name}, {"seq", res.seqid},
-                             {"atom", table.atom_name[atom]}, {"element", table.element[atom]}};
-            }
-            pairs.push_back(pair);
-        }
-        return pairs;
-    };
     const char* bodies = rule.bodies();
     fmt::print("{}: {} atoms in {} {}\n", o.input, r.atoms, r.bodies, bodies);
     if (vdw)
@@ -98,33 +73,7 @@ int run_check(const CheckOptions& o) {
                    cs.closest[k].distance, describe(cs.closest[k].atom_a),
                    describe(cs.closest[k].atom_b));
 
-    if (!o.report.empty()) {
-        nlohmann::json j;
-        j["file"] = o.input;
-        j["atoms"] = r.atoms;
-        j["molecules"] = r.bodies;
-        j["tolerance"] = tolerance;
-        j["radii"] = o.rule->radii;
-        j["radius_scale"] = o.rule->radius_scale;
-        j["rigid"] = o.rule->rigid;
-        j["clash_pairs"] = r.clash_pairs;
-        j["molecules_in_clash"] = r.bodies_in_clash;
-        j["min_distance"] = r.has_min_distance ? nlohmann::json(r.min_distance)
-                                               : nlohmann::json(nullptr);
-        j["min_distance_search_radius"] = r.search_radius;
-        j["closest_pairs"] = pairs_json(r.closest, false);
-        // The worst `top` serious overlaps (every one is counted in serious_overlaps); their
-        // "overlap" is the van der Waals overlap r1 + r2 - d.
-        j["clashscore"] = {{"value", clashscore},
-                           {"serious_overlaps", cs.clash_pairs},
-                           {"atoms", cs.atoms},
-                           {"overlap_cutoff", double(serious_overlap)},
-                           {"radii", "Bondi van der Waals (gemmi), unscaled, hydrogens as in the file"},
-                           {"bodies", o.rule->rigid},
-                           {"worst_pairs", pairs_json(cs.closest, true)}};
-        j["notes"] = table.notes;
-        write_file_atomically(o.report, j.dump(2) + "\n");
-    }
+    if (!o.report.empty()) write_file_atomically(o.report, run.report.dump(2) + "\n");
     return r.clash_pairs == 0 ? exit_ok : exit_not_clean;
 }
 

@@ -14,6 +14,7 @@
 #include "declash/preset.hpp"
 #include "declash/solver.hpp"
 #include "declash/structure_io.hpp"
+#include "declash/runs.hpp"
 #include "declash/vesicle.hpp"
 
 namespace declash::cli {
@@ -38,7 +39,6 @@ struct VesicleOptions {
     bool overwrite = false, force = false, quiet = false, profile = false, plan_only = false;
 };
 
-constexpr uint64_t default_atoms = 1'000'000;
 
 int run_vesicle(const VesicleOptions& o, CLI::App& app) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -70,29 +70,19 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
     }
     OutputBatch files(o.overwrite); // published together at the end
 
-    std::vector<std::string> notes;
-    std::vector<LipidSpeciesSpec> specs;
-    if (o.lipid.empty()) {
-        LipidSpeciesSpec popc;
-        popc.selection.path = default_lipid_file;
-        popc.selection.residue_name = default_lipid_residue;
-        popc.label = default_lipid_residue;
-        specs.push_back(popc);
-    } else {
-        specs = parse_lipid_mix(o.lipid, &notes);
-    }
-    std::vector<LipidSpecies> species =
-        read_lipid_mix(specs, o.head_atom, settings.contact_distance / 2.0f, &notes);
-    for (const std::string& n : notes) fmt::print(stderr, "note: {}\n", n);
-
-    VesicleRequest request;
-    request.radius = o.radius;
-    request.lipids = o.lipids;
-    request.atoms = o.atoms;
-    if (o.radius == 0 && o.lipids == 0 && o.atoms == 0) request.atoms = default_atoms;
-    request.area_per_lipid = o.apl;
-    request.leaflet_gap = settings.contact_distance;
-    const VesiclePlan plan = plan_vesicle(species, request);
+    VesicleJob job;
+    job.lipid = o.lipid;
+    job.head_atom = o.head_atom;
+    job.radius = o.radius;
+    job.lipids = o.lipids;
+    job.atoms = o.atoms;
+    job.apl = o.apl;
+    job.settings = settings;
+    VesicleSetup setup = plan_vesicle_job(job);
+    for (const std::string& n : setup.notes) fmt::print(stderr, "note: {}\n", n);
+    const std::vector<LipidSpeciesSpec>& specs = setup.specs;
+    const std::vector<LipidSpecies>& species = setup.species;
+    const VesiclePlan plan = setup.plan;
     if (!o.quiet) {
         for (size_t s = 0; s < species.size(); ++s)
             fmt::print(stderr, "vesicle: {} conformers of {} from {} ({:.4g} of each leaflet: "
@@ -117,68 +107,30 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
         return exit_ok;
     }
 
-    nlohmann::json species_report = nlohmann::json::array();
-    for (size_t s = 0; s < species.size(); ++s)
-        species_report.push_back({{"name", species[s].name},
-                                  {"source", specs[s].selection.path},
-                                  {"residue_in_file", species[s].conformers.front().name},
-                                  {"fraction", species[s].fraction},
-                                  {"conformers", species[s].conformers.size()},
-                                  {"outer_lipids", plan.outer_by_species[s]},
-                                  {"inner_lipids", plan.inner_by_species[s]}});
-    Scene scene = build_vesicle(std::move(species), plan, settings.seed,
-                                settings.threads > 0 ? settings.threads : omp_get_max_threads());
-    Solver solver(scene, settings);
-    if (!o.quiet)
-        fmt::print(stderr, "resolving {} atoms in {} molecules ({} model, {} threads)\n",
-                   scene.atom_count(), scene.molecules.size(), to_string(settings.force_model),
-                   solver.threads());
     Progress progress(o.quiet);
-    const RunResult result = run_until_rest(solver, [&](const StepStatus& s, double sec) {
-        progress.update(s, sec, scene.molecules.size());
-    });
+    size_t molecules = 0; // of the built scene, for the progress line
+    VesicleRun run = run_vesicle_job(
+        std::move(setup), job,
+        [&](const Scene& scene, const Solver& solver) {
+            molecules = scene.molecules.size();
+            if (!o.quiet)
+                fmt::print(stderr, "resolving {} atoms in {} molecules ({} model, {} threads)\n",
+                           scene.atom_count(), scene.molecules.size(),
+                           to_string(settings.force_model), solver.threads());
+        },
+        [&](const StepStatus& s, double sec) { progress.update(s, sec, molecules); });
     progress.finish();
-
-    // Independent verification of the final coordinates (a separate pass from the solver's).
-    const ClashReport check = find_clashes(solver.world_x().data(), solver.world_y().data(),
-                                           solver.world_z().data(), solver.atom_body().data(),
-                                           solver.world_x().size(), settings.contact_distance, 0,
-                                           solver.threads());
+    const Scene& scene = run.scene;
+    const RunResult& result = run.result;
+    const ClashReport& check = run.check;
     const double solve_seconds = result.seconds;
     // The file holds exactly the coordinates just verified.
-    files.add_scene_mmcif(o.output, scene,
-                          fmt::format("declash vesicle: {} lipids, mid-plane radius {:.1f} A",
-                                      scene.molecules.size(), plan.radius),
-                          solver.world_x().data(), solver.world_y().data(),
-                          solver.world_z().data());
+    files.add_scene_mmcif(o.output, scene, run.title, run.x.data(), run.y.data(), run.z.data());
     const double divisor = std::max<uint32_t>(1, result.iterations);
 
-    nlohmann::json report;
-    report["atoms"] = scene.atom_count();
-    report["molecules"] = scene.molecules.size();
-    report["iterations"] = result.iterations;
-    report["seconds"] = solve_seconds;
+    nlohmann::json report = run.report;
     report["total_seconds"] = elapsed();
-    report["converged"] = result.converged;
-    report["clashes_remaining"] = check.clash_pairs;
-    report["min_distance"] = check.has_min_distance ? nlohmann::json(check.min_distance)
-                                                    : nlohmann::json(nullptr);
-    report["colliding_molecules"] = result.final_status.colliding_molecules;
-    report["molecules_out_of_place"] = result.final_status.out_of_place;
-    report["threads"] = solver.threads();
-    report["stage_ms"] = profile_json(result.total, divisor);
-    report["stage_ms_total"] = profile_json(result.total, 1.0);
-    report["contact_distance"] = settings.contact_distance;
-    report["force_model"] = to_string(settings.force_model);
-    report["seed"] = settings.seed;
-    report["vesicle"] = {{"radius", plan.radius},
-                         {"outer_lipids", plan.outer},
-                         {"inner_lipids", plan.inner},
-                         {"area_per_lipid", o.apl},
-                         {"conformers", scene.types.size()},
-                         {"species", species_report}};
     report["output"] = o.output;
-    report["settings"] = nlohmann::json::parse(preset_to_json(settings));
     if (!o.report.empty()) files.add_text(o.report, report.dump(2) + "\n");
     files.publish();
 

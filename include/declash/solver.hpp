@@ -154,8 +154,11 @@ struct RunResult {
 };
 
 // Steps until the scene rests or the iteration cap is reached; the final status is always
-// measured on the final coordinates. progress (may be empty) is called after every step.
+// measured on the final coordinates. progress (may be empty) is called after every step; stop
+// (may be empty) before every step: when it returns true the run ends there (the final status is
+// still measured), e.g. on Ctrl-C in the Python module.
 RunResult run_until_rest(Solver& solver,
-                         const std::function<void(const StepStatus&, double seconds)>& progress);
+                         const std::function<void(const StepStatus&, double seconds)>& progress,
+                         const std::function<bool()>& stop = {});
 
 } // namespace declash

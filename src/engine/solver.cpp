@@ -576,7 +576,8 @@ void Solver::try_new_poses() {
 }
 
 RunResult run_until_rest(Solver& solver,
-                         const std::function<void(const StepStatus&, double)>& progress) {
+                         const std::function<void(const StepStatus&, double)>& progress,
+                         const std::function<bool()>& stop) {
     const auto start = std::chrono::steady_clock::now();
     auto seconds = [&] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -585,6 +586,7 @@ RunResult run_until_rest(Solver& solver,
     StepStatus status;
     const uint32_t cap = solver.settings().max_iterations;
     while (solver.iterations() < cap) {
+        if (stop && stop()) break;
         status = solver.step();
         if (progress) progress(status, seconds());
         if (status.resting) break;

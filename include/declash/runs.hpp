@@ -1,0 +1,141 @@
+// The work of `declash vesicle`, `declash resolve` and `declash check` as library calls, shared
+// by the command line (apps/declash/cmd_*.cpp, which adds option parsing, printing and files)
+// and the Python module (python/declash_module.cpp), so both give the same results and reports.
+// Reports are nlohmann::json objects with the keys of the CLI's --report files.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "declash/assembly.hpp"
+#include "declash/clash_check.hpp"
+#include "declash/lipid_mix.hpp"
+#include "declash/solver.hpp"
+#include "declash/structure_edit.hpp"
+#include "declash/vesicle.hpp"
+
+namespace declash {
+
+using ProgressCallback = std::function<void(const StepStatus&, double seconds)>;
+
+// Stage profile as {"transform": ms, ..., "total": ms} divided by `divisor` (e.g. iterations).
+nlohmann::json profile_json(const StageProfile& profile, double divisor);
+
+// ---- clash rule of check and resolve (--radii, --radius-scale, --tolerance, --rigid) ----------
+struct ClashRuleOptions {
+    std::string radii;            // "uniform" or "vdw"
+    double radius_scale = 1.0;    // factor on the van der Waals radii
+    double tolerance = 0.0;       // Å; uniform: the clash distance, vdw: the overlap allowed
+    bool tolerance_given = false; // false: 2.0 Å (uniform) or 0.4 Å (vdw)
+    std::string rigid = "residue";// "residue" or "chain"
+};
+
+// The parsed rule with the per-atom radii of `elements` (vdw). criterion() points into radius.
+struct ClashRule {
+    RadiusMode mode = RadiusMode::uniform;
+    RigidUnit unit = RigidUnit::residue;
+    double tolerance = 2.0; // Å, as described above
+    std::vector<float> radius;
+    ClashCriterion criterion() const;
+    const char* bodies() const { return unit == RigidUnit::chain ? "chains" : "residues"; }
+};
+// Throws std::runtime_error for a tolerance out of range (vdw: 0 to 2 Å; uniform: more than 0,
+// at most uniform_max Å) or an unknown radii/rigid name.
+ClashRule make_clash_rule(const ClashRuleOptions& options, const std::vector<std::string>& elements,
+                          double uniform_max);
+
+// ---- vesicle ---------------------------------------------------------------------------------
+constexpr uint64_t default_vesicle_atoms = 1'000'000; // when no radius, lipids or atoms are given
+
+struct VesicleJob {
+    std::string lipid;     // --lipid: species list; empty = Debian's POPC patch, residue POP
+    std::string head_atom; // --head; empty = P
+    double radius = 0;     // Å, mid-plane; 0 = from the count
+    uint64_t lipids = 0;   // 0 = from radius or atoms
+    uint64_t atoms = 0;    // 0 = from radius or lipids (all three 0: default_vesicle_atoms)
+    double apl = 65.0;     // Å² per lipid
+    SolverSettings settings;
+};
+
+// Species read and the vesicle sized, nothing built yet (the CLI prints this, --plan-only stops).
+struct VesicleSetup {
+    std::vector<LipidSpeciesSpec> specs;
+    std::vector<LipidSpecies> species;
+    VesiclePlan plan;
+    std::vector<std::string> notes; // choices made while reading the species
+};
+VesicleSetup plan_vesicle_job(const VesicleJob& job);
+
+struct VesicleRun {
+    Scene scene;
+    RunResult result;
+    ClashReport check;               // the final coordinates counted again (find_clashes)
+    int threads = 0;                 // the solver's
+    std::vector<float> x, y, z;      // final world coordinates, per atom in molecule order
+    std::string title;               // the mmCIF title
+    nlohmann::json report;           // the --report keys except "total_seconds" and "output"
+};
+// Builds the planned vesicle and resolves it. `started` (may be empty) is called once the solver
+// exists, before the first step; `progress` (may be empty) after every step.
+VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
+                           const std::function<void(const Scene&, const Solver&)>& started,
+                           const ProgressCallback& progress);
+
+// ---- resolve ---------------------------------------------------------------------------------
+struct ResolveJob {
+    std::string input, output;  // recorded in the report
+    std::string fixed;          // --fixed selection; empty = none
+    double leeway = 1.0;        // Å
+    double leeway_angle = 10.0; // degrees
+    ClashRuleOptions rule{"vdw"};
+    uint32_t max_iterations = 20000;
+    uint64_t seed = 1;
+    int threads = 0;
+    size_t top = 10;            // bodies listed as the largest moves (and pairs kept after)
+};
+
+struct ResolveRun {
+    AssemblyScene assembly;
+    ClashRule rule;
+    std::vector<std::string> notes;
+    ClashReport before, after;    // by the user's criterion, on the input and on the written coordinates
+    RunResult run;
+    int threads = 0;
+    size_t fixed_bodies = 0, moved_bodies = 0;
+    uint64_t clash_pairs_between_fixed_bodies = 0;
+    bool clean = false;           // after.clash_pairs == 0
+    std::vector<double> shift, displacement, rotation; // per body: Å, Å, degrees
+    std::vector<size_t> order;    // bodies by descending largest atom shift
+    SolverSettings settings;
+    nlohmann::json report;        // the --report of declash resolve
+};
+// Resolves the structure in place (structure.apply_motions: its text() is the output).
+// `prepared` (may be empty) is called before the solver runs, with the bodies, notes and the
+// clash count before filled in.
+ResolveRun run_resolve_job(EditableStructure& structure, const ResolveJob& job,
+                           const std::function<void(const ResolveRun&)>& prepared,
+                           const ProgressCallback& progress);
+
+// ---- check -----------------------------------------------------------------------------------
+// Clashscore as MolProbity defines it: overlaps r1 + r2 - d of at least this many Å between
+// atoms of different bodies, with unscaled van der Waals radii, per 1000 atoms.
+constexpr float serious_overlap = 0.4f;
+
+struct CheckRun {
+    ClashRule rule;
+    ClashReport clashes;      // by the rule, the worst max(top, 100) kept
+    ClashReport serious;      // the clashscore's pass, the worst `top` kept
+    std::vector<float> bondi; // per atom, unscaled van der Waals radii
+    double clashscore = 0;
+    nlohmann::json report;    // the --report of declash check
+};
+// `input` is the file name the report records.
+CheckRun run_check_job(const AtomTable& table, const std::string& input, const ClashRuleOptions& rule,
+                       size_t top, int threads);
+
+} // namespace declash

@@ -1,0 +1,102 @@
+// declash vesicle as a library call (runs.hpp): species and plan, then build, resolve, the
+// independent re-check of the final coordinates and the report. Printing and files stay in
+// apps/declash/cmd_vesicle.cpp.
+#include <omp.h>
+
+#include <cstdio>
+
+#include "declash/preset.hpp"
+#include "declash/runs.hpp"
+
+namespace declash {
+
+VesicleSetup plan_vesicle_job(const VesicleJob& job) {
+    VesicleSetup setup;
+    if (job.lipid.empty()) {
+        LipidSpeciesSpec popc;
+        popc.selection.path = default_lipid_file;
+        popc.selection.residue_name = default_lipid_residue;
+        popc.label = default_lipid_residue;
+        setup.specs.push_back(popc);
+    } else {
+        setup.specs = parse_lipid_mix(job.lipid, &setup.notes);
+    }
+    setup.species = read_lipid_mix(setup.specs, job.head_atom, job.settings.contact_distance / 2.0f,
+                                   &setup.notes);
+    VesicleRequest request;
+    request.radius = job.radius;
+    request.lipids = job.lipids;
+    request.atoms = job.atoms;
+    if (job.radius == 0 && job.lipids == 0 && job.atoms == 0) request.atoms = default_vesicle_atoms;
+    request.area_per_lipid = job.apl;
+    request.leaflet_gap = job.settings.contact_distance;
+    setup.plan = plan_vesicle(setup.species, request);
+    return setup;
+}
+
+VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
+                           const std::function<void(const Scene&, const Solver&)>& started,
+                           const ProgressCallback& progress) {
+    const SolverSettings& settings = job.settings;
+    const VesiclePlan& plan = setup.plan;
+    VesicleRun out;
+    nlohmann::json species_report = nlohmann::json::array();
+    for (size_t s = 0; s < setup.species.size(); ++s)
+        species_report.push_back({{"name", setup.species[s].name},
+                                  {"source", setup.specs[s].selection.path},
+                                  {"residue_in_file", setup.species[s].conformers.front().name},
+                                  {"fraction", setup.species[s].fraction},
+                                  {"conformers", setup.species[s].conformers.size()},
+                                  {"outer_lipids", plan.outer_by_species[s]},
+                                  {"inner_lipids", plan.inner_by_species[s]}});
+    out.scene = build_vesicle(std::move(setup.species), plan, settings.seed,
+                              settings.threads > 0 ? settings.threads : omp_get_max_threads());
+    Scene& scene = out.scene;
+    Solver solver(scene, settings);
+    out.threads = solver.threads();
+    if (started) started(scene, solver);
+    out.result = run_until_rest(solver, progress);
+    const RunResult& result = out.result;
+
+    // Independent verification of the final coordinates (a separate pass from the solver's).
+    out.check = find_clashes(solver.world_x().data(), solver.world_y().data(), solver.world_z().data(),
+                             solver.atom_body().data(), solver.world_x().size(),
+                             settings.contact_distance, 0, solver.threads());
+    out.x = solver.world_x();
+    out.y = solver.world_y();
+    out.z = solver.world_z();
+    char title[128];
+    std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, mid-plane radius %.1f A",
+                  scene.molecules.size(), plan.radius);
+    out.title = title;
+    const double divisor = std::max<uint32_t>(1, result.iterations);
+    const ClashReport& check = out.check;
+
+    nlohmann::json& report = out.report;
+    report["atoms"] = scene.atom_count();
+    report["molecules"] = scene.molecules.size();
+    report["iterations"] = result.iterations;
+    report["seconds"] = result.seconds;
+    report["converged"] = result.converged;
+    report["clashes_remaining"] = check.clash_pairs;
+    report["min_distance"] = check.has_min_distance ? nlohmann::json(check.min_distance)
+                                                    : nlohmann::json(nullptr);
+    report["colliding_molecules"] = result.final_status.colliding_molecules;
+    report["molecules_out_of_place"] = result.final_status.out_of_place;
+    report["threads"] = out.threads;
+    report["stage_ms"] = profile_json(result.total, divisor);
+    report["stage_ms_total"] = profile_json(result.total, 1.0);
+    report["contact_distance"] = settings.contact_distance;
+    report["force_model"] = to_string(settings.force_model);
+    report["seed"] = settings.seed;
+    report["vesicle"] = {{"radius", plan.radius},
+                         {"outer_lipids", plan.outer},
+                         {"inner_lipids", plan.inner},
+                         {"area_per_lipid", job.apl},
+                         {"conformers", scene.types.size()},
+                         {"species", species_report}};
+    report["settings"] = nlohmann::json::parse(preset_to_json(settings));
+    return out;
+}
+
+} // namespace declash
