@@ -11,6 +11,7 @@ endif()
 
 option(DECLASH_TESTS "Build the GoogleTest suite" ON)
 option(DECLASH_VIEWER "Build declash-view when GLFW, libepoxy and Dear ImGui are found" ON)
+option(DECLASH_PYTHON "Build the Python module (python/) when pybind11 is found" ON)
 option(DECLASH_NATIVE "Optimise for this machine's CPU (-march=native)" ON)
 set(DECLASH_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
 
@@ -37,6 +38,7 @@ add_library(declash_core STATIC
   src/engine/cell_grid.cpp
   src/engine/clash_check.cpp
   src/engine/contacts.cpp
+  src/engine/neighbours.cpp
   src/engine/preset.cpp
   src/engine/random.cpp
   src/engine/scene.cpp
@@ -47,9 +49,32 @@ add_library(declash_core STATIC
   src/io/structure_io.cpp
   src/builders/lipid_mix.cpp
   src/builders/vesicle.cpp
+  src/runs/check_run.cpp
+  src/runs/clash_rule.cpp
+  src/runs/resolve_run.cpp
+  src/runs/vesicle_run.cpp
 )
 target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_DIR})
-target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
+# nlohmann_json is public: the reports of runs.hpp are JSON objects.
+target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm nlohmann_json::nlohmann_json PRIVATE ZLIB::ZLIB)
+
+# ---- Python module (python/CMakeLists.txt) --------------------------------------------------
+# Debian's pybind11-dev ships the CMake config; the interpreter is Debian's /usr/bin/python3
+# (the module must import there, on Debian's sys.path), unless Python_EXECUTABLE is given.
+if(DECLASH_PYTHON)
+  if(NOT Python_EXECUTABLE AND NOT PYTHON_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+    set(PYTHON_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(pybind11 CONFIG QUIET)
+  if(pybind11_FOUND)
+    # The module is a shared object: the static library it links must be position independent.
+    set_target_properties(declash_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    add_subdirectory(python)
+  else()
+    message(STATUS "pybind11 not found (Debian: pybind11-dev): the Python module is not built")
+  endif()
+endif()
 
 # ---- command-line tool --------------------------------------------------------------------
 add_executable(declash

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages declash needs (only those missing), builds a release binary in
-# build/, and, unless --no-run is given, builds the default vesicle (vesicle.cif, vesicle.json).
+# build/, installs the Python module `declash` for Debian's /usr/bin/python3 (as root: into
+# /usr/local/lib/python3.X/dist-packages/declash, on Debian's sys.path), and, unless --no-run is
+# given, builds the default vesicle (vesicle.cif, vesicle.json).
 # Safe to run again: installed packages are skipped and the build is incremental.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,6 +15,7 @@ packages=(
   python3-simtk            # the POPC conformers: /usr/lib/python3/dist-packages/openmm/app/data
   python3-gemmi python3-scipy python3-numpy   # the independent checker used by the tests
   gnuplot-nox              # declash bench --plot
+  pybind11-dev python3-pybind11 python3-pytest  # the Python module (python/) and its tests
   libglfw3-dev libimgui-dev libepoxy-dev      # declash-view (GLFW, Dear ImGui 1.86, OpenGL loader)
   xvfb xauth libgl1-mesa-dri libx11-dev       # its tests: X server, Mesa llvmpipe, Xlib (key presses)
 )
@@ -39,6 +42,22 @@ fi
 
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 cmake --build build -j"$(nproc)"
+
+# The Python package as built in build/python/declash (the extension and the .py/.pyi files).
+# /usr/local/lib/python3/dist-packages is not on Debian 12's sys.path; the versioned
+# /usr/local/lib/python3.11/dist-packages is, and is what site.getsitepackages() lists first.
+if [[ -d build/python/declash ]]; then
+  site=$(/usr/bin/python3 -c 'import site; print(site.getsitepackages()[0])')
+  if [[ $(id -u) -eq 0 ]]; then
+    rm -rf "$site/declash"
+    mkdir -p "$site"
+    cp -r build/python/declash "$site/declash"
+    (cd / && /usr/bin/python3 -c 'import declash') && echo "installed the Python module in $site/declash"
+  else
+    echo "not root: the Python module is not installed; use PYTHONPATH=$PWD/build/python" \
+         "or, as root, cp -r build/python/declash $site/" >&2
+  fi
+fi
 
 if [[ "${1:-}" != "--no-run" ]]; then
   ./build/declash vesicle -o vesicle.cif --report vesicle.json --overwrite

@@ -24,5 +24,13 @@ foreach(case roundtrip check_finds_clashes determinism bad_input bench check_vdw
   set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
 endforeach()
 
+# ---- Python module (tests/python, pytest): only when the module is built ------------------
+if(TARGET _declash)
+  add_test(NAME python_api
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_api PROPERTIES LABELS e2e TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;DECLASH_CLI=$<TARGET_FILE:declash>")
+endif()
+
 # ---- declash-view (tests/view) -------------------------------------------------------------
 add_subdirectory(view)

@@ -1,0 +1,31 @@
+"""Shared fixtures of the Python tests: the CLI binary (DECLASH_CLI, else build/declash) and the
+test structures (../shared/data, as the CLI tests use)."""
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+DATA = ROOT.parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def cli():
+    path = pathlib.Path(os.environ.get("DECLASH_CLI", ROOT / "build" / "declash"))
+    if not path.exists():
+        pytest.skip(f"the declash binary {path} is not built")
+    return str(path)
+
+
+@pytest.fixture(scope="session")
+def crowded_pdb(tmp_path_factory):
+    """4 BPTI copies on a 24 Å lattice, interpenetrating (tests/cli/make_crowded_copies.py)."""
+    bpti = DATA / "openmm_bpti.pdb"
+    if not bpti.exists():
+        pytest.skip(f"{bpti} is absent")
+    out = tmp_path_factory.mktemp("crowded") / "crowded.pdb"
+    subprocess.run([sys.executable, str(ROOT / "tests" / "cli" / "make_crowded_copies.py"), str(bpti), str(out),
+                    "--copies", "4", "--spacing", "24", "--seed", "1"], check=True, capture_output=True)
+    return out

@@ -1,0 +1,219 @@
+"""The Python API against the CLI (same bytes, same reports) and the low-level Scene/Solver."""
+import json
+import os
+import subprocess
+
+import gemmi
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+import declash
+
+VESICLE = dict(radius=35, max_iterations=12, seed=3)  # a small vesicle, a few solver steps
+VESICLE_ARGS = ["--radius", "35", "--max-iterations", "12", "--seed", "3"]
+
+
+def test_vesicle_bytes_equal_cli(cli, tmp_path):
+    by_cli, by_python = tmp_path / "cli.cif", tmp_path / "py.cif"
+    rc = subprocess.run([cli, "vesicle", *VESICLE_ARGS, "--threads", "2", "-q", "-o", str(by_cli),
+                         "--report", str(tmp_path / "cli.json")]).returncode
+    assert rc in (0, 1)  # 1: not converged within the cap, still written
+    structure, report = declash.vesicle(**VESICLE, threads=1, output=by_python,
+                                        report=tmp_path / "py.json", return_report=True)
+    assert by_python.read_bytes() == by_cli.read_bytes()  # 1 or 2 threads: the same bytes
+    assert isinstance(structure, gemmi.Structure)
+    assert structure[0].count_atom_sites() == report["atoms"]
+    cli_report = json.loads((tmp_path / "cli.json").read_text())
+    for key in ("atoms", "molecules", "iterations", "clashes_remaining", "colliding_molecules", "vesicle"):
+        assert report[key] == cli_report[key], key
+    with pytest.raises(RuntimeError, match="exists"):
+        declash.vesicle(**VESICLE, output=by_python)  # no overwrite without overwrite=True
+
+
+def test_vesicle_bad_input():
+    with pytest.raises(ValueError, match="apl"):
+        declash.vesicle(radius=35, apl=1.0)
+    with pytest.raises(ValueError, match="lipids or atoms"):
+        declash.vesicle(lipids=10, atoms=100)
+    with pytest.raises(ValueError, match="force=True|cannot hold"):
+        declash.vesicle(lipids=20)
+
+
+def inter_chain_min_distance(structure):
+    xyz, chain = [], []
+    for c, ch in enumerate(structure[0]):
+        for res in ch:
+            for atom in res:
+                xyz.append(atom.pos.tolist())
+                chain.append(c)
+    xyz, chain = np.array(xyz), np.array(chain)
+    pairs = cKDTree(xyz).query_pairs(4.0, output_type="ndarray")
+    pairs = pairs[chain[pairs[:, 0]] != chain[pairs[:, 1]]]
+    if len(pairs) == 0:
+        return np.inf
+    return np.linalg.norm(xyz[pairs[:, 0]] - xyz[pairs[:, 1]], axis=1).min()
+
+
+def test_resolve_removes_clashes(crowded_pdb, tmp_path):
+    before = gemmi.read_structure(str(crowded_pdb))
+    assert inter_chain_min_distance(before) < 1.0
+    out = tmp_path / "resolved.pdb"
+    structure, report = declash.resolve(str(crowded_pdb), rigid="chain", radii="uniform", tolerance=2.0,
+                                        output=out, threads=2)
+    assert report["clash_free"] and report["clashes_before"]["pairs"] > 100
+    assert inter_chain_min_distance(structure) >= 2.0  # scipy agrees: no pair of chains < 2 Å
+    assert inter_chain_min_distance(gemmi.read_structure(str(out))) >= 2.0
+    # A gemmi.Structure in gives the same coordinates (as mmCIF text).
+    again, report2 = declash.resolve(before, rigid="chain", radii="uniform", tolerance=2.0, threads=1)
+    assert report2["clash_free"] and report2["input"].startswith("<gemmi.Structure")
+    a = np.array([at.pos.tolist() for r in structure[0].all() for at in [r.atom]])
+    b = np.array([at.pos.tolist() for r in again[0].all() for at in [r.atom]])
+    assert np.allclose(a, b, atol=1.5e-3)
+
+
+def test_resolve_report_equals_cli(cli, crowded_pdb, tmp_path):
+    subprocess.run([cli, "resolve", str(crowded_pdb), "-o", str(tmp_path / "cli.cif"), "--rigid", "chain",
+                    "--report", str(tmp_path / "cli.json"), "--threads", "2", "-q"], check=True,
+                   capture_output=True)
+    _, report = declash.resolve(str(crowded_pdb), rigid="chain", output=tmp_path / "py.cif", threads=2)
+    assert (tmp_path / "py.cif").read_bytes() == (tmp_path / "cli.cif").read_bytes()
+    cli_report = json.loads((tmp_path / "cli.json").read_text())
+    for d in (report, cli_report):
+        del d["seconds"], d["output"]
+    assert report == cli_report
+
+
+@pytest.mark.parametrize("args", [[], ["--radii", "vdw"], ["--radii", "vdw", "--rigid", "chain", "--tolerance", "0.6"]])
+def test_check_equals_cli(cli, crowded_pdb, tmp_path, args):
+    subprocess.run([cli, "check", str(crowded_pdb), "--report", str(tmp_path / "c.json"), *args],
+                   capture_output=True)
+    cli_report = json.loads((tmp_path / "c.json").read_text())
+    kwargs = {}
+    for flag, value in zip(args[::2], args[1::2]):
+        kwargs[flag[2:]] = float(value) if flag == "--tolerance" else value
+    report = declash.check(str(crowded_pdb), **kwargs)
+    assert report == cli_report
+    from_gemmi = declash.check(gemmi.read_structure(str(crowded_pdb)), **kwargs)
+    assert from_gemmi["clash_pairs"] == cli_report["clash_pairs"]
+
+
+def test_check_bad_input(crowded_pdb, tmp_path):
+    with pytest.raises(ValueError, match="radii"):
+        declash.check(str(crowded_pdb), radii="big")
+    with pytest.raises(ValueError, match="tolerance"):
+        declash.check(str(crowded_pdb), radii="vdw", tolerance=5.0)
+    with pytest.raises(RuntimeError):
+        declash.check(str(tmp_path / "missing.pdb"))
+    with pytest.raises(ValueError, match="gemmi.Structure"):
+        declash.check(42)
+
+
+# ---- low level ---------------------------------------------------------------------------------
+
+def two_type_scene(n=60, spacing=2.5, seed=0):
+    """n rigid 'dimers' and 'trimers' on a crowded lattice."""
+    rng = np.random.default_rng(seed)
+    dimer = np.array([[-0.8, 0, 0], [0.8, 0, 0]], dtype=np.float32)
+    trimer = np.array([[0, 0.9, 0], [-0.8, -0.45, 0], [0.8, -0.45, 0]], dtype=np.float32)
+    side = int(np.ceil(n ** (1 / 3)))
+    grid = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3)[:n]
+    positions = (grid * spacing).astype(np.float32)
+    q = rng.normal(size=(n, 4)).astype(np.float32)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return declash.Scene([dimer, trimer], np.arange(n) % 2, positions, q)
+
+
+def test_scene_views_are_zero_copy():
+    scene = two_type_scene()
+    view = scene.positions
+    assert view.shape == (60, 3) and view.dtype == np.float32 and not view.flags["OWNDATA"]
+    assert scene.orientations_xyzw.shape == (60, 4)
+    q_wxyz = scene.orientations_wxyz()
+    assert np.allclose(scene.orientations_xyzw, q_wxyz[:, [1, 2, 3, 0]])
+    view[5] = [100.0, 200.0, 300.0]
+    assert np.array_equal(scene.positions[5], [100, 200, 300])  # the C++ molecule changed
+    coords = scene.world_coordinates()
+    atoms_of_5 = coords[scene.molecule_of_atom() == 5]
+    assert np.allclose(atoms_of_5.mean(axis=0), [100, 200, 300], atol=1e-4)
+    del scene
+    assert np.array_equal(view[5], [100, 200, 300])  # the view keeps the Scene alive
+
+
+def test_solver_sees_numpy_changes():
+    scene = two_type_scene(n=8, spacing=10.0)  # far apart: at rest
+    solver = declash.Solver(scene, contact_distance=2.0, threads=1)
+    assert solver.step()["resting"]
+    scene.positions[1] = scene.positions[0] + np.float32(0.3)  # now molecules 0 and 1 overlap
+    status = solver.step()
+    assert status["colliding_molecules"] == 2 and not status["resting"]
+    assert solver.colliding()[[0, 1]].tolist() == [1, 1]
+
+
+def test_solver_step_and_run():
+    scene = two_type_scene()
+    solver = declash.Solver(scene, contact_distance=2.0, threads=2, max_iterations=500)
+    first = solver.step()
+    assert first["iteration"] == 1 and first["colliding_molecules"] > 0
+    seen = []
+    result = solver.run(callback=lambda status, seconds: seen.append(status["iteration"]))
+    assert result["converged"] and result["final_status"]["resting"]
+    # one call per step; the last step measured the rest and moved nothing (not an iteration)
+    assert len(seen) == result["iterations"] + 1 and seen == sorted(seen)
+    xyz, body = solver.world_coordinates(), scene.molecule_of_atom()
+    pairs = declash.neighbours(xyz, 2.0, groups=body)
+    assert len(pairs) == 0  # clash-free, by an independent count
+    profile = solver.profile()
+    assert set(profile) == {"last", "total", "per_iteration"}
+    assert {"transform", "contacts", "integrate", "total"} <= set(profile["total"])
+    assert profile["total"]["total"] > 0
+
+
+def test_run_fixed_steps_and_callback_stop():
+    solver = declash.Solver(two_type_scene(), threads=1)
+    assert solver.run(until_rest=False, max_iterations=3)["iterations"] == 3
+    result = solver.run(callback=lambda status, seconds: status["iteration"] < 5)
+    assert solver.iterations == 5 and result["iterations"] == 2
+
+
+def test_run_interrupt_leaves_scene_valid():
+    scene = two_type_scene()
+    solver = declash.Solver(scene, threads=1)
+
+    def interrupt(status, seconds):
+        if status["iteration"] == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        solver.run(callback=interrupt)
+    assert solver.iterations == 2 and np.all(np.isfinite(scene.positions))
+    assert solver.run()["converged"]  # and it carries on from there
+
+
+def test_scene_bad_input_raises_value_error():
+    atoms = [np.zeros((2, 3), np.float32)]
+    ok = dict(types=atoms, type=[0], positions=[[0, 0, 0]], orientations=[[1, 0, 0, 0]])
+    declash.Scene(**ok)
+    for change, message in [
+        (dict(positions=[[0, 0, np.nan]]), "finite"),
+        (dict(orientations=[[np.nan, 0, 0, 0]]), "finite"),
+        (dict(positions=np.zeros((1, 2))), r"\(n, 3\)"),
+        (dict(orientations=np.zeros((1, 3))), r"\(n, 4\)"),
+        (dict(orientations=[[0, 0, 0, 0]]), "zero quaternion"),
+        (dict(type=[], positions=np.zeros((0, 3)), orientations=np.zeros((0, 4))), "at least one molecule"),
+        (dict(types=[]), "at least one molecule type"),
+        (dict(types=[np.zeros((0, 3))]), "no atoms"),
+        (dict(type=[3]), "not a type index"),
+        (dict(positions=np.zeros((2, 3))), "one row per molecule"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            declash.Scene(**{**ok, **change})
+    scene = declash.Scene(**ok)
+    with pytest.raises(ValueError, match="contact_distance"):
+        declash.Solver(scene, contact_distance=-1.0)
+    with pytest.raises(ValueError, match="unknown|bogus"):
+        declash.Solver(scene, bogus=1)
+    solver = declash.Solver(scene)
+    scene.positions[0, 0] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        solver.step()
