@@ -30,6 +30,20 @@
 
 namespace declash {
 
+namespace {
+
+// Scratch memory of one search, kept per calling thread for the next call: fresh allocations of
+// this size cost more in page faults than the search itself (about 70 MB at 1M points).
+struct NeighbourWorkspace {
+    std::vector<uint32_t> body, ghost_of, count;
+    std::vector<float> fx, fy, fz;
+    std::vector<uint64_t> offset;
+    std::vector<std::vector<uint64_t>> found;
+    CellGrid grid;
+};
+
+} // namespace
+
 NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const NeighbourQuery& q) {
     const double r = q.radius;
     if (!(r > 0.0) || !std::isfinite(r))
@@ -90,7 +104,9 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
                                             "margin: " + std::to_string(2.0 * rs) + ")");
 
     // Body ids: dense group ids, or the point itself.
-    std::vector<uint32_t> body(n);
+    static thread_local NeighbourWorkspace work;
+    std::vector<uint32_t>& body = work.body;
+    body.resize(n);
     if (q.groups) {
         std::vector<int64_t> ids(q.groups, q.groups + n);
         std::sort(ids.begin(), ids.end());
@@ -103,14 +119,18 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
     }
 
     // Float positions of the points, then the ghosts (periodic).
-    std::vector<float> fx(n), fy(n), fz(n);
+    std::vector<float>& fx = work.fx;
+    std::vector<float>& fy = work.fy;
+    std::vector<float>& fz = work.fz;
+    fx.resize(n); fy.resize(n); fz.resize(n);
 #pragma omp parallel for num_threads(threads)
     for (size_t i = 0; i < n; ++i) {
         fx[i] = float(c[3 * i] - origin[0]);
         fy[i] = float(c[3 * i + 1] - origin[1]);
         fz[i] = float(c[3 * i + 2] - origin[2]);
     }
-    std::vector<uint32_t> ghost_of; // per ghost: original index
+    std::vector<uint32_t>& ghost_of = work.ghost_of; // per ghost: original index
+    ghost_of.clear();
     if (periodic) {
         for (size_t i = 0; i < n; ++i) {
             double shifts[3][2];
@@ -136,10 +156,9 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
     }
     const size_t total = fx.size();
 
-    CellGrid grid;
+    CellGrid& grid = work.grid;
     const float rs_float = float(rs);
     build_cell_grid(grid, fx.data(), fy.data(), fz.data(), body.data(), total, rs_float, threads);
-    std::vector<float>().swap(fx); std::vector<float>().swap(fy); std::vector<float>().swap(fz);
     const float rs2 = rs_float * rs_float;
     const double r2 = r * r;
     // Candidates whose float distance is below r - margin are pairs; those between r - margin
@@ -148,9 +167,12 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
     const float inside2 = r > 2.0 * margin ? float((r - 2.0 * margin) * (r - 2.0 * margin)) : 0.0f;
 
     const bool want_distance = q.distances;
-    std::vector<std::vector<uint64_t>> found(static_cast<size_t>(threads)); // (i << 32) | j
-    std::vector<uint32_t> count(n, 0);
-    std::vector<uint64_t> offset(n + 1, 0);
+    std::vector<std::vector<uint64_t>>& found = work.found; // per thread: (i << 32) | j
+    if (found.size() < size_t(threads)) found.resize(size_t(threads));
+    std::vector<uint32_t>& count = work.count;
+    count.assign(n, 0);
+    std::vector<uint64_t>& offset = work.offset;
+    offset.assign(n + 1, 0);
     const uint32_t* sorted = grid.sorted_atom.data();
     auto point_of = [&](uint32_t slot) { const uint32_t e = sorted[slot]; return e < n ? e : ghost_of[e - n]; };
     auto exact_d2 = [&](uint32_t i, uint32_t j) {
@@ -170,7 +192,8 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
         const size_t begin = total * t / team, end = total * (t + 1) / team;
         std::vector<uint64_t>& mine = found[t];
         // Reserved, not touched: pages are only mapped as pairs arrive, and no regrowth copies
-        // in any ordinary density (8 pairs per point).
+        // in any ordinary density (8 pairs per point). Kept for the next call (the workspace).
+        mine.clear();
         mine.reserve(8 * (end - begin) + 1024);
         for (size_t s = begin; s < end; ++s) {
             if (sorted[s] >= n) continue; // ghosts are only found, never searched from
@@ -201,7 +224,6 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
             pairs[2 * k] = i;
             pairs[2 * k + 1] = int64_t(f & 0xffffffffu);
         }
-        std::vector<uint64_t>().swap(mine);
 #pragma omp barrier
 #pragma omp for schedule(static)
         for (size_t i = 0; i < n; ++i) {
