@@ -217,3 +217,30 @@ def test_scene_bad_input_raises_value_error():
     scene.positions[0, 0] = np.nan
     with pytest.raises(ValueError, match="finite"):
         solver.step()
+
+
+def test_ctrl_c_stops_run_after_a_step(tmp_path):
+    """A real SIGINT during Solver.run: KeyboardInterrupt after the current step, scene valid."""
+    import signal
+    import sys
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys, numpy as np, declash\n"
+        "from test_api import two_type_scene\n"
+        "scene = two_type_scene(n=4000, spacing=1.0)\n"
+        "solver = declash.Solver(scene, threads=1, max_iterations=1000000)\n"
+        "def started(status, seconds):\n"
+        "    if status['iteration'] == 1: print('running', flush=True)\n"
+        "try:\n"
+        "    solver.run(callback=started)\n"
+        "except KeyboardInterrupt:\n"
+        "    ok = bool(np.all(np.isfinite(scene.positions))) and solver.iterations > 0\n"
+        "    solver.step(move=False)\n"
+        "    print('interrupted', solver.iterations, ok, flush=True)\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.dirname(__file__), os.environ.get("PYTHONPATH", "")]))
+    child = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, env=env)
+    assert child.stdout.readline().strip() == "running"
+    child.send_signal(signal.SIGINT)
+    out, _ = child.communicate(timeout=60)
+    words = out.split()
+    assert child.returncode == 0 and words[0] == "interrupted" and words[2] == "True", out
