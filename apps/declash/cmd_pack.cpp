@@ -140,6 +140,7 @@ int run_pack_command(const PackOptions& o) {
         if (format == "pdb" && !files.back().pdb)
             throw std::runtime_error(fmt::format("{}: line {}: PDB output needs PDB structure files ('{}' is xyz); write .xyz or .cif", input_name, st.line, st.path));
     }
+    const double t_read = elapsed();
     PackScene pack;
     try {
         pack = build_pack_scene(in, files, seed);
@@ -152,6 +153,7 @@ int run_pack_command(const PackOptions& o) {
                     in.structures.size(), molecules, atoms, in.tolerance,
                     in.periodic ? fmt::format(", periodic box {:g} x {:g} x {:g} Å", in.pbc_hi[0] - in.pbc_lo[0],
                                               in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2]) : ""));
+    const double t_place = elapsed();
     // ---- solve ----
     SolverSettings settings = pack_solver_settings(in, pack, seed, o.threads);
     if (o.max_iterations > 0) settings.max_iterations = o.max_iterations;
@@ -173,7 +175,9 @@ int run_pack_command(const PackOptions& o) {
         z[i] = pdb_rounding ? round_to_pdb(wz[i]) : wz[i];
         fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
     }
+    const double t_solve = elapsed();
     const PackCheck check = check_packing(in, pack, fx.data(), fy.data(), fz.data(), o.threads);
+    const double t_check = elapsed();
     const std::string target = check.passed ? output : forced;
     if (!check.passed) check_output_path(forced, true);
     const std::string title = fmt::format("Built with declash pack from {}", input_name);
@@ -185,8 +189,11 @@ int run_pack_command(const PackOptions& o) {
     } else {
         batch.add_scene_mmcif(target, pack.scene, title, fx.data(), fy.data(), fz.data());
     }
+    const double t_write = elapsed();
     if (!o.report.empty()) {
         nlohmann::json j;
+        j["phase_seconds"] = {{"read", t_read}, {"place", t_place - t_read}, {"solve", t_solve - t_place},
+                              {"check", t_check - t_solve}, {"format", t_write - t_check}};
         j["input"] = input_name;
         j["output"] = target;
         j["success"] = check.passed;
