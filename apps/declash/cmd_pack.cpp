@@ -28,6 +28,7 @@ struct PackOptions {
     int threads = 0;
     uint32_t max_iterations = 0; // 0: the input's budget or the default
     uint32_t stall = 2000;
+    int trial_interval = -1, trials = -1; // -1: the solver's defaults
     bool overwrite = false, quiet = false;
 };
 
@@ -39,26 +40,6 @@ std::string output_format(const std::string& path, const std::string& filetype) 
     if (ext == ".xyz") return "xyz";
     if (ext == ".pdb" || ext == ".ent") return "pdb";
     return filetype;
-}
-
-// Runs `write` into memory and returns the text.
-template <class Write>
-std::string render(Write&& write) {
-    char* buffer = nullptr;
-    size_t size = 0;
-    std::FILE* f = open_memstream(&buffer, &size);
-    if (!f) throw std::runtime_error("out of memory");
-    try {
-        write(f);
-    } catch (...) {
-        std::fclose(f);
-        std::free(buffer);
-        throw;
-    }
-    std::fclose(f);
-    std::string text(buffer, size);
-    std::free(buffer);
-    return text;
 }
 
 nlohmann::json violation_json(const PackViolation& v, const PackScene& pack, const PackInput& in) {
@@ -157,6 +138,8 @@ int run_pack_command(const PackOptions& o) {
     // ---- solve ----
     SolverSettings settings = pack_solver_settings(in, pack, seed, o.threads);
     if (o.max_iterations > 0) settings.max_iterations = o.max_iterations;
+    if (o.trial_interval >= 0) settings.overlap.trial_interval = uint32_t(o.trial_interval);
+    if (o.trials > 0) settings.overlap.trials = uint32_t(o.trials);
     Solver solver(pack.scene, settings);
     Progress progress(o.quiet);
     const PackRunResult run = run_pack(solver, o.stall, [&](const StepStatus& s, double t) {
@@ -183,9 +166,9 @@ int run_pack_command(const PackOptions& o) {
     const std::string title = fmt::format("Built with declash pack from {}", input_name);
     OutputBatch batch(check.passed ? o.overwrite : true);
     if (format == "pdb") {
-        batch.add_text(target, render([&](std::FILE* f) { write_pack_pdb(f, in, pack, files, x.data(), y.data(), z.data(), title); }));
+        batch.add_stream(target, [&](std::FILE* f) { write_pack_pdb(f, in, pack, files, x.data(), y.data(), z.data(), title); });
     } else if (format == "xyz") {
-        batch.add_text(target, render([&](std::FILE* f) { write_pack_xyz(f, pack, files, x.data(), y.data(), z.data(), title); }));
+        batch.add_stream(target, [&](std::FILE* f) { write_pack_xyz(f, pack, files, x.data(), y.data(), z.data(), title); });
     } else {
         batch.add_scene_mmcif(target, pack.scene, title, fx.data(), fy.data(), fz.data());
     }
@@ -261,6 +244,8 @@ Subcommand add_pack_command(CLI::App& parent) {
     app->add_option("--threads", o->threads, "OpenMP threads (0 = all)")->capture_default_str();
     app->add_option("--max-iterations", o->max_iterations, "Iteration cap (0: nloop x maxit of the input, else 20000)")->capture_default_str();
     app->add_option("--stall", o->stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
+    app->add_option("--trial-interval", o->trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
+    app->add_option("--trials", o->trials, "Poses each jammed molecule tries per round [default: 32]")->check(CLI::Range(1, 100000));
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress or notes");
     return {app, [o] { return run_pack_command(*o); }};

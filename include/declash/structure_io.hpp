@@ -3,6 +3,8 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -76,6 +78,9 @@ public:
     OutputBatch& operator=(const OutputBatch&) = delete;
 
     void add_text(const std::string& path, const std::string& text);
+    // Streams a file: `write` writes its text to the FILE* of the temporary (a .gz path is
+    // written to memory first, then compressed). Nothing of the text is held in memory otherwise.
+    void add_stream(const std::string& path, const std::function<void(std::FILE*)>& write);
     // The scene as mmCIF: one residue per molecule (chains of at most 9999 residues), the
     // original atom names and elements, and exactly the given world coordinates (per atom in
     // molecule order, e.g. the ones the solver verified).

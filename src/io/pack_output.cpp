@@ -6,7 +6,9 @@
 // five on one record.
 #include "declash/pack_output.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -41,23 +43,84 @@ int default_resnumbers(const PackStructureFile& f) {
 
 namespace {
 
-std::string serial5(long i, bool hex) {
-    return hex || i > 99999 ? fmt::format("{:>5X}", i).substr(0, 5) : fmt::format("{:>5}", i);
-}
-std::string resnum4(long i, bool hex) {
-    return hex || i > 9999 ? fmt::format("{:>4X}", i).substr(0, 4) : fmt::format("{:>4}", i);
-}
 
 void put(std::FILE* out, const std::string& s) {
     if (std::fwrite(s.data(), 1, s.size(), out) != s.size())
         throw std::runtime_error("writing the output failed (disk full?)");
 }
 
-std::string coordinate(double v) {
-    if (!(v > -999.9995 && v < 9999.9995))
-        throw std::runtime_error(fmt::format(
-            "a coordinate ({:.3f}) does not fit the 8 columns of PDB: write mmCIF (-o OUT.cif)", v));
-    return fmt::format("{:8.3f}", v);
+// Right-aligned decimal of v >= 0 in `width` columns (the caller knows it fits).
+void put_decimal(char* at, long v, int width) {
+    for (int k = width - 1; k >= 0; --k) {
+        at[k] = v > 0 || k == width - 1 ? char('0' + v % 10) : ' ';
+        v /= 10;
+    }
+}
+void put_hex(char* at, long v, int width) {
+    static const char digits[] = "0123456789ABCDEF";
+    for (int k = width - 1; k >= 0; --k) {
+        at[k] = v > 0 || k == width - 1 ? digits[v % 16] : ' ';
+        v /= 16;
+    }
+}
+// Fortran's i5 / z5, as Packmol writes serials: hexadecimal past 99,999, and asterisks when even
+// that does not fit (past 0xFFFFF); the same with i4 / z4 for residue numbers.
+void put_serial5(char* at, long i, bool hex) {
+    if (i > 0xFFFFF) std::memset(at, '*', 5);
+    else if (hex || i > 99999) put_hex(at, i, 5);
+    else put_decimal(at, i, 5);
+}
+std::string serial5(long i, bool hex) {
+    char b[5];
+    put_serial5(b, i, hex);
+    return std::string(b, 5);
+}
+void put_resnum4(char* at, long i, bool hex) {
+    if (i > 0xFFFF) std::memset(at, '*', 4);
+    else if (hex || i > 9999) put_hex(at, i, 4);
+    else put_decimal(at, std::max(0L, i), 4);
+}
+// f8.3 of a value already rounded to 0.001; false when it does not fit 8 columns.
+bool put_coordinate(char* at, double v) {
+    if (!(v > -999.9995 && v < 9999.9995)) return false;
+    long n = std::lround(v * 1000.0);
+    const bool negative = n < 0;
+    if (negative) n = -n;
+    char digits[12];
+    int k = 0;
+    do {
+        digits[k++] = char('0' + n % 10);
+        n /= 10;
+    } while (n > 0 || k < 4);
+    // digits[0..2] are the decimals, the rest the integer part (at least one digit).
+    char field[16];
+    int len = 0;
+    if (negative) field[len++] = '-';
+    for (int i = k - 1; i >= 3; --i) field[len++] = digits[i];
+    field[len++] = '.';
+    for (int i = 2; i >= 0; --i) field[len++] = digits[i];
+    if (len > 8) return false;
+    std::memset(at, ' ', size_t(8 - len));
+    std::memcpy(at + 8 - len, field, size_t(len));
+    return true;
+}
+// The residue number of a PDB record (columns 23-26).
+bool parse_residue(const std::string& r, long& v) {
+    long n = 0;
+    bool any = false, negative = false;
+    for (size_t i = 22; i < 26; ++i) {
+        const char c = r[i];
+        if (c == ' ') {
+            if (any) break;
+            continue;
+        }
+        if (c == '-' && !any) { negative = true; continue; }
+        if (c < '0' || c > '9') return false;
+        n = n * 10 + (c - '0');
+        any = true;
+    }
+    v = negative ? -n : n;
+    return any;
 }
 
 } // namespace
@@ -95,79 +158,106 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
     std::vector<int> resnumbers(ns);
     for (size_t s = 0; s < ns; ++s)
         resnumbers[s] = in.structures[s].resnumbers >= 0 ? in.structures[s].resnumbers : default_resnumbers(files[s]);
-    size_t atom = 0;   // atom index in molecule order
-    long serial = 0;   // written serial
-    long irescount = 1;
-    long iimol = 0;    // molecules written so far (resnumbers 3)
-    int ichain = 0;
-    size_t m = 0;
-    std::string line;
-    for (size_t s = 0; s < ns; ++s) {
-        const PackStructure& st = in.structures[s];
-        const PackStructureFile& f = files[s];
-        const long ifres = f.first_residue;
-        const long nres = long(f.last_residue) - f.first_residue + 1;
-        char even = ' ', odd = ' ';
-        for (uint64_t c = 0; c < st.number; ++c, ++m) {
-            const long imol = long(c) + 1;
-            ++iimol;
-            char chain;
-            if (st.fixed) {
-                chain = st.chain; // '#': the file's own chain, per atom (below)
-            } else if (st.chain == '#') {
-                if (imol == 1 || imol % 9999 == 1) {
-                    ++ichain;
-                    if (st.changechains) {
-                        odd = packmol_chain_letter(ichain);
+    // Per molecule, in order: its first serial, chain letter and residue counters (cheap and
+    // sequential); then the atom records, formatted in parallel chunks and written in order.
+    struct MoleculeLabel {
+        long serial0, imol, iimol, irescount;
+        char chain;
+    };
+    std::vector<MoleculeLabel> labels(scene.molecules.size());
+    {
+        long serial = 0, irescount = 1, iimol = 0;
+        int ichain = 0;
+        size_t m = 0;
+        for (size_t s = 0; s < ns; ++s) {
+            const PackStructure& st = in.structures[s];
+            const PackStructureFile& f = files[s];
+            if (f.records.empty()) throw std::runtime_error("write_pack_pdb needs PDB structure files");
+            const long nres = long(f.last_residue) - f.first_residue + 1;
+            char even = ' ', odd = ' ';
+            for (uint64_t c = 0; c < st.number; ++c, ++m) {
+                const long imol = long(c) + 1;
+                ++iimol;
+                char chain;
+                if (st.fixed) {
+                    chain = st.chain; // '#': the file's own chain, per atom
+                } else if (st.chain == '#') {
+                    if (imol == 1 || imol % 9999 == 1) {
                         ++ichain;
-                        even = packmol_chain_letter(ichain);
-                    } else {
-                        even = odd = packmol_chain_letter(ichain);
+                        if (st.changechains) {
+                            odd = packmol_chain_letter(ichain);
+                            ++ichain;
+                            even = packmol_chain_letter(ichain);
+                        } else {
+                            even = odd = packmol_chain_letter(ichain);
+                        }
                     }
+                    chain = imol % 2 == 0 ? even : odd;
+                } else {
+                    chain = st.chain;
                 }
-                chain = imol % 2 == 0 ? even : odd;
-            } else {
-                chain = st.chain;
+                labels[m] = {serial, imol, iimol, irescount, chain};
+                serial += long(f.x.size());
+                irescount += nres;
             }
-            for (size_t a = 0; a < f.x.size(); ++a, ++atom) {
-                ++serial;
-                if (f.records.empty()) throw std::runtime_error("write_pack_pdb needs PDB structure files");
-                const std::string& r = f.records[a];
-                long imark = 1;
-                try {
-                    imark = std::stol(r.substr(22, 4));
-                } catch (...) {
-                    imark = 1;
-                }
-                long iires = 1;
-                switch (resnumbers[s]) {
-                case 0: iires = st.fixed ? 1 : imol % 9999; break;
-                case 1: iires = imark; break;
-                case 2: iires = (imark - ifres + irescount) % 9999; break;
-                case 3: iires = iimol % 9999; break;
-                }
-                if (!st.fixed && iires == 0) iires = 9999;
-                const char ch = st.fixed && chain == '#' ? r[21] : chain;
-                line.clear();
-                line += r.compare(0, 6, "HETATM") == 0 ? "HETATM" : "ATOM  ";
-                line += serial5(serial, hex);
-                line += r.substr(11, 10);
-                line += ch;
-                line += resnum4(iires, hex);
-                line += r[26];
-                line += "   ";
-                line += coordinate(x[atom]);
-                line += coordinate(y[atom]);
-                line += coordinate(z[atom]);
-                line += r.substr(54, 26);
-                line += '\n';
-                put(out, line);
-                if (in.amber_ter_preserve && !f.ter_after[a].empty()) put(out, "TER\n");
-            }
-            irescount += nres;
-            if (in.add_amber_ter) put(out, "TER\n");
         }
     }
+    const std::vector<uint32_t> first = atom_offsets(scene);
+    const size_t molecules = scene.molecules.size();
+    const size_t chunk = 4096;
+    const size_t chunks = (molecules + chunk - 1) / chunk;
+    const size_t batch = 64; // chunks formatted at once (bounds the memory of the text)
+    std::vector<std::string> text(std::min(chunks, batch));
+    for (size_t c0 = 0; c0 < chunks; c0 += batch) {
+        const size_t c1 = std::min(chunks, c0 + batch);
+        bool too_far = false;
+#pragma omp parallel for schedule(dynamic, 1) reduction(|| : too_far)
+        for (int64_t ci = int64_t(c0); ci < int64_t(c1); ++ci) {
+            std::string& out_text = text[size_t(ci) - c0];
+            out_text.clear();
+            for (size_t m = size_t(ci) * chunk; m < std::min(molecules, size_t(ci + 1) * chunk); ++m) {
+                const uint32_t s = scene.molecules[m].type;
+                const PackStructure& st = in.structures[s];
+                const PackStructureFile& f = files[s];
+                const MoleculeLabel& L = labels[m];
+                for (size_t a = 0; a < f.x.size(); ++a) {
+                    const size_t atom = first[m] + a;
+                    const std::string& r = f.records[a];
+                    long imark = 1;
+                    if (!parse_residue(r, imark)) imark = 1;
+                    long iires = 1;
+                    switch (resnumbers[s]) {
+                    case 0: iires = st.fixed ? 1 : L.imol % 9999; break;
+                    case 1: iires = imark; break;
+                    case 2: iires = (imark - f.first_residue + L.irescount) % 9999; break;
+                    case 3: iires = L.iimol % 9999; break;
+                    }
+                    if (!st.fixed && iires == 0) iires = 9999;
+                    const char ch = st.fixed && L.chain == '#' ? r[21] : L.chain;
+                    char line[96];
+                    std::memcpy(line, r.compare(0, 6, "HETATM") == 0 ? "HETATM" : "ATOM  ", 6);
+                    put_serial5(line + 6, L.serial0 + long(a) + 1, hex);
+                    std::memcpy(line + 11, r.data() + 11, 10);
+                    line[21] = ch;
+                    put_resnum4(line + 22, iires, hex);
+                    line[26] = r[26];
+                    line[27] = line[28] = line[29] = ' ';
+                    too_far = !put_coordinate(line + 30, x[atom]) || too_far;
+                    too_far = !put_coordinate(line + 38, y[atom]) || too_far;
+                    too_far = !put_coordinate(line + 46, z[atom]) || too_far;
+                    std::memcpy(line + 54, r.data() + 54, 26);
+                    line[80] = '\n';
+                    out_text.append(line, 81);
+                    if (in.amber_ter_preserve && !f.ter_after[a].empty()) out_text += "TER\n";
+                }
+                if (in.add_amber_ter) out_text += "TER\n";
+            }
+        }
+        if (too_far)
+            throw std::runtime_error("a coordinate does not fit the 8 columns of PDB (|x| >= 10000 or x <= -1000): write mmCIF (-o OUT.cif)");
+        for (size_t ci = c0; ci < c1; ++ci) put(out, text[ci - c0]);
+    }
+    std::string line;
     // CONECT, molecule by molecule, serials offset by the molecule's first atom.
     if (!in.ignore_conect) {
         long first_serial = 1;
@@ -196,7 +286,6 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
         }
     }
     put(out, "END\n");
-    (void)m;
 }
 
 void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,

@@ -633,6 +633,40 @@ void OutputBatch::add_text(const std::string& path, const std::string& text) {
     items_.push_back({path, write_temporary(path, text)});
 }
 
+void OutputBatch::add_stream(const std::string& path, const std::function<void(std::FILE*)>& write) {
+    if (ends_with_gz(path)) {
+        char* buffer = nullptr;
+        size_t size = 0;
+        std::FILE* f = open_memstream(&buffer, &size);
+        if (!f) fail(path + ": out of memory");
+        try {
+            write(f);
+        } catch (...) {
+            std::fclose(f);
+            std::free(buffer);
+            throw;
+        }
+        std::fclose(f);
+        std::string text(buffer, size);
+        std::free(buffer);
+        add_text(path, text);
+        return;
+    }
+    const std::string tmp = write_temporary(path, "");
+    items_.push_back({path, tmp});
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (!f) fail(path + ": cannot write " + tmp);
+    static thread_local std::vector<char> buffer(size_t(1) << 22);
+    std::setvbuf(f, buffer.data(), _IOFBF, buffer.size());
+    try {
+        write(f);
+    } catch (...) {
+        std::fclose(f);
+        throw;
+    }
+    if (std::fclose(f) != 0) fail(path + ": write failed (disk full?)");
+}
+
 void OutputBatch::publish() {
     if (!overwrite_)
         for (const Item& item : items_)
