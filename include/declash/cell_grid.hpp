@@ -18,8 +18,25 @@
 // Invariant after build: sorted_atom is a permutation of the input atom ids; atoms of cell c
 // occupy slots [cell_start[c], cell_start[c+1]) in input order (stable, so the result does not
 // depend on the number of threads).
+//
+// Periodic boxes (grid_set_periodic_box): the interior cells tile the box exactly (per axis
+// n = floor(L / edge) cells of edge L / n, at least the edge above), every atom is stored at its
+// image inside [lo, hi) (its real position is never changed; `image` says how many box lengths
+// were added), and the padding layers hold image copies ("ghosts") of the atoms of the opposite
+// interior layer, faces, edges and corners (grid_add_images). A ghost is an ordinary slot with
+// the real atom's body id, sorted_atom = the real atom (so per-atom lookups by slot find it) and
+// its own image counts; atom_slot points at the real slot only. The row scan is therefore the
+// same code with and without a box, and sees each image as a candidate with the minimum-image
+// dx. Chosen over wrapping cell indices inside the scan: that would break the 3 contiguous cells
+// of a row into up to 2 ranges, add a shift per range and slow the open-space kernel; ghosts
+// cost memory only in periodic scenes (the layers next to the faces, about 2 / n of the atoms
+// per axis). Every edge must be at least twice the search radius, so at most one image of an
+// atom lies within reach. Slots: real atoms and ghosts interleave, so slot_count() may exceed
+// the atom count; is_ghost(slot) tells them apart.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -40,13 +57,50 @@ struct CellGrid {
     // Per cell: the first slot (cell_count() + 2 entries; cell_start[c + 1] is the end of cell c).
     // One entry more than the cells so the scatter can use the array as its own write cursor.
     std::vector<uint32_t> cell_start;
-    std::vector<uint32_t> sorted_atom;  // slot -> atom id
-    std::vector<uint32_t> atom_slot;    // atom id -> slot
+    std::vector<uint32_t> sorted_atom;  // slot -> atom id (a ghost slot: the atom it is an image of)
+    std::vector<uint32_t> atom_slot;    // atom id -> slot (its real slot, never a ghost)
     // Atom data in sorted (cell) order, structure of arrays for the pair scan.
     std::vector<float> x, y, z;
     std::vector<uint32_t> body;         // molecule (or residue) id of each sorted atom
+    size_t atoms = 0;                   // real atoms (input elements before the ghosts)
+
+    // Periodic box (grid_set_periodic_box; periodic == false: open space, nothing below is used).
+    bool periodic = false;
+    double box_lo[3] = {0, 0, 0};          // Å
+    double box_length[3] = {0, 0, 0};      // Å, L per axis
+    double inverse_length[3] = {0, 0, 0};  // 1 / L
+    // Per slot, 3 entries (x, y, z): slot position = real atom position + image * L.
+    std::vector<int32_t> image;
+    // Ghost input elements written by grid_add_images (input elements atoms.. of the sort).
+    std::vector<float> ghost_x, ghost_y, ghost_z;
+    std::vector<uint32_t> ghost_body, ghost_atom;
+    std::vector<int32_t> ghost_image; // 3 per ghost
 
     int64_t cell_count() const { return dims[0] * dims[1] * dims[2]; }
+    size_t slot_count() const { return sorted_atom.size(); }
+    // A ghost slot holds an image copy of an atom whose real slot is atom_slot[sorted_atom[s]].
+    bool is_ghost(uint32_t slot) const { return atom_slot[sorted_atom[slot]] != slot; }
+    // Periodic: the number of box lengths to add to p (axis a) to bring it into [lo, hi).
+    int32_t wrap_count(float p, int a) const {
+        const double k = -std::floor((double(p) - box_lo[a]) * inverse_length[a]);
+        if (!(k > -2147483647.0)) return k != k ? 0 : -2147483647; // NaN: 0
+        return k > 2147483647.0 ? 2147483647 : int32_t(k);
+    }
+    // Periodic: p + image * L (the one formula for stored real and ghost positions).
+    float image_position(float p, int32_t k, int a) const {
+        return float(double(p) + double(k) * box_length[a]);
+    }
+    // Periodic: the image of a point inside the box.
+    void wrap(float& px, float& py, float& pz) const {
+        px = image_position(px, wrap_count(px, 0), 0);
+        py = image_position(py, wrap_count(py, 1), 1);
+        pz = image_position(pz, wrap_count(pz, 2), 2);
+    }
+    // The cell of a point anywhere in space: its own cell in open space, its image's in a box.
+    uint32_t any_cell_of(float px, float py, float pz) const {
+        if (periodic) wrap(px, py, pz);
+        return cell_of(px, py, pz);
+    }
     // Flat cell of a point inside the grid's box, clamped to the interior (the one formula used
     // when assigning atoms and when finding an atom's cell again from its position).
     uint32_t cell_of(float px, float py, float pz) const {
@@ -70,10 +124,29 @@ int64_t default_max_cells(size_t atoms);
 void grid_set_box(CellGrid& grid, const float lo[3], const float hi[3], size_t n,
                   float min_cell_size, int64_t max_cells);
 
+// A periodic box [lo, lo + length) (Å): interior cells tile it exactly, x edges at least
+// min_cell_size, y and z edges at least twice that (a single cell across an axis shorter than
+// that); cells grow while more than max_cells would be needed. Throws std::invalid_argument when
+// an edge is below 2 * min_cell_size or not finite. Sets periodic = true; cell_size is then the
+// largest search radius the tiling allows.
+void grid_set_periodic_box(CellGrid& grid, const float lo[3], const float length[3], size_t n,
+                           float min_cell_size, int64_t max_cells);
+
 // Stage 1: bounding box, cell size and dimensions, and the cell of every input atom.
 // Throws std::runtime_error on a non-finite coordinate.
 void grid_assign_cells(CellGrid& grid, const float* x, const float* y, const float* z, size_t n,
                        float min_cell_size, int64_t max_cells, int threads);
+// Stage 1 in a periodic box (lo, length as for grid_set_periodic_box): the cell of every atom's
+// image inside the box.
+void grid_assign_cells_periodic(CellGrid& grid, const float* x, const float* y, const float* z,
+                                size_t n, const float lo[3], const float length[3],
+                                float min_cell_size, int64_t max_cells, int threads);
+// Stage 1b, periodic boxes only (a no-op otherwise): appends to input_cell one ghost element per
+// image of an input atom that lies in a padding cell (in input order, then by image), filling
+// the ghost_* arrays. input_atom as for grid_scatter. input_cell must hold exactly the n real
+// elements (their cells from any_cell_of).
+void grid_add_images(CellGrid& grid, const float* x, const float* y, const float* z,
+                     const uint32_t* body, const uint32_t* input_atom, int threads);
 // Stage 2: atoms per cell (into cell_start[c + 1]).
 void grid_count(CellGrid& grid, int threads);
 // Stage 3: exclusive prefix sum of the counts in place.
@@ -83,9 +156,11 @@ void grid_prefix_sum(CellGrid& grid, int threads);
 void grid_scatter(CellGrid& grid, const float* x, const float* y, const float* z,
                   const uint32_t* body, const uint32_t* input_atom, int threads);
 
-// All four stages, the input's atom ids being 0..n-1.
+// All four stages, the input's atom ids being 0..n-1. With box_lo and box_length (both or
+// neither): the periodic grid of that box, ghosts included.
 void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float* z,
-                     const uint32_t* body, size_t n, float min_cell_size, int threads);
+                     const uint32_t* body, size_t n, float min_cell_size, int threads,
+                     const float* box_lo = nullptr, const float* box_length = nullptr);
 
 // Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom j within sqrt(r2) of the point p
 // (dx = px - x_j) whose body id is not `skip_body` (UINT32_MAX: none), scanning 2 x 2 x-rows of
@@ -170,10 +245,12 @@ inline void for_each_neighbour(const CellGrid& g, uint32_t i, float radius, Visi
 // Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom of a body other than skip_body
 // (UINT32_MAX: none) within `radius` (<= cell_size) of an arbitrary point, which may lie outside
 // the grid (only the nearest interior layer can then hold atoms within reach; NaN ends up in a
-// valid cell too).
+// valid cell too). In a periodic grid the point is first moved to its image in the box, so dx
+// is the minimum-image difference (and slot_j may be a ghost: sorted_atom[slot_j] is the atom).
 template <class Visit>
 inline void for_each_atom_near(const CellGrid& g, float px, float py, float pz, float radius,
                                uint32_t skip_body, Visit&& visit) {
+    if (g.periodic) g.wrap(px, py, pz);
     for_each_in_rows(g, px, py, pz, radius * radius, skip_body, visit);
 }
 

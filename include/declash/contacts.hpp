@@ -37,7 +37,8 @@ struct ContactInput {
     const Vec3* centres;        // per molecule: world position of its centre
     const uint32_t* first_atom; // per molecule + 1: atom ranges
     size_t molecules;
-    // Brute force only: positions and molecule of every atom, in atom order.
+    // Brute force (and the grid pass in a periodic box): positions and molecule of every atom,
+    // in atom order, never wrapped.
     const float* x = nullptr;
     const float* y = nullptr;
     const float* z = nullptr;
@@ -46,6 +47,11 @@ struct ContactInput {
     // d < r_i + r_j - settings.radii.tolerance. Null: the uniform contact_distance (the thesis).
     const float* radius = nullptr;
     float max_radius = 0.0f; // Å, the largest of radius[] (set with radius)
+    // Optional periodic box (not owned; null or disabled: open space). Every pair is taken at its
+    // minimum image: the force law sees dx = x_i - image of x_j, and the centre direction of
+    // the overlap law is taken between molecule i and the same image of molecule j. The grid
+    // pass then needs a periodic grid (grid_set_periodic_box) and x, y, z above.
+    const PeriodicBox* periodic = nullptr;
 };
 
 // Largest contact distance any pair of `in` can have: the grid's cell size must be at least

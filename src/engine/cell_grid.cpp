@@ -9,6 +9,9 @@
 // pass would too). The count array doubles as the scatter's write cursor (no copy of it): after
 // the scatter each cursor has advanced to the start of the next cell, which is exactly the
 // start array shifted by one.
+// Periodic boxes (cell_grid.hpp): the scatter wraps each real atom into the box as it writes it
+// and then writes the ghosts grid_add_images appended to the input (each thread still only its
+// own cells, so ghosts of a cell keep their input order too); the open-space loop is unchanged.
 #include "declash/cell_grid.hpp"
 
 #include <algorithm>
@@ -51,6 +54,8 @@ void grid_set_box(CellGrid& g, const float lo[3], const float hi[3], size_t n, f
         return total;
     };
     while (cells_for(cell) > double(max_cells)) cell *= 1.25;
+    g.periodic = false;
+    g.atoms = n;
     g.cell_size = float(cell);
     g.cell_size_yz = float(edge(cell, 1));
     for (int a = 0; a < 3; ++a) {
@@ -59,6 +64,57 @@ void grid_set_box(CellGrid& g, const float lo[3], const float hi[3], size_t n, f
         g.dims[a] = int64_t(std::floor((double(hi[a]) - lo[a]) / e)) + 3;
         g.inverse_cell[a] = 1.0 / e;
     }
+}
+
+void grid_set_periodic_box(CellGrid& g, const float lo[3], const float length[3], size_t n,
+                           float min_cell_size, int64_t max_cells) {
+    if (!(min_cell_size > 0.0f) || !std::isfinite(min_cell_size))
+        throw std::invalid_argument("cell size must be a positive number of Å");
+    if (n >= size_t(std::numeric_limits<uint32_t>::max()) - 64)
+        throw std::invalid_argument("too many atoms for 32-bit indices");
+    if (max_cells < 27) throw std::invalid_argument("a cell grid needs room for at least 27 cells");
+    static const char* axis_name[3] = {"x", "y", "z"};
+    for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(lo[a]) || !std::isfinite(length[a]) || !(length[a] > 0.0f))
+            throw std::invalid_argument("the periodic box must have finite corners and positive edges");
+        if (!(length[a] >= 2.0f * min_cell_size))
+            throw std::invalid_argument(
+                "the periodic box's " + std::string(axis_name[a]) + " edge (" +
+                std::to_string(length[a]) + " Å) is shorter than twice the largest contact distance (" +
+                std::to_string(2.0f * min_cell_size) +
+                " Å): an atom could touch two images of the same atom");
+    }
+    // Interior cells per axis for a search radius c: x edges >= c, y and z edges >= 2c plus the
+    // same relative 1e-5 as in open space (one cell when the edge is shorter than that).
+    max_cells = std::min(max_cells, cell_index_limit);
+    auto cells_on = [&](double c, int a) {
+        const double want = a == 0 ? c : 2.0 * c * (1.0 + 1e-5);
+        return std::max<int64_t>(1, int64_t(std::floor(double(length[a]) / want)));
+    };
+    auto total = [&](double c) {
+        double t = 1.0;
+        for (int a = 0; a < 3; ++a) t *= double(cells_on(c, a) + 2);
+        return t;
+    };
+    double cell = min_cell_size;
+    while (total(cell) > double(max_cells)) cell *= 1.25; // 27 cells at most fit any max_cells
+    g.periodic = true;
+    g.atoms = n;
+    double edge[3];
+    for (int a = 0; a < 3; ++a) {
+        const int64_t cells = cells_on(cell, a);
+        edge[a] = double(length[a]) / double(cells);
+        g.box_lo[a] = lo[a];
+        g.box_length[a] = length[a];
+        g.inverse_length[a] = 1.0 / double(length[a]);
+        g.dims[a] = cells + 2;
+        g.origin[a] = float(double(lo[a]) - edge[a]);
+        g.inverse_cell[a] = 1.0 / edge[a];
+    }
+    // The largest radius the row scan covers: the x edge, half the narrower y/z edge.
+    g.cell_size = float(std::min({edge[0], 0.5 * edge[1] / (1.0 + 1e-5), 0.5 * edge[2] / (1.0 + 1e-5)}));
+    if (g.cell_size < min_cell_size) g.cell_size = min_cell_size; // an edge of exactly 2 * c
+    g.cell_size_yz = float(std::min(edge[1], edge[2]));
 }
 
 void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float* z, size_t n,
@@ -83,6 +139,106 @@ void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float*
     g.input_cell.resize(n);
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (size_t i = 0; i < n; ++i) g.input_cell[i] = g.cell_of(x[i], y[i], z[i]);
+}
+
+void grid_assign_cells_periodic(CellGrid& g, const float* x, const float* y, const float* z,
+                                size_t n, const float lo[3], const float length[3],
+                                float min_cell_size, int64_t max_cells, int threads) {
+    bool finite = true;
+#pragma omp parallel for num_threads(threads) reduction(&& : finite) schedule(static)
+    for (size_t i = 0; i < n; ++i)
+        finite = finite && std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]);
+    if (!finite) throw std::runtime_error("an atom has a non-finite coordinate (NaN or inf)");
+    grid_set_periodic_box(g, lo, length, n, min_cell_size, max_cells);
+    g.input_cell.resize(n);
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (size_t i = 0; i < n; ++i) g.input_cell[i] = g.any_cell_of(x[i], y[i], z[i]);
+}
+
+namespace {
+// The images of an atom in interior cell (cx, cy, cz) that lie in padding cells: per axis the
+// shift 0, and +1 box length if the cell is the first interior one (its image lands in the upper
+// padding layer), -1 if it is the last one. Calls emit(shift[3], flat cell) for each image but
+// the atom itself, in a fixed order.
+template <class Emit>
+inline void for_each_image(const CellGrid& g, uint32_t cell, Emit&& emit) {
+    const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
+    const int64_t c[3] = {int64_t(cell) % nx, (int64_t(cell) / nx) % g.dims[1], int64_t(cell) / nxy};
+    int shifts[3][3];
+    int count[3];
+    for (int a = 0; a < 3; ++a) {
+        count[a] = 0;
+        shifts[a][count[a]++] = 0;
+        if (c[a] == 1) shifts[a][count[a]++] = 1;
+        if (c[a] == g.dims[a] - 2) shifts[a][count[a]++] = -1;
+    }
+    if (count[0] == 1 && count[1] == 1 && count[2] == 1) return;
+    const int64_t inner[3] = {g.dims[0] - 2, g.dims[1] - 2, g.dims[2] - 2};
+    for (int k = 0; k < count[2]; ++k)
+        for (int j = 0; j < count[1]; ++j)
+            for (int i = 0; i < count[0]; ++i) {
+                const int shift[3] = {shifts[0][i], shifts[1][j], shifts[2][k]};
+                if (shift[0] == 0 && shift[1] == 0 && shift[2] == 0) continue;
+                const int64_t at[3] = {c[0] + shift[0] * inner[0], c[1] + shift[1] * inner[1],
+                                       c[2] + shift[2] * inner[2]};
+                emit(shift, uint32_t(at[0] + at[1] * nx + at[2] * nxy));
+            }
+}
+} // namespace
+
+void grid_add_images(CellGrid& g, const float* x, const float* y, const float* z,
+                     const uint32_t* body, const uint32_t* input_atom, int threads) {
+    const size_t n = g.atoms;
+    g.ghost_x.clear(); g.ghost_y.clear(); g.ghost_z.clear();
+    g.ghost_body.clear(); g.ghost_atom.clear(); g.ghost_image.clear();
+    if (!g.periodic) return;
+    g.input_cell.resize(n);
+    // Two passes over fixed element blocks: ghosts per block, then each block writes at its
+    // offset. The ghost order (input order, then image order) does not depend on the threads.
+    std::vector<size_t> block_first;
+    std::vector<uint32_t> ghost_cell;
+#pragma omp parallel num_threads(threads)
+    {
+        const int T = omp_get_num_threads(), t = omp_get_thread_num();
+#pragma omp single
+        block_first.assign(size_t(T) + 1, 0);
+        const size_t lo = n * size_t(t) / size_t(T), hi = n * size_t(t + 1) / size_t(T);
+        size_t mine = 0;
+        for (size_t i = lo; i < hi; ++i)
+            for_each_image(g, g.input_cell[i], [&](const int*, uint32_t) { ++mine; });
+        block_first[size_t(t) + 1] = mine;
+#pragma omp barrier
+#pragma omp single
+        {
+            for (int k = 1; k <= T; ++k) block_first[size_t(k)] += block_first[size_t(k) - 1];
+            const size_t ghosts = block_first[size_t(T)];
+            g.ghost_x.resize(ghosts); g.ghost_y.resize(ghosts); g.ghost_z.resize(ghosts);
+            g.ghost_body.resize(ghosts); g.ghost_atom.resize(ghosts);
+            g.ghost_image.resize(3 * ghosts);
+            ghost_cell.resize(ghosts);
+        }
+        size_t out = block_first[size_t(t)];
+        for (size_t i = lo; i < hi; ++i) {
+            const float p[3] = {x[i], y[i], z[i]};
+            int32_t k[3];
+            for (int a = 0; a < 3; ++a) k[a] = g.wrap_count(p[a], a);
+            for_each_image(g, g.input_cell[i], [&](const int* shift, uint32_t cell) {
+                int32_t img[3];
+                for (int a = 0; a < 3; ++a) img[a] = k[a] + shift[a];
+                g.ghost_x[out] = g.image_position(p[0], img[0], 0);
+                g.ghost_y[out] = g.image_position(p[1], img[1], 1);
+                g.ghost_z[out] = g.image_position(p[2], img[2], 2);
+                g.ghost_body[out] = body[i];
+                g.ghost_atom[out] = input_atom ? input_atom[i] : uint32_t(i);
+                for (int a = 0; a < 3; ++a) g.ghost_image[3 * out + size_t(a)] = img[a];
+                ghost_cell[out] = cell;
+                ++out;
+            });
+        }
+    }
+    if (n + ghost_cell.size() >= size_t(std::numeric_limits<uint32_t>::max()) - 64)
+        throw std::invalid_argument("too many atoms and periodic images for 32-bit indices");
+    g.input_cell.insert(g.input_cell.end(), ghost_cell.begin(), ghost_cell.end());
 }
 
 namespace {
@@ -145,10 +301,12 @@ void grid_prefix_sum(CellGrid& g, int threads) {
 void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
                   const uint32_t* body, const uint32_t* input_atom, int threads) {
     const int64_t cells = g.cell_count();
-    const size_t n = g.input_cell.size();
-    g.sorted_atom.resize(n);
+    const size_t total = g.input_cell.size(); // real atoms, then ghosts (periodic)
+    const size_t n = g.periodic ? g.atoms : total;
+    g.sorted_atom.resize(total);
     g.atom_slot.resize(n);
-    g.x.resize(n); g.y.resize(n); g.z.resize(n); g.body.resize(n);
+    g.x.resize(total); g.y.resize(total); g.z.resize(total); g.body.resize(total);
+    if (g.periodic) g.image.resize(3 * total);
     const uint32_t* cell = g.input_cell.data();
     // cursor[c] starts at the start of cell c and ends at the start of cell c + 1, so that
     // afterwards cell_start[c] is the start of cell c for every c.
@@ -158,23 +316,64 @@ void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
         int64_t lo, hi;
         owned_cells(cells, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
         const uint32_t span = uint32_t(hi - lo), base = uint32_t(lo);
-        for (size_t i = 0; i < n; ++i) {
-            const uint32_t c = cell[i];
-            if (c - base < span) {
-                const uint32_t s = cursor[c]++;
-                const uint32_t atom = input_atom ? input_atom[i] : uint32_t(i);
-                g.sorted_atom[s] = atom;
-                g.atom_slot[atom] = s;
-                g.x[s] = x[i]; g.y[s] = y[i]; g.z[s] = z[i];
-                g.body[s] = body[i];
+        if (!g.periodic) {
+            for (size_t i = 0; i < n; ++i) {
+                const uint32_t c = cell[i];
+                if (c - base < span) {
+                    const uint32_t s = cursor[c]++;
+                    const uint32_t atom = input_atom ? input_atom[i] : uint32_t(i);
+                    g.sorted_atom[s] = atom;
+                    g.atom_slot[atom] = s;
+                    g.x[s] = x[i]; g.y[s] = y[i]; g.z[s] = z[i];
+                    g.body[s] = body[i];
+                }
+            }
+        } else {
+            // Real atoms at their image inside the box, then the ghosts (stable: real atoms of a
+            // padding cell do not exist, ghosts of an interior cell neither).
+            for (size_t i = 0; i < n; ++i) {
+                const uint32_t c = cell[i];
+                if (c - base < span) {
+                    const uint32_t s = cursor[c]++;
+                    const uint32_t atom = input_atom ? input_atom[i] : uint32_t(i);
+                    g.sorted_atom[s] = atom;
+                    g.atom_slot[atom] = s;
+                    const float p[3] = {x[i], y[i], z[i]};
+                    float* out[3] = {&g.x[s], &g.y[s], &g.z[s]};
+                    for (int a = 0; a < 3; ++a) {
+                        const int32_t k = g.wrap_count(p[a], a);
+                        *out[a] = g.image_position(p[a], k, a);
+                        g.image[3 * size_t(s) + size_t(a)] = k;
+                    }
+                    g.body[s] = body[i];
+                }
+            }
+            for (size_t i = n; i < total; ++i) {
+                const uint32_t c = cell[i];
+                if (c - base < span) {
+                    const uint32_t s = cursor[c]++;
+                    const size_t e = i - n;
+                    g.sorted_atom[s] = g.ghost_atom[e];
+                    g.x[s] = g.ghost_x[e]; g.y[s] = g.ghost_y[e]; g.z[s] = g.ghost_z[e];
+                    for (int a = 0; a < 3; ++a)
+                        g.image[3 * size_t(s) + size_t(a)] = g.ghost_image[3 * e + size_t(a)];
+                    g.body[s] = g.ghost_body[e];
+                }
             }
         }
     }
 }
 
 void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float* z,
-                     const uint32_t* body, size_t n, float min_cell_size, int threads) {
-    grid_assign_cells(grid, x, y, z, n, min_cell_size, default_max_cells(n), threads);
+                     const uint32_t* body, size_t n, float min_cell_size, int threads,
+                     const float* box_lo, const float* box_length) {
+    if (box_lo && box_length) {
+        grid_assign_cells_periodic(grid, x, y, z, n, box_lo, box_length, min_cell_size,
+                                   default_max_cells(n), threads);
+        grid_add_images(grid, x, y, z, body, nullptr, threads);
+    } else {
+        grid_assign_cells(grid, x, y, z, n, min_cell_size, default_max_cells(n), threads);
+    }
     grid_count(grid, threads);
     grid_prefix_sum(grid, threads);
     grid_scatter(grid, x, y, z, body, nullptr, threads);

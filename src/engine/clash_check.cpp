@@ -1,6 +1,8 @@
 // Clash check over the cell grid. Each unordered pair is visited once (from its lower sorted
 // slot); per-thread results are merged and sorted by (distance, atoms), so the report does not
-// depend on the number of threads.
+// depend on the number of threads. With a periodic box the grid holds ghost images
+// (cell_grid.hpp): only real slots are scanned, each pair is counted from its lower atom index,
+// distances are at the minimum image and the search stops at half the shortest edge.
 #include "declash/clash_check.hpp"
 
 #include <algorithm>
@@ -8,6 +10,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
 #include <tuple>
 
 #include <omp.h>
@@ -40,8 +43,6 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
     const float slack = criterion.overlap_tolerance;
     if (radius && (!(slack >= 0.0f) || slack > 10.0f))
         throw std::invalid_argument("the allowed overlap must be between 0 and 10 Å");
-    if (criterion.periodic && criterion.periodic->enabled())
-        throw std::invalid_argument("periodic boxes are not supported by the clash check yet");
     if (threads <= 0) threads = omp_get_max_threads();
     ClashReport report;
     report.atoms = atoms;
@@ -60,6 +61,25 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
         largest = 2.0f * r - slack;
     }
     report.search_radius = std::max(largest, 3.0f);
+    const PeriodicBox* box = criterion.periodic && criterion.periodic->enabled() ? criterion.periodic : nullptr;
+    float box_lo[3], box_length[3];
+    if (box) {
+        // Minimum image: at most one image of an atom within reach, so the search stops at half
+        // the shortest edge, and no clash distance may exceed it.
+        const Vec3 length = box->length();
+        for (int a = 0; a < 3; ++a) {
+            box_lo[a] = box->lo[a];
+            box_length[a] = length[a];
+            if (!std::isfinite(box_lo[a]) || !std::isfinite(box_length[a]) ||
+                !(box_length[a] >= 2.0f * largest))
+                throw std::invalid_argument(
+                    "the periodic box's " + std::string(1, "xyz"[a]) + " edge (" +
+                    std::to_string(box_length[a]) + " Å) must be at least twice the largest clash distance (2 x " +
+                    std::to_string(largest) + " Å)");
+        }
+        const float half = 0.5f * std::min({box_length[0], box_length[1], box_length[2]});
+        report.search_radius = std::max(largest, std::min(3.0f, half));
+    }
     {
         std::vector<uint32_t> ids(body, body + atoms);
         std::sort(ids.begin(), ids.end());
@@ -67,7 +87,8 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
     }
     if (atoms == 0) return report;
     CellGrid grid;
-    build_cell_grid(grid, x, y, z, body, atoms, report.search_radius, threads);
+    build_cell_grid(grid, x, y, z, body, atoms, report.search_radius, threads,
+                    box ? box_lo : nullptr, box ? box_length : nullptr);
     const float tol2 = tolerance * tolerance;
     uint64_t pairs = 0;
     float min_d2 = std::numeric_limits<float>::infinity();
@@ -76,16 +97,20 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
 #pragma omp parallel num_threads(threads) reduction(+ : pairs) reduction(min : min_d2)
     {
         std::vector<ClashPair> mine; // kept as a max-heap of the `keep` closest
-        const int64_t n = int64_t(atoms);
+        // Every slot of a real atom (periodic: ghosts are only candidates); each unordered pair
+        // once, from the side of the lower slot (periodic: of the lower atom index, since the
+        // other side finds an image, not the real slot).
+        const int64_t n = int64_t(grid.slot_count());
 #pragma omp for schedule(dynamic, 4096)
         for (int64_t s = 0; s < n; ++s) {
             const uint32_t slot = uint32_t(s);
+            if (box && grid.is_ghost(slot)) continue;
+            const uint32_t a = grid.sorted_atom[slot];
             for_each_neighbour(grid, slot, report.search_radius,
                                [&](uint32_t j, float, float, float, float d2) {
-                                   if (j < slot) return;
+                                   const uint32_t b = grid.sorted_atom[j];
+                                   if (box ? b < a : j < slot) return;
                                    min_d2 = std::min(min_d2, d2);
-                                   const uint32_t a = grid.sorted_atom[slot],
-                                                  b = grid.sorted_atom[j];
                                    // The pair's clash distance (uniform or r_a + r_b - slack).
                                    const float limit = radius ? radius[a] + radius[b] - slack : tolerance;
                                    if (radius ? !(limit > 0.0f) || d2 >= limit * limit : d2 >= tol2) return;

@@ -12,10 +12,19 @@
 // depend on the thread count. Newton's third-law half shell was measured slower once vectorised
 // (shared/DESIGN.md). The force law is a template parameter and each contact goes through
 // add_contact, so the grid and brute-force passes differ only in how they find candidates.
+//
+// Periodic boxes: the grid pass reads candidates from a periodic grid (ghost images in its
+// padding, cell_grid.hpp), so dx is already the minimum-image difference; the brute force takes
+// d = r_i - r_j - L round((r_i - r_j) / L). Lever arms come from the real (unwrapped) positions
+// and the overlap law's centre direction is taken to the same image of the other molecule as
+// the atom pair (the integer image counts of the two slots; -round(...) in the brute force), so
+// molecules larger than half the box are still pushed consistently. The open-space passes are
+// separate instantiations (template bool), unchanged.
 #include "declash/contacts.hpp"
 
 #include <atomic>
 #include <cmath>
+#include <stdexcept>
 #include <vector>
 
 namespace declash {
@@ -102,10 +111,16 @@ struct OverlapLaw {
 };
 
 // Unit vector from the centre of molecule j to that of molecule i (the atom direction when the
-// centres coincide).
+// centres coincide). Periodic: j's centre at the image of the pair, shift = c_j - that image.
+template <bool Periodic>
 inline void centre_direction(const ContactInput& in, uint32_t body_i, uint32_t body_j,
-                             const float atom_dir[3], float out[3]) {
-    const Vec3 d = in.centres[body_i] - in.centres[body_j];
+                             const float shift[3], const float atom_dir[3], float out[3]) {
+    Vec3 d = in.centres[body_i] - in.centres[body_j];
+    if constexpr (Periodic) {
+        d.x += shift[0]; d.y += shift[1]; d.z += shift[2];
+    } else {
+        (void)shift;
+    }
     const float len2 = d.x * d.x + d.y * d.y + d.z * d.z;
     if (len2 > 1e-12f) {
         const float inv = 1.0f / std::sqrt(len2);
@@ -140,25 +155,26 @@ inline bool in_contact(float d2, float threshold) {
 }
 
 // One contact (in_contact is true) of atom i (of body_i) with an atom of body_j at offset
-// (dx, dy, dz) = pi - pj.
-template <class Law>
+// (dx, dy, dz) = pi - pj (periodic: pj at the minimum image, shift as for centre_direction).
+template <bool Periodic, class Law>
 inline void add_contact(const ContactInput& in, const Law& law, Accumulator& acc, float local2,
                         uint32_t body_i, uint32_t body_j, float dx, float dy, float dz, float d2,
-                        float threshold) {
+                        float threshold, const float shift[3]) {
     const float d = std::sqrt(d2);
     float dir[3], cdir[3];
     contact_direction(dx, dy, dz, d, body_i, body_j, dir);
-    centre_direction(in, body_i, body_j, dir, cdir);
+    centre_direction<Periodic>(in, body_i, body_j, shift, dir, cdir);
     law.pair(acc, local2, dir, cdir, d, d2, threshold);
     acc.overlap2 += (threshold - d) * (threshold - d);
 }
 
 // Every molecule of `subset`: for each of its atoms, position_of(atom, p) gives its position and
-// for_candidates(atom, visit) calls visit(atom_j, body_j, dx, dy, dz, d2) for every atom within
-// the largest threshold (its own molecule's may be included); pairs within their own threshold
-// are contacts, which the law turns into the atom's force and torque, summed into the
+// for_candidates(atom, visit) calls visit(atom_j, body_j, dx, dy, dz, d2, shift) for every atom
+// within the largest threshold (its own molecule's may be included; periodic: at its minimum
+// image, shift[3] = the centre shift of centre_direction, else unused); pairs within their own
+// threshold are contacts, which the law turns into the atom's force and torque, summed into the
 // molecule's result.
-template <class Law, class Position, class Candidates>
+template <bool Periodic, class Law, class Position, class Candidates>
 void molecule_pass(const ContactInput& in, const MoleculeSubset& subset,
                    const PairThreshold& threshold, const Law& law, const ContactOutput& out,
                    int threads, Position&& position_of, Candidates&& for_candidates) {
@@ -174,13 +190,14 @@ void molecule_pass(const ContactInput& in, const MoleculeSubset& subset,
             const float local[3] = {p[0] - centre.x, p[1] - centre.y, p[2] - centre.z};
             const float local2 = local[0] * local[0] + local[1] * local[1] + local[2] * local[2];
             Accumulator acc;
-            for_candidates(i, [&](uint32_t j, uint32_t body_j, float dx, float dy, float dz, float d2) {
+            for_candidates(i, [&](uint32_t j, uint32_t body_j, float dx, float dy, float dz, float d2,
+                                  const float* shift) {
                 if (body_j == body_i) return;
                 const float t = threshold(i, j);
                 if (in.radius && !in_contact(d2, t)) return; // beyond its own threshold
                 if (subset.touched && !subset.evaluated[body_j])
                     std::atomic_ref<uint8_t>(subset.touched[body_j]).store(1, std::memory_order_relaxed);
-                add_contact(in, law, acc, local2, body_i, body_j, dx, dy, dz, d2, t);
+                add_contact<Periodic>(in, law, acc, local2, body_i, body_j, dx, dy, dz, d2, t, shift);
             });
             AtomContact atom{};
             if (acc.contacts > 0) {
@@ -206,17 +223,37 @@ void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& 
                const PairThreshold& threshold, const Law& law, const ContactOutput& out,
                int threads) {
     const float radius = threshold.max(); // search distance
-    molecule_pass(
+    if (!g.periodic) {
+        molecule_pass<false>(
+            in, subset, threshold, law, out, threads,
+            [&](uint32_t i, float p[3]) {
+                const uint32_t s = g.atom_slot[i];
+                p[0] = g.x[s]; p[1] = g.y[s]; p[2] = g.z[s];
+            },
+            [&](uint32_t i, auto&& visit) {
+                for_each_neighbour(g, g.atom_slot[i], radius,
+                                   [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                                       visit(g.sorted_atom[j], g.body[j], dx, dy, dz, d2, nullptr);
+                                   });
+            });
+        return;
+    }
+    // Periodic: the grid holds wrapped images (ghosts in the padding); lever arms come from the
+    // real positions, the centre shift from the two slots' image counts.
+    const Vec3 length = in.periodic->length();
+    const float L[3] = {length.x, length.y, length.z};
+    const int32_t* image = g.image.data();
+    molecule_pass<true>(
         in, subset, threshold, law, out, threads,
-        [&](uint32_t i, float p[3]) {
-            const uint32_t s = g.atom_slot[i];
-            p[0] = g.x[s]; p[1] = g.y[s]; p[2] = g.z[s];
-        },
+        [&](uint32_t i, float p[3]) { p[0] = in.x[i]; p[1] = in.y[i]; p[2] = in.z[i]; },
         [&](uint32_t i, auto&& visit) {
-            for_each_neighbour(g, g.atom_slot[i], radius,
-                               [&](uint32_t j, float dx, float dy, float dz, float d2) {
-                                   visit(g.sorted_atom[j], g.body[j], dx, dy, dz, d2);
-                               });
+            const uint32_t si = g.atom_slot[i];
+            for_each_neighbour(g, si, radius, [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                float shift[3];
+                for (int a = 0; a < 3; ++a)
+                    shift[a] = float(image[3 * size_t(si) + size_t(a)] - image[3 * size_t(j) + size_t(a)]) * L[a];
+                visit(g.sorted_atom[j], g.body[j], dx, dy, dz, d2, shift);
+            });
         });
 }
 
@@ -228,17 +265,39 @@ void brute_pass(const ContactInput& in, const PairThreshold& threshold, const La
     const float r2 = radius * radius;
     std::vector<uint32_t> all(in.molecules);
     for (size_t m = 0; m < in.molecules; ++m) all[m] = uint32_t(m);
-    molecule_pass(
-        in, MoleculeSubset{all.data(), all.size()}, threshold, law, out, threads,
-        [&](uint32_t i, float p[3]) { p[0] = in.x[i]; p[1] = in.y[i]; p[2] = in.z[i]; },
-        [&](uint32_t i, auto&& visit) {
+    const MoleculeSubset subset{all.data(), all.size()};
+    auto position = [&](uint32_t i, float p[3]) { p[0] = in.x[i]; p[1] = in.y[i]; p[2] = in.z[i]; };
+    if (!(in.periodic && in.periodic->enabled())) {
+        molecule_pass<false>(in, subset, threshold, law, out, threads, position,
+                             [&](uint32_t i, auto&& visit) {
             const float xi = in.x[i], yi = in.y[i], zi = in.z[i];
             for (int64_t j = 0; j < n; ++j) {
                 const float dx = xi - in.x[j], dy = yi - in.y[j], dz = zi - in.z[j];
                 const float d2 = dx * dx + dy * dy + dz * dz;
-                if (d2 < r2 && j != i) visit(uint32_t(j), in.body[j], dx, dy, dz, d2);
+                if (d2 < r2 && j != i) visit(uint32_t(j), in.body[j], dx, dy, dz, d2, nullptr);
             }
         });
+        return;
+    }
+    // Minimum image, the formula of PeriodicBox: d = r_i - r_j - L * round((r_i - r_j) / L).
+    const Vec3 length = in.periodic->length();
+    const float L[3] = {length.x, length.y, length.z};
+    molecule_pass<true>(in, subset, threshold, law, out, threads, position,
+                        [&](uint32_t i, auto&& visit) {
+        const float pi[3] = {in.x[i], in.y[i], in.z[i]};
+        for (int64_t j = 0; j < n; ++j) {
+            const float pj[3] = {in.x[j], in.y[j], in.z[j]};
+            float d[3], shift[3];
+            for (int a = 0; a < 3; ++a) {
+                const float raw = pi[a] - pj[a];
+                const float q = std::round(raw / L[a]);
+                d[a] = raw - q * L[a];
+                shift[a] = -q * L[a];
+            }
+            const float d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if (d2 < r2 && j != i) visit(uint32_t(j), in.body[j], d[0], d[1], d[2], d2, shift);
+        }
+    });
 }
 
 template <class Pass>
@@ -257,6 +316,10 @@ float max_contact_distance(const ContactInput& in, const SolverSettings& setting
 
 void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
                    const SolverSettings& settings, const ContactOutput& out, int threads) {
+    const bool boxed = in.periodic && in.periodic->enabled();
+    if (grid.periodic != boxed || (boxed && (!in.x || !in.y || !in.z)))
+        throw std::invalid_argument(
+            "a periodic contact pass needs a periodic grid, the box and the atoms' real positions");
     with_law(settings, [&](const auto& law) {
         grid_pass(grid, in, subset, pair_threshold(in, settings), law, out, threads);
     });

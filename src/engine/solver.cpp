@@ -6,6 +6,11 @@
 // loop writes only its own elements and sums in a fixed order, so results are bit-identical for
 // any thread count. All buffers are owned and reused: no allocation inside a step once the first
 // step has sized them.
+// Periodic boxes (Scene::periodic): molecules are never wrapped. The grid is sized to the box,
+// holds each atom at its image inside it plus ghost images in the padding (cell_grid.hpp), and
+// the grid input stays in molecule order (it is also the atom-order real positions the contact
+// pass reads for lever arms and world_x() returns). Pose trials find images through
+// for_each_atom_near, which wraps the trial atom into the box.
 #include "declash/solver.hpp"
 
 #include <algorithm>
@@ -14,6 +19,7 @@
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <string>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/quaternion.hpp>
@@ -79,8 +85,6 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     : scene_(scene), settings_(settings), search_(search),
       threads_(resolve_threads(settings.threads)) {
     validate(settings_);
-    if (scene.periodic.enabled())
-        throw std::invalid_argument("periodic boxes are not supported by the solver yet");
     type_first_.assign(scene.types.size() + 1, 0);
     for (size_t t = 0; t < scene.types.size(); ++t) {
         if (scene.types[t].atoms.empty())
@@ -102,6 +106,22 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
         for (const MoleculeType& t : scene.types)
             for (const BodyAtom& a : t.atoms)
                 body_radius_.push_back(vdw_radius(a.element) * settings_.radii.scale);
+    if (scene.periodic.enabled()) {
+        // Every edge at least twice the largest contact distance any pair can have.
+        float largest = settings_.contact_distance;
+        if (!body_radius_.empty())
+            largest = 2.0f * *std::max_element(body_radius_.begin(), body_radius_.end()) -
+                      settings_.radii.tolerance;
+        const Vec3 length = scene.periodic.length();
+        const float edges[3] = {length.x, length.y, length.z};
+        for (int a = 0; a < 3; ++a)
+            if (!std::isfinite(edges[a]) || !std::isfinite(scene.periodic.lo[a]) ||
+                !(edges[a] >= 2.0f * largest))
+                throw std::invalid_argument(
+                    "the periodic box's " + std::string(1, "xyz"[a]) + " edge (" +
+                    std::to_string(edges[a]) + " Å) must be at least twice the largest contact distance (2 x " +
+                    std::to_string(largest) + " Å)");
+    }
     first_atom_ = atom_offsets(scene);
     const size_t atoms = first_atom_.back();
     const size_t molecules = scene.molecules.size();
@@ -169,7 +189,9 @@ size_t Solver::memory_bytes() const {
                bytes_of(new_pose_);
     b += bytes_of(grid_.input_cell) + bytes_of(grid_.cell_start) + bytes_of(grid_.sorted_atom) +
          bytes_of(grid_.atom_slot) + bytes_of(grid_.x) + bytes_of(grid_.y) + bytes_of(grid_.z) +
-         bytes_of(grid_.body);
+         bytes_of(grid_.body) + bytes_of(grid_.image) + bytes_of(grid_.ghost_x) +
+         bytes_of(grid_.ghost_y) + bytes_of(grid_.ghost_z) + bytes_of(grid_.ghost_body) +
+         bytes_of(grid_.ghost_atom) + bytes_of(grid_.ghost_image);
     return b;
 }
 
@@ -183,6 +205,11 @@ StepStatus Solver::step(bool move) {
         p.cell_assign = timer.lap();
         transform(); // also the cell of every atom
         p.transform = timer.lap();
+        if (grid_.periodic) { // the image copies in the padding layers
+            grid_add_images(grid_, in_x_.data(), in_y_.data(), in_z_.data(), in_body_.data(),
+                            in_atom_.data(), threads_);
+            p.cell_assign += timer.lap();
+        }
         grid_count(grid_, threads_);
         p.cell_count = timer.lap();
         grid_prefix_sum(grid_, threads_);
@@ -248,6 +275,21 @@ void Solver::transform() {
         in_atom_[i] = a;
         grid_.input_cell[i] = grid_.cell_of(w.x, w.y, w.z);
     };
+    if (grid_.periodic) {
+        // Molecule order (the grid input is then also the atom-order world position the contact
+        // pass reads for the lever arms; ghost slots interleave, so the cell order of the last
+        // step is not a plain list of atoms).
+#pragma omp parallel for num_threads(threads_) schedule(static)
+        for (int64_t m = 0; m < molecules; ++m)
+            for (uint32_t a = first_atom_[size_t(m)]; a < first_atom_[size_t(m) + 1]; ++a) {
+                const Vec3 w = world_of(uint32_t(m), a);
+                in_x_[a] = w.x; in_y_[a] = w.y; in_z_[a] = w.z;
+                in_body_[a] = uint32_t(m);
+                in_atom_[a] = a;
+                grid_.input_cell[a] = grid_.any_cell_of(w.x, w.y, w.z);
+            }
+        return;
+    }
     if (have_cell_order_) {
         // In the previous step's cell order: slot s holds the atom that sat in slot s.
         const int64_t n = int64_t(in_x_.size());
@@ -292,8 +334,19 @@ void Solver::set_grid_box() {
         throw std::runtime_error("a molecule has a non-finite position or orientation (NaN or inf)");
     const float lo[3] = {lo0, lo1, lo2}, hi[3] = {hi0, hi1, hi2};
     const size_t n = in_x_.size();
-    grid_set_box(grid_, lo, hi, n, std::max(settings_.cell_size, search_distance_),
-                 default_max_cells(n));
+    if (scene_.periodic.enabled()) {
+        // The box, not the atoms: cells tile it; the search distance bounds the cells (a larger
+        // settings.cell_size is honoured where the box has room for it).
+        const PeriodicBox& box = scene_.periodic;
+        const Vec3 length = box.length();
+        const float blo[3] = {box.lo.x, box.lo.y, box.lo.z}, blen[3] = {length.x, length.y, length.z};
+        const float edge = std::min({settings_.cell_size > search_distance_ ? settings_.cell_size : search_distance_,
+                                     0.5f * blen[0], 0.5f * blen[1], 0.5f * blen[2]});
+        grid_set_periodic_box(grid_, blo, blen, n, std::max(edge, search_distance_), default_max_cells(n));
+    } else {
+        grid_set_box(grid_, lo, hi, n, std::max(settings_.cell_size, search_distance_),
+                     default_max_cells(n));
+    }
     grid_.input_cell.resize(n);
 }
 
@@ -301,6 +354,13 @@ void Solver::sync_world() const {
     if (!world_stale_) return;
     const size_t n = grid_.atom_slot.size();
     x_.resize(n); y_.resize(n); z_.resize(n);
+    if (grid_.periodic) { // the grid holds wrapped images; the input is in atom order
+        std::copy_n(in_x_.begin(), n, x_.begin());
+        std::copy_n(in_y_.begin(), n, y_.begin());
+        std::copy_n(in_z_.begin(), n, z_.begin());
+        world_stale_ = false;
+        return;
+    }
     for (size_t a = 0; a < n; ++a) {
         const uint32_t s = grid_.atom_slot[a];
         x_[a] = grid_.x[s]; y_[a] = grid_.y[s]; z_[a] = grid_.z[s];
@@ -325,6 +385,12 @@ ContactInput Solver::contact_input() const {
     ContactInput in{centres_.data(), first_atom_.data(), scene_.molecules.size()};
     in.radius = radius_.empty() ? nullptr : radius_.data();
     in.max_radius = max_radius_;
+    if (scene_.periodic.enabled()) {
+        in.periodic = &scene_.periodic;
+        if (search_ == NeighbourSearch::grid) { // the real positions, atom order (transform)
+            in.x = in_x_.data(); in.y = in_y_.data(); in.z = in_z_.data(); in.body = in_body_.data();
+        }
+    }
     return in;
 }
 
