@@ -38,6 +38,10 @@ double min_image_distance(const float* x, const float* y, const float* z, size_t
     return std::sqrt(dx * dx + dy * dy + dz * dz);
 }
 
+// Pairs this close to the search radius may fall either way in float (the grid's wrapped
+// coordinates round differently from the double-precision loop here).
+bool borderline(double d2, double r) { return std::fabs(std::sqrt(d2) - r) < 1e-4; }
+
 // A coordinate near the box's faces most of the time (within 1.5 Å of lo or hi), else anywhere
 // in it; then moved by -2..2 box lengths a third of the time (atoms outside [lo, hi)).
 float edgy_coordinate(Random& rng, float lo, float hi) {
@@ -152,12 +156,15 @@ TEST(Periodic, GridPairsEqualMinimumImagePairs) {
                 size_t ghosts = 0;
                 const PairMap got = grid_min_image_pairs(p, 2.0f, cell, box, threads, &ghosts);
                 EXPECT_GT(ghosts, 0u);
-                ASSERT_EQ(got.size(), expected.size()) << "seed " << seed << " cell " << cell;
                 for (const auto& [pair, d] : expected) {
                     const auto it = got.find(pair);
+                    if (it == got.end() && borderline(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 2.0)) continue;
                     ASSERT_NE(it, got.end()) << pair.first << " " << pair.second;
                     for (int a = 0; a < 3; ++a) EXPECT_NEAR(it->second[a], d[a], 1e-4);
                 }
+                for (const auto& [pair, d] : got)
+                    if (!expected.count(pair))
+                        EXPECT_TRUE(borderline(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 2.0));
             }
     }
 }
@@ -178,9 +185,59 @@ TEST(Periodic, GridPairsInBoxesOfOneOrTwoCellsAcross) {
         }
         const PairMap expected = brute_min_image_pairs(p, 2.0f, box);
         const PairMap got = grid_min_image_pairs(p, 2.0f, 2.0f, box, 2);
-        EXPECT_EQ(got.size(), expected.size()) << "edge " << edge;
-        for (const auto& [pair, d] : expected) EXPECT_EQ(got.count(pair), 1u) << "edge " << edge;
+        EXPECT_GT(got.size(), 50u);
+        for (const auto& [pair, d] : expected)
+            if (!borderline(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 2.0))
+                EXPECT_EQ(got.count(pair), 1u) << "edge " << edge;
+        for (const auto& [pair, d] : got)
+            if (!expected.count(pair))
+                EXPECT_TRUE(borderline(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 2.0)) << "edge " << edge;
     }
+}
+
+TEST(Periodic, AtomsNearAnyPointAreFoundAtTheMinimumImage) {
+    // The pose trials' query: a point anywhere in space (here up to 3 boxes away), every atom
+    // of another body within r at its minimum image, and ghost slots map to the real atom.
+    const PeriodicBox box = test_box();
+    const Vec3 L = box.length();
+    Random rng(9);
+    Points p;
+    for (uint32_t i = 0; i < 1500; ++i) {
+        p.x.push_back(edgy_coordinate(rng, box.lo.x, box.hi.x));
+        p.y.push_back(edgy_coordinate(rng, box.lo.y, box.hi.y));
+        p.z.push_back(edgy_coordinate(rng, box.lo.z, box.hi.z));
+        p.body.push_back(i / 3);
+    }
+    CellGrid g;
+    const float lo[3] = {box.lo.x, box.lo.y, box.lo.z}, len[3] = {L.x, L.y, L.z};
+    build_cell_grid(g, p.x.data(), p.y.data(), p.z.data(), p.body.data(), p.size(), 2.0f, 2, lo, len);
+    uint64_t found = 0;
+    for (int q = 0; q < 400; ++q) {
+        const float qx = edgy_coordinate(rng, box.lo.x, box.hi.x) + 3.0f * L.x * float(q % 3 - 1);
+        const float qy = edgy_coordinate(rng, box.lo.y, box.hi.y);
+        const float qz = edgy_coordinate(rng, box.lo.z, box.hi.z) - 2.0f * L.z * float(q % 2);
+        const uint32_t skip = uint32_t(q % 50);
+        std::map<uint32_t, std::array<double, 3>> expected, got;
+        for (uint32_t i = 0; i < p.size(); ++i) {
+            if (p.body[i] == skip) continue;
+            const double dx = min_image(qx, p.x[i], L.x), dy = min_image(qy, p.y[i], L.y),
+                         dz = min_image(qz, p.z[i], L.z);
+            if (dx * dx + dy * dy + dz * dz < 4.0) expected[i] = {dx, dy, dz};
+        }
+        for_each_atom_near(g, qx, qy, qz, 2.0f, skip, [&](uint32_t j, float dx, float dy, float dz, float) {
+            EXPECT_EQ(got.count(g.sorted_atom[j]), 0u);
+            got[g.sorted_atom[j]] = {dx, dy, dz};
+        });
+        for (const auto& [atom, d] : expected) {
+            if (!got.count(atom) && borderline(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 2.0)) continue;
+            ASSERT_EQ(got.count(atom), 1u) << "query " << q << " atom " << atom;
+            for (int a = 0; a < 3; ++a) EXPECT_NEAR(got[atom][a], d[a], 1e-4);
+        }
+        for (const auto& [atom, d] : got)
+            if (!expected.count(atom)) EXPECT_TRUE(borderline(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], 2.0));
+        found += got.size();
+    }
+    EXPECT_GT(found, 1000u);
 }
 
 TEST(Periodic, GridRefusesABoxBelowTwiceTheSearchRadius) {

@@ -340,9 +340,9 @@ void Solver::set_grid_box() {
         const PeriodicBox& box = scene_.periodic;
         const Vec3 length = box.length();
         const float blo[3] = {box.lo.x, box.lo.y, box.lo.z}, blen[3] = {length.x, length.y, length.z};
-        const float edge = std::min({settings_.cell_size > search_distance_ ? settings_.cell_size : search_distance_,
-                                     0.5f * blen[0], 0.5f * blen[1], 0.5f * blen[2]});
-        grid_set_periodic_box(grid_, blo, blen, n, std::max(edge, search_distance_), default_max_cells(n));
+        const float wanted = std::max(settings_.cell_size, search_distance_);
+        const float cell = std::max(search_distance_, std::min({wanted, 0.5f * blen[0], 0.5f * blen[1], 0.5f * blen[2]}));
+        grid_set_periodic_box(grid_, blo, blen, n, cell, default_max_cells(n));
     } else {
         grid_set_box(grid_, lo, hi, n, std::max(settings_.cell_size, search_distance_),
                      default_max_cells(n));
