@@ -31,7 +31,9 @@
 // of a row into up to 2 ranges, add a shift per range and slow the open-space kernel; ghosts
 // cost memory only in periodic scenes (the layers next to the faces, about 2 / n of the atoms
 // per axis). Every edge must be at least twice the search radius, so at most one image of an
-// atom lies within reach. Slots: real atoms and ghosts interleave, so slot_count() may exceed
+// atom lies within reach. An axis shorter than 2 x (1 + 1e-5) x the radius gets one cell across
+// whose two padding layers both hold its ghosts (shifted by -L and +L); there the half-cell
+// test has less than the usual 1e-5 margin against rounding. Slots: real atoms and ghosts interleave, so slot_count() may exceed
 // the atom count; is_ghost(slot) tells them apart.
 #pragma once
 

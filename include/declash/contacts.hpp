@@ -2,6 +2,8 @@
 //
 // Both passes share one force law per model (HOOMD-style evaluator), so they differ only in how
 // candidate pairs are found. Pairs of atoms with the same body id (same molecule) are skipped.
+// With ContactInput::periodic every pair is taken at its minimum image (the grid pass through a
+// periodic grid's ghost images, the brute force by the PeriodicBox formula).
 #pragma once
 
 #include <cstddef>

@@ -73,7 +73,8 @@ public:
     const std::vector<uint8_t>& out_of_place() const { return out_of_place_; }
     const std::vector<MoleculeContact>& molecule_contacts() const { return molecule_contacts_; }
     // Per atom in molecule order, from the last step (positions before its move). Gathered from
-    // the grid on first use after a step (the solver itself keeps atoms in cell order).
+    // the grid on first use after a step (the solver itself keeps atoms in cell order). In a
+    // periodic box these are the real positions, never wrapped (the grid holds wrapped images).
     const std::vector<float>& world_x() const { sync_world(); return x_; }
     const std::vector<float>& world_y() const { sync_world(); return y_; }
     const std::vector<float>& world_z() const { sync_world(); return z_; }
