@@ -113,7 +113,7 @@ determinism)
     for name in mixture spherical water_box_pbc; do
         pack "$name" --threads 1
         mv "$T/$name.pdb" "$T/$name.1.pdb"
-        pack "$name" --threads 2
+        pack "$name" --threads 2 --overwrite
         cmp -s "$T/$name.1.pdb" "$T/$name.pdb" || fail "$name: 1 and 2 threads differ"
     done
     echo "PASS [$CASE]"
