@@ -5,12 +5,13 @@
 # independent checker (tools/pack_check.py). Debian's packmol 20.14 does not know `pbc`: those
 # inputs get declash's figures alone. `seed -1` is replaced by a fixed seed, as Packmol's own test
 # scripts do.
-# Usage: bench/pack_vs_packmol.sh [PATH/TO/declash] [RUNS] [THREADS]
+# Usage: bench/pack_vs_packmol.sh [PATH/TO/declash] [RUNS] [THREADS]  (THREADS 0: declash's default,
+# 1 thread below 50,000 atoms, else all)
 set -euo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 DECLASH=$(realpath "${1:-$HERE/../build/declash}")
 RUNS=${2:-3}
-THREADS=${3:-2}
+THREADS=${3:-0}
 SUITE=$(realpath "$HERE/../../shared/packmol-suite")
 CHECKER=$(realpath "$HERE/../tools/pack_check.py")
 PACKMOL=$(command -v packmol || true)
@@ -24,7 +25,7 @@ sed -i 's/^\( *seed\) *-1/\1 1234567/' input_files/*.inp
 timed() {
     local rc=0
     /usr/bin/time -f "%e %U %S" -o "$T/time" "$@" > "$T/out" 2>&1 || rc=$?
-    read -r wall user sys < "$T/time"
+    read -r wall user sys < <(tail -1 "$T/time")
     echo "$wall $(echo "$user + $sys" | awk '{print $1 + $3}') $rc"
 }
 median() { sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }

@@ -136,7 +136,10 @@ int run_pack_command(const PackOptions& o) {
                                               in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2]) : ""));
     const double t_place = elapsed();
     // ---- solve ----
-    SolverSettings settings = pack_solver_settings(in, pack, seed, o.threads);
+    // Threads: as asked; by default one for small packings, where waking threads for each
+    // stage costs more than the stage (results are identical for any count).
+    const int threads = o.threads > 0 ? o.threads : atoms < 50000 ? 1 : 0;
+    SolverSettings settings = pack_solver_settings(in, pack, seed, threads);
     if (o.max_iterations > 0) settings.max_iterations = o.max_iterations;
     if (o.trial_interval >= 0) settings.overlap.trial_interval = uint32_t(o.trial_interval);
     if (o.trials > 0) settings.overlap.trials = uint32_t(o.trials);
@@ -159,7 +162,7 @@ int run_pack_command(const PackOptions& o) {
         fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
     }
     const double t_solve = elapsed();
-    const PackCheck check = check_packing(in, pack, fx.data(), fy.data(), fz.data(), o.threads);
+    const PackCheck check = check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
     const double t_check = elapsed();
     const std::string target = check.passed ? output : forced;
     if (!check.passed) check_output_path(forced, true);
@@ -241,7 +244,7 @@ Subcommand add_pack_command(CLI::App& parent) {
     app->add_option("input", o->input, "Packmol input file (.inp); omitted or -: read standard input");
     app->add_option("-o,--output", o->output, "Output file (overrides the input's 'output'; .pdb, .xyz or .cif)");
     app->add_option("--report", o->report, "Write a JSON report");
-    app->add_option("--threads", o->threads, "OpenMP threads (0 = all)")->capture_default_str();
+    app->add_option("--threads", o->threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
     app->add_option("--max-iterations", o->max_iterations, "Iteration cap (0: nloop x maxit of the input, else 20000)")->capture_default_str();
     app->add_option("--stall", o->stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
     app->add_option("--trial-interval", o->trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
