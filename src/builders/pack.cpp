@@ -13,6 +13,7 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <tuple>
 #include <unordered_set>
 
 #include <fmt/format.h>
@@ -371,6 +372,32 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         }
         // Random subset in random order (Fisher-Yates with the portable generator), jittered.
         for (size_t i = 0; i < count; ++i) std::swap(points[i], points[i + rng.below(points.size() - i)]);
+        // Which point goes to which structure stays random (a mixture stays mixed), but each
+        // structure's molecules take their points in Morton (Z-curve) order: molecules close in
+        // the list are then close in space, so the solver's passes over molecules read their
+        // neighbours from cache (a random order made every stage several times slower).
+        {
+            auto morton = [&](Vec3 p) {
+                uint64_t key = 0;
+                const Vec3 f = (p - box.lo) / float(spacing);
+                const uint64_t c[3] = {uint64_t(std::clamp(f.x, 0.0f, 2097151.0f)), uint64_t(std::clamp(f.y, 0.0f, 2097151.0f)),
+                                       uint64_t(std::clamp(f.z, 0.0f, 2097151.0f))};
+                for (int bit = 20; bit >= 0; --bit)
+                    for (int a = 0; a < 3; ++a) key = key << 1 | ((c[a] >> bit) & 1);
+                return key;
+            };
+            size_t begin = 0;
+            for (size_t s : members) {
+                const size_t end = begin + input.structures[s].number;
+                std::vector<std::pair<uint64_t, Vec3>> keyed(end - begin);
+                for (size_t i = begin; i < end; ++i) keyed[i - begin] = {morton(points[i]), points[i]};
+                std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) {
+                    return std::tie(a.first, a.second.x, a.second.y, a.second.z) < std::tie(b.first, b.second.x, b.second.y, b.second.z);
+                });
+                for (size_t i = begin; i < end; ++i) points[i] = keyed[i - begin].second;
+                begin = end;
+            }
+        }
         size_t next = 0;
         const float jitter = float(0.1 * spacing);
         for (size_t mi = 0; mi < scene.molecules.size(); ++mi) {
