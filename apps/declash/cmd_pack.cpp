@@ -29,7 +29,7 @@ struct PackOptions {
     uint32_t max_iterations = 0; // 0: the input's budget or the default
     uint32_t stall = 2000;
     int trial_interval = -1, trials = -1; // -1: the solver's defaults
-    bool overwrite = false, quiet = false;
+    bool overwrite = false, quiet = false, remove_unresolved = false;
 };
 
 std::string output_format(const std::string& path, const std::string& filetype) {
@@ -143,26 +143,81 @@ int run_pack_command(const PackOptions& o) {
     if (o.max_iterations > 0) settings.max_iterations = o.max_iterations;
     if (o.trial_interval >= 0) settings.overlap.trial_interval = uint32_t(o.trial_interval);
     if (o.trials > 0) settings.overlap.trials = uint32_t(o.trials);
-    Solver solver(pack.scene, settings);
     Progress progress(o.quiet);
-    const PackRunResult run = run_pack(solver, o.stall, [&](const StepStatus& s, double t) {
-        progress.update(s, t, molecules);
-    });
-    progress.finish();
+    int solver_threads = 0;
+    auto solve = [&](uint32_t stall) {
+        Solver solver(pack.scene, settings);
+        solver_threads = solver.threads();
+        const size_t n = pack.scene.molecules.size();
+        PackRunResult r = run_pack(solver, stall, [&](const StepStatus& s, double t) { progress.update(s, t, n); });
+        progress.finish();
+        return r;
+    };
+    PackRunResult run = solve(o.stall);
     // ---- the coordinates as they will be written, and Packmol's test on them ----
-    std::vector<float> wx, wy, wz;
-    world_coordinates(pack.scene, wx, wy, wz);
-    std::vector<double> x(atoms), y(atoms), z(atoms);
-    std::vector<float> fx(atoms), fy(atoms), fz(atoms);
+    std::vector<double> x, y, z;
+    std::vector<float> fx, fy, fz;
     const bool pdb_rounding = format == "pdb" || format == "mmcif";
-    for (size_t i = 0; i < atoms; ++i) {
-        x[i] = pdb_rounding ? round_to_pdb(wx[i]) : wx[i];
-        y[i] = pdb_rounding ? round_to_pdb(wy[i]) : wy[i];
-        z[i] = pdb_rounding ? round_to_pdb(wz[i]) : wz[i];
-        fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
-    }
+    auto measure = [&] {
+        world_coordinates(pack.scene, fx, fy, fz);
+        const size_t n = fx.size();
+        x.resize(n); y.resize(n); z.resize(n);
+        for (size_t i = 0; i < n; ++i) {
+            x[i] = pdb_rounding ? round_to_pdb(fx[i]) : fx[i];
+            y[i] = pdb_rounding ? round_to_pdb(fy[i]) : fy[i];
+            z[i] = pdb_rounding ? round_to_pdb(fz[i]) : fz[i];
+            fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
+        }
+        return check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
+    };
     const double t_solve = elapsed();
-    const PackCheck check = check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
+    PackCheck check = measure();
+    // Where the packing is over-full: molecules still in violation, per structure.
+    std::vector<uint64_t> unresolved_per_structure;
+    std::vector<std::string> removed_names;
+    if (!check.passed) {
+        unresolved_per_structure = find_unresolved(in, pack, fx.data(), fy.data(), fz.data(), threads).per_structure;
+        if (o.remove_unresolved) {
+            // As membrane builders do: remove the most violating tenth of the molecules still in
+            // violation, resolve again, and repeat; a last greedy pass removes what remains.
+            auto name_of = [&](size_t m) {
+                return fmt::format("{} copy {}", in.structures[pack.structure_of[m]].path, pack.copy_of[m] + 1);
+            };
+            for (int round = 0; round < 40 && !check.passed; ++round) {
+                const PackUnresolved u = find_unresolved(in, pack, fx.data(), fy.data(), fz.data(), threads);
+                std::vector<uint32_t> candidates;
+                for (uint32_t m = 0; m < u.score.size(); ++m)
+                    if (u.score[m] > 0 && !pack.scene.fixed[m]) candidates.push_back(m);
+                if (candidates.empty()) break;
+                std::sort(candidates.begin(), candidates.end(), [&](uint32_t a, uint32_t b) {
+                    return u.score[a] != u.score[b] ? u.score[a] > u.score[b] : a < b;
+                });
+                const size_t k = std::max<size_t>(1, candidates.size() / 10);
+                std::vector<uint8_t> gone(pack.scene.molecules.size(), 0);
+                for (size_t i = 0; i < k; ++i) {
+                    gone[candidates[i]] = 1;
+                    removed_names.push_back(name_of(candidates[i]));
+                }
+                remove_molecules(pack, gone);
+                const PackRunResult again = solve(std::min<uint32_t>(o.stall, 300));
+                run.run.iterations += again.run.iterations;
+                run.run.final_status = again.run.final_status;
+                run.run.converged = again.run.converged;
+                check = measure();
+            }
+            if (!check.passed) {
+                const std::vector<uint32_t> structure_before = pack.structure_of, copy_before = pack.copy_of;
+                for (uint32_t m : remove_unresolved(in, pack, fx, fy, fz, threads))
+                    removed_names.push_back(fmt::format("{} copy {}", in.structures[structure_before[m]].path, copy_before[m] + 1));
+                const size_t kept_atoms = fx.size();
+                x.resize(kept_atoms); y.resize(kept_atoms); z.resize(kept_atoms);
+                for (size_t i = 0; i < kept_atoms; ++i) { x[i] = fx[i]; y[i] = fy[i]; z[i] = fz[i]; }
+                check = check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
+            }
+            say(fmt::format("--remove-unresolved: removed {} molecules; the rest {}", removed_names.size(),
+                            check.passed ? "passes" : "still fails"));
+        }
+    }
     const double t_check = elapsed();
     const std::string target = check.passed ? output : forced;
     if (!check.passed) check_output_path(forced, true);
@@ -195,7 +250,7 @@ int run_pack_command(const PackOptions& o) {
         j["stalled"] = run.stalled;
         j["solve_seconds"] = run.run.seconds;
         j["seconds"] = elapsed();
-        j["threads"] = solver.threads();
+        j["threads"] = solver_threads;
         j["distance_violations"] = check.distance_violations;
         j["constraint_violations"] = check.constraint_violations;
         j["min_distance"] = check.min_distance >= 0 ? nlohmann::json(check.min_distance) : nlohmann::json(nullptr);
@@ -204,6 +259,14 @@ int run_pack_command(const PackOptions& o) {
         nlohmann::json worst = nlohmann::json::array();
         for (const PackViolation& v : check.worst) worst.push_back(violation_json(v, pack, in));
         j["violations"] = worst;
+        nlohmann::json over = nlohmann::json::array();
+        for (size_t st = 0; st < unresolved_per_structure.size(); ++st)
+            if (unresolved_per_structure[st] > 0)
+                over.push_back({{"structure", st + 1}, {"file", in.structures[st].path},
+                                {"line", in.structures[st].line}, {"molecules_unresolved", unresolved_per_structure[st]}});
+        j["unresolved_by_structure"] = over;
+        j["removed"] = removed_names;
+        j["molecules_written"] = pack.scene.molecules.size();
         nlohmann::json notes = nlohmann::json::array();
         for (const std::string& n : in.notes) notes.push_back(n);
         for (const std::string& n : pack.notes) notes.push_back(n);
@@ -214,8 +277,10 @@ int run_pack_command(const PackOptions& o) {
     }
     batch.publish();
     if (check.passed) {
+        if (!removed_names.empty())
+            say(fmt::format("note: {} molecules were removed (--remove-unresolved): the report lists them", removed_names.size()));
         say(fmt::format("Success! {} molecules, {} atoms packed in {} iterations, {:.2f} s; closest pair {:.3f} Å; written {}",
-                        molecules, atoms, run.run.iterations, elapsed(), check.min_distance, output));
+                        pack.scene.molecules.size(), pack.scene.atom_count(), run.run.iterations, elapsed(), check.min_distance, output));
         return exit_ok;
     }
     fmt::print(stderr, "declash pack: FAILED to satisfy the input after {} iterations{}: {} atom pairs closer than the tolerance, {} atoms outside their regions (largest penalty {:.3g})\n",
@@ -232,6 +297,13 @@ int run_pack_command(const PackOptions& o) {
             fmt::print(stderr, "  atom {} of molecule {} ({}): penalty {:.3g} for '{}'\n", v.atom_a + 1,
                        v.molecule_a + 1, in.structures[sa].path, v.value, v.constraint);
     }
+    for (size_t st = 0; st < unresolved_per_structure.size(); ++st)
+        if (unresolved_per_structure[st] > 0)
+            fmt::print(stderr, "  structure {} ('{}', line {}): {} of its {} molecules are still in clash or outside their region\n",
+                       st + 1, in.structures[st].path, in.structures[st].line, unresolved_per_structure[st],
+                       in.structures[st].number);
+    if (run.stalled)
+        fmt::print(stderr, "  the run stopped making progress: the region may be over-full (fewer molecules, a larger region or --remove-unresolved)\n");
     fmt::print(stderr, "The best try is written to {}\n", forced);
     return exit_not_clean;
 }
@@ -249,6 +321,7 @@ Subcommand add_pack_command(CLI::App& parent) {
     app->add_option("--stall", o->stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
     app->add_option("--trial-interval", o->trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
     app->add_option("--trials", o->trials, "Poses each jammed molecule tries per round [default: 32]")->check(CLI::Range(1, 100000));
+    app->add_flag("--remove-unresolved", o->remove_unresolved, "If the packing fails, remove the molecules still in violation (the most violating first) and write the rest");
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress or notes");
     return {app, [o] { return run_pack_command(*o); }};

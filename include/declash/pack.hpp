@@ -155,4 +155,25 @@ struct PackCheck {
 PackCheck check_packing(const PackInput& input, const PackScene& pack, const float* x,
                         const float* y, const float* z, int threads);
 
+// Molecules in violation: per molecule, the pairs (too close to another molecule) and atoms
+// (outside a region) it takes part in, by Packmol's measures, from all violating pairs.
+struct PackUnresolved {
+    std::vector<uint32_t> score; // per molecule: violating pairs + atoms outside
+    std::vector<std::pair<uint32_t, uint32_t>> pairs; // violating molecule pairs (with repeats)
+    std::vector<uint64_t> per_structure; // molecules with a violation, per structure
+};
+PackUnresolved find_unresolved(const PackInput& input, const PackScene& pack, const float* x,
+                               const float* y, const float* z, int threads);
+
+// Removes the molecules with gone[m] != 0 from pack (and from the per-atom x, y, z if given).
+void remove_molecules(PackScene& pack, const std::vector<uint8_t>& gone, std::vector<float>* x = nullptr,
+                      std::vector<float>* y = nullptr, std::vector<float>* z = nullptr);
+
+// --remove-unresolved: removes free molecules, the most violating first, until no violation is
+// left (fixed molecules are never removed). Returns the removed molecules' indices (ascending,
+// in the scene as it was); pack and x, y, z (per atom) lose them.
+std::vector<uint32_t> remove_unresolved(const PackInput& input, PackScene& pack,
+                                        std::vector<float>& x, std::vector<float>& y,
+                                        std::vector<float>& z, int threads);
+
 } // namespace declash

@@ -565,3 +565,144 @@ PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
 }
 
 } // namespace declash
+
+namespace declash {
+
+void remove_molecules(PackScene& pack, const std::vector<uint8_t>& gone, std::vector<float>* x,
+                      std::vector<float>* y, std::vector<float>* z) {
+    const std::vector<uint32_t> first = atom_offsets(pack.scene);
+    const size_t molecules = pack.scene.molecules.size();
+    PackScene kept;
+    kept.scene.types = std::move(pack.scene.types);
+    kept.scene.type_constraints = std::move(pack.scene.type_constraints);
+    kept.scene.periodic = pack.scene.periodic;
+    kept.scene.centre = pack.scene.centre;
+    kept.uniform_radius = pack.uniform_radius;
+    kept.notes = std::move(pack.notes);
+    std::vector<float> nx, ny, nz;
+    for (size_t m = 0; m < molecules; ++m) {
+        if (gone[m]) continue;
+        kept.scene.molecules.push_back(pack.scene.molecules[m]);
+        kept.scene.fixed.push_back(pack.scene.fixed[m]);
+        kept.structure_of.push_back(pack.structure_of[m]);
+        kept.copy_of.push_back(pack.copy_of[m]);
+        for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
+            if (x) { nx.push_back((*x)[a]); ny.push_back((*y)[a]); nz.push_back((*z)[a]); }
+            kept.atom_radius.push_back(pack.atom_radius[a]);
+        }
+    }
+    pack = std::move(kept);
+    if (x) { *x = std::move(nx); *y = std::move(ny); *z = std::move(nz); }
+}
+
+PackUnresolved find_unresolved(const PackInput& input, const PackScene& pack, const float* x,
+                               const float* y, const float* z, int threads) {
+    const Scene& scene = pack.scene;
+    const std::vector<uint32_t> first = atom_offsets(scene);
+    const size_t atoms = first.back(), molecules = scene.molecules.size();
+    PackUnresolved u;
+    u.score.assign(molecules, 0);
+    u.per_structure.assign(input.structures.size(), 0);
+    std::vector<uint32_t> body(atoms), molecule_of(atoms);
+    for (size_t m = 0; m < molecules; ++m)
+        for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
+            body[a] = scene.fixed[m] ? uint32_t(molecules) : uint32_t(m);
+            molecule_of[a] = uint32_t(m);
+        }
+    ClashCriterion criterion;
+    const double tol2 = input.tolerance * input.tolerance;
+    if (pack.uniform_radius) {
+        criterion.distance = float(std::sqrt(std::max(tol2 - input.precision, 1e-12)));
+    } else {
+        criterion.radius = pack.atom_radius.data();
+        criterion.overlap_tolerance = 0.0f;
+    }
+    if (scene.periodic.enabled()) criterion.periodic = &scene.periodic;
+    const ClashReport r = find_clashes(x, y, z, body.data(), atoms, criterion, size_t(50000000), threads);
+    for (const ClashPair& p : r.closest) {
+        const uint32_t a = molecule_of[p.atom_a], b = molecule_of[p.atom_b];
+        ++u.score[a];
+        ++u.score[b];
+        u.pairs.emplace_back(a, b);
+    }
+    if (!scene.type_constraints.empty())
+        for (size_t m = 0; m < molecules; ++m) {
+            const ConstraintSet& set = scene.type_constraints[scene.molecules[m].type];
+            const uint32_t n = first[m + 1] - first[m];
+            auto test = [&](const Constraint& c, uint32_t a) {
+                const uint32_t i = first[m] + a;
+                const double p[3] = {double(x[i]), double(y[i]), double(z[i])};
+                if (c.penalty(p) >= input.precision) ++u.score[m];
+            };
+            for (const ConstraintSet::Entry& e : set.entries) {
+                if (e.atoms.empty())
+                    for (uint32_t a = 0; a < n; ++a) test(e.constraint, a);
+                else
+                    for (uint32_t a : e.atoms) test(e.constraint, a);
+            }
+        }
+    for (size_t m = 0; m < molecules; ++m)
+        if (u.score[m] > 0) ++u.per_structure[pack.structure_of[m]];
+    return u;
+}
+
+std::vector<uint32_t> remove_unresolved(const PackInput& input, PackScene& pack,
+                                        std::vector<float>& x, std::vector<float>& y,
+                                        std::vector<float>& z, int threads) {
+    std::vector<uint32_t> removed;
+    for (int round = 0; round < 8; ++round) {
+        PackUnresolved u = find_unresolved(input, pack, x.data(), y.data(), z.data(), threads);
+        const size_t molecules = pack.scene.molecules.size();
+        // Greedy: remove the free molecule with the highest score, update its partners, repeat.
+        std::vector<std::vector<uint32_t>> partners(molecules);
+        for (const auto& [a, b] : u.pairs) {
+            partners[a].push_back(b);
+            partners[b].push_back(a);
+        }
+        std::vector<uint8_t> gone(molecules, 0);
+        std::vector<std::pair<uint32_t, uint32_t>> heap; // (score, -index) max-heap, lazy
+        auto key = [&](uint32_t m) { return std::make_pair(u.score[m], uint32_t(molecules - 1 - m)); };
+        for (uint32_t m = 0; m < molecules; ++m)
+            if (u.score[m] > 0 && !pack.scene.fixed[m]) heap.push_back(key(m));
+        std::make_heap(heap.begin(), heap.end());
+        bool any = false;
+        while (!heap.empty()) {
+            std::pop_heap(heap.begin(), heap.end());
+            const auto top = heap.back();
+            heap.pop_back();
+            const uint32_t m = uint32_t(molecules - 1 - top.second);
+            if (gone[m] || u.score[m] != top.first || u.score[m] == 0) continue; // stale
+            gone[m] = 1;
+            any = true;
+            for (uint32_t p : partners[m])
+                if (!gone[p] && u.score[p] > 0) {
+                    --u.score[p];
+                    if (!pack.scene.fixed[p] && u.score[p] > 0) {
+                        heap.push_back(key(p));
+                        std::push_heap(heap.begin(), heap.end());
+                    }
+                }
+            u.score[m] = 0;
+        }
+        if (!any) break;
+        // Compact the scene and the coordinates.
+        remove_molecules(pack, gone, &x, &y, &z);
+        // Removed molecules, as indices of the original scene: map through earlier rounds.
+        std::vector<uint32_t> index_before; // this round's scene index -> original index
+        {
+            std::vector<uint32_t> sorted = removed;
+            std::sort(sorted.begin(), sorted.end());
+            size_t r = 0;
+            for (uint32_t orig = 0; index_before.size() < molecules; ++orig) {
+                if (r < sorted.size() && sorted[r] == orig) { ++r; continue; }
+                index_before.push_back(orig);
+            }
+        }
+        for (size_t m = 0; m < molecules; ++m)
+            if (gone[m]) removed.push_back(index_before[m]);
+    }
+    std::sort(removed.begin(), removed.end());
+    return removed;
+}
+
+} // namespace declash

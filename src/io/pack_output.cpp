@@ -168,38 +168,39 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
     {
         long serial = 0, irescount = 1, iimol = 0;
         int ichain = 0;
-        size_t m = 0;
-        for (size_t s = 0; s < ns; ++s) {
+        // Molecules in order (a structure's copies are contiguous; some may have been removed).
+        std::vector<long> seen(ns, 0);
+        std::vector<char> even(ns, ' '), odd(ns, ' ');
+        for (size_t s = 0; s < ns; ++s)
+            if (files[s].records.empty()) throw std::runtime_error("write_pack_pdb needs PDB structure files");
+        for (size_t m = 0; m < scene.molecules.size(); ++m) {
+            const size_t s = pack.structure_of[m];
             const PackStructure& st = in.structures[s];
             const PackStructureFile& f = files[s];
-            if (f.records.empty()) throw std::runtime_error("write_pack_pdb needs PDB structure files");
             const long nres = long(f.last_residue) - f.first_residue + 1;
-            char even = ' ', odd = ' ';
-            for (uint64_t c = 0; c < st.number; ++c, ++m) {
-                const long imol = long(c) + 1;
-                ++iimol;
-                char chain;
-                if (st.fixed) {
-                    chain = st.chain; // '#': the file's own chain, per atom
-                } else if (st.chain == '#') {
-                    if (imol == 1 || imol % 9999 == 1) {
+            const long imol = ++seen[s];
+            ++iimol;
+            char chain;
+            if (st.fixed) {
+                chain = st.chain; // '#': the file's own chain, per atom
+            } else if (st.chain == '#') {
+                if (imol == 1 || imol % 9999 == 1) {
+                    ++ichain;
+                    if (st.changechains) {
+                        odd[s] = packmol_chain_letter(ichain);
                         ++ichain;
-                        if (st.changechains) {
-                            odd = packmol_chain_letter(ichain);
-                            ++ichain;
-                            even = packmol_chain_letter(ichain);
-                        } else {
-                            even = odd = packmol_chain_letter(ichain);
-                        }
+                        even[s] = packmol_chain_letter(ichain);
+                    } else {
+                        even[s] = odd[s] = packmol_chain_letter(ichain);
                     }
-                    chain = imol % 2 == 0 ? even : odd;
-                } else {
-                    chain = st.chain;
                 }
-                labels[m] = {serial, imol, iimol, irescount, chain};
-                serial += long(f.x.size());
-                irescount += nres;
+                chain = imol % 2 == 0 ? even[s] : odd[s];
+            } else {
+                chain = st.chain;
             }
+            labels[m] = {serial, imol, iimol, irescount, chain};
+            serial += long(f.x.size());
+            irescount += nres;
         }
     }
     const std::vector<uint32_t> first = atom_offsets(scene);
@@ -261,28 +262,27 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
     // CONECT, molecule by molecule, serials offset by the molecule's first atom.
     if (!in.ignore_conect) {
         long first_serial = 1;
-        for (size_t s = 0; s < ns; ++s) {
+        for (size_t m = 0; m < scene.molecules.size(); ++m) {
+            const size_t s = pack.structure_of[m];
             const PackStructure& st = in.structures[s];
             const PackStructureFile& f = files[s];
-            for (uint64_t c = 0; c < st.number; ++c) {
-                if (st.connect)
-                    for (size_t a = 0; a < f.conect.size(); ++a) {
-                        const std::vector<uint32_t>& bonded = f.conect[a];
-                        if (bonded.empty()) continue;
-                        const std::string head = "CONECT" + serial5(long(a) + first_serial, hex);
-                        line = head;
-                        for (size_t k = 0; k < bonded.size(); ++k) {
-                            line += serial5(long(bonded[k]) + first_serial, hex);
-                            const bool last = k + 1 == bonded.size();
-                            const bool continues = !last && bonded[k + 1] > bonded[k] && (k + 1) % 5 != 0;
-                            if (!continues) {
-                                put(out, line + "\n");
-                                line = head;
-                            }
+            if (st.connect)
+                for (size_t a = 0; a < f.conect.size(); ++a) {
+                    const std::vector<uint32_t>& bonded = f.conect[a];
+                    if (bonded.empty()) continue;
+                    const std::string head = "CONECT" + serial5(long(a) + first_serial, hex);
+                    line = head;
+                    for (size_t k = 0; k < bonded.size(); ++k) {
+                        line += serial5(long(bonded[k]) + first_serial, hex);
+                        const bool last = k + 1 == bonded.size();
+                        const bool continues = !last && bonded[k + 1] > bonded[k] && (k + 1) % 5 != 0;
+                        if (!continues) {
+                            put(out, line + "\n");
+                            line = head;
                         }
                     }
-                first_serial += long(f.x.size());
-            }
+                }
+            first_serial += long(f.x.size());
         }
     }
     put(out, "END\n");

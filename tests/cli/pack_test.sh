@@ -3,7 +3,7 @@
 # Packmol's testing folder, MIT) and the independent checker tools/pack_check.py (gemmi + numpy +
 # scipy, none of declash's code).
 # Usage: pack_test.sh PATH/TO/declash CASE
-#   CASE: suite | expected_failures | conect | determinism | stdin | bad_input
+#   CASE: suite | expected_failures | conect | determinism | stdin | overfull | bad_input
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -131,6 +131,29 @@ stdin)
     expect_eq "xyz atom count" "$(head -1 "$T/w.xyz")" 3000
     expect_eq "xyz lines" "$(wc -l < "$T/w.xyz")" 3002
     echo "PASS [$CASE]"
+    ;;
+overfull)
+    # 1,500 waters in a 26 Å box cannot all fit at tolerance 2 Å (though no volume bound proves
+    # it): the run stops for lack of progress, exits 1 and says where; with --remove-unresolved
+    # it removes molecules until the rest passes, and the independent checker agrees on the rest.
+    need_checker
+    cd "$T"
+    cp "$SUITE/structure_files/water.pdb" . 2> /dev/null ||
+        printf 'HETATM    1  H   HOH     1       9.626   6.787  12.673\nHETATM    2  H   HOH     1       9.626   8.420  12.673\nHETATM    3  O   HOH     1      10.203   7.604  12.673\nEND\n' > water.pdb
+    printf 'tolerance 2.0\noutput full.pdb\nstructure water.pdb\n  number 1500\n  inside box 0 0 0 26 26 26\nend structure\n' > full.inp
+    rc=0
+    "$DECLASH" pack full.inp --stall 300 -q --report full.json 2> err.txt || rc=$?
+    expect_eq "over-full: exit" "$rc" 1
+    expect_eq "over-full: stalled" "$(json_get full.json stalled)" true
+    grep -q "molecules are still in clash or outside their region" err.txt || fail "over-full: no per-structure message: $(cat err.txt)"
+    [[ -s full.pdb_FORCED && ! -e full.pdb ]] || fail "over-full: the best try must be in full.pdb_FORCED only"
+    "$DECLASH" pack full.inp --stall 300 -q --report removed.json --remove-unresolved || fail "--remove-unresolved: exit $?"
+    kept=$(json_get removed.json molecules_written)
+    removed=$("$PYTHON" -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["removed"]))' removed.json)
+    expect_py "kept + removed = 1500" "int(a[0]) + int(a[1]) == 1500 and int(a[1]) > 0" "$kept" "$removed"
+    sed "s/number 1500/number $kept/" full.inp > kept.inp
+    "$PYTHON" "$CHECKER" kept.inp full.pdb --coord-slack 0 > check.txt || { cat check.txt >&2; fail "--remove-unresolved: the checker rejects the rest"; }
+    echo "PASS [$CASE]: kept $kept, removed $removed"
     ;;
 bad_input)
     # Each bad input: exit 2, its message, and nothing written.
