@@ -604,6 +604,8 @@ std::string mmcif_text(const gemmi::Structure& st, MmcifRows rows) {
     groups.chem_comp = true;
     groups.atom_type = true;
     groups.group_pdb = true;
+    groups.cell = st.cell.is_crystal(); // a periodic box only (never gemmi's 1 x 1 x 1 default)
+    groups.symmetry = st.cell.is_crystal();
     std::ostringstream header;
     gemmi::cif::write_cif_to_stream(header, gemmi::make_mmcif_document(st, groups),
                                     gemmi::cif::Style::PreferPairs);
@@ -689,6 +691,11 @@ std::string scene_mmcif_text(const Scene& scene, const std::string& title, const
     gemmi::Structure st;
     st.name = "declash";
     st.info["_struct.title"] = title;
+    if (scene.periodic.enabled()) { // the periodic box as the unit cell (_cell, _symmetry P 1)
+        const Vec3 l = scene.periodic.length();
+        st.cell.set(l.x, l.y, l.z, 90.0, 90.0, 90.0);
+        st.spacegroup_hm = "P 1";
+    }
     st.models.emplace_back("1");
     gemmi::Model& model = st.models.back();
     size_t atom = 0;
