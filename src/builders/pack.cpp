@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <map>
 #include <numeric>
@@ -277,9 +278,56 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         }
         Box box;
         std::vector<const Constraint*> whole; // constraints on every atom: the centre obeys them too
+        // Constraints on some atoms, relaxed by how far those atoms can be from the centre: a
+        // necessary condition on the centre, so that molecules start near where they must end
+        // (a leaflet's lipids on its shell, not anywhere inside the vesicle).
+        std::deque<Constraint> relaxed_store;
+        std::vector<const Constraint*> centre_rules;
+        for (const auto& e : scene.type_constraints[s0].entries) {
+            if (e.atoms.empty()) continue;
+            float lever = 0;
+            for (size_t s : members)
+                for (uint32_t a : e.atoms)
+                    if (a < scene.types[s].atoms.size()) lever = std::max(lever, glm::length(scene.types[s].atoms[a].position));
+            Constraint c = e.constraint;
+            const double r = lever;
+            bool usable = true;
+            switch (c.shape) {
+            case ConstraintShape::sphere:
+                c.p[3] += c.outside ? -r : r;
+                usable = c.p[3] > 0 || !c.outside;
+                if (!c.outside && c.p[3] <= 0) usable = false;
+                break;
+            case ConstraintShape::plane: {
+                const double n = std::sqrt(c.p[0] * c.p[0] + c.p[1] * c.p[1] + c.p[2] * c.p[2]);
+                c.p[3] += c.outside ? r * n : -r * n;
+                break;
+            }
+            case ConstraintShape::box:
+                for (int k = 0; k < 3; ++k) {
+                    c.p[k] += c.outside ? r : -r;
+                    c.p[3 + k] += c.outside ? -r : r;
+                    if (!(c.p[3 + k] > c.p[k])) usable = false;
+                }
+                break;
+            case ConstraintShape::cube:
+                for (int k = 0; k < 3; ++k) c.p[k] += c.outside ? r : -r;
+                c.p[3] += c.outside ? -2 * r : 2 * r;
+                usable = c.p[3] > 0;
+                break;
+            default:
+                usable = false; // ellipsoids and cylinders: not relaxed, not used for the centre
+            }
+            if (!usable) continue;
+            relaxed_store.push_back(c);
+            centre_rules.push_back(&relaxed_store.back());
+        }
         for (const auto& e : scene.type_constraints[s0].entries) {
             Vec3 lo, hi;
-            if (e.atoms.empty()) whole.push_back(&e.constraint);
+            if (e.atoms.empty()) {
+                whole.push_back(&e.constraint);
+                centre_rules.push_back(&e.constraint);
+            }
             if (e.constraint.bounds(lo, hi)) {
                 if (e.atoms.empty()) box.intersect(lo, hi);
                 else box.intersect(lo - Vec3(reach), hi + Vec3(reach));
@@ -299,7 +347,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         const uint32_t samples = 4096;
         for (uint32_t i = 0; i < samples; ++i) {
             const Vec3 p = box.lo + (box.hi - box.lo) * Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
-            inside += satisfies(whole, p);
+            inside += satisfies(centre_rules, p);
         }
         if (inside == 0)
             throw PackInputError(st0.line, "the region of this structure is empty (no point satisfies all its constraints)");
@@ -350,7 +398,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
                     for (int64_t i = 0; i < n[0]; ++i) {
                         const Vec3 p = box.lo + offset + Vec3(float(i), float(j), float(k)) * float(spacing);
                         if (p.x > box.hi.x || p.y > box.hi.y || p.z > box.hi.z) continue;
-                        if (!satisfies(whole, p)) continue;
+                        if (!satisfies(centre_rules, p)) continue;
                         if (!blocked.empty()) {
                             const uint64_t key2 = cell_key(int64_t(std::floor((p.x - box.lo.x) / cell)),
                                                            int64_t(std::floor((p.y - box.lo.y) / cell)),
@@ -367,7 +415,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
             pack.notes.push_back(fmt::format("structure '{}' (line {}): its region is small for {} molecules; they start at random points", st0.path, st0.line, count));
             while (points.size() < count) {
                 const Vec3 p = box.lo + (box.hi - box.lo) * Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
-                if (satisfies(whole, p) || points.size() % 1000000 == 999999) points.push_back(p);
+                if (satisfies(centre_rules, p) || points.size() % 1000000 == 999999) points.push_back(p);
             }
         }
         // Random subset in random order (Fisher-Yates with the portable generator), jittered.
@@ -407,7 +455,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
             const PackStructure& st = input.structures[s];
             Vec3 p = points[next++];
             const Vec3 j = Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) - Vec3(0.5f);
-            if (satisfies(whole, p + j * (2 * jitter))) p += j * (2 * jitter);
+            if (satisfies(centre_rules, p + j * (2 * jitter))) p += j * (2 * jitter);
             m.position = p;
             if (st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2]) {
                 // eulerrmat's angles: beta about y, gama about z, teta about x.
