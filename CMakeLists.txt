@@ -55,6 +55,7 @@ add_library(declash_core STATIC
   src/io/structure_io.cpp
   src/runs/check_run.cpp
   src/runs/clash_rule.cpp
+  src/runs/pack_run.cpp
   src/runs/resolve_run.cpp
   src/runs/vesicle_run.cpp
 )

@@ -15,6 +15,7 @@
 #include "declash/assembly.hpp"
 #include "declash/clash_check.hpp"
 #include "declash/lipid_mix.hpp"
+#include "declash/pack.hpp"
 #include "declash/solver.hpp"
 #include "declash/structure_edit.hpp"
 #include "declash/vesicle.hpp"
@@ -137,5 +138,47 @@ struct CheckRun {
 // `input` is the file name the report records.
 CheckRun run_check_job(const AtomTable& table, const std::string& input, const ClashRuleOptions& rule,
                        size_t top, int threads);
+
+// ---- pack (Packmol's input files) ------------------------------------------------------------
+struct PackJob {
+    std::string text;                    // the Packmol input
+    std::string input_name = "<input>";  // in messages and the output's title
+    std::string input_dir;               // structure paths not found as given are looked for here
+    std::string output;                  // overrides the input's `output` (empty: the input's)
+    int threads = 0;                     // 0: 1 below 50,000 atoms, else all
+    uint32_t max_iterations = 0;         // 0: nloop x maxit of the input, else 20,000
+    uint32_t stall = 2000;               // iterations without a new low of unresolved molecules
+    int trial_interval = -1, trials = -1;// pose trials (-1: the solver's defaults)
+    bool remove_unresolved = false;      // remove molecules until the rest passes
+};
+
+struct PackRun {
+    PackInput input;
+    std::vector<PackStructureFile> files;
+    PackScene pack;                      // as written (after any removals)
+    std::string output, format, target;  // format: pdb, xyz or mmcif; target: output or OUTPUT_FORCED
+    std::string title;
+    uint64_t seed = 0;
+    int threads = 0, solver_threads = 0;
+    SolverSettings settings;
+    PackRunResult run;
+    std::vector<double> x, y, z;         // per atom as written (rounded for pdb and mmcif)
+    std::vector<float> fx, fy, fz;       // the same in float (what the check measured)
+    PackCheck check;                     // Packmol's test on the written coordinates
+    std::vector<uint64_t> unresolved_per_structure; // when it failed (before any removal)
+    std::vector<std::string> removed;    // "file copy N" of molecules removed
+    size_t molecules_requested = 0, atoms_requested = 0;
+    double phase[4] = {0, 0, 0, 0};      // seconds: read, place, solve, check
+    // Writes the PDB or xyz text (mmCIF: OutputBatch::add_scene_mmcif with pack.scene and fx..).
+    void write(std::FILE* out) const;
+    nlohmann::json report(const std::string& input_name, double format_seconds, double seconds) const;
+};
+
+// Parses the input and settles the output path and format (cheap: call it before any work to
+// check the output path). Throws std::runtime_error naming the input's line on bad input.
+PackRun prepare_pack_job(const PackJob& job);
+// Reads the structure files, places, solves, and checks; `say` gets notes and the summary line.
+void run_pack_job(PackRun& run, const PackJob& job, const std::function<void(const std::string&)>& say,
+                  const ProgressCallback& progress);
 
 } // namespace declash

@@ -1,0 +1,254 @@
+// The work of `declash pack` as a library call (see runs.hpp), shared by the command line
+// (apps/declash/cmd_pack.cpp: options, files, messages) and the Python module (declash.pack).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "declash/pack_output.hpp"
+#include "declash/preset.hpp"
+#include "declash/runs.hpp"
+#include "declash/structure_io.hpp"
+
+namespace declash {
+
+namespace {
+std::string output_format(const std::string& path, const std::string& filetype) {
+    std::string p = path;
+    if (p.size() > 3 && p.compare(p.size() - 3, 3, ".gz") == 0) p.resize(p.size() - 3);
+    const std::string ext = std::filesystem::path(p).extension().string();
+    if (ext == ".cif" || ext == ".mmcif") return "mmcif";
+    if (ext == ".xyz") return "xyz";
+    if (ext == ".pdb" || ext == ".ent") return "pdb";
+    return filetype;
+}
+
+nlohmann::json violation_json(const PackViolation& v, const PackScene& pack, const PackInput& in) {
+    auto mol = [&](uint32_t m) {
+        const uint32_t s = pack.structure_of[m];
+        return nlohmann::json{{"molecule", m + 1}, {"structure", s + 1},
+                              {"file", in.structures[s].path}, {"copy", pack.copy_of[m] + 1}};
+    };
+    nlohmann::json j{{"what", v.what}, {"a", mol(v.molecule_a)}};
+    j["a"]["atom"] = v.atom_a + 1;
+    if (v.what == "distance") {
+        j["b"] = mol(v.molecule_b);
+        j["b"]["atom"] = v.atom_b + 1;
+        j["distance"] = v.value;
+    } else {
+        j["penalty"] = v.value;
+        j["constraint"] = v.constraint;
+    }
+    return j;
+}
+} // namespace
+
+PackRun prepare_pack_job(const PackJob& job) {
+    PackRun r;
+    try {
+        r.input = parse_pack_input(job.text);
+    } catch (const PackInputError& e) {
+        if (job.output.empty() || e.line != 0 || std::string(e.what()).find("no 'output'") == std::string::npos)
+            throw std::runtime_error(job.input_name + ": " + e.what());
+        // No `output` in the file, but the job gives one: parse again with it appended.
+        r.input = parse_pack_input(job.text + "\noutput " + job.output + "\n");
+    }
+    r.output = job.output.empty() ? r.input.output : job.output;
+    r.format = output_format(r.output, r.input.filetype);
+    r.target = r.output;
+    return r;
+}
+
+void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const std::string&)>& say,
+                  const ProgressCallback& progress) {
+    const auto start = std::chrono::steady_clock::now();
+    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    const PackInput& in = r.input;
+    const std::string& input_name = job.input_name;
+    auto tell = [&](const std::string& line) { if (say) say(line); };
+    for (const std::string& n : in.notes) tell("note: " + n);
+    r.seed = in.seed;
+    if (in.seed_from_clock) {
+        r.seed = uint64_t(std::chrono::system_clock::now().time_since_epoch().count());
+        tell(fmt::format("note: seed -1: seed {} from the clock", r.seed));
+    }
+    // ---- structure files ----
+    std::vector<PackStructureFile>& files = r.files;
+    for (const PackStructure& st : in.structures) {
+        const std::string path = resolve_pack_path(st.path, job.input_dir);
+        if (path.empty())
+            throw std::runtime_error(fmt::format("{}: line {}: the structure file '{}' does not exist (looked in the working directory{})",
+                                                 input_name, st.line, st.path, job.input_dir.empty() ? "" : " and in " + job.input_dir));
+        try {
+            files.push_back(read_pack_structure(path, in.filetype, st.line, !in.ignore_conect, in.non_standard_conect));
+        } catch (const PackInputError& e) {
+            throw std::runtime_error(input_name + ": " + e.what());
+        }
+        if (r.format == "pdb" && !files.back().pdb)
+            throw std::runtime_error(fmt::format("{}: line {}: PDB output needs PDB structure files ('{}' is xyz); write .xyz or .cif", input_name, st.line, st.path));
+    }
+    const double t_read = elapsed();
+    PackScene& pack = r.pack;
+    try {
+        pack = build_pack_scene(in, files, r.seed);
+    } catch (const PackInputError& e) {
+        throw std::runtime_error(input_name + ": " + e.what());
+    }
+    for (const std::string& n : pack.notes) tell("note: " + n);
+    const size_t molecules = pack.scene.molecules.size(), atoms = pack.scene.atom_count();
+    r.molecules_requested = molecules;
+    r.atoms_requested = atoms;
+    tell(fmt::format("declash pack: {} structures, {} molecules, {} atoms, tolerance {:g} Å{}",
+                    in.structures.size(), molecules, atoms, in.tolerance,
+                    in.periodic ? fmt::format(", periodic box {:g} x {:g} x {:g} Å", in.pbc_hi[0] - in.pbc_lo[0],
+                                              in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2]) : ""));
+    const double t_place = elapsed();
+    // ---- solve ----
+    // Threads: as asked; by default one for small packings, where waking threads for each
+    // stage costs more than the stage (results are identical for any count).
+    const int threads = job.threads > 0 ? job.threads : atoms < 50000 ? 1 : 0;
+    r.threads = threads;
+    SolverSettings& settings = r.settings;
+    settings = pack_solver_settings(in, pack, r.seed, threads);
+    if (job.max_iterations > 0) settings.max_iterations = job.max_iterations;
+    if (job.trial_interval >= 0) settings.overlap.trial_interval = uint32_t(job.trial_interval);
+    if (job.trials > 0) settings.overlap.trials = uint32_t(job.trials);
+    int solver_threads = 0;
+    auto solve = [&](uint32_t stall) {
+        Solver solver(pack.scene, settings);
+        solver_threads = solver.threads();
+        const size_t n = pack.scene.molecules.size();
+        (void)n;
+        return run_pack(solver, stall, progress);
+    };
+    PackRunResult& run = r.run;
+    run = solve(job.stall);
+    // ---- the coordinates as they will be written, and Packmol's test on them ----
+    std::vector<double>& x = r.x; std::vector<double>& y = r.y; std::vector<double>& z = r.z;
+    std::vector<float>& fx = r.fx; std::vector<float>& fy = r.fy; std::vector<float>& fz = r.fz;
+    const bool pdb_rounding = r.format == "pdb" || r.format == "mmcif";
+    auto measure = [&] {
+        world_coordinates(pack.scene, fx, fy, fz);
+        const size_t n = fx.size();
+        x.resize(n); y.resize(n); z.resize(n);
+        for (size_t i = 0; i < n; ++i) {
+            x[i] = pdb_rounding ? round_to_pdb(fx[i]) : fx[i];
+            y[i] = pdb_rounding ? round_to_pdb(fy[i]) : fy[i];
+            z[i] = pdb_rounding ? round_to_pdb(fz[i]) : fz[i];
+            fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
+        }
+        return check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
+    };
+    const double t_solve = elapsed();
+    PackCheck& check = r.check;
+    check = measure();
+    // Where the packing is over-full: molecules still in violation, per structure.
+    std::vector<uint64_t>& unresolved_per_structure = r.unresolved_per_structure;
+    std::vector<std::string>& removed_names = r.removed;
+    if (!check.passed) {
+        unresolved_per_structure = find_unresolved(in, pack, fx.data(), fy.data(), fz.data(), threads).per_structure;
+        if (job.remove_unresolved) {
+            // As membrane builders do: remove the most violating tenth of the molecules still in
+            // violation, resolve again, and repeat; a last greedy pass removes what remains.
+            auto name_of = [&](size_t m) {
+                return fmt::format("{} copy {}", in.structures[pack.structure_of[m]].path, pack.copy_of[m] + 1);
+            };
+            for (int round = 0; round < 40 && !check.passed; ++round) {
+                const PackUnresolved u = find_unresolved(in, pack, fx.data(), fy.data(), fz.data(), threads);
+                std::vector<uint32_t> candidates;
+                for (uint32_t m = 0; m < u.score.size(); ++m)
+                    if (u.score[m] > 0 && !pack.scene.fixed[m]) candidates.push_back(m);
+                if (candidates.empty()) break;
+                std::sort(candidates.begin(), candidates.end(), [&](uint32_t a, uint32_t b) {
+                    return u.score[a] != u.score[b] ? u.score[a] > u.score[b] : a < b;
+                });
+                const size_t k = std::max<size_t>(1, candidates.size() / 10);
+                std::vector<uint8_t> gone(pack.scene.molecules.size(), 0);
+                for (size_t i = 0; i < k; ++i) {
+                    gone[candidates[i]] = 1;
+                    removed_names.push_back(name_of(candidates[i]));
+                }
+                remove_molecules(pack, gone);
+                const PackRunResult again = solve(std::min<uint32_t>(job.stall, 300));
+                run.run.iterations += again.run.iterations;
+                run.run.final_status = again.run.final_status;
+                run.run.converged = again.run.converged;
+                check = measure();
+            }
+            if (!check.passed) {
+                const std::vector<uint32_t> structure_before = pack.structure_of, copy_before = pack.copy_of;
+                for (uint32_t m : remove_unresolved(in, pack, fx, fy, fz, threads))
+                    removed_names.push_back(fmt::format("{} copy {}", in.structures[structure_before[m]].path, copy_before[m] + 1));
+                const size_t kept_atoms = fx.size();
+                x.resize(kept_atoms); y.resize(kept_atoms); z.resize(kept_atoms);
+                for (size_t i = 0; i < kept_atoms; ++i) { x[i] = fx[i]; y[i] = fy[i]; z[i] = fz[i]; }
+                check = check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
+            }
+            tell(fmt::format("--remove-unresolved: removed {} molecules; the rest {}", removed_names.size(),
+                            check.passed ? "passes" : "still fails"));
+        }
+    }
+    const double t_check = elapsed();
+    r.phase[0] = t_read;
+    r.phase[1] = t_place - t_read;
+    r.phase[2] = t_solve - t_place;
+    r.phase[3] = t_check - t_solve;
+    r.solver_threads = solver_threads;
+    r.target = check.passed ? r.output : r.output + "_FORCED";
+    r.title = fmt::format("Built with declash pack from {}", input_name);
+}
+
+void PackRun::write(std::FILE* out) const {
+    if (format == "pdb") write_pack_pdb(out, input, pack, files, x.data(), y.data(), z.data(), title);
+    else write_pack_xyz(out, pack, files, x.data(), y.data(), z.data(), title);
+}
+
+nlohmann::json PackRun::report(const std::string& input_name, double format_seconds, double seconds) const {
+    const size_t molecules_asked = molecules_requested, atoms_asked = atoms_requested;
+    nlohmann::json j;
+    j["phase_seconds"] = {{"read", phase[0]}, {"place", phase[1]}, {"solve", phase[2]},
+                          {"check", phase[3]}, {"format", format_seconds}};
+    j["input"] = input_name;
+    j["output"] = target;
+    j["success"] = check.passed;
+    j["structures"] = input.structures.size();
+    j["molecules"] = molecules_asked;
+    j["atoms"] = atoms_asked;
+    j["tolerance"] = input.tolerance;
+    j["precision"] = input.precision;
+    j["seed"] = seed;
+    j["periodic"] = input.periodic;
+    j["iterations"] = run.run.iterations;
+    j["converged"] = run.run.converged;
+    j["stalled"] = run.stalled;
+    j["solve_seconds"] = run.run.seconds;
+    j["seconds"] = seconds;
+    j["threads"] = solver_threads;
+    j["distance_violations"] = check.distance_violations;
+    j["constraint_violations"] = check.constraint_violations;
+    j["min_distance"] = check.min_distance >= 0 ? nlohmann::json(check.min_distance) : nlohmann::json(nullptr);
+    j["max_distance_measure"] = check.max_distance_measure;
+    j["max_constraint_penalty"] = check.max_penalty;
+    nlohmann::json worst = nlohmann::json::array();
+    for (const PackViolation& v : check.worst) worst.push_back(violation_json(v, pack, input));
+    j["violations"] = worst;
+    nlohmann::json over = nlohmann::json::array();
+    for (size_t st = 0; st < unresolved_per_structure.size(); ++st)
+        if (unresolved_per_structure[st] > 0)
+            over.push_back({{"structure", st + 1}, {"file", input.structures[st].path},
+                            {"line", input.structures[st].line}, {"molecules_unresolved", unresolved_per_structure[st]}});
+    j["unresolved_by_structure"] = over;
+    j["removed"] = removed;
+    j["molecules_written"] = pack.scene.molecules.size();
+    nlohmann::json notes = nlohmann::json::array();
+    for (const std::string& n : input.notes) notes.push_back(n);
+    for (const std::string& n : pack.notes) notes.push_back(n);
+    j["notes"] = notes;
+    j["stage_ms"] = profile_json(run.run.total, run.run.iterations);
+    j["settings"] = nlohmann::json::parse(preset_to_json(settings));
+    return j;
+}
+
+} // namespace declash
