@@ -512,6 +512,50 @@ py::object check(const std::string& path, const std::string& input_label, const 
     return json_to_python(j);
 }
 
+py::tuple pack(const std::string& text, const std::string& input_name, const std::string& input_dir,
+               const std::string& output, const std::string& report, int threads, uint32_t max_iterations,
+               uint32_t stall, bool remove_unresolved, bool overwrite) {
+    check_threads(threads);
+    PackJob job;
+    job.text = text;
+    job.input_name = input_name.empty() ? "<input>" : input_name;
+    job.input_dir = input_dir;
+    job.output = output;
+    job.threads = threads;
+    job.max_iterations = max_iterations;
+    job.stall = stall;
+    job.remove_unresolved = remove_unresolved;
+    std::string rendered, format;
+    nlohmann::json j;
+    {
+        py::gil_scoped_release release;
+        PackRun r = prepare_pack_job(job);
+        const bool write = !output.empty();
+        if (write) check_output_path(r.output, overwrite);
+        if (!report.empty()) check_output_path(report, overwrite);
+        run_pack_job(r, job, {}, {});
+        format = r.format;
+        if (r.format == "mmcif") {
+            rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
+        } else {
+            char* buffer = nullptr;
+            size_t size = 0;
+            std::FILE* f = open_memstream(&buffer, &size);
+            if (!f) throw std::runtime_error("out of memory");
+            r.write(f);
+            std::fclose(f);
+            rendered.assign(buffer, size);
+            std::free(buffer);
+        }
+        j = r.report(job.input_name, 0.0, 0.0);
+        OutputBatch batch(r.check.passed ? overwrite : true);
+        if (write) batch.add_text(r.target, rendered);
+        if (!report.empty()) batch.add_text(report, j.dump(2) + "\n");
+        batch.publish();
+    }
+    return py::make_tuple(py::bytes(rendered), format, json_to_python(j));
+}
+
 } // namespace
 
 PYBIND11_MODULE(_declash, m) {
@@ -614,6 +658,10 @@ force_model="overlap", max_iterations=10000, threads=0, overlap={"trials": 32}.)
           py::arg("radius_scale"), py::arg("tolerance"), py::arg("max_iterations"), py::arg("seed"),
           py::arg("threads"), py::arg("top"), py::arg("overwrite"),
           "declash resolve: returns (text bytes, 'pdb' or 'mmcif', report dict); see declash.resolve.");
+    m.def("_pack", &pack, py::arg("text"), py::arg("input_name"), py::arg("input_dir"), py::arg("output"),
+          py::arg("report"), py::arg("threads"), py::arg("max_iterations"), py::arg("stall"),
+          py::arg("remove_unresolved"), py::arg("overwrite"),
+          "declash pack: returns (text bytes, 'pdb'/'xyz'/'mmcif', report dict); see declash.pack.");
     m.def("_check", &check, py::arg("path"), py::arg("input_label"), py::arg("radii"), py::arg("radius_scale"),
           py::arg("tolerance"), py::arg("rigid"), py::arg("top"), py::arg("threads"), py::arg("report"),
           py::arg("overwrite"), "declash check: returns the report dict; see declash.check.");

@@ -27,7 +27,7 @@ from typing import Any, Dict, Optional, Tuple, Union
 from ._declash import Scene, Solver, neighbours
 from . import _declash
 
-__all__ = ["vesicle", "resolve", "check", "Scene", "Solver", "neighbours"]
+__all__ = ["vesicle", "resolve", "check", "pack", "Scene", "Solver", "neighbours"]
 
 
 def _gemmi():
@@ -119,6 +119,33 @@ def resolve(structure_or_path, rigid: str = "residue", fixed: Optional[str] = No
                                            leeway_angle, rigid, radii, radius_scale, tolerance,
                                            max_iterations, seed, threads, top, overwrite)
     return _structure_from_text(text, fmt), rep
+
+
+def pack(input: str, output: Optional[str] = None, *, report: Optional[str] = None, threads: int = 0,
+         max_iterations: int = 0, stall: int = 2000, remove_unresolved: bool = False,
+         overwrite: bool = False) -> Tuple[Any, Dict[str, Any]]:
+    """Run a Packmol input (declash pack).
+
+    input: the path of a Packmol .inp file, or the input text itself. Structure paths in it are
+    opened relative to the working directory (as Packmol does), then to the input file's folder.
+    output: write the result there (format from its extension, else the input's filetype); with
+    it absent nothing is written and the input's own `output` only sets the format. A packing
+    that fails Packmol's success test is written to OUTPUT_FORCED, as the CLI does.
+    Returns (gemmi.Structure, or the xyz text for xyz output; report dict with the CLI's keys,
+    `success` among them).
+    """
+    if os.path.isfile(input):
+        with open(input, "r", encoding="utf-8", errors="replace") as f:
+            text = f.read()
+        name, folder = str(input), os.path.dirname(os.path.abspath(input))
+    else:
+        text, name, folder = input, "<input>", ""
+    data, fmt, rep = _declash._pack(text, name, folder, os.fspath(output) if output else "",
+                                    os.fspath(report) if report else "", threads, max_iterations, stall,
+                                    remove_unresolved, overwrite)
+    if fmt == "xyz":
+        return data.decode(), rep
+    return _structure_from_text(data, fmt), rep
 
 
 def check(structure_or_path, radii: str = "uniform", rigid: str = "residue",

@@ -23,6 +23,11 @@ def resolve(structure_or_path: Any, rigid: str = ..., fixed: Optional[str] = ...
             overwrite: bool = ...) -> Tuple[Any, Dict[str, Any]]:
     """(gemmi.Structure with moved coordinates, the CLI's report as a dict)."""
 
+def pack(input: str, output: Optional[_Path] = ..., *, report: Optional[_Path] = ..., threads: int = ...,
+         max_iterations: int = ..., stall: int = ..., remove_unresolved: bool = ...,
+         overwrite: bool = ...) -> Tuple[Any, Dict[str, Any]]:
+    """(gemmi.Structure, or the xyz text; the CLI's pack report as a dict)."""
+
 def check(structure_or_path: Any, radii: str = ..., rigid: str = ..., tolerance: Optional[float] = ..., *,
           radius_scale: float = ..., top: int = ..., threads: int = ..., report: Optional[_Path] = ...,
           overwrite: bool = ...) -> Dict[str, Any]:

@@ -1,6 +1,7 @@
 """The Python API against the CLI (same bytes, same reports) and the low-level Scene/Solver."""
 import json
 import os
+import pathlib
 import subprocess
 
 import gemmi
@@ -244,3 +245,27 @@ def test_ctrl_c_stops_run_after_a_step(tmp_path):
     out, _ = child.communicate(timeout=60)
     words = out.split()
     assert child.returncode == 0 and words[0] == "interrupted" and words[2] == "True", out
+
+
+SUITE = pathlib.Path(__file__).resolve().parents[3] / "shared" / "packmol-suite"
+
+
+def test_pack_bytes_equal_cli_and_pass_packmols_test(cli, tmp_path, monkeypatch):
+    """declash.pack on a Packmol input writes the CLI's bytes, and fails like the CLI."""
+    if not (SUITE / "input_files").is_dir():
+        pytest.skip(f"{SUITE} is absent")
+    monkeypatch.chdir(SUITE)  # the suite's paths are relative to its folder, as Packmol runs them
+    by_cli, by_python = tmp_path / "cli.pdb", tmp_path / "py.pdb"
+    subprocess.run([cli, "pack", "input_files/mixture_pbc.inp", "-q", "--threads", "2", "-o", str(by_cli)], check=True)
+    structure, report = declash.pack("input_files/mixture_pbc.inp", output=by_python, threads=1)
+    assert by_python.read_bytes() == by_cli.read_bytes()
+    assert report["success"] is True and report["periodic"] is True
+    assert structure[0].count_atom_sites() == report["atoms"] == 3900
+    assert structure.cell.a == pytest.approx(40.0)
+    # The input given as text; a failing input returns success False and writes OUTPUT_FORCED.
+    text = (SUITE / "input_files" / "water_box_failed.inp").read_text()
+    _, failed = declash.pack(text, output=tmp_path / "f.pdb")
+    assert failed["success"] is False
+    assert (tmp_path / "f.pdb_FORCED").exists() and not (tmp_path / "f.pdb").exists()
+    with pytest.raises(RuntimeError, match="line 2: unknown keyword"):
+        declash.pack("output o.pdb\nfrobnicate 1\nstructure w.pdb\n number 1\n inside box 0 0 0 9 9 9\nend structure\n")
