@@ -538,14 +538,7 @@ py::tuple pack(const std::string& text, const std::string& input_name, const std
         if (r.format == "mmcif") {
             rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
         } else {
-            char* buffer = nullptr;
-            size_t size = 0;
-            std::FILE* f = open_memstream(&buffer, &size);
-            if (!f) throw std::runtime_error("out of memory");
-            r.write(f);
-            std::fclose(f);
-            rendered.assign(buffer, size);
-            std::free(buffer);
+            rendered = render_text([&](std::FILE* f) { r.write(f); });
         }
         j = r.report(job.input_name, 0.0, 0.0);
         OutputBatch batch(r.check.passed ? overwrite : true);

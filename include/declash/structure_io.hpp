@@ -108,6 +108,9 @@ enum class MmcifRows { fast, gemmi };
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
                              const float* y, const float* z, MmcifRows rows = MmcifRows::fast);
 
+// The text that `write` writes to a FILE*, in memory.
+std::string render_text(const std::function<void(std::FILE*)>& write);
+
 // One-file conveniences (replace an existing file).
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);
 void write_file_atomically(const std::string& path, const std::string& text);

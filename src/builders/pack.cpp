@@ -478,6 +478,36 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     return pack;
 }
 
+namespace {
+// Packmol's pair rule as a clash criterion: per atom its body (fixed molecules share one, so
+// fixed-fixed pairs never count) and its molecule; a pair fails when tol^2 - d^2 >= precision
+// (uniform radii) or d < r_i + r_j (per-atom radii: stricter than Packmol's); minimum image
+// under pbc.
+struct PairRule {
+    std::vector<uint32_t> body, molecule_of;
+    ClashCriterion criterion;
+    PairRule(const PackInput& input, const PackScene& pack, const std::vector<uint32_t>& first) {
+        const Scene& scene = pack.scene;
+        const size_t molecules = scene.molecules.size();
+        body.resize(first.back());
+        molecule_of.resize(first.back());
+        for (size_t m = 0; m < molecules; ++m)
+            for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
+                body[a] = scene.fixed[m] ? uint32_t(molecules) : uint32_t(m);
+                molecule_of[a] = uint32_t(m);
+            }
+        const double tol2 = input.tolerance * input.tolerance;
+        if (pack.uniform_radius) {
+            criterion.distance = float(std::sqrt(std::max(tol2 - input.precision, 1e-12)));
+        } else {
+            criterion.radius = pack.atom_radius.data();
+            criterion.overlap_tolerance = 0.0f;
+        }
+        if (scene.periodic.enabled()) criterion.periodic = &scene.periodic;
+    }
+};
+} // namespace
+
 PackCheck check_packing(const PackInput& input, const PackScene& pack, const float* x,
                         const float* y, const float* z, int threads) {
     const Scene& scene = pack.scene;
@@ -485,24 +515,11 @@ PackCheck check_packing(const PackInput& input, const PackScene& pack, const flo
     const size_t atoms = first.back();
     PackCheck check;
     // Pairs: fixed molecules share one body id, so fixed-fixed pairs never count (as in Packmol).
-    std::vector<uint32_t> body(atoms);
-    const uint32_t fixed_body = uint32_t(scene.molecules.size());
-    std::vector<uint32_t> molecule_of(atoms);
-    for (size_t m = 0; m < scene.molecules.size(); ++m)
-        for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
-            body[a] = scene.fixed[m] ? fixed_body : uint32_t(m);
-            molecule_of[a] = uint32_t(m);
-        }
-    ClashCriterion criterion;
+    const PairRule rule(input, pack, first);
+    const std::vector<uint32_t>& molecule_of = rule.molecule_of;
+    const ClashCriterion& criterion = rule.criterion;
+    const std::vector<uint32_t>& body = rule.body;
     const double tol2 = input.tolerance * input.tolerance;
-    if (pack.uniform_radius) {
-        // Packmol: a pair fails when tol^2 - d^2 >= precision.
-        criterion.distance = float(std::sqrt(std::max(tol2 - input.precision, 1e-12)));
-    } else {
-        criterion.radius = pack.atom_radius.data(); // d < r_i + r_j (stricter than Packmol's)
-        criterion.overlap_tolerance = 0.0f;
-    }
-    if (scene.periodic.enabled()) criterion.periodic = &scene.periodic;
     const ClashReport r = find_clashes(x, y, z, body.data(), atoms, criterion, 8, threads);
     check.distance_violations = r.clash_pairs;
     check.min_distance = r.has_min_distance ? r.min_distance : -1.0;
@@ -651,21 +668,10 @@ PackUnresolved find_unresolved(const PackInput& input, const PackScene& pack, co
     PackUnresolved u;
     u.score.assign(molecules, 0);
     u.per_structure.assign(input.structures.size(), 0);
-    std::vector<uint32_t> body(atoms), molecule_of(atoms);
-    for (size_t m = 0; m < molecules; ++m)
-        for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
-            body[a] = scene.fixed[m] ? uint32_t(molecules) : uint32_t(m);
-            molecule_of[a] = uint32_t(m);
-        }
-    ClashCriterion criterion;
-    const double tol2 = input.tolerance * input.tolerance;
-    if (pack.uniform_radius) {
-        criterion.distance = float(std::sqrt(std::max(tol2 - input.precision, 1e-12)));
-    } else {
-        criterion.radius = pack.atom_radius.data();
-        criterion.overlap_tolerance = 0.0f;
-    }
-    if (scene.periodic.enabled()) criterion.periodic = &scene.periodic;
+    const PairRule rule(input, pack, first);
+    const std::vector<uint32_t>& molecule_of = rule.molecule_of;
+    const ClashCriterion& criterion = rule.criterion;
+    const std::vector<uint32_t>& body = rule.body;
     const ClashReport r = find_clashes(x, y, z, body.data(), atoms, criterion, size_t(50000000), threads);
     for (const ClashPair& p : r.closest) {
         const uint32_t a = molecule_of[p.atom_a], b = molecule_of[p.atom_b];

@@ -635,23 +635,27 @@ void OutputBatch::add_text(const std::string& path, const std::string& text) {
     items_.push_back({path, write_temporary(path, text)});
 }
 
+std::string render_text(const std::function<void(std::FILE*)>& write) {
+    char* buffer = nullptr;
+    size_t size = 0;
+    std::FILE* f = open_memstream(&buffer, &size);
+    if (!f) fail("out of memory");
+    try {
+        write(f);
+    } catch (...) {
+        std::fclose(f);
+        std::free(buffer);
+        throw;
+    }
+    std::fclose(f);
+    std::string text(buffer, size);
+    std::free(buffer);
+    return text;
+}
+
 void OutputBatch::add_stream(const std::string& path, const std::function<void(std::FILE*)>& write) {
     if (ends_with_gz(path)) {
-        char* buffer = nullptr;
-        size_t size = 0;
-        std::FILE* f = open_memstream(&buffer, &size);
-        if (!f) fail(path + ": out of memory");
-        try {
-            write(f);
-        } catch (...) {
-            std::fclose(f);
-            std::free(buffer);
-            throw;
-        }
-        std::fclose(f);
-        std::string text(buffer, size);
-        std::free(buffer);
-        add_text(path, text);
+        add_text(path, render_text(write));
         return;
     }
     const std::string tmp = write_temporary(path, "");
