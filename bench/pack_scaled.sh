@@ -5,6 +5,8 @@
 #   solvprotein_1M    the suite's fixed protein in a sphere of 332,000 waters (1.0M atoms)
 #   bilayer_200k      the suite's toy bilayer with water, 175 times its area (200k atoms)
 #   vesicle_pbc_1M    the suite's periodic toy vesicle grown to a 140 Å radius (~1M atoms)
+#   exosome           (only when named) Packmol.jl's exosome tutorial size: 20,593 all-atom POPC
+#                     (one residue of Debian's POPC.pdb) on a 230 Å vesicle, 3.6M waters; 13.6M atoms
 # Usage: bench/pack_scaled.sh [PATH/TO/declash] [RUNS] [NAMES...]
 set -euo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -60,6 +62,49 @@ awk 'BEGIN {
   printf "structure structure_files/water.pdb\n  resnumbers 2\n  number %d\n  inside sphere 0. 0. 0. %.1f\nend structure\n", win, R - 14.5;
   printf "structure structure_files/water.pdb\n  resnumbers 2\n  number %d\n  outside sphere 0. 0. 0. %.1f\nend structure\n", wout, R + 15.5;
 }' > vesicle_pbc_1M.inp
+
+if [[ " $NAMES " == *" exosome "* ]]; then
+    /usr/bin/python3 - <<'X'
+lines = [l for l in open('/usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb') if l.startswith(('ATOM', 'HETATM'))]
+first = lines[0][22:26]
+res = [l for l in lines if l[22:26] == first and l[17:20] == 'POP']
+with open('structure_files/popc.pdb', 'w') as out:
+    for i, l in enumerate(res):
+        out.write(l[:6] + '%5d' % (i + 1) + l[11:])
+    out.write('END\n')
+X
+    cat > exosome.inp <<'X'
+tolerance 2.0
+output exosome.pdb
+structure structure_files/popc.pdb
+  number 11986
+  atoms 20
+    outside sphere 0. 0. 0. 247.
+  end atoms
+  atoms 88 131
+    inside sphere 0. 0. 0. 232.
+  end atoms
+end structure
+structure structure_files/popc.pdb
+  number 8607
+  atoms 20
+    inside sphere 0. 0. 0. 213.
+  end atoms
+  atoms 88 131
+    outside sphere 0. 0. 0. 228.
+  end atoms
+end structure
+structure structure_files/water.pdb
+  number 1260000
+  inside sphere 0. 0. 0. 208.
+end structure
+structure structure_files/water.pdb
+  number 2340000
+  inside box -257.5 -257.5 -257.5 257.5 257.5 257.5
+  outside sphere 0. 0. 0. 252.
+end structure
+X
+fi
 
 echo "| input | atoms | wall s (median of $RUNS) | iterations | place s | solve s | check s | write s | peak RSS GB | result |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
