@@ -2,7 +2,13 @@
 # by them. They expect CASE (the case name), SKIP (the skip exit code) and PYTHON (python3).
 
 fail() { echo "FAIL [$CASE]: $*" >&2; exit 1; }
-skip() { echo "SKIP [$CASE]: $*"; exit "$SKIP"; }
+# A case whose data or tools are absent skips, except in CI (CI=true), where everything must be
+# there: a skip would let CI pass without testing anything, so it fails instead.
+skip() {
+    [[ ${CI:-} == true ]] && fail "needed in CI, but absent: $*"
+    echo "SKIP [$CASE]: $*"
+    exit "$SKIP"
+}
 
 # json_get FILE KEY: prints a top-level field of a JSON file (true/false/null as JSON spells them).
 json_get() {

@@ -10,6 +10,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import declash
+from conftest import skip_unless_ci
 
 VESICLE = dict(radius=35, max_iterations=12, seed=3)  # a small vesicle, a few solver steps
 VESICLE_ARGS = ["--radius", "35", "--max-iterations", "12", "--seed", "3"]
@@ -253,7 +254,7 @@ SUITE = pathlib.Path(__file__).resolve().parents[3] / "shared" / "packmol-suite"
 def test_pack_bytes_equal_cli_and_pass_packmols_test(cli, tmp_path, monkeypatch):
     """declash.pack on a Packmol input writes the CLI's bytes, and fails like the CLI."""
     if not (SUITE / "input_files").is_dir():
-        pytest.skip(f"{SUITE} is absent")
+        skip_unless_ci(f"{SUITE} is absent")
     monkeypatch.chdir(SUITE)  # the suite's paths are relative to its folder, as Packmol runs them
     by_cli, by_python = tmp_path / "cli.pdb", tmp_path / "py.pdb"
     subprocess.run([cli, "pack", "input_files/mixture_pbc.inp", "-q", "--threads", "2", "-o", str(by_cli)], check=True)
