@@ -22,18 +22,15 @@ namespace declash::cli {
 namespace {
 
 struct PackOptions {
-    std::string input, output, report;
-    int threads = 0;
-    uint32_t max_iterations = 0; // 0: the input's budget or the default
-    uint32_t stall = 2000;
-    int trial_interval = -1, trials = -1; // -1: the solver's defaults
-    bool overwrite = false, quiet = false, remove_unresolved = false;
+    std::string input, report;
+    PackJob job; // output, threads, iteration cap, stall, trials, remove_unresolved
+    bool overwrite = false, quiet = false;
 };
 
 int run_pack_command(const PackOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
-    PackJob job;
+    PackJob job = o.job;
     if (o.input.empty() || o.input == "-") {
         std::ostringstream ss;
         ss << std::cin.rdbuf();
@@ -48,13 +45,6 @@ int run_pack_command(const PackOptions& o) {
         job.input_name = o.input;
         job.input_dir = std::filesystem::path(o.input).parent_path().string();
     }
-    job.output = o.output;
-    job.threads = o.threads;
-    job.max_iterations = o.max_iterations;
-    job.stall = o.stall;
-    job.trial_interval = o.trial_interval;
-    job.trials = o.trials;
-    job.remove_unresolved = o.remove_unresolved;
     PackRun r = prepare_pack_job(job);
     check_output_path(r.output, o.overwrite);
     if (!o.report.empty()) {
@@ -115,14 +105,14 @@ Subcommand add_pack_command(CLI::App& parent) {
     auto o = std::make_shared<PackOptions>();
     CLI::App* app = parent.add_subcommand("pack", "Run a Packmol input file: pack molecules into regions, clash-free");
     app->add_option("input", o->input, "Packmol input file (.inp); omitted or -: read standard input");
-    app->add_option("-o,--output", o->output, "Output file (overrides the input's 'output'; .pdb, .xyz or .cif)");
+    app->add_option("-o,--output", o->job.output, "Output file (overrides the input's 'output'; .pdb, .xyz or .cif)");
     app->add_option("--report", o->report, "Write a JSON report");
-    app->add_option("--threads", o->threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
-    app->add_option("--max-iterations", o->max_iterations, "Iteration cap (0: nloop x maxit of the input, else 20000)")->capture_default_str();
-    app->add_option("--stall", o->stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
-    app->add_option("--trial-interval", o->trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
-    app->add_option("--trials", o->trials, "Poses each jammed molecule tries per round [default: 32]")->check(CLI::Range(1, 100000));
-    app->add_flag("--remove-unresolved", o->remove_unresolved, "If the packing fails, remove the molecules still in violation (the most violating first) and write the rest");
+    app->add_option("--threads", o->job.threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
+    app->add_option("--max-iterations", o->job.max_iterations, "Iteration cap (0: nloop x maxit of the input, else 20000)")->capture_default_str();
+    app->add_option("--stall", o->job.stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
+    app->add_option("--trial-interval", o->job.trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
+    app->add_option("--trials", o->job.trials, "Poses each jammed molecule tries per round [default: 32]")->check(CLI::Range(1, 100000));
+    app->add_flag("--remove-unresolved", o->job.remove_unresolved, "If the packing fails, remove the molecules still in violation (the most violating first) and write the rest");
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress or notes");
     return {app, [o] { return run_pack_command(*o); }};

@@ -61,6 +61,17 @@ struct ConstraintSet {
     // solver only translates it).
     bool fixed_orientation = false;
     bool empty() const { return entries.empty() && !fixed_orientation; }
+    // Calls visit(constraint, atom) for each constraint and each atom it applies to, in a
+    // molecule of `atoms` atoms, entries in order.
+    template <class Visit>
+    void for_each_atom(uint32_t atoms, Visit&& visit) const {
+        for (const Entry& e : entries) {
+            if (e.atoms.empty())
+                for (uint32_t a = 0; a < atoms; ++a) visit(e.constraint, a);
+            else
+                for (uint32_t a : e.atoms) visit(e.constraint, a);
+        }
+    }
 };
 
 } // namespace declash

@@ -295,8 +295,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
             switch (c.shape) {
             case ConstraintShape::sphere:
                 c.p[3] += c.outside ? -r : r;
-                usable = c.p[3] > 0 || !c.outside;
-                if (!c.outside && c.p[3] <= 0) usable = false;
+                usable = c.p[3] > 0; // outside a sphere of radius <= 0 binds nothing
                 break;
             case ConstraintShape::plane: {
                 const double n = std::sqrt(c.p[0] * c.p[0] + c.p[1] * c.p[1] + c.p[2] * c.p[2]);
@@ -552,12 +551,7 @@ PackCheck check_packing(const PackInput& input, const PackScene& pack, const flo
                 if (bad.size() < 64) bad.push_back({"constraint", uint32_t(m), a, 0, 0, f, c.describe()});
             }
         };
-        for (const ConstraintSet::Entry& e : set.entries) {
-            if (e.atoms.empty())
-                for (uint32_t a = 0; a < n; ++a) test(e.constraint, a);
-            else
-                for (uint32_t a : e.atoms) test(e.constraint, a);
-        }
+        set.for_each_atom(n, test);
     }
     std::sort(bad.begin(), bad.end(), [](const PackViolation& a, const PackViolation& b) { return a.value > b.value; });
     for (size_t i = 0; i < bad.size() && i < 8; ++i) check.worst.push_back(bad[i]);
@@ -688,12 +682,7 @@ PackUnresolved find_unresolved(const PackInput& input, const PackScene& pack, co
                 const double p[3] = {double(x[i]), double(y[i]), double(z[i])};
                 if (c.penalty(p) >= input.precision) ++u.score[m];
             };
-            for (const ConstraintSet::Entry& e : set.entries) {
-                if (e.atoms.empty())
-                    for (uint32_t a = 0; a < n; ++a) test(e.constraint, a);
-                else
-                    for (uint32_t a : e.atoms) test(e.constraint, a);
-            }
+            set.for_each_atom(n, test);
         }
     for (size_t m = 0; m < molecules; ++m)
         if (u.score[m] > 0) ++u.per_structure[pack.structure_of[m]];

@@ -344,7 +344,6 @@ PackInput parse_pack_input(const std::string& text) {
     if (in.structures.empty()) throw PackInputError(0, "the input has no 'structure' block");
     if (!tolerance_seen) note("tolerance", "no 'tolerance' given: 2.0 Å (Packmol's usual value)");
     if (!output_seen) throw PackInputError(0, "the input has no 'output' (or give -o)");
-    (void)output_seen;
     if (in.nloop > 0 || in.maxit > 0)
         note("nloop", "nloop x maxit (Packmol's default nloop 200 per structure, maxit 20) caps declash's iterations");
     for (const PackStructure& st : in.structures) {

@@ -119,8 +119,6 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
     auto solve = [&](uint32_t stall) {
         Solver solver(pack.scene, settings);
         solver_threads = solver.threads();
-        const size_t n = pack.scene.molecules.size();
-        (void)n;
         return run_pack(solver, stall, progress);
     };
     PackRunResult& run = r.run;
