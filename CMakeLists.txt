@@ -36,6 +36,7 @@ endif()
 add_library(declash_core STATIC
   src/builders/assembly.cpp
   src/builders/lipid_mix.cpp
+  src/builders/bilayer.cpp
   src/builders/pack.cpp
   src/builders/pack_input.cpp
   src/builders/vesicle.cpp
@@ -53,6 +54,7 @@ add_library(declash_core STATIC
   src/io/pack_output.cpp
   src/io/structure_edit.cpp
   src/io/structure_io.cpp
+  src/runs/bilayer_run.cpp
   src/runs/check_run.cpp
   src/runs/clash_rule.cpp
   src/runs/pack_run.cpp
@@ -90,6 +92,7 @@ add_executable(declash
   apps/declash/cmd_bench.cpp
   apps/declash/cmd_resolve.cpp
   apps/declash/cmd_pack.cpp
+  apps/declash/cmd_bilayer.cpp
 )
 target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
 

@@ -55,5 +55,6 @@ Subcommand add_check_command(CLI::App& parent);
 Subcommand add_bench_command(CLI::App& parent);
 Subcommand add_resolve_command(CLI::App& parent);
 Subcommand add_pack_command(CLI::App& parent);
+Subcommand add_bilayer_command(CLI::App& parent);
 
 } // namespace declash::cli

@@ -13,7 +13,7 @@ int main(int argc, char** argv) {
     app.set_version_flag("--version", "declash 0.1.0");
     const Subcommand commands[] = {add_vesicle_command(app), add_check_command(app),
                                    add_bench_command(app), add_resolve_command(app),
-                                   add_pack_command(app)};
+                                   add_pack_command(app), add_bilayer_command(app)};
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -60,6 +60,10 @@ struct ConstraintSet {
     // Packmol's constrain_rotation: the molecule keeps the orientation it was placed with (the
     // solver only translates it).
     bool fixed_orientation = false;
+    // Types whose sets have the same group (>= 0) and as many atoms are conformers of one
+    // molecule, which pose trials may swap (declash bilayer's lipid species); -1: never swapped
+    // (each of pack's structures keeps its own coordinates).
+    int32_t conformer_group = -1;
     bool empty() const { return entries.empty() && !fixed_orientation; }
     // Calls visit(constraint, atom) for each constraint and each atom it applies to, in a
     // molecule of `atoms` atoms, entries in order.

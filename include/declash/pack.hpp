@@ -50,6 +50,11 @@ struct PackStructure {
     double radius = -1;         // Å, every atom's radius; < 0: tolerance / 2
     bool rotation_constrained[3] = {false, false, false}; // x, y, z
     double rotation_bounds[3][2] = {{0, 0}, {0, 0}, {0, 0}}; // degrees: centre, half width
+    // Not Packmol keywords (the parser never sets them); for builders that generate inputs:
+    bool place = true;               // false: build_pack_scene leaves these molecules at the
+                                     // origin, and the caller poses them before solving
+    bool inside_periodic_box = true; // false: under pbc, no inside-box constraint on every atom
+                                     // (the molecules may straddle the periodic boundary)
 };
 
 struct PackInput {

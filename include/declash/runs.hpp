@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "declash/assembly.hpp"
+#include "declash/bilayer.hpp"
 #include "declash/clash_check.hpp"
 #include "declash/lipid_mix.hpp"
 #include "declash/pack.hpp"
@@ -180,5 +181,34 @@ PackRun prepare_pack_job(const PackJob& job);
 // Reads the structure files, places, solves, and checks; `say` gets notes and the summary line.
 void run_pack_job(PackRun& run, const PackJob& job, const std::function<void(const std::string&)>& say,
                   const ProgressCallback& progress);
+// The part of run_pack_job after the scene is built (run.input, files and pack filled): the
+// solver run, the written coordinates (rounded as the format holds them), Packmol's test on
+// them, --remove-unresolved, the target path. Sets phase[2] (solve) and phase[3] (check).
+// `adjust` (may be empty) may change the solver settings before the run.
+void solve_pack_run(PackRun& run, const PackJob& job, const std::function<void(const std::string&)>& say,
+                    const ProgressCallback& progress,
+                    const std::function<void(SolverSettings&)>& adjust = {});
+
+// ---- bilayer (planar periodic membranes) -----------------------------------------------------
+struct BilayerJob {
+    BilayerRequest request;
+    std::string output = "bilayer.pdb"; // .pdb (CRYST1, CONECT) or .cif (_cell)
+    int threads = 0;                    // 0: 1 below 50,000 atoms, else all
+    uint32_t max_iterations = 20000;
+    uint32_t stall = 2000;              // iterations without a new low of unresolved molecules
+    bool remove_unresolved = false;     // remove molecules still in violation, write the rest
+    int trial_interval = -1, trials = -1;// pose trials (-1: the solver's defaults)
+};
+struct BilayerRun {
+    BilayerBuild build;   // the generated input's roles, planes, counts (its pack moved to run)
+    PackRun run;          // input, files, scene, solver run, Packmol's test, written coordinates
+    BilayerQuality quality; // measured on the written coordinates
+    bool passed = false;  // Packmol's test passed, no water in the core, no lipid in a protein
+    double build_seconds = 0;
+    nlohmann::json report(double format_seconds, double seconds) const;
+};
+// Builds, solves, rounds and checks. Throws std::runtime_error on bad input (nothing written).
+void run_bilayer_job(BilayerRun& run, const BilayerJob& job, const std::function<void(const std::string&)>& say,
+                     const ProgressCallback& progress);
 
 } // namespace declash

@@ -80,6 +80,9 @@ struct Scene {
     std::vector<MoleculeType> types;
     std::vector<Molecule> molecules;
     Vec3 centre{0.0f}; // Å, centre of the spheres the leaflet springs refer to
+    // Zero: leaflets are spheres about `centre` (vesicles). A unit vector: leaflets are planes
+    // normal to it, a molecule's target radius its signed height above `centre` (bilayers).
+    Vec3 leaflet_normal{0.0f};
     // Optional per-molecule arrays, empty when unused (kept out of the 40-byte Molecule):
     std::vector<Anchor> anchors; // declash resolve: the pose the anchor spring pulls back to
     std::vector<uint8_t> fixed;  // 1 = never moves (still pushes the others)

@@ -15,7 +15,12 @@ struct LeafletError {
     Vec3 axis{0.0f};         // unit rotation axis that turns the up axis toward the target
 };
 
-LeafletError leaflet_error(const Molecule& molecule, const MoleculeType& type, Vec3 centre);
+// Spherical leaflets (vesicles) when `plane_normal` is zero: the radial direction points from
+// the centre to the molecule and the radius is their distance. Planar leaflets (bilayers) when it
+// is a unit vector: the radial direction is the normal and the "radius" the signed height
+// (position - centre) . normal, so an inner (lower) leaflet has a negative target radius.
+LeafletError leaflet_error(const Molecule& molecule, const MoleculeType& type, Vec3 centre,
+                           Vec3 plane_normal = Vec3(0.0f));
 
 // True when the molecule is within both leeways (molecules without a leaflet always are).
 bool within_leeway(const Molecule& molecule, const LeafletError& error,

@@ -39,6 +39,10 @@ MoleculeSelection lipid_selection(const std::string& spec, const std::string& he
 std::vector<MoleculeType> read_molecule_types(const MoleculeSelection& selection,
                                               std::vector<std::string>* notes = nullptr);
 
+// Number n of a CHARMM-style tail carbon name "C<chain><n>" for chain '2' or '3', else -1 (the
+// terminal tail carbons are the largest n of each chain).
+int tail_carbon_index(const std::string& name, char chain);
+
 // Atoms of a structure file with the residue each belongs to, for clash checks.
 struct ResidueLabel {
     std::string chain, name, seqid; // seqid includes the insertion code
@@ -100,6 +104,8 @@ private:
 // table: Bondi's radii for the common elements of biomolecules (H 1.20, C 1.70, N 1.55, O 1.52,
 // P 1.80, S 1.80). An unknown symbol gives 1.0 Å (gemmi's value for element X).
 float vdw_radius(const std::string& element);
+// Standard atomic weight (g/mol) of an element symbol, from gemmi's table; 0 for an unknown one.
+double element_mass(const std::string& element);
 
 // The mmCIF text add_scene_mmcif writes. Its _atom_site rows are formatted straight into the
 // text (`fast`, the default), or by gemmi's document writer (`gemmi`: the same bytes, about

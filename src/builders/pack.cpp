@@ -179,7 +179,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         scene.types.push_back(std::move(t));
         ConstraintSet set;
         for (const auto& e : st.constraints) set.entries.push_back(e);
-        if (input.periodic && !st.fixed) {
+        if (input.periodic && !st.fixed && st.inside_periodic_box) {
             // Packmol adds the periodic box as an inside-box constraint of every free atom.
             Constraint box;
             box.shape = ConstraintShape::box;
@@ -237,7 +237,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     std::map<std::string, std::vector<size_t>> groups; // region text -> structures
     std::vector<std::string> order;
     for (size_t s = 0; s < ns; ++s) {
-        if (input.structures[s].fixed) continue;
+        if (input.structures[s].fixed || !input.structures[s].place) continue;
         std::string key;
         for (const auto& e : scene.type_constraints[s].entries) {
             key += e.constraint.describe();

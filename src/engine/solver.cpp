@@ -85,6 +85,8 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     : scene_(scene), settings_(settings), search_(search),
       threads_(resolve_threads(settings.threads)) {
     validate(settings_);
+    if (scene.leaflet_normal != Vec3(0.0f) && settings_.force_model == ForceModel::thesis)
+        throw std::invalid_argument("planar leaflets need the overlap force model (the thesis's spring pulls toward a centre)");
     type_first_.assign(scene.types.size() + 1, 0);
     for (size_t t = 0; t < scene.types.size(); ++t) {
         if (scene.types[t].atoms.empty())
@@ -188,8 +190,12 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     twins_.resize(scene.types.size());
     for (size_t a = 0; a < scene.types.size(); ++a)
         for (size_t b = 0; b < scene.types.size(); ++b)
-            if ((a == b || scene.type_constraints.empty()) && scene.types[a].name == scene.types[b].name &&
-                scene.types[a].atoms.size() == scene.types[b].atoms.size())
+            if (a == b ||
+                (scene.type_constraints.empty() && scene.types[a].name == scene.types[b].name &&
+                 scene.types[a].atoms.size() == scene.types[b].atoms.size()) ||
+                (!scene.type_constraints.empty() && scene.type_constraints[a].conformer_group >= 0 &&
+                 scene.type_constraints[a].conformer_group == scene.type_constraints[b].conformer_group &&
+                 scene.types[a].atoms.size() == scene.types[b].atoms.size()))
                 twins_[a].push_back(uint32_t(b));
 }
 
@@ -468,7 +474,7 @@ StepStatus Solver::accumulate() {
         double lever2 = c.lever2;
         uint32_t touching = c.touching;
         const uint64_t contacts = c.contacts;
-        const LeafletError error = leaflet_error(mol, type, scene_.centre);
+        const LeafletError error = leaflet_error(mol, type, scene_.centre, scene_.leaflet_normal);
         bool in_place = within_leeway(mol, error, settings_);
         // Region constraints: every atom outside its region (or within the margin of its edge)
         // pushes its molecule like a contact does, by the correction that takes it inside.
@@ -675,7 +681,7 @@ void Solver::try_new_poses() {
         bool improved = false;
         // The target direction of the up axis: radial for leaflet molecules, else the current one.
         const Vec3 up_now = glm::normalize(mol.orientation * old_type.up);
-        const LeafletError error = leaflet_error(mol, old_type, scene_.centre);
+        const LeafletError error = leaflet_error(mol, old_type, scene_.centre, scene_.leaflet_normal);
         const Vec3 up_target = mol.leaflet == Leaflet::none
                                    ? up_now
                                    : error.radial_dir * leaflet_sign(mol.leaflet);

@@ -16,13 +16,18 @@ constexpr float degrees_per_radian = 57.29577951308232f;
 
 } // namespace
 
-LeafletError leaflet_error(const Molecule& m, const MoleculeType& type, Vec3 centre) {
+LeafletError leaflet_error(const Molecule& m, const MoleculeType& type, Vec3 centre, Vec3 plane_normal) {
     LeafletError e;
     if (m.leaflet == Leaflet::none) return e;
     const Vec3 p = m.position - centre;
-    const float dist = glm::length(p);
-    e.radial = dist - m.target_radius;
-    e.radial_dir = dist > 1e-6f ? p / dist : Vec3(0, 0, 1);
+    if (plane_normal != Vec3(0.0f)) {
+        e.radial = glm::dot(p, plane_normal) - m.target_radius;
+        e.radial_dir = plane_normal;
+    } else {
+        const float dist = glm::length(p);
+        e.radial = dist - m.target_radius;
+        e.radial_dir = dist > 1e-6f ? p / dist : Vec3(0, 0, 1);
+    }
     const Vec3 target = e.radial_dir * leaflet_sign(m.leaflet);
     const Vec3 current = glm::normalize(m.orientation * type.up);
     const float cosine = std::clamp(glm::dot(current, target), -1.0f, 1.0f);

@@ -233,17 +233,6 @@ bool is_water_or_ion(const gemmi::Residue& r) {
     return r.atoms.size() == 1; // a single-atom residue: an ion
 }
 
-// Number n of a CHARMM-style tail carbon name "C<chain><n>" for chain '2' or '3', else -1.
-int tail_carbon_index(const std::string& name, char chain) {
-    if (name.size() < 3 || name[0] != 'C' || name[1] != chain) return -1;
-    if (name.size() > 8) return -1; // no real tail carbon has that many digits
-    int n = 0;
-    for (size_t k = 2; k < name.size(); ++k) {
-        if (name[k] < '0' || name[k] > '9') return -1;
-        n = n * 10 + (name[k] - '0');
-    }
-    return n;
-}
 
 std::string residue_label(const gemmi::Chain& ch, const gemmi::Residue& r) {
     return r.name + " " + ch.name + "/" + r.seqid.str();
@@ -748,8 +737,23 @@ void write_scene_mmcif(const Scene& scene, const std::string& path, const std::s
     batch.publish();
 }
 
+int tail_carbon_index(const std::string& name, char chain) {
+    if (name.size() < 3 || name[0] != 'C' || name[1] != chain) return -1;
+    if (name.size() > 8) return -1; // no real tail carbon has that many digits
+    int n = 0;
+    for (size_t k = 2; k < name.size(); ++k) {
+        if (name[k] < '0' || name[k] > '9') return -1;
+        n = n * 10 + (name[k] - '0');
+    }
+    return n;
+}
+
 float vdw_radius(const std::string& element) {
     return gemmi::Element(element.c_str()).vdw_r();
+}
+
+double element_mass(const std::string& element) {
+    return gemmi::Element(element.c_str()).weight();
 }
 
 } // namespace declash

@@ -105,6 +105,20 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
                     in.periodic ? fmt::format(", periodic box {:g} x {:g} x {:g} Å", in.pbc_hi[0] - in.pbc_lo[0],
                                               in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2]) : ""));
     const double t_place = elapsed();
+    r.phase[0] = t_read;
+    r.phase[1] = t_place - t_read;
+    solve_pack_run(r, job, say, progress);
+    r.title = fmt::format("Built with declash pack from {}", input_name);
+}
+
+void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(const std::string&)>& say,
+                    const ProgressCallback& progress, const std::function<void(SolverSettings&)>& adjust) {
+    const auto start = std::chrono::steady_clock::now();
+    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    auto tell = [&](const std::string& line) { if (say) say(line); };
+    const PackInput& in = r.input;
+    PackScene& pack = r.pack;
+    const size_t atoms = pack.scene.atom_count();
     // ---- solve ----
     // Threads: as asked; by default one for small packings, where waking threads for each
     // stage costs more than the stage (results are identical for any count).
@@ -115,6 +129,7 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
     if (job.max_iterations > 0) settings.max_iterations = job.max_iterations;
     if (job.trial_interval >= 0) settings.overlap.trial_interval = uint32_t(job.trial_interval);
     if (job.trials > 0) settings.overlap.trials = uint32_t(job.trials);
+    if (adjust) adjust(settings);
     int solver_threads = 0;
     auto solve = [&](uint32_t stall) {
         Solver solver(pack.scene, settings);
@@ -189,13 +204,10 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
         }
     }
     const double t_check = elapsed();
-    r.phase[0] = t_read;
-    r.phase[1] = t_place - t_read;
-    r.phase[2] = t_solve - t_place;
+    r.phase[2] = t_solve;
     r.phase[3] = t_check - t_solve;
     r.solver_threads = solver_threads;
     r.target = check.passed ? r.output : r.output + "_FORCED";
-    r.title = fmt::format("Built with declash pack from {}", input_name);
 }
 
 void PackRun::write(std::FILE* out) const {

@@ -1,0 +1,141 @@
+// declash bilayer: a planar periodic bilayer (normal along z), optionally with proteins, water
+// and ions, resolved clash-free across the periodic boundaries and re-checked on the written
+// coordinates. Exit 0: the written file passes every check; 1: it does not (the best try is
+// written to OUTPUT_FORCED and the report says what failed); 2: bad input, nothing written.
+#include <chrono>
+#include <cstdio>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "cli_common.hpp"
+#include "declash/runs.hpp"
+#include "declash/structure_io.hpp"
+
+namespace declash::cli {
+
+namespace {
+
+struct BilayerOptions {
+    BilayerJob job;
+    std::string lipid, upper, lower, size, report;
+    std::vector<std::string> proteins;
+    bool overwrite = false, quiet = false;
+};
+
+void parse_size(const std::string& text, double& x, double& y) {
+    const size_t sep = text.find_first_of("xX");
+    auto number = [&](const std::string& s) {
+        size_t used = 0;
+        double v = 0;
+        try { v = std::stod(s, &used); } catch (...) { used = 0; }
+        if (s.empty() || used != s.size() || !std::isfinite(v) || v <= 0)
+            throw std::runtime_error("--size " + text + ": expected X or XxY in Å, e.g. 100 or 120x80");
+        return v;
+    };
+    x = number(text.substr(0, sep));
+    y = sep == std::string::npos ? x : number(text.substr(sep + 1));
+}
+
+int run_bilayer_command(BilayerOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    BilayerJob& job = o.job;
+    BilayerRequest& rq = job.request;
+    if (!o.lipid.empty() && (!o.upper.empty() || !o.lower.empty()))
+        throw std::runtime_error("give --lipid for both leaflets, or --upper and --lower, not both");
+    if (!o.lipid.empty()) rq.upper = o.lipid;
+    if (!o.upper.empty()) rq.upper = o.upper;
+    rq.lower = o.lower.empty() ? (o.upper.empty() ? "" : o.upper) : o.lower;
+    if (!o.lower.empty() && o.upper.empty() && o.lipid.empty())
+        throw std::runtime_error("--lower needs --upper");
+    if (!o.size.empty()) parse_size(o.size, rq.size_x, rq.size_y);
+    if (o.size.empty() && rq.lipids == 0) throw std::runtime_error("give --size X[xY] (Å) or --lipids N");
+    for (const std::string& p : o.proteins) {
+        try {
+            rq.proteins.push_back(parse_bilayer_protein(p));
+        } catch (const std::invalid_argument& e) {
+            throw std::runtime_error(e.what());
+        }
+    }
+    check_output_path(job.output, o.overwrite);
+    if (!o.report.empty()) {
+        check_output_path(o.report, o.overwrite);
+        if (o.report == job.output) throw std::runtime_error("the report and the output are the same file");
+    }
+    auto say = [&](const std::string& line) {
+        if (!o.quiet) fmt::print(stderr, "{}\n", line);
+    };
+    BilayerRun br;
+    Progress progress(o.quiet);
+    run_bilayer_job(br, job, say, [&](const StepStatus& s, double t) { progress.update(s, t, br.run.pack.scene.molecules.size()); });
+    progress.finish();
+    const PackRun& r = br.run;
+    if (!br.passed) check_output_path(r.target, true);
+    const double before_write = elapsed();
+    OutputBatch batch(br.passed ? o.overwrite : true);
+    if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
+    else batch.add_stream(r.target, [&](std::FILE* f) { r.write(f); });
+    if (!o.report.empty()) batch.add_text(o.report, br.report(elapsed() - before_write, elapsed()).dump(2) + "\n");
+    batch.publish();
+    const BilayerQuality& q = br.quality;
+    const BilayerBuild& b = br.build;
+    say(fmt::format("area per lipid {:.2f} / {:.2f} Å² (upper / lower), P-P thickness {:.2f} Å, lipid axis cos median {:.3f} / {:.3f}, min {:.3f} / {:.3f}",
+                    q.area_per_lipid[0], q.area_per_lipid[1], q.thickness, q.cos_median[0], q.cos_median[1], q.cos_min[0], q.cos_min[1]));
+    if (b.waters > 0)
+        say(fmt::format("water {:.3f} / {:.3f} g/cm³ (upper / lower slab, less the solute volume), bulk {:.3f} / {:.3f} g/cm³; {} water atoms within {:g} Å of the mid-plane",
+                        q.water_density[0], q.water_density[1], q.bulk_density[0], q.bulk_density[1], q.water_atoms_in_core, hydrophobic_core));
+    for (size_t i = 0; i < b.protein_names.size(); ++i)
+        say(fmt::format("{}: displaced {} lipids", b.protein_names[i], b.displaced[i]));
+    if (br.passed) {
+        if (!r.removed.empty())
+            say(fmt::format("note: {} molecules were removed (--remove-unresolved): the report lists them", r.removed.size()));
+        say(fmt::format("Success! {} molecules, {} atoms in {} iterations, {:.2f} s; closest pair {:.3f} Å; written {}",
+                        r.pack.scene.molecules.size(), r.pack.scene.atom_count(), r.run.run.iterations, elapsed(),
+                        r.check.min_distance, r.output));
+        return exit_ok;
+    }
+    fmt::print(stderr, "declash bilayer: FAILED after {} iterations{}: {} atom pairs closer than {:g} Å, {} atoms outside their leeways or slabs, "
+                       "{} water atoms in the core, {} lipid atoms inside proteins\n",
+               r.run.run.iterations, r.run.stalled ? " (no progress, stopped early)" : "", r.check.distance_violations,
+               r.input.tolerance, r.check.constraint_violations, q.water_atoms_in_core, q.lipid_atoms_in_protein);
+    fmt::print(stderr, "The best try is written to {}\n", r.target);
+    return exit_not_clean;
+}
+
+} // namespace
+
+Subcommand add_bilayer_command(CLI::App& parent) {
+    auto o = std::make_shared<BilayerOptions>();
+    CLI::App* app = parent.add_subcommand("bilayer", "Build a planar periodic bilayer: lipids, proteins, water and ions, clash-free");
+    app->add_option("--lipid", o->lipid, "Lipids of both leaflets: SPECIES[:FRACTION],... (POPC DPPC DOPC POPE DMPC DLPC DLPE or FILE[:RESNAME]) [default: POPC]");
+    app->add_option("--upper", o->upper, "Lipids of the upper leaflet (asymmetric bilayers; with --lower)");
+    app->add_option("--lower", o->lower, "Lipids of the lower leaflet");
+    app->add_option("--size", o->size, "Box edges in the membrane plane: X or XxY (Å)");
+    app->add_option("--lipids", o->job.request.lipids, "Lipids in both leaflets (a square box; instead of --size)");
+    app->add_option("--apl", o->job.request.area_per_lipid, "Area per lipid in each leaflet (Å²), outside proteins")->capture_default_str();
+    app->add_option("--water", o->job.request.water, "Water beyond each leaflet's phosphate plane (Å); 0: none")->capture_default_str();
+    app->add_option("--salt", o->job.request.salt, "NaCl concentration of the water (mol/L), plus neutralising ions")->capture_default_str();
+    app->add_option("--water-file", o->job.request.water_file, "PDB whose first residue is the water model [default: OpenMM's tip3p.pdb]");
+    app->add_option("--protein", o->proteins, "FILE[@X,Y[,Z]][:COUNT]: a PDB protein, z along the membrane normal and its z = 0 at the mid-plane (OPM/PPM orientation); @ its centroid's x, y in the box and a z shift (Å); repeatable");
+    app->add_flag("--fixed-protein", o->job.request.fixed_proteins, "Proteins never move (else rigid bodies that keep their orientation)");
+    app->add_option("--tolerance", o->job.request.tolerance, "Minimum distance between atoms of different molecules (Å)")->capture_default_str();
+    app->add_option("--leeway", o->job.request.leeway, "How far a lipid's centroid may leave its height in the leaflet (Å)")->capture_default_str();
+    app->add_option("--leeway-angle", o->job.request.leeway_angle, "How far a lipid's axis may tilt from the normal (degrees)")->capture_default_str();
+    app->add_option("--gap", o->job.request.leaflet_gap, "Gap between the leaflets' mean chain ends (Å)")->capture_default_str();
+    app->add_option("--head", o->job.request.head_atom, "Head atom name of the lipids [default: P]");
+    app->add_option("--seed", o->job.request.seed, "Random seed")->capture_default_str();
+    app->add_option("-o,--output", o->job.output, "Output: .pdb (CRYST1, CONECT) or .cif (_cell); .gz compresses")->capture_default_str();
+    app->add_option("--report", o->report, "Write a JSON report");
+    app->add_option("--threads", o->job.threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
+    app->add_option("--max-iterations", o->job.max_iterations, "Iteration cap")->capture_default_str();
+    app->add_option("--stall", o->job.stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
+    app->add_option("--trial-interval", o->job.trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
+    app->add_option("--trials", o->job.trials, "Poses each jammed molecule tries per round [default: 32]")->check(CLI::Range(1, 100000));
+    app->add_flag("--remove-unresolved", o->job.remove_unresolved, "If it fails, remove the molecules still in violation and write the rest");
+    app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
+    app->add_flag("-q,--quiet", o->quiet, "No progress or notes");
+    return {app, [o] { return run_bilayer_command(*o); }};
+}
+
+} // namespace declash::cli

@@ -1,0 +1,121 @@
+// Planar periodic bilayers (declash bilayer): two leaflets of rigid lipids with the membrane
+// normal along z and the mid-plane at z = 0, water and ions above and below, proteins inserted.
+//
+// A bilayer is built as a generated Packmol-style input (pack.hpp), so that one constraint
+// model, one solver run and one success test serve `pack` and `bilayer`:
+//   - each lipid conformer of each leaflet is a structure; its lipids are held by planar leaflet
+//     springs (Scene::leaflet_normal = z; the vesicle's springs with the sphere flattened): the
+//     centroid within `leeway` Å of its height with the head atom on the phosphate plane, the
+//     axis within `leeway_angle` of the normal; conformers of one species may swap in pose trials;
+//   - water and ions are structures inside the two slabs |z| >= water_from of the box, so that
+//     nothing of them enters the hydrophobic core;
+//   - a protein is a structure placed from its file (z along the normal, the mid-plane at the
+//     file's z = 0: the OPM/PPM convention), fixed or a free rigid body that keeps its orientation.
+// The box is periodic on every axis (pbc); lipids may straddle its x and y boundaries.
+// Units: Å, degrees, mol/L, g/cm^3.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "declash/pack.hpp"
+
+namespace declash {
+
+// One --protein FILE[@X,Y[,Z]][:COUNT].
+struct BilayerProtein {
+    std::string path;
+    bool positioned = false; // @X,Y given: the protein's centroid goes to x, y of the box
+    double x = 0, y = 0;     // Å, box coordinates (the box spans [0, Lx] x [0, Ly])
+    double z = 0;            // Å, added to the file's z (its z = 0 is the mid-plane)
+    uint32_t count = 1;      // copies (without a position: spread over the membrane)
+};
+
+// Parses FILE[@X,Y[,Z]][:COUNT]. Throws std::invalid_argument naming the item.
+BilayerProtein parse_bilayer_protein(const std::string& spec);
+
+// Density of solute atoms (lipid head groups, proteins) where they reach into the water slabs,
+// used to count the water they displace: 1.35 g/cm^3, the density of proteins (partial specific
+// volume 0.74 cm^3/g) and close to that of phosphatidylcholine head groups (Kucerka et al. 2008:
+// 331 A^3 for the 268 g/mol of choline, phosphate, glycerol and carbonyls: 1.34 g/cm^3).
+constexpr double solute_density = 1.35;     // g/cm^3
+constexpr double water_density = 1.0;      // g/cm^3
+constexpr double water_molar_mass = 18.015; // g/mol
+constexpr double water_molarity = 55.51;    // mol/L of water at 1.0 g/cm^3
+constexpr double hydrophobic_core = 10.0;   // Å: no water within this of the mid-plane
+
+struct BilayerRequest {
+    std::string upper = "POPC";   // lipid mix of the upper leaflet (lipid_mix.hpp syntax)
+    std::string lower;            // of the lower leaflet; empty: the same as the upper
+    double size_x = 0, size_y = 0;// Å, box edges in the membrane plane; 0: from `lipids`
+    uint64_t lipids = 0;          // lipids in both leaflets (without proteins), square box
+    double area_per_lipid = 65.0; // Å^2 per lipid in each leaflet, measured outside proteins
+    double water = 0;             // Å of water beyond each leaflet's phosphate plane; 0: none
+    double salt = 0.15;           // mol/L of NaCl in the water (with water only)
+    std::string water_file;       // one water molecule's PDB; empty: OpenMM's tip3p.pdb
+    std::vector<BilayerProtein> proteins;
+    bool fixed_proteins = false;  // proteins never move (else rigid bodies that keep their
+                                  // orientation)
+    double tolerance = 1.8;       // Å, minimum distance between atoms of different molecules
+                                  // (see docs/bilayer.md: rigid equilibrated lipids jam at 2.0)
+    double leeway = 3.0;          // Å, a lipid's centroid from its height in the leaflet
+    double leeway_angle = 25.0;   // degrees, lipid axis from the membrane normal
+    double leaflet_gap = 3.0;     // Å between the leaflets' mean chain ends (lipids not from a patch)
+    std::string head_atom;        // empty: P
+    uint64_t seed = 1;
+};
+
+// What the molecules of a structure are.
+enum class BilayerRole : uint8_t { upper_lipid, lower_lipid, water, sodium, chloride, protein };
+const char* bilayer_role_name(BilayerRole role);
+
+struct BilayerBuild {
+    PackInput input;                       // the generated input (pbc, tolerance, structures)
+    std::vector<PackStructureFile> files;  // one per structure
+    PackScene pack;                        // placed, ready for the solver
+    std::vector<BilayerRole> role;         // per structure
+    std::vector<std::string> species;      // per structure: lipid species label, else ""
+    std::vector<uint32_t> head_atom;       // per structure: the head atom (lipids), else 0
+    std::vector<uint32_t> tail_atom[2];    // per structure: the terminal carbons of the two
+                                           // chains (C2n, C3n), or the head atom when absent
+    double box[3] = {0, 0, 0};             // Å: x in [0, box0], y in [0, box1], z in [-box2/2, box2/2]
+    double z_upper = 0, z_lower = 0;       // Å, the phosphate planes
+    double water_from = 0;                 // Å, water and ions keep |z| >= this
+    uint64_t lipids[2] = {0, 0};           // upper, lower
+    double lipid_area[2] = {0, 0};         // Å^2 of each leaflet outside proteins
+    uint64_t waters = 0, sodium = 0, chloride = 0;
+    double net_charge = 0;                 // e, of lipids and proteins (before ions)
+    std::vector<uint64_t> displaced;       // per protein copy: lipids it displaced (both leaflets)
+    std::vector<std::string> protein_names;// per protein copy: "FILE copy N"
+    std::vector<std::string> notes;        // choices made, charges' sources
+};
+
+// Reads the species, water and proteins and builds the scene. Throws std::runtime_error (bad
+// files, impossible sizes) naming what is wrong.
+BilayerBuild build_bilayer(const BilayerRequest& request);
+
+// Model quality measured on final coordinates (per atom in molecule order).
+struct BilayerQuality {
+    double area_per_lipid[2] = {0, 0};     // Å^2, upper and lower: leaflet area / lipids
+    double thickness = 0;                  // Å, mean head atom z of the upper minus the lower leaflet
+    // Lipid axis (the mid-point of the two chain ends to the head atom) . leaflet normal; the
+    // type's up axis where a species has no chain-end carbons.
+    double cos_median[2] = {0, 0}, cos_min[2] = {0, 0};
+    double head_offset_max = 0;            // Å, largest |head z - phosphate plane|
+    // Water in each slab (|z| >= water_from, upper and lower): the mass of the waters whose
+    // oxygen is there over the slab's volume less that of the lipid and protein atoms there
+    // (mass / solute_density), as the build counted them.
+    double water_density[2] = {0, 0};      // g/cm^3
+    // Bulk water: beyond the 99.9th percentile of the lipid and protein atoms of that side up
+    // to the box's z edge (no solute volume), where the packing's layers make it noisy.
+    double bulk_density[2] = {0, 0};       // g/cm^3
+    double bulk[2][2] = {{0, 0}, {0, 0}};  // Å, z range of each bulk slab
+    uint64_t water_atoms_in_core = 0;      // water and ion atoms with |z| < hydrophobic_core
+    uint64_t lipid_atoms_in_protein = 0;   // lipid atoms inside a protein's footprint (see .cpp)
+};
+// `pack` is build.pack or the scene it became (after a solver run and any removals).
+BilayerQuality measure_bilayer(const BilayerBuild& build, const PackScene& pack, const float* x,
+                               const float* y, const float* z);
+
+} // namespace declash

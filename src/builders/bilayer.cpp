@@ -1,0 +1,1061 @@
+// Planar periodic bilayers as generated Packmol-style inputs (see bilayer.hpp).
+//
+// Order of work: lipid species, water and protein files are read; the box is sized from the
+// area per lipid; each protein's footprint in each leaflet (a 1 Å raster) is taken out of the
+// leaflet's area; lipid heads are laid on a staggered lattice outside the footprints, each with
+// a random conformer of its species and a random spin about the normal; the solute volume that
+// reaches into the water slabs is subtracted before the waters are counted; then the input is
+// assembled (one structure per conformer and leaflet, water and ion slabs, proteins) and
+// build_pack_scene places water and ions on its lattice while the lipids take the poses laid out
+// here. Everything is driven by one seeded Random.
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <fstream>
+#include <numeric>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
+
+#include "declash/bilayer.hpp"
+#include "declash/lipid_mix.hpp"
+#include "declash/random.hpp"
+#include "declash/structure_io.hpp"
+#include "declash/vesicle.hpp"
+
+namespace declash {
+
+namespace {
+
+constexpr double avogadro = 6.02214076e23;
+// Å^3 per (g/mol) at 1 g/cm^3: 1e24 / N_A.
+constexpr double cubic_angstrom_per_dalton = 1e24 / avogadro;
+const char* const openmm_tip3p = "/usr/lib/python3/dist-packages/openmm/app/data/tip3p.pdb";
+
+std::string trim(const std::string& s) {
+    const size_t b = s.find_first_not_of(' '), e = s.find_last_not_of(' ');
+    return b == std::string::npos ? "" : s.substr(b, e - b + 1);
+}
+
+// The residues of a PDB structure file, each as a file of its own (records, names, coordinates
+// and the CONECT bonds inside the residue). A residue is a run of records with the same columns
+// 18-27 (name, chain, number, insertion code).
+std::vector<PackStructureFile> split_residues(const PackStructureFile& f) {
+    std::vector<PackStructureFile> out;
+    size_t begin = 0;
+    const size_t n = f.x.size();
+    while (begin < n) {
+        const std::string key = f.records[begin].substr(17, 10);
+        size_t end = begin + 1;
+        while (end < n && f.records[end].substr(17, 10) == key) ++end;
+        PackStructureFile r;
+        r.path = f.path;
+        r.pdb = true;
+        r.residue_name = trim(f.records[begin].substr(17, 3));
+        int number = 1;
+        try { number = std::stoi(f.records[begin].substr(22, 4)); } catch (...) {}
+        r.first_residue = r.last_residue = number;
+        for (size_t a = begin; a < end; ++a) {
+            r.records.push_back(f.records[a]);
+            r.elements.push_back(f.elements[a]);
+            r.names.push_back(f.names[a]);
+            r.x.push_back(f.x[a]);
+            r.y.push_back(f.y[a]);
+            r.z.push_back(f.z[a]);
+            std::vector<uint32_t> bonds;
+            if (a < f.conect.size())
+                for (uint32_t b : f.conect[a])
+                    if (b >= begin && b < end) bonds.push_back(uint32_t(b - begin));
+            r.conect.push_back(std::move(bonds));
+            r.ter_after.push_back("");
+        }
+        out.push_back(std::move(r));
+        begin = end;
+    }
+    return out;
+}
+
+// A one-atom ion as a structure file (CHARMM36's residue and atom names, which OpenMM's
+// charmm36/water.xml matches).
+PackStructureFile ion_file(const std::string& name, const std::string& element) {
+    PackStructureFile f;
+    f.path = "<" + name + ">";
+    f.pdb = true;
+    f.residue_name = name;
+    std::string line = fmt::format("HETATM    1 {:<4} {:<3} I   1       0.000   0.000   0.000  1.00  0.00          {:>2}", name, name, element);
+    line.resize(80, ' ');
+    f.records.push_back(line);
+    f.elements.push_back(element);
+    f.names.push_back(name);
+    f.x.push_back(0);
+    f.y.push_back(0);
+    f.z.push_back(0);
+    f.conect.emplace_back();
+    f.ter_after.push_back("");
+    return f;
+}
+
+// Formal charges of a PDB file's records (columns 79-80, e.g. "1-", "2+"); false when none is given.
+bool formal_charge(const PackStructureFile& f, double& charge) {
+    bool any = false;
+    charge = 0;
+    for (const std::string& r : f.records) {
+        const std::string c = trim(r.substr(78, 2));
+        if (c.empty()) continue;
+        const char sign = c.back() == '-' || c.front() == '-' ? -1 : 1;
+        int v = 0;
+        for (char ch : c)
+            if (ch >= '0' && ch <= '9') v = v * 10 + (ch - '0');
+        if (v == 0) continue;
+        charge += sign * v;
+        any = true;
+    }
+    return any;
+}
+
+// Net charge of a protein at pH 7 from its residue names: ASP, GLU -1; LYS, ARG +1; histidine
+// neutral; the termini of each chain cancel.
+double residue_charge(const PackStructureFile& f) {
+    double q = 0;
+    std::string last;
+    for (const std::string& r : f.records) {
+        const std::string key = r.substr(17, 10);
+        if (key == last) continue;
+        last = key;
+        const std::string name = trim(r.substr(17, 3));
+        if (name == "ASP" || name == "GLU") q -= 1;
+        else if (name == "LYS" || name == "ARG") q += 1;
+    }
+    return q;
+}
+
+// A 1 Å raster of the box's x-y plane (periodic).
+struct Footprint {
+    int nx = 0, ny = 0;
+    double hx = 1, hy = 1;
+    std::vector<uint8_t> cell; // 1 = protein
+    Footprint(double lx, double ly) {
+        nx = std::max(1, int(std::ceil(lx)));
+        ny = std::max(1, int(std::ceil(ly)));
+        hx = lx / nx;
+        hy = ly / ny;
+        cell.assign(size_t(nx) * ny, 0);
+    }
+    int wrap(int i, int n) const { return ((i % n) + n) % n; }
+    uint8_t& at(int i, int j) { return cell[size_t(wrap(j, ny)) * nx + size_t(wrap(i, nx))]; }
+    uint8_t at(int i, int j) const { return cell[size_t(wrap(j, ny)) * nx + size_t(wrap(i, nx))]; }
+    void paint_disc(double x, double y, double r) {
+        const int i0 = int(std::floor((x - r) / hx)), i1 = int(std::floor((x + r) / hx));
+        const int j0 = int(std::floor((y - r) / hy)), j1 = int(std::floor((y + r) / hy));
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) {
+                const double cx = (i + 0.5) * hx - x, cy = (j + 0.5) * hy - y;
+                if (cx * cx + cy * cy <= r * r) at(i, j) = 1;
+            }
+    }
+    // Cells not reachable from the largest empty region (holes the protein encloses) become
+    // protein too.
+    void fill_enclosed() {
+        std::vector<int> label(cell.size(), -1);
+        std::vector<size_t> sizes, stack;
+        for (size_t start = 0; start < cell.size(); ++start) {
+            if (cell[start] || label[start] >= 0) continue;
+            const int id = int(sizes.size());
+            size_t count = 0;
+            stack.push_back(start);
+            label[start] = id;
+            while (!stack.empty()) {
+                const size_t c = stack.back();
+                stack.pop_back();
+                ++count;
+                const int i = int(c % nx), j = int(c / nx);
+                const int ni[4] = {i + 1, i - 1, i, i}, nj[4] = {j, j, j + 1, j - 1};
+                for (int k = 0; k < 4; ++k) {
+                    const size_t d = size_t(wrap(nj[k], ny)) * nx + size_t(wrap(ni[k], nx));
+                    if (!cell[d] && label[d] < 0) {
+                        label[d] = id;
+                        stack.push_back(d);
+                    }
+                }
+            }
+            sizes.push_back(count);
+        }
+        if (sizes.empty()) return;
+        const int outside = int(std::max_element(sizes.begin(), sizes.end()) - sizes.begin());
+        for (size_t c = 0; c < cell.size(); ++c)
+            if (!cell[c] && label[c] != outside) cell[c] = 1;
+    }
+    double area() const {
+        return double(std::count(cell.begin(), cell.end(), uint8_t(1))) * hx * hy;
+    }
+    bool covers(double x, double y) const { return at(int(std::floor(x / hx)), int(std::floor(y / hy))) != 0; }
+    // This raster grown by r (cells within r of a protein cell).
+    Footprint grown(double r) const {
+        Footprint g = *this;
+        const int ri = int(std::ceil(r / hx)), rj = int(std::ceil(r / hy));
+        for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i) {
+                if (!at(i, j)) continue;
+                for (int b = -rj; b <= rj; ++b)
+                    for (int a = -ri; a <= ri; ++a)
+                        if (a * a * hx * hx + b * b * hy * hy <= r * r) g.at(i + a, j + b) = 1;
+            }
+        return g;
+    }
+};
+
+// The radius of the discs a protein's atoms paint into its footprint: half the tolerance plus
+// 1 Å (a lipid atom's own share of the gap between them).
+double footprint_radius(double tolerance) { return tolerance / 2 + 1.0; }
+
+// One lipid conformer as the bilayer uses it.
+struct Conformer {
+    PackStructureFile file;
+    Vec3 up{0, 0, 1};              // body frame (file coordinates about the centroid), unit
+    Vec3 centroid{0.0f};           // file frame
+    uint32_t head = 0;             // atom index
+    uint32_t tail[2] = {0, 0};     // the chain-end carbons (C2n, C3n); the head when absent
+    float head_height = 0;         // Å, deepest atom to the head atom along up
+    float tail_depth = 0;          // Å, head atom to the tail point (mid-point of the terminal
+                                   // carbons C2n, C3n; else the deepest atom) along up
+    // From a bilayer patch (its file's z the normal): `up` is the file's +z or -z (toward the
+    // head side) and the conformer keeps the orientation and the height it had in the patch.
+    bool patch = false;
+    float height = 0;              // patch: Å, centroid above the patch's mid-plane, head side up
+    float head_above = 0;          // patch: Å, head atom above the mid-plane, head side up
+};
+
+struct LeafletSpecies {
+    std::string label;
+    double period[2] = {0, 0}; // Å, a patch's periodic cell in x and y (its CRYST1), else 0
+    double fraction = 1;
+    double charge = 0; // e per lipid
+    std::vector<Conformer> conformers;
+};
+
+// The a and b edges of a PDB file's CRYST1 record (0 when it has none).
+void read_cryst1(const std::string& path, double period[2]) {
+    period[0] = period[1] = 0;
+    std::ifstream f(path);
+    std::string line;
+    while (std::getline(f, line)) {
+        if (line.rfind("ATOM", 0) == 0 || line.rfind("HETATM", 0) == 0) return;
+        if (line.rfind("CRYST1", 0) == 0 && line.size() >= 24) {
+            try {
+                period[0] = std::stod(line.substr(6, 9));
+                period[1] = std::stod(line.substr(15, 9));
+            } catch (...) {
+                period[0] = period[1] = 0;
+            }
+            if (!(period[0] > 1 && period[1] > 1 && period[0] < 1e5 && period[1] < 1e5)) period[0] = period[1] = 0;
+            return;
+        }
+    }
+}
+
+std::vector<LeafletSpecies> read_species(const std::string& mix, const std::string& head_atom,
+                                         float radius, std::vector<std::string>& notes) {
+    std::vector<std::string> mix_notes;
+    const std::vector<LipidSpeciesSpec> specs = parse_lipid_mix(mix, &mix_notes);
+    std::vector<LipidSpecies> species = read_lipid_mix(specs, head_atom, radius, &mix_notes);
+    for (const std::string& n : mix_notes) notes.push_back(n);
+    std::vector<LeafletSpecies> out;
+    for (size_t i = 0; i < species.size(); ++i) {
+        const LipidSpecies& sp = species[i];
+        LeafletSpecies ls;
+        ls.label = sp.name;
+        ls.fraction = sp.fraction;
+        const PackStructureFile whole = read_pack_structure(specs[i].selection.path, "pdb", 0, true, false);
+        std::vector<PackStructureFile> residues = split_residues(whole);
+        size_t k = 0;
+        for (PackStructureFile& r : residues) {
+            if (k >= sp.conformers.size()) break;
+            const MoleculeType& t = sp.conformers[k];
+            if (r.names.size() != t.atoms.size()) continue;
+            bool same = true;
+            for (size_t a = 0; a < r.names.size() && same; ++a) same = trim(r.names[a]) == trim(t.atoms[a].name);
+            if (!same) continue;
+            Conformer c;
+            glm::dvec3 centroid(0.0);
+            for (size_t a = 0; a < r.x.size(); ++a) centroid += glm::dvec3(r.x[a], r.y[a], r.z[a]);
+            centroid /= double(r.x.size());
+            c.centroid = Vec3(centroid);
+            c.up = glm::normalize(t.up);
+            const std::string head = head_atom.empty() ? "P" : head_atom;
+            bool found = false;
+            for (size_t a = 0; a < r.names.size(); ++a)
+                if (trim(r.names[a]) == head) { c.head = uint32_t(a); found = true; break; }
+            if (!found)
+                throw std::runtime_error(fmt::format("{}: lipid {} has no head atom named {} (use --head)",
+                                                     specs[i].selection.path, sp.name, head));
+            const Vec3 h = Vec3(glm::dvec3(r.x[c.head], r.y[c.head], r.z[c.head]) - centroid);
+            for (size_t a = 0; a < r.x.size(); ++a) {
+                const Vec3 p = Vec3(glm::dvec3(r.x[a], r.y[a], r.z[a]) - centroid);
+                c.head_height = std::max(c.head_height, glm::dot(h - p, c.up));
+            }
+            {
+                int best[2] = {-1, -1};
+                size_t at[2] = {0, 0};
+                for (size_t a = 0; a < r.names.size(); ++a)
+                    for (int k = 0; k < 2; ++k)
+                        if (int n = tail_carbon_index(trim(r.names[a]), k == 0 ? '2' : '3'); n > best[k]) { best[k] = n; at[k] = a; }
+                c.tail_depth = c.head_height;
+                c.tail[0] = c.tail[1] = c.head;
+                if (best[0] >= 0 && best[1] >= 0) {
+                    c.tail[0] = uint32_t(at[0]);
+                    c.tail[1] = uint32_t(at[1]);
+                    const glm::dvec3 mid = 0.5 * (glm::dvec3(r.x[at[0]], r.y[at[0]], r.z[at[0]]) + glm::dvec3(r.x[at[1]], r.y[at[1]], r.z[at[1]]));
+                    c.tail_depth = glm::dot(h - Vec3(mid - centroid), c.up);
+                }
+            }
+            c.file = std::move(r);
+            ls.conformers.push_back(std::move(c));
+            ++k;
+        }
+        if (ls.conformers.size() != sp.conformers.size())
+            throw std::runtime_error(fmt::format("{}: could not match the residues of species {} to its PDB records",
+                                                 specs[i].selection.path, sp.name));
+        // A bilayer patch (an equilibrated membrane, such as OpenMM's): at least 4 conformers,
+        // at least a quarter of them with their head atom above their centroid and a quarter
+        // below, the two head layers more than 20 Å apart along z. Its conformers then keep the
+        // orientation and height they had there (rigid lipids set upright pack far worse: at
+        // 65 Å² per lipid, upright POPC conformers did not resolve at 2 Å).
+        {
+            double sum[2] = {0, 0};
+            size_t count[2] = {0, 0};
+            for (const Conformer& c : ls.conformers) {
+                const double hz = c.file.z[c.head];
+                const int side = hz > c.centroid.z ? 0 : 1;
+                sum[side] += hz;
+                ++count[side];
+            }
+            const size_t n = ls.conformers.size();
+            if (n >= 4 && count[0] * 4 >= n && count[1] * 4 >= n && sum[0] / count[0] - sum[1] / count[1] > 20) {
+                const double mid = 0.5 * (sum[0] / count[0] + sum[1] / count[1]);
+                for (Conformer& c : ls.conformers) {
+                    const double hz = c.file.z[c.head];
+                    const double side = hz > c.centroid.z ? 1.0 : -1.0;
+                    c.patch = true;
+                    c.up = Vec3(0.0f, 0.0f, float(side));
+                    c.height = float(side * (c.centroid.z - mid));
+                    c.head_above = float(side * (hz - mid));
+                }
+                read_cryst1(specs[i].selection.path, ls.period);
+                notes.push_back(fmt::format("{}: a bilayer patch ({} lipids, mid-plane at z = {:.2f} Å{}): each conformer keeps its orientation and height from it{}",
+                                            sp.name, n, mid, ls.period[0] > 0 ? fmt::format(", cell {:.2f} x {:.2f} Å", ls.period[0], ls.period[1]) : "",
+                                            ls.period[0] > 0 ? ", and the leaflets are tiled from it" : ""));
+            }
+        }
+        if (specs[i].builtin) {
+            ls.charge = 0;
+        } else if (!formal_charge(ls.conformers[0].file, ls.charge)) {
+            ls.charge = 0;
+            notes.push_back(fmt::format("{}: no formal charges in columns 79-80; taken as neutral", sp.name));
+        }
+        out.push_back(std::move(ls));
+    }
+    return out;
+}
+
+// Shoemake-free spin: the rotation taking the body's up axis onto `normal`, then a spin about it.
+Quat upright(Vec3 up, Vec3 normal, float spin) {
+    return glm::normalize(glm::angleAxis(spin, normal) * rotation_between(up, normal));
+}
+
+} // namespace
+
+const char* bilayer_role_name(BilayerRole role) {
+    switch (role) {
+    case BilayerRole::upper_lipid: return "upper leaflet";
+    case BilayerRole::lower_lipid: return "lower leaflet";
+    case BilayerRole::water: return "water";
+    case BilayerRole::sodium: return "Na+";
+    case BilayerRole::chloride: return "Cl-";
+    case BilayerRole::protein: return "protein";
+    }
+    return "?";
+}
+
+BilayerProtein parse_bilayer_protein(const std::string& spec) {
+    BilayerProtein p;
+    std::string rest = spec;
+    const size_t colon = rest.rfind(':');
+    if (colon != std::string::npos && colon + 1 < rest.size() &&
+        rest.find_first_not_of("0123456789", colon + 1) == std::string::npos) {
+        p.count = uint32_t(std::stoul(rest.substr(colon + 1)));
+        rest.resize(colon);
+        if (p.count == 0) throw std::invalid_argument("--protein " + spec + ": the count must be at least 1");
+    }
+    const size_t at = rest.rfind('@');
+    if (at != std::string::npos) {
+        std::vector<double> v;
+        std::string list = rest.substr(at + 1);
+        size_t pos = 0;
+        while (pos <= list.size()) {
+            const size_t comma = std::min(list.find(',', pos), list.size());
+            const std::string item = list.substr(pos, comma - pos);
+            size_t used = 0;
+            double d = 0;
+            try { d = std::stod(item, &used); } catch (...) { used = 0; }
+            if (item.empty() || used != item.size() || !std::isfinite(d))
+                throw std::invalid_argument("--protein " + spec + ": '@" + list + "' is not X,Y or X,Y,Z in Å");
+            v.push_back(d);
+            pos = comma + 1;
+        }
+        if (v.size() < 2 || v.size() > 3)
+            throw std::invalid_argument("--protein " + spec + ": '@" + list + "' is not X,Y or X,Y,Z in Å");
+        p.positioned = true;
+        p.x = v[0];
+        p.y = v[1];
+        p.z = v.size() == 3 ? v[2] : 0.0;
+        rest.resize(at);
+        if (p.count > 1) throw std::invalid_argument("--protein " + spec + ": a position and a count > 1 do not go together");
+    }
+    if (rest.empty()) throw std::invalid_argument("--protein " + spec + ": no file");
+    p.path = rest;
+    return p;
+}
+
+BilayerBuild build_bilayer(const BilayerRequest& rq) {
+    BilayerBuild b;
+    std::vector<std::string>& notes = b.notes;
+    auto need = [](bool ok, const std::string& what) { if (!ok) throw std::runtime_error(what); };
+    need(std::isfinite(rq.area_per_lipid) && rq.area_per_lipid >= 20 && rq.area_per_lipid <= 500,
+         fmt::format("--apl {:g}: the area per lipid must be between 20 and 500 Å²", rq.area_per_lipid));
+    need(std::isfinite(rq.tolerance) && rq.tolerance > 0 && rq.tolerance <= 5,
+         fmt::format("--tolerance {:g}: must be more than 0 and at most 5 Å", rq.tolerance));
+    need(std::isfinite(rq.water) && rq.water >= 0 && rq.water <= 1000,
+         fmt::format("--water {:g}: must be between 0 and 1000 Å", rq.water));
+    need(std::isfinite(rq.salt) && rq.salt >= 0 && rq.salt <= 5, fmt::format("--salt {:g}: must be between 0 and 5 mol/L", rq.salt));
+    need(std::isfinite(rq.leeway) && rq.leeway > 0 && rq.leeway <= 20, fmt::format("--leeway {:g}: must be more than 0 and at most 20 Å", rq.leeway));
+    need(std::isfinite(rq.leeway_angle) && rq.leeway_angle > 0 && rq.leeway_angle < 90,
+         fmt::format("--leeway-angle {:g}: must be more than 0 and less than 90 degrees", rq.leeway_angle));
+    need(std::isfinite(rq.leaflet_gap) && rq.leaflet_gap >= -10 && rq.leaflet_gap <= 20, "--gap: must be between -10 and 20 Å");
+    // ---- box in the plane ----
+    double lx = rq.size_x, ly = rq.size_y;
+    if (lx <= 0 && ly <= 0) {
+        need(rq.lipids >= 2, "give --size X[xY] or --lipids N (at least 2)");
+        lx = ly = std::sqrt(double(rq.lipids) / 2 * rq.area_per_lipid);
+    } else {
+        need(rq.lipids == 0, "give --size or --lipids, not both");
+        if (ly <= 0) ly = lx;
+    }
+    need(std::isfinite(lx) && std::isfinite(ly) && lx >= 4 * rq.tolerance && ly >= 4 * rq.tolerance && lx <= 1e5 && ly <= 1e5,
+         fmt::format("the box {:g} x {:g} Å is out of range (each edge from {:g} to 100000 Å)", lx, ly, 4 * rq.tolerance));
+    // ---- lipids ----
+    const float radius = float(rq.tolerance / 2);
+    std::vector<LeafletSpecies> leaflet_species[2];
+    leaflet_species[0] = read_species(rq.upper, rq.head_atom, radius, notes);
+    leaflet_species[1] = rq.lower.empty() ? leaflet_species[0] : read_species(rq.lower, rq.head_atom, radius, notes);
+    // A leaflet whose main species is a periodic patch is tiled from it, scaled to the area per
+    // lipid; the box is then rounded to whole tiles (as OpenMM's addMembrane does), because rigid
+    // lipids cut at a seam jam: a 100 x 100 Å POPC box at 66.6 Å² left 565 pairs under 1.8 Å,
+    // whole tiles at 65 Å² resolved in 7 iterations.
+    int32_t tile_species[2] = {-1, -1};
+    double tile_scale[2] = {1, 1};
+    for (int l = 0; l < 2; ++l) {
+        const std::vector<LeafletSpecies>& species = leaflet_species[l];
+        for (size_t s = 0; s < species.size(); ++s)
+            if (species[s].period[0] > 0 && (tile_species[l] < 0 || species[s].fraction > species[size_t(tile_species[l])].fraction))
+                tile_species[l] = int32_t(s);
+        if (tile_species[l] >= 0) {
+            const LeafletSpecies& t = species[size_t(tile_species[l])];
+            size_t mine = 0;
+            for (const Conformer& c : t.conformers) mine += (c.up.z > 0) == (l == 0);
+            tile_scale[l] = std::sqrt(rq.area_per_lipid / (t.period[0] * t.period[1] / double(std::max<size_t>(mine, 1))));
+        }
+    }
+    {
+        const int l = tile_species[0] >= 0 ? 0 : tile_species[1] >= 0 ? 1 : -1;
+        if (l >= 0) {
+            const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
+            const double px = t.period[0] * tile_scale[l], py = t.period[1] * tile_scale[l];
+            const double nx = std::max(1.0, std::round(lx / px)), ny = std::max(1.0, std::round(ly / py));
+            if (std::abs(nx * px - lx) > 1e-3 || std::abs(ny * py - ly) > 1e-3)
+                notes.push_back(fmt::format("box {:.2f} x {:.2f} Å: {:g} x {:g} whole tiles of the {} patch at {:g} Å² per lipid (asked {:g} x {:g} Å; "
+                                            "give a multiple of {:.4f} x {:.4f} Å to get it exactly)",
+                                            nx * px, ny * py, nx, ny, t.label, rq.area_per_lipid, lx, ly, px, py));
+            lx = nx * px;
+            ly = ny * py;
+        }
+    }
+    const double area = lx * ly;
+    // Phosphate planes: half the gap beyond the mean head-to-tail-point depth of the leaflet's
+    // conformers (weighted by their species' fractions). The tail points (ends of the two
+    // chains) then meet near the mid-plane, as in OpenMM's equilibrated POPC patch, whose
+    // chain ends lie 1.6 Å from it on average (its P-P distance is 36.6 Å).
+    double z_plane[2];
+    for (int l = 0; l < 2; ++l) {
+        double h = 0;
+        for (const LeafletSpecies& s : leaflet_species[l]) {
+            double mean = 0;
+            for (const Conformer& c : s.conformers) mean += c.patch ? c.head_above : rq.leaflet_gap / 2 + c.tail_depth;
+            h += s.fraction * mean / double(s.conformers.size());
+        }
+        z_plane[l] = h;
+    }
+    b.z_upper = z_plane[0];
+    b.z_lower = -z_plane[1];
+    // How far a lipid's atoms reach beyond its head atom along the normal (for the box).
+    double beyond_head = 0;
+    for (int l = 0; l < 2; ++l)
+        for (const LeafletSpecies& s : leaflet_species[l])
+            for (const Conformer& c : s.conformers) {
+                const PackStructureFile& f = c.file;
+                const Vec3 h = Vec3(float(f.x[c.head]), float(f.y[c.head]), float(f.z[c.head]));
+                for (size_t a = 0; a < f.x.size(); ++a)
+                    beyond_head = std::max<double>(beyond_head, glm::length(Vec3(float(f.x[a]), float(f.y[a]), float(f.z[a])) - h));
+            }
+    // ---- box along z ----
+    double z_hi, z_lo;
+    if (rq.water > 0) {
+        z_hi = z_plane[0] + rq.water;
+        z_lo = -z_plane[1] - rq.water;
+        b.water_from = std::max(hydrophobic_core + 1.0, std::min(z_plane[0], z_plane[1]) + 2.0);
+        need(z_hi - b.water_from >= 3 && -b.water_from - z_lo >= 3,
+             fmt::format("--water {:g}: too thin for a water layer beyond the head groups (the water starts {:.1f} Å from the mid-plane)",
+                         rq.water, b.water_from));
+    } else {
+        z_hi = z_plane[0] + rq.leeway + std::min(beyond_head, 12.0) + 2 * rq.tolerance;
+        z_lo = -(z_plane[1] + rq.leeway + std::min(beyond_head, 12.0) + 2 * rq.tolerance);
+    }
+    b.box[0] = lx;
+    b.box[1] = ly;
+    b.box[2] = z_hi - z_lo;
+    PackInput& in = b.input;
+    in.tolerance = rq.tolerance;
+    in.seed = rq.seed;
+    in.periodic = true;
+    in.pbc_lo[0] = 0; in.pbc_lo[1] = 0; in.pbc_lo[2] = z_lo;
+    in.pbc_hi[0] = lx; in.pbc_hi[1] = ly; in.pbc_hi[2] = z_hi;
+    in.output = "bilayer.pdb";
+    Random rng(rq.seed);
+    // ---- proteins: files, poses, footprints ----
+    struct PlacedProtein {
+        PackStructureFile file;
+        double shift[3] = {0, 0, 0};
+        std::string name;
+    };
+    std::vector<PlacedProtein> proteins;
+    std::vector<glm::dvec2> centres; // per copy: where its centroid goes
+    Footprint all_upper(lx, ly), all_lower(lx, ly);
+    std::vector<double> protein_area; // per copy, both leaflets
+    for (const BilayerProtein& p : rq.proteins) {
+        std::string lower = p.path;
+        std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+        need(lower.find(".cif") == std::string::npos,
+             "--protein " + p.path + ": mmCIF proteins are not read yet; give a PDB file (e.g. gemmi convert in.cif out.pdb)");
+        check_input_file(p.path);
+        const PackStructureFile f = read_pack_structure(p.path, "pdb", 0, true, false);
+        glm::dvec3 c(0.0);
+        double rxy = 0;
+        for (size_t a = 0; a < f.x.size(); ++a) c += glm::dvec3(f.x[a], f.y[a], f.z[a]);
+        c /= double(f.x.size());
+        for (size_t a = 0; a < f.x.size(); ++a) rxy = std::max(rxy, std::hypot(f.x[a] - c.x, f.y[a] - c.y));
+        double charge = 0;
+        if (!formal_charge(f, charge)) {
+            charge = residue_charge(f);
+            notes.push_back(fmt::format("{}: net charge {:+g} e from its residue names at pH 7 (ASP, GLU -1; LYS, ARG +1; histidines neutral)", p.path, charge));
+        } else {
+            notes.push_back(fmt::format("{}: net charge {:+g} e from the formal charges in its columns 79-80", p.path, charge));
+        }
+        for (uint32_t k = 0; k < p.count; ++k) {
+            PlacedProtein pp;
+            pp.file = f;
+            pp.name = fmt::format("{} copy {}", p.path, k + 1);
+            double x = lx / 2, y = ly / 2;
+            if (p.positioned) {
+                x = p.x;
+                y = p.y;
+            } else if (p.count > 1 || rq.proteins.size() > 1) {
+                // Spread: random centres at least the two footprint radii apart (periodic).
+                bool ok = false;
+                for (int attempt = 0; attempt < 2000 && !ok; ++attempt) {
+                    x = rng.uniform() * lx;
+                    y = rng.uniform() * ly;
+                    ok = true;
+                    for (const glm::dvec2& o : centres) {
+                        double dx = x - o.x, dy = y - o.y;
+                        dx -= lx * std::round(dx / lx);
+                        dy -= ly * std::round(dy / ly);
+                        if (std::hypot(dx, dy) < 2 * rxy + rq.tolerance) ok = false;
+                    }
+                }
+                need(ok, fmt::format("--protein {}: {} copies do not fit side by side in the {:g} x {:g} Å membrane", p.path, p.count, lx, ly));
+            }
+            centres.push_back({x, y});
+            pp.shift[0] = x - c.x;
+            pp.shift[1] = y - c.y;
+            pp.shift[2] = p.z;
+            b.net_charge += charge;
+            proteins.push_back(std::move(pp));
+            // Footprints, with the shift applied (the centroid to x, y).
+            Footprint up(lx, ly), low(lx, ly);
+            const double r = footprint_radius(rq.tolerance);
+            for (size_t a = 0; a < f.x.size(); ++a) {
+                const double wx = f.x[a] - c.x + x, wy = f.y[a] - c.y + y, wz = f.z[a] + p.z;
+                if (wz >= 0 && wz <= z_plane[0] + 4) up.paint_disc(wx, wy, r);
+                if (wz <= 0 && wz >= -z_plane[1] - 4) low.paint_disc(wx, wy, r);
+            }
+            up.fill_enclosed();
+            low.fill_enclosed();
+            protein_area.push_back(up.area() + low.area());
+            for (size_t i = 0; i < up.cell.size(); ++i) {
+                all_upper.cell[i] |= up.cell[i];
+                all_lower.cell[i] |= low.cell[i];
+            }
+        }
+    }
+    if (!proteins.empty()) {
+        all_upper.fill_enclosed();
+        all_lower.fill_enclosed();
+    }
+    // ---- lipids per leaflet and their head positions ----
+    const Footprint* footprint[2] = {&all_upper, &all_lower};
+    struct LipidPose {
+        uint32_t species, conformer;
+        Vec3 head;
+        float spin;
+    };
+    std::vector<LipidPose> poses[2];
+    uint64_t full[2];
+    for (int l = 0; l < 2; ++l) {
+        b.lipid_area[l] = area - (proteins.empty() ? 0.0 : footprint[l]->area());
+        need(b.lipid_area[l] > rq.area_per_lipid, "the proteins leave no room for lipids in the membrane");
+        full[l] = uint64_t(std::llround(area / rq.area_per_lipid));
+        uint64_t n = uint64_t(std::llround(b.lipid_area[l] / rq.area_per_lipid));
+        need(n >= 1, "the membrane is too small for one lipid per leaflet");
+        need(n <= 200'000'000ull, "more than 2e8 lipids per leaflet");
+        b.lipids[l] = n;
+        // Where lipids go: the patch's own positions tiled over the box (scaled to the area per
+        // lipid) when the leaflet's main species is a periodic patch, else a staggered lattice;
+        // never inside the proteins' footprints grown by half a lipid's width.
+        const Footprint blocked = proteins.empty() ? *footprint[l] : footprint[l]->grown(0.5 * std::sqrt(rq.area_per_lipid));
+        const std::vector<LeafletSpecies>& species = leaflet_species[l];
+        struct Slot {
+            Vec3 p;                // the centroid's x, y
+            int32_t conformer = -1;// the tiling species' conformer that sits there, or -1
+        };
+        std::vector<Slot> slots;
+        const int32_t tile = tile_species[l];
+        if (tile >= 0) {
+            const LeafletSpecies& t = species[size_t(tile)];
+            const float side = l == 0 ? 1.0f : -1.0f; // the patch's conformers of this leaflet
+            std::vector<uint32_t> mine;
+            for (uint32_t c = 0; c < t.conformers.size(); ++c)
+                if (t.conformers[c].up.z * side > 0) mine.push_back(c);
+            const double px = t.period[0], py = t.period[1];
+            const double scale = tile_scale[l];
+            const int64_t tx = int64_t(std::ceil(lx / (scale * px))), ty = int64_t(std::ceil(ly / (scale * py)));
+            for (int64_t j = 0; j < ty; ++j)
+                for (int64_t i = 0; i < tx; ++i)
+                    for (uint32_t c : mine) {
+                        const Vec3 o = t.conformers[c].centroid;
+                        const double x = (o.x - px * std::floor(o.x / px) + double(i) * px) * scale;
+                        const double y = (o.y - py * std::floor(o.y / py) + double(j) * py) * scale;
+                        if (x >= lx || y >= ly) continue;
+                        // The patch's own lipids go where their centroid is outside the proteins.
+                        if (!proteins.empty() && footprint[l]->covers(x, y)) continue;
+                        slots.push_back({Vec3(float(x), float(y), 0.0f), int32_t(c)});
+                    }
+            // Whole tiles: every slot is a lipid, so the count is the tiles' (the area per lipid
+            // exactly as asked outside the proteins, up to the footprint's raster).
+            n = slots.size();
+            need(n >= 1, "the proteins leave no room for lipids in the membrane");
+            b.lipids[l] = n;
+        } else {
+            double density = double(n) / area;
+            for (int attempt = 0; attempt < 60; ++attempt) {
+                slots.clear();
+                const int64_t ny = std::max<int64_t>(1, int64_t(std::ceil(std::sqrt(density * area * ly / lx))));
+                const int64_t nx = std::max<int64_t>(1, int64_t(std::ceil(density * area / double(ny))));
+                const double sx = lx / double(nx), sy = ly / double(ny);
+                for (int64_t j = 0; j < ny; ++j)
+                    for (int64_t i = 0; i < nx; ++i) {
+                        const double x = (double(i) + 0.25 + 0.5 * double(j % 2)) * sx, y = (double(j) + 0.5) * sy;
+                        if (!proteins.empty() && blocked.covers(x, y)) continue;
+                        slots.push_back({Vec3(float(x), float(y), 0.0f), -1});
+                    }
+                if (slots.size() >= n) break;
+                density *= 1.05;
+            }
+        }
+        // Too few slots (the box's edges cut the tiles, or proteins): random points outside the
+        // footprints make up the count.
+        for (uint64_t tries = 0; slots.size() < n && tries < 1000 * n; ++tries) {
+            const double x = rng.uniform() * lx, y = rng.uniform() * ly;
+            if (!proteins.empty() && blocked.covers(x, y)) continue;
+            slots.push_back({Vec3(float(x), float(y), 0.0f), -1});
+        }
+        need(slots.size() >= n, "could not lay out the lipids around the proteins (too little room)");
+        // A random subset of n slots, kept in their order (neighbours stay close in the molecule
+        // list).
+        std::vector<uint8_t> take(slots.size(), 0);
+        {
+            std::vector<uint32_t> idx(slots.size());
+            std::iota(idx.begin(), idx.end(), 0u);
+            for (size_t i = 0; i < n; ++i) std::swap(idx[i], idx[i + rng.below(idx.size() - i)]);
+            for (size_t i = 0; i < n; ++i) take[idx[i]] = 1;
+        }
+        const double jitter = 0.1 * std::sqrt(rq.area_per_lipid);
+        // Species per lipid: exact counts by largest remainder, in shuffled positions.
+        std::vector<double> fractions;
+        for (const LeafletSpecies& s : species) fractions.push_back(s.fraction);
+        const std::vector<uint64_t> per_species = largest_remainder(n, fractions);
+        std::vector<uint32_t> which;
+        for (size_t s = 0; s < species.size(); ++s) which.insert(which.end(), per_species[s], uint32_t(s));
+        for (size_t i = 0; i + 1 < which.size(); ++i) std::swap(which[i], which[i + rng.below(which.size() - i)]);
+        size_t k = 0;
+        for (size_t p = 0; p < slots.size(); ++p) {
+            if (!take[p]) continue;
+            LipidPose pose;
+            pose.species = which[k++];
+            if (int32_t(pose.species) == tile && slots[p].conformer >= 0) {
+                // The patch's own lipid, as it sat there.
+                pose.conformer = uint32_t(slots[p].conformer);
+                pose.head = slots[p].p;
+                pose.spin = 0;
+            } else {
+                pose.conformer = uint32_t(rng.below(species[pose.species].conformers.size()));
+                const double jx = (rng.uniform() - 0.5) * 2 * jitter, jy = (rng.uniform() - 0.5) * 2 * jitter;
+                pose.head = Vec3(float(slots[p].p.x + jx), float(slots[p].p.y + jy), 0.0f);
+                pose.spin = float(2 * pi * rng.uniform());
+            }
+            poses[l].push_back(pose);
+        }
+    }
+    // Lipids each protein displaced: the full leaflets' counts less the counts laid out, shared
+    // among the copies by their footprint areas.
+    {
+        const uint64_t displaced = (full[0] - std::min(full[0], b.lipids[0])) + (full[1] - std::min(full[1], b.lipids[1]));
+        if (!proteins.empty()) {
+            const double total = std::accumulate(protein_area.begin(), protein_area.end(), 0.0);
+            std::vector<double> share;
+            for (double a : protein_area) share.push_back(total > 0 ? a / total : 1.0 / double(protein_area.size()));
+            b.displaced = largest_remainder(displaced, share);
+            for (const PlacedProtein& p : proteins) b.protein_names.push_back(p.name);
+        }
+    }
+    // ---- the structures: one per conformer and leaflet (with lipids), in leaflet order ----
+    // Per structure: the poses of its molecules (position of the centroid, orientation).
+    std::vector<std::vector<std::pair<Vec3, Quat>>> structure_poses;
+    std::vector<Vec3> structure_up; // per structure: the lipid's up axis (body frame), else zero
+    double solute_volume[2] = {0, 0}; // Å^3 of lipid and protein atoms inside each water slab
+    auto add_solute = [&](double wz, double mass) {
+        if (rq.water <= 0) return;
+        const double v = mass / solute_density * cubic_angstrom_per_dalton;
+        if (wz >= b.water_from) solute_volume[0] += v;
+        else if (wz <= -b.water_from) solute_volume[1] += v;
+    };
+    for (int l = 0; l < 2; ++l) {
+        const std::vector<LeafletSpecies>& species = leaflet_species[l];
+        const Vec3 normal(0.0f, 0.0f, l == 0 ? 1.0f : -1.0f);
+        for (uint32_t s = 0; s < species.size(); ++s)
+            for (uint32_t c = 0; c < species[s].conformers.size(); ++c) {
+                std::vector<std::pair<Vec3, Quat>> mine;
+                const Conformer& conf = species[s].conformers[c];
+                const PackStructureFile& f = conf.file;
+                const Vec3 head_body = Vec3(float(f.x[conf.head]), float(f.y[conf.head]), float(f.z[conf.head])) - conf.centroid;
+                std::vector<double> mass(f.x.size());
+                for (size_t a = 0; a < f.x.size(); ++a) mass[a] = element_mass(f.elements[a]);
+                for (const LipidPose& p : poses[l]) {
+                    if (p.species != s || p.conformer != c) continue;
+                    const Quat q = upright(conf.up, normal, p.spin);
+                    // The centroid over the lattice point, at its patch height, or so that the
+                    // head atom lies on the leaflet's plane.
+                    const float height = conf.patch ? conf.height : float(z_plane[l]) - glm::dot(head_body, conf.up);
+                    const Vec3 centre(p.head.x, p.head.y, l == 0 ? height : -height);
+                    mine.push_back({centre, q});
+                    if (rq.water > 0) {
+                        const glm::mat3 r = glm::mat3_cast(q);
+                        for (size_t a = 0; a < f.x.size(); ++a) {
+                            const Vec3 w = world_point(r, centre, Vec3(float(f.x[a]), float(f.y[a]), float(f.z[a])) - conf.centroid);
+                            add_solute(w.z, mass[a]);
+                        }
+                    }
+                }
+                if (mine.empty()) continue;
+                PackStructure st;
+                st.path = f.path;
+                st.number = mine.size();
+                st.place = false;
+                st.inside_periodic_box = false;
+                st.resnumbers = 3;
+                st.chain = l == 0 ? 'U' : 'L';
+                in.structures.push_back(st);
+                b.files.push_back(f);
+                b.role.push_back(l == 0 ? BilayerRole::upper_lipid : BilayerRole::lower_lipid);
+                b.species.push_back(species[s].label);
+                b.head_atom.push_back(conf.head);
+                b.tail_atom[0].push_back(conf.tail[0]);
+                b.tail_atom[1].push_back(conf.tail[1]);
+                structure_poses.push_back(std::move(mine));
+                structure_up.push_back(conf.up);
+                b.net_charge += species[s].charge * double(st.number);
+            }
+    }
+    // ---- proteins (fixed while water is placed around them) ----
+    for (const PlacedProtein& p : proteins) {
+        PackStructure st;
+        st.path = p.name;
+        st.number = 1;
+        st.fixed = true;
+        st.fixed_pose[0] = p.shift[0];
+        st.fixed_pose[1] = p.shift[1];
+        st.fixed_pose[2] = p.shift[2];
+        st.resnumbers = 1;
+        in.structures.push_back(st);
+        b.files.push_back(p.file);
+        b.role.push_back(BilayerRole::protein);
+        b.species.push_back("");
+        b.head_atom.push_back(0);
+        b.tail_atom[0].push_back(0);
+        b.tail_atom[1].push_back(0);
+        structure_poses.emplace_back();
+        structure_up.push_back(Vec3(0.0f));
+        for (size_t a = 0; a < p.file.x.size(); ++a) add_solute(p.file.z[a] + p.shift[2], element_mass(p.file.elements[a]));
+    }
+    // ---- water and ions ----
+    if (rq.water > 0) {
+        PackStructureFile water;
+        {
+            const std::string path = rq.water_file.empty() ? openmm_tip3p : rq.water_file;
+            check_input_file(path);
+            const PackStructureFile whole = read_pack_structure(path, "pdb", 0, true, false);
+            water = split_residues(whole).at(0);
+            water.path = path;
+            double wm = 0;
+            for (const std::string& e : water.elements) wm += element_mass(e);
+            need(water.x.size() == 3 && std::abs(wm - water_molar_mass) < 0.1,
+                 fmt::format("{}: the first residue is not a water molecule (3 atoms, 18.015 g/mol)", path));
+        }
+        const double slab[2] = {(z_hi - b.water_from) * area, (-b.water_from - z_lo) * area};
+        double count[2];
+        for (int k = 0; k < 2; ++k) {
+            const double free_volume = slab[k] - solute_volume[k];
+            need(free_volume > 0, "the water slabs are filled by the proteins: give more --water");
+            count[k] = water_density * free_volume / (water_molar_mass * cubic_angstrom_per_dalton);
+        }
+        const double total_water = count[0] + count[1];
+        const int64_t pairs = std::llround(rq.salt * total_water / water_molarity);
+        const int64_t q = std::llround(b.net_charge);
+        if (std::abs(b.net_charge - double(q)) > 1e-6)
+            notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", b.net_charge, q));
+        b.sodium = uint64_t(pairs + std::max<int64_t>(0, -q));
+        b.chloride = uint64_t(pairs + std::max<int64_t>(0, q));
+        const double share_upper = count[0] / total_water;
+        const uint64_t waters = uint64_t(std::max<int64_t>(0, std::llround(total_water) - int64_t(b.sodium + b.chloride)));
+        b.waters = waters;
+        const uint64_t w_up = uint64_t(std::llround(double(waters) * share_upper));
+        const uint64_t na_up = uint64_t(std::llround(double(b.sodium) * share_upper));
+        const uint64_t cl_up = uint64_t(std::llround(double(b.chloride) * share_upper));
+        const PackStructureFile sodium = ion_file("SOD", "NA"), chloride = ion_file("CLA", "CL");
+        auto slab_structure = [&](const PackStructureFile& f, uint64_t number, int side, BilayerRole role, char chain) {
+            if (number == 0) return;
+            PackStructure st;
+            st.path = f.path;
+            st.number = number;
+            st.inside_periodic_box = false;
+            st.resnumbers = 3;
+            st.chain = chain;
+            Constraint box;
+            box.shape = ConstraintShape::box;
+            box.p[0] = 0; box.p[1] = 0;
+            box.p[3] = lx; box.p[4] = ly;
+            box.p[2] = side == 0 ? b.water_from : z_lo;
+            box.p[5] = side == 0 ? z_hi : -b.water_from;
+            st.constraints.push_back({box, {}});
+            in.structures.push_back(st);
+            b.files.push_back(f);
+            b.role.push_back(role);
+            b.species.push_back("");
+            b.head_atom.push_back(0);
+            b.tail_atom[0].push_back(0);
+            b.tail_atom[1].push_back(0);
+        b.tail_atom[0].push_back(0);
+        b.tail_atom[1].push_back(0);
+            structure_poses.emplace_back();
+            structure_up.push_back(Vec3(0.0f));
+        };
+        slab_structure(water, w_up, 0, BilayerRole::water, 'W');
+        slab_structure(water, waters - w_up, 1, BilayerRole::water, 'W');
+        slab_structure(sodium, na_up, 0, BilayerRole::sodium, 'I');
+        slab_structure(sodium, b.sodium - na_up, 1, BilayerRole::sodium, 'I');
+        slab_structure(chloride, cl_up, 0, BilayerRole::chloride, 'I');
+        slab_structure(chloride, b.chloride - cl_up, 1, BilayerRole::chloride, 'I');
+        notes.push_back(fmt::format("water: {} molecules at {:g} g/cm³ in |z| >= {:.1f} Å, less the volume of the lipid and protein atoms there at {:g} g/cm³; "
+                                    "{} Na+ and {} Cl- ({} pairs for {:g} mol/L, counter-ions for {:+d} e), each in place of a water",
+                                    waters, water_density, b.water_from, solute_density, b.sodium, b.chloride, pairs, rq.salt, q));
+    } else if (std::abs(b.net_charge) > 1e-6) {
+        notes.push_back(fmt::format("net charge {:+g} e is not neutralised: there is no water (--water)", b.net_charge));
+    }
+    // ---- the scene: water and ions placed by the packer, lipids posed here ----
+    try {
+        b.pack = build_pack_scene(in, b.files, rq.seed);
+    } catch (const PackInputError& e) {
+        throw std::runtime_error(std::string("bilayer: ") + e.what());
+    }
+    Scene& scene = b.pack.scene;
+    scene.leaflet_normal = Vec3(0, 0, 1);
+    scene.centre = Vec3(0.0f);
+    std::map<std::string, int32_t> species_group; // conformers of a species may swap
+    for (const std::string& label : b.species)
+        if (!label.empty() && !species_group.count(label)) species_group.emplace(label, int32_t(species_group.size()));
+    {
+        size_t m = 0;
+        for (size_t s = 0; s < in.structures.size(); ++s) {
+            const auto& mine = structure_poses[s];
+            for (uint64_t c = 0; c < in.structures[s].number; ++c, ++m) {
+                if (b.role[s] == BilayerRole::upper_lipid || b.role[s] == BilayerRole::lower_lipid) {
+                    // A leaflet spring holds its centroid's height and its axis (planar leaflets).
+                    Molecule& mol = scene.molecules[m];
+                    mol.position = mine[c].first;
+                    mol.orientation = mine[c].second;
+                    mol.leaflet = b.role[s] == BilayerRole::upper_lipid ? Leaflet::outer : Leaflet::inner;
+                    mol.target_radius = mol.position.z;
+                } else if (b.role[s] == BilayerRole::protein && !rq.fixed_proteins) {
+                    // A free rigid body that keeps the orientation of its file.
+                    scene.fixed[m] = 0;
+                    scene.type_constraints[s].fixed_orientation = true;
+                }
+            }
+            if (!b.species[s].empty()) {
+                // The lipid's own axis and extents along it (build_pack_scene gives every type z).
+                MoleculeType& t = scene.types[s];
+                t.name = b.species[s];
+                t.up = structure_up[s];
+                t.extent_below = t.extent_above = 0;
+                for (const BodyAtom& a : t.atoms) {
+                    t.extent_below = std::max(t.extent_below, -glm::dot(a.position, t.up));
+                    t.extent_above = std::max(t.extent_above, glm::dot(a.position, t.up));
+                }
+                t.head_height = t.extent_below + glm::dot(t.atoms[b.head_atom[s]].position, t.up);
+            }
+            if (!b.species[s].empty()) scene.type_constraints[s].conformer_group = species_group.at(b.species[s]);
+        }
+    }
+    for (const std::string& n : b.pack.notes) notes.push_back(n);
+    return b;
+}
+
+BilayerQuality measure_bilayer(const BilayerBuild& b, const PackScene& pack, const float* x,
+                               const float* y, const float* z) {
+    BilayerQuality q;
+    const Scene& scene = pack.scene;
+    const std::vector<uint32_t> first = atom_offsets(scene);
+    std::vector<double> cosines[2];
+    double head_sum[2] = {0, 0};
+    uint64_t heads[2] = {0, 0};
+    double solute_top = -1e300, solute_bottom = 1e300; // farthest lipid/protein atoms per side
+    uint64_t waters[2] = {0, 0};
+    // Protein footprints in the measured coordinates, per 4 Å slice of z.
+    const double lx = b.box[0], ly = b.box[1], zlo = b.input.pbc_lo[2];
+    const int slices = std::max(1, int(std::ceil(b.box[2] / 4.0)));
+    std::vector<Footprint> protein_slice;
+    bool any_protein = false;
+    for (BilayerRole r : b.role) any_protein |= r == BilayerRole::protein;
+    if (any_protein) protein_slice.assign(size_t(slices), Footprint(lx, ly));
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        const size_t s = pack.structure_of[m];
+        const BilayerRole role = b.role[s];
+        if (role == BilayerRole::protein) {
+            for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
+                const double wx = x[a] - lx * std::floor(x[a] / lx), wy = y[a] - ly * std::floor(y[a] / ly);
+                const int k = std::clamp(int((z[a] - zlo) / 4.0), 0, slices - 1);
+                protein_slice[size_t(k)].paint_disc(wx, wy, footprint_radius(b.input.tolerance) - 1.0);
+            }
+        }
+    }
+    for (Footprint& f : protein_slice) f.fill_enclosed();
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        const size_t s = pack.structure_of[m];
+        const BilayerRole role = b.role[s];
+        const Molecule& mol = scene.molecules[m];
+        if (role == BilayerRole::upper_lipid || role == BilayerRole::lower_lipid) {
+            const int l = role == BilayerRole::upper_lipid ? 0 : 1;
+            const uint32_t h = first[m] + b.head_atom[s];
+            const uint32_t ta = first[m] + b.tail_atom[0][s], tb = first[m] + b.tail_atom[1][s];
+            Vec3 axis = Vec3(x[h], y[h], z[h]) - 0.5f * (Vec3(x[ta], y[ta], z[ta]) + Vec3(x[tb], y[tb], z[tb]));
+            if (ta == h || glm::length(axis) < 1e-3f) axis = mol.orientation * scene.types[mol.type].up;
+            axis = glm::normalize(axis);
+            cosines[l].push_back(l == 0 ? axis.z : -axis.z);
+            head_sum[l] += z[h];
+            ++heads[l];
+            const double plane = l == 0 ? b.z_upper : b.z_lower;
+            q.head_offset_max = std::max(q.head_offset_max, std::abs(double(z[h]) - plane));
+        }
+        if (role == BilayerRole::upper_lipid || role == BilayerRole::lower_lipid || role == BilayerRole::protein) {
+            for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
+                solute_top = std::max(solute_top, double(z[a]));
+                solute_bottom = std::min(solute_bottom, double(z[a]));
+                if (any_protein && role != BilayerRole::protein) {
+                    const double wx = x[a] - lx * std::floor(x[a] / lx), wy = y[a] - ly * std::floor(y[a] / ly);
+                    const int k = std::clamp(int((z[a] - zlo) / 4.0), 0, slices - 1);
+                    if (protein_slice[size_t(k)].covers(wx, wy)) ++q.lipid_atoms_in_protein;
+                }
+            }
+        }
+        if (role == BilayerRole::water || role == BilayerRole::sodium || role == BilayerRole::chloride)
+            for (uint32_t a = first[m]; a < first[m + 1]; ++a)
+                if (std::abs(z[a]) < hydrophobic_core) ++q.water_atoms_in_core;
+    }
+    // Water slabs, with the volume of the solute atoms in them; bulk slabs beyond the solutes.
+    const double slab[2][2] = {{b.water_from, b.input.pbc_hi[2]}, {b.input.pbc_lo[2], -b.water_from}};
+    double solute_volume[2] = {0, 0};
+    std::vector<double> solute_z[2];
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        const BilayerRole role = b.role[pack.structure_of[m]];
+        if (role != BilayerRole::upper_lipid && role != BilayerRole::lower_lipid && role != BilayerRole::protein) continue;
+        const MoleculeType& t = scene.types[scene.molecules[m].type];
+        for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
+            solute_z[z[a] >= 0 ? 0 : 1].push_back(z[a]);
+            for (int k = 0; k < 2; ++k)
+                if (z[a] >= slab[k][0] && z[a] < slab[k][1])
+                    solute_volume[k] += element_mass(t.atoms[a - first[m]].element) / solute_density * cubic_angstrom_per_dalton;
+        }
+    }
+    for (int k = 0; k < 2; ++k) {
+        std::vector<double>& v = solute_z[k];
+        double edge = 0;
+        if (!v.empty()) {
+            const size_t at = k == 0 ? size_t(0.999 * double(v.size() - 1)) : size_t(0.001 * double(v.size() - 1));
+            std::nth_element(v.begin(), v.begin() + ptrdiff_t(at), v.end());
+            edge = v[at];
+        }
+        q.bulk[k][0] = k == 0 ? std::max(edge, 0.0) : b.input.pbc_lo[2];
+        q.bulk[k][1] = k == 0 ? b.input.pbc_hi[2] : std::min(edge, 0.0);
+    }
+    uint64_t bulk_waters[2] = {0, 0};
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        const size_t s = pack.structure_of[m];
+        if (b.role[s] != BilayerRole::water) continue;
+        const double oz = z[first[m]]; // the oxygen (first atom of the water's residue)
+        for (int k = 0; k < 2; ++k) {
+            if (oz >= slab[k][0] && oz < slab[k][1]) ++waters[k];
+            if (oz >= q.bulk[k][0] && oz < q.bulk[k][1]) ++bulk_waters[k];
+        }
+    }
+    const double water_volume = water_molar_mass * cubic_angstrom_per_dalton; // Å^3 at 1 g/cm^3
+    for (int k = 0; k < 2; ++k) {
+        const double free = (slab[k][1] - slab[k][0]) * lx * ly - solute_volume[k];
+        q.water_density[k] = free > 0 ? double(waters[k]) * water_volume / free : 0.0;
+        const double bulk = (q.bulk[k][1] - q.bulk[k][0]) * lx * ly;
+        q.bulk_density[k] = bulk > 0 ? double(bulk_waters[k]) * water_volume / bulk : 0.0;
+    }
+    for (int l = 0; l < 2; ++l) {
+        q.area_per_lipid[l] = heads[l] ? b.lipid_area[l] / double(heads[l]) : 0.0;
+        std::vector<double>& c = cosines[l];
+        if (!c.empty()) {
+            std::sort(c.begin(), c.end());
+            q.cos_min[l] = c.front();
+            q.cos_median[l] = c[c.size() / 2];
+        }
+    }
+    q.thickness = heads[0] && heads[1] ? head_sum[0] / double(heads[0]) - head_sum[1] / double(heads[1]) : 0.0;
+    return q;
+}
+
+} // namespace declash

@@ -1,0 +1,103 @@
+// The work of `declash bilayer` as a library call (see runs.hpp): build_bilayer, then the pack
+// run (solver, written coordinates, Packmol's test), then the model's quality on the written
+// coordinates.
+#include <chrono>
+#include <filesystem>
+#include <map>
+
+#include <fmt/format.h>
+
+#include "declash/runs.hpp"
+
+namespace declash {
+
+void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<void(const std::string&)>& say,
+                     const ProgressCallback& progress) {
+    const auto start = std::chrono::steady_clock::now();
+    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    auto tell = [&](const std::string& line) { if (say) say(line); };
+    std::string ext = job.output;
+    if (ext.size() > 3 && ext.compare(ext.size() - 3, 3, ".gz") == 0) ext.resize(ext.size() - 3);
+    ext = std::filesystem::path(ext).extension().string();
+    if (ext != ".pdb" && ext != ".cif" && ext != ".mmcif")
+        throw std::runtime_error("-o " + job.output + ": the output must end in .pdb or .cif (optionally .gz)");
+    br.build = build_bilayer(job.request);
+    BilayerBuild& b = br.build;
+    for (const std::string& n : b.notes) tell("note: " + n);
+    PackRun& r = br.run;
+    r.input = std::move(b.input);
+    r.files = std::move(b.files);
+    r.pack = std::move(b.pack);
+    r.output = job.output;
+    r.format = ext == ".pdb" ? "pdb" : "mmcif";
+    r.target = r.output;
+    r.seed = job.request.seed;
+    r.molecules_requested = r.pack.scene.molecules.size();
+    r.atoms_requested = r.pack.scene.atom_count();
+    br.build_seconds = elapsed();
+    r.phase[1] = br.build_seconds;
+    tell(fmt::format("declash bilayer: {:g} x {:g} x {:.1f} Å periodic box; {} + {} lipids, {} waters, {} Na+, {} Cl-, {} proteins; {} molecules, {} atoms",
+                     b.box[0], b.box[1], b.box[2], b.lipids[0], b.lipids[1], b.waters, b.sodium, b.chloride,
+                     b.protein_names.size(), r.molecules_requested, r.atoms_requested));
+    PackJob pj;
+    pj.threads = job.threads;
+    pj.max_iterations = job.max_iterations;
+    pj.stall = job.stall;
+    pj.remove_unresolved = job.remove_unresolved;
+    pj.trial_interval = job.trial_interval;
+    pj.trials = job.trials;
+    solve_pack_run(r, pj, say, progress, [&](SolverSettings& s) {
+        s.leeway_position = float(job.request.leeway);
+        s.leeway_angle = float(job.request.leeway_angle);
+    });
+    br.quality = measure_bilayer(b, r.pack, r.fx.data(), r.fy.data(), r.fz.data());
+    br.passed = r.check.passed && br.quality.water_atoms_in_core == 0 && br.quality.lipid_atoms_in_protein == 0;
+    r.target = br.passed ? r.output : r.output + "_FORCED";
+    r.title = fmt::format("Built with declash bilayer ({:g} x {:g} A, {} lipids)", b.box[0], b.box[1], b.lipids[0] + b.lipids[1]);
+}
+
+nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {
+    nlohmann::json j = run.report("declash bilayer", format_seconds, seconds);
+    j["success"] = passed;
+    const BilayerBuild& b = build;
+    const BilayerQuality& q = quality;
+    nlohmann::json m;
+    m["box"] = {b.box[0], b.box[1], b.box[2]};
+    m["phosphate_planes"] = {b.z_upper, b.z_lower};
+    m["water_from"] = b.water_from;
+    m["lipids"] = {{"upper", b.lipids[0]}, {"lower", b.lipids[1]}};
+    std::map<std::string, uint64_t> per_species[2];
+    for (size_t mi = 0; mi < run.pack.scene.molecules.size(); ++mi) {
+        const size_t s = run.pack.structure_of[mi];
+        if (b.role[s] == BilayerRole::upper_lipid) ++per_species[0][b.species[s]];
+        if (b.role[s] == BilayerRole::lower_lipid) ++per_species[1][b.species[s]];
+    }
+    m["species"] = {{"upper", per_species[0]}, {"lower", per_species[1]}};
+    m["leaflet_area"] = {b.lipid_area[0], b.lipid_area[1]};
+    m["area_per_lipid"] = {q.area_per_lipid[0], q.area_per_lipid[1]};
+    m["thickness_pp"] = q.thickness;
+    m["orientation_cos"] = {{"upper", {{"median", q.cos_median[0]}, {"min", q.cos_min[0]}}},
+                            {"lower", {{"median", q.cos_median[1]}, {"min", q.cos_min[1]}}}};
+    m["head_offset_max"] = q.head_offset_max;
+    m["waters"] = b.waters;
+    m["sodium"] = b.sodium;
+    m["chloride"] = b.chloride;
+    m["net_charge_before_ions"] = b.net_charge;
+    m["water_density"] = {{"upper", q.water_density[0]}, {"lower", q.water_density[1]}};
+    m["bulk_water_density"] = {{"upper", q.bulk_density[0]}, {"lower", q.bulk_density[1]}};
+    m["bulk_slabs"] = {{q.bulk[0][0], q.bulk[0][1]}, {q.bulk[1][0], q.bulk[1][1]}};
+    m["water_atoms_in_core"] = q.water_atoms_in_core;
+    m["lipid_atoms_in_protein"] = q.lipid_atoms_in_protein;
+    nlohmann::json proteins = nlohmann::json::array();
+    for (size_t i = 0; i < b.protein_names.size(); ++i)
+        proteins.push_back({{"protein", b.protein_names[i]}, {"lipids_displaced", b.displaced[i]}});
+    m["proteins"] = proteins;
+    nlohmann::json notes = nlohmann::json::array();
+    for (const std::string& n : b.notes) notes.push_back(n);
+    m["notes"] = notes;
+    j["bilayer"] = m;
+    j["build_seconds"] = build_seconds;
+    return j;
+}
+
+} // namespace declash
