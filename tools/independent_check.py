@@ -10,7 +10,8 @@ element times --radius-scale (strictly less in both cases). Also the minimum dis
 atoms of different bodies within max(largest clash distance, 3) Å (null if there is none).
 Also the clashscore as `declash check` defines it, counted separately: 1000 * (pairs of atoms of
 different bodies whose van der Waals overlap r1 + r2 - d is at least 0.4 Å, gemmi's radii
-unscaled) / atoms. Prints one JSON object: {"atoms", "residues", "bodies", "clash_pairs",
+unscaled) / atoms. With --periodic, every distance is taken at its minimum image in the file's
+orthorhombic unit cell (PDB CRYST1, mmCIF _cell). Prints one JSON object: {"atoms", "residues", "bodies", "clash_pairs",
 "min_distance", "max_overlap", "near_limit_pairs" (pairs within 1e-4 Å of their clash distance,
 which a float implementation may count either way), "serious_overlaps", "clashscore"}. Exit 0 on
 success (clashes or not), 2 on any error (also: no atoms).
@@ -30,6 +31,8 @@ def main():
     parser.add_argument("--radii", choices=("uniform", "vdw"), default="uniform")
     parser.add_argument("--radius-scale", type=float, default=1.0)
     parser.add_argument("--rigid", choices=("residue", "chain"), default="residue")
+    parser.add_argument("--periodic", action="store_true",
+                        help="minimum-image distances in the file's orthorhombic unit cell")
     args = parser.parse_args()
     vdw = args.radii == "vdw"
     if args.tolerance is None:
@@ -82,16 +85,35 @@ def main():
         raise ValueError(f"{args.file}: no atoms")
     if not np.all(np.isfinite(xyz)):
         raise ValueError(f"{args.file}: non-finite coordinates")
+    box = None
+    if args.periodic:
+        cell = st.cell
+        if not (cell.a > 0 and cell.b > 0 and cell.c > 0):
+            raise ValueError(f"{args.file}: --periodic, but the file has no unit cell")
+        if any(abs(angle - 90.0) > 1e-3 for angle in (cell.alpha, cell.beta, cell.gamma)):
+            raise ValueError(f"{args.file}: --periodic needs an orthorhombic cell")
+        box = np.array([cell.a, cell.b, cell.c])
+        xyz = np.mod(xyz, box)
+        xyz[xyz >= box] = 0.0  # np.mod can round up to the edge itself
+
+    def tree():
+        return cKDTree(xyz, boxsize=box) if box is not None else cKDTree(xyz)
+
+    def distances(pairs):
+        d = xyz[pairs[:, 0]] - xyz[pairs[:, 1]]
+        if box is not None:
+            d -= box * np.round(d / box)
+        return np.linalg.norm(d, axis=1)
 
     clash_pairs, min_distance, max_overlap, near_limit = 0, None, None, 0
     if len(xyz) > 1:
         largest = 2 * rad.max() - args.tolerance if vdw else args.tolerance
         search = max(largest, 3.0)
-        pairs = cKDTree(xyz).query_pairs(search, output_type="ndarray")
+        pairs = tree().query_pairs(search, output_type="ndarray")
         if len(pairs):
             pairs = pairs[res[pairs[:, 0]] != res[pairs[:, 1]]]
         if len(pairs):
-            d = np.linalg.norm(xyz[pairs[:, 0]] - xyz[pairs[:, 1]], axis=1)
+            d = distances(pairs)
             keep = d <= search
             d, pairs = d[keep], pairs[keep]
             if vdw:
@@ -111,10 +133,10 @@ def main():
     serious = 0
     if len(xyz) > 1:
         bondi = np.asarray([r / args.radius_scale for r in radius_of_atom])
-        pairs = cKDTree(xyz).query_pairs(2 * bondi.max() - 0.4, output_type="ndarray")
+        pairs = tree().query_pairs(2 * bondi.max() - 0.4, output_type="ndarray")
         if len(pairs):
             pairs = pairs[res[pairs[:, 0]] != res[pairs[:, 1]]]
-            d = np.linalg.norm(xyz[pairs[:, 0]] - xyz[pairs[:, 1]], axis=1)
+            d = distances(pairs)
             serious = int(np.count_nonzero(bondi[pairs[:, 0]] + bondi[pairs[:, 1]] - d >= 0.4))
 
     print(json.dumps({"atoms": int(len(xyz)), "residues": n_residues,

@@ -55,6 +55,8 @@ struct PackStructure {
                                      // origin, and the caller poses them before solving
     bool inside_periodic_box = true; // false: under pbc, no inside-box constraint on every atom
                                      // (the molecules may straddle the periodic boundary)
+    double jitter = 0.1;             // random offset of each start point, in lattice spacings
+                                     // (larger: fewer layers left in a liquid, more to resolve)
 };
 
 struct PackInput {

@@ -22,6 +22,18 @@ void write_pack_pdb(std::FILE* out, const PackInput& input, const PackScene& pac
                     const std::vector<PackStructureFile>& files, const double* x, const double* y,
                     const double* z, const std::string& title);
 
+// Streams a PDB laid out for molecular dynamics engines (declash bilayer): CRYST1 from the
+// periodic box; chains that change with the segment of the molecule's structure and every 9,999
+// residues, with TER between them; one residue per molecule numbered 1.. in its chain, except
+// multi-residue molecules (proteins), which keep their file's chains and residue numbers; the
+// original atom names, residue names and elements; serials decimal up to 99,999, then
+// hexadecimal (as OpenMM writes and reads them); CONECT from the structure files. Throws
+// std::runtime_error past 1,048,575 atoms or for a coordinate PDB cannot hold.
+void write_md_pdb(std::FILE* out, const PackInput& input, const PackScene& pack,
+                  const std::vector<PackStructureFile>& files,
+                  const std::vector<uint32_t>& segment_of_structure, const double* x,
+                  const double* y, const double* z, const std::string& title);
+
 // Streams a plain xyz file: the atom count, a title, then "  El  x y z" per atom.
 void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,
                     const double* x, const double* y, const double* z, const std::string& title);

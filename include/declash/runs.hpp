@@ -184,10 +184,13 @@ void run_pack_job(PackRun& run, const PackJob& job, const std::function<void(con
 // The part of run_pack_job after the scene is built (run.input, files and pack filled): the
 // solver run, the written coordinates (rounded as the format holds them), Packmol's test on
 // them, --remove-unresolved, the target path. Sets phase[2] (solve) and phase[3] (check).
-// `adjust` (may be empty) may change the solver settings before the run.
+// `adjust` (may be empty) may change the solver settings before the run; `solved` (may be empty)
+// may move molecules by whole periodic boxes after each solver run, before the coordinates are
+// taken (declash bilayer wraps its water back into the box).
 void solve_pack_run(PackRun& run, const PackJob& job, const std::function<void(const std::string&)>& say,
                     const ProgressCallback& progress,
-                    const std::function<void(SolverSettings&)>& adjust = {});
+                    const std::function<void(SolverSettings&)>& adjust = {},
+                    const std::function<void(Scene&)>& solved = {});
 
 // ---- bilayer (planar periodic membranes) -----------------------------------------------------
 struct BilayerJob {
@@ -206,6 +209,8 @@ struct BilayerRun {
     bool passed = false;  // Packmol's test passed, no water in the core, no lipid in a protein
     double build_seconds = 0;
     nlohmann::json report(double format_seconds, double seconds) const;
+    // The PDB (write_md_pdb: chains per part, CONECT); mmCIF: OutputBatch::add_scene_mmcif.
+    void write_pdb(std::FILE* out) const;
 };
 // Builds, solves, rounds and checks. Throws std::runtime_error on bad input (nothing written).
 void run_bilayer_job(BilayerRun& run, const BilayerJob& job, const std::function<void(const std::string&)>& say,

@@ -846,14 +846,13 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
             notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", b.net_charge, q));
         b.sodium = uint64_t(pairs + std::max<int64_t>(0, -q));
         b.chloride = uint64_t(pairs + std::max<int64_t>(0, q));
-        const double share_upper = count[0] / total_water;
         const uint64_t waters = uint64_t(std::max<int64_t>(0, std::llround(total_water) - int64_t(b.sodium + b.chloride)));
         b.waters = waters;
-        const uint64_t w_up = uint64_t(std::llround(double(waters) * share_upper));
-        const uint64_t na_up = uint64_t(std::llround(double(b.sodium) * share_upper));
-        const uint64_t cl_up = uint64_t(std::llround(double(b.chloride) * share_upper));
         const PackStructureFile sodium = ion_file("SOD", "NA"), chloride = ion_file("CLA", "CL");
-        auto slab_structure = [&](const PackStructureFile& f, uint64_t number, int side, BilayerRole role, char chain) {
+        // One slab of water and ions from the upper surface through the periodic boundary to the
+        // lower one (z in [water_from, box - water_from] before they are wrapped back): no wall
+        // where the two sides meet, so no layer missing there.
+        auto slab_structure = [&](const PackStructureFile& f, uint64_t number, BilayerRole role, char chain) {
             if (number == 0) return;
             PackStructure st;
             st.path = f.path;
@@ -861,12 +860,13 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
             st.inside_periodic_box = false;
             st.resnumbers = 3;
             st.chain = chain;
+            st.jitter = 0.5; // a liquid, not the lattice's layers
             Constraint box;
             box.shape = ConstraintShape::box;
             box.p[0] = 0; box.p[1] = 0;
             box.p[3] = lx; box.p[4] = ly;
-            box.p[2] = side == 0 ? b.water_from : z_lo;
-            box.p[5] = side == 0 ? z_hi : -b.water_from;
+            box.p[2] = b.water_from;
+            box.p[5] = (z_hi - z_lo) - b.water_from;
             st.constraints.push_back({box, {}});
             in.structures.push_back(st);
             b.files.push_back(f);
@@ -875,17 +875,12 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
             b.head_atom.push_back(0);
             b.tail_atom[0].push_back(0);
             b.tail_atom[1].push_back(0);
-        b.tail_atom[0].push_back(0);
-        b.tail_atom[1].push_back(0);
             structure_poses.emplace_back();
             structure_up.push_back(Vec3(0.0f));
         };
-        slab_structure(water, w_up, 0, BilayerRole::water, 'W');
-        slab_structure(water, waters - w_up, 1, BilayerRole::water, 'W');
-        slab_structure(sodium, na_up, 0, BilayerRole::sodium, 'I');
-        slab_structure(sodium, b.sodium - na_up, 1, BilayerRole::sodium, 'I');
-        slab_structure(chloride, cl_up, 0, BilayerRole::chloride, 'I');
-        slab_structure(chloride, b.chloride - cl_up, 1, BilayerRole::chloride, 'I');
+        slab_structure(water, waters, BilayerRole::water, 'W');
+        slab_structure(sodium, b.sodium, BilayerRole::sodium, 'I');
+        slab_structure(chloride, b.chloride, BilayerRole::chloride, 'I');
         notes.push_back(fmt::format("water: {} molecules at {:g} g/cm³ in |z| >= {:.1f} Å, less the volume of the lipid and protein atoms there at {:g} g/cm³; "
                                     "{} Na+ and {} Cl- ({} pairs for {:g} mol/L, counter-ions for {:+d} e), each in place of a water",
                                     waters, water_density, b.water_from, solute_density, b.sodium, b.chloride, pairs, rq.salt, q));
@@ -954,6 +949,8 @@ BilayerQuality measure_bilayer(const BilayerBuild& b, const PackScene& pack, con
     // Protein footprints in the measured coordinates, per 4 Å slice of z.
     const double lx = b.box[0], ly = b.box[1], zlo = b.input.pbc_lo[2];
     const int slices = std::max(1, int(std::ceil(b.box[2] / 4.0)));
+    const double height = b.box[2];
+    auto wrap = [&](double v) { return v - height * std::floor((v - zlo) / height); }; // into [lo, hi)
     std::vector<Footprint> protein_slice;
     bool any_protein = false;
     for (BilayerRole r : b.role) any_protein |= r == BilayerRole::protein;
@@ -1000,7 +997,7 @@ BilayerQuality measure_bilayer(const BilayerBuild& b, const PackScene& pack, con
         }
         if (role == BilayerRole::water || role == BilayerRole::sodium || role == BilayerRole::chloride)
             for (uint32_t a = first[m]; a < first[m + 1]; ++a)
-                if (std::abs(z[a]) < hydrophobic_core) ++q.water_atoms_in_core;
+                if (std::abs(z[a] - height * std::round(z[a] / height)) < hydrophobic_core) ++q.water_atoms_in_core;
     }
     // Water slabs, with the volume of the solute atoms in them; bulk slabs beyond the solutes.
     const double slab[2][2] = {{b.water_from, b.input.pbc_hi[2]}, {b.input.pbc_lo[2], -b.water_from}};
@@ -1011,9 +1008,10 @@ BilayerQuality measure_bilayer(const BilayerBuild& b, const PackScene& pack, con
         if (role != BilayerRole::upper_lipid && role != BilayerRole::lower_lipid && role != BilayerRole::protein) continue;
         const MoleculeType& t = scene.types[scene.molecules[m].type];
         for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
-            solute_z[z[a] >= 0 ? 0 : 1].push_back(z[a]);
+            const double za = wrap(z[a]);
+            solute_z[za >= 0 ? 0 : 1].push_back(za);
             for (int k = 0; k < 2; ++k)
-                if (z[a] >= slab[k][0] && z[a] < slab[k][1])
+                if (za >= slab[k][0] && za < slab[k][1])
                     solute_volume[k] += element_mass(t.atoms[a - first[m]].element) / solute_density * cubic_angstrom_per_dalton;
         }
     }
@@ -1032,7 +1030,7 @@ BilayerQuality measure_bilayer(const BilayerBuild& b, const PackScene& pack, con
     for (size_t m = 0; m < scene.molecules.size(); ++m) {
         const size_t s = pack.structure_of[m];
         if (b.role[s] != BilayerRole::water) continue;
-        const double oz = z[first[m]]; // the oxygen (first atom of the water's residue)
+        const double oz = wrap(z[first[m]]); // the oxygen (first atom of the water's residue)
         for (int k = 0; k < 2; ++k) {
             if (oz >= slab[k][0] && oz < slab[k][1]) ++waters[k];
             if (oz >= q.bulk[k][0] && oz < q.bulk[k][1]) ++bulk_waters[k];

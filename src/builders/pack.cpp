@@ -378,14 +378,31 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
             const double cell = std::max({spacing, clear / 3, 1e-3}); // at most 7^3 cells per fixed atom
             if (!fixed_atoms.empty()) {
                 const int r = int(std::ceil(clear / cell));
-                for (const Vec3& w : fixed_atoms) {
+                // Under pbc, the fixed atoms' periodic images that reach the region block too.
+                std::vector<Vec3> images;
+                if (input.periodic) {
+                    const Vec3 period(float(input.pbc_hi[0] - input.pbc_lo[0]), float(input.pbc_hi[1] - input.pbc_lo[1]),
+                                      float(input.pbc_hi[2] - input.pbc_lo[2]));
+                    const Vec3 near_lo = box.lo - Vec3(float(clear)), near_hi = box.hi + Vec3(float(clear));
+                    for (const Vec3& w : fixed_atoms)
+                        for (int a = -1; a <= 1; ++a)
+                            for (int b = -1; b <= 1; ++b)
+                                for (int c = -1; c <= 1; ++c) {
+                                    if (a == 0 && b == 0 && c == 0) continue;
+                                    const Vec3 p = w + Vec3(float(a), float(b), float(c)) * period;
+                                    if (glm::all(glm::greaterThanEqual(p, near_lo)) && glm::all(glm::lessThanEqual(p, near_hi))) images.push_back(p);
+                                }
+                }
+                auto block = [&](const Vec3& w) {
                     const int64_t i = int64_t(std::floor((w.x - box.lo.x) / cell)), j = int64_t(std::floor((w.y - box.lo.y) / cell)),
                                   k = int64_t(std::floor((w.z - box.lo.z) / cell));
-                    if (std::abs(i) > (1 << 19) || std::abs(j) > (1 << 19) || std::abs(k) > (1 << 19)) continue;
+                    if (std::abs(i) > (1 << 19) || std::abs(j) > (1 << 19) || std::abs(k) > (1 << 19)) return;
                     for (int a = -r; a <= r; ++a)
                         for (int b = -r; b <= r; ++b)
                             for (int c = -r; c <= r; ++c) blocked.insert(cell_key(i + a, j + b, k + c));
-                }
+                };
+                for (const Vec3& w : fixed_atoms) block(w);
+                for (const Vec3& w : images) block(w);
             }
             const Vec3 offset = Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) * float(spacing);
             const Vec3 extent = box.hi - box.lo;
@@ -446,7 +463,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
             }
         }
         size_t next = 0;
-        const float jitter = float(0.1 * spacing);
+        const float jitter = float(input.structures[s0].jitter * spacing);
         for (size_t mi = 0; mi < scene.molecules.size(); ++mi) {
             const uint32_t s = pack.structure_of[mi];
             if (std::find(members.begin(), members.end(), s) == members.end()) continue;

@@ -288,6 +288,85 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
     put(out, "END\n");
 }
 
+void write_md_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
+                  const std::vector<PackStructureFile>& files,
+                  const std::vector<uint32_t>& segment_of_structure, const double* x,
+                  const double* y, const double* z, const std::string& title) {
+    const Scene& scene = pack.scene;
+    const size_t atoms = scene.atom_count();
+    if (atoms > 0xFFFFF)
+        throw std::runtime_error(fmt::format("PDB holds at most 1,048,575 atoms (with hexadecimal serials); this model has {}: write mmCIF (-o OUT.cif)", atoms));
+    put(out, fmt::format("TITLE     {}\n", title));
+    put(out, "REMARK   declash: one residue per molecule, chains change every 9999 residues\n");
+    if (in.periodic)
+        put(out, fmt::format("CRYST1{:9.3f}{:9.3f}{:9.3f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n", in.pbc_hi[0] - in.pbc_lo[0],
+                             in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2], 90.0, 90.0, 90.0));
+    static const char letters[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
+    const std::vector<uint32_t> first = atom_offsets(scene);
+    int chain = -1;
+    long residue = 0;
+    uint32_t segment = ~0u;
+    bool too_far = false;
+    std::string text;
+    char line[96];
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        const uint32_t s = pack.structure_of[m];
+        const PackStructureFile& f = files[scene.molecules[m].type];
+        const bool own_residues = f.last_residue != f.first_residue || f.x.size() > 1000;
+        if (own_residues || segment_of_structure[s] != segment || residue == 9999) {
+            if (chain >= 0) text += "TER\n";
+            ++chain;
+            residue = 0;
+            segment = segment_of_structure[s];
+        }
+        ++residue;
+        const char ch = letters[size_t(chain) % (sizeof(letters) - 1)];
+        for (size_t a = 0; a < f.x.size(); ++a) {
+            const size_t atom = first[m] + a;
+            const std::string& r = f.records[a];
+            std::memcpy(line, r.data(), 80);
+            put_serial5(line + 6, long(atom) + 1, false);
+            if (!own_residues) {
+                line[21] = ch;
+                put_resnum4(line + 22, residue, false);
+                line[26] = ' ';
+            }
+            too_far = !put_coordinate(line + 30, x[atom]) || too_far;
+            too_far = !put_coordinate(line + 38, y[atom]) || too_far;
+            too_far = !put_coordinate(line + 46, z[atom]) || too_far;
+            line[80] = '\n';
+            text.append(line, 81);
+        }
+        if (own_residues) segment = ~0u; // the next molecule starts a chain of its own
+        if (text.size() > (1u << 20)) {
+            put(out, text);
+            text.clear();
+        }
+    }
+    if (too_far) throw std::runtime_error("a coordinate does not fit the 8 columns of PDB: write mmCIF (-o OUT.cif)");
+    text += "TER\n";
+    put(out, text);
+    text.clear();
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        const PackStructureFile& f = files[scene.molecules[m].type];
+        const long first_serial = long(first[m]) + 1;
+        for (size_t a = 0; a < f.conect.size(); ++a) {
+            const std::vector<uint32_t>& bonded = f.conect[a];
+            for (size_t k = 0; k < bonded.size(); k += 4) {
+                text += "CONECT" + serial5(long(a) + first_serial, false);
+                for (size_t j = k; j < bonded.size() && j < k + 4; ++j) text += serial5(long(bonded[j]) + first_serial, false);
+                text += "\n";
+            }
+        }
+        if (text.size() > (1u << 20)) {
+            put(out, text);
+            text.clear();
+        }
+    }
+    text += "END\n";
+    put(out, text);
+}
+
 void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,
                     const double* x, const double* y, const double* z, const std::string& title) {
     const Scene& scene = pack.scene;

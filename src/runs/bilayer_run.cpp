@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "declash/pack_output.hpp"
 #include "declash/runs.hpp"
 
 namespace declash {
@@ -49,11 +50,41 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     solve_pack_run(r, pj, say, progress, [&](SolverSettings& s) {
         s.leeway_position = float(job.request.leeway);
         s.leeway_angle = float(job.request.leeway_angle);
+    }, [&](Scene& scene) {
+        // Water and ions were packed in one slab through the periodic boundary: molecules whose
+        // centroid lies beyond the box's top go back by a box height (the same periodic model),
+        // and their region becomes the same slab in the box's frame: |z| >= water_from, inside
+        // the box (with 1.5 Å for the atoms of a molecule whose centroid is inside).
+        const float lo = float(r.input.pbc_lo[2]), hi = float(r.input.pbc_hi[2]), height = hi - lo;
+        for (Molecule& m : scene.molecules) {
+            if (m.position.z >= hi) m.position.z -= height;
+            else if (m.position.z < lo) m.position.z += height;
+        }
+        for (size_t t = 0; t < scene.type_constraints.size(); ++t) {
+            const BilayerRole role = b.role[t];
+            if (role != BilayerRole::water && role != BilayerRole::sodium && role != BilayerRole::chloride) continue;
+            Constraint inside, core;
+            inside.shape = core.shape = ConstraintShape::box;
+            const double in_box[6] = {0, 0, lo - 1.5, r.input.pbc_hi[0], r.input.pbc_hi[1], hi + 1.5};
+            const double core_box[6] = {-1e6, -1e6, -b.water_from, 1e6, 1e6, b.water_from};
+            for (int k = 0; k < 6; ++k) {
+                inside.p[k] = in_box[k];
+                core.p[k] = core_box[k];
+            }
+            core.outside = true;
+            scene.type_constraints[t].entries = {{inside, {}}, {core, {}}};
+        }
     });
     br.quality = measure_bilayer(b, r.pack, r.fx.data(), r.fy.data(), r.fz.data());
     br.passed = r.check.passed && br.quality.water_atoms_in_core == 0 && br.quality.lipid_atoms_in_protein == 0;
     r.target = br.passed ? r.output : r.output + "_FORCED";
     r.title = fmt::format("Built with declash bilayer ({:g} x {:g} A, {} lipids)", b.box[0], b.box[1], b.lipids[0] + b.lipids[1]);
+}
+
+void BilayerRun::write_pdb(std::FILE* out) const {
+    std::vector<uint32_t> segment;
+    for (BilayerRole r : build.role) segment.push_back(uint32_t(r));
+    write_md_pdb(out, run.input, run.pack, run.files, segment, run.x.data(), run.y.data(), run.z.data(), run.title);
 }
 
 nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {

@@ -112,7 +112,8 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
 }
 
 void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(const std::string&)>& say,
-                    const ProgressCallback& progress, const std::function<void(SolverSettings&)>& adjust) {
+                    const ProgressCallback& progress, const std::function<void(SolverSettings&)>& adjust,
+                    const std::function<void(Scene&)>& solved) {
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     auto tell = [&](const std::string& line) { if (say) say(line); };
@@ -143,6 +144,7 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     std::vector<float>& fx = r.fx; std::vector<float>& fy = r.fy; std::vector<float>& fz = r.fz;
     const bool pdb_rounding = r.format == "pdb" || r.format == "mmcif";
     auto measure = [&] {
+        if (solved) solved(pack.scene);
         world_coordinates(pack.scene, fx, fy, fz);
         const size_t n = fx.size();
         x.resize(n); y.resize(n); z.resize(n);
