@@ -63,6 +63,24 @@ target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_D
 # nlohmann_json is public: the reports of runs.hpp are JSON objects.
 target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm nlohmann_json::nlohmann_json PRIVATE fmt::fmt ZLIB::ZLIB)
 
+# ---- GPU backend (src/gpu/, declash/gpu_backend.hpp): OpenGL 4.5 compute through libepoxy,
+# headless contexts through EGL (Debian: libepoxy-dev, libegl-dev; Mesa's llvmpipe runs it on
+# the CPU). Without libepoxy it is not built and --backend gpu says so (exit 2).
+option(DECLASH_GPU "Build the OpenGL compute backend when libepoxy is found" ON)
+if(DECLASH_GPU)
+  find_package(PkgConfig)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(DECLASH_EPOXY IMPORTED_TARGET epoxy)
+  endif()
+  if(DECLASH_EPOXY_FOUND)
+    add_library(declash_gpu STATIC src/gpu/egl_context.cpp src/gpu/gpu_solver.cpp src/gpu/kernels.cpp)
+    target_link_libraries(declash_gpu PUBLIC declash_core PRIVATE PkgConfig::DECLASH_EPOXY)
+    target_compile_definitions(declash_gpu INTERFACE DECLASH_HAVE_GPU=1)
+  else()
+    message(STATUS "libepoxy not found (Debian: libepoxy-dev): the GPU backend is not built")
+  endif()
+endif()
+
 # ---- Python module (python/CMakeLists.txt) --------------------------------------------------
 # Debian's pybind11-dev ships the CMake config; the interpreter is Debian's /usr/bin/python3
 # (the module must import there, on Debian's sys.path), unless Python_EXECUTABLE is given.
@@ -85,6 +103,7 @@ endif()
 add_executable(declash
   apps/declash/main.cpp
   apps/declash/cli_common.cpp
+  apps/declash/cli_backend.cpp
   apps/declash/cmd_vesicle.cpp
   apps/declash/cmd_check.cpp
   apps/declash/cmd_bench.cpp
@@ -92,6 +111,9 @@ add_executable(declash
   apps/declash/cmd_pack.cpp
 )
 target_link_libraries(declash PRIVATE declash_core fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(TARGET declash_gpu)
+  target_link_libraries(declash PRIVATE declash_gpu)
+endif()
 
 # ---- viewer (apps/declash-view/CMakeLists.txt) ----------------------------------------------
 add_subdirectory(apps/declash-view)

@@ -18,6 +18,7 @@ packages=(
   pybind11-dev python3-pybind11 python3-pytest  # the Python module (python/) and its tests
   libglfw3-dev libimgui-dev libepoxy-dev      # declash-view (GLFW, Dear ImGui 1.86, OpenGL loader)
   xvfb xauth libgl1-mesa-dri libx11-dev       # its tests: X server, Mesa llvmpipe, Xlib (key presses)
+  libegl-dev libegl-mesa0                     # --backend gpu: headless EGL contexts (llvmpipe in CI)
 )
 
 missing=()

@@ -18,6 +18,21 @@ add_executable(declash_tests
 target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest)
 gtest_discover_tests(declash_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
+# ---- the GPU backend on the OpenGL driver EGL finds (Mesa's llvmpipe in CI) ----------------
+# Label gpu, not unit: the sanitizer job (ctest -L unit) does not run Mesa under ASan; the
+# release ctest of scripts/test.sh runs every label.
+if(TARGET declash_gpu)
+  add_executable(declash_gpu_tests test_main.cpp test_gpu.cpp)
+  target_link_libraries(declash_gpu_tests PRIVATE declash_gpu GTest::gtest)
+  gtest_discover_tests(declash_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS gpu TIMEOUT 600)
+  # The command line with --backend gpu (tests/cli/gpu_test.sh). Exit 77 = skipped.
+  foreach(case gpu_vesicle gpu_no_device gpu_refused gpu_bench)
+    add_test(NAME cli_${case}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/gpu_test.sh $<TARGET_FILE:declash> ${case})
+    set_tests_properties(cli_${case} PROPERTIES LABELS "e2e;gpu" TIMEOUT 900 SKIP_RETURN_CODE 77)
+  endforeach()
+endif()
+
 # ---- end-to-end tests of the declash command line (tests/cli/cli_test.sh) -----------------
 # Exit 77 = skipped (the Debian POPC.pdb or python3-gemmi/scipy is absent).
 foreach(case roundtrip check_finds_clashes determinism bad_input bench check_vdw_radii resolve_crowded_bpti resolve_bad_input mixed_vesicle clashscore reading_bad_input)

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <memory>
+#include <stdexcept>
 #include <vector>
 
 #include "declash/assembly.hpp"
@@ -44,6 +45,23 @@ std::string profile_table(const StageProfile& profile, double divisor);
 // (uniform: the clash distance, default 2.0 Å; vdw: the overlap allowed, default 0.4 Å), --rigid.
 // ClashRuleOptions, ClashRule and make_clash_rule are in the library (declash/runs.hpp).
 void add_clash_rule_options(CLI::App* app, const std::shared_ptr<ClashRuleOptions>& options);
+
+// ---- --backend cpu|gpu (cli_backend.cpp) --------------------------------------------------
+// The chosen backend cannot run (no device, driver or GPU build): main prints "declash: what()"
+// and exits 2.
+struct BackendUnavailable : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+void add_backend_option(CLI::App* app, std::string& backend);
+// For "gpu": the headless OpenGL context, current on this thread while the result lives (prints
+// the renderer unless quiet); null for "cpu". Throws BackendUnavailable.
+std::shared_ptr<void> open_backend(const std::string& backend, bool quiet);
+// The settings the backend runs (gpu: pose trials off, with a note).
+SolverSettings backend_settings(const std::string& backend, const SolverSettings& settings,
+                                std::vector<std::string>* notes);
+// A solver of the backend (open_backend first for "gpu").
+std::unique_ptr<StepSolver> make_step_solver(const std::string& backend, Scene& scene,
+                                             const SolverSettings& settings);
 
 // A subcommand: registers its options on `app` and returns the exit code when run.
 struct Subcommand {

@@ -25,6 +25,9 @@
 #include "declash/solver.hpp"
 #include "declash/structure_io.hpp"
 #include "declash/vesicle.hpp"
+#if defined(DECLASH_HAVE_GPU)
+#include "declash/gpu_backend.hpp"
+#endif
 
 namespace declash::cli {
 
@@ -41,6 +44,7 @@ struct BenchOptions {
     uint64_t seed = 1;
     std::string model = "thesis";
     std::string csv, plot;
+    std::string backend = "cpu";
     bool overwrite = false, quiet = false;
 };
 
@@ -135,7 +139,7 @@ struct Timing {
     StageProfile mean; // summed over the timed iterations
 };
 
-Timing time_iterations(Solver& solver, size_t atoms, int warmup, int iterations) {
+Timing time_iterations(StepSolver& solver, size_t atoms, int warmup, int iterations) {
     for (int k = 0; k < warmup; ++k) solver.step();
     std::vector<double> ms, cpu;
     StageProfile sum;
@@ -234,12 +238,26 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
                                    std::filesystem::weakly_canonical(outputs[1]))
         throw std::invalid_argument("--csv and --plot name the same file");
     const int threads = settings.threads > 0 ? settings.threads : omp_get_max_threads();
+    const bool gpu = o.backend == "gpu";
+    std::vector<std::string> backend_notes;
+    settings = backend_settings(o.backend, settings, &backend_notes);
+    for (const std::string& n : backend_notes) fmt::print(stderr, "note: {}\n", n);
+    // The GPU's headless context lives until the end (exit 2 when there is none).
+    const std::shared_ptr<void> context = open_backend(o.backend, true);
+    std::string renderer;
+#if defined(DECLASH_HAVE_GPU)
+    if (gpu) renderer = gpu::current_renderer();
+#endif
 
     const std::vector<MoleculeType> lipids =
         read_molecule_types(lipid_selection("", "", settings.contact_distance / 2.0f));
 
-    const std::string machine = fmt::format("{}, {} hardware threads, {} threads used", cpu_model(),
-                                            std::thread::hardware_concurrency(), threads);
+    const std::string machine =
+        gpu ? fmt::format("{}, {} hardware threads; --backend gpu on '{}' (one host thread "
+                          "drives it; brute force is CPU only and not run)",
+                          cpu_model(), std::thread::hardware_concurrency(), renderer)
+            : fmt::format("{}, {} hardware threads, {} threads used", cpu_model(),
+                          std::thread::hardware_concurrency(), threads);
     fmt::print("declash bench: {} model, every atom every iteration; {} warm-up + {} timed "
                "iterations (brute force: {})\nmachine: {}\n\n",
                to_string(settings.force_model), o.warmup, o.iterations, o.brute_iterations, machine);
@@ -267,7 +285,12 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
         r.atoms = scene.atom_count();
         r.molecules = scene.molecules.size();
         if (!o.quiet) fmt::print(stderr, "  {} atoms: grid...\n", r.atoms);
-        {
+        if (gpu) { // evaluates every atom every iteration anyway
+            Scene work = scene;
+            const std::unique_ptr<StepSolver> solver = make_step_solver(o.backend, work, settings);
+            r.grid = time_iterations(*solver, r.atoms, o.warmup, o.iterations);
+            r.peak_rss = peak_rss_bytes();
+        } else {
             Scene work = scene;
             Solver solver(work, settings);
             solver.set_evaluate_all(true);
@@ -275,7 +298,7 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
             r.solver_bytes = solver.memory_bytes();
             r.peak_rss = peak_rss_bytes();
         }
-        if (atoms <= brute_max) { // the requested size (the vesicle's count is close to it)
+        if (atoms <= brute_max && !gpu) { // the requested size (the vesicle's count is close to it)
             if (!o.quiet) fmt::print(stderr, "  {} atoms: brute force...\n", r.atoms);
             Scene work = scene;
             Solver solver(work, settings, NeighbourSearch::brute_force);
@@ -311,9 +334,15 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
     if (want_stages) {
         if (!o.quiet) fmt::print(stderr, "  {} atoms: stages...\n", stages_at);
         Scene scene = make_scene(stages_at);
-        Solver solver(scene, settings);
-        solver.set_evaluate_all(true);
-        const Timing t = time_iterations(solver, scene.atom_count(), o.warmup, o.iterations);
+        std::unique_ptr<StepSolver> solver;
+        if (gpu) {
+            solver = make_step_solver(o.backend, scene, settings);
+        } else {
+            auto cpu = std::make_unique<Solver>(scene, settings);
+            cpu->set_evaluate_all(true);
+            solver = std::move(cpu);
+        }
+        const Timing t = time_iterations(*solver, scene.atom_count(), o.warmup, o.iterations);
         const double k = double(o.iterations);
         const StageProfile& p = t.mean;
         struct StageRow {
@@ -344,10 +373,10 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
     if (!o.csv.empty()) {
         std::string csv = "atoms,molecules,grid_ms_median,grid_ms_min,grid_ms_max,brute_ms_median,"
                           "brute_over_grid,peak_rss_bytes,bytes_per_atom_rss,solver_bytes_per_atom,"
-                          "thesis_grid_ms,thesis_brute_ms,threads,model,grid_cpu_ms_median\n";
+                          "thesis_grid_ms,thesis_brute_ms,threads,model,grid_cpu_ms_median,backend\n";
         for (const Row& r : rows) {
             const ThesisRow* t = thesis_row_near(r.atoms);
-            csv += fmt::format("{},{},{:.4f},{:.4f},{:.4f},{},{},{},{:.1f},{:.1f},{},{},{},{},{:.4f}\n",
+            csv += fmt::format("{},{},{:.4f},{:.4f},{:.4f},{},{},{},{:.1f},{:.1f},{},{},{},{},{:.4f},{}\n",
                                r.atoms, r.molecules, r.grid.median, r.grid.min, r.grid.max,
                                fmt_or_empty(r.brute_run, r.brute.median),
                                fmt_or_empty(r.brute_run, r.brute.median / r.grid.median, "{:.2f}"),
@@ -355,7 +384,7 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
                                double(r.solver_bytes) / double(r.atoms),
                                t ? fmt::format("{:g}", t->grid_ms) : "",
                                t ? fmt::format("{:g}", t->brute_ms) : "", threads,
-                               to_string(settings.force_model), r.grid.cpu_median);
+                               to_string(settings.force_model), r.grid.cpu_median, o.backend);
         }
         OutputBatch files(o.overwrite);
         files.add_text(o.csv, csv);
@@ -394,6 +423,7 @@ Subcommand add_bench_command(CLI::App& parent) {
         ->capture_default_str()->check(CLI::IsMember({"overlap", "thesis"}));
     app->add_option("--csv", o->csv, "Write one CSV row per size");
     app->add_option("--plot", o->plot, "Write a PNG plot like the thesis's Figure 5.1 (gnuplot)");
+    add_backend_option(app, o->backend);
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress on stderr");
     return {app, [o, app] { return run_bench(*o, *app); }};

@@ -36,6 +36,7 @@ struct VesicleOptions {
     double contact_distance = 0;
     std::string output = "vesicle.cif";
     std::string report;
+    std::string backend = "cpu";
     bool overwrite = false, force = false, quiet = false, profile = false, plan_only = false;
 };
 
@@ -55,6 +56,8 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
         throw std::invalid_argument("--model must be 'overlap' or 'thesis'");
     if (app.count("--contact-distance")) settings.contact_distance = float(o.contact_distance);
     validate(settings);
+    std::vector<std::string> backend_notes;
+    settings = backend_settings(o.backend, settings, &backend_notes);
 
     // Refuse unusable or clashing output paths before any long work.
     std::vector<std::string> outputs;
@@ -80,6 +83,7 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
     job.settings = settings;
     VesicleSetup setup = plan_vesicle_job(job);
     for (const std::string& n : setup.notes) fmt::print(stderr, "note: {}\n", n);
+    for (const std::string& n : backend_notes) fmt::print(stderr, "note: {}\n", n);
     const std::vector<LipidSpeciesSpec>& specs = setup.specs;
     const std::vector<LipidSpecies>& species = setup.species;
     const VesiclePlan plan = setup.plan;
@@ -107,16 +111,25 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
         return exit_ok;
     }
 
+    // The GPU's headless context lives until the run is done (exit 2 when there is none).
+    const std::shared_ptr<void> backend = open_backend(o.backend, o.quiet);
+    if (o.backend != "cpu")
+        job.make_solver = [&](Scene& scene, const SolverSettings& s) {
+            return make_step_solver(o.backend, scene, s);
+        };
     Progress progress(o.quiet);
     size_t molecules = 0; // of the built scene, for the progress line
     VesicleRun run = run_vesicle_job(
         std::move(setup), job,
-        [&](const Scene& scene, const Solver& solver) {
+        [&](const Scene& scene, const StepSolver& solver) {
             molecules = scene.molecules.size();
             if (!o.quiet)
-                fmt::print(stderr, "resolving {} atoms in {} molecules ({} model, {} threads)\n",
+                fmt::print(stderr, "resolving {} atoms in {} molecules ({} model, {})\n",
                            scene.atom_count(), scene.molecules.size(),
-                           to_string(settings.force_model), solver.threads());
+                           to_string(settings.force_model),
+                           std::string(solver.backend()) == "gpu"
+                               ? std::string("gpu backend")
+                               : fmt::format("{} threads", solver.threads()));
         },
         [&](const StepStatus& s, double sec) { progress.update(s, sec, molecules); });
     progress.finish();
@@ -190,6 +203,7 @@ Subcommand add_vesicle_command(CLI::App& parent) {
         ->check(CLI::Range(0.1, 20.0));
     app->add_option("-o,--output", o->output, "Output mmCIF file")->capture_default_str();
     app->add_option("--report", o->report, "Write a JSON report");
+    add_backend_option(app, o->backend);
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("--force", o->force, "Build even when the lipids do not fit the shells");
     app->add_flag("-q,--quiet", o->quiet, "No progress or summary on stderr");

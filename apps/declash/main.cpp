@@ -23,6 +23,9 @@ int main(int argc, char** argv) {
     try {
         for (const Subcommand& c : commands)
             if (c.app->parsed()) return c.run();
+    } catch (const BackendUnavailable& e) {
+        fmt::print(stderr, "declash: {}\n", e.what());
+        return exit_error;
     } catch (const std::exception& e) {
         fmt::print(stderr, "declash: error: {}\n", e.what());
         return exit_error;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,10 @@ struct VesicleJob {
     uint64_t atoms = 0;    // 0 = from radius or lipids (all three 0: default_vesicle_atoms)
     double apl = 65.0;     // Å² per lipid
     SolverSettings settings;
+    // The solver backend (--backend): empty = the CPU Solver; otherwise called once with the
+    // built scene, e.g. to make a GpuSolver (declash/gpu_backend.hpp), which the library itself
+    // does not link. The report's "backend" says which ran.
+    std::function<std::unique_ptr<StepSolver>(Scene&, const SolverSettings&)> make_solver;
 };
 
 // Species read and the vesicle sized, nothing built yet (the CLI prints this, --plan-only stops).
@@ -84,7 +89,7 @@ struct VesicleRun {
 // Builds the planned vesicle and resolves it. `started` (may be empty) is called once the solver
 // exists, before the first step; `progress` (may be empty) after every step.
 VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
-                           const std::function<void(const Scene&, const Solver&)>& started,
+                           const std::function<void(const Scene&, const StepSolver&)>& started,
                            const ProgressCallback& progress);
 
 // ---- resolve ---------------------------------------------------------------------------------

@@ -10,6 +10,7 @@
 
 #include "declash/cell_grid.hpp"
 #include "declash/contacts.hpp"
+#include "declash/pipeline.hpp"
 #include "declash/scene.hpp"
 #include "declash/settings.hpp"
 
@@ -31,7 +32,7 @@ struct StageProfile {
     double total() const;
     void add(const StageProfile& other);
 
-    static constexpr int stage_count = 9;
+    static constexpr int stage_count = pipeline_stage_count; // pipeline.hpp
     static const char* stage_name(int stage);
     double stage(int stage) const;
 };
@@ -45,7 +46,31 @@ struct StepStatus {
     bool resting = false;             // nothing collides and everything is in place
 };
 
-class Solver {
+// What run_until_rest, the CLI and the viewer need of a solver, whichever backend runs it: the
+// CPU Solver below or the OpenGL compute GpuSolver (declash/gpu_backend.hpp). Both take the same
+// SolverSettings and time the same stages (pipeline.hpp).
+class StepSolver {
+public:
+    virtual ~StepSolver() = default;
+    // One iteration (see Solver::step).
+    virtual StepStatus step(bool move = true) = 0;
+    virtual uint32_t iterations() const = 0;
+    virtual const StageProfile& last_profile() const = 0;
+    virtual const StageProfile& total_profile() const = 0;
+    virtual const SolverSettings& settings() const = 0;
+    virtual int threads() const = 0;
+    // Per atom in molecule order, from the last step (positions before its move).
+    virtual const std::vector<float>& world_x() const = 0;
+    virtual const std::vector<float>& world_y() const = 0;
+    virtual const std::vector<float>& world_z() const = 0;
+    virtual const std::vector<uint32_t>& atom_body() const = 0;
+    // Writes the solver's poses into the scene it was given (a no-op on the CPU, which moves
+    // the scene's molecules in place; the GPU backend keeps them in its buffers).
+    virtual void sync_scene() {}
+    virtual const char* backend() const = 0; // "cpu" or "gpu"
+};
+
+class Solver : public StepSolver {
 public:
     Solver(Scene& scene, const SolverSettings& settings,
            NeighbourSearch search = NeighbourSearch::grid);
@@ -53,18 +78,19 @@ public:
     // One iteration: transform, grid, contacts, per-molecule sums and springs, integrate.
     // A resting scene is not moved. With move = false nothing is integrated (measure only) and
     // the iteration counter does not advance.
-    StepStatus step(bool move = true);
+    StepStatus step(bool move = true) override;
 
-    uint32_t iterations() const { return iterations_; }
+    uint32_t iterations() const override { return iterations_; }
     // Call after changing the scene's molecules from outside: the next step evaluates everything.
     void invalidate() { evaluate_all_next_ = true; have_cell_order_ = false; }
     // Evaluate every atom each step (off by default: only molecules that moved or collided and
     // those they touch, which gives the same contacts; tests compare the two).
     void set_evaluate_all(bool all) { always_all_ = all; }
-    const StageProfile& last_profile() const { return last_; }
-    const StageProfile& total_profile() const { return total_; }
-    const SolverSettings& settings() const { return settings_; }
-    int threads() const { return threads_; }
+    const StageProfile& last_profile() const override { return last_; }
+    const StageProfile& total_profile() const override { return total_; }
+    const SolverSettings& settings() const override { return settings_; }
+    int threads() const override { return threads_; }
+    const char* backend() const override { return "cpu"; }
     // Bytes held by the solver's own buffers (grid included), not counting the scene.
     size_t memory_bytes() const;
 
@@ -75,10 +101,10 @@ public:
     // Per atom in molecule order, from the last step (positions before its move). Gathered from
     // the grid on first use after a step (the solver itself keeps atoms in cell order). In a
     // periodic box these are the real positions, never wrapped (the grid holds wrapped images).
-    const std::vector<float>& world_x() const { sync_world(); return x_; }
-    const std::vector<float>& world_y() const { sync_world(); return y_; }
-    const std::vector<float>& world_z() const { sync_world(); return z_; }
-    const std::vector<uint32_t>& atom_body() const { return body_; }
+    const std::vector<float>& world_x() const override { sync_world(); return x_; }
+    const std::vector<float>& world_y() const override { sync_world(); return y_; }
+    const std::vector<float>& world_z() const override { sync_world(); return z_; }
+    const std::vector<uint32_t>& atom_body() const override { return body_; }
     // Per-atom contact results in molecule order, filled by steps after
     // record_atom_contacts(true) only (tests and debugging views; the solver needs only the
     // per-molecule sums).
@@ -161,7 +187,8 @@ struct RunResult {
 // measured on the final coordinates. progress (may be empty) is called after every step; stop
 // (may be empty) before every step: when it returns true the run ends there (the final status is
 // still measured), e.g. on Ctrl-C in the Python module.
-RunResult run_until_rest(Solver& solver,
+// The scene is synchronised with the solver's poses at the end (StepSolver::sync_scene).
+RunResult run_until_rest(StepSolver& solver,
                          const std::function<void(const StepStatus&, double seconds)>& progress,
                          const std::function<bool()>& stop = {});
 

@@ -67,10 +67,7 @@ void StageProfile::add(const StageProfile& o) {
 }
 
 const char* StageProfile::stage_name(int s) {
-    static const char* names[stage_count] = {"transform", "cell_assign", "cell_count",
-                                             "prefix_sum", "scatter",     "contacts",
-                                             "accumulate", "integrate",   "pose_trials"};
-    return s >= 0 && s < stage_count ? names[s] : "?";
+    return s >= 0 && s < stage_count ? pipeline_stages[s].name : "?";
 }
 
 double StageProfile::stage(int s) const {
@@ -739,7 +736,7 @@ void Solver::try_new_poses() {
     }
 }
 
-RunResult run_until_rest(Solver& solver,
+RunResult run_until_rest(StepSolver& solver,
                          const std::function<void(const StepStatus&, double)>& progress,
                          const std::function<bool()>& stop) {
     const auto start = std::chrono::steady_clock::now();
@@ -757,6 +754,7 @@ RunResult run_until_rest(Solver& solver,
     }
     // The last step moved molecules after measuring them: measure the final coordinates.
     if (!status.resting) status = solver.step(/*move=*/false);
+    solver.sync_scene();
     result.iterations = solver.iterations();
     result.converged = status.resting;
     result.final_status = status;

@@ -35,7 +35,7 @@ VesicleSetup plan_vesicle_job(const VesicleJob& job) {
 }
 
 VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
-                           const std::function<void(const Scene&, const Solver&)>& started,
+                           const std::function<void(const Scene&, const StepSolver&)>& started,
                            const ProgressCallback& progress) {
     const SolverSettings& settings = job.settings;
     const VesiclePlan& plan = setup.plan;
@@ -52,7 +52,9 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     out.scene = build_vesicle(std::move(setup.species), plan, settings.seed,
                               settings.threads > 0 ? settings.threads : omp_get_max_threads());
     Scene& scene = out.scene;
-    Solver solver(scene, settings);
+    std::unique_ptr<StepSolver> made = job.make_solver ? job.make_solver(scene, settings)
+                                                       : std::make_unique<Solver>(scene, settings);
+    StepSolver& solver = *made;
     out.threads = solver.threads();
     if (started) started(scene, solver);
     out.result = run_until_rest(solver, progress);
@@ -84,6 +86,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     report["colliding_molecules"] = result.final_status.colliding_molecules;
     report["molecules_out_of_place"] = result.final_status.out_of_place;
     report["threads"] = out.threads;
+    report["backend"] = solver.backend();
     report["stage_ms"] = profile_json(result.total, divisor);
     report["stage_ms_total"] = profile_json(result.total, 1.0);
     report["contact_distance"] = settings.contact_distance;
@@ -95,7 +98,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                          {"area_per_lipid", job.apl},
                          {"conformers", scene.types.size()},
                          {"species", species_report}};
-    report["settings"] = nlohmann::json::parse(preset_to_json(settings));
+    report["settings"] = nlohmann::json::parse(preset_to_json(solver.settings())); // as run
     return out;
 }
 
