@@ -22,6 +22,10 @@ if(DECLASH_VIEWER)
     target_link_libraries(declash_view_gl PUBLIC declash_view_model PkgConfig::DECLASH_VIEW_GL)
     add_executable(declash-view main.cpp viewer_app.cpp)
     target_link_libraries(declash-view PRIVATE declash_view_gl fmt::fmt CLI11::CLI11 ${CMAKE_DL_LIBS})
+    if(TARGET declash_gpu) # --backend gpu: the GpuSolver in the window's context
+      target_sources(declash-view PRIVATE gpu_driver.cpp)
+      target_link_libraries(declash-view PRIVATE declash_gpu)
+    endif()
   else()
     message(STATUS "declash-view is not built: install libglfw3-dev libimgui-dev libepoxy-dev "
                    "(or configure with -DDECLASH_VIEWER=OFF to silence this)")

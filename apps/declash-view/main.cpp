@@ -46,6 +46,10 @@ int parse_and_run(int argc, char** argv) {
     app.add_flag("--force", c.setup.force, "Build even when the lipids do not fit the shells");
     app.add_option("--seed", seed, "Random seed [default: preset's, 1]");
     app.add_option("--threads", threads, "Solver threads [default: all cores]")->check(CLI::Range(1, 1024));
+    app.add_option("--backend", c.backend,
+                   "Solver backend: cpu (a worker thread) or gpu (OpenGL compute in the window's "
+                   "context, drawn straight from the solver's buffers; no pose trials)")
+        ->capture_default_str()->check(CLI::IsMember({"cpu", "gpu"}));
     app.add_option("--width", c.width, "Window / image width (pixels)")->capture_default_str()
         ->check(CLI::Range(64, 8192));
     app.add_option("--height", c.height, "Window / image height (pixels)")->capture_default_str()

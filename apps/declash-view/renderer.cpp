@@ -64,6 +64,14 @@ Renderer::Renderer() {
     sphere_program_ = program({shaders::instancing, shaders::sphere_vertex}, shaders::sphere_fragment);
     point_program_ = program({shaders::instancing, shaders::atom_point_vertex}, shaders::flat_fragment);
     line_program_ = program({shaders::line_vertex}, shaders::flat_fragment);
+    {
+        const GLuint cs = compile(GL_COMPUTE_SHADER, {shaders::instance_gather});
+        gather_program_ = glCreateProgram();
+        glAttachShader(gather_program_, cs);
+        glLinkProgram(gather_program_);
+        glDeleteShader(cs);
+        check_status(gather_program_, GL_LINK_STATUS, glGetProgramiv, glGetProgramInfoLog, "shader link");
+    }
 
     GLuint buffers[5];
     glCreateBuffers(5, buffers);
@@ -71,7 +79,7 @@ Renderer::Renderer() {
     static_buffer_ = buffers[1];
     dynamic_buffer_ = buffers[2];
     line_buffer_ = buffers[3];
-    glDeleteBuffers(1, &buffers[4]);
+    order_buffer_ = buffers[4];
 
     // Instance attributes: 0 = position + state, 1 = quaternion (dynamic buffer, binding 0),
     // 2 = type + leaflet (static buffer, binding 1); one value per instance.
@@ -98,13 +106,14 @@ Renderer::Renderer() {
 }
 
 Renderer::~Renderer() {
-    const GLuint buffers[] = {body_buffer_, static_buffer_, dynamic_buffer_, line_buffer_};
-    glDeleteBuffers(4, buffers);
+    const GLuint buffers[] = {body_buffer_, static_buffer_, dynamic_buffer_, line_buffer_, order_buffer_};
+    glDeleteBuffers(5, buffers);
     const GLuint arrays[] = {instance_vao_, line_vao_};
     glDeleteVertexArrays(2, arrays);
     glDeleteProgram(sphere_program_);
     glDeleteProgram(point_program_);
     glDeleteProgram(line_program_);
+    glDeleteProgram(gather_program_);
 }
 
 void Renderer::set_scene(const Scene& scene) {
@@ -154,11 +163,51 @@ void Renderer::set_scene(const Scene& scene) {
     grid_lines_.clear();
     centre_points_.clear();
     sorted_line_.clear();
+    order_uploaded_ = false;
+}
+
+void Renderer::update_instances_from_solver(GLuint positions, GLuint orientations,
+                                            const std::vector<uint32_t>& types) {
+    const size_t n = order_.size(), type_count = type_instances_.size();
+    if (types.size() != n) return; // another scene's
+    if (!order_uploaded_) { // group by type once (the types do not change on the GPU backend)
+        std::fill(type_instances_.begin(), type_instances_.end(), 0);
+        for (uint32_t t : types)
+            if (t < type_count) ++type_instances_[t];
+        for (size_t t = 1; t < type_count; ++t)
+            type_first_instance_[t] = type_first_instance_[t - 1] + type_instances_[t - 1];
+        std::vector<uint32_t> cursor(type_first_instance_);
+        for (size_t m = 0; m < n; ++m)
+            if (types[m] < type_count) order_[cursor[types[m]]++] = uint32_t(m);
+        for (size_t i = 0; i < n; ++i) {
+            statics_[2 * i] = float(types[order_[i]]);
+            statics_[2 * i + 1] = float(leaflet_[order_[i]]);
+        }
+        glNamedBufferData(order_buffer_, GLsizeiptr(std::max<size_t>(1, n) * sizeof(uint32_t)),
+                          n ? order_.data() : nullptr, GL_STATIC_DRAW);
+        if (n)
+            glNamedBufferSubData(static_buffer_, 0, GLsizeiptr(statics_.size() * sizeof(float)), statics_.data());
+        order_uploaded_ = true;
+    }
+    if (n == 0) return;
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, positions);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, orientations);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, order_buffer_);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, dynamic_buffer_);
+    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT); // the solver's last writes
+    glUseProgram(gather_program_);
+    glProgramUniform1ui(gather_program_, glGetUniformLocation(gather_program_, "instances"), GLuint(n));
+    const GLuint groups = GLuint((n + 63) / 64);
+    const GLuint gx = std::min<GLuint>(groups, 32768), gy = (groups + gx - 1) / gx;
+    glDispatchCompute(gx, gy, 1);
+    glMemoryBarrier(GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT);
+    glUseProgram(0);
 }
 
 void Renderer::update_instances(const SceneSnapshot& snap) {
     const size_t n = order_.size(), types = type_instances_.size();
     if (snap.positions.size() != n) return; // a snapshot of another scene
+    order_uploaded_ = false; // the instance order below is this snapshot's
     // Group the instances by type (counting sort, stable), so each type is one instanced draw.
     std::fill(type_instances_.begin(), type_instances_.end(), 0);
     for (uint32_t t : snap.types)

@@ -52,6 +52,13 @@ public:
     void set_scene(const Scene& scene);
     // Uploads this snapshot's poses, states and types (and the overlay data it carries).
     void update_instances(const SceneSnapshot& snapshot);
+    // --backend gpu: the instances straight from the GPU solver's storage buffers in this
+    // context (per molecule vec4 position + state and vec4 quaternion x, y, z, w), gathered into
+    // the instance buffer by a compute pass: no read-back. `types` per molecule (fixed: the GPU
+    // backend has no pose trials). The overlays that need CPU positions (centres, grid, sorted
+    // order) stay empty.
+    void update_instances_from_solver(GLuint positions, GLuint orientations,
+                                      const std::vector<uint32_t>& types);
     void draw(const glm::mat4& view, const glm::mat4& projection, const ViewOptions& options,
               const Palette& palette);
 
@@ -60,7 +67,9 @@ private:
     void draw_lines(const std::vector<float>& vertices, GLenum mode, float point_size,
                     const glm::mat4& view, const glm::mat4& projection);
 
-    GLuint sphere_program_ = 0, point_program_ = 0, line_program_ = 0;
+    GLuint sphere_program_ = 0, point_program_ = 0, line_program_ = 0, gather_program_ = 0;
+    GLuint order_buffer_ = 0;
+    bool order_uploaded_ = false; // order_buffer_ and the static buffer hold the solver's order
     GLuint body_buffer_ = 0, static_buffer_ = 0, dynamic_buffer_ = 0, line_buffer_ = 0;
     GLuint instance_vao_ = 0, line_vao_ = 0;
     size_t line_capacity_ = 0;

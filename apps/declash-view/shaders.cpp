@@ -120,4 +120,22 @@ out vec4 colour;
 void main() { colour = vec4(line_colour, 1.0); }
 )";
 
+// --backend gpu: instance i = molecule order[i]; positions (xyz + state) and quaternions come
+// straight from the GpuSolver's storage buffers, so nothing per molecule leaves the GPU.
+const char* const instance_gather = R"(#version 450 core
+layout(local_size_x = 64) in;
+layout(std430, binding = 1) readonly buffer SolverPositions { vec4 solver_position[]; };
+layout(std430, binding = 2) readonly buffer SolverOrientations { vec4 solver_orientation[]; };
+layout(std430, binding = 3) readonly buffer Order { uint order[]; };
+layout(std430, binding = 4) writeonly buffer Instances { vec4 instance[]; };
+uniform uint instances;
+void main() {
+    uint i = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
+    if (i >= instances) return;
+    uint m = order[i];
+    instance[2u * i] = solver_position[m];
+    instance[2u * i + 1u] = solver_orientation[m];
+}
+)";
+
 } // namespace declash::view::shaders

@@ -11,5 +11,8 @@ extern const char* const sphere_fragment; // ray-cast sphere, lit, writes gl_Fra
 extern const char* const atom_point_vertex; // one point per atom (debug view), same instancing
 extern const char* const line_vertex;     // world-space lines and points with a colour
 extern const char* const flat_fragment;   // the interpolated colour
+// Compute: the instance buffer (position + state, quaternion per instance, grouped by type)
+// gathered on the GPU from the GPU solver's per-molecule storage buffers (--backend gpu).
+extern const char* const instance_gather;
 
 } // namespace declash::view::shaders

@@ -25,6 +25,18 @@
 #include "declash/preset.hpp"
 #include "declash/structure_io.hpp"
 #include "solver_worker.hpp"
+#if defined(DECLASH_HAVE_GPU)
+#include "gpu_driver.hpp"
+#else
+namespace declash::view { // --backend gpu is refused at start-up in this build
+class GpuDriver {
+public:
+    bool advance(SceneSnapshot&) { return false; }
+    void set_paused(bool) {}
+    void request_step() {}
+};
+} // namespace declash::view
+#endif
 
 namespace declash::view {
 
@@ -110,6 +122,16 @@ private:
     BuiltScene built_;
     std::vector<Leaflet> leaflets_; // per molecule (fixed for a built scene)
     std::unique_ptr<SolverWorker> worker_;
+    std::unique_ptr<GpuDriver> gpu_; // --backend gpu instead of worker_
+    bool use_gpu() const { return config_.backend == "gpu"; }
+    void set_solver_paused(bool paused) {
+        if (worker_) worker_->set_paused(paused);
+        if (gpu_) gpu_->set_paused(paused);
+    }
+    void request_solver_step() {
+        if (worker_) worker_->request_step();
+        if (gpu_) gpu_->request_step();
+    }
     std::future<BuiltScene> pending_build_; // a background build (editor), if any
     SceneSetup pending_setup_;
     SolverSettings pending_settings_;
@@ -127,6 +149,10 @@ private:
 };
 
 Viewer::Viewer(const ViewerConfig& config) : config_(config) {
+#if !defined(DECLASH_HAVE_GPU)
+    if (use_gpu())
+        throw std::runtime_error("--backend gpu: this declash-view was built without the GPU backend");
+#endif
     glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 4);
     glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 5);
     glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
@@ -134,7 +160,8 @@ Viewer::Viewer(const ViewerConfig& config) : config_(config) {
     glfwWindowHint(GLFW_VISIBLE, config.headless ? GLFW_FALSE : GLFW_TRUE);
     window_ = glfwCreateWindow(config.width, config.height, "declash-view", nullptr, nullptr);
     if (!window_)
-        throw std::runtime_error("cannot open an OpenGL 4.5 core window (driver too old? Mesa's "
+        throw std::runtime_error(std::string(use_gpu() ? "--backend gpu: no OpenGL 4.5 compute-capable device found: " : "") +
+                                 "cannot open an OpenGL 4.5 core window (driver too old? Mesa's "
                                  "llvmpipe provides 4.5)");
     glfwMakeContextCurrent(window_);
     glfwSwapInterval(config.headless ? 0 : 1);
@@ -166,6 +193,7 @@ Viewer::Viewer(const ViewerConfig& config) : config_(config) {
 
 Viewer::~Viewer() {
     worker_.reset(); // joins the solver thread before the scene goes
+    gpu_.reset();    // its buffers go while the context is current
     renderer_.reset();
     framebuffer_.reset();
     if (imgui_ready_) {
@@ -209,6 +237,7 @@ void Viewer::finish_rebuild() {
 
 void Viewer::install_scene(BuiltScene next, const SceneSetup& setup, const SolverSettings& settings) {
     worker_.reset(); // stops the old scene's solver before its scene goes
+    gpu_.reset();
     built_ = std::move(next);
     setup_ = setup;
     settings_ = settings;
@@ -231,11 +260,31 @@ void Viewer::install_scene(BuiltScene next, const SceneSetup& setup, const Solve
 void Viewer::apply_settings(const SolverSettings& settings) {
     validate(settings); // throws std::invalid_argument naming the parameter
     worker_.reset();    // stops at a step boundary
+#if defined(DECLASH_HAVE_GPU)
+    if (gpu_) gpu_->solver().sync_scene(); // the new solver starts from the current poses
+#endif
+    gpu_.reset();
     settings_ = settings;
     start_worker(paused_);
 }
 
 void Viewer::start_worker(bool paused) {
+#if defined(DECLASH_HAVE_GPU)
+    if (use_gpu()) {
+        std::vector<std::string> notes;
+        settings_ = gpu::gpu_settings(settings_, &notes); // pose trials off, said once
+        for (const std::string& n : notes) note(n);
+        try {
+            gpu_ = std::make_unique<GpuDriver>(built_.scene, settings_);
+        } catch (const gpu::GpuUnavailable& e) {
+            throw std::runtime_error(
+                std::string("--backend gpu: no OpenGL 4.5 compute-capable device found (") + e.what() + ")");
+        }
+        gpu_->set_paused(paused);
+        snapshot_.version = 0;
+        return;
+    }
+#endif
     worker_ = std::make_unique<SolverWorker>(built_.scene, settings_);
     worker_->set_collect_sorted_atoms(view_.sorted_order);
     snapshot_.version = 0; // versions start again with the new worker
@@ -244,8 +293,14 @@ void Viewer::start_worker(bool paused) {
 
 void Viewer::render_frame(int width, int height) {
     const bool was_settled = snapshot_.version > 0 && (snapshot_.resting || snapshot_.capped);
-    if (worker_->take_latest(snapshot_)) {
-        renderer_->update_instances(snapshot_);
+    const bool updated = gpu_ ? gpu_->advance(snapshot_) : worker_->take_latest(snapshot_);
+#if defined(DECLASH_HAVE_GPU)
+    if (gpu_ && snapshot_.version > 0) // every frame: the solver's buffers, no read-back
+        renderer_->update_instances_from_solver(gpu_->solver().pose_buffer(),
+                                                gpu_->solver().orientation_buffer(), gpu_->types());
+#endif
+    if (updated) {
+        if (!gpu_) renderer_->update_instances(snapshot_);
         if (snapshot_.iterations > 0) step_ms_.push_back(snapshot_.step_ms);
         if (!was_settled && (snapshot_.resting || snapshot_.capped))
             note(fmt::format("solver {} after {} iterations",
@@ -295,6 +350,20 @@ void Viewer::save_screenshot(const std::string& path, bool overwrite, int width,
 }
 
 void Viewer::export_model(const std::string& path, bool overwrite) const {
+#if defined(DECLASH_HAVE_GPU)
+    if (gpu_) { // read back once: the poses and the world atoms of the last measurement
+        if (snapshot_.version == 0)
+            throw std::runtime_error("nothing to export yet (the solver has not measured the scene)");
+        check_output_path(path, overwrite);
+        gpu::GpuSolver& solver = gpu_->solver();
+        solver.sync_scene(); // the scene is the render thread's own on this backend
+        OutputBatch files(overwrite);
+        files.add_scene_mmcif(path, built_.scene, vesicle_title(built_.scene, built_.plan),
+                              solver.world_x().data(), solver.world_y().data(), solver.world_z().data());
+        files.publish();
+        return;
+    }
+#endif
     if (snapshot_.version == 0 || snapshot_.positions.size() != built_.scene.molecules.size())
         throw std::runtime_error("nothing to export yet (the solver has not measured the scene)");
     check_output_path(path, overwrite);
@@ -411,10 +480,10 @@ void Viewer::editor_panel() {
     if (ImGui::CollapsingHeader("Run", ImGuiTreeNodeFlags_DefaultOpen)) {
         if (ImGui::Button(paused_ ? "Resume" : "Pause")) {
             paused_ = !paused_;
-            worker_->set_paused(paused_);
+            set_solver_paused(paused_);
         }
         ImGui::SameLine();
-        if (ImGui::Button("Single step")) worker_->request_step();
+        if (ImGui::Button("Single step")) request_solver_step();
         ImGui::SameLine();
         if (ImGui::Button("Reset")) attempt("reset", [&] { start_rebuild(setup_, settings_); });
     }
@@ -436,7 +505,7 @@ void Viewer::editor_panel() {
         ImGui::Checkbox("molecule centres", &view_.molecule_centres);
         ImGui::Checkbox("atom positions", &view_.atom_points);
         ImGui::SameLine();
-        if (ImGui::Checkbox("sorted cell order", &view_.sorted_order))
+        if (ImGui::Checkbox("sorted cell order", &view_.sorted_order) && worker_)
             worker_->set_collect_sorted_atoms(view_.sorted_order);
         if (ImGui::Button("Reset view")) reset_view();
     }
@@ -558,9 +627,9 @@ void Viewer::handle_input() {
     auto pressed = [](int key) { return ImGui::IsKeyPressed(key, false); };
     if (pressed(GLFW_KEY_SPACE)) {
         paused_ = !paused_;
-        worker_->set_paused(paused_);
+        set_solver_paused(paused_);
     }
-    if (pressed(GLFW_KEY_N)) worker_->request_step();
+    if (pressed(GLFW_KEY_N)) request_solver_step();
     if (pressed(GLFW_KEY_F5)) {
         try {
             start_rebuild(setup_, settings_);
@@ -632,6 +701,7 @@ int Viewer::run_headless() {
     if (!config_.save_preset.empty()) files.add_text(config_.save_preset, preset_to_json(settings_));
     // wait_for_snapshot(v): until a snapshot newer than v exists; false when interrupted.
     auto wait_for_snapshot = [&](uint64_t seen) {
+        if (gpu_) return !close_requested; // it steps in render_frame, on this thread
         while (!worker_->wait_newer_for(seen, std::chrono::milliseconds(100)))
             if (close_requested || !worker_->running()) return false;
         return !close_requested;

@@ -18,6 +18,9 @@ struct ViewerConfig {
     int width = 1280, height = 800; // pixels, window or offscreen image
     bool show_ui = true;            // draw the panels (also into screenshots)
     bool start_paused = false;
+    // "cpu": the Solver on a worker thread; "gpu": the GpuSolver on the render thread in the
+    // window's context, drawn straight from its storage buffers (gpu_driver.hpp).
+    std::string backend = "cpu";
     // Headless mode (no visible window): render `frames` frames, or until the solver rests
     // when until_rest, then write the outputs below and exit.
     bool headless = false;

@@ -22,6 +22,12 @@ if(TARGET declash-view)
     set_tests_properties(view_${case} PROPERTIES LABELS e2e TIMEOUT 600 SKIP_RETURN_CODE 77
                          ENVIRONMENT "${send_keys}")
   endforeach()
+  if(TARGET declash_gpu) # --backend gpu (llvmpipe under xvfb-run)
+    add_test(NAME view_gpu_backend
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/view_test.sh $<TARGET_FILE:declash-view>
+                     $<TARGET_FILE:declash> gpu_backend)
+    set_tests_properties(view_gpu_backend PROPERTIES LABELS "e2e;gpu" TIMEOUT 600 SKIP_RETURN_CODE 77)
+  endif()
 endif()
 
 # Pixel test of the sphere impostors against a CPU ray tracer (needs a display: xvfb-run).

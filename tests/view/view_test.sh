@@ -263,4 +263,39 @@ case_bad_input() {
     echo "ok: bad input refused with exit 2"
 }
 
+# gpu_backend: declash-view --backend gpu draws straight from the GpuSolver's storage buffers.
+# Paused on the measured initial poses, its picture is the CPU backend's pixel for pixel (same
+# poses, same states, same renderer: the instances come from the solver's buffers instead of a
+# snapshot). Run until rest, its export is the file `declash vesicle --backend gpu` writes, byte
+# for byte, and its last frame has no colliding (red) molecule. No OpenGL 4.5: exit 2, said plainly.
+case_gpu_backend() {
+    need_display
+    need_popc
+    need_python
+    local b rc
+    for b in cpu gpu; do
+        view --backend "$b" "${SMALL[@]}" --paused --frames 2 --no-ui --width 320 --height 240 \
+            --screenshot "paused_$b.png" 2>err.txt || fail "declash-view --backend $b exited $?: $(cat err.txt)"
+    done
+    stats paused_gpu.png
+    expect_py "the paused GPU frame shows colliding molecules" 'int(a[0]) >= 1000' "$(json_get paused_gpu.png.json red)"
+    cmp -s paused_cpu.png paused_gpu.png || fail "the GPU backend's picture differs from the CPU backend's"
+    view --backend gpu "${SMALL[@]}" --until-rest --no-ui --width 320 --height 240 --screenshot last.png \
+        --export view.cif 2>err.txt || fail "declash-view --backend gpu --until-rest exited $?: $(cat err.txt)"
+    grep -q "pose trials are not implemented on the GPU" err.txt || fail "no note that pose trials are off"
+    stats last.png
+    expect_eq "red pixels after rest (gpu)" "$(json_get last.png.json red)" 0
+    expect_py "frame after rest is green (gpu)" 'int(a[0]) >= 1000' "$(json_get last.png.json green)"
+    "$DECLASH" vesicle --backend gpu "${SMALL[@]}" -o cli.cif -q 2>/dev/null || fail "declash vesicle --backend gpu exited $?"
+    cmp -s view.cif cli.cif || fail "the viewer's GPU export differs from declash vesicle --backend gpu"
+    run_rc_view() { local __rc=0; "$@" >out.txt 2>err.txt || __rc=$?; rc=$__rc; }
+    run_rc_view env MESA_GL_VERSION_OVERRIDE=3.3 LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x1024x24" \
+        "$VIEW" --backend gpu "${SMALL[@]}" --frames 1 --screenshot no.png
+    expect_eq "exit code without OpenGL 4.5" "$rc" 2
+    grep -q "\-\-backend gpu: no OpenGL 4.5 compute-capable device found" err.txt ||
+        fail "unclear message without OpenGL 4.5: $(cat err.txt)"
+    [[ ! -e no.png ]] || fail "wrote no.png without a device"
+    echo "ok: paused frames identical, export == CLI, $(cat last.png.json)"
+}
+
 "case_$CASE"
