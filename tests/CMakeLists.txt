@@ -9,6 +9,7 @@ add_executable(declash_tests
   test_io.cpp
   test_lipid_mix.cpp
   test_periodic.cpp
+  test_pipeline.cpp
   test_preset.cpp
   test_radii.cpp
   test_sampling.cpp

@@ -41,6 +41,13 @@ inline constexpr StageInfo pipeline_stages[pipeline_stage_count] = {
     {Stage::pose_trials, "pose_trials", "new poses for colliding molecules (overlap model)", false},
 };
 
+// The order the stages run in within one step, on both backends (Solver::step in solver.cpp;
+// GpuSolver::step walks this array and dispatches each stage's kernels).
+inline constexpr Stage pipeline_order[pipeline_stage_count] = {
+    Stage::cell_assign, Stage::transform,  Stage::cell_count,  Stage::prefix_sum, Stage::scatter,
+    Stage::contacts,    Stage::accumulate, Stage::pose_trials, Stage::integrate,
+};
+
 // Compile-time check that the table is indexed by its own stage.
 constexpr bool pipeline_table_in_order() {
     for (int s = 0; s < pipeline_stage_count; ++s)

@@ -35,6 +35,21 @@ struct StageProfile {
     static constexpr int stage_count = pipeline_stage_count; // pipeline.hpp
     static const char* stage_name(int stage);
     double stage(int stage) const;
+    // The slot of a stage (pipeline.hpp's Stage).
+    double& slot(Stage s) {
+        switch (s) {
+        case Stage::transform: return transform;
+        case Stage::cell_assign: return cell_assign;
+        case Stage::cell_count: return cell_count;
+        case Stage::prefix_sum: return prefix_sum;
+        case Stage::scatter: return scatter;
+        case Stage::contacts: return contacts;
+        case Stage::accumulate: return accumulate;
+        case Stage::integrate: return integrate;
+        case Stage::pose_trials: break;
+        }
+        return pose_trials;
+    }
 };
 
 // State of the scene as measured by one step (before that step's move).

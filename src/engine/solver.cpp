@@ -212,6 +212,7 @@ size_t Solver::memory_bytes() const {
     return b;
 }
 
+// The stages in the order of pipeline_order (pipeline.hpp), each timed into its StageProfile slot.
 StepStatus Solver::step(bool move) {
     StageTimer timer;
     StageProfile p;

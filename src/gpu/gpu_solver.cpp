@@ -17,6 +17,7 @@
 
 #include "declash/cell_grid.hpp"
 #include "declash/gpu_backend.hpp"
+#include "declash/pipeline.hpp"
 #include "kernels.hpp"
 
 namespace declash::gpu {
@@ -371,44 +372,51 @@ StepStatus GpuSolver::step(bool move) {
     g.bind_all();
     StageTimer timer;
     StageProfile p;
-    // cell_assign: rotations, centres and the bounding box of the molecules' boxes.
-    g.reset_counters();
-    g.dispatch(Impl::p_frames, g.molecules);
-    uint32_t keys[10];
-    g.read(kernels::b_counters, 0, sizeof keys, keys);
-    if (keys[9]) throw std::runtime_error("a molecule has a non-finite position or orientation (NaN or inf)");
-    float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
-    if (g.molecules > 0)
-        for (int a = 0; a < 3; ++a) {
-            lo[a] = decode_key(keys[a]);
-            hi[a] = decode_key(keys[3 + a]);
-        }
-    g.set_grid(lo, hi);
-    p.cell_assign = timer.lap();
-    g.dispatch(Impl::p_transform, g.atoms);
-    p.transform = timer.lap();
-    g.count_cells();
-    p.cell_count = timer.lap();
-    g.prefix_sum();
-    p.prefix_sum = timer.lap();
-    g.scatter();
-    p.scatter = timer.lap();
-    g.contacts();
-    p.contacts = timer.lap();
-    g.dispatch(Impl::p_accumulate, g.molecules);
-    uint32_t counters[3];
-    g.read(kernels::b_counters, 6 * 4, sizeof counters, counters);
     StepStatus status;
-    status.colliding_molecules = counters[0];
-    status.out_of_place = counters[1];
-    status.atom_contacts = counters[2];
-    status.resting = counters[0] == 0 && counters[1] == 0;
-    p.accumulate = timer.lap();
-    if (move && !status.resting) {
-        g.dispatch(Impl::p_integrate, g.molecules);
-        ++iterations_;
+    // The stages in the order of pipeline.hpp, each timed into its slot.
+    for (const Stage stage : pipeline_order) {
+        switch (stage) {
+        case Stage::cell_assign: { // rotations, centres, the bounding box of the molecules' boxes
+            g.reset_counters();
+            g.dispatch(Impl::p_frames, g.molecules);
+            uint32_t keys[10];
+            g.read(kernels::b_counters, 0, sizeof keys, keys);
+            if (keys[9])
+                throw std::runtime_error("a molecule has a non-finite position or orientation (NaN or inf)");
+            float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+            if (g.molecules > 0)
+                for (int a = 0; a < 3; ++a) {
+                    lo[a] = decode_key(keys[a]);
+                    hi[a] = decode_key(keys[3 + a]);
+                }
+            g.set_grid(lo, hi);
+            break;
+        }
+        case Stage::transform: g.dispatch(Impl::p_transform, g.atoms); break;
+        case Stage::cell_count: g.count_cells(); break;
+        case Stage::prefix_sum: g.prefix_sum(); break;
+        case Stage::scatter: g.scatter(); break;
+        case Stage::contacts: g.contacts(); break;
+        case Stage::accumulate: {
+            g.dispatch(Impl::p_accumulate, g.molecules);
+            uint32_t counters[3];
+            g.read(kernels::b_counters, 6 * 4, sizeof counters, counters);
+            status.colliding_molecules = counters[0];
+            status.out_of_place = counters[1];
+            status.atom_contacts = counters[2];
+            status.resting = counters[0] == 0 && counters[1] == 0;
+            break;
+        }
+        case Stage::pose_trials: break; // not on the GPU (pipeline_stages[...].on_gpu)
+        case Stage::integrate:
+            if (move && !status.resting) {
+                g.dispatch(Impl::p_integrate, g.molecules);
+                ++iterations_;
+            }
+            break;
+        }
+        p.slot(stage) = timer.lap();
     }
-    p.integrate = timer.lap();
     world_stale_ = true;
     status.iteration = iterations_;
     last_ = p;
