@@ -183,6 +183,8 @@ shared uint totals[gl_WorkGroupSize.x];
 void main() {
     uint lid = gl_LocalInvocationID.x;
     uint group = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
+    // A 2D dispatch may round the group count up: the extra groups have no block (uniform exit).
+    if (group * gl_WorkGroupSize.x * per_thread >= length) return;
     uint base = (group * gl_WorkGroupSize.x + lid) * per_thread;
     uint sum = 0u;
     for (uint k = 0u; k < per_thread; ++k)
