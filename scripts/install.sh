@@ -13,6 +13,7 @@ packages=(
   libglm-dev nlohmann-json3-dev libcli11-dev libfmt-dev
   libgtest-dev libbenchmark-dev
   python3-simtk            # the POPC conformers: /usr/lib/python3/dist-packages/openmm/app/data
+  libopenmm-plugins        # OpenMM's CPU platform, for the bilayer's MD-readiness test
   python3-gemmi python3-scipy python3-numpy   # the independent checker used by the tests
   gnuplot-nox              # declash bench --plot
   pybind11-dev python3-pybind11 python3-pytest  # the Python module (python/) and its tests

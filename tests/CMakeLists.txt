@@ -42,6 +42,17 @@ foreach(case roundtrip check_finds_clashes determinism bad_input bench check_vdw
   set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
 endforeach()
 
+# ---- declash bilayer (tests/cli/bilayer_test.sh; the OpenMM minimisation) -----------------
+# Exit 77 = skipped (Debian's POPC patch, python3-gemmi/scipy or OpenMM's CPU platform absent).
+foreach(case plain water protein asymmetric determinism bad_input)
+  add_test(NAME cli_bilayer_${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_test.sh $<TARGET_FILE:declash> ${case})
+  set_tests_properties(cli_bilayer_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
+endforeach()
+add_test(NAME cli_bilayer_openmm
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_openmm.py $<TARGET_FILE:declash>)
+set_tests_properties(cli_bilayer_openmm PROPERTIES LABELS e2e TIMEOUT 1200 SKIP_RETURN_CODE 77)
+
 # ---- Python module (tests/python, pytest): only when the module is built ------------------
 if(TARGET _declash)
   add_test(NAME python_api

@@ -16,6 +16,9 @@ object:
                                lipid and protein atoms there (their mass / 1.35 g/cm^3)
   protein_atoms                atoms of residues that are neither lipid, water nor ion
   lipid_atoms_near_protein     lipid atoms closer than --tolerance to a protein atom (periodic)
+  solvent_atoms_near_protein   water and ion atoms closer than --tolerance to a protein atom
+With --without-protein OUT, also writes the model without its protein atoms to OUT (PDB), for a
+clash count between the remaining molecules.
 Exit 0 on success, 2 on any error.
 """
 import argparse
@@ -33,6 +36,7 @@ def main():
     parser.add_argument("--water-from", type=float, default=None,
                         help="Å from the mid-plane where the water slabs start (for water_density)")
     parser.add_argument("--tolerance", type=float, default=1.8)
+    parser.add_argument("--without-protein", default=None)
     args = parser.parse_args()
 
     import gemmi
@@ -46,7 +50,7 @@ def main():
     box = np.array([cell.a, cell.b, cell.c])
     model = st[0]
     p_z, axes, lipid_xyz, solute_z, solute_mass, protein_xyz = [], [], [], [], [], []
-    water_o, ion_z = [], []
+    water_o, ion_z, solvent_xyz = [], [], []
     waters = sodium = chloride = 0
     tail = re.compile(r"^C([23])(\d+)$")
     for chain in model:
@@ -58,11 +62,13 @@ def main():
                     if a.element.name == "O":
                         water_o.append(a.pos.z)
                     ion_z.append(a.pos.z)
+                    solvent_xyz.append((a.pos.x, a.pos.y, a.pos.z))
                 continue
             if len(res) == 1 and res[0].element.name in ("Na", "Cl"):
                 sodium += res[0].element.name == "Na"
                 chloride += res[0].element.name == "Cl"
                 ion_z.append(res[0].pos.z)
+                solvent_xyz.append((res[0].pos.x, res[0].pos.y, res[0].pos.z))
                 continue
             if "P" in names and len(res) > 20:
                 p = names["P"].pos
@@ -130,6 +136,22 @@ def main():
         tree = cKDTree(px, boxsize=box)
         near = int(np.count_nonzero(tree.query(lx, distance_upper_bound=args.tolerance)[0] < args.tolerance))
     out["lipid_atoms_near_protein"] = near
+    near = 0
+    if protein_xyz and solvent_xyz:
+        sx = np.mod(np.array(solvent_xyz), box)
+        sx[sx >= box] = 0
+        near = int(np.count_nonzero(tree.query(sx, distance_upper_bound=args.tolerance)[0] < args.tolerance))
+    out["solvent_atoms_near_protein"] = near
+    if args.without_protein:
+        for chain in model:
+            for i in reversed(range(len(chain))):
+                res = chain[i]
+                is_lipid = any(a.name == "P" for a in res) and len(res) > 20
+                is_solvent = res.name in WATER or (len(res) == 1 and res[0].element.name in ("Na", "Cl"))
+                if not is_lipid and not is_solvent:
+                    del chain[i]
+        st.remove_empty_chains()
+        st.write_pdb(args.without_protein)
     print(json.dumps(out))
 
 

@@ -96,9 +96,9 @@ int run_bilayer_command(BilayerOptions& o) {
         return exit_ok;
     }
     fmt::print(stderr, "declash bilayer: FAILED after {} iterations{}: {} atom pairs closer than {:g} Å, {} atoms outside their leeways or slabs, "
-                       "{} water atoms in the core, {} lipid atoms inside proteins\n",
+                       "{} water atoms in the core\n",
                r.run.run.iterations, r.run.stalled ? " (no progress, stopped early)" : "", r.check.distance_violations,
-               r.input.tolerance, r.check.constraint_violations, q.water_atoms_in_core, q.lipid_atoms_in_protein);
+               r.input.tolerance, r.check.constraint_violations, q.water_atoms_in_core);
     fmt::print(stderr, "The best try is written to {}\n", r.target);
     return exit_not_clean;
 }

@@ -112,7 +112,10 @@ struct BilayerQuality {
     double bulk_density[2] = {0, 0};       // g/cm^3
     double bulk[2][2] = {{0, 0}, {0, 0}};  // Å, z range of each bulk slab
     uint64_t water_atoms_in_core = 0;      // water and ion atoms with |z| < hydrophobic_core
-    uint64_t lipid_atoms_in_protein = 0;   // lipid atoms inside a protein's footprint (see .cpp)
+    // Lipid atoms inside a protein's footprint in their 4 Å slice of z (the protein's atoms as
+    // 0.9 Å discs on a 1 Å raster, the holes they enclose filled): reported; it also counts
+    // atoms in grooves of the surface, so it is not a pass condition.
+    uint64_t lipid_atoms_in_protein = 0;
 };
 // `pack` is build.pack or the scene it became (after a solver run and any removals).
 BilayerQuality measure_bilayer(const BilayerBuild& build, const PackScene& pack, const float* x,

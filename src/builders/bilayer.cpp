@@ -468,9 +468,17 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
             tile_scale[l] = std::sqrt(rq.area_per_lipid / (t.period[0] * t.period[1] / double(std::max<size_t>(mine, 1))));
         }
     }
+    bool whole_tiles[2] = {false, false}; // the box is whole tiles of this leaflet's patch
     {
         const int l = tile_species[0] >= 0 ? 0 : tile_species[1] >= 0 ? 1 : -1;
         if (l >= 0) {
+            whole_tiles[l] = true;
+            const int o = 1 - l;
+            if (tile_species[o] >= 0) {
+                const LeafletSpecies& a = leaflet_species[l][size_t(tile_species[l])];
+                const LeafletSpecies& c = leaflet_species[o][size_t(tile_species[o])];
+                whole_tiles[o] = a.period[0] == c.period[0] && a.period[1] == c.period[1] && tile_scale[l] == tile_scale[o];
+            }
             const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
             const double px = t.period[0] * tile_scale[l], py = t.period[1] * tile_scale[l];
             const double nx = std::max(1.0, std::round(lx / px)), ny = std::max(1.0, std::round(ly / py));
@@ -657,15 +665,21 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
                         const double x = (o.x - px * std::floor(o.x / px) + double(i) * px) * scale;
                         const double y = (o.y - py * std::floor(o.y / py) + double(j) * py) * scale;
                         if (x >= lx || y >= ly) continue;
-                        // The patch's own lipids go where their centroid is outside the proteins.
-                        if (!proteins.empty() && footprint[l]->covers(x, y)) continue;
+                        // The patch's own lipids go where their centroid is outside the proteins'
+                        // footprints grown by half a lipid's width.
+                        if (!proteins.empty() && blocked.covers(x, y)) continue;
                         slots.push_back({Vec3(float(x), float(y), 0.0f), int32_t(c)});
                     }
             // Whole tiles: every slot is a lipid, so the count is the tiles' (the area per lipid
             // exactly as asked outside the proteins, up to the footprint's raster).
-            n = slots.size();
+            // With whole tiles every slot is a lipid; else (another patch decided the box) the
+            // count is the area's and the slots cut at the box's edges are made up below.
+            if (whole_tiles[l]) n = slots.size();
             need(n >= 1, "the proteins leave no room for lipids in the membrane");
             b.lipids[l] = n;
+            // The leaflet's area outside the proteins is then that outside the grown footprints
+            // (the tiles' lipids were removed from those): the area per lipid stays as asked.
+            if (!proteins.empty()) b.lipid_area[l] = area - blocked.area();
         } else {
             double density = double(n) / area;
             for (int attempt = 0; attempt < 60; ++attempt) {
@@ -716,6 +730,16 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
             if (int32_t(pose.species) == tile && slots[p].conformer >= 0) {
                 // The patch's own lipid, as it sat there.
                 pose.conformer = uint32_t(slots[p].conformer);
+                pose.head = slots[p].p;
+                pose.spin = 0;
+            } else if (tile >= 0 && species[pose.species].conformers[0].patch && slots[p].conformer >= 0) {
+                // Another patch species in a tiled leaflet: one of its conformers of this
+                // leaflet, in the orientation it had in its own patch, over the slot.
+                const LeafletSpecies& sp = species[pose.species];
+                std::vector<uint32_t> mine;
+                for (uint32_t c = 0; c < sp.conformers.size(); ++c)
+                    if ((sp.conformers[c].up.z > 0) == (l == 0)) mine.push_back(c);
+                pose.conformer = mine.empty() ? uint32_t(rng.below(sp.conformers.size())) : mine[rng.below(mine.size())];
                 pose.head = slots[p].p;
                 pose.spin = 0;
             } else {

@@ -283,6 +283,8 @@ void check_gpu_support(const Scene& scene, const SolverSettings& s) {
                                     std::string(to_string(s.radii.mode)) + "' needs --backend cpu)");
     if (scene.periodic.enabled())
         throw std::invalid_argument("--backend gpu does not support periodic boxes (use --backend cpu)");
+    if (scene.leaflet_normal != Vec3(0.0f))
+        throw std::invalid_argument("--backend gpu does not support planar leaflets (use --backend cpu)");
     for (const ConstraintSet& c : scene.type_constraints)
         if (!c.entries.empty() || c.fixed_orientation)
             throw std::invalid_argument("--backend gpu does not support region constraints (use --backend cpu)");

@@ -76,7 +76,9 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
         }
     });
     br.quality = measure_bilayer(b, r.pack, r.fx.data(), r.fy.data(), r.fz.data());
-    br.passed = r.check.passed && br.quality.water_atoms_in_core == 0 && br.quality.lipid_atoms_in_protein == 0;
+    // (lipid_atoms_in_protein is reported, not a condition: its raster also counts atoms in
+    // grooves of the protein's surface; contacts with the protein are in Packmol's test.)
+    br.passed = r.check.passed && br.quality.water_atoms_in_core == 0;
     r.target = br.passed ? r.output : r.output + "_FORCED";
     r.title = fmt::format("Built with declash bilayer ({:g} x {:g} A, {} lipids)", b.box[0], b.box[1], b.lipids[0] + b.lipids[1]);
 }

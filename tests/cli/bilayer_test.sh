@@ -1,0 +1,147 @@
+#!/usr/bin/env bash
+# End-to-end tests of `declash bilayer`, each output measured by tools other than declash:
+# tools/independent_check.py --periodic (clashes at the minimum image) and tools/bilayer_check.py
+# (leaflets, area per lipid, thickness, orientation, water, ions, protein contacts), both gemmi +
+# numpy + scipy.
+# Usage: bilayer_test.sh PATH/TO/declash CASE
+#   CASE: plain | water | protein | asymmetric | determinism | bad_input
+# Exit 0 pass, 1 fail, 77 skipped (Debian's OpenMM lipid patches or the Python modules are absent).
+set -euo pipefail
+
+if [[ $# -ne 2 ]]; then
+    echo "usage: $0 PATH/TO/declash CASE" >&2
+    exit 2
+fi
+DECLASH=$(realpath "$1")
+CASE=$2
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+TOOLS="$HERE/../../tools"
+DATA=$(realpath -m "$HERE/../../../shared/data")
+PYTHON=/usr/bin/python3
+SKIP=77
+
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+source "$HERE/../e2e_common.sh"
+
+[[ -f /usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb ]] || skip "Debian's python3-simtk (the POPC patch) is absent"
+"$PYTHON" -c 'import gemmi, scipy.spatial, numpy' 2>/dev/null || skip "the checkers need python3-gemmi, python3-scipy and python3-numpy"
+
+# field FILE.json KEY[.KEY...]: a value of a JSON file.
+field() {
+    "$PYTHON" -c 'import json, sys
+v = json.load(open(sys.argv[1]))
+for k in sys.argv[2].split("."):
+    v = v[int(k)] if isinstance(v, list) else v[k]
+print(json.dumps(v) if isinstance(v, (bool, type(None), list, dict)) else v)' "$1" "$2"
+}
+
+# clashes FILE TOLERANCE: clash pairs at the minimum image, counted by the independent checker.
+clashes() {
+    "$PYTHON" "$TOOLS/independent_check.py" "$1" --periodic --tolerance "$2" > "$T/clash.json"
+    field "$T/clash.json" clash_pairs
+}
+
+# One tile of OpenMM's POPC patch at 65 Å² per lipid: 62.9493 x 66.0849 Å.
+TILE=62.9493x66.0849
+
+case $CASE in
+plain)
+    "$DECLASH" bilayer --size $TILE -o "$T/b.pdb" --report "$T/b.json" -q
+    expect_eq "clashes" "$(clashes "$T/b.pdb" 1.8)" 0
+    "$PYTHON" "$TOOLS/bilayer_check.py" "$T/b.pdb" > "$T/m.json"
+    expect_eq "upper lipids" "$(field "$T/m.json" lipids_upper)" 64
+    expect_eq "lower lipids" "$(field "$T/m.json" lipids_lower)" 64
+    expect_py "area per lipid within 2 % of 65" 'all(abs(float(x) - 65) < 1.3 for x in a)' \
+        "$(field "$T/m.json" area_per_lipid.0)" "$(field "$T/m.json" area_per_lipid.1)"
+    # OpenMM's equilibrated patch has P-P 36.6 Å; POPC measured 37-39 Å (Kucerka 2011).
+    expect_py "P-P thickness" '33 < float(a[0]) < 42' "$(field "$T/m.json" thickness_pp)"
+    expect_py "lipid axes near the normal" 'float(a[0]) > 0.85 and float(a[1]) > 0.85 and float(a[2]) > 0.3' \
+        "$(field "$T/m.json" cos_median.0)" "$(field "$T/m.json" cos_median.1)" "$(field "$T/m.json" cos_min.0)"
+    # The report agrees with the independent measures.
+    expect_py "report thickness" 'abs(float(a[0]) - float(a[1])) < 0.01' \
+        "$(field "$T/b.json" bilayer.thickness_pp)" "$(field "$T/m.json" thickness_pp)"
+    grep -q '^CRYST1   62.949   66.085' "$T/b.pdb" || fail "no CRYST1 with the box"
+    expect_py "CONECT for every lipid bond" 'int(a[0]) >= 128 * 130 / 4' "$(grep -c '^CONECT' "$T/b.pdb")"
+    ;;
+water)
+    "$DECLASH" bilayer --size $TILE --water 20 --salt 0.15 -o "$T/b.pdb" --report "$T/b.json" -q
+    expect_eq "clashes" "$(clashes "$T/b.pdb" 1.8)" 0
+    from=$(field "$T/b.json" bilayer.water_from)
+    "$PYTHON" "$TOOLS/bilayer_check.py" "$T/b.pdb" --water-from "$from" > "$T/m.json"
+    expect_eq "water in the core" "$(field "$T/m.json" water_atoms_in_core)" 0
+    waters=$(field "$T/m.json" waters)
+    expect_eq "waters as reported" "$waters" "$(field "$T/b.json" bilayer.waters)"
+    # 0.15 mol/L: pairs = 0.15 * waters / 55.51 (rounded), POPC is neutral.
+    expect_py "NaCl pairs" 'abs(int(a[0]) - round(0.15 * int(a[2]) / 55.51)) <= 1 and a[0] == a[1]' \
+        "$(field "$T/m.json" sodium)" "$(field "$T/m.json" chloride)" "$waters"
+    expect_py "water density within 2.5 % of 1 g/cm3 in each slab" 'all(abs(float(x) - 1) < 0.025 for x in a)' \
+        "$(field "$T/m.json" water_density.0)" "$(field "$T/m.json" water_density.1)"
+    ;;
+protein)
+    [[ -f $DATA/openmm_bpti.pdb ]] || skip "../shared/data/openmm_bpti.pdb is absent"
+    "$DECLASH" bilayer --size 125.8986x132.1698 --protein "$DATA/openmm_bpti.pdb" --water 15 \
+        -o "$T/b.pdb" --report "$T/b.json" -q
+    # The protein's own residues touch each other: count clashes among the other molecules, and
+    # their contacts with the protein separately.
+    "$PYTHON" "$TOOLS/bilayer_check.py" "$T/b.pdb" --without-protein "$T/rest.pdb" > "$T/m.json"
+    expect_eq "clashes without the protein" "$(clashes "$T/rest.pdb" 1.8)" 0
+    expect_eq "protein atoms" "$(field "$T/m.json" protein_atoms)" 892
+    expect_eq "lipid atoms within 1.8 Å of the protein" "$(field "$T/m.json" lipid_atoms_near_protein)" 0
+    expect_eq "water and ion atoms within 1.8 Å of the protein" "$(field "$T/m.json" solvent_atoms_near_protein)" 0
+    displaced=$(field "$T/b.json" bilayer.proteins.0.lipids_displaced)
+    expect_py "lipids displaced" 'int(a[0]) > 0 and int(a[1]) + int(a[2]) + int(a[0]) == 512' "$displaced" \
+        "$(field "$T/m.json" lipids_upper)" "$(field "$T/m.json" lipids_lower)"
+    # BPTI's net charge at pH 7 is +6 (ARG x6, LYS x4, ASP x2, GLU x2): six more Cl- than Na+.
+    expect_py "counter-ions" 'int(a[1]) - int(a[0]) == 6' "$(field "$T/m.json" sodium)" "$(field "$T/m.json" chloride)"
+    ;;
+asymmetric)
+    "$DECLASH" bilayer --size $TILE --upper POPC --lower POPE -o "$T/b.pdb" --report "$T/b.json" -q
+    expect_eq "clashes" "$(clashes "$T/b.pdb" 1.8)" 0
+    expect_eq "upper species" "$(field "$T/b.json" bilayer.species.upper)" '{"POPC": 64}'
+    expect_eq "lower species" "$(field "$T/b.json" bilayer.species.lower)" '{"POPE": 64}'
+    "$PYTHON" "$TOOLS/bilayer_check.py" "$T/b.pdb" > "$T/m.json"
+    expect_py "area per lipid within 2 % of 65" 'all(abs(float(x) - 65) < 1.3 for x in a)' \
+        "$(field "$T/m.json" area_per_lipid.0)" "$(field "$T/m.json" area_per_lipid.1)"
+    ;;
+determinism)
+    "$DECLASH" bilayer --size $TILE --water 10 --threads 1 -o "$T/a.pdb" -q
+    "$DECLASH" bilayer --size $TILE --water 10 --threads 2 -o "$T/b.pdb" -q
+    cmp "$T/a.pdb" "$T/b.pdb" || fail "1 and 2 threads wrote different files"
+    "$DECLASH" bilayer --size $TILE --water 10 --seed 2 -o "$T/c.pdb" -q
+    ! cmp -s "$T/a.pdb" "$T/c.pdb" || fail "another seed wrote the same file"
+    ;;
+bad_input)
+    expect_fail() { # expect_fail WHAT ARGS...: exit 2, a message, nothing written
+        local what=$1
+        shift
+        set +e
+        "$DECLASH" bilayer "$@" -o "$T/x.pdb" 2> "$T/err"
+        local rc=$?
+        set -e
+        [[ $rc -eq 2 ]] || fail "$what: exit $rc, expected 2"
+        grep -qi "error" "$T/err" || fail "$what: no message"
+        [[ ! -e $T/x.pdb && ! -e $T/x.pdb_FORCED ]] || fail "$what: wrote a file"
+    }
+    expect_fail "no size" --water 10
+    expect_fail "bad size" --size 10xz
+    expect_fail "tiny box" --size 3
+    expect_fail "bad apl" --size 60 --apl 0
+    expect_fail "NaN water" --size 60 --water nan
+    expect_fail "missing protein" --size 60 --protein "$T/none.pdb"
+    expect_fail "unknown lipid" --size 60 --lipid XYZC
+    expect_fail "both mixes" --size 60 --lipid POPC --upper POPC
+    expect_fail "bad protein position" --size 60 --protein "x.pdb@1,a"
+    touch "$T/x.pdb"
+    set +e
+    "$DECLASH" bilayer --size $TILE -o "$T/x.pdb" -q 2> "$T/err"
+    rc=$?
+    set -e
+    [[ $rc -eq 2 && ! -s $T/x.pdb ]] || fail "an existing output was overwritten without --overwrite (exit $rc)"
+    ;;
+*)
+    echo "unknown case $CASE" >&2
+    exit 2
+    ;;
+esac
+echo "PASS [$CASE]"
