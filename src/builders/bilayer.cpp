@@ -767,6 +767,21 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
     // Per structure: the poses of its molecules (position of the centroid, orientation).
     std::vector<std::vector<std::pair<Vec3, Quat>>> structure_poses;
     std::vector<Vec3> structure_up; // per structure: the lipid's up axis (body frame), else zero
+    // Appends a structure with what the bilayer keeps of it (a lipid: its species, head and
+    // chain-end atoms, poses and axis; anything else: none of those).
+    auto add_structure = [&](const PackStructure& st, const PackStructureFile& f, BilayerRole role,
+                             const Conformer* lipid, const std::string& species_label,
+                             std::vector<std::pair<Vec3, Quat>> poses_of_molecules) {
+        in.structures.push_back(st);
+        b.files.push_back(f);
+        b.role.push_back(role);
+        b.species.push_back(species_label);
+        b.head_atom.push_back(lipid ? lipid->head : 0);
+        b.tail_atom[0].push_back(lipid ? lipid->tail[0] : 0);
+        b.tail_atom[1].push_back(lipid ? lipid->tail[1] : 0);
+        structure_poses.push_back(std::move(poses_of_molecules));
+        structure_up.push_back(lipid ? lipid->up : Vec3(0.0f));
+    };
     double solute_volume[2] = {0, 0}; // Å^3 of lipid and protein atoms inside each water slab
     auto add_solute = [&](double wz, double mass) {
         if (rq.water <= 0) return;
@@ -809,15 +824,8 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
                 st.inside_periodic_box = false;
                 st.resnumbers = 3;
                 st.chain = l == 0 ? 'U' : 'L';
-                in.structures.push_back(st);
-                b.files.push_back(f);
-                b.role.push_back(l == 0 ? BilayerRole::upper_lipid : BilayerRole::lower_lipid);
-                b.species.push_back(species[s].label);
-                b.head_atom.push_back(conf.head);
-                b.tail_atom[0].push_back(conf.tail[0]);
-                b.tail_atom[1].push_back(conf.tail[1]);
-                structure_poses.push_back(std::move(mine));
-                structure_up.push_back(conf.up);
+                add_structure(st, f, l == 0 ? BilayerRole::upper_lipid : BilayerRole::lower_lipid, &conf,
+                              species[s].label, std::move(mine));
                 b.net_charge += species[s].charge * double(st.number);
             }
     }
@@ -831,15 +839,7 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
         st.fixed_pose[1] = p.shift[1];
         st.fixed_pose[2] = p.shift[2];
         st.resnumbers = 1;
-        in.structures.push_back(st);
-        b.files.push_back(p.file);
-        b.role.push_back(BilayerRole::protein);
-        b.species.push_back("");
-        b.head_atom.push_back(0);
-        b.tail_atom[0].push_back(0);
-        b.tail_atom[1].push_back(0);
-        structure_poses.emplace_back();
-        structure_up.push_back(Vec3(0.0f));
+        add_structure(st, p.file, BilayerRole::protein, nullptr, "", {});
         for (size_t a = 0; a < p.file.x.size(); ++a) add_solute(p.file.z[a] + p.shift[2], element_mass(p.file.elements[a]));
     }
     // ---- water and ions ----
@@ -892,15 +892,7 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
             box.p[2] = b.water_from;
             box.p[5] = (z_hi - z_lo) - b.water_from;
             st.constraints.push_back({box, {}});
-            in.structures.push_back(st);
-            b.files.push_back(f);
-            b.role.push_back(role);
-            b.species.push_back("");
-            b.head_atom.push_back(0);
-            b.tail_atom[0].push_back(0);
-            b.tail_atom[1].push_back(0);
-            structure_poses.emplace_back();
-            structure_up.push_back(Vec3(0.0f));
+            add_structure(st, f, role, nullptr, "", {});
         };
         slab_structure(water, waters, BilayerRole::water, 'W');
         slab_structure(sodium, b.sodium, BilayerRole::sodium, 'I');
