@@ -44,11 +44,10 @@ int run_bilayer_command(BilayerOptions& o) {
     BilayerRequest& rq = job.request;
     if (!o.lipid.empty() && (!o.upper.empty() || !o.lower.empty()))
         throw std::runtime_error("give --lipid for both leaflets, or --upper and --lower, not both");
+    if (!o.lower.empty() && o.upper.empty()) throw std::runtime_error("--lower needs --upper");
     if (!o.lipid.empty()) rq.upper = o.lipid;
     if (!o.upper.empty()) rq.upper = o.upper;
-    rq.lower = o.lower.empty() ? (o.upper.empty() ? "" : o.upper) : o.lower;
-    if (!o.lower.empty() && o.upper.empty() && o.lipid.empty())
-        throw std::runtime_error("--lower needs --upper");
+    rq.lower = o.lower; // empty: the same as the upper leaflet
     if (!o.size.empty()) parse_size(o.size, rq.size_x, rq.size_y);
     if (o.size.empty() && rq.lipids == 0) throw std::runtime_error("give --size X[xY] (Å) or --lipids N");
     for (const std::string& p : o.proteins) {
@@ -127,12 +126,12 @@ Subcommand add_bilayer_command(CLI::App& parent) {
     app->add_option("--seed", o->job.request.seed, "Random seed")->capture_default_str();
     app->add_option("-o,--output", o->job.output, "Output: .pdb (CRYST1, CONECT) or .cif (_cell); .gz compresses")->capture_default_str();
     app->add_option("--report", o->report, "Write a JSON report");
-    app->add_option("--threads", o->job.threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
-    app->add_option("--max-iterations", o->job.max_iterations, "Iteration cap")->capture_default_str();
-    app->add_option("--stall", o->job.stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
-    app->add_option("--trial-interval", o->job.trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
-    app->add_option("--trials", o->job.trials, "Poses each jammed molecule tries per round [default: 32]")->check(CLI::Range(1, 100000));
-    app->add_flag("--remove-unresolved", o->job.remove_unresolved, "If it fails, remove the molecules still in violation and write the rest");
+    app->add_option("--threads", o->job.solve.threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
+    app->add_option("--max-iterations", o->job.solve.max_iterations, "Iteration cap (0: 20000)")->capture_default_str();
+    app->add_option("--stall", o->job.solve.stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
+    app->add_option("--trial-interval", o->job.solve.trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
+    app->add_option("--trials", o->job.solve.trials, "Poses each jammed molecule tries per round [default: 32]")->check(CLI::Range(1, 100000));
+    app->add_flag("--remove-unresolved", o->job.solve.remove_unresolved, "If it fails, remove the molecules still in violation and write the rest");
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress or notes");
     return {app, [o] { return run_bilayer_command(*o); }};

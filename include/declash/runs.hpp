@@ -201,11 +201,9 @@ void solve_pack_run(PackRun& run, const PackJob& job, const std::function<void(c
 struct BilayerJob {
     BilayerRequest request;
     std::string output = "bilayer.pdb"; // .pdb (CRYST1, CONECT) or .cif (_cell)
-    int threads = 0;                    // 0: 1 below 50,000 atoms, else all
-    uint32_t max_iterations = 20000;
-    uint32_t stall = 2000;              // iterations without a new low of unresolved molecules
-    bool remove_unresolved = false;     // remove molecules still in violation, write the rest
-    int trial_interval = -1, trials = -1;// pose trials (-1: the solver's defaults)
+    // The solver run's options, as pack's (threads, iteration cap, stall, pose trials,
+    // remove_unresolved); its text, input and output fields are unused.
+    PackJob solve;
 };
 struct BilayerRun {
     BilayerBuild build;   // the generated input's roles, planes, counts (its pack moved to run)

@@ -1,9 +1,10 @@
 // Planar periodic bilayers as generated Packmol-style inputs (see bilayer.hpp).
 //
 // Order of work: lipid species, water and protein files are read; the box is sized from the
-// area per lipid; each protein's footprint in each leaflet (a 1 Å raster) is taken out of the
-// leaflet's area; lipid heads are laid on a staggered lattice outside the footprints, each with
-// a random conformer of its species and a random spin about the normal; the solute volume that
+// area per lipid (rounded to whole tiles of a periodic patch); each protein's footprint in each
+// leaflet (a 1 Å raster) is taken out of the leaflet's area; lipids are tiled from their patch
+// (each as it sat there) or laid on a staggered lattice (a random conformer of its species and a
+// random spin about the normal), outside the grown footprints; the solute volume that
 // reaches into the water slabs is subtracted before the waters are counted; then the input is
 // assembled (one structure per conformer and leaflet, water and ion slabs, proteins) and
 // build_pack_scene places water and ions on its lattice while the lipids take the poses laid out
@@ -360,7 +361,7 @@ std::vector<LeafletSpecies> read_species(const std::string& mix, const std::stri
     return out;
 }
 
-// Shoemake-free spin: the rotation taking the body's up axis onto `normal`, then a spin about it.
+// The rotation taking the body's up axis onto `normal`, then a spin about `normal`.
 Quat upright(Vec3 up, Vec3 normal, float spin) {
     return glm::normalize(glm::angleAxis(spin, normal) * rotation_between(up, normal));
 }
@@ -621,11 +622,11 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
         all_upper.fill_enclosed();
         all_lower.fill_enclosed();
     }
-    // ---- lipids per leaflet and their head positions ----
+    // ---- lipids per leaflet and their positions ----
     const Footprint* footprint[2] = {&all_upper, &all_lower};
     struct LipidPose {
         uint32_t species, conformer;
-        Vec3 head;
+        Vec3 centre_xy; // the centroid's x, y (z: from the leaflet)
         float spin;
     };
     std::vector<LipidPose> poses[2];
@@ -730,7 +731,7 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
             if (int32_t(pose.species) == tile && slots[p].conformer >= 0) {
                 // The patch's own lipid, as it sat there.
                 pose.conformer = uint32_t(slots[p].conformer);
-                pose.head = slots[p].p;
+                pose.centre_xy = slots[p].p;
                 pose.spin = 0;
             } else if (tile >= 0 && species[pose.species].conformers[0].patch && slots[p].conformer >= 0) {
                 // Another patch species in a tiled leaflet: one of its conformers of this
@@ -740,12 +741,12 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
                 for (uint32_t c = 0; c < sp.conformers.size(); ++c)
                     if ((sp.conformers[c].up.z > 0) == (l == 0)) mine.push_back(c);
                 pose.conformer = mine.empty() ? uint32_t(rng.below(sp.conformers.size())) : mine[rng.below(mine.size())];
-                pose.head = slots[p].p;
+                pose.centre_xy = slots[p].p;
                 pose.spin = 0;
             } else {
                 pose.conformer = uint32_t(rng.below(species[pose.species].conformers.size()));
                 const double jx = (rng.uniform() - 0.5) * 2 * jitter, jy = (rng.uniform() - 0.5) * 2 * jitter;
-                pose.head = Vec3(float(slots[p].p.x + jx), float(slots[p].p.y + jy), 0.0f);
+                pose.centre_xy = Vec3(float(slots[p].p.x + jx), float(slots[p].p.y + jy), 0.0f);
                 pose.spin = float(2 * pi * rng.uniform());
             }
             poses[l].push_back(pose);
@@ -806,7 +807,7 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
                     // The centroid over the lattice point, at its patch height, or so that the
                     // head atom lies on the leaflet's plane.
                     const float height = conf.patch ? conf.height : float(z_plane[l]) - glm::dot(head_body, conf.up);
-                    const Vec3 centre(p.head.x, p.head.y, l == 0 ? height : -height);
+                    const Vec3 centre(p.centre_xy.x, p.centre_xy.y, l == 0 ? height : -height);
                     mine.push_back({centre, q});
                     if (rq.water > 0) {
                         const glm::mat3 r = glm::mat3_cast(q);

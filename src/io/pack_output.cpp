@@ -312,7 +312,7 @@ void write_md_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
     for (size_t m = 0; m < scene.molecules.size(); ++m) {
         const uint32_t s = pack.structure_of[m];
         const PackStructureFile& f = files[scene.molecules[m].type];
-        const bool own_residues = f.last_residue != f.first_residue || f.x.size() > 1000;
+        const bool own_residues = f.last_residue != f.first_residue;
         if (own_residues || segment_of_structure[s] != segment || residue == 9999) {
             if (chain >= 0) text += "TER\n";
             ++chain;

@@ -40,14 +40,7 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     tell(fmt::format("declash bilayer: {:g} x {:g} x {:.1f} Å periodic box; {} + {} lipids, {} waters, {} Na+, {} Cl-, {} proteins; {} molecules, {} atoms",
                      b.box[0], b.box[1], b.box[2], b.lipids[0], b.lipids[1], b.waters, b.sodium, b.chloride,
                      b.protein_names.size(), r.molecules_requested, r.atoms_requested));
-    PackJob pj;
-    pj.threads = job.threads;
-    pj.max_iterations = job.max_iterations;
-    pj.stall = job.stall;
-    pj.remove_unresolved = job.remove_unresolved;
-    pj.trial_interval = job.trial_interval;
-    pj.trials = job.trials;
-    solve_pack_run(r, pj, say, progress, [&](SolverSettings& s) {
+    solve_pack_run(r, job.solve, say, progress, [&](SolverSettings& s) {
         s.leeway_position = float(job.request.leeway);
         s.leeway_angle = float(job.request.leeway_angle);
     }, [&](Scene& scene) {
