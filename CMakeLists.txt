@@ -32,38 +32,75 @@ if(DECLASH_SANITIZE)
   add_link_options(-fsanitize=${DECLASH_SANITIZE})
 endif()
 
-# ---- library ------------------------------------------------------------------------------
-add_library(declash_core STATIC
-  src/builders/assembly.cpp
-  src/builders/lipid_mix.cpp
-  src/builders/bilayer.cpp
-  src/builders/pack.cpp
-  src/builders/pack_input.cpp
-  src/builders/vesicle.cpp
-  src/engine/cell_grid.cpp
-  src/engine/clash_check.cpp
-  src/engine/constraints.cpp
-  src/engine/contacts.cpp
-  src/engine/neighbours.cpp
-  src/engine/preset.cpp
-  src/engine/random.cpp
-  src/engine/scene.cpp
-  src/engine/settings.cpp
-  src/engine/solver.cpp
-  src/engine/springs.cpp
-  src/io/pack_output.cpp
-  src/io/structure_edit.cpp
-  src/io/structure_io.cpp
-  src/runs/bilayer_run.cpp
-  src/runs/check_run.cpp
-  src/runs/clash_rule.cpp
-  src/runs/pack_run.cpp
-  src/runs/resolve_run.cpp
-  src/runs/vesicle_run.cpp
-)
-target_include_directories(declash_core PUBLIC include PRIVATE ${GEMMI_INCLUDE_DIR})
+# ---- library: one static target per layer ------------------------------------------------
+# engine <- io <- builders <- runs (an arrow: "is used by"). A layer compiles against an include
+# view that holds only its own headers and those of the layers below it (symbolic links under
+# build/layers/, made here), so an include of a higher layer fails to build: in the layer's
+# sources directly, and in every header through declash_header_check below.
+set(DECLASH_LAYERS engine io builders runs)
+set(declash_engine_sources
+  src/engine/cell_grid.cpp src/engine/clash_check.cpp src/engine/constraints.cpp
+  src/engine/contacts.cpp src/engine/elements.cpp src/engine/neighbours.cpp src/engine/preset.cpp
+  src/engine/random.cpp src/engine/scene.cpp src/engine/settings.cpp src/engine/solver.cpp
+  src/engine/springs.cpp)
+set(declash_io_sources
+  src/io/pack_input.cpp src/io/pack_output.cpp src/io/structure_edit.cpp src/io/structure_io.cpp)
+set(declash_builders_sources
+  src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
+  src/builders/pack.cpp src/builders/pack_check.cpp src/builders/vesicle.cpp)
+set(declash_runs_sources
+  src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/pack_run.cpp
+  src/runs/pack_solve.cpp src/runs/resolve_run.cpp src/runs/vesicle_run.cpp)
+
+# declash_layer_view(NAME LAYER...): build/layers/NAME/declash/LAYER -> include/declash/LAYER.
+function(declash_layer_view name)
+  set(view ${CMAKE_BINARY_DIR}/layers/${name})
+  file(REMOVE_RECURSE ${view})
+  file(MAKE_DIRECTORY ${view}/declash)
+  foreach(layer ${ARGN})
+    file(CREATE_LINK ${CMAKE_SOURCE_DIR}/include/declash/${layer} ${view}/declash/${layer} SYMBOLIC)
+  endforeach()
+endfunction()
+
+set(below "")
+set(previous "")
+foreach(layer ${DECLASH_LAYERS})
+  list(APPEND below ${layer})
+  declash_layer_view(${layer} ${below})
+  add_library(declash_${layer} STATIC ${declash_${layer}_sources})
+  target_include_directories(declash_${layer} PRIVATE ${CMAKE_BINARY_DIR}/layers/${layer})
+  if(previous)
+    target_link_libraries(declash_${layer} PUBLIC declash_${previous})
+  endif()
+  set(previous ${layer})
+endforeach()
+target_include_directories(declash_engine PRIVATE ${GEMMI_INCLUDE_DIR}) # elements.cpp: gemmi's element table
+target_include_directories(declash_io PRIVATE ${GEMMI_INCLUDE_DIR})
 # nlohmann_json is public: the reports of runs.hpp are JSON objects.
-target_link_libraries(declash_core PUBLIC OpenMP::OpenMP_CXX glm::glm nlohmann_json::nlohmann_json PRIVATE fmt::fmt ZLIB::ZLIB)
+target_link_libraries(declash_engine PUBLIC OpenMP::OpenMP_CXX glm::glm nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
+target_link_libraries(declash_io PRIVATE fmt::fmt ZLIB::ZLIB)
+target_link_libraries(declash_builders PRIVATE fmt::fmt)
+target_link_libraries(declash_runs PRIVATE fmt::fmt)
+# Everything above the layers (apps, python, tests, bench) sees every header.
+add_library(declash_core INTERFACE)
+target_include_directories(declash_core INTERFACE include)
+target_link_libraries(declash_core INTERFACE declash_runs)
+
+# Every public header compiles on its own in its layer's view: a header that includes a higher
+# layer (or forgets an include it needs) fails the build here.
+set(header_check_sources "")
+foreach(layer ${DECLASH_LAYERS})
+  file(GLOB layer_headers RELATIVE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/include/declash/${layer}/*.hpp)
+  foreach(h ${layer_headers})
+    string(REPLACE "/" "_" stem ${h})
+    set(tu ${CMAKE_BINARY_DIR}/header_check/${stem}.cpp)
+    file(CONFIGURE OUTPUT ${tu} CONTENT "#include \"${h}\"\n")
+    set_source_files_properties(${tu} PROPERTIES INCLUDE_DIRECTORIES ${CMAKE_BINARY_DIR}/layers/${layer})
+    list(APPEND header_check_sources ${tu})
+  endforeach()
+endforeach()
+add_library(declash_header_check OBJECT ${header_check_sources})
+target_link_libraries(declash_header_check PRIVATE glm::glm nlohmann_json::nlohmann_json)
 
 # ---- GPU backend (src/gpu/, declash/gpu_backend.hpp): OpenGL 4.5 compute through libepoxy,
 # headless contexts through EGL (Debian: libepoxy-dev, libegl-dev; Mesa's llvmpipe runs it on
@@ -76,7 +113,10 @@ if(DECLASH_GPU)
   endif()
   if(DECLASH_EPOXY_FOUND)
     add_library(declash_gpu STATIC src/gpu/egl_context.cpp src/gpu/gpu_solver.cpp src/gpu/kernels.cpp)
-    target_link_libraries(declash_gpu PUBLIC declash_core PRIVATE PkgConfig::DECLASH_EPOXY)
+    declash_layer_view(gpu engine gpu)
+    target_include_directories(declash_gpu PRIVATE ${CMAKE_BINARY_DIR}/layers/gpu)
+    target_link_libraries(declash_gpu PUBLIC declash_engine PRIVATE PkgConfig::DECLASH_EPOXY)
+    target_include_directories(declash_gpu INTERFACE include)
     target_compile_definitions(declash_gpu INTERFACE DECLASH_HAVE_GPU=1)
   else()
     message(STATUS "libepoxy not found (Debian: libepoxy-dev): the GPU backend is not built")
@@ -94,7 +134,9 @@ if(DECLASH_PYTHON)
   find_package(pybind11 CONFIG QUIET)
   if(pybind11_FOUND)
     # The module is a shared object: the static library it links must be position independent.
-    set_target_properties(declash_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    foreach(layer ${DECLASH_LAYERS})
+      set_target_properties(declash_${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    endforeach()
     add_subdirectory(python)
   else()
     message(STATUS "pybind11 not found (Debian: pybind11-dev): the Python module is not built")

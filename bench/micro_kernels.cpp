@@ -8,11 +8,11 @@
 #include <map>
 #include <memory>
 
-#include "declash/cell_grid.hpp"
-#include "declash/contacts.hpp"
-#include "declash/solver.hpp"
-#include "declash/structure_io.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/engine/cell_grid.hpp"
+#include "declash/engine/contacts.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/io/structure_io.hpp"
+#include "declash/builders/vesicle.hpp"
 
 namespace {
 

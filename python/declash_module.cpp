@@ -20,11 +20,11 @@
 #include <string>
 #include <vector>
 
-#include "declash/neighbours.hpp"
-#include "declash/preset.hpp"
-#include "declash/runs.hpp"
-#include "declash/solver.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/engine/neighbours.hpp"
+#include "declash/engine/preset.hpp"
+#include "declash/runs/runs.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/io/structure_io.hpp"
 
 namespace py = pybind11;
 using namespace declash;

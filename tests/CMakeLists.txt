@@ -19,12 +19,17 @@ add_executable(declash_tests
 target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest)
 gtest_discover_tests(declash_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
+# ---- the layers: a wrong-way include fails to compile (tests/layers_test.sh) -------------------
+add_test(NAME layers_enforced
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh ${CMAKE_CXX_COMPILER} ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(layers_enforced PROPERTIES LABELS unit TIMEOUT 300)
+
 # ---- the GPU backend on the OpenGL driver EGL finds (Mesa's llvmpipe in CI) ----------------
 # Label gpu, not unit: the sanitizer job (ctest -L unit) does not run Mesa under ASan; the
 # release ctest of scripts/test.sh runs every label.
 if(TARGET declash_gpu)
   add_executable(declash_gpu_tests test_main.cpp test_gpu.cpp)
-  target_link_libraries(declash_gpu_tests PRIVATE declash_gpu GTest::gtest)
+  target_link_libraries(declash_gpu_tests PRIVATE declash_gpu declash_core GTest::gtest)
   gtest_discover_tests(declash_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS gpu TIMEOUT 600)
   # The command line with --backend gpu (tests/cli/gpu_test.sh). Exit 77 = skipped.
   foreach(case gpu_vesicle gpu_no_device gpu_refused gpu_bench)

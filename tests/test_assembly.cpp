@@ -5,9 +5,9 @@
 
 #include <glm/geometric.hpp>
 
-#include "declash/assembly.hpp"
-#include "declash/solver.hpp"
-#include "declash/springs.hpp"
+#include "declash/builders/assembly.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/engine/springs.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

@@ -7,7 +7,7 @@
 
 #include <glm/geometric.hpp>
 
-#include "declash/cell_grid.hpp"
+#include "declash/engine/cell_grid.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

@@ -8,10 +8,11 @@
 #include <glm/gtx/rotate_vector.hpp>
 #include <gtest/gtest.h>
 
-#include "declash/constraints.hpp"
-#include "declash/pack.hpp"
-#include "declash/random.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/constraints.hpp"
+#include "declash/builders/pack.hpp"
+#include "declash/builders/pack_check.hpp"
+#include "declash/engine/random.hpp"
+#include "declash/engine/solver.hpp"
 
 using namespace declash;
 

@@ -2,8 +2,8 @@
 // the same forces and torques (up to float summation order), for both force models.
 #include <cmath>
 
-#include "declash/contacts.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/contacts.hpp"
+#include "declash/engine/solver.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

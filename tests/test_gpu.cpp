@@ -35,12 +35,12 @@
 #include <utility>
 #include <vector>
 
-#include "declash/cell_grid.hpp"
-#include "declash/clash_check.hpp"
-#include "declash/contacts.hpp"
-#include "declash/gpu_backend.hpp"
-#include "declash/random.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/cell_grid.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/engine/contacts.hpp"
+#include "declash/gpu/gpu_backend.hpp"
+#include "declash/engine/random.hpp"
+#include "declash/engine/solver.hpp"
 #include "test_util.hpp"
 
 namespace declash {

@@ -6,8 +6,8 @@
 
 #include <glm/geometric.hpp>
 
-#include "declash/structure_io.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/io/structure_io.hpp"
+#include "declash/builders/vesicle.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "declash/lipid_mix.hpp"
+#include "declash/builders/lipid_mix.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

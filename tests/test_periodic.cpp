@@ -14,11 +14,11 @@
 
 #include <glm/geometric.hpp>
 
-#include "declash/cell_grid.hpp"
-#include "declash/clash_check.hpp"
-#include "declash/contacts.hpp"
-#include "declash/solver.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/engine/cell_grid.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/engine/contacts.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/io/structure_io.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

@@ -1,37 +1,41 @@
-// The stage table shared by the CPU and GPU backends (pipeline.hpp): one name per StageProfile
-// slot, each stage once in the run order, and the profile printed and reported under its names.
+// The stage profile as reported: every stage of pipeline.hpp's table under its own name, with
+// its own slot's value, in the report (profile_json) and the summed profile of many steps.
+// (That the table is indexed by stage and pipeline_order runs each stage once is checked at
+// compile time in pipeline.hpp.)
 #include <gtest/gtest.h>
 
-#include <set>
 #include <string>
 
-#include "declash/pipeline.hpp"
-#include "declash/runs.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/pipeline.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/runs/runs.hpp"
 
 namespace declash {
 namespace {
 
-TEST(Pipeline, OneTableNamesEverySlotOnce) {
-    std::set<std::string> names;
-    for (int s = 0; s < pipeline_stage_count; ++s) {
-        EXPECT_EQ(int(pipeline_stages[s].stage), s);
-        EXPECT_STREQ(StageProfile::stage_name(s), pipeline_stages[s].name);
-        names.insert(pipeline_stages[s].name);
-    }
-    EXPECT_EQ(names.size(), size_t(pipeline_stage_count));
-    std::set<int> order;
-    for (Stage s : pipeline_order) order.insert(int(s));
-    EXPECT_EQ(order.size(), size_t(pipeline_stage_count)); // every stage once
-    // A value put in each stage's slot comes out under that stage's name, in the report too.
+StageProfile distinct_profile(double base) {
     StageProfile p;
-    for (int s = 0; s < pipeline_stage_count; ++s) p.slot(Stage(s)) = 1.0 + s;
-    const nlohmann::json j = profile_json(p, 1.0);
+    for (int s = 0; s < pipeline_stage_count; ++s) p[Stage(s)] = base + s;
+    return p;
+}
+
+TEST(Pipeline, ReportNamesEveryStageWithItsSlot) {
+    const StageProfile p = distinct_profile(1.0);
+    const nlohmann::json j = profile_json(p, 2.0);
+    EXPECT_EQ(j.size(), size_t(pipeline_stage_count) + 1); // + "total"
+    double total = 0;
     for (int s = 0; s < pipeline_stage_count; ++s) {
-        EXPECT_EQ(p.stage(s), 1.0 + s);
-        EXPECT_EQ(j.at(pipeline_stages[s].name).get<double>(), 1.0 + s);
+        EXPECT_EQ(j.at(stage_name(Stage(s))).get<double>(), (1.0 + s) / 2.0) << stage_name(Stage(s));
+        total += 1.0 + s;
     }
-    EXPECT_FALSE(pipeline_stages[int(Stage::pose_trials)].on_gpu);
+    EXPECT_EQ(j.at("total").get<double>(), total / 2.0);
+}
+
+TEST(Pipeline, ProfilesAddStageByStage) {
+    StageProfile a = distinct_profile(1.0);
+    a.add(distinct_profile(10.0));
+    for (int s = 0; s < pipeline_stage_count; ++s) EXPECT_EQ(a[Stage(s)], 11.0 + 2 * s);
+    EXPECT_EQ(a.total(), 11.0 * pipeline_stage_count + pipeline_stage_count * (pipeline_stage_count - 1));
 }
 
 } // namespace

@@ -1,5 +1,5 @@
 // Presets: JSON round trip, strict keys, range checks.
-#include "declash/preset.hpp"
+#include "declash/engine/preset.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

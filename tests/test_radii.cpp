@@ -6,9 +6,9 @@
 
 #include <glm/geometric.hpp>
 
-#include "declash/contacts.hpp"
-#include "declash/solver.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/engine/contacts.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/io/structure_io.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

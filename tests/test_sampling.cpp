@@ -3,8 +3,8 @@
 #include <cmath>
 #include <vector>
 
-#include "declash/random.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/engine/random.hpp"
+#include "declash/builders/vesicle.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

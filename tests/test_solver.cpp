@@ -1,8 +1,8 @@
 // Solver: determinism across thread counts, and a real vesicle resolving to zero clashes.
 #include <cstring>
 
-#include "declash/clash_check.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/engine/solver.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {
@@ -61,9 +61,13 @@ TEST(Solver, StepProfileCoversEveryStage) {
     Solver solver(scene, SolverSettings{});
     solver.step();
     const StageProfile& p = solver.last_profile();
-    EXPECT_GT(p.contacts, 0.0);
+    EXPECT_GT(p[Stage::contacts], 0.0);
     EXPECT_GT(p.total(), 0.0);
-    EXPECT_STREQ(StageProfile::stage_name(0), "transform");
+    // The run's total is the sum of its steps' profiles, stage by stage.
+    StageProfile sum = p;
+    solver.step();
+    sum.add(solver.last_profile());
+    for (const StageInfo& s : pipeline_stages) EXPECT_EQ(solver.total_profile()[s.stage], sum[s.stage]) << s.name;
 }
 
 } // namespace

@@ -4,7 +4,7 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/quaternion.hpp>
 
-#include "declash/springs.hpp"
+#include "declash/engine/springs.hpp"
 #include "test_util.hpp"
 
 namespace declash::test {

@@ -6,10 +6,10 @@
 #include <filesystem>
 #include <vector>
 
-#include "declash/random.hpp"
-#include "declash/scene.hpp"
-#include "declash/structure_io.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/engine/random.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/io/structure_io.hpp"
+#include "declash/builders/vesicle.hpp"
 
 namespace declash::test {
 

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "declash/gpu_backend.hpp"
-#include "declash/scene.hpp"
+#include "declash/gpu/gpu_backend.hpp"
+#include "declash/engine/scene.hpp"
 #include "solver_worker.hpp"
 
 namespace declash::view {

@@ -7,8 +7,8 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
-#include "declash/preset.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/engine/preset.hpp"
+#include "declash/io/structure_io.hpp"
 #include "viewer_app.hpp"
 
 namespace {

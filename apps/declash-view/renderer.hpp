@@ -12,7 +12,7 @@
 #include <epoxy/gl.h>
 #include <glm/mat4x4.hpp>
 
-#include "declash/scene.hpp"
+#include "declash/engine/scene.hpp"
 #include "solver_worker.hpp"
 
 namespace declash::view {

@@ -6,7 +6,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
-#include "declash/structure_io.hpp"
+#include "declash/io/structure_io.hpp"
 
 namespace declash::view {
 

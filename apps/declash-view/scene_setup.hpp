@@ -6,9 +6,9 @@
 #include <cstdint>
 #include <string>
 
-#include "declash/scene.hpp"
-#include "declash/settings.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/engine/settings.hpp"
+#include "declash/builders/vesicle.hpp"
 
 namespace declash::view {
 

@@ -13,9 +13,9 @@
 #include <thread>
 #include <vector>
 
-#include "declash/scene.hpp"
-#include "declash/settings.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/engine/settings.hpp"
+#include "declash/engine/solver.hpp"
 
 namespace declash::view {
 

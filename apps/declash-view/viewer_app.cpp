@@ -22,8 +22,8 @@
 
 #include "camera.hpp"
 #include "offscreen.hpp"
-#include "declash/preset.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/engine/preset.hpp"
+#include "declash/io/structure_io.hpp"
 #include "solver_worker.hpp"
 #if defined(DECLASH_HAVE_GPU)
 #include "gpu_driver.hpp"
@@ -553,12 +553,12 @@ void Viewer::stats_panel() {
     ImGui::Text("last step        %.1f ms", s.step_ms);
     ImGui::Text("frames/second    %.1f", io.Framerate);
     if (ImGui::BeginTable("stages", 2, ImGuiTableFlags_BordersInnerH)) {
-        for (int k = 0; k < StageProfile::stage_count; ++k) {
+        for (const StageInfo& stage : pipeline_stages) {
             ImGui::TableNextRow();
             ImGui::TableNextColumn();
-            ImGui::TextUnformatted(StageProfile::stage_name(k));
+            ImGui::TextUnformatted(stage.name);
             ImGui::TableNextColumn();
-            ImGui::Text("%8.2f ms", s.profile.stage(k));
+            ImGui::Text("%8.2f ms", s.profile[stage.stage]);
         }
         ImGui::EndTable();
     }

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string>
 
-#include "declash/settings.hpp"
+#include "declash/engine/settings.hpp"
 #include "renderer.hpp"
 #include "scene_setup.hpp"
 

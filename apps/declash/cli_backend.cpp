@@ -6,7 +6,7 @@
 #include "cli_common.hpp"
 
 #if defined(DECLASH_HAVE_GPU)
-#include "declash/gpu_backend.hpp"
+#include "declash/gpu/gpu_backend.hpp"
 #endif
 
 namespace declash::cli {

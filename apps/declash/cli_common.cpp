@@ -35,8 +35,8 @@ void Progress::finish() {
 std::string profile_table(const StageProfile& p, double divisor) {
     const double d = divisor > 0 ? divisor : 1.0;
     std::string out;
-    for (int s = 0; s < StageProfile::stage_count; ++s)
-        out += fmt::format("  {:<12} {:9.3f} ms\n", StageProfile::stage_name(s), p.stage(s) / d);
+    for (const StageInfo& s : pipeline_stages)
+        out += fmt::format("  {:<12} {:9.3f} ms\n", s.name, p[s.stage] / d);
     out += fmt::format("  {:<12} {:9.3f} ms\n", "total", p.total() / d);
     return out;
 }

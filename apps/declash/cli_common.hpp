@@ -11,10 +11,10 @@
 #include <stdexcept>
 #include <vector>
 
-#include "declash/assembly.hpp"
-#include "declash/clash_check.hpp"
-#include "declash/runs.hpp"
-#include "declash/solver.hpp"
+#include "declash/builders/assembly.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/runs/runs.hpp"
+#include "declash/engine/solver.hpp"
 
 namespace declash::cli {
 

@@ -22,11 +22,11 @@
 #include <omp.h>
 
 #include "cli_common.hpp"
-#include "declash/solver.hpp"
-#include "declash/structure_io.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/io/structure_io.hpp"
+#include "declash/builders/vesicle.hpp"
 #if defined(DECLASH_HAVE_GPU)
-#include "declash/gpu_backend.hpp"
+#include "declash/gpu/gpu_backend.hpp"
 #endif
 
 namespace declash::cli {
@@ -351,14 +351,14 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
             const char* thesis;
         };
         const StageRow stage_rows[] = {
-            {"transform atoms to world", p.transform / k, "-"},
-            {"cell of each atom + count", (p.cell_assign + p.cell_count) / k, "1 (insert atoms)"},
-            {"prefix sum", p.prefix_sum / k, "8"},
-            {"counting-sort scatter", p.scatter / k, "3 (sort particles)"},
-            {"contacts and forces", p.contacts / k, "40 (detect collisions)"},
-            {"per-molecule sum + springs", p.accumulate / k, "7 + 0"},
-            {"pose trials (overlap model)", p.pose_trials / k, "-"},
-            {"integrate", p.integrate / k, "1 (apply forces)"},
+            {"transform atoms to world", p[Stage::transform] / k, "-"},
+            {"cell of each atom + count", (p[Stage::cell_assign] + p[Stage::cell_count]) / k, "1 (insert atoms)"},
+            {"prefix sum", p[Stage::prefix_sum] / k, "8"},
+            {"counting-sort scatter", p[Stage::scatter] / k, "3 (sort particles)"},
+            {"contacts and forces", p[Stage::contacts] / k, "40 (detect collisions)"},
+            {"per-molecule sum + springs", p[Stage::accumulate] / k, "7 + 0"},
+            {"pose trials (overlap model)", p[Stage::pose_trials] / k, "-"},
+            {"integrate", p[Stage::integrate] / k, "1 (apply forces)"},
         };
         fmt::print("Table 5.2: mean ms per stage at {} atoms ({} molecules), {} iterations\n",
                    scene.atom_count(), scene.molecules.size(), o.iterations);

@@ -9,8 +9,8 @@
 #include <fmt/format.h>
 
 #include "cli_common.hpp"
-#include "declash/runs.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/runs/runs.hpp"
+#include "declash/io/structure_io.hpp"
 
 namespace declash::cli {
 

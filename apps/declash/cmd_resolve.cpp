@@ -9,11 +9,11 @@
 #include <fmt/format.h>
 
 #include "cli_common.hpp"
-#include "declash/assembly.hpp"
-#include "declash/clash_check.hpp"
-#include "declash/runs.hpp"
-#include "declash/structure_edit.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/builders/assembly.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/runs/runs.hpp"
+#include "declash/io/structure_edit.hpp"
+#include "declash/io/structure_io.hpp"
 
 namespace declash::cli {
 

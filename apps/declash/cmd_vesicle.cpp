@@ -9,13 +9,13 @@
 #include <omp.h>
 
 #include "cli_common.hpp"
-#include "declash/clash_check.hpp"
-#include "declash/lipid_mix.hpp"
-#include "declash/preset.hpp"
-#include "declash/solver.hpp"
-#include "declash/structure_io.hpp"
-#include "declash/runs.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/builders/lipid_mix.hpp"
+#include "declash/engine/preset.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/io/structure_io.hpp"
+#include "declash/runs/runs.hpp"
+#include "declash/builders/vesicle.hpp"
 
 namespace declash::cli {
 

@@ -1,7 +1,7 @@
 // Assemblies: rigid-body grouping of a structure's atoms and their per-element radii.
-#include "declash/assembly.hpp"
+#include "declash/builders/assembly.hpp"
 
-#include "declash/enum_names.hpp"
+#include "declash/engine/enum_names.hpp"
 
 #include <algorithm>
 #include <cstdint>

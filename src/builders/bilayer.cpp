@@ -21,11 +21,11 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/mat3x3.hpp>
 
-#include "declash/bilayer.hpp"
-#include "declash/lipid_mix.hpp"
-#include "declash/random.hpp"
-#include "declash/structure_io.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/builders/bilayer.hpp"
+#include "declash/builders/lipid_mix.hpp"
+#include "declash/engine/random.hpp"
+#include "declash/io/structure_io.hpp"
+#include "declash/builders/vesicle.hpp"
 
 namespace declash {
 
@@ -237,26 +237,6 @@ struct LeafletSpecies {
     std::vector<Conformer> conformers;
 };
 
-// The a and b edges of a PDB file's CRYST1 record (0 when it has none).
-void read_cryst1(const std::string& path, double period[2]) {
-    period[0] = period[1] = 0;
-    std::ifstream f(path);
-    std::string line;
-    while (std::getline(f, line)) {
-        if (line.rfind("ATOM", 0) == 0 || line.rfind("HETATM", 0) == 0) return;
-        if (line.rfind("CRYST1", 0) == 0 && line.size() >= 24) {
-            try {
-                period[0] = std::stod(line.substr(6, 9));
-                period[1] = std::stod(line.substr(15, 9));
-            } catch (...) {
-                period[0] = period[1] = 0;
-            }
-            if (!(period[0] > 1 && period[1] > 1 && period[0] < 1e5 && period[1] < 1e5)) period[0] = period[1] = 0;
-            return;
-        }
-    }
-}
-
 std::vector<LeafletSpecies> read_species(const std::string& mix, const std::string& head_atom,
                                          float radius, std::vector<std::string>& notes) {
     std::vector<std::string> mix_notes;
@@ -344,7 +324,11 @@ std::vector<LeafletSpecies> read_species(const std::string& mix, const std::stri
                     c.height = float(side * (c.centroid.z - mid));
                     c.head_above = float(side * (hz - mid));
                 }
-                read_cryst1(specs[i].selection.path, ls.period);
+                // The patch's periodic cell: its CRYST1's a and b, when plausible.
+                if (whole.cell[0] > 1 && whole.cell[1] > 1 && whole.cell[0] < 1e5 && whole.cell[1] < 1e5) {
+                    ls.period[0] = whole.cell[0];
+                    ls.period[1] = whole.cell[1];
+                }
                 notes.push_back(fmt::format("{}: a bilayer patch ({} lipids, mid-plane at z = {:.2f} Å{}): each conformer keeps its orientation and height from it{}",
                                             sp.name, n, mid, ls.period[0] > 0 ? fmt::format(", cell {:.2f} x {:.2f} Å", ls.period[0], ls.period[1]) : "",
                                             ls.period[0] > 0 ? ", and the leaflets are tiled from it" : ""));

@@ -1,5 +1,5 @@
 // Lipid mixes: parsing the --lipid list and reading each species' conformers.
-#include "declash/lipid_mix.hpp"
+#include "declash/builders/lipid_mix.hpp"
 
 #include <algorithm>
 #include <charconv>

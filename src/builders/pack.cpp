@@ -1,4 +1,4 @@
-// The scene of a Packmol input and Packmol's success test (see pack.hpp).
+// The scene of a Packmol input and the solver settings of a pack run (see builders/pack.hpp).
 //
 // Placement: structures that share the same whole-molecule regions are placed together on one
 // jittered cubic lattice over the region's bounding box, spaced so that the region holds about
@@ -22,9 +22,9 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/mat3x3.hpp>
 
-#include "declash/clash_check.hpp"
-#include "declash/pack.hpp"
-#include "declash/random.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/builders/pack.hpp"
+#include "declash/engine/random.hpp"
 
 namespace declash {
 
@@ -494,92 +494,6 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     return pack;
 }
 
-namespace {
-// Packmol's pair rule as a clash criterion: per atom its body (fixed molecules share one, so
-// fixed-fixed pairs never count) and its molecule; a pair fails when tol^2 - d^2 >= precision
-// (uniform radii) or d < r_i + r_j (per-atom radii: stricter than Packmol's); minimum image
-// under pbc.
-struct PairRule {
-    std::vector<uint32_t> body, molecule_of;
-    ClashCriterion criterion;
-    PairRule(const PackInput& input, const PackScene& pack, const std::vector<uint32_t>& first) {
-        const Scene& scene = pack.scene;
-        const size_t molecules = scene.molecules.size();
-        body.resize(first.back());
-        molecule_of.resize(first.back());
-        for (size_t m = 0; m < molecules; ++m)
-            for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
-                body[a] = scene.fixed[m] ? uint32_t(molecules) : uint32_t(m);
-                molecule_of[a] = uint32_t(m);
-            }
-        const double tol2 = input.tolerance * input.tolerance;
-        if (pack.uniform_radius) {
-            criterion.distance = float(std::sqrt(std::max(tol2 - input.precision, 1e-12)));
-        } else {
-            criterion.radius = pack.atom_radius.data();
-            criterion.overlap_tolerance = 0.0f;
-        }
-        if (scene.periodic.enabled()) criterion.periodic = &scene.periodic;
-    }
-};
-} // namespace
-
-PackCheck check_packing(const PackInput& input, const PackScene& pack, const float* x,
-                        const float* y, const float* z, int threads) {
-    const Scene& scene = pack.scene;
-    const std::vector<uint32_t> first = atom_offsets(scene);
-    const size_t atoms = first.back();
-    PackCheck check;
-    // Pairs: fixed molecules share one body id, so fixed-fixed pairs never count (as in Packmol).
-    const PairRule rule(input, pack, first);
-    const std::vector<uint32_t>& molecule_of = rule.molecule_of;
-    const ClashCriterion& criterion = rule.criterion;
-    const std::vector<uint32_t>& body = rule.body;
-    const double tol2 = input.tolerance * input.tolerance;
-    const ClashReport r = find_clashes(x, y, z, body.data(), atoms, criterion, 8, threads);
-    check.distance_violations = r.clash_pairs;
-    check.min_distance = r.has_min_distance ? r.min_distance : -1.0;
-    if (r.has_min_distance && pack.uniform_radius)
-        check.max_distance_measure = std::max(0.0, tol2 - double(r.min_distance) * r.min_distance);
-    for (const ClashPair& p : r.closest) {
-        PackViolation v;
-        v.what = "distance";
-        v.molecule_a = molecule_of[p.atom_a];
-        v.atom_a = p.atom_a - first[v.molecule_a];
-        v.molecule_b = molecule_of[p.atom_b];
-        v.atom_b = p.atom_b - first[v.molecule_b];
-        v.value = p.distance;
-        check.worst.push_back(v);
-    }
-    // Constraints, atom by atom, with Packmol's penalties.
-    std::vector<PackViolation> bad;
-    for (size_t m = 0; m < scene.molecules.size(); ++m) {
-        const uint32_t t = scene.molecules[m].type;
-        if (scene.type_constraints.empty()) break;
-        const ConstraintSet& set = scene.type_constraints[t];
-        const uint32_t n = first[m + 1] - first[m];
-        auto test = [&](const Constraint& c, uint32_t a) {
-            const uint32_t i = first[m] + a;
-            const double p[3] = {double(x[i]), double(y[i]), double(z[i])};
-            const double f = c.penalty(p);
-            check.max_penalty = std::max(check.max_penalty, f);
-            if (f >= input.precision) {
-                ++check.constraint_violations;
-                if (bad.size() < 64) bad.push_back({"constraint", uint32_t(m), a, 0, 0, f, c.describe()});
-            }
-        };
-        set.for_each_atom(n, test);
-    }
-    std::sort(bad.begin(), bad.end(), [](const PackViolation& a, const PackViolation& b) { return a.value > b.value; });
-    for (size_t i = 0; i < bad.size() && i < 8; ++i) check.worst.push_back(bad[i]);
-    check.passed = check.distance_violations == 0 && check.constraint_violations == 0;
-    return check;
-}
-
-} // namespace declash
-
-namespace declash {
-
 SolverSettings pack_solver_settings(const PackInput& input, const PackScene& pack, uint64_t seed,
                                     int threads) {
     SolverSettings s;
@@ -604,165 +518,6 @@ SolverSettings pack_solver_settings(const PackInput& input, const PackScene& pac
         s.max_iterations = uint32_t(std::clamp<int64_t>(nloop * maxit, 1, 1000000));
     }
     return s;
-}
-
-PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
-                       const std::function<void(const StepStatus&, double)>& progress) {
-    const auto start = std::chrono::steady_clock::now();
-    auto seconds = [&] {
-        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    };
-    PackRunResult r;
-    r.best_unresolved = std::numeric_limits<uint32_t>::max();
-    uint32_t best_at = 0;
-    StepStatus status;
-    const uint32_t cap = solver.settings().max_iterations;
-    while (solver.iterations() < cap) {
-        status = solver.step();
-        if (progress) progress(status, seconds());
-        if (status.resting) break;
-        const uint32_t unresolved = status.colliding_molecules + status.out_of_place;
-        if (unresolved < r.best_unresolved) {
-            r.best_unresolved = unresolved;
-            best_at = solver.iterations();
-        } else if (stall_iterations > 0 && solver.iterations() - best_at >= stall_iterations) {
-            r.stalled = true;
-            break;
-        }
-    }
-    if (!status.resting) status = solver.step(/*move=*/false);
-    r.best_unresolved = std::min(r.best_unresolved, status.colliding_molecules + status.out_of_place);
-    r.run.iterations = solver.iterations();
-    r.run.converged = status.resting;
-    r.run.final_status = status;
-    r.run.seconds = seconds();
-    r.run.total = solver.total_profile();
-    return r;
-}
-
-} // namespace declash
-
-namespace declash {
-
-void remove_molecules(PackScene& pack, const std::vector<uint8_t>& gone, std::vector<float>* x,
-                      std::vector<float>* y, std::vector<float>* z) {
-    const std::vector<uint32_t> first = atom_offsets(pack.scene);
-    const size_t molecules = pack.scene.molecules.size();
-    PackScene kept;
-    kept.scene.types = std::move(pack.scene.types);
-    kept.scene.type_constraints = std::move(pack.scene.type_constraints);
-    kept.scene.periodic = pack.scene.periodic;
-    kept.scene.centre = pack.scene.centre;
-    kept.uniform_radius = pack.uniform_radius;
-    kept.notes = std::move(pack.notes);
-    std::vector<float> nx, ny, nz;
-    for (size_t m = 0; m < molecules; ++m) {
-        if (gone[m]) continue;
-        kept.scene.molecules.push_back(pack.scene.molecules[m]);
-        kept.scene.fixed.push_back(pack.scene.fixed[m]);
-        kept.structure_of.push_back(pack.structure_of[m]);
-        kept.copy_of.push_back(pack.copy_of[m]);
-        for (uint32_t a = first[m]; a < first[m + 1]; ++a) {
-            if (x) { nx.push_back((*x)[a]); ny.push_back((*y)[a]); nz.push_back((*z)[a]); }
-            kept.atom_radius.push_back(pack.atom_radius[a]);
-        }
-    }
-    pack = std::move(kept);
-    if (x) { *x = std::move(nx); *y = std::move(ny); *z = std::move(nz); }
-}
-
-PackUnresolved find_unresolved(const PackInput& input, const PackScene& pack, const float* x,
-                               const float* y, const float* z, int threads) {
-    const Scene& scene = pack.scene;
-    const std::vector<uint32_t> first = atom_offsets(scene);
-    const size_t atoms = first.back(), molecules = scene.molecules.size();
-    PackUnresolved u;
-    u.score.assign(molecules, 0);
-    u.per_structure.assign(input.structures.size(), 0);
-    const PairRule rule(input, pack, first);
-    const std::vector<uint32_t>& molecule_of = rule.molecule_of;
-    const ClashCriterion& criterion = rule.criterion;
-    const std::vector<uint32_t>& body = rule.body;
-    const ClashReport r = find_clashes(x, y, z, body.data(), atoms, criterion, size_t(50000000), threads);
-    for (const ClashPair& p : r.closest) {
-        const uint32_t a = molecule_of[p.atom_a], b = molecule_of[p.atom_b];
-        ++u.score[a];
-        ++u.score[b];
-        u.pairs.emplace_back(a, b);
-    }
-    if (!scene.type_constraints.empty())
-        for (size_t m = 0; m < molecules; ++m) {
-            const ConstraintSet& set = scene.type_constraints[scene.molecules[m].type];
-            const uint32_t n = first[m + 1] - first[m];
-            auto test = [&](const Constraint& c, uint32_t a) {
-                const uint32_t i = first[m] + a;
-                const double p[3] = {double(x[i]), double(y[i]), double(z[i])};
-                if (c.penalty(p) >= input.precision) ++u.score[m];
-            };
-            set.for_each_atom(n, test);
-        }
-    for (size_t m = 0; m < molecules; ++m)
-        if (u.score[m] > 0) ++u.per_structure[pack.structure_of[m]];
-    return u;
-}
-
-std::vector<uint32_t> remove_unresolved(const PackInput& input, PackScene& pack,
-                                        std::vector<float>& x, std::vector<float>& y,
-                                        std::vector<float>& z, int threads) {
-    std::vector<uint32_t> removed;
-    for (int round = 0; round < 8; ++round) {
-        PackUnresolved u = find_unresolved(input, pack, x.data(), y.data(), z.data(), threads);
-        const size_t molecules = pack.scene.molecules.size();
-        // Greedy: remove the free molecule with the highest score, update its partners, repeat.
-        std::vector<std::vector<uint32_t>> partners(molecules);
-        for (const auto& [a, b] : u.pairs) {
-            partners[a].push_back(b);
-            partners[b].push_back(a);
-        }
-        std::vector<uint8_t> gone(molecules, 0);
-        std::vector<std::pair<uint32_t, uint32_t>> heap; // (score, -index) max-heap, lazy
-        auto key = [&](uint32_t m) { return std::make_pair(u.score[m], uint32_t(molecules - 1 - m)); };
-        for (uint32_t m = 0; m < molecules; ++m)
-            if (u.score[m] > 0 && !pack.scene.fixed[m]) heap.push_back(key(m));
-        std::make_heap(heap.begin(), heap.end());
-        bool any = false;
-        while (!heap.empty()) {
-            std::pop_heap(heap.begin(), heap.end());
-            const auto top = heap.back();
-            heap.pop_back();
-            const uint32_t m = uint32_t(molecules - 1 - top.second);
-            if (gone[m] || u.score[m] != top.first || u.score[m] == 0) continue; // stale
-            gone[m] = 1;
-            any = true;
-            for (uint32_t p : partners[m])
-                if (!gone[p] && u.score[p] > 0) {
-                    --u.score[p];
-                    if (!pack.scene.fixed[p] && u.score[p] > 0) {
-                        heap.push_back(key(p));
-                        std::push_heap(heap.begin(), heap.end());
-                    }
-                }
-            u.score[m] = 0;
-        }
-        if (!any) break;
-        // Compact the scene and the coordinates.
-        remove_molecules(pack, gone, &x, &y, &z);
-        // Removed molecules, as indices of the original scene: map through earlier rounds.
-        std::vector<uint32_t> index_before; // this round's scene index -> original index
-        {
-            std::vector<uint32_t> sorted = removed;
-            std::sort(sorted.begin(), sorted.end());
-            size_t r = 0;
-            for (uint32_t orig = 0; index_before.size() < molecules; ++orig) {
-                if (r < sorted.size() && sorted[r] == orig) { ++r; continue; }
-                index_before.push_back(orig);
-            }
-        }
-        for (size_t m = 0; m < molecules; ++m)
-            if (gone[m]) removed.push_back(index_before[m]);
-    }
-    std::sort(removed.begin(), removed.end());
-    return removed;
 }
 
 } // namespace declash

@@ -1,4 +1,4 @@
-#include "declash/vesicle.hpp"
+#include "declash/builders/vesicle.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,8 +9,8 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/quaternion.hpp>
 
-#include "declash/cell_grid.hpp"
-#include "declash/random.hpp"
+#include "declash/engine/cell_grid.hpp"
+#include "declash/engine/random.hpp"
 
 namespace declash {
 

@@ -12,7 +12,7 @@
 // Periodic boxes (cell_grid.hpp): the scatter wraps each real atom into the box as it writes it
 // and then writes the ghosts grid_add_images appended to the input (each thread still only its
 // own cells, so ghosts of a cell keep their input order too); the open-space loop is unchanged.
-#include "declash/cell_grid.hpp"
+#include "declash/engine/cell_grid.hpp"
 
 #include <algorithm>
 #include <cmath>

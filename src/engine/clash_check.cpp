@@ -3,7 +3,7 @@
 // depend on the number of threads. With a periodic box the grid holds ghost images
 // (cell_grid.hpp): only real slots are scanned, each pair is counted from its lower atom index,
 // distances are at the minimum image and the search stops at half the shortest edge.
-#include "declash/clash_check.hpp"
+#include "declash/engine/clash_check.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -15,7 +15,7 @@
 
 #include <omp.h>
 
-#include "declash/cell_grid.hpp"
+#include "declash/engine/cell_grid.hpp"
 
 namespace declash {
 

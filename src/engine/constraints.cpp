@@ -3,7 +3,7 @@
 // the face by comparing with half the edge length; the outside-ellipsoid term has no scale2),
 // because Packmol's success test is defined on them. correction() is declash's own: the
 // shortest move into the allowed region (radial for spheres and ellipsoids), `margin` deep.
-#include "declash/constraints.hpp"
+#include "declash/engine/constraints.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -20,7 +20,7 @@
 // the atom pair (the integer image counts of the two slots; -round(...) in the brute force), so
 // molecules larger than half the box are still pushed consistently. The open-space passes are
 // separate instantiations (template bool), unchanged.
-#include "declash/contacts.hpp"
+#include "declash/engine/contacts.hpp"
 
 #include <atomic>
 #include <cmath>

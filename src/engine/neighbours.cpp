@@ -16,7 +16,7 @@
 // 4. Pairs are placed by a counting sort on i (each i is counted and scattered by the one thread
 //    that owns its slot: no atomics) and each i's short list is sorted by j, so the output is the
 //    same for any number of threads.
-#include "declash/neighbours.hpp"
+#include "declash/engine/neighbours.hpp"
 
 #include <omp.h>
 
@@ -26,7 +26,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "declash/cell_grid.hpp"
+#include "declash/engine/cell_grid.hpp"
 
 namespace declash {
 

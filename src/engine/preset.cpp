@@ -1,4 +1,4 @@
-#include "declash/preset.hpp"
+#include "declash/engine/preset.hpp"
 
 #include <charconv>
 #include <cstdlib>

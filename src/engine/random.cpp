@@ -1,4 +1,4 @@
-#include "declash/random.hpp"
+#include "declash/engine/random.hpp"
 
 namespace declash {
 

@@ -1,4 +1,4 @@
-#include "declash/scene.hpp"
+#include "declash/engine/scene.hpp"
 
 #include <algorithm>
 #include <cmath>

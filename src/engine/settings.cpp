@@ -1,6 +1,6 @@
-#include "declash/settings.hpp"
+#include "declash/engine/settings.hpp"
 
-#include "declash/enum_names.hpp"
+#include "declash/engine/enum_names.hpp"
 
 #include <cmath>
 #include <stdexcept>

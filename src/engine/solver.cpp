@@ -11,7 +11,7 @@
 // the grid input stays in molecule order (it is also the atom-order real positions the contact
 // pass reads for lever arms and world_x() returns). Pose trials find images through
 // for_each_atom_near, which wraps the trial atom into the box.
-#include "declash/solver.hpp"
+#include "declash/engine/solver.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -26,27 +26,12 @@
 #include <glm/mat3x3.hpp>
 #include <omp.h>
 
-#include "declash/springs.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/engine/springs.hpp"
+#include "declash/engine/elements.hpp"
 
 namespace declash {
 
 namespace {
-
-class StageTimer {
-public:
-    StageTimer() : last_(std::chrono::steady_clock::now()) {}
-    // Milliseconds since construction or the previous lap.
-    double lap() {
-        const auto now = std::chrono::steady_clock::now();
-        const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
-        last_ = now;
-        return ms;
-    }
-
-private:
-    std::chrono::steady_clock::time_point last_;
-};
 
 int resolve_threads(int requested) { return requested > 0 ? requested : omp_get_max_threads(); }
 
@@ -56,24 +41,12 @@ int resolve_threads(int requested) { return requested > 0 ? requested : omp_get_
 
 double StageProfile::total() const {
     double t = 0;
-    for (int s = 0; s < stage_count; ++s) t += stage(s);
+    for (double v : ms) t += v;
     return t;
 }
 
 void StageProfile::add(const StageProfile& o) {
-    transform += o.transform; cell_assign += o.cell_assign; cell_count += o.cell_count;
-    prefix_sum += o.prefix_sum; scatter += o.scatter; contacts += o.contacts;
-    accumulate += o.accumulate; integrate += o.integrate; pose_trials += o.pose_trials;
-}
-
-const char* StageProfile::stage_name(int s) {
-    return s >= 0 && s < stage_count ? pipeline_stages[s].name : "?";
-}
-
-double StageProfile::stage(int s) const {
-    const double values[stage_count] = {transform, cell_assign, cell_count, prefix_sum, scatter,
-                                        contacts,  accumulate,  integrate,  pose_trials};
-    return s >= 0 && s < stage_count ? values[s] : 0.0;
+    for (int s = 0; s < pipeline_stage_count; ++s) ms[s] += o.ms[s];
 }
 
 // ---- Solver ---------------------------------------------------------------------------------
@@ -218,55 +191,82 @@ size_t Solver::memory_bytes() const {
     return b;
 }
 
+// What the stages of one step hand on to each other.
+struct Solver::StepContext {
+    bool move = true;     // integrate (false: measure only)
+    StepStatus status;    // from accumulate
+    bool trials = false;  // pose trials ran this step
+};
+
 // The stages in the order of pipeline_order (pipeline.hpp), each timed into its StageProfile slot.
 StepStatus Solver::step(bool move) {
     StageTimer timer;
     StageProfile p;
+    StepContext step;
+    step.move = move;
     update_radii();
     search_distance_ = max_contact_distance(contact_input(), settings_);
-    if (search_ == NeighbourSearch::grid) {
-        set_grid_box();
-        p.cell_assign = timer.lap();
-        transform(); // also the cell of every atom
-        p.transform = timer.lap();
-        if (grid_.periodic) { // the image copies in the padding layers
-            grid_add_images(grid_, in_x_.data(), in_y_.data(), in_z_.data(), in_body_.data(),
-                            in_atom_.data(), threads_);
-            p.cell_assign += timer.lap();
-        }
-        grid_count(grid_, threads_);
-        p.cell_count = timer.lap();
-        grid_prefix_sum(grid_, threads_);
-        p.prefix_sum = timer.lap();
-        grid_scatter(grid_, in_x_.data(), in_y_.data(), in_z_.data(), in_body_.data(),
-                     in_atom_.data(), threads_);
-        p.scatter = timer.lap();
-        have_cell_order_ = true;
-    } else {
-        transform();
-        p.transform = timer.lap();
+    for (const Stage stage : pipeline_order) {
+        run_stage(stage, step);
+        p[stage] += timer.lap();
     }
-    world_stale_ = search_ == NeighbourSearch::grid;
-    find_contacts(/*everything=*/!move || evaluate_all_next_ || always_all_);
-    evaluate_all_next_ = false;
-    p.contacts = timer.lap();
-    StepStatus status = accumulate();
-    p.accumulate = timer.lap();
-    if (move && !status.resting) {
-        const uint32_t interval = settings_.overlap.trial_interval;
-        const bool trials = settings_.force_model == ForceModel::overlap && interval > 0 &&
-                            search_ == NeighbourSearch::grid && iterations_ % interval == interval - 1;
-        if (trials) try_new_poses();
-        p.pose_trials = timer.lap();
-        integrate();
-        if (trials) std::fill(new_pose_.begin(), new_pose_.end(), 0);
-        ++iterations_;
-    }
-    p.integrate = timer.lap();
-    status.iteration = iterations_;
+    step.status.iteration = iterations_;
     last_ = p;
     total_.add(p);
-    return status;
+    return step.status;
+}
+
+// One stage of step(). The grid stages do nothing under brute-force search; pose trials and
+// integrate do nothing when the step only measures or the scene rests.
+void Solver::run_stage(Stage stage, StepContext& step) {
+    const bool grid = search_ == NeighbourSearch::grid;
+    const bool moving = step.move && !step.status.resting;
+    switch (stage) {
+    case Stage::cell_assign:
+        if (grid) set_grid_box();
+        break;
+    case Stage::transform:
+        transform(); // the grid's input: also the cell of every atom
+        if (grid && grid_.periodic) // the image copies in the padding layers
+            grid_add_images(grid_, in_x_.data(), in_y_.data(), in_z_.data(), in_body_.data(),
+                            in_atom_.data(), threads_);
+        break;
+    case Stage::cell_count:
+        if (grid) grid_count(grid_, threads_);
+        break;
+    case Stage::prefix_sum:
+        if (grid) grid_prefix_sum(grid_, threads_);
+        break;
+    case Stage::scatter:
+        if (grid) {
+            grid_scatter(grid_, in_x_.data(), in_y_.data(), in_z_.data(), in_body_.data(),
+                         in_atom_.data(), threads_);
+            have_cell_order_ = true;
+        }
+        break;
+    case Stage::contacts:
+        world_stale_ = grid;
+        find_contacts(/*everything=*/!step.move || evaluate_all_next_ || always_all_);
+        evaluate_all_next_ = false;
+        break;
+    case Stage::accumulate:
+        step.status = accumulate();
+        break;
+    case Stage::pose_trials: {
+        const uint32_t interval = settings_.overlap.trial_interval;
+        step.trials = moving && settings_.force_model == ForceModel::overlap && interval > 0 &&
+                      grid && iterations_ % interval == interval - 1;
+        if (step.trials) try_new_poses();
+        break;
+    }
+    case Stage::integrate:
+        if (moving) {
+            integrate();
+            if (step.trials) std::fill(new_pose_.begin(), new_pose_.end(), 0);
+            ++iterations_;
+        }
+        break;
+    }
 }
 
 void Solver::transform() {

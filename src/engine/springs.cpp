@@ -2,7 +2,7 @@
 // turns a world vector v by |w| about w/|w| (right hand), so the axis that turns the current up
 // axis toward the target is cross(current, target). The thesis prints cross(target, current);
 // with this integrator that would turn molecules away from their target.
-#include "declash/springs.hpp"
+#include "declash/engine/springs.hpp"
 
 #include <algorithm>
 #include <cmath>

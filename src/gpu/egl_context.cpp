@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "declash/gpu_backend.hpp"
+#include "declash/gpu/gpu_backend.hpp"
 
 namespace declash::gpu {
 

@@ -15,30 +15,14 @@
 #include <stdexcept>
 #include <string>
 
-#include "declash/cell_grid.hpp"
-#include "declash/gpu_backend.hpp"
-#include "declash/pipeline.hpp"
+#include "declash/engine/cell_grid.hpp"
+#include "declash/gpu/gpu_backend.hpp"
+#include "declash/engine/pipeline.hpp"
 #include "kernels.hpp"
 
 namespace declash::gpu {
 
 namespace {
-
-class StageTimer {
-public:
-    StageTimer() : last_(std::chrono::steady_clock::now()) {}
-    // Milliseconds since construction or the previous lap, after the device has finished.
-    double lap() {
-        glFinish();
-        const auto now = std::chrono::steady_clock::now();
-        const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
-        last_ = now;
-        return ms;
-    }
-
-private:
-    std::chrono::steady_clock::time_point last_;
-};
 
 struct TypeInfo {
     float box_centre[4];
@@ -417,7 +401,8 @@ StepStatus GpuSolver::step(bool move) {
             }
             break;
         }
-        p.slot(stage) = timer.lap();
+        glFinish(); // a stage's time is its device time plus its dispatch
+        p[stage] = timer.lap();
     }
     world_stale_ = true;
     status.iteration = iterations_;

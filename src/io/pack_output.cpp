@@ -4,7 +4,7 @@
 // 27 insertion code, 31-54 coordinates, 55-80 kept from the structure file. CONECT records are
 // grouped as Packmol groups them: a new record when the bonded serials stop increasing or after
 // five on one record.
-#include "declash/pack_output.hpp"
+#include "declash/io/pack_output.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
 // Editing the coordinates of a structure file in place, through gemmi (the second and last
 // translation unit that includes gemmi's headers; the writers' implementations are compiled in
 // src/structure_io.cpp).
-#include "declash/structure_edit.hpp"
+#include "declash/io/structure_edit.hpp"
 
 #include <gemmi/cif.hpp>
 #include <gemmi/fileutil.hpp>

@@ -1,6 +1,6 @@
 // Structure file I/O through gemmi: the only translation unit that includes gemmi's headers.
 #define GEMMI_WRITE_IMPLEMENTATION
-#include "declash/structure_io.hpp"
+#include "declash/io/structure_io.hpp"
 
 #include <gemmi/fileutil.hpp>
 #include <gemmi/gz.hpp>
@@ -746,14 +746,6 @@ int tail_carbon_index(const std::string& name, char chain) {
         n = n * 10 + (name[k] - '0');
     }
     return n;
-}
-
-float vdw_radius(const std::string& element) {
-    return gemmi::Element(element.c_str()).vdw_r();
-}
-
-double element_mass(const std::string& element) {
-    return gemmi::Element(element.c_str()).weight();
 }
 
 } // namespace declash

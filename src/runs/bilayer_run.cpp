@@ -7,8 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "declash/pack_output.hpp"
-#include "declash/runs.hpp"
+#include "declash/io/pack_output.hpp"
+#include "declash/runs/runs.hpp"
 
 namespace declash {
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "declash/runs.hpp"
+#include "declash/runs/runs.hpp"
 
 namespace declash {
 

@@ -3,15 +3,14 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "declash/runs.hpp"
+#include "declash/runs/runs.hpp"
 
 namespace declash {
 
 nlohmann::json profile_json(const StageProfile& p, double divisor) {
     nlohmann::json j = nlohmann::json::object();
     const double d = divisor > 0 ? divisor : 1.0;
-    for (int s = 0; s < StageProfile::stage_count; ++s)
-        j[StageProfile::stage_name(s)] = p.stage(s) / d;
+    for (const StageInfo& s : pipeline_stages) j[s.name] = p[s.stage] / d;
     j["total"] = p.total() / d;
     return j;
 }

@@ -7,10 +7,10 @@
 
 #include <fmt/format.h>
 
-#include "declash/pack_output.hpp"
-#include "declash/preset.hpp"
-#include "declash/runs.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/io/pack_output.hpp"
+#include "declash/engine/preset.hpp"
+#include "declash/runs/runs.hpp"
+#include "declash/io/structure_io.hpp"
 
 namespace declash {
 

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <sstream>
 
-#include "declash/preset.hpp"
-#include "declash/runs.hpp"
-#include "declash/springs.hpp"
+#include "declash/engine/preset.hpp"
+#include "declash/runs/runs.hpp"
+#include "declash/engine/springs.hpp"
 
 namespace declash {
 

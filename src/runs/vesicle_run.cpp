@@ -5,8 +5,8 @@
 
 #include <cstdio>
 
-#include "declash/preset.hpp"
-#include "declash/runs.hpp"
+#include "declash/engine/preset.hpp"
+#include "declash/runs/runs.hpp"
 
 namespace declash {
 

@@ -7,8 +7,8 @@
 #include <memory>
 
 #include "../test_util.hpp"
-#include "declash/clash_check.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/engine/solver.hpp"
 #include "scene_setup.hpp"
 #include "solver_worker.hpp"
 

@@ -8,7 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "declash/scene.hpp"
+#include "declash/engine/elements.hpp"
+#include "declash/engine/scene.hpp"
 
 namespace declash {
 
@@ -99,13 +100,6 @@ private:
     std::vector<Item> items_;
     bool overwrite_;
 };
-
-// Van der Waals radius (Å) of an element symbol ("C", "Fe", case-insensitive), from gemmi's
-// table: Bondi's radii for the common elements of biomolecules (H 1.20, C 1.70, N 1.55, O 1.52,
-// P 1.80, S 1.80). An unknown symbol gives 1.0 Å (gemmi's value for element X).
-float vdw_radius(const std::string& element);
-// Standard atomic weight (g/mol) of an element symbol, from gemmi's table; 0 for an unknown one.
-double element_mass(const std::string& element);
 
 // The mmCIF text add_scene_mmcif writes. Its _atom_site rows are formatted straight into the
 // text (`fast`, the default), or by gemmi's document writer (`gemmi`: the same bytes, about

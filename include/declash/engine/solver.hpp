@@ -8,48 +8,24 @@
 
 #include <glm/mat3x3.hpp>
 
-#include "declash/cell_grid.hpp"
-#include "declash/contacts.hpp"
-#include "declash/pipeline.hpp"
-#include "declash/scene.hpp"
-#include "declash/settings.hpp"
+#include "declash/engine/cell_grid.hpp"
+#include "declash/engine/contacts.hpp"
+#include "declash/engine/pipeline.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/engine/settings.hpp"
 
 namespace declash {
 
 enum class NeighbourSearch { grid, brute_force };
 
-// Milliseconds spent in each stage of one step (or summed over many).
+// Milliseconds spent in each stage of one step (or summed over many), indexed by Stage; the
+// stages' names and order are pipeline.hpp's table.
 struct StageProfile {
-    double transform = 0;   // body-frame atoms -> world positions
-    double cell_assign = 0; // bounding box, grid size, cell of each atom
-    double cell_count = 0;  // atoms per cell
-    double prefix_sum = 0;  // exclusive prefix sum over cells
-    double scatter = 0;     // counting-sort scatter into cell order
-    double contacts = 0;    // neighbour scan, reaction forces and torques, per-molecule sums
-    double accumulate = 0;  // per-molecule segmented sum, springs, status
-    double integrate = 0;   // position += force; orientation = quat(torque) * orientation
-    double pose_trials = 0; // overlap model: new spins / conformers for jammed molecules
+    double ms[pipeline_stage_count] = {};
+    double& operator[](Stage s) { return ms[int(s)]; }
+    double operator[](Stage s) const { return ms[int(s)]; }
     double total() const;
     void add(const StageProfile& other);
-
-    static constexpr int stage_count = pipeline_stage_count; // pipeline.hpp
-    static const char* stage_name(int stage);
-    double stage(int stage) const;
-    // The slot of a stage (pipeline.hpp's Stage).
-    double& slot(Stage s) {
-        switch (s) {
-        case Stage::transform: return transform;
-        case Stage::cell_assign: return cell_assign;
-        case Stage::cell_count: return cell_count;
-        case Stage::prefix_sum: return prefix_sum;
-        case Stage::scatter: return scatter;
-        case Stage::contacts: return contacts;
-        case Stage::accumulate: return accumulate;
-        case Stage::integrate: return integrate;
-        case Stage::pose_trials: break;
-        }
-        return pose_trials;
-    }
 };
 
 // State of the scene as measured by one step (before that step's move).
@@ -90,7 +66,7 @@ public:
     Solver(Scene& scene, const SolverSettings& settings,
            NeighbourSearch search = NeighbourSearch::grid);
 
-    // One iteration: transform, grid, contacts, per-molecule sums and springs, integrate.
+    // One iteration: the stages of pipeline_order (pipeline.hpp), each timed into its slot.
     // A resting scene is not moved. With move = false nothing is integrated (measure only) and
     // the iteration counter does not advance.
     StepStatus step(bool move = true) override;
@@ -128,6 +104,8 @@ public:
     const CellGrid& grid() const { return grid_; }
 
 private:
+    struct StepContext; // what one step's stages hand on to each other (solver.cpp)
+    void run_stage(Stage stage, StepContext& step);
     void set_grid_box();
     void transform();
     void sync_world() const;

@@ -14,7 +14,7 @@
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
-#include "declash/constraints.hpp"
+#include "declash/engine/constraints.hpp"
 
 namespace declash {
 

@@ -1,17 +1,10 @@
-// declash pack: Packmol's input language, its structure files, the scene it describes, and
-// Packmol's success test.
+// Packmol's input language and its structure files, and the packing they describe (PackScene:
+// the data the writer, the checker and the builder share).
 //
-//   parse_pack_input   the .inp text -> PackInput (every keyword of Packmol's parser is known;
-//                      an unknown one or a malformed line is a PackInputError with its line)
+//   parse_pack_input    the .inp text -> PackInput (every keyword of Packmol's parser is known;
+//                       an unknown one or a malformed line is a PackInputError with its line)
 //   read_pack_structure a structure file (PDB or xyz) -> PackStructureFile (records kept
-//                      verbatim for the writer, CONECT as Packmol stores it)
-//   build_pack_scene   PackInput + files -> a Scene of rigid molecules with region constraints,
-//                      placed in their regions (random, on a jittered lattice), fixed molecules
-//                      posed with Packmol's Euler convention; infeasible inputs are refused
-//   check_packing      Packmol's success test on given coordinates (e.g. as written, rounded)
-//
-// Molecules are in Packmol's output order: structures in input order, copies in order, atoms in
-// file order. Units: Å, degrees in the input.
+//                       verbatim for the writer, CONECT as Packmol stores it)
 #pragma once
 
 #include <cstdint>
@@ -19,9 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "declash/constraints.hpp"
-#include "declash/scene.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/constraints.hpp"
+#include "declash/engine/scene.hpp"
 
 namespace declash {
 
@@ -91,6 +83,8 @@ struct PackStructureFile {
     std::vector<double> x, y, z;      // Å, as in the file
     std::vector<std::vector<uint32_t>> conect; // per atom: bonded atoms (0-based), in record order
     std::vector<std::string> ter_after; // per atom: "TER" when a TER record follows (amber_ter_preserve)
+    double cell[2] = {0, 0};          // PDB: Å, the a and b edges of a CRYST1 record before the
+                                      // first atom (0 when there is none or it does not parse)
     std::string residue_name;         // of the first atom
     int first_residue = 1, last_residue = 1; // PDB residue numbers of the first and last atom
     bool pdb = true;
@@ -114,73 +108,5 @@ struct PackScene {
     bool uniform_radius = true;        // every radius is tolerance / 2
     std::vector<std::string> notes;
 };
-
-// Builds the molecules, poses the fixed ones and places the free ones inside their regions.
-// Throws PackInputError for inputs that are infeasible before any work (molecules more than the
-// region holds, a fixed molecule outside the periodic box, an unbounded region, ...).
-PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
-                           uint64_t seed);
-
-// Packmol's rotation matrix for `fixed` (its eulerfixed: counter-clockwise about x by a, y by b,
-// z by g), as a quaternion (body -> world).
-Quat packmol_fixed_rotation(double a, double b, double g);
-
-// The solver settings of a pack run: the overlap model, the contact distance = tolerance plus
-// a clearance for the 0.001 Å rounding of the written file (or per-atom radii when `radius`
-// is used), free orientations in pose trials.
-constexpr double pack_rounding_clearance = 0.004; // Å
-SolverSettings pack_solver_settings(const PackInput& input, const PackScene& pack, uint64_t seed,
-                                    int threads);
-
-// Runs the solver until the packing rests, the iteration cap, or no progress: the count of
-// molecules in clash or out of their regions has not reached a new low for `stall_iterations`.
-struct PackRunResult {
-    RunResult run;
-    bool stalled = false;      // stopped for lack of progress
-    uint32_t best_unresolved = 0; // lowest count of colliding + out-of-region molecules seen
-};
-PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
-                       const std::function<void(const StepStatus&, double seconds)>& progress);
-
-// Packmol's success test on per-atom coordinates in molecule order.
-struct PackViolation {
-    std::string what;  // "distance" or "constraint"
-    uint32_t molecule_a = 0, atom_a = 0; // 0-based molecule index and atom within it
-    uint32_t molecule_b = 0, atom_b = 0; // distance only
-    double value = 0;  // distance (Å) or penalty
-    std::string constraint; // constraint only: its text
-};
-struct PackCheck {
-    bool passed = false;
-    uint64_t distance_violations = 0;   // pairs with tol^2 - d^2 >= precision (minimum image)
-    uint64_t constraint_violations = 0; // atoms with penalty >= precision
-    double min_distance = -1;           // Å, closest pair of different molecules (-1: none near)
-    double max_distance_measure = 0;    // max(tol^2 - d^2, 0) over pairs
-    double max_penalty = 0;             // largest per-atom penalty
-    std::vector<PackViolation> worst;   // a few of the worst, distances first
-};
-PackCheck check_packing(const PackInput& input, const PackScene& pack, const float* x,
-                        const float* y, const float* z, int threads);
-
-// Molecules in violation: per molecule, the pairs (too close to another molecule) and atoms
-// (outside a region) it takes part in, by Packmol's measures, from all violating pairs.
-struct PackUnresolved {
-    std::vector<uint32_t> score; // per molecule: violating pairs + atoms outside
-    std::vector<std::pair<uint32_t, uint32_t>> pairs; // violating molecule pairs (with repeats)
-    std::vector<uint64_t> per_structure; // molecules with a violation, per structure
-};
-PackUnresolved find_unresolved(const PackInput& input, const PackScene& pack, const float* x,
-                               const float* y, const float* z, int threads);
-
-// Removes the molecules with gone[m] != 0 from pack (and from the per-atom x, y, z if given).
-void remove_molecules(PackScene& pack, const std::vector<uint8_t>& gone, std::vector<float>* x = nullptr,
-                      std::vector<float>* y = nullptr, std::vector<float>* z = nullptr);
-
-// --remove-unresolved: removes free molecules, the most violating first, until no violation is
-// left (fixed molecules are never removed). Returns the removed molecules' indices (ascending,
-// in the scene as it was); pack and x, y, z (per atom) lose them.
-std::vector<uint32_t> remove_unresolved(const PackInput& input, PackScene& pack,
-                                        std::vector<float>& x, std::vector<float>& y,
-                                        std::vector<float>& z, int threads);
 
 } // namespace declash

@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "declash/contacts.hpp"
-#include "declash/scene.hpp"
-#include "declash/settings.hpp"
-#include "declash/solver.hpp"
+#include "declash/engine/contacts.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/engine/settings.hpp"
+#include "declash/engine/solver.hpp"
 
 namespace declash::gpu {
 

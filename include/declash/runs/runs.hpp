@@ -13,14 +13,16 @@
 
 #include <nlohmann/json.hpp>
 
-#include "declash/assembly.hpp"
-#include "declash/bilayer.hpp"
-#include "declash/clash_check.hpp"
-#include "declash/lipid_mix.hpp"
-#include "declash/pack.hpp"
-#include "declash/solver.hpp"
-#include "declash/structure_edit.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/builders/assembly.hpp"
+#include "declash/builders/bilayer.hpp"
+#include "declash/engine/clash_check.hpp"
+#include "declash/builders/lipid_mix.hpp"
+#include "declash/builders/pack.hpp"
+#include "declash/builders/pack_check.hpp"
+#include "declash/runs/pack_solve.hpp"
+#include "declash/engine/solver.hpp"
+#include "declash/io/structure_edit.hpp"
+#include "declash/builders/vesicle.hpp"
 
 namespace declash {
 

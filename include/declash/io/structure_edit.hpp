@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "declash/structure_io.hpp"
+#include "declash/io/structure_io.hpp"
 
 namespace declash {
 

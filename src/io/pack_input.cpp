@@ -12,7 +12,7 @@
 
 #include <fmt/format.h>
 
-#include "declash/pack.hpp"
+#include "declash/io/pack_input.hpp"
 
 namespace declash {
 
@@ -459,10 +459,20 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
         std::map<long, uint32_t> serial_to_atom;
         std::vector<std::pair<int, std::string>> conect_lines;
         long first_serial = -1;
+        bool cell_seen = false;
         while (std::getline(f, raw)) {
             ++n;
             if (!raw.empty() && raw.back() == '\r') raw.pop_back();
             const std::string rec = raw.substr(0, 6);
+            if (rec == "CRYST1" && s.x.empty() && !cell_seen && raw.size() >= 24) {
+                cell_seen = true; // the first one counts
+                try {
+                    s.cell[0] = std::stod(raw.substr(6, 9));
+                    s.cell[1] = std::stod(raw.substr(15, 9));
+                } catch (...) {
+                    s.cell[0] = s.cell[1] = 0;
+                }
+            }
             if (rec.rfind("ATOM", 0) == 0 || rec == "HETATM") {
                 std::string r = raw;
                 if (r.size() < 80) r.resize(80, ' ');

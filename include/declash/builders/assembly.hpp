@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "declash/scene.hpp"
-#include "declash/settings.hpp"
-#include "declash/structure_edit.hpp"
-#include "declash/structure_io.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/engine/settings.hpp"
+#include "declash/io/structure_edit.hpp"
+#include "declash/io/structure_io.hpp"
 
 namespace declash {
 

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "declash/scene.hpp"
+#include "declash/engine/scene.hpp"
 
 namespace declash {
 

@@ -2,8 +2,8 @@
 // toward its target orientation, active only outside the leeways epsilon1 (Å) and epsilon2 (deg).
 #pragma once
 
-#include "declash/scene.hpp"
-#include "declash/settings.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/engine/settings.hpp"
 
 namespace declash {
 

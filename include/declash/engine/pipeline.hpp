@@ -5,6 +5,8 @@
 // keeps 0 ms (the GPU backend has no pose_trials, see ARCHITECTURE.md "GPU backend").
 #pragma once
 
+#include <chrono>
+
 namespace declash {
 
 enum class Stage : int {
@@ -55,5 +57,33 @@ constexpr bool pipeline_table_in_order() {
     return true;
 }
 static_assert(pipeline_table_in_order(), "pipeline_stages must be indexed by Stage");
+
+// Compile-time check that pipeline_order runs every stage exactly once.
+constexpr bool pipeline_order_complete() {
+    for (int s = 0; s < pipeline_stage_count; ++s) {
+        int times = 0;
+        for (Stage o : pipeline_order) times += int(o) == s;
+        if (times != 1) return false;
+    }
+    return true;
+}
+static_assert(pipeline_order_complete(), "pipeline_order must run every stage once");
+
+inline constexpr const char* stage_name(Stage s) { return pipeline_stages[int(s)].name; }
+
+// Times consecutive stages: lap() is the milliseconds since construction or the previous lap.
+class StageTimer {
+public:
+    StageTimer() : last_(std::chrono::steady_clock::now()) {}
+    double lap() {
+        const auto now = std::chrono::steady_clock::now();
+        const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
+        last_ = now;
+        return ms;
+    }
+
+private:
+    std::chrono::steady_clock::time_point last_;
+};
 
 } // namespace declash

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "declash/settings.hpp"
+#include "declash/engine/settings.hpp"
 
 namespace declash {
 

@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "declash/pack.hpp"
+#include "declash/builders/pack.hpp"
 
 namespace declash {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "declash/pack.hpp"
+#include "declash/io/pack_input.hpp"
 
 namespace declash {
 

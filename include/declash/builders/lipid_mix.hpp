@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "declash/structure_io.hpp"
-#include "declash/vesicle.hpp"
+#include "declash/io/structure_io.hpp"
+#include "declash/builders/vesicle.hpp"
 
 namespace declash {
 

@@ -26,7 +26,7 @@
 #include <string>
 #include <vector>
 
-#include "declash/scene.hpp"
+#include "declash/engine/scene.hpp"
 
 namespace declash {
 

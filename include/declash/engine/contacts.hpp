@@ -9,9 +9,9 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "declash/cell_grid.hpp"
-#include "declash/scene.hpp"
-#include "declash/settings.hpp"
+#include "declash/engine/cell_grid.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/engine/settings.hpp"
 
 namespace declash {
 

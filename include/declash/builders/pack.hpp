@@ -1,0 +1,39 @@
+// declash pack, the scene: the molecules of a parsed Packmol input placed in their regions, and
+// the solver settings of a pack run. The input language and structure files are in
+// io/pack_input.hpp, Packmol's success test in builders/pack_check.hpp, the run loop and
+// --remove-unresolved in runs/pack_solve.hpp.
+//
+//   build_pack_scene   PackInput + files -> a Scene of rigid molecules with region constraints,
+//                      placed in their regions (random, on a jittered lattice), fixed molecules
+//                      posed with Packmol's Euler convention; infeasible inputs are refused
+//
+// Molecules are in Packmol's output order: structures in input order, copies in order, atoms in
+// file order. Units: Å, degrees in the input.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "declash/engine/settings.hpp"
+#include "declash/io/pack_input.hpp"
+
+namespace declash {
+
+// Builds the molecules, poses the fixed ones and places the free ones inside their regions.
+// Throws PackInputError for inputs that are infeasible before any work (molecules more than the
+// region holds, a fixed molecule outside the periodic box, an unbounded region, ...).
+PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
+                           uint64_t seed);
+
+// Packmol's rotation matrix for `fixed` (its eulerfixed: counter-clockwise about x by a, y by b,
+// z by g), as a quaternion (body -> world).
+Quat packmol_fixed_rotation(double a, double b, double g);
+
+// The solver settings of a pack run: the overlap model, the contact distance = tolerance plus
+// a clearance for the 0.001 Å rounding of the written file (or per-atom radii when `radius`
+// is used), free orientations in pose trials.
+constexpr double pack_rounding_clearance = 0.004; // Å
+SolverSettings pack_solver_settings(const PackInput& input, const PackScene& pack, uint64_t seed,
+                                    int threads);
+
+} // namespace declash
