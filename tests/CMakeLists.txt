@@ -69,6 +69,10 @@ endif()
 # ---- declash-view (tests/view) -------------------------------------------------------------
 add_subdirectory(view)
 
+# ---- the independent pack checker's own tests (tools/test_pack_check.py: synthetic packings) --
+add_test(NAME tools_pack_check_selftest COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/test_pack_check.py)
+set_tests_properties(tools_pack_check_selftest PROPERTIES LABELS e2e TIMEOUT 300)
+
 # ---- declash pack against Packmol's test suite (tests/cli/pack_test.sh) ----------------------
 # Exit 77 = skipped (../shared/packmol-suite or python3-gemmi/scipy is absent).
 foreach(case suite expected_failures conect determinism stdin overfull bad_input)

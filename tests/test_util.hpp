@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "declash/engine/random.hpp"
@@ -41,10 +43,21 @@ inline std::vector<MoleculeType> popc_conformers() {
     return read_molecule_types(sel);
 }
 
+// CI=true in the environment: the data must be there (a skip would let CI pass without testing).
+inline bool in_ci() {
+    const char* ci = std::getenv("CI");
+    return ci != nullptr && std::string(ci) == "true";
+}
+
+// Skips a test that needs Debian's POPC conformers when they are absent, except under CI=true,
+// where their absence fails the test.
 #define DECLASH_REQUIRE_POPC()                                                                  \
     do {                                                                                        \
-        if (!::declash::test::have_popc())                                                      \
+        if (!::declash::test::have_popc()) {                                                    \
+            if (::declash::test::in_ci())                                                       \
+                FAIL() << "POPC.pdb of Debian's python3-simtk is needed in CI (CI=true)";       \
             GTEST_SKIP() << "POPC.pdb of Debian's python3-simtk is not installed";              \
+        }                                                                                       \
     } while (0)
 
 // A POPC vesicle of about `lipids` lipids on a radius that holds them at `apl`.

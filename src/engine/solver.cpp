@@ -1,6 +1,8 @@
-// The solver step. Reads top to bottom as the pipeline of thesis Figure 4.1:
-//   transform -> cell grid (assign, count, prefix sum, scatter) -> contacts -> accumulate
-//   (segmented per-molecule sum + springs + status) -> integrate.
+// The solver step: Solver::step runs the stages of pipeline_order (engine/pipeline.hpp) through
+// run_stage, each timed into its StageProfile slot:
+//   cell_assign (grid box) -> transform (world positions, cell of each atom) -> cell_count ->
+//   prefix_sum -> scatter (counting sort into cell order) -> contacts -> accumulate (springs,
+//   step, status) -> pose_trials (every trial_interval steps) -> integrate.
 // Invariants: atoms of molecule m are [first_atom_[m], first_atom_[m+1]) in atom order; the grid
 // input is in the previous step's cell order (molecule order on the first step); every parallel
 // loop writes only its own elements and sums in a fixed order, so results are bit-identical for

@@ -35,6 +35,6 @@ if(TARGET declash_view_gl)
   add_executable(declash_view_render_test test_render.cpp)
   target_link_libraries(declash_view_render_test PRIVATE declash_view_gl GTest::gtest)
   add_test(NAME view_render_matches_ray_tracer
-           COMMAND bash -c "command -v xvfb-run >/dev/null || { echo 'SKIP: xvfb-run is absent'; exit 77; }; LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s '-screen 0 1280x1024x24' \"$0\"" $<TARGET_FILE:declash_view_render_test>)
+           COMMAND bash -c "command -v xvfb-run >/dev/null || { [ \"$CI\" = true ] && { echo 'FAIL: xvfb-run is needed in CI'; exit 1; }; echo 'SKIP: xvfb-run is absent'; exit 77; }; LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s '-screen 0 1280x1024x24' \"$0\"" $<TARGET_FILE:declash_view_render_test>)
   set_tests_properties(view_render_matches_ray_tracer PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()
