@@ -53,6 +53,18 @@ float edgy_coordinate(Random& rng, float lo, float hi) {
     return float(v);
 }
 
+// n points of edgy coordinates in `box` drawn from rng, body = i / per_body.
+Points edgy_points(Random& rng, uint32_t n, const PeriodicBox& box, uint32_t per_body) {
+    Points p;
+    for (uint32_t i = 0; i < n; ++i) {
+        p.x.push_back(edgy_coordinate(rng, box.lo.x, box.hi.x));
+        p.y.push_back(edgy_coordinate(rng, box.lo.y, box.hi.y));
+        p.z.push_back(edgy_coordinate(rng, box.lo.z, box.hi.z));
+        p.body.push_back(i / per_body);
+    }
+    return p;
+}
+
 PeriodicBox test_box() {
     PeriodicBox box;
     box.lo = Vec3(-7.0f, -3.5f, 2.0f);
@@ -142,13 +154,7 @@ TEST(Periodic, GridPairsEqualMinimumImagePairs) {
     const PeriodicBox box = test_box();
     for (uint64_t seed : {1, 2, 3}) {
         Random rng(seed);
-        Points p;
-        for (uint32_t i = 0; i < 1500; ++i) {
-            p.x.push_back(edgy_coordinate(rng, box.lo.x, box.hi.x));
-            p.y.push_back(edgy_coordinate(rng, box.lo.y, box.hi.y));
-            p.z.push_back(edgy_coordinate(rng, box.lo.z, box.hi.z));
-            p.body.push_back(i / 3);
-        }
+        const Points p = edgy_points(rng, 1500, box, 3);
         const PairMap expected = brute_min_image_pairs(p, 2.0f, box);
         ASSERT_GT(expected.size(), 500u);
         for (int threads : {1, 2})
@@ -176,13 +182,7 @@ TEST(Periodic, GridPairsInBoxesOfOneOrTwoCellsAcross) {
         box.lo = Vec3(-1.0f, 2.0f, 0.5f);
         box.hi = box.lo + Vec3(edge, edge + 0.3f, edge);
         Random rng(7);
-        Points p;
-        for (uint32_t i = 0; i < 120; ++i) {
-            p.x.push_back(edgy_coordinate(rng, box.lo.x, box.hi.x));
-            p.y.push_back(edgy_coordinate(rng, box.lo.y, box.hi.y));
-            p.z.push_back(edgy_coordinate(rng, box.lo.z, box.hi.z));
-            p.body.push_back(i);
-        }
+        const Points p = edgy_points(rng, 120, box, 1);
         const PairMap expected = brute_min_image_pairs(p, 2.0f, box);
         const PairMap got = grid_min_image_pairs(p, 2.0f, 2.0f, box, 2);
         EXPECT_GT(got.size(), 50u);
@@ -201,13 +201,7 @@ TEST(Periodic, AtomsNearAnyPointAreFoundAtTheMinimumImage) {
     const PeriodicBox box = test_box();
     const Vec3 L = box.length();
     Random rng(9);
-    Points p;
-    for (uint32_t i = 0; i < 1500; ++i) {
-        p.x.push_back(edgy_coordinate(rng, box.lo.x, box.hi.x));
-        p.y.push_back(edgy_coordinate(rng, box.lo.y, box.hi.y));
-        p.z.push_back(edgy_coordinate(rng, box.lo.z, box.hi.z));
-        p.body.push_back(i / 3);
-    }
+    const Points p = edgy_points(rng, 1500, box, 3);
     CellGrid g;
     const float lo[3] = {box.lo.x, box.lo.y, box.lo.z}, len[3] = {L.x, L.y, L.z};
     build_cell_grid(g, p.x.data(), p.y.data(), p.z.data(), p.body.data(), p.size(), 2.0f, 2, lo, len);
@@ -389,13 +383,7 @@ TEST(Periodic, OverlapCentreDirectionUsesThePairsImage) {
 TEST(Periodic, FindClashesEqualsMinimumImageCount) {
     const PeriodicBox box = test_box();
     Random rng(5);
-    Points p;
-    for (uint32_t i = 0; i < 2000; ++i) {
-        p.x.push_back(edgy_coordinate(rng, box.lo.x, box.hi.x));
-        p.y.push_back(edgy_coordinate(rng, box.lo.y, box.hi.y));
-        p.z.push_back(edgy_coordinate(rng, box.lo.z, box.hi.z));
-        p.body.push_back(i / 4);
-    }
+    const Points p = edgy_points(rng, 2000, box, 4);
     std::vector<float> radius(p.size());
     for (size_t i = 0; i < p.size(); ++i) radius[i] = 1.1f + 0.1f * float(i % 7);
     for (bool radii : {false, true}) {

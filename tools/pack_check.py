@@ -122,17 +122,21 @@ class Constraint:
         return c
 
 
+def box_bounds(c):
+    """The corners of a cube (codes 2, 6: corner and side) or box (3, 7: two corners)."""
+    p = c.p
+    if c.code in (2, 6):
+        return p[1:4], p[1:4] + p[4]
+    return p[1:4], p[4:7]
+
+
 def penalty(c, X):
     """comprest.f90's penalty of constraint c at points X (..., 3)."""
     p = c.p
     x, y, z = X[..., 0], X[..., 1], X[..., 2]
     code = c.code
     if code in (2, 3):
-        if code == 2:
-            lo = p[1:4]
-            hi = p[1:4] + p[4]
-        else:
-            lo, hi = p[1:4], p[4:7]
+        lo, hi = box_bounds(c)
         a = np.minimum(X - lo, 0.0)
         b = np.maximum(X - hi, 0.0)
         return SCALE * (a * a).sum(-1) + SCALE * (b * b).sum(-1)
@@ -149,11 +153,7 @@ def penalty(c, X):
         a = np.minimum(w, 0.0)
         return a * a  # comprest.f90: outside ellipsoid carries no scale factor
     if code in (6, 7):
-        if code == 6:
-            lo = p[1:4]
-            hi = p[1:4] + p[4]
-        else:
-            lo, hi = p[1:4], p[4:7]
+        lo, hi = box_bounds(c)
         inside = np.all((X > lo) & (X < hi), axis=-1)
         # comprest.f90 compares each coordinate with (max - min)/2 (a half length, not the
         # midpoint) to choose the wall; reproduced as written

@@ -8,21 +8,11 @@
 # Exit 0 pass, 1 fail, 77 skipped (Debian's OpenMM lipid patches or the Python modules are absent).
 set -euo pipefail
 
-if [[ $# -ne 2 ]]; then
-    echo "usage: $0 PATH/TO/declash CASE" >&2
-    exit 2
-fi
-DECLASH=$(realpath "$1")
-CASE=$2
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 TOOLS="$HERE/../../tools"
 DATA=$(realpath -m "$HERE/../../../shared/data")
-PYTHON=/usr/bin/python3
-SKIP=77
-
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
 source "$HERE/../e2e_common.sh"
+e2e_start "$@"
 
 [[ -f /usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb ]] || skip "Debian's python3-simtk (the POPC patch) is absent"
 "$PYTHON" -c 'import gemmi, scipy.spatial, numpy' 2>/dev/null || skip "the checkers need python3-gemmi, python3-scipy and python3-numpy"

@@ -8,27 +8,12 @@
 # Each case runs in a fresh temporary directory that is removed on exit.
 set -euo pipefail
 
-if [[ $# -ne 2 ]]; then
-    echo "usage: $0 PATH/TO/declash CASE" >&2
-    exit 2
-fi
-DECLASH=$(realpath "$1")
-CASE=$2
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 CHECKER="$HERE/../../tools/independent_check.py"
-PYTHON=/usr/bin/python3
-# The lipid file `declash vesicle` reads by default (Debian package python3-simtk).
-POPC=/usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb
-SKIP=77
-
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-
-# ---- helpers ---------------------------------------------------------------------------------
-
-# fail, skip, json_get, expect_eq, expect_py (shared with tests/view/view_test.sh).
+# e2e_start, fail, skip, json_get, expect_eq, expect_py; PYTHON, POPC, SKIP.
 source "$HERE/../e2e_common.sh"
+e2e_start "$@"
+cd "$T"
 
 have_popc() { [[ -r $POPC ]]; }
 have_python() { [[ -x $PYTHON ]]; }

@@ -7,22 +7,11 @@
 # these fail instead, see tests/e2e_common.sh).
 set -euo pipefail
 
-if [[ $# -ne 2 ]]; then
-    echo "usage: $0 PATH/TO/declash CASE" >&2
-    exit 2
-fi
-DECLASH=$(realpath "$1")
-CASE=$2
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 CHECKER="$HERE/../../tools/independent_check.py"
-PYTHON=/usr/bin/python3
-POPC=/usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb
-SKIP=77
-
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
 source "$HERE/../e2e_common.sh"
+e2e_start "$@"
+cd "$T"
 
 run_rc() {
     local __var=$1

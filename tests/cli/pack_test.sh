@@ -7,21 +7,11 @@
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
-if [[ $# -ne 2 ]]; then
-    echo "usage: $0 PATH/TO/declash CASE" >&2
-    exit 2
-fi
-DECLASH=$(realpath "$1")
-CASE=$2
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 CHECKER="$HERE/../../tools/pack_check.py"
 SUITE=$(realpath -m "$HERE/../../../shared/packmol-suite")
-PYTHON=/usr/bin/python3
-SKIP=77
-
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
 source "$HERE/../e2e_common.sh"
+e2e_start "$@"
 
 need_suite() { [[ -d $SUITE/input_files ]] || skip "Packmol's suite is absent ($SUITE)"; }
 need_checker() {

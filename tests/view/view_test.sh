@@ -8,29 +8,17 @@
 # temporary directory that is removed on exit.
 set -euo pipefail
 
-if [[ $# -ne 3 ]]; then
-    echo "usage: $0 PATH/TO/declash-view PATH/TO/declash CASE" >&2
-    exit 2
-fi
-VIEW=$(realpath "$1")
-DECLASH=$(realpath "$2")
-CASE=$3
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 PNG_STATS="$HERE/png_stats.py"
 CHECKER="$HERE/../../tools/independent_check.py"
-PYTHON=/usr/bin/python3
-POPC=/usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb
 BACKGROUND=12141c # the viewer's background colour (Palette::background)
-SKIP=77
 # The smallest POPC vesicle the builder makes (224 lipids, ~30k atoms) resolves in about 30 steps.
 SMALL=(--lipids 224)
-
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-
-# fail, skip, json_get, expect_eq, expect_py (shared with tests/cli/cli_test.sh).
+# e2e_start, fail, skip, json_get, expect_eq, expect_py; PYTHON, POPC, SKIP.
 source "$HERE/../e2e_common.sh"
+E2E_PROGRAMS=2 E2E_USAGE="PATH/TO/declash-view PATH/TO/declash" e2e_start "$@"
+VIEW=${PROGRAMS[0]}
+cd "$T"
 need_display() {
     command -v xvfb-run >/dev/null || skip "xvfb-run is absent (Debian package xvfb)"
 }
