@@ -505,7 +505,12 @@ py::object check(const std::string& path, const std::string& input_label, const 
         py::gil_scoped_release release;
         const AtomTable table = read_atom_table(path);
         checked_rule(rule, table.element, 100.0);
-        const CheckRun run = run_check_job(table, input_label.empty() ? path : input_label, rule, top, threads);
+        CheckJob job;
+        job.input = input_label.empty() ? path : input_label;
+        job.rule = rule;
+        job.top = top;
+        job.threads = threads;
+        const CheckRun run = run_check_job(table, job);
         if (!report.empty()) write_file_atomically(report, run.report.dump(2) + "\n");
         j = run.report;
     }

@@ -41,7 +41,8 @@ std::string profile_table(const StageProfile& p, double divisor) {
     return out;
 }
 
-void add_clash_rule_options(CLI::App* app, const std::shared_ptr<ClashRuleOptions>& o) {
+void add_clash_rule_options(CLI::App* app, ClashRuleOptions& rule) {
+    ClashRuleOptions* o = &rule;
     app->add_option("--radii", o->radii,
                     "uniform (one clash distance) or vdw (per-element van der Waals radii, Bondi)")
         ->capture_default_str()->check(CLI::IsMember({"uniform", "vdw"}));

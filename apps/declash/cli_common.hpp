@@ -38,13 +38,16 @@ private:
     bool printed_line_ = false;
 };
 
+// The output paths of a command, refused before any work: check_distinct_outputs (runs.hpp).
+
 // Stage profile as a table of milliseconds divided by `divisor` (profile_json is in runs.hpp).
 std::string profile_table(const StageProfile& profile, double divisor);
 
 // The clash rule options shared by `check` and `resolve`: --radii, --radius-scale, --tolerance
 // (uniform: the clash distance, default 2.0 Å; vdw: the overlap allowed, default 0.4 Å), --rigid.
 // ClashRuleOptions, ClashRule and make_clash_rule are in the library (declash/runs.hpp).
-void add_clash_rule_options(CLI::App* app, const std::shared_ptr<ClashRuleOptions>& options);
+// `options` must outlive the parse (it is a field of the command's options, held by its app).
+void add_clash_rule_options(CLI::App* app, ClashRuleOptions& options);
 
 // ---- --backend cpu|gpu (cli_backend.cpp) --------------------------------------------------
 // The chosen backend cannot run (no device, driver or GPU build): main prints "declash: what()"

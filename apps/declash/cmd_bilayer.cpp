@@ -17,51 +17,18 @@ namespace declash::cli {
 namespace {
 
 struct BilayerOptions {
-    BilayerJob job;
-    std::string lipid, upper, lower, size, report;
-    std::vector<std::string> proteins;
+    BilayerJob job;        // the request, the output and the solver run's options
+    BilayerLayout layout;  // --lipid, --upper, --lower, --size, --protein (parsed into job.request)
+    std::string report;
     bool overwrite = false, quiet = false;
 };
-
-void parse_size(const std::string& text, double& x, double& y) {
-    const size_t sep = text.find_first_of("xX");
-    auto number = [&](const std::string& s) {
-        size_t used = 0;
-        double v = 0;
-        try { v = std::stod(s, &used); } catch (...) { used = 0; }
-        if (s.empty() || used != s.size() || !std::isfinite(v) || v <= 0)
-            throw std::runtime_error("--size " + text + ": expected X or XxY in Å, e.g. 100 or 120x80");
-        return v;
-    };
-    x = number(text.substr(0, sep));
-    y = sep == std::string::npos ? x : number(text.substr(sep + 1));
-}
 
 int run_bilayer_command(BilayerOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     BilayerJob& job = o.job;
-    BilayerRequest& rq = job.request;
-    if (!o.lipid.empty() && (!o.upper.empty() || !o.lower.empty()))
-        throw std::runtime_error("give --lipid for both leaflets, or --upper and --lower, not both");
-    if (!o.lower.empty() && o.upper.empty()) throw std::runtime_error("--lower needs --upper");
-    if (!o.lipid.empty()) rq.upper = o.lipid;
-    if (!o.upper.empty()) rq.upper = o.upper;
-    rq.lower = o.lower; // empty: the same as the upper leaflet
-    if (!o.size.empty()) parse_size(o.size, rq.size_x, rq.size_y);
-    if (o.size.empty() && rq.lipids == 0) throw std::runtime_error("give --size X[xY] (Å) or --lipids N");
-    for (const std::string& p : o.proteins) {
-        try {
-            rq.proteins.push_back(parse_bilayer_protein(p));
-        } catch (const std::invalid_argument& e) {
-            throw std::runtime_error(e.what());
-        }
-    }
-    check_output_path(job.output, o.overwrite);
-    if (!o.report.empty()) {
-        check_output_path(o.report, o.overwrite);
-        if (o.report == job.output) throw std::runtime_error("the report and the output are the same file");
-    }
+    apply_bilayer_layout(o.layout, job.request);
+    check_distinct_outputs({job.output, o.report}, o.overwrite);
     auto say = [&](const std::string& line) {
         if (!o.quiet) fmt::print(stderr, "{}\n", line);
     };
@@ -107,16 +74,16 @@ int run_bilayer_command(BilayerOptions& o) {
 Subcommand add_bilayer_command(CLI::App& parent) {
     auto o = std::make_shared<BilayerOptions>();
     CLI::App* app = parent.add_subcommand("bilayer", "Build a planar periodic bilayer: lipids, proteins, water and ions, clash-free");
-    app->add_option("--lipid", o->lipid, "Lipids of both leaflets: SPECIES[:FRACTION],... (POPC DPPC DOPC POPE DMPC DLPC DLPE or FILE[:RESNAME]) [default: POPC]");
-    app->add_option("--upper", o->upper, "Lipids of the upper leaflet (asymmetric bilayers; with --lower)");
-    app->add_option("--lower", o->lower, "Lipids of the lower leaflet");
-    app->add_option("--size", o->size, "Box edges in the membrane plane: X or XxY (Å)");
+    app->add_option("--lipid", o->layout.lipid, "Lipids of both leaflets: SPECIES[:FRACTION],... (POPC DPPC DOPC POPE DMPC DLPC DLPE or FILE[:RESNAME]) [default: POPC]");
+    app->add_option("--upper", o->layout.upper, "Lipids of the upper leaflet (asymmetric bilayers; with --lower)");
+    app->add_option("--lower", o->layout.lower, "Lipids of the lower leaflet");
+    app->add_option("--size", o->layout.size, "Box edges in the membrane plane: X or XxY (Å)");
     app->add_option("--lipids", o->job.request.lipids, "Lipids in both leaflets (a square box; instead of --size)");
     app->add_option("--apl", o->job.request.area_per_lipid, "Area per lipid in each leaflet (Å²), outside proteins")->capture_default_str();
     app->add_option("--water", o->job.request.water, "Water beyond each leaflet's phosphate plane (Å); 0: none")->capture_default_str();
     app->add_option("--salt", o->job.request.salt, "NaCl concentration of the water (mol/L), plus neutralising ions")->capture_default_str();
     app->add_option("--water-file", o->job.request.water_file, "PDB whose first residue is the water model [default: OpenMM's tip3p.pdb]");
-    app->add_option("--protein", o->proteins, "FILE[@X,Y[,Z]][:COUNT]: a PDB protein, z along the membrane normal and its z = 0 at the mid-plane (OPM/PPM orientation); @ its centroid's x, y in the box and a z shift (Å); repeatable");
+    app->add_option("--protein", o->layout.proteins, "FILE[@X,Y[,Z]][:COUNT]: a PDB protein, z along the membrane normal and its z = 0 at the mid-plane (OPM/PPM orientation); @ its centroid's x, y in the box and a z shift (Å); repeatable");
     app->add_flag("--fixed-protein", o->job.request.fixed_proteins, "Proteins never move (else rigid bodies that keep their orientation)");
     app->add_option("--tolerance", o->job.request.tolerance, "Minimum distance between atoms of different molecules (Å)")->capture_default_str();
     app->add_option("--leeway", o->job.request.leeway, "How far a lipid's centroid may leave its height in the leaflet (Å)")->capture_default_str();

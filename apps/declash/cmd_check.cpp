@@ -18,20 +18,18 @@ namespace declash::cli {
 namespace {
 
 struct CheckOptions {
-    std::string input;
-    std::shared_ptr<ClashRuleOptions> rule = std::make_shared<ClashRuleOptions>(ClashRuleOptions{"uniform"});
+    CheckJob job; // input, clash rule, top, threads
     std::string report;
-    size_t top = 10;
-    int threads = 0;
     bool overwrite = false;
 };
 
 int run_check(const CheckOptions& o) {
-    make_clash_rule(*o.rule, {}, 100.0); // option errors before reading the file
-    if (!o.report.empty()) check_output_path(o.report, o.overwrite);
-    const AtomTable table = read_atom_table(o.input);
+    const CheckJob& job = o.job;
+    make_clash_rule(job.rule, {}, 100.0); // option errors before reading the file
+    check_distinct_outputs({o.report}, o.overwrite);
+    const AtomTable table = read_atom_table(job.input);
     for (const std::string& n : table.notes) fmt::print(stderr, "note: {}\n", n);
-    const CheckRun run = run_check_job(table, o.input, *o.rule, o.top, o.threads);
+    const CheckRun run = run_check_job(table, job);
     const ClashRule& rule = run.rule;
     const bool vdw = rule.mode == RadiusMode::vdw;
     const double tolerance = rule.tolerance;
@@ -46,11 +44,11 @@ int run_check(const CheckOptions& o) {
     // The van der Waals overlap r1 + r2 - d of a pair (find_clashes' overlap is beyond its allowance).
     auto vdw_overlap = [&](const ClashPair& p) { return bondi[p.atom_a] + bondi[p.atom_b] - p.distance; };
     const char* bodies = rule.bodies();
-    fmt::print("{}: {} atoms in {} {}\n", o.input, r.atoms, r.bodies, bodies);
+    fmt::print("{}: {} atoms in {} {}\n", job.input, r.atoms, r.bodies, bodies);
     if (vdw)
         fmt::print("{} clashing pairs (atoms of different {} overlapping by more than {:.2f} Å, "
                    "van der Waals radii x {:.2f}) in {} {}\n",
-                   r.clash_pairs, bodies, tolerance, o.rule->radius_scale, r.bodies_in_clash, bodies);
+                   r.clash_pairs, bodies, tolerance, job.rule.radius_scale, r.bodies_in_clash, bodies);
     else
         fmt::print("{} clashing pairs (atoms of different {} closer than {:.2f} Å) in {} {}\n",
                    r.clash_pairs, bodies, tolerance, r.bodies_in_clash, bodies);
@@ -58,7 +56,7 @@ int run_check(const CheckOptions& o) {
         fmt::print("minimum distance between {}: {:.3f} Å\n", bodies, r.min_distance);
     else
         fmt::print("minimum distance between {}: more than {:.1f} Å\n", bodies, r.search_radius);
-    const size_t shown = std::min(o.top, r.closest.size());
+    const size_t shown = std::min(job.top, r.closest.size());
     if (shown > 0) fmt::print("worst pairs:\n");
     for (size_t k = 0; k < shown; ++k)
         fmt::print("  {:>8.3f} Å  overlap {:6.3f} Å  {:<24} {}\n", r.closest[k].distance,
@@ -66,7 +64,7 @@ int run_check(const CheckOptions& o) {
     fmt::print("clashscore {:.2f}: {} serious overlaps (van der Waals overlap >= {:.1f} Å between "
                "different {}, Bondi radii incl. hydrogen) per 1000 of {} atoms\n",
                clashscore, cs.clash_pairs, serious_overlap, bodies, cs.atoms);
-    const size_t serious_shown = std::min(o.top, cs.closest.size());
+    const size_t serious_shown = std::min(job.top, cs.closest.size());
     if (serious_shown > 0) fmt::print("worst serious overlaps:\n");
     for (size_t k = 0; k < serious_shown; ++k)
         fmt::print("  overlap {:6.3f} Å  {:>8.3f} Å  {:<24} {}\n", vdw_overlap(cs.closest[k]),
@@ -83,12 +81,12 @@ Subcommand add_check_command(CLI::App& parent) {
     CLI::App* app = parent.add_subcommand(
         "check", "Count clashes between residues of a PDB/mmCIF file (exit 0 clean, 1 clashes, 2 error)");
     auto o = std::make_shared<CheckOptions>();
-    app->add_option("file", o->input, "PDB or mmCIF file (.gz ok)")->required();
-    add_clash_rule_options(app, o->rule);
+    app->add_option("file", o->job.input, "PDB or mmCIF file (.gz ok)")->required();
+    add_clash_rule_options(app, o->job.rule);
     app->add_option("--report,--json", o->report, "Write a JSON report (counts, worst pairs, clashscore)");
-    app->add_option("--top", o->top, "Worst pairs to print (and of the clashscore, to report)")
+    app->add_option("--top", o->job.top, "Worst pairs to print (and of the clashscore, to report)")
         ->capture_default_str();
-    app->add_option("--threads", o->threads, "Threads [default: all cores]")
+    app->add_option("--threads", o->job.threads, "Threads [default: all cores]")
         ->check(CLI::Range(1, 1024));
     app->add_flag("--overwrite", o->overwrite, "Replace an existing report");
     return {app, [o] { return run_check(*o); }};

@@ -46,11 +46,7 @@ int run_pack_command(const PackOptions& o) {
         job.input_dir = std::filesystem::path(o.input).parent_path().string();
     }
     PackRun r = prepare_pack_job(job);
-    check_output_path(r.output, o.overwrite);
-    if (!o.report.empty()) {
-        check_output_path(o.report, o.overwrite);
-        if (o.report == r.output) throw std::runtime_error("the report and the output are the same file");
-    }
+    check_distinct_outputs({r.output, o.report}, o.overwrite);
     auto say = [&](const std::string& line) {
         if (!o.quiet) fmt::print(stderr, "{}\n", line);
     };

@@ -20,39 +20,18 @@ namespace declash::cli {
 namespace {
 
 struct ResolveOptions {
-    std::string input, output, report;
-    std::string fixed;
-    double leeway = 1.0;        // Å
-    double leeway_angle = 10.0; // degrees
-    std::shared_ptr<ClashRuleOptions> rule = std::make_shared<ClashRuleOptions>(ClashRuleOptions{"vdw"});
-    uint32_t max_iterations = 20000;
-    uint64_t seed = 1;
-    int threads = 0;
-    size_t top = 10;
+    ResolveJob job; // input, output, fixed, leeways, clash rule, iteration cap, seed, threads, top
+    std::string report;
     bool overwrite = false, quiet = false;
 };
 
 int run_resolve(const ResolveOptions& o) {
-    make_clash_rule(*o.rule, {}, 20.0); // option errors before any work
-    structure_format_from_path(o.output); // refuse an unknown extension before any work
-    check_output_path(o.output, o.overwrite);
-    if (!o.report.empty()) {
-        check_output_path(o.report, o.overwrite);
-        if (o.report == o.output) throw std::runtime_error("the report and the output are the same file");
-    }
+    const ResolveJob& job = o.job;
+    make_clash_rule(job.rule, {}, 20.0); // option errors before any work
+    structure_format_from_path(job.output); // refuse an unknown extension before any work
+    check_distinct_outputs({job.output, o.report}, o.overwrite);
 
-    EditableStructure structure(o.input);
-    ResolveJob job;
-    job.input = o.input;
-    job.output = o.output;
-    job.fixed = o.fixed;
-    job.leeway = o.leeway;
-    job.leeway_angle = o.leeway_angle;
-    job.rule = *o.rule;
-    job.max_iterations = o.max_iterations;
-    job.seed = o.seed;
-    job.threads = o.threads;
-    job.top = o.top;
+    EditableStructure structure(job.input);
     Progress progress(o.quiet);
     size_t bodies = 0;
     const ResolveRun result = run_resolve_job(
@@ -83,12 +62,12 @@ int run_resolve(const ResolveOptions& o) {
     };
 
     OutputBatch batch(o.overwrite);
-    add_structure(batch, o.output, structure);
+    add_structure(batch, job.output, structure);
     if (!o.report.empty()) batch.add_text(o.report, result.report.dump(2) + "\n");
     batch.publish();
 
     if (between_fixed > 0) fmt::print(stderr, "note: {}\n", result.notes.back());
-    fmt::print("{} -> {}: {} atoms in {} bodies ({} fixed), {} moved\n", o.input, o.output,
+    fmt::print("{} -> {}: {} atoms in {} bodies ({} fixed), {} moved\n", job.input, job.output,
                table.x.size(), bodies, fixed_bodies, moved);
     fmt::print("clashing pairs before {} (in {} bodies), after {} (in {} bodies); {} iterations, {:.2f} s{}\n",
                before.clash_pairs, before.bodies_in_clash, after.clash_pairs, after.bodies_in_clash,
@@ -114,21 +93,21 @@ Subcommand add_resolve_command(CLI::App& parent) {
         "resolve", "Remove clashes between the rigid bodies of a PDB/mmCIF file, moving each as little "
                    "as needed (exit 0 clash-free, 1 clashes remain, 2 error)");
     auto o = std::make_shared<ResolveOptions>();
-    app->add_option("input", o->input, "PDB or mmCIF file (.gz ok)")->required();
-    app->add_option("-o,--output", o->output, "Output file; format from the extension (.cif, .mmcif, .pdb, .ent; .gz ok)")->required();
-    app->add_option("--fixed", o->fixed, "Chains or residues that never move: A, A/12, A/10-20, comma-separated");
-    app->add_option("--leeway", o->leeway, "Å a body may move before its anchor spring pulls it back")
+    app->add_option("input", o->job.input, "PDB or mmCIF file (.gz ok)")->required();
+    app->add_option("-o,--output", o->job.output, "Output file; format from the extension (.cif, .mmcif, .pdb, .ent; .gz ok)")->required();
+    app->add_option("--fixed", o->job.fixed, "Chains or residues that never move: A, A/12, A/10-20, comma-separated");
+    app->add_option("--leeway", o->job.leeway, "Å a body may move before its anchor spring pulls it back")
         ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
-    app->add_option("--leeway-angle", o->leeway_angle, "Degrees a body may turn before its spring turns it back")
+    app->add_option("--leeway-angle", o->job.leeway_angle, "Degrees a body may turn before its spring turns it back")
         ->capture_default_str()->check(CLI::Range(0.0, 180.0));
-    add_clash_rule_options(app, o->rule);
+    add_clash_rule_options(app, o->job.rule);
     app->add_option("--report", o->report, "Write a JSON report");
-    app->add_option("--max-iterations", o->max_iterations, "Iteration cap")->capture_default_str()
+    app->add_option("--max-iterations", o->job.max_iterations, "Iteration cap")->capture_default_str()
         ->check(CLI::Range(0, 100000000));
-    app->add_option("--seed", o->seed, "Random seed (recorded; the resolve pass itself draws no random numbers)")
+    app->add_option("--seed", o->job.seed, "Random seed (recorded; the resolve pass itself draws no random numbers)")
         ->capture_default_str();
-    app->add_option("--threads", o->threads, "Threads [default: all cores]")->check(CLI::Range(1, 1024));
-    app->add_option("--top", o->top, "Bodies listed as the largest moves in the report")->capture_default_str();
+    app->add_option("--threads", o->job.threads, "Threads [default: all cores]")->check(CLI::Range(1, 1024));
+    app->add_option("--top", o->job.top, "Bodies listed as the largest moves in the report")->capture_default_str();
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress output");
     return {app, [o] { return run_resolve(*o); }};

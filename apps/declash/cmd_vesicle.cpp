@@ -22,18 +22,8 @@ namespace declash::cli {
 namespace {
 
 struct VesicleOptions {
-    std::string lipid;
-    std::string head_atom;
-    double radius = 0;
-    uint64_t lipids = 0;
-    uint64_t atoms = 0;
-    double apl = 65.0;
-    uint64_t seed = 0;
-    int threads = -1;
-    std::string preset, save_preset;
-    int64_t max_iterations = -1;
-    std::string model;
-    double contact_distance = 0;
+    VesicleJob job; // lipids, size, solver choices (job.settings is settled from them)
+    std::string save_preset;
     std::string output = "vesicle.cif";
     std::string report;
     std::string backend = "cpu";
@@ -41,46 +31,22 @@ struct VesicleOptions {
 };
 
 
-int run_vesicle(const VesicleOptions& o, CLI::App& app) {
+int run_vesicle(VesicleOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
     auto elapsed = [&] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
+    VesicleJob& job = o.job;
     // Settings: defaults, then the preset, then explicit options.
-    SolverSettings settings;
-    if (!o.preset.empty()) settings = load_preset(o.preset);
-    if (app.count("--seed")) settings.seed = o.seed;
-    if (app.count("--threads")) settings.threads = o.threads;
-    if (app.count("--max-iterations")) settings.max_iterations = uint32_t(o.max_iterations);
-    if (!o.model.empty() && !parse_force_model(o.model, settings.force_model))
-        throw std::invalid_argument("--model must be 'overlap' or 'thesis'");
-    if (app.count("--contact-distance")) settings.contact_distance = float(o.contact_distance);
-    validate(settings);
     std::vector<std::string> backend_notes;
-    settings = backend_settings(o.backend, settings, &backend_notes);
+    job.settings = backend_settings(o.backend, settle_solver_settings(job.solver), &backend_notes);
+    const SolverSettings& settings = job.settings;
 
     // Refuse unusable or clashing output paths before any long work.
-    std::vector<std::string> outputs;
-    if (!o.plan_only) outputs.push_back(o.output);
-    if (!o.report.empty() && !o.plan_only) outputs.push_back(o.report);
-    if (!o.save_preset.empty()) outputs.push_back(o.save_preset);
-    for (size_t a = 0; a < outputs.size(); ++a) {
-        check_output_path(outputs[a], o.overwrite);
-        for (size_t b = 0; b < a; ++b)
-            if (std::filesystem::weakly_canonical(outputs[a]) ==
-                std::filesystem::weakly_canonical(outputs[b]))
-                throw std::invalid_argument(outputs[a] + " is named for two outputs");
-    }
+    check_distinct_outputs({o.plan_only ? "" : o.output, o.plan_only ? "" : o.report, o.save_preset},
+                           o.overwrite);
     OutputBatch files(o.overwrite); // published together at the end
 
-    VesicleJob job;
-    job.lipid = o.lipid;
-    job.head_atom = o.head_atom;
-    job.radius = o.radius;
-    job.lipids = o.lipids;
-    job.atoms = o.atoms;
-    job.apl = o.apl;
-    job.settings = settings;
     VesicleSetup setup = plan_vesicle_job(job);
     for (const std::string& n : setup.notes) fmt::print(stderr, "note: {}\n", n);
     for (const std::string& n : backend_notes) fmt::print(stderr, "note: {}\n", n);
@@ -96,7 +62,7 @@ int run_vesicle(const VesicleOptions& o, CLI::App& app) {
         fmt::print(stderr,
                    "  mid-plane radius {:.1f} Å, {} outer + {} inner lipids (~{} atoms), "
                    "{:.1f} Å² per lipid\n",
-                   plan.radius, plan.outer, plan.inner, plan.expected_atoms, o.apl);
+                   plan.radius, plan.outer, plan.inner, plan.expected_atoms, job.apl);
     }
     if (!plan.fits) {
         if (!o.force) {
@@ -171,34 +137,34 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     CLI::App* app = parent.add_subcommand(
         "vesicle", "Build a lipid-bilayer vesicle, resolve its clashes, write mmCIF");
     auto o = std::make_shared<VesicleOptions>();
-    app->add_option("--lipid", o->lipid,
+    app->add_option("--lipid", o->job.lipid,
                     "Lipid species: NAME or FILE[:RESNAME] (PDB/mmCIF, .gz ok; each residue is one "
                     "conformer), or a mix SPECIES:FRACTION,... (e.g. POPC:0.7,DOPC:0.2,POPE:0.1); "
                     "NAME is one of POPC DPPC DOPC POPE DMPC DLPC DLPE (Debian python3-simtk) "
                     "[default: POPC.pdb:POP]");
-    app->add_option("--head", o->head_atom, "Head atom name for the up axis [default: P]");
-    auto* radius = app->add_option("--radius", o->radius, "Mid-plane radius (Å)")
+    app->add_option("--head", o->job.head_atom, "Head atom name for the up axis [default: P]");
+    auto* radius = app->add_option("--radius", o->job.radius, "Mid-plane radius (Å)")
                        ->check(CLI::Range(1.0, 1e5));
-    auto* lipids = app->add_option("--lipids", o->lipids, "Total number of lipids")
+    auto* lipids = app->add_option("--lipids", o->job.lipids, "Total number of lipids")
                        ->check(CLI::Range(uint64_t(1), uint64_t(50'000'000)));
-    auto* atoms = app->add_option("--atoms", o->atoms,
+    auto* atoms = app->add_option("--atoms", o->job.atoms,
                                   "Approximate total number of atoms [default: 1000000]")
                       ->check(CLI::Range(uint64_t(1), uint64_t(4'000'000'000)));
     lipids->excludes(atoms);
     (void)radius;
-    app->add_option("--apl", o->apl, "Area per lipid (Å²)")->capture_default_str()
+    app->add_option("--apl", o->job.apl, "Area per lipid (Å²)")->capture_default_str()
         ->check(CLI::Range(10.0, 1000.0));
-    app->add_option("--seed", o->seed, "Random seed [default: preset's, 1]");
-    app->add_option("--threads", o->threads, "Threads [default: all cores]")
+    app->add_option("--seed", o->job.solver.seed, "Random seed [default: preset's, 1]");
+    app->add_option("--threads", o->job.solver.threads, "Threads [default: all cores]")
         ->check(CLI::Range(1, 1024));
-    app->add_option("--preset", o->preset, "Load solver settings from a preset JSON file")
+    app->add_option("--preset", o->job.solver.preset, "Load solver settings from a preset JSON file")
         ->check(CLI::ExistingFile);
     app->add_option("--save-preset", o->save_preset, "Write the settings used as a preset JSON file");
-    app->add_option("--max-iterations", o->max_iterations, "Iteration cap [default: preset's, 10000]")
+    app->add_option("--max-iterations", o->job.solver.max_iterations, "Iteration cap [default: preset's, 10000]")
         ->check(CLI::Range(int64_t(0), int64_t(100'000'000)));
-    app->add_option("--model", o->model, "Force model: overlap (default) or thesis")
+    app->add_option("--model", o->job.solver.model, "Force model: overlap (default) or thesis")
         ->check(CLI::IsMember({"overlap", "thesis"}));
-    app->add_option("--contact-distance", o->contact_distance,
+    app->add_option("--contact-distance", o->job.solver.contact_distance,
                     "Atoms of different molecules closer than this collide (Å) [default: 2.0]")
         ->check(CLI::Range(0.1, 20.0));
     app->add_option("-o,--output", o->output, "Output mmCIF file")->capture_default_str();
@@ -210,7 +176,7 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     app->add_flag("--profile", o->profile, "Print the mean time of each stage per iteration");
     app->add_flag("--plan-only", o->plan_only,
                   "Print the vesicle plan (and write --save-preset), build nothing");
-    return {app, [o, app] { return run_vesicle(*o, *app); }};
+    return {app, [o] { return run_vesicle(*o); }};
 }
 
 } // namespace declash::cli

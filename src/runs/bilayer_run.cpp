@@ -2,6 +2,8 @@
 // run (solver, written coordinates, Packmol's test), then the model's quality on the written
 // coordinates.
 #include <chrono>
+#include <cmath>
+#include <stdexcept>
 #include <filesystem>
 #include <map>
 
@@ -11,6 +13,42 @@
 #include "declash/runs/runs.hpp"
 
 namespace declash {
+
+namespace {
+
+void parse_size(const std::string& text, double& x, double& y) {
+    const size_t sep = text.find_first_of("xX");
+    auto number = [&](const std::string& s) {
+        size_t used = 0;
+        double v = 0;
+        try { v = std::stod(s, &used); } catch (...) { used = 0; }
+        if (s.empty() || used != s.size() || !std::isfinite(v) || v <= 0)
+            throw std::runtime_error("--size " + text + ": expected X or XxY in Å, e.g. 100 or 120x80");
+        return v;
+    };
+    x = number(text.substr(0, sep));
+    y = sep == std::string::npos ? x : number(text.substr(sep + 1));
+}
+
+} // namespace
+
+void apply_bilayer_layout(const BilayerLayout& o, BilayerRequest& rq) {
+    if (!o.lipid.empty() && (!o.upper.empty() || !o.lower.empty()))
+        throw std::runtime_error("give --lipid for both leaflets, or --upper and --lower, not both");
+    if (!o.lower.empty() && o.upper.empty()) throw std::runtime_error("--lower needs --upper");
+    if (!o.lipid.empty()) rq.upper = o.lipid;
+    if (!o.upper.empty()) rq.upper = o.upper;
+    rq.lower = o.lower; // empty: the same as the upper leaflet
+    if (!o.size.empty()) parse_size(o.size, rq.size_x, rq.size_y);
+    if (o.size.empty() && rq.lipids == 0) throw std::runtime_error("give --size X[xY] (Å) or --lipids N");
+    for (const std::string& p : o.proteins) {
+        try {
+            rq.proteins.push_back(parse_bilayer_protein(p));
+        } catch (const std::invalid_argument& e) {
+            throw std::runtime_error(e.what());
+        }
+    }
+}
 
 void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<void(const std::string&)>& say,
                      const ProgressCallback& progress) {

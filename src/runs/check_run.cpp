@@ -7,8 +7,11 @@
 
 namespace declash {
 
-CheckRun run_check_job(const AtomTable& table, const std::string& input, const ClashRuleOptions& o,
-                       size_t top, int threads) {
+CheckRun run_check_job(const AtomTable& table, const CheckJob& job) {
+    const std::string& input = job.input;
+    const ClashRuleOptions& o = job.rule;
+    const size_t top = job.top;
+    const int threads = job.threads;
     CheckRun c;
     c.rule = make_clash_rule(o, table.element, 100.0);
     const std::vector<uint32_t> body = atom_bodies(table, c.rule.unit);

@@ -4,11 +4,25 @@
 #include <omp.h>
 
 #include <cstdio>
+#include <stdexcept>
 
 #include "declash/engine/preset.hpp"
 #include "declash/runs/runs.hpp"
 
 namespace declash {
+
+SolverSettings settle_solver_settings(const SolverChoices& c) {
+    SolverSettings settings;
+    if (!c.preset.empty()) settings = load_preset(c.preset);
+    if (c.seed) settings.seed = *c.seed;
+    if (c.threads) settings.threads = *c.threads;
+    if (c.max_iterations) settings.max_iterations = *c.max_iterations;
+    if (!c.model.empty() && !parse_force_model(c.model, settings.force_model))
+        throw std::invalid_argument("model must be 'overlap' or 'thesis'");
+    if (c.contact_distance) settings.contact_distance = float(*c.contact_distance);
+    validate(settings);
+    return settings;
+}
 
 VesicleSetup plan_vesicle_job(const VesicleJob& job) {
     VesicleSetup setup;

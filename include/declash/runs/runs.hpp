@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,11 @@ using ProgressCallback = std::function<void(const StepStatus&, double seconds)>;
 
 // Stage profile as {"transform": ms, ..., "total": ms} divided by `divisor` (e.g. iterations).
 nlohmann::json profile_json(const StageProfile& profile, double divisor);
+
+// Refuses output paths before any work: check_output_path(path, overwrite) for each non-empty
+// path, and std::invalid_argument("PATH is named for two outputs") when two name the same file
+// (compared as std::filesystem::weakly_canonical paths).
+void check_distinct_outputs(const std::vector<std::string>& paths, bool overwrite);
 
 // ---- clash rule of check and resolve (--radii, --radius-scale, --tolerance, --rigid) ----------
 struct ClashRuleOptions {
@@ -57,6 +63,20 @@ ClashRule make_clash_rule(const ClashRuleOptions& options, const std::vector<std
 // ---- vesicle ---------------------------------------------------------------------------------
 constexpr uint64_t default_vesicle_atoms = 1'000'000; // when no radius, lipids or atoms are given
 
+// Solver settings as `declash vesicle` takes them: the defaults, then the preset file's, then
+// each value given.
+struct SolverChoices {
+    std::string preset;                     // --preset: a preset JSON file; empty: none
+    std::optional<uint64_t> seed;           // --seed
+    std::optional<int> threads;             // --threads
+    std::optional<uint32_t> max_iterations; // --max-iterations
+    std::string model;                      // --model: overlap or thesis; empty: the preset's
+    std::optional<double> contact_distance; // --contact-distance (Å)
+};
+// Throws std::invalid_argument for an unknown model or settings validate() refuses, and
+// load_preset's errors for an unreadable preset.
+SolverSettings settle_solver_settings(const SolverChoices& choices);
+
 struct VesicleJob {
     std::string lipid;     // --lipid: species list; empty = Debian's POPC patch, residue POP
     std::string head_atom; // --head; empty = P
@@ -64,7 +84,8 @@ struct VesicleJob {
     uint64_t lipids = 0;   // 0 = from radius or atoms
     uint64_t atoms = 0;    // 0 = from radius or lipids (all three 0: default_vesicle_atoms)
     double apl = 65.0;     // Å² per lipid
-    SolverSettings settings;
+    SolverChoices solver;  // the options the settings come from
+    SolverSettings settings; // what runs: settle_solver_settings(solver) (and the CLI's --backend)
     // The solver backend (--backend): empty = the CPU Solver; otherwise called once with the
     // built scene, e.g. to make a GpuSolver (declash/gpu_backend.hpp), which the library itself
     // does not link. The report's "backend" says which ran.
@@ -143,9 +164,13 @@ struct CheckRun {
     double clashscore = 0;
     nlohmann::json report;    // the --report of declash check
 };
-// `input` is the file name the report records.
-CheckRun run_check_job(const AtomTable& table, const std::string& input, const ClashRuleOptions& rule,
-                       size_t top, int threads);
+struct CheckJob {
+    std::string input;                // the file name the report records
+    ClashRuleOptions rule{"uniform"};
+    size_t top = 10;                  // worst pairs kept (and printed by the CLI)
+    int threads = 0;                  // 0: all cores
+};
+CheckRun run_check_job(const AtomTable& table, const CheckJob& job);
 
 // ---- pack (Packmol's input files) ------------------------------------------------------------
 struct PackJob {
@@ -207,6 +232,16 @@ struct BilayerJob {
     // remove_unresolved); its text, input and output fields are unused.
     PackJob solve;
 };
+// declash bilayer's spelling of the leaflets, the box and the proteins, parsed into a request.
+struct BilayerLayout {
+    std::string lipid;                 // --lipid: both leaflets (not with upper/lower)
+    std::string upper, lower;          // --upper, --lower (lower needs upper; empty: as upper)
+    std::string size;                  // --size X or XxY (Å); empty: from request.lipids
+    std::vector<std::string> proteins; // --protein FILE[@X,Y[,Z]][:COUNT], each
+};
+// Sets request.upper, lower, size_x, size_y and proteins. Throws std::runtime_error on bad
+// input (the message names the CLI option).
+void apply_bilayer_layout(const BilayerLayout& layout, BilayerRequest& request);
 struct BilayerRun {
     BilayerBuild build;   // the generated input's roles, planes, counts (its pack moved to run)
     PackRun run;          // input, files, scene, solver run, Packmol's test, written coordinates

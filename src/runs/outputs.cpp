@@ -1,0 +1,22 @@
+// check_distinct_outputs (runs.hpp): the output paths of a command, refused before any work.
+#include <filesystem>
+#include <stdexcept>
+
+#include "declash/io/structure_io.hpp"
+#include "declash/runs/runs.hpp"
+
+namespace declash {
+
+void check_distinct_outputs(const std::vector<std::string>& paths, bool overwrite) {
+    std::vector<std::filesystem::path> seen;
+    for (const std::string& path : paths) {
+        if (path.empty()) continue;
+        check_output_path(path, overwrite);
+        const std::filesystem::path canonical = std::filesystem::weakly_canonical(path);
+        for (const std::filesystem::path& other : seen)
+            if (canonical == other) throw std::invalid_argument(path + " is named for two outputs");
+        seen.push_back(canonical);
+    }
+}
+
+} // namespace declash
