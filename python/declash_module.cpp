@@ -16,6 +16,8 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <set>
+#include <cctype>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -345,20 +347,72 @@ private:
 };
 
 // ---- the CLI's commands ----------------------------------------------------------------------
+// python/declash/__init__.py passes each command's keyword arguments as a dict; they are read
+// straight into the fields of the library's job struct (runs.hpp), so a keyword left out (or
+// None) keeps the job's default, the CLI's. The CLI's option ranges are checked here.
 
-ClashRuleOptions rule_options(const std::string& rigid, const std::string& radii, double radius_scale,
-                              std::optional<double> tolerance) {
-    ClashRuleOptions r;
-    r.rigid = rigid;
-    r.radii = radii;
-    r.radius_scale = radius_scale;
-    if (!(radius_scale >= 0.1 && radius_scale <= 3.0)) throw py::value_error("radius_scale must be 0.1 to 3");
-    if (tolerance) {
-        if (!(*tolerance >= 0.0 && *tolerance <= 100.0)) throw py::value_error("tolerance must be 0 to 100 Å");
-        r.tolerance = *tolerance;
-        r.tolerance_given = true;
+// Names the CLI's options in a library message as the Python keywords: "--radius-scale" becomes
+// "radius_scale", a leading "-o " becomes "output ".
+std::string keyword_names(std::string m) {
+    if (m.rfind("-o ", 0) == 0) m = "output " + m.substr(3);
+    std::string out;
+    for (size_t i = 0; i < m.size(); ++i) {
+        if (m.compare(i, 2, "--") == 0 && i + 2 < m.size() && std::islower(static_cast<unsigned char>(m[i + 2]))) {
+            i += 2;
+            for (; i < m.size() && (std::islower(static_cast<unsigned char>(m[i])) || m[i] == '-'); ++i)
+                out += m[i] == '-' ? '_' : m[i];
+            --i;
+        } else {
+            out += m[i];
+        }
     }
-    return r;
+    return out;
+}
+
+// The keyword arguments of one call. get() reads a key into a field when it is given and not
+// None (returning whether it was); done() refuses keys no get() asked for.
+class Keywords {
+public:
+    explicit Keywords(py::dict d) : d_(std::move(d)) {}
+    template <class T>
+    bool get(const char* name, T& field) {
+        asked_.insert(name);
+        if (!d_.contains(name)) return false;
+        const py::object v = d_[name];
+        if (v.is_none()) return false;
+        try {
+            field = py::cast<T>(v);
+        } catch (const py::cast_error&) {
+            throw py::type_error(std::string(name) + ": cannot take " + py::cast<std::string>(py::repr(v)));
+        }
+        return true;
+    }
+    void done() const {
+        for (const auto& item : d_) {
+            const std::string key = py::cast<std::string>(py::str(item.first));
+            if (!asked_.count(key)) throw py::type_error("unknown option " + key);
+        }
+    }
+
+private:
+    py::dict d_;
+    std::set<std::string> asked_;
+};
+
+void check_threads(int threads) {
+    if (threads < 0 || threads > 1024) throw py::value_error("threads must be 0 (all) to 1024");
+}
+
+// The clash rule's keywords (radii, radius_scale, tolerance, rigid) into `rule`.
+void read_rule(Keywords& k, ClashRuleOptions& rule) {
+    k.get("radii", rule.radii);
+    k.get("rigid", rule.rigid);
+    if (k.get("radius_scale", rule.radius_scale) && !(rule.radius_scale >= 0.1 && rule.radius_scale <= 3.0))
+        throw py::value_error("radius_scale must be 0.1 to 3");
+    if (k.get("tolerance", rule.tolerance)) {
+        if (!(rule.tolerance >= 0.0 && rule.tolerance <= 100.0)) throw py::value_error("tolerance must be 0 to 100 Å");
+        rule.tolerance_given = true;
+    }
 }
 
 // make_clash_rule's option errors are ValueError here (the CLI reports them as errors, exit 2).
@@ -366,62 +420,60 @@ ClashRule checked_rule(const ClashRuleOptions& o, const std::vector<std::string>
     try {
         return make_clash_rule(o, elements, uniform_max);
     } catch (const std::runtime_error& e) {
-        std::string m = e.what();
-        for (const char* option : {"--radii", "--rigid", "--tolerance"}) // the Python keyword names
-            if (m.rfind(option, 0) == 0) m = std::string(option + 2) + m.substr(std::strlen(option));
-        throw py::value_error(m);
+        throw py::value_error(keyword_names(e.what()));
     }
 }
 
-void check_threads(int threads) {
-    if (threads < 0 || threads > 1024) throw py::value_error("threads must be 0 (all) to 1024");
+// A uint32 keyword with the CLI's range 0 to `max` (a Python int may not fit the field).
+bool get_count(Keywords& k, const char* name, uint32_t& field, int64_t min, int64_t max) {
+    int64_t v = 0;
+    if (!k.get(name, v)) return false;
+    if (v < min || v > max)
+        throw py::value_error(std::string(name) + " must be " + std::to_string(min) + " to " + std::to_string(max));
+    field = uint32_t(v);
+    return true;
 }
 
-py::tuple vesicle(const std::string& lipid, const std::string& head, std::optional<double> radius,
-                  std::optional<uint64_t> lipids, std::optional<uint64_t> atoms, double apl,
-                  std::optional<uint64_t> seed, std::optional<int> threads, const std::string& preset,
-                  std::optional<int64_t> max_iterations, const std::string& model,
-                  std::optional<double> contact_distance, const std::string& output,
-                  const std::string& report, bool overwrite, bool force) {
-    // The CLI's option ranges.
-    if (radius && !(*radius >= 1.0 && *radius <= 1e5)) throw py::value_error("radius must be 1 to 100000 Å");
-    if (lipids && !(*lipids >= 1 && *lipids <= 50'000'000)) throw py::value_error("lipids must be 1 to 50000000");
-    if (atoms && !(*atoms >= 1 && *atoms <= 4'000'000'000ull)) throw py::value_error("atoms must be 1 to 4000000000");
-    if (lipids && atoms) throw py::value_error("give lipids or atoms, not both");
-    if (!(apl >= 10.0 && apl <= 1000.0)) throw py::value_error("apl must be 10 to 1000 Å²");
-    if (threads && !(*threads >= 1 && *threads <= 1024)) throw py::value_error("threads must be 1 to 1024 (None: all cores)");
-    if (max_iterations && !(*max_iterations >= 0 && *max_iterations <= 100'000'000))
-        throw py::value_error("max_iterations must be 0 to 100000000");
-    if (contact_distance && !(*contact_distance >= 0.1 && *contact_distance <= 20.0))
-        throw py::value_error("contact_distance must be 0.1 to 20 Å");
-    // Settings: defaults, then the preset, then explicit options (as the CLI).
-    SolverSettings settings;
-    if (!preset.empty()) {
-        if (!std::filesystem::is_regular_file(preset)) throw py::value_error("preset " + preset + " is not a file");
-        settings = load_preset(preset);
-    }
-    if (seed) settings.seed = *seed;
-    if (threads) settings.threads = *threads;
-    if (max_iterations) settings.max_iterations = uint32_t(*max_iterations);
-    if (!model.empty() && !parse_force_model(model, settings.force_model))
-        throw py::value_error("model must be 'overlap' or 'thesis'");
-    if (contact_distance) settings.contact_distance = float(*contact_distance);
-    values_checked([&] { validate(settings); return 0; });
-    if (!output.empty()) check_output_path(output, overwrite);
-    if (!report.empty()) {
-        check_output_path(report, overwrite);
-        if (!output.empty() && std::filesystem::weakly_canonical(report) == std::filesystem::weakly_canonical(output))
-            throw py::value_error(report + " is named for two outputs");
-    }
-
+py::tuple vesicle(const py::dict& keywords) {
+    Keywords k(keywords);
     VesicleJob job;
-    job.lipid = lipid;
-    job.head_atom = head;
-    job.radius = radius.value_or(0.0);
-    job.lipids = lipids.value_or(0);
-    job.atoms = atoms.value_or(0);
-    job.apl = apl;
-    job.settings = settings;
+    std::string output, report, save_preset;
+    bool overwrite = false, force = false;
+    k.get("lipid", job.lipid);
+    k.get("head", job.head_atom);
+    // The CLI's option ranges.
+    if (k.get("radius", job.radius) && !(job.radius >= 1.0 && job.radius <= 1e5))
+        throw py::value_error("radius must be 1 to 100000 Å");
+    const bool lipids = k.get("lipids", job.lipids), atoms = k.get("atoms", job.atoms);
+    if (lipids && !(job.lipids >= 1 && job.lipids <= 50'000'000)) throw py::value_error("lipids must be 1 to 50000000");
+    if (atoms && !(job.atoms >= 1 && job.atoms <= 4'000'000'000ull)) throw py::value_error("atoms must be 1 to 4000000000");
+    if (lipids && atoms) throw py::value_error("give lipids or atoms, not both");
+    if (k.get("apl", job.apl) && !(job.apl >= 10.0 && job.apl <= 1000.0)) throw py::value_error("apl must be 10 to 1000 Å²");
+    SolverChoices& solver = job.solver;
+    k.get("seed", solver.seed);
+    int threads = 0; // 0: all cores (the CLI: --threads omitted)
+    if (k.get("threads", threads) && threads != 0) {
+        if (!(threads >= 1 && threads <= 1024)) throw py::value_error("threads must be 0 (all cores) to 1024");
+        solver.threads = threads;
+    }
+    if (k.get("preset", solver.preset) && !std::filesystem::is_regular_file(solver.preset))
+        throw py::value_error("preset " + solver.preset + " is not a file");
+    uint32_t max_iterations = 0;
+    if (get_count(k, "max_iterations", max_iterations, 0, 100'000'000)) solver.max_iterations = max_iterations;
+    k.get("model", solver.model);
+    if (k.get("contact_distance", solver.contact_distance) &&
+        !(*solver.contact_distance >= 0.1 && *solver.contact_distance <= 20.0))
+        throw py::value_error("contact_distance must be 0.1 to 20 Å");
+    k.get("output", output);
+    k.get("report", report);
+    k.get("save_preset", save_preset);
+    k.get("overwrite", overwrite);
+    k.get("force", force);
+    k.done();
+    // Settings: defaults, then the preset, then explicit options (as the CLI).
+    job.settings = settle_solver_settings(job.solver);
+    check_distinct_outputs({output, report, save_preset}, overwrite);
+
     const auto t0 = std::chrono::steady_clock::now();
     std::string text;
     nlohmann::json j;
@@ -439,41 +491,37 @@ py::tuple vesicle(const std::string& lipid, const std::string& head, std::option
         OutputBatch files(overwrite);
         if (!output.empty()) files.add_text(output, text);
         if (!report.empty()) files.add_text(report, j.dump(2) + "\n");
+        if (!save_preset.empty()) files.add_text(save_preset, preset_to_json(job.settings));
         files.publish();
         j["notes"] = notes; // only in the returned dict (the CLI prints them)
     }
     return py::make_tuple(py::bytes(text), json_to_python(j));
 }
 
-py::tuple resolve(const std::string& path, const std::string& input_label, const std::string& output,
-                  const std::string& report, const std::string& fixed, double leeway, double leeway_angle,
-                  const std::string& rigid, const std::string& radii, double radius_scale,
-                  std::optional<double> tolerance, uint32_t max_iterations, uint64_t seed, int threads,
-                  size_t top, bool overwrite) {
+py::tuple resolve(const std::string& path, const std::string& input_label, const py::dict& keywords) {
+    Keywords k(keywords);
     ResolveJob job;
+    std::string report;
+    bool overwrite = false;
     job.input = input_label.empty() ? path : input_label;
-    job.output = output;
-    job.fixed = fixed;
-    if (!(leeway >= 0.0 && leeway <= 1000.0)) throw py::value_error("leeway must be 0 to 1000 Å");
-    if (!(leeway_angle >= 0.0 && leeway_angle <= 180.0)) throw py::value_error("leeway_angle must be 0 to 180 degrees");
-    if (max_iterations > 100'000'000) throw py::value_error("max_iterations must be 0 to 100000000");
-    check_threads(threads);
-    job.leeway = leeway;
-    job.leeway_angle = leeway_angle;
-    job.rule = rule_options(rigid, radii, radius_scale, tolerance);
-    job.max_iterations = max_iterations;
-    job.seed = seed;
-    job.threads = threads;
-    job.top = top;
+    k.get("output", job.output);
+    k.get("report", report);
+    k.get("fixed", job.fixed);
+    if (k.get("leeway", job.leeway) && !(job.leeway >= 0.0 && job.leeway <= 1000.0))
+        throw py::value_error("leeway must be 0 to 1000 Å");
+    if (k.get("leeway_angle", job.leeway_angle) && !(job.leeway_angle >= 0.0 && job.leeway_angle <= 180.0))
+        throw py::value_error("leeway_angle must be 0 to 180 degrees");
+    read_rule(k, job.rule);
+    get_count(k, "max_iterations", job.max_iterations, 0, 100'000'000);
+    k.get("seed", job.seed);
+    k.get("threads", job.threads);
+    check_threads(job.threads);
+    k.get("top", job.top);
+    k.get("overwrite", overwrite);
+    k.done();
     checked_rule(job.rule, {}, 20.0); // option errors before any work
-    if (!output.empty()) {
-        structure_format_from_path(output);
-        check_output_path(output, overwrite);
-    }
-    if (!report.empty()) {
-        check_output_path(report, overwrite);
-        if (report == output) throw py::value_error("the report and the output are the same file");
-    }
+    if (!job.output.empty()) structure_format_from_path(job.output);
+    check_distinct_outputs({job.output, report}, overwrite);
     std::string text, format;
     nlohmann::json j;
     {
@@ -481,11 +529,11 @@ py::tuple resolve(const std::string& path, const std::string& input_label, const
         EditableStructure structure(path);
         checked_rule(job.rule, structure.table().element, 20.0);
         ResolveRun run = run_resolve_job(structure, job, {}, {});
-        const StructureFormat f = output.empty() ? structure.input_format() : structure_format_from_path(output);
+        const StructureFormat f = job.output.empty() ? structure.input_format() : structure_format_from_path(job.output);
         format = f == StructureFormat::pdb ? "pdb" : "mmcif";
         text = structure.text(f);
         OutputBatch batch(overwrite);
-        if (!output.empty()) add_structure(batch, output, structure);
+        if (!job.output.empty()) add_structure(batch, job.output, structure);
         if (!report.empty()) batch.add_text(report, run.report.dump(2) + "\n");
         batch.publish();
         j = std::move(run.report);
@@ -493,23 +541,26 @@ py::tuple resolve(const std::string& path, const std::string& input_label, const
     return py::make_tuple(py::bytes(text), format, json_to_python(j));
 }
 
-py::object check(const std::string& path, const std::string& input_label, const std::string& radii,
-                 double radius_scale, std::optional<double> tolerance, const std::string& rigid, size_t top,
-                 int threads, const std::string& report, bool overwrite) {
-    const ClashRuleOptions rule = rule_options(rigid, radii, radius_scale, tolerance);
-    check_threads(threads);
-    checked_rule(rule, {}, 100.0);
-    if (!report.empty()) check_output_path(report, overwrite);
+py::object check(const std::string& path, const std::string& input_label, const py::dict& keywords) {
+    Keywords k(keywords);
+    CheckJob job;
+    std::string report;
+    bool overwrite = false;
+    job.input = input_label.empty() ? path : input_label;
+    read_rule(k, job.rule);
+    k.get("top", job.top);
+    k.get("threads", job.threads);
+    check_threads(job.threads);
+    k.get("report", report);
+    k.get("overwrite", overwrite);
+    k.done();
+    checked_rule(job.rule, {}, 100.0);
+    check_distinct_outputs({report}, overwrite);
     nlohmann::json j;
     {
         py::gil_scoped_release release;
         const AtomTable table = read_atom_table(path);
-        checked_rule(rule, table.element, 100.0);
-        CheckJob job;
-        job.input = input_label.empty() ? path : input_label;
-        job.rule = rule;
-        job.top = top;
-        job.threads = threads;
+        checked_rule(job.rule, table.element, 100.0);
         const CheckRun run = run_check_job(table, job);
         if (!report.empty()) write_file_atomically(report, run.report.dump(2) + "\n");
         j = run.report;
@@ -517,27 +568,41 @@ py::object check(const std::string& path, const std::string& input_label, const 
     return json_to_python(j);
 }
 
+// The solver run's keywords of pack and bilayer (PackJob's threads, iteration cap, stall, pose
+// trials, remove_unresolved), with the CLI's ranges.
+void read_pack_solve(Keywords& k, PackJob& job) {
+    k.get("threads", job.threads);
+    check_threads(job.threads);
+    k.get("max_iterations", job.max_iterations);
+    k.get("stall", job.stall);
+    if (k.get("trial_interval", job.trial_interval) && !(job.trial_interval >= 0 && job.trial_interval <= 1'000'000))
+        throw py::value_error("trial_interval must be 0 to 1000000");
+    if (k.get("trials", job.trials) && !(job.trials >= 1 && job.trials <= 100'000))
+        throw py::value_error("trials must be 1 to 100000");
+    k.get("remove_unresolved", job.remove_unresolved);
+}
+
 py::tuple pack(const std::string& text, const std::string& input_name, const std::string& input_dir,
-               const std::string& output, const std::string& report, int threads, uint32_t max_iterations,
-               uint32_t stall, bool remove_unresolved, bool overwrite) {
-    check_threads(threads);
+               const py::dict& keywords) {
+    Keywords k(keywords);
     PackJob job;
+    std::string report;
+    bool overwrite = false;
     job.text = text;
-    job.input_name = input_name.empty() ? "<input>" : input_name;
+    if (!input_name.empty()) job.input_name = input_name;
     job.input_dir = input_dir;
-    job.output = output;
-    job.threads = threads;
-    job.max_iterations = max_iterations;
-    job.stall = stall;
-    job.remove_unresolved = remove_unresolved;
+    k.get("output", job.output);
+    k.get("report", report);
+    read_pack_solve(k, job);
+    k.get("overwrite", overwrite);
+    k.done();
+    const bool write = !job.output.empty();
     std::string rendered, format;
     nlohmann::json j;
     {
         py::gil_scoped_release release;
         PackRun r = prepare_pack_job(job);
-        const bool write = !output.empty();
-        if (write) check_output_path(r.output, overwrite);
-        if (!report.empty()) check_output_path(report, overwrite);
+        check_distinct_outputs({write ? r.output : "", report}, overwrite);
         run_pack_job(r, job, {}, {});
         format = r.format;
         if (r.format == "mmcif") {
@@ -548,6 +613,68 @@ py::tuple pack(const std::string& text, const std::string& input_name, const std
         j = r.report(job.input_name, 0.0, 0.0);
         OutputBatch batch(r.check.passed ? overwrite : true);
         if (write) batch.add_text(r.target, rendered);
+        if (!report.empty()) batch.add_text(report, j.dump(2) + "\n");
+        batch.publish();
+    }
+    return py::make_tuple(py::bytes(rendered), format, json_to_python(j));
+}
+
+py::tuple bilayer(const py::dict& keywords) {
+    Keywords k(keywords);
+    BilayerJob job;
+    BilayerLayout layout;
+    BilayerRequest& rq = job.request;
+    std::string output, report;
+    bool overwrite = false;
+    k.get("lipid", layout.lipid);
+    k.get("upper", layout.upper);
+    k.get("lower", layout.lower);
+    k.get("size", layout.size);
+    k.get("protein", layout.proteins);
+    k.get("lipids", rq.lipids);
+    k.get("apl", rq.area_per_lipid);
+    k.get("water", rq.water);
+    k.get("salt", rq.salt);
+    k.get("water_file", rq.water_file);
+    k.get("fixed_protein", rq.fixed_proteins);
+    k.get("tolerance", rq.tolerance);
+    k.get("leeway", rq.leeway);
+    k.get("leeway_angle", rq.leeway_angle);
+    k.get("gap", rq.leaflet_gap);
+    k.get("head", rq.head_atom);
+    k.get("seed", rq.seed);
+    k.get("output", output);
+    k.get("report", report);
+    read_pack_solve(k, job.solve);
+    k.get("overwrite", overwrite);
+    k.done();
+    try {
+        apply_bilayer_layout(layout, rq);
+    } catch (const std::runtime_error& e) {
+        throw py::value_error(keyword_names(e.what()));
+    }
+    if (!output.empty()) job.output = output; // else the default's format (.pdb), not written
+    check_distinct_outputs({output, report}, overwrite);
+    std::string rendered, format;
+    nlohmann::json j;
+    {
+        py::gil_scoped_release release;
+        BilayerRun br;
+        try {
+            run_bilayer_job(br, job, {}, {});
+        } catch (const std::runtime_error& e) {
+            throw std::runtime_error(keyword_names(e.what()));
+        }
+        const PackRun& r = br.run;
+        format = r.format;
+        if (r.format == "mmcif") {
+            rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
+        } else {
+            rendered = render_text([&](std::FILE* f) { br.write_pdb(f); });
+        }
+        j = br.report(0.0, 0.0);
+        OutputBatch batch(br.passed ? overwrite : true);
+        if (!output.empty()) batch.add_text(r.target, rendered);
         if (!report.empty()) batch.add_text(report, j.dump(2) + "\n");
         batch.publish();
     }
@@ -646,21 +773,14 @@ force_model="overlap", max_iterations=10000, threads=0, overlap={"trials": 32}.)
                 return py::module_::import("json").attr("loads")(s.settings_json()); },
              "The settings in use, as a preset dict.");
 
-    m.def("_vesicle", &vesicle, py::arg("lipid"), py::arg("head"), py::arg("radius"), py::arg("lipids"),
-          py::arg("atoms"), py::arg("apl"), py::arg("seed"), py::arg("threads"), py::arg("preset"),
-          py::arg("max_iterations"), py::arg("model"), py::arg("contact_distance"), py::arg("output"),
-          py::arg("report"), py::arg("overwrite"), py::arg("force"),
+    m.def("_vesicle", &vesicle, py::arg("keywords"),
           "declash vesicle: returns (mmCIF bytes, report dict); see declash.vesicle.");
-    m.def("_resolve", &resolve, py::arg("path"), py::arg("input_label"), py::arg("output"), py::arg("report"),
-          py::arg("fixed"), py::arg("leeway"), py::arg("leeway_angle"), py::arg("rigid"), py::arg("radii"),
-          py::arg("radius_scale"), py::arg("tolerance"), py::arg("max_iterations"), py::arg("seed"),
-          py::arg("threads"), py::arg("top"), py::arg("overwrite"),
+    m.def("_resolve", &resolve, py::arg("path"), py::arg("input_label"), py::arg("keywords"),
           "declash resolve: returns (text bytes, 'pdb' or 'mmcif', report dict); see declash.resolve.");
-    m.def("_pack", &pack, py::arg("text"), py::arg("input_name"), py::arg("input_dir"), py::arg("output"),
-          py::arg("report"), py::arg("threads"), py::arg("max_iterations"), py::arg("stall"),
-          py::arg("remove_unresolved"), py::arg("overwrite"),
+    m.def("_pack", &pack, py::arg("text"), py::arg("input_name"), py::arg("input_dir"), py::arg("keywords"),
           "declash pack: returns (text bytes, 'pdb'/'xyz'/'mmcif', report dict); see declash.pack.");
-    m.def("_check", &check, py::arg("path"), py::arg("input_label"), py::arg("radii"), py::arg("radius_scale"),
-          py::arg("tolerance"), py::arg("rigid"), py::arg("top"), py::arg("threads"), py::arg("report"),
-          py::arg("overwrite"), "declash check: returns the report dict; see declash.check.");
+    m.def("_bilayer", &bilayer, py::arg("keywords"),
+          "declash bilayer: returns (text bytes, 'pdb' or 'mmcif', report dict); see declash.bilayer.");
+    m.def("_check", &check, py::arg("path"), py::arg("input_label"), py::arg("keywords"),
+          "declash check: returns the report dict; see declash.check.");
 }

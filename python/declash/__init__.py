@@ -4,6 +4,12 @@ High level (the CLI's commands, same library code, same results):
     vesicle(...)  -> gemmi.Structure          (declash vesicle)
     resolve(...)  -> (gemmi.Structure, dict)  (declash resolve)
     check(...)    -> dict                     (declash check)
+    pack(...)     -> (gemmi.Structure, dict)  (declash pack; xyz output: (text, dict))
+    bilayer(...)  -> (gemmi.Structure, dict)  (declash bilayer)
+Each takes the options of its CLI command as keywords (dashes as underscores), except the
+CLI's progress and printing flags (quiet, profile, plan_only) and vesicle's backend (the module
+is built without the GPU backend); report= writes the CLI's JSON report (a dict of it is returned too).
+tests/python/test_options.py lists these exclusions and checks the rest against `--help`.
 Low level:
     Scene(types, type, positions, orientations)  rigid molecules, zero-copy NumPy views
     Solver(scene, **settings)                    step(), run(), profile()
@@ -13,21 +19,18 @@ Structures cross between gemmi and declash as text: a gemmi.Structure given as i
 to a temporary mmCIF file that declash reads, and results come back as mmCIF/PDB text parsed by
 gemmi. That costs a write and a parse (roughly a second per million atoms each way) on top of the
 work; pass file paths to skip the input half.
-
-`declash.pack(...)` (Packmol-style packing) is being written on another branch and is not in this
-module yet.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 from ._declash import Scene, Solver, neighbours
 from . import _declash
 
-__all__ = ["vesicle", "resolve", "check", "pack", "Scene", "Solver", "neighbours"]
+__all__ = ["vesicle", "resolve", "check", "pack", "bilayer", "Scene", "Solver", "neighbours"]
 
 
 def _gemmi():
@@ -71,10 +74,17 @@ class _InputPath:
             os.unlink(self.temporary)
 
 
+def _keywords(values: Dict[str, Any], *not_options: str) -> Dict[str, Any]:
+    """A command's keyword arguments as the dict the compiled command reads into its job struct
+    (a value None keeps the job's default, the CLI's); paths become str."""
+    return {k: os.fspath(v) if isinstance(v, os.PathLike) else v
+            for k, v in values.items() if k not in not_options}
+
+
 def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: Optional[float] = None,
             lipid: Optional[str] = None, apl: float = 65.0, seed: Optional[int] = None, threads: int = 0,
             output: Optional[str] = None, *, head: Optional[str] = None, preset: Optional[str] = None,
-            max_iterations: Optional[int] = None, model: Optional[str] = None,
+            save_preset: Optional[str] = None, max_iterations: Optional[int] = None, model: Optional[str] = None,
             contact_distance: Optional[float] = None, report: Optional[str] = None,
             overwrite: bool = False, force: bool = False, return_report: bool = False):
     """Build a lipid vesicle, resolve its clashes and return it as a gemmi.Structure (declash vesicle).
@@ -84,16 +94,15 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
     "POPC:0.7,DOPC:0.3"; default Debian's POPC patch). apl: area per lipid (Å²). seed: random
     seed (default: the preset's, 1). threads: 0 = all cores. output: also write this mmCIF file
     (.gz ok), byte-identical to `declash vesicle -o` with the same settings. head: head atom name
-    (default P); preset: solver preset JSON file; max_iterations, model ("overlap"/"thesis"),
-    contact_distance (Å): as the CLI options; report: write the CLI's JSON report there;
-    overwrite: replace existing files; force: build even when the lipids do not fit.
+    (default P); preset: solver preset JSON file; save_preset: write the settings used there as a
+    preset; max_iterations, model ("overlap"/"thesis"), contact_distance (Å): as the CLI options;
+    report: write the CLI's JSON report there; overwrite: replace existing files; force: build
+    even when the lipids do not fit.
     return_report=True returns (structure, report dict) instead.
     Raises ValueError for values out of range or a vesicle that does not fit.
     """
-    text, rep = _declash._vesicle(lipid or "", head or "", radius, lipids, atoms, apl, seed,
-                                  threads if threads else None, preset or "", max_iterations, model or "",
-                                  contact_distance, os.fspath(output) if output else "",
-                                  os.fspath(report) if report else "", overwrite, force)
+    keywords = _keywords(locals(), "return_report")
+    text, rep = _declash._vesicle(keywords)
     structure = _structure_from_text(text, "mmcif")
     return (structure, rep) if return_report else structure
 
@@ -109,20 +118,20 @@ def resolve(structure_or_path, rigid: str = "residue", fixed: Optional[str] = No
     "chain" bodies; fixed: bodies that never move ("A", "A/12", "A/10-20", comma-separated);
     leeway (Å) / leeway_angle (degrees): how far a body moves before its anchor spring pulls
     back; radii "vdw" (default) or "uniform", radius_scale, tolerance (vdw: overlap allowed,
-    default 0.4 Å; uniform: clash distance, default 2.0 Å); output: also write the file (format
-    from its extension, as the CLI); report: write the CLI's JSON report.
+    default 0.4 Å; uniform: clash distance, default 2.0 Å); top: bodies listed as the largest
+    moves in the report; output: also write the file (format from its extension, as the CLI);
+    report: write the CLI's JSON report.
     Returns (gemmi.Structure with the moved coordinates, report dict with the CLI's report keys).
     """
+    keywords = _keywords(locals(), "structure_or_path")
     with _InputPath(structure_or_path) as source:
-        text, fmt, rep = _declash._resolve(source.path, source.label, os.fspath(output) if output else "",
-                                           os.fspath(report) if report else "", fixed or "", leeway,
-                                           leeway_angle, rigid, radii, radius_scale, tolerance,
-                                           max_iterations, seed, threads, top, overwrite)
+        text, fmt, rep = _declash._resolve(source.path, source.label, keywords)
     return _structure_from_text(text, fmt), rep
 
 
 def pack(input: str, output: Optional[str] = None, *, report: Optional[str] = None, threads: int = 0,
-         max_iterations: int = 0, stall: int = 2000, remove_unresolved: bool = False,
+         max_iterations: int = 0, stall: int = 2000, trial_interval: Optional[int] = None,
+         trials: Optional[int] = None, remove_unresolved: bool = False,
          overwrite: bool = False) -> Tuple[Any, Dict[str, Any]]:
     """Run a Packmol input (declash pack).
 
@@ -131,21 +140,67 @@ def pack(input: str, output: Optional[str] = None, *, report: Optional[str] = No
     output: write the result there (format from its extension, else the input's filetype); with
     it absent nothing is written and the input's own `output` only sets the format. A packing
     that fails Packmol's success test is written to OUTPUT_FORCED, as the CLI does.
+    threads: 0 = all cores (1 below 50,000 atoms); max_iterations: 0 = nloop x maxit of the
+    input, else 20000; stall: stop after this many iterations without progress (0: never);
+    trial_interval: pose trials every this many iterations (0: none; None: 2); trials: poses
+    each jammed molecule tries per round (None: 32); remove_unresolved: if the packing fails,
+    remove the molecules still in violation and keep the rest; report: write the CLI's JSON report.
     Returns (gemmi.Structure, or the xyz text for xyz output; report dict with the CLI's keys,
     `success` among them).
     """
+    keywords = _keywords(locals(), "input")
     if os.path.isfile(input):
         with open(input, "r", encoding="utf-8", errors="replace") as f:
             text = f.read()
         name, folder = str(input), os.path.dirname(os.path.abspath(input))
     else:
         text, name, folder = input, "<input>", ""
-    data, fmt, rep = _declash._pack(text, name, folder, os.fspath(output) if output else "",
-                                    os.fspath(report) if report else "", threads, max_iterations, stall,
-                                    remove_unresolved, overwrite)
+    data, fmt, rep = _declash._pack(text, name, folder, keywords)
     if fmt == "xyz":
         return data.decode(), rep
     return _structure_from_text(data, fmt), rep
+
+
+def bilayer(size: Union[None, str, float, Tuple[float, float]] = None, lipid: Optional[str] = None, *,
+            upper: Optional[str] = None, lower: Optional[str] = None, lipids: Optional[int] = None,
+            apl: float = 65.0, water: float = 0.0, salt: float = 0.15, water_file: Optional[str] = None,
+            protein: Union[None, str, Sequence[str]] = None, fixed_protein: bool = False,
+            tolerance: float = 1.8, leeway: float = 3.0, leeway_angle: float = 25.0, gap: float = 3.0,
+            head: Optional[str] = None, seed: int = 1, output: Optional[str] = None,
+            report: Optional[str] = None, threads: int = 0, max_iterations: int = 0, stall: int = 2000,
+            trial_interval: Optional[int] = None, trials: Optional[int] = None,
+            remove_unresolved: bool = False, overwrite: bool = False) -> Tuple[Any, Dict[str, Any]]:
+    """Build a planar periodic bilayer, clash-free (declash bilayer).
+
+    size: box edges in the membrane plane (Å): X, (X, Y) or "XxY"; or lipids: lipids in both
+    leaflets (a square box). lipid: lipids of both leaflets, SPECIES[:FRACTION],... (POPC DPPC
+    DOPC POPE DMPC DLPC DLPE or FILE[:RESNAME]; default POPC), or upper and lower for an
+    asymmetric bilayer. apl: area per lipid (Å²) outside proteins; water: Å of water beyond each
+    leaflet's phosphate plane (0: none); salt: NaCl mol/L plus neutralising ions; water_file: a
+    PDB whose first residue is the water model; protein: one or a list of
+    "FILE[@X,Y[,Z]][:COUNT]" (OPM/PPM orientation); fixed_protein: proteins never move;
+    tolerance: minimum distance between molecules (Å); leeway (Å) / leeway_angle (degrees): how
+    far a lipid may leave its height / tilt; gap: between the leaflets' chain ends (Å); head:
+    head atom name (default P); seed; output: also write it (.pdb with CRYST1 and CONECT, or .cif;
+    .gz compresses), byte-identical to `declash bilayer -o`; a build that fails its checks is
+    written to OUTPUT_FORCED, as the CLI does; report: write the CLI's JSON report. threads,
+    max_iterations (0: 20000), stall, trial_interval, trials, remove_unresolved: as declash.pack.
+    Returns (gemmi.Structure, report dict with the CLI's keys, `success` among them).
+    Raises ValueError for bad options, RuntimeError for unreadable files.
+    """
+    keywords = _keywords(locals())
+    if isinstance(size, (int, float)):
+        keywords["size"] = repr(float(size))
+    elif isinstance(size, (tuple, list)):
+        if len(size) != 2:
+            raise ValueError("size must be X, (X, Y) or 'XxY'")
+        keywords["size"] = "%rx%r" % (float(size[0]), float(size[1]))
+    if isinstance(protein, (str, os.PathLike)):
+        keywords["protein"] = [os.fspath(protein)]
+    elif protein is not None:
+        keywords["protein"] = [os.fspath(p) for p in protein]
+    text, fmt, rep = _declash._bilayer(keywords)
+    return _structure_from_text(text, fmt), rep
 
 
 def check(structure_or_path, radii: str = "uniform", rigid: str = "residue",
@@ -158,6 +213,6 @@ def check(structure_or_path, radii: str = "uniform", rigid: str = "residue",
     "chain". Returns the CLI's JSON report as a dict (clash_pairs, min_distance, closest_pairs,
     clashscore, ...); report: also write it to this file.
     """
+    keywords = _keywords(locals(), "structure_or_path")
     with _InputPath(structure_or_path) as source:
-        return _declash._check(source.path, source.label, radii, radius_scale, tolerance, rigid, top, threads,
-                               os.fspath(report) if report else "", overwrite)
+        return _declash._check(source.path, source.label, keywords)

@@ -11,7 +11,7 @@ Status = Dict[str, Any]  # iteration, colliding_molecules, out_of_place, atom_co
 def vesicle(atoms: Optional[int] = ..., lipids: Optional[int] = ..., radius: Optional[float] = ...,
             lipid: Optional[str] = ..., apl: float = ..., seed: Optional[int] = ..., threads: int = ...,
             output: Optional[_Path] = ..., *, head: Optional[str] = ..., preset: Optional[_Path] = ...,
-            max_iterations: Optional[int] = ..., model: Optional[str] = ...,
+            save_preset: Optional[_Path] = ..., max_iterations: Optional[int] = ..., model: Optional[str] = ...,
             contact_distance: Optional[float] = ..., report: Optional[_Path] = ...,
             overwrite: bool = ..., force: bool = ..., return_report: bool = ...) -> Any:
     """gemmi.Structure of the resolved vesicle, or (structure, report dict) with return_report=True."""
@@ -24,9 +24,21 @@ def resolve(structure_or_path: Any, rigid: str = ..., fixed: Optional[str] = ...
     """(gemmi.Structure with moved coordinates, the CLI's report as a dict)."""
 
 def pack(input: str, output: Optional[_Path] = ..., *, report: Optional[_Path] = ..., threads: int = ...,
-         max_iterations: int = ..., stall: int = ..., remove_unresolved: bool = ...,
+         max_iterations: int = ..., stall: int = ..., trial_interval: Optional[int] = ...,
+         trials: Optional[int] = ..., remove_unresolved: bool = ...,
          overwrite: bool = ...) -> Tuple[Any, Dict[str, Any]]:
     """(gemmi.Structure, or the xyz text; the CLI's pack report as a dict)."""
+
+def bilayer(size: Union[None, str, float, Tuple[float, float]] = ..., lipid: Optional[str] = ..., *,
+            upper: Optional[str] = ..., lower: Optional[str] = ..., lipids: Optional[int] = ...,
+            apl: float = ..., water: float = ..., salt: float = ..., water_file: Optional[_Path] = ...,
+            protein: Union[None, _Path, Sequence[_Path]] = ..., fixed_protein: bool = ...,
+            tolerance: float = ..., leeway: float = ..., leeway_angle: float = ..., gap: float = ...,
+            head: Optional[str] = ..., seed: int = ..., output: Optional[_Path] = ...,
+            report: Optional[_Path] = ..., threads: int = ..., max_iterations: int = ..., stall: int = ...,
+            trial_interval: Optional[int] = ..., trials: Optional[int] = ...,
+            remove_unresolved: bool = ..., overwrite: bool = ...) -> Tuple[Any, Dict[str, Any]]:
+    """(gemmi.Structure of the bilayer, the CLI's bilayer report as a dict)."""
 
 def check(structure_or_path: Any, radii: str = ..., rigid: str = ..., tolerance: Optional[float] = ..., *,
           radius_scale: float = ..., top: int = ..., threads: int = ..., report: Optional[_Path] = ...,

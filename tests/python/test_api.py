@@ -270,3 +270,64 @@ def test_pack_bytes_equal_cli_and_pass_packmols_test(cli, tmp_path, monkeypatch)
     assert (tmp_path / "f.pdb_FORCED").exists() and not (tmp_path / "f.pdb").exists()
     with pytest.raises(RuntimeError, match="line 2: unknown keyword"):
         declash.pack("output o.pdb\nfrobnicate 1\nstructure w.pdb\n number 1\n inside box 0 0 0 9 9 9\nend structure\n")
+
+
+def test_pack_pose_trial_options_equal_cli(cli, tmp_path, monkeypatch):
+    """trials and trial_interval reach the solver as the CLI's --trials and --trial-interval."""
+    if not (SUITE / "input_files").is_dir():
+        skip_unless_ci(f"{SUITE} is absent")
+    monkeypatch.chdir(SUITE)
+    by_cli, by_python = tmp_path / "cli.pdb", tmp_path / "py.pdb"
+    subprocess.run([cli, "pack", "input_files/mixture_pbc.inp", "-q", "--threads", "2", "-o", str(by_cli),
+                    "--trials", "4", "--trial-interval", "5", "--stall", "300"], check=True)
+    _, report = declash.pack("input_files/mixture_pbc.inp", output=by_python, threads=1, trials=4,
+                             trial_interval=5, stall=300)
+    assert by_python.read_bytes() == by_cli.read_bytes()
+    assert report["success"] is True
+    for bad, message in [(dict(trials=0), "trials"), (dict(trial_interval=-1), "trial_interval"),
+                         (dict(threads=-1), "threads")]:
+        with pytest.raises(ValueError, match=message):
+            declash.pack("input_files/mixture_pbc.inp", **bad)
+    with pytest.raises(ValueError, match="named for two outputs"):
+        declash.pack("input_files/mixture_pbc.inp", output=tmp_path / "same.pdb", report=tmp_path / "same.pdb")
+
+
+def test_bilayer_bytes_equal_cli(cli, tmp_path):
+    """declash.bilayer writes the CLI's bytes and returns its report."""
+    by_cli, by_python = tmp_path / "cli.pdb", tmp_path / "py.pdb"
+    rc = subprocess.run([cli, "bilayer", "--size", "40", "--water", "8", "--seed", "2", "--threads", "2", "-q",
+                         "-o", str(by_cli), "--report", str(tmp_path / "cli.json")]).returncode
+    if rc == 77 or not by_cli.exists():
+        skip_unless_ci("declash bilayer could not run here (Debian's POPC patch absent?)")
+    assert rc == 0
+    structure, report = declash.bilayer(size=40, water=8, seed=2, threads=1, output=by_python,
+                                        report=tmp_path / "py.json")
+    assert by_python.read_bytes() == by_cli.read_bytes()
+    assert report["success"] is True
+    assert isinstance(structure, gemmi.Structure) and structure[0].count_atom_sites() == report["atoms"]
+    cli_report = json.loads((tmp_path / "cli.json").read_text())
+    assert report["bilayer"] == cli_report["bilayer"] and report["atoms"] == cli_report["atoms"]
+    # The size as a pair or as the CLI's text: the same bilayer (nothing written without output).
+    _, again = declash.bilayer(size=(40, 40), water=8, seed=2)
+    assert again["bilayer"] == report["bilayer"]
+    _, text_size = declash.bilayer(size="40x40", water=8, seed=2, protein=[])
+    assert text_size["bilayer"] == report["bilayer"]
+
+
+def test_bilayer_bad_input(tmp_path):
+    for kwargs, message in [
+        (dict(size="40x"), "size 40x: expected X or XxY"),
+        (dict(), "give size X\\[xY\\] \\(Å\\) or lipids N"),
+        (dict(size=40, lipid="POPC", upper="POPE"), "give lipid for both leaflets"),
+        (dict(size=40, lower="POPE"), "lower needs upper"),
+        (dict(size=40, trials=0), "trials"),
+        (dict(size=40, output=tmp_path / "b.pdb", report=tmp_path / "b.pdb"), "named for two outputs"),
+        (dict(size=(40,)), "size must be"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            declash.bilayer(**kwargs)
+    with pytest.raises(RuntimeError, match="output .*must end in .pdb or .cif"):
+        declash.bilayer(size=40, output=tmp_path / "b.txt")
+    with pytest.raises(TypeError, match="seed"):
+        declash.bilayer(size=40, seed="one")
+    assert not list(tmp_path.iterdir())  # nothing written
