@@ -12,7 +12,8 @@ void check_distinct_outputs(const std::vector<std::string>& paths, bool overwrit
     for (const std::string& path : paths) {
         if (path.empty()) continue;
         check_output_path(path, overwrite);
-        const std::filesystem::path canonical = std::filesystem::weakly_canonical(path);
+        // absolute first: weakly_canonical leaves "a.pdb" relative but makes "./a.pdb" absolute.
+        const std::filesystem::path canonical = std::filesystem::weakly_canonical(std::filesystem::absolute(path));
         for (const std::filesystem::path& other : seen)
             if (canonical == other) throw std::invalid_argument(path + " is named for two outputs");
         seen.push_back(canonical);

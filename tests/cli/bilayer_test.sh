@@ -132,6 +132,11 @@ bad_input)
     expect_fail "unknown lipid" --size 60 --lipid XYZC
     expect_fail "both mixes" --size 60 --lipid POPC --upper POPC
     expect_fail "bad protein position" --size 60 --protein "x.pdb@1,a"
+    # The report naming the output's file by another spelling (./x.pdb: relative paths compared whole).
+    expect_fail "report is the output" --size 60 --report "$(dirname "$T")/$(basename "$T")/./x.pdb"
+    (cd "$T" && set +e; "$DECLASH" bilayer --size 60 -o x.pdb --report ./x.pdb 2> err; echo "rc=$?" >> err)
+    grep -q "x.pdb is named for two outputs" "$T/err" && grep -q "rc=2" "$T/err" && [[ ! -e $T/x.pdb ]] \
+        || fail "-o x.pdb --report ./x.pdb: not refused as one file: $(cat "$T/err")"
     touch "$T/x.pdb"
     set +e
     "$DECLASH" bilayer --size $TILE -o "$T/x.pdb" -q 2> "$T/err"

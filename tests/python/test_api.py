@@ -314,7 +314,8 @@ def test_bilayer_bytes_equal_cli(cli, tmp_path):
     assert text_size["bilayer"] == report["bilayer"]
 
 
-def test_bilayer_bad_input(tmp_path):
+def test_bilayer_bad_input(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # relative paths below: b.pdb and ./b.pdb are one file
     for kwargs, message in [
         (dict(size="40x"), "size 40x: expected X or XxY"),
         (dict(), "give size X\\[xY\\] \\(Å\\) or lipids N"),
@@ -323,6 +324,7 @@ def test_bilayer_bad_input(tmp_path):
         (dict(size=40, trials=0), "trials"),
         (dict(size=40, output=tmp_path / "b.pdb", report=tmp_path / "b.pdb"), "named for two outputs"),
         (dict(size=(40,)), "size must be"),
+        (dict(size=40, output="b.pdb", report="./b.pdb"), r"\./b\.pdb is named for two outputs"),
     ]:
         with pytest.raises(ValueError, match=message):
             declash.bilayer(**kwargs)

@@ -34,7 +34,7 @@ nlohmann::json profile_json(const StageProfile& profile, double divisor);
 
 // Refuses output paths before any work: check_output_path(path, overwrite) for each non-empty
 // path, and std::invalid_argument("PATH is named for two outputs") when two name the same file
-// (compared as std::filesystem::weakly_canonical paths).
+// (compared as std::filesystem::weakly_canonical absolute paths).
 void check_distinct_outputs(const std::vector<std::string>& paths, bool overwrite);
 
 // ---- clash rule of check and resolve (--radii, --radius-scale, --tolerance, --rigid) ----------
