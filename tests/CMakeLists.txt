@@ -56,7 +56,7 @@ foreach(case plain water protein asymmetric determinism bad_input)
 endforeach()
 add_test(NAME cli_bilayer_openmm
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_openmm.py $<TARGET_FILE:declash>)
-set_tests_properties(cli_bilayer_openmm PROPERTIES LABELS e2e TIMEOUT 1200 SKIP_RETURN_CODE 77)
+set_tests_properties(cli_bilayer_openmm PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
 
 # ---- Python module (tests/python, pytest): only when the module is built ------------------
 if(TARGET _declash)

@@ -1,25 +1,29 @@
 #!/usr/bin/python3
-"""MD-readiness of `declash bilayer`: builds a solvated POPC bilayer of about 23,000 atoms (one tile
-of OpenMM's patch at 65 Å² per lipid, 10 Å of water, 0.15 M NaCl), loads the PDB into OpenMM
-(Debian's python3-simtk: charmm36.xml + charmm36/water.xml, every residue matched by a template),
-creates the system with PME, minimises it, and asserts that the energy is finite and that the
-largest force is no larger than in OpenMM's own equilibrated POPC patch after the same
-minimisation (measured here too, as the reference).
+"""MD-readiness of `declash bilayer`, sized for the suite: a solvated POPC bilayer of about 23,000
+atoms (one tile of OpenMM's patch at 65 Å² per lipid, 10 Å of water, 0.15 M NaCl: the smallest box
+`declash bilayer` builds from the patch) is loaded into OpenMM (Debian's python3-simtk: charmm36.xml
++ charmm36/water.xml, every residue matched by a template, PME), minimised briefly and run for
+60 fs of Langevin dynamics at 300 K with the usual MD settings (H bonds constrained, rigid water,
+1 fs steps). It passes when the minimised energy is negative, and the dynamics stays finite and
+negative in energy with no atom moving more than MAX_MOVE Å, i.e. when the model runs as MD.
 
-Why that bound: the patch is an equilibrated MD frame of the same force field, so a model that
-minimises to no larger forces is as ready for MD as the patch that OpenMM's addMembrane tiles.
-Measured on this machine: the patch's largest force is 3488 kJ/mol/nm as it is and 2411-2561
-after 10-200 minimiser iterations; the bilayer's 2371 after 1000.
+Why these bounds: a model with clashes heats up at once. declash's output as written, without the
+minimisation, stays at +35,000 kJ/mol through the 60 fs and an atom moves 7.3 Å; after MINIMISE
+iterations the energy is about -65,000 kJ/mol and no atom moves more than 2.3 Å (measured here).
+The slower, stricter comparison with the equilibrated patch's own minimised forces is
+bench/bilayer_md_readiness.py (run by hand).
 
-Usage: bilayer_openmm.py PATH/TO/declash. Exit 0 pass, 1 fail, 77 skipped (OpenMM's CPU platform,
-libopenmm-plugins, is absent; under CI=true that fails instead).
+Usage: bilayer_openmm.py PATH/TO/declash. Exit 0 pass, 1 fail, 77 skipped (OpenMM or its CPU
+platform, libopenmm-plugins, is absent; under CI=true that fails instead).
 """
 import os
 import subprocess
 import sys
 import tempfile
 
-ITERATIONS = 100
+MINIMISE = 20    # L-BFGS iterations of the flexible system
+STEPS = 60       # MD steps of 1 fs
+MAX_MOVE = 4.0   # Å, the farthest any atom may move in those steps
 
 
 def skip(why):
@@ -41,37 +45,53 @@ def main():
     names = [mm.Platform.getPlatform(i).getName() for i in range(mm.Platform.getNumPlatforms())]
     if "CPU" not in names:
         skip("OpenMM's CPU platform (Debian's libopenmm-plugins)")
-    patch = os.path.join(os.path.dirname(app.__file__), "data", "POPC.pdb")
+    platform = mm.Platform.getPlatformByName("CPU")
+    threads = {"Threads": str(os.cpu_count() or 1)}
     ff = app.ForceField("charmm36.xml", "charmm36/water.xml")
-
-    def minimised_max_force(pdb_path, iterations):
-        pdb = app.PDBFile(pdb_path)
-        system = ff.createSystem(pdb.topology, nonbondedMethod=app.PME, nonbondedCutoff=1.0 * unit.nanometer,
-                                 constraints=app.HBonds, rigidWater=True)
-        context = mm.Context(system, mm.VerletIntegrator(0.001), mm.Platform.getPlatformByName("CPU"),
-                             {"Threads": str(os.cpu_count() or 1)})
-        context.setPositions(pdb.positions)
-        context.applyConstraints(1e-6)
-        mm.LocalEnergyMinimizer.minimize(context, 10.0, iterations)
-        state = context.getState(getEnergy=True, getForces=True)
-        energy = state.getPotentialEnergy().value_in_unit(unit.kilojoule_per_mole)
-        forces = state.getForces(asNumpy=True).value_in_unit(unit.kilojoule_per_mole / unit.nanometer)
-        return pdb.topology.getNumAtoms(), energy, float(np.linalg.norm(forces, axis=1).max())
 
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "bilayer.pdb")
         subprocess.run([declash, "bilayer", "--size", "62.9493x66.0849", "--water", "10", "--salt", "0.15",
                         "-o", out, "-q"], check=True)
-        atoms, energy, fmax = minimised_max_force(out, ITERATIONS)
-    _, patch_energy, patch_fmax = minimised_max_force(patch, ITERATIONS)
-    print(f"bilayer: {atoms} atoms, after {ITERATIONS} iterations E = {energy:.1f} kJ/mol, max |F| = {fmax:.1f} kJ/mol/nm")
-    print(f"OpenMM's POPC patch: after {ITERATIONS} iterations E = {patch_energy:.1f} kJ/mol, max |F| = {patch_fmax:.1f} kJ/mol/nm")
+        pdb = app.PDBFile(out)  # every residue must match a CHARMM36 template (createSystem raises)
+
+    def system(constrained):
+        return ff.createSystem(pdb.topology, nonbondedMethod=app.PME, nonbondedCutoff=1.0 * unit.nanometer,
+                               constraints=app.HBonds if constrained else None, rigidWater=constrained)
+
+    kj = unit.kilojoule_per_mole
+    # A short minimisation of the flexible system (OpenMM's constrained minimiser costs ten times more).
+    flexible = mm.Context(system(False), mm.VerletIntegrator(0.001), platform, threads)
+    flexible.setPositions(pdb.positions)
+    mm.LocalEnergyMinimizer.minimize(flexible, 10.0, MINIMISE)
+    state = flexible.getState(getPositions=True, getEnergy=True)
+    minimised = state.getPotentialEnergy().value_in_unit(kj)
+    # Then dynamics as an MD run would start it.
+    integrator = mm.LangevinMiddleIntegrator(300 * unit.kelvin, 1 / unit.picosecond, 0.001 * unit.picoseconds)
+    md = mm.Context(system(True), integrator, platform, threads)
+    md.setPositions(state.getPositions())
+    md.applyConstraints(1e-5)
+    md.setVelocitiesToTemperature(300 * unit.kelvin, 1)
+    start = md.getState(getPositions=True).getPositions(asNumpy=True).value_in_unit(unit.angstrom)
     ok = True
-    if not np.isfinite(energy) or energy >= 0:
+    try:
+        integrator.step(STEPS)
+        state = md.getState(getPositions=True, getEnergy=True)
+        energy = state.getPotentialEnergy().value_in_unit(kj)
+        moved = float(np.linalg.norm(state.getPositions(asNumpy=True).value_in_unit(unit.angstrom) - start, axis=1).max())
+    except Exception as e:  # OpenMM raises on NaN coordinates
+        print(f"FAIL: the dynamics blew up: {e}")
+        energy, moved, ok = float("nan"), float("nan"), False
+    print(f"bilayer: {pdb.topology.getNumAtoms()} atoms; after {MINIMISE} minimiser iterations E = {minimised:.1f} kJ/mol; "
+          f"after {STEPS} fs of MD E = {energy:.1f} kJ/mol, the farthest atom moved {moved:.2f} Å")
+    if not (np.isfinite(minimised) and minimised < 0):
         print("FAIL: the minimised energy is not finite and negative")
         ok = False
-    if not fmax <= max(patch_fmax, 1000.0):
-        print(f"FAIL: the largest force {fmax:.1f} exceeds the equilibrated patch's {patch_fmax:.1f} kJ/mol/nm")
+    if not (np.isfinite(energy) and energy < 0):
+        print("FAIL: the energy during the dynamics is not finite and negative")
+        ok = False
+    if not moved <= MAX_MOVE:
+        print(f"FAIL: an atom moved {moved:.2f} Å in {STEPS} fs (at most {MAX_MOVE} Å): the model is not at rest")
         ok = False
     print("PASS" if ok else "FAIL")
     sys.exit(0 if ok else 1)
