@@ -12,7 +12,7 @@ namespace {
 // moves_first: steps the grid solver takes before the comparison, so that its grid is built from
 // atoms in the previous step's cell order (the path every step after the first takes).
 void expect_same_contacts(ForceModel model, int moves_first = 0) {
-    Scene a = small_vesicle(600, 65, 3);
+    Scene a = small_vesicle(300, 65, 3); // ~40k atoms: the brute force is quadratic
     SolverSettings s;
     s.force_model = model;
     Solver grid(a, s, NeighbourSearch::grid);
@@ -61,9 +61,13 @@ TEST(Contacts, GridEqualsBruteForceOverlapModel) {
     expect_same_contacts(ForceModel::overlap);
 }
 
-TEST(Contacts, GridFromThePreviousCellOrderEqualsBruteForce) {
+TEST(Contacts, GridFromThePreviousCellOrderEqualsBruteForceOverlapModel) {
     DECLASH_REQUIRE_POPC();
     expect_same_contacts(ForceModel::overlap, 6);
+}
+
+TEST(Contacts, GridFromThePreviousCellOrderEqualsBruteForceThesisModel) {
+    DECLASH_REQUIRE_POPC();
     expect_same_contacts(ForceModel::thesis, 3);
 }
 

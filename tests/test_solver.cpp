@@ -9,7 +9,7 @@ namespace declash::test {
 namespace {
 
 std::vector<float> final_coordinates(int threads, ForceModel model, int iterations) {
-    Scene scene = small_vesicle(600, 65, 7);
+    Scene scene = small_vesicle(300, 65, 7);
     SolverSettings s;
     s.threads = threads;
     s.force_model = model;
@@ -36,7 +36,7 @@ TEST(Solver, OneAndTwoThreadsGiveBitIdenticalCoordinates) {
 
 TEST(Solver, EvaluatingOnlyMovedMoleculesEqualsAFullPass) {
     DECLASH_REQUIRE_POPC();
-    Scene a = small_vesicle(600, 65, 9);
+    Scene a = small_vesicle(300, 65, 9);
     Scene b = a;
     Solver partial(a, SolverSettings{});
     Solver full(b, SolverSettings{});
