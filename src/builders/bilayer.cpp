@@ -350,6 +350,645 @@ Quat upright(Vec3 up, Vec3 normal, float spin) {
     return glm::normalize(glm::angleAxis(spin, normal) * rotation_between(up, normal));
 }
 
+
+void need(bool ok, const std::string& what) {
+    if (!ok) throw std::runtime_error(what);
+}
+
+// Refuses a request whose numbers are out of range (before any file is read).
+void check_request(const BilayerRequest& rq) {
+    need(std::isfinite(rq.area_per_lipid) && rq.area_per_lipid >= 20 && rq.area_per_lipid <= 500,
+         fmt::format("--apl {:g}: the area per lipid must be between 20 and 500 Å²", rq.area_per_lipid));
+    need(std::isfinite(rq.tolerance) && rq.tolerance > 0 && rq.tolerance <= 5,
+         fmt::format("--tolerance {:g}: must be more than 0 and at most 5 Å", rq.tolerance));
+    need(std::isfinite(rq.water) && rq.water >= 0 && rq.water <= 1000,
+         fmt::format("--water {:g}: must be between 0 and 1000 Å", rq.water));
+    need(std::isfinite(rq.salt) && rq.salt >= 0 && rq.salt <= 5, fmt::format("--salt {:g}: must be between 0 and 5 mol/L", rq.salt));
+    need(std::isfinite(rq.leeway) && rq.leeway > 0 && rq.leeway <= 20, fmt::format("--leeway {:g}: must be more than 0 and at most 20 Å", rq.leeway));
+    need(std::isfinite(rq.leeway_angle) && rq.leeway_angle > 0 && rq.leeway_angle < 90,
+         fmt::format("--leeway-angle {:g}: must be more than 0 and less than 90 degrees", rq.leeway_angle));
+    need(std::isfinite(rq.leaflet_gap) && rq.leaflet_gap >= -10 && rq.leaflet_gap <= 20, "--gap: must be between -10 and 20 Å");
+}
+
+// One copy of a protein, shifted to its place in the membrane.
+struct PlacedProtein {
+    PackStructureFile file;
+    double shift[3] = {0, 0, 0};
+    std::string name;
+};
+
+// Where a lipid goes and which of its species' conformers it is.
+struct LipidPose {
+    uint32_t species, conformer;
+    Vec3 centre_xy; // the centroid's x, y (z: from the leaflet)
+    float spin;
+};
+
+// A place for a lipid in a leaflet.
+struct Slot {
+    Vec3 p;                // the centroid's x, y
+    int32_t conformer = -1;// the tiling species' conformer that sits there, or -1
+};
+
+// The state build_bilayer's steps share, filled in the order they run (see build_bilayer).
+// Every random draw comes from `rng`, in the order the steps are called.
+class BilayerBuilder {
+public:
+    BilayerBuilder(const BilayerRequest& request, BilayerBuild& build)
+        : rq(request), b(build), notes(build.notes), in(build.input), rng(request.seed),
+          all_upper(0, 0), all_lower(0, 0) {}
+
+    // ---- box in the plane ----
+    void size_plane() {
+        lx = rq.size_x;
+        ly = rq.size_y;
+        if (lx <= 0 && ly <= 0) {
+            need(rq.lipids >= 2, "give --size X[xY] or --lipids N (at least 2)");
+            lx = ly = std::sqrt(double(rq.lipids) / 2 * rq.area_per_lipid);
+        } else {
+            need(rq.lipids == 0, "give --size or --lipids, not both");
+            if (ly <= 0) ly = lx;
+        }
+        need(std::isfinite(lx) && std::isfinite(ly) && lx >= 4 * rq.tolerance && ly >= 4 * rq.tolerance && lx <= 1e5 && ly <= 1e5,
+             fmt::format("the box {:g} x {:g} Å is out of range (each edge from {:g} to 100000 Å)", lx, ly, 4 * rq.tolerance));
+    }
+
+    // ---- lipids ----
+    void read_lipids() {
+        const float radius = float(rq.tolerance / 2);
+        leaflet_species[0] = read_species(rq.upper, rq.head_atom, radius, notes);
+        leaflet_species[1] = rq.lower.empty() ? leaflet_species[0] : read_species(rq.lower, rq.head_atom, radius, notes);
+    }
+
+    // A leaflet whose main species is a periodic patch is tiled from it, scaled to the area per
+    // lipid; the box is then rounded to whole tiles (as OpenMM's addMembrane does), because rigid
+    // lipids cut at a seam jam: a 100 x 100 Å POPC box at 66.6 Å² left 565 pairs under 1.8 Å,
+    // whole tiles at 65 Å² resolved in 7 iterations.
+    void choose_tiles() {
+        for (int l = 0; l < 2; ++l) {
+            const std::vector<LeafletSpecies>& species = leaflet_species[l];
+            for (size_t s = 0; s < species.size(); ++s)
+                if (species[s].period[0] > 0 && (tile_species[l] < 0 || species[s].fraction > species[size_t(tile_species[l])].fraction))
+                    tile_species[l] = int32_t(s);
+            if (tile_species[l] >= 0) {
+                const LeafletSpecies& t = species[size_t(tile_species[l])];
+                size_t mine = 0;
+                for (const Conformer& c : t.conformers) mine += (c.up.z > 0) == (l == 0);
+                tile_scale[l] = std::sqrt(rq.area_per_lipid / (t.period[0] * t.period[1] / double(std::max<size_t>(mine, 1))));
+            }
+        }
+        const int l = tile_species[0] >= 0 ? 0 : tile_species[1] >= 0 ? 1 : -1;
+        if (l >= 0) {
+            whole_tiles[l] = true;
+            const int o = 1 - l;
+            if (tile_species[o] >= 0) {
+                const LeafletSpecies& a = leaflet_species[l][size_t(tile_species[l])];
+                const LeafletSpecies& c = leaflet_species[o][size_t(tile_species[o])];
+                whole_tiles[o] = a.period[0] == c.period[0] && a.period[1] == c.period[1] && tile_scale[l] == tile_scale[o];
+            }
+            const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
+            const double px = t.period[0] * tile_scale[l], py = t.period[1] * tile_scale[l];
+            const double nx = std::max(1.0, std::round(lx / px)), ny = std::max(1.0, std::round(ly / py));
+            if (std::abs(nx * px - lx) > 1e-3 || std::abs(ny * py - ly) > 1e-3)
+                notes.push_back(fmt::format("box {:.2f} x {:.2f} Å: {:g} x {:g} whole tiles of the {} patch at {:g} Å² per lipid (asked {:g} x {:g} Å; "
+                                            "give a multiple of {:.4f} x {:.4f} Å to get it exactly)",
+                                            nx * px, ny * py, nx, ny, t.label, rq.area_per_lipid, lx, ly, px, py));
+            lx = nx * px;
+            ly = ny * py;
+        }
+        area = lx * ly;
+    }
+
+    // Phosphate planes: half the gap beyond the mean head-to-tail-point depth of the leaflet's
+    // conformers (weighted by their species' fractions). The tail points (ends of the two
+    // chains) then meet near the mid-plane, as in OpenMM's equilibrated POPC patch, whose
+    // chain ends lie 1.6 Å from it on average (its P-P distance is 36.6 Å).
+    void place_phosphate_planes() {
+        for (int l = 0; l < 2; ++l) {
+            double h = 0;
+            for (const LeafletSpecies& s : leaflet_species[l]) {
+                double mean = 0;
+                for (const Conformer& c : s.conformers) mean += c.patch ? c.head_above : rq.leaflet_gap / 2 + c.tail_depth;
+                h += s.fraction * mean / double(s.conformers.size());
+            }
+            z_plane[l] = h;
+        }
+        b.z_upper = z_plane[0];
+        b.z_lower = -z_plane[1];
+    }
+
+    // How far a lipid's atoms reach beyond its head atom along the normal (for the box).
+    double reach_beyond_head() const {
+        double beyond_head = 0;
+        for (int l = 0; l < 2; ++l)
+            for (const LeafletSpecies& s : leaflet_species[l])
+                for (const Conformer& c : s.conformers) {
+                    const PackStructureFile& f = c.file;
+                    const Vec3 h = Vec3(float(f.x[c.head]), float(f.y[c.head]), float(f.z[c.head]));
+                    for (size_t a = 0; a < f.x.size(); ++a)
+                        beyond_head = std::max<double>(beyond_head, glm::length(Vec3(float(f.x[a]), float(f.y[a]), float(f.z[a])) - h));
+                }
+        return beyond_head;
+    }
+
+    // ---- box along z ----
+    void size_box_along_z() {
+        const double beyond_head = reach_beyond_head();
+        if (rq.water > 0) {
+            z_hi = z_plane[0] + rq.water;
+            z_lo = -z_plane[1] - rq.water;
+            b.water_from = std::max(hydrophobic_core + 1.0, std::min(z_plane[0], z_plane[1]) + 2.0);
+            need(z_hi - b.water_from >= 3 && -b.water_from - z_lo >= 3,
+                 fmt::format("--water {:g}: too thin for a water layer beyond the head groups (the water starts {:.1f} Å from the mid-plane)",
+                             rq.water, b.water_from));
+        } else {
+            z_hi = z_plane[0] + rq.leeway + std::min(beyond_head, 12.0) + 2 * rq.tolerance;
+            z_lo = -(z_plane[1] + rq.leeway + std::min(beyond_head, 12.0) + 2 * rq.tolerance);
+        }
+        b.box[0] = lx;
+        b.box[1] = ly;
+        b.box[2] = z_hi - z_lo;
+        in.tolerance = rq.tolerance;
+        in.seed = rq.seed;
+        in.periodic = true;
+        in.pbc_lo[0] = 0; in.pbc_lo[1] = 0; in.pbc_lo[2] = z_lo;
+        in.pbc_hi[0] = lx; in.pbc_hi[1] = ly; in.pbc_hi[2] = z_hi;
+        in.output = "bilayer.pdb";
+    }
+
+    // ---- proteins: files, poses, footprints ----
+    void place_proteins() {
+        all_upper = Footprint(lx, ly);
+        all_lower = Footprint(lx, ly);
+        for (const BilayerProtein& p : rq.proteins) place_protein(p);
+        if (!proteins.empty()) {
+            all_upper.fill_enclosed();
+            all_lower.fill_enclosed();
+        }
+    }
+
+    // ---- lipids per leaflet and their positions ----
+    void lay_out_leaflets() {
+        for (int l = 0; l < 2; ++l) lay_out_leaflet(l);
+        share_displaced();
+    }
+
+    // ---- the structures: one per conformer and leaflet (with lipids), in leaflet order ----
+    void add_lipid_structures() {
+        for (int l = 0; l < 2; ++l) {
+            const std::vector<LeafletSpecies>& species = leaflet_species[l];
+            for (uint32_t s = 0; s < species.size(); ++s)
+                for (uint32_t c = 0; c < species[s].conformers.size(); ++c) add_conformer_structure(l, s, c);
+        }
+    }
+
+    // ---- proteins (fixed while water is placed around them) ----
+    void add_protein_structures() {
+        for (const PlacedProtein& p : proteins) {
+            PackStructure st;
+            st.path = p.name;
+            st.number = 1;
+            st.fixed = true;
+            st.fixed_pose[0] = p.shift[0];
+            st.fixed_pose[1] = p.shift[1];
+            st.fixed_pose[2] = p.shift[2];
+            st.resnumbers = 1;
+            add_structure(st, p.file, BilayerRole::protein, nullptr, "", {});
+            for (size_t a = 0; a < p.file.x.size(); ++a) add_solute(p.file.z[a] + p.shift[2], element_mass(p.file.elements[a]));
+        }
+    }
+
+    // ---- water and ions ----
+    void add_water_and_ions() {
+        if (rq.water <= 0) {
+            if (std::abs(b.net_charge) > 1e-6)
+                notes.push_back(fmt::format("net charge {:+g} e is not neutralised: there is no water (--water)", b.net_charge));
+            return;
+        }
+        const PackStructureFile water = read_water();
+        const double slab[2] = {(z_hi - b.water_from) * area, (-b.water_from - z_lo) * area};
+        double count[2];
+        for (int k = 0; k < 2; ++k) {
+            const double free_volume = slab[k] - solute_volume[k];
+            need(free_volume > 0, "the water slabs are filled by the proteins: give more --water");
+            count[k] = water_density * free_volume / (water_molar_mass * cubic_angstrom_per_dalton);
+        }
+        const double total_water = count[0] + count[1];
+        const int64_t pairs = std::llround(rq.salt * total_water / water_molarity);
+        const int64_t q = std::llround(b.net_charge);
+        if (std::abs(b.net_charge - double(q)) > 1e-6)
+            notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", b.net_charge, q));
+        b.sodium = uint64_t(pairs + std::max<int64_t>(0, -q));
+        b.chloride = uint64_t(pairs + std::max<int64_t>(0, q));
+        const uint64_t waters = uint64_t(std::max<int64_t>(0, std::llround(total_water) - int64_t(b.sodium + b.chloride)));
+        b.waters = waters;
+        const PackStructureFile sodium = ion_file("SOD", "NA"), chloride = ion_file("CLA", "CL");
+        add_slab_structure(water, waters, BilayerRole::water, 'W');
+        add_slab_structure(sodium, b.sodium, BilayerRole::sodium, 'I');
+        add_slab_structure(chloride, b.chloride, BilayerRole::chloride, 'I');
+        notes.push_back(fmt::format("water: {} molecules at {:g} g/cm³ in |z| >= {:.1f} Å, less the volume of the lipid and protein atoms there at {:g} g/cm³; "
+                                    "{} Na+ and {} Cl- ({} pairs for {:g} mol/L, counter-ions for {:+d} e), each in place of a water",
+                                    waters, water_density, b.water_from, solute_density, b.sodium, b.chloride, pairs, rq.salt, q));
+    }
+
+    // ---- the scene: water and ions placed by the packer, lipids posed here ----
+    void make_scene() {
+        try {
+            b.pack = build_pack_scene(in, b.files, rq.seed);
+        } catch (const PackInputError& e) {
+            throw std::runtime_error(std::string("bilayer: ") + e.what());
+        }
+        Scene& scene = b.pack.scene;
+        scene.leaflet_normal = Vec3(0, 0, 1);
+        scene.centre = Vec3(0.0f);
+        std::map<std::string, int32_t> species_group; // conformers of a species may swap
+        for (const std::string& label : b.species)
+            if (!label.empty() && !species_group.count(label)) species_group.emplace(label, int32_t(species_group.size()));
+        size_t m = 0;
+        for (size_t s = 0; s < in.structures.size(); ++s) {
+            const auto& mine = structure_poses[s];
+            for (uint64_t c = 0; c < in.structures[s].number; ++c, ++m) {
+                if (b.role[s] == BilayerRole::upper_lipid || b.role[s] == BilayerRole::lower_lipid) {
+                    // A leaflet spring holds its centroid's height and its axis (planar leaflets).
+                    Molecule& mol = scene.molecules[m];
+                    mol.position = mine[c].first;
+                    mol.orientation = mine[c].second;
+                    mol.leaflet = b.role[s] == BilayerRole::upper_lipid ? Leaflet::outer : Leaflet::inner;
+                    mol.target_radius = mol.position.z;
+                } else if (b.role[s] == BilayerRole::protein && !rq.fixed_proteins) {
+                    // A free rigid body that keeps the orientation of its file.
+                    scene.fixed[m] = 0;
+                    scene.type_constraints[s].fixed_orientation = true;
+                }
+            }
+            if (!b.species[s].empty()) {
+                // The lipid's own axis and extents along it (build_pack_scene gives every type z).
+                MoleculeType& t = scene.types[s];
+                t.name = b.species[s];
+                t.up = structure_up[s];
+                t.extent_below = t.extent_above = 0;
+                for (const BodyAtom& a : t.atoms) {
+                    t.extent_below = std::max(t.extent_below, -glm::dot(a.position, t.up));
+                    t.extent_above = std::max(t.extent_above, glm::dot(a.position, t.up));
+                }
+                t.head_height = t.extent_below + glm::dot(t.atoms[b.head_atom[s]].position, t.up);
+            }
+            if (!b.species[s].empty()) scene.type_constraints[s].conformer_group = species_group.at(b.species[s]);
+        }
+        for (const std::string& n : b.pack.notes) notes.push_back(n);
+    }
+
+private:
+    // One --protein: its file read and its charge noted, then each copy placed and its
+    // footprints painted.
+    void place_protein(const BilayerProtein& p) {
+        std::string lower = p.path;
+        std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+        need(lower.find(".cif") == std::string::npos,
+             "--protein " + p.path + ": mmCIF proteins are not read yet; give a PDB file (e.g. gemmi convert in.cif out.pdb)");
+        check_input_file(p.path);
+        const PackStructureFile f = read_pack_structure(p.path, "pdb", 0, true, false);
+        glm::dvec3 c(0.0);
+        double rxy = 0;
+        for (size_t a = 0; a < f.x.size(); ++a) c += glm::dvec3(f.x[a], f.y[a], f.z[a]);
+        c /= double(f.x.size());
+        for (size_t a = 0; a < f.x.size(); ++a) rxy = std::max(rxy, std::hypot(f.x[a] - c.x, f.y[a] - c.y));
+        double charge = 0;
+        if (!formal_charge(f, charge)) {
+            charge = residue_charge(f);
+            notes.push_back(fmt::format("{}: net charge {:+g} e from its residue names at pH 7 (ASP, GLU -1; LYS, ARG +1; histidines neutral)", p.path, charge));
+        } else {
+            notes.push_back(fmt::format("{}: net charge {:+g} e from the formal charges in its columns 79-80", p.path, charge));
+        }
+        for (uint32_t k = 0; k < p.count; ++k) {
+            PlacedProtein pp;
+            pp.file = f;
+            pp.name = fmt::format("{} copy {}", p.path, k + 1);
+            double x = lx / 2, y = ly / 2;
+            if (p.positioned) {
+                x = p.x;
+                y = p.y;
+            } else if (p.count > 1 || rq.proteins.size() > 1) {
+                spread_centre(p, rxy, x, y);
+            }
+            centres.push_back({x, y});
+            pp.shift[0] = x - c.x;
+            pp.shift[1] = y - c.y;
+            pp.shift[2] = p.z;
+            b.net_charge += charge;
+            proteins.push_back(std::move(pp));
+            paint_footprints(f, c, x, y, p.z);
+        }
+    }
+
+    // Spread: random centres at least the two footprint radii apart (periodic).
+    void spread_centre(const BilayerProtein& p, double rxy, double& x, double& y) {
+        bool ok = false;
+        for (int attempt = 0; attempt < 2000 && !ok; ++attempt) {
+            x = rng.uniform() * lx;
+            y = rng.uniform() * ly;
+            ok = true;
+            for (const glm::dvec2& o : centres) {
+                double dx = x - o.x, dy = y - o.y;
+                dx -= lx * std::round(dx / lx);
+                dy -= ly * std::round(dy / ly);
+                if (std::hypot(dx, dy) < 2 * rxy + rq.tolerance) ok = false;
+            }
+        }
+        need(ok, fmt::format("--protein {}: {} copies do not fit side by side in the {:g} x {:g} Å membrane", p.path, p.count, lx, ly));
+    }
+
+    // A copy's footprints in each leaflet, with the shift applied (the centroid `c` to x, y;
+    // z moved by `dz`), added to the leaflets' footprints.
+    void paint_footprints(const PackStructureFile& f, const glm::dvec3& c, double x, double y, double dz) {
+        Footprint up(lx, ly), low(lx, ly);
+        const double r = footprint_radius(rq.tolerance);
+        for (size_t a = 0; a < f.x.size(); ++a) {
+            const double wx = f.x[a] - c.x + x, wy = f.y[a] - c.y + y, wz = f.z[a] + dz;
+            if (wz >= 0 && wz <= z_plane[0] + 4) up.paint_disc(wx, wy, r);
+            if (wz <= 0 && wz >= -z_plane[1] - 4) low.paint_disc(wx, wy, r);
+        }
+        up.fill_enclosed();
+        low.fill_enclosed();
+        protein_area.push_back(up.area() + low.area());
+        for (size_t i = 0; i < up.cell.size(); ++i) {
+            all_upper.cell[i] |= up.cell[i];
+            all_lower.cell[i] |= low.cell[i];
+        }
+    }
+
+    const Footprint& footprint(int l) const { return l == 0 ? all_upper : all_lower; }
+
+    void lay_out_leaflet(int l) {
+        b.lipid_area[l] = area - (proteins.empty() ? 0.0 : footprint(l).area());
+        need(b.lipid_area[l] > rq.area_per_lipid, "the proteins leave no room for lipids in the membrane");
+        full[l] = uint64_t(std::llround(area / rq.area_per_lipid));
+        uint64_t n = uint64_t(std::llround(b.lipid_area[l] / rq.area_per_lipid));
+        need(n >= 1, "the membrane is too small for one lipid per leaflet");
+        need(n <= 200'000'000ull, "more than 2e8 lipids per leaflet");
+        b.lipids[l] = n;
+        // Where lipids go: the patch's own positions tiled over the box (scaled to the area per
+        // lipid) when the leaflet's main species is a periodic patch, else a staggered lattice;
+        // never inside the proteins' footprints grown by half a lipid's width.
+        const Footprint blocked = proteins.empty() ? footprint(l) : footprint(l).grown(0.5 * std::sqrt(rq.area_per_lipid));
+        std::vector<Slot> slots = tile_species[l] >= 0 ? tile_slots(l, blocked, n) : lattice_slots(blocked, n);
+        // Too few slots (the box's edges cut the tiles, or proteins): random points outside the
+        // footprints make up the count.
+        for (uint64_t tries = 0; slots.size() < n && tries < 1000 * n; ++tries) {
+            const double x = rng.uniform() * lx, y = rng.uniform() * ly;
+            if (!proteins.empty() && blocked.covers(x, y)) continue;
+            slots.push_back({Vec3(float(x), float(y), 0.0f), -1});
+        }
+        need(slots.size() >= n, "could not lay out the lipids around the proteins (too little room)");
+        pose_lipids(l, slots, n);
+    }
+
+    // The tiling species' own lipids of leaflet l, tiled over the box (scaled to the area per
+    // lipid); may set the leaflet's count `n` (whole tiles) and its area outside the proteins.
+    std::vector<Slot> tile_slots(int l, const Footprint& blocked, uint64_t& n) {
+        std::vector<Slot> slots;
+        const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
+        const float side = l == 0 ? 1.0f : -1.0f; // the patch's conformers of this leaflet
+        std::vector<uint32_t> mine;
+        for (uint32_t c = 0; c < t.conformers.size(); ++c)
+            if (t.conformers[c].up.z * side > 0) mine.push_back(c);
+        const double px = t.period[0], py = t.period[1];
+        const double scale = tile_scale[l];
+        const int64_t tx = int64_t(std::ceil(lx / (scale * px))), ty = int64_t(std::ceil(ly / (scale * py)));
+        for (int64_t j = 0; j < ty; ++j)
+            for (int64_t i = 0; i < tx; ++i)
+                for (uint32_t c : mine) {
+                    const Vec3 o = t.conformers[c].centroid;
+                    const double x = (o.x - px * std::floor(o.x / px) + double(i) * px) * scale;
+                    const double y = (o.y - py * std::floor(o.y / py) + double(j) * py) * scale;
+                    if (x >= lx || y >= ly) continue;
+                    // The patch's own lipids go where their centroid is outside the proteins'
+                    // footprints grown by half a lipid's width.
+                    if (!proteins.empty() && blocked.covers(x, y)) continue;
+                    slots.push_back({Vec3(float(x), float(y), 0.0f), int32_t(c)});
+                }
+        // Whole tiles: every slot is a lipid, so the count is the tiles' (the area per lipid
+        // exactly as asked outside the proteins, up to the footprint's raster).
+        // With whole tiles every slot is a lipid; else (another patch decided the box) the
+        // count is the area's and the slots cut at the box's edges are made up below.
+        if (whole_tiles[l]) n = slots.size();
+        need(n >= 1, "the proteins leave no room for lipids in the membrane");
+        b.lipids[l] = n;
+        // The leaflet's area outside the proteins is then that outside the grown footprints
+        // (the tiles' lipids were removed from those): the area per lipid stays as asked.
+        if (!proteins.empty()) b.lipid_area[l] = area - blocked.area();
+        return slots;
+    }
+
+    // A staggered lattice of at least n points outside `blocked` (denser until it holds them).
+    std::vector<Slot> lattice_slots(const Footprint& blocked, uint64_t n) const {
+        std::vector<Slot> slots;
+        double density = double(n) / area;
+        for (int attempt = 0; attempt < 60; ++attempt) {
+            slots.clear();
+            const int64_t ny = std::max<int64_t>(1, int64_t(std::ceil(std::sqrt(density * area * ly / lx))));
+            const int64_t nx = std::max<int64_t>(1, int64_t(std::ceil(density * area / double(ny))));
+            const double sx = lx / double(nx), sy = ly / double(ny);
+            for (int64_t j = 0; j < ny; ++j)
+                for (int64_t i = 0; i < nx; ++i) {
+                    const double x = (double(i) + 0.25 + 0.5 * double(j % 2)) * sx, y = (double(j) + 0.5) * sy;
+                    if (!proteins.empty() && blocked.covers(x, y)) continue;
+                    slots.push_back({Vec3(float(x), float(y), 0.0f), -1});
+                }
+            if (slots.size() >= n) break;
+            density *= 1.05;
+        }
+        return slots;
+    }
+
+    // n of the slots, at random, each given a species (exact counts), a conformer and a pose.
+    void pose_lipids(int l, const std::vector<Slot>& slots, uint64_t n) {
+        const std::vector<LeafletSpecies>& species = leaflet_species[l];
+        const int32_t tile = tile_species[l];
+        // A random subset of n slots, kept in their order (neighbours stay close in the molecule
+        // list).
+        std::vector<uint8_t> take(slots.size(), 0);
+        {
+            std::vector<uint32_t> idx(slots.size());
+            std::iota(idx.begin(), idx.end(), 0u);
+            for (size_t i = 0; i < n; ++i) std::swap(idx[i], idx[i + rng.below(idx.size() - i)]);
+            for (size_t i = 0; i < n; ++i) take[idx[i]] = 1;
+        }
+        const double jitter = 0.1 * std::sqrt(rq.area_per_lipid);
+        // Species per lipid: exact counts by largest remainder, in shuffled positions.
+        std::vector<double> fractions;
+        for (const LeafletSpecies& s : species) fractions.push_back(s.fraction);
+        const std::vector<uint64_t> per_species = largest_remainder(n, fractions);
+        std::vector<uint32_t> which;
+        for (size_t s = 0; s < species.size(); ++s) which.insert(which.end(), per_species[s], uint32_t(s));
+        for (size_t i = 0; i + 1 < which.size(); ++i) std::swap(which[i], which[i + rng.below(which.size() - i)]);
+        size_t k = 0;
+        for (size_t p = 0; p < slots.size(); ++p) {
+            if (!take[p]) continue;
+            LipidPose pose;
+            pose.species = which[k++];
+            if (int32_t(pose.species) == tile && slots[p].conformer >= 0) {
+                // The patch's own lipid, as it sat there.
+                pose.conformer = uint32_t(slots[p].conformer);
+                pose.centre_xy = slots[p].p;
+                pose.spin = 0;
+            } else if (tile >= 0 && species[pose.species].conformers[0].patch && slots[p].conformer >= 0) {
+                // Another patch species in a tiled leaflet: one of its conformers of this
+                // leaflet, in the orientation it had in its own patch, over the slot.
+                const LeafletSpecies& sp = species[pose.species];
+                std::vector<uint32_t> mine;
+                for (uint32_t c = 0; c < sp.conformers.size(); ++c)
+                    if ((sp.conformers[c].up.z > 0) == (l == 0)) mine.push_back(c);
+                pose.conformer = mine.empty() ? uint32_t(rng.below(sp.conformers.size())) : mine[rng.below(mine.size())];
+                pose.centre_xy = slots[p].p;
+                pose.spin = 0;
+            } else {
+                pose.conformer = uint32_t(rng.below(species[pose.species].conformers.size()));
+                const double jx = (rng.uniform() - 0.5) * 2 * jitter, jy = (rng.uniform() - 0.5) * 2 * jitter;
+                pose.centre_xy = Vec3(float(slots[p].p.x + jx), float(slots[p].p.y + jy), 0.0f);
+                pose.spin = float(2 * pi * rng.uniform());
+            }
+            poses[l].push_back(pose);
+        }
+    }
+
+    // Lipids each protein displaced: the full leaflets' counts less the counts laid out, shared
+    // among the copies by their footprint areas.
+    void share_displaced() {
+        const uint64_t displaced = (full[0] - std::min(full[0], b.lipids[0])) + (full[1] - std::min(full[1], b.lipids[1]));
+        if (!proteins.empty()) {
+            const double total = std::accumulate(protein_area.begin(), protein_area.end(), 0.0);
+            std::vector<double> share;
+            for (double a : protein_area) share.push_back(total > 0 ? a / total : 1.0 / double(protein_area.size()));
+            b.displaced = largest_remainder(displaced, share);
+            for (const PlacedProtein& p : proteins) b.protein_names.push_back(p.name);
+        }
+    }
+
+    // The structure of conformer c of species s in leaflet l, with the poses of its lipids
+    // (none: no structure).
+    void add_conformer_structure(int l, uint32_t s, uint32_t c) {
+        const std::vector<LeafletSpecies>& species = leaflet_species[l];
+        const Vec3 normal(0.0f, 0.0f, l == 0 ? 1.0f : -1.0f);
+        std::vector<std::pair<Vec3, Quat>> mine;
+        const Conformer& conf = species[s].conformers[c];
+        const PackStructureFile& f = conf.file;
+        const Vec3 head_body = Vec3(float(f.x[conf.head]), float(f.y[conf.head]), float(f.z[conf.head])) - conf.centroid;
+        std::vector<double> mass(f.x.size());
+        for (size_t a = 0; a < f.x.size(); ++a) mass[a] = element_mass(f.elements[a]);
+        for (const LipidPose& p : poses[l]) {
+            if (p.species != s || p.conformer != c) continue;
+            const Quat q = upright(conf.up, normal, p.spin);
+            // The centroid over the lattice point, at its patch height, or so that the
+            // head atom lies on the leaflet's plane.
+            const float height = conf.patch ? conf.height : float(z_plane[l]) - glm::dot(head_body, conf.up);
+            const Vec3 centre(p.centre_xy.x, p.centre_xy.y, l == 0 ? height : -height);
+            mine.push_back({centre, q});
+            if (rq.water > 0) {
+                const glm::mat3 r = glm::mat3_cast(q);
+                for (size_t a = 0; a < f.x.size(); ++a) {
+                    const Vec3 w = world_point(r, centre, Vec3(float(f.x[a]), float(f.y[a]), float(f.z[a])) - conf.centroid);
+                    add_solute(w.z, mass[a]);
+                }
+            }
+        }
+        if (mine.empty()) return;
+        PackStructure st;
+        st.path = f.path;
+        st.number = mine.size();
+        st.place = false;
+        st.inside_periodic_box = false;
+        st.resnumbers = 3;
+        st.chain = l == 0 ? 'U' : 'L';
+        add_structure(st, f, l == 0 ? BilayerRole::upper_lipid : BilayerRole::lower_lipid, &conf,
+                      species[s].label, std::move(mine));
+        b.net_charge += species[s].charge * double(st.number);
+    }
+
+    // Appends a structure with what the bilayer keeps of it (a lipid: its species, head and
+    // chain-end atoms, poses and axis; anything else: none of those).
+    void add_structure(const PackStructure& st, const PackStructureFile& f, BilayerRole role,
+                       const Conformer* lipid, const std::string& species_label,
+                       std::vector<std::pair<Vec3, Quat>> poses_of_molecules) {
+        in.structures.push_back(st);
+        b.files.push_back(f);
+        b.role.push_back(role);
+        b.species.push_back(species_label);
+        b.head_atom.push_back(lipid ? lipid->head : 0);
+        b.tail_atom[0].push_back(lipid ? lipid->tail[0] : 0);
+        b.tail_atom[1].push_back(lipid ? lipid->tail[1] : 0);
+        structure_poses.push_back(std::move(poses_of_molecules));
+        structure_up.push_back(lipid ? lipid->up : Vec3(0.0f));
+    }
+
+    // Counts a solute atom at height wz into the volume of the water slab it lies in.
+    void add_solute(double wz, double mass) {
+        if (rq.water <= 0) return;
+        const double v = mass / solute_density * cubic_angstrom_per_dalton;
+        if (wz >= b.water_from) solute_volume[0] += v;
+        else if (wz <= -b.water_from) solute_volume[1] += v;
+    }
+
+    // The water molecule: the first residue of --water-file (OpenMM's TIP3P by default).
+    static PackStructureFile read_water_file(const std::string& path) {
+        check_input_file(path);
+        const PackStructureFile whole = read_pack_structure(path, "pdb", 0, true, false);
+        PackStructureFile water = split_residues(whole).at(0);
+        water.path = path;
+        double wm = 0;
+        for (const std::string& e : water.elements) wm += element_mass(e);
+        need(water.x.size() == 3 && std::abs(wm - water_molar_mass) < 0.1,
+             fmt::format("{}: the first residue is not a water molecule (3 atoms, 18.015 g/mol)", path));
+        return water;
+    }
+    PackStructureFile read_water() const { return read_water_file(rq.water_file.empty() ? openmm_tip3p : rq.water_file); }
+
+    // One slab of water and ions from the upper surface through the periodic boundary to the
+    // lower one (z in [water_from, box - water_from] before they are wrapped back): no wall
+    // where the two sides meet, so no layer missing there.
+    void add_slab_structure(const PackStructureFile& f, uint64_t number, BilayerRole role, char chain) {
+        if (number == 0) return;
+        PackStructure st;
+        st.path = f.path;
+        st.number = number;
+        st.inside_periodic_box = false;
+        st.resnumbers = 3;
+        st.chain = chain;
+        st.jitter = 0.5; // a liquid, not the lattice's layers
+        Constraint box;
+        box.shape = ConstraintShape::box;
+        box.p[0] = 0; box.p[1] = 0;
+        box.p[3] = lx; box.p[4] = ly;
+        box.p[2] = b.water_from;
+        box.p[5] = (z_hi - z_lo) - b.water_from;
+        st.constraints.push_back({box, {}});
+        add_structure(st, f, role, nullptr, "", {});
+    }
+
+    const BilayerRequest& rq;
+    BilayerBuild& b;
+    std::vector<std::string>& notes;
+    PackInput& in;
+    Random rng;
+    double lx = 0, ly = 0, area = 0;               // Å, Å^2: the box in the plane
+    double z_hi = 0, z_lo = 0;                     // Å, the box along z
+    std::vector<LeafletSpecies> leaflet_species[2];
+    int32_t tile_species[2] = {-1, -1};            // the species a leaflet is tiled from, or -1
+    double tile_scale[2] = {1, 1};
+    bool whole_tiles[2] = {false, false};          // the box is whole tiles of this leaflet's patch
+    double z_plane[2] = {0, 0};                    // Å, the phosphate planes' distances from z = 0
+    std::vector<PlacedProtein> proteins;
+    std::vector<glm::dvec2> centres;               // per copy: where its centroid goes
+    Footprint all_upper, all_lower;                // the proteins' footprints per leaflet
+    std::vector<double> protein_area;              // per copy, both leaflets
+    std::vector<LipidPose> poses[2];
+    uint64_t full[2] = {0, 0};                     // lipids of a leaflet without proteins
+    // Per structure: the poses of its molecules (position of the centroid, orientation).
+    std::vector<std::vector<std::pair<Vec3, Quat>>> structure_poses;
+    std::vector<Vec3> structure_up;                // per structure: the lipid's up axis (body frame), else zero
+    double solute_volume[2] = {0, 0};              // Å^3 of lipid and protein atoms inside each water slab
+};
+
 } // namespace
 
 const char* bilayer_role_name(BilayerRole role) {
@@ -404,536 +1043,24 @@ BilayerProtein parse_bilayer_protein(const std::string& spec) {
     return p;
 }
 
+// The steps in order: the box in the plane, the lipid species and the tiles they set, the
+// phosphate planes, the box along z, the proteins and their footprints, the lipids of each
+// leaflet, then the input's structures (lipids, proteins, water and ions) and the scene.
 BilayerBuild build_bilayer(const BilayerRequest& rq) {
+    check_request(rq);
     BilayerBuild b;
-    std::vector<std::string>& notes = b.notes;
-    auto need = [](bool ok, const std::string& what) { if (!ok) throw std::runtime_error(what); };
-    need(std::isfinite(rq.area_per_lipid) && rq.area_per_lipid >= 20 && rq.area_per_lipid <= 500,
-         fmt::format("--apl {:g}: the area per lipid must be between 20 and 500 Å²", rq.area_per_lipid));
-    need(std::isfinite(rq.tolerance) && rq.tolerance > 0 && rq.tolerance <= 5,
-         fmt::format("--tolerance {:g}: must be more than 0 and at most 5 Å", rq.tolerance));
-    need(std::isfinite(rq.water) && rq.water >= 0 && rq.water <= 1000,
-         fmt::format("--water {:g}: must be between 0 and 1000 Å", rq.water));
-    need(std::isfinite(rq.salt) && rq.salt >= 0 && rq.salt <= 5, fmt::format("--salt {:g}: must be between 0 and 5 mol/L", rq.salt));
-    need(std::isfinite(rq.leeway) && rq.leeway > 0 && rq.leeway <= 20, fmt::format("--leeway {:g}: must be more than 0 and at most 20 Å", rq.leeway));
-    need(std::isfinite(rq.leeway_angle) && rq.leeway_angle > 0 && rq.leeway_angle < 90,
-         fmt::format("--leeway-angle {:g}: must be more than 0 and less than 90 degrees", rq.leeway_angle));
-    need(std::isfinite(rq.leaflet_gap) && rq.leaflet_gap >= -10 && rq.leaflet_gap <= 20, "--gap: must be between -10 and 20 Å");
-    // ---- box in the plane ----
-    double lx = rq.size_x, ly = rq.size_y;
-    if (lx <= 0 && ly <= 0) {
-        need(rq.lipids >= 2, "give --size X[xY] or --lipids N (at least 2)");
-        lx = ly = std::sqrt(double(rq.lipids) / 2 * rq.area_per_lipid);
-    } else {
-        need(rq.lipids == 0, "give --size or --lipids, not both");
-        if (ly <= 0) ly = lx;
-    }
-    need(std::isfinite(lx) && std::isfinite(ly) && lx >= 4 * rq.tolerance && ly >= 4 * rq.tolerance && lx <= 1e5 && ly <= 1e5,
-         fmt::format("the box {:g} x {:g} Å is out of range (each edge from {:g} to 100000 Å)", lx, ly, 4 * rq.tolerance));
-    // ---- lipids ----
-    const float radius = float(rq.tolerance / 2);
-    std::vector<LeafletSpecies> leaflet_species[2];
-    leaflet_species[0] = read_species(rq.upper, rq.head_atom, radius, notes);
-    leaflet_species[1] = rq.lower.empty() ? leaflet_species[0] : read_species(rq.lower, rq.head_atom, radius, notes);
-    // A leaflet whose main species is a periodic patch is tiled from it, scaled to the area per
-    // lipid; the box is then rounded to whole tiles (as OpenMM's addMembrane does), because rigid
-    // lipids cut at a seam jam: a 100 x 100 Å POPC box at 66.6 Å² left 565 pairs under 1.8 Å,
-    // whole tiles at 65 Å² resolved in 7 iterations.
-    int32_t tile_species[2] = {-1, -1};
-    double tile_scale[2] = {1, 1};
-    for (int l = 0; l < 2; ++l) {
-        const std::vector<LeafletSpecies>& species = leaflet_species[l];
-        for (size_t s = 0; s < species.size(); ++s)
-            if (species[s].period[0] > 0 && (tile_species[l] < 0 || species[s].fraction > species[size_t(tile_species[l])].fraction))
-                tile_species[l] = int32_t(s);
-        if (tile_species[l] >= 0) {
-            const LeafletSpecies& t = species[size_t(tile_species[l])];
-            size_t mine = 0;
-            for (const Conformer& c : t.conformers) mine += (c.up.z > 0) == (l == 0);
-            tile_scale[l] = std::sqrt(rq.area_per_lipid / (t.period[0] * t.period[1] / double(std::max<size_t>(mine, 1))));
-        }
-    }
-    bool whole_tiles[2] = {false, false}; // the box is whole tiles of this leaflet's patch
-    {
-        const int l = tile_species[0] >= 0 ? 0 : tile_species[1] >= 0 ? 1 : -1;
-        if (l >= 0) {
-            whole_tiles[l] = true;
-            const int o = 1 - l;
-            if (tile_species[o] >= 0) {
-                const LeafletSpecies& a = leaflet_species[l][size_t(tile_species[l])];
-                const LeafletSpecies& c = leaflet_species[o][size_t(tile_species[o])];
-                whole_tiles[o] = a.period[0] == c.period[0] && a.period[1] == c.period[1] && tile_scale[l] == tile_scale[o];
-            }
-            const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
-            const double px = t.period[0] * tile_scale[l], py = t.period[1] * tile_scale[l];
-            const double nx = std::max(1.0, std::round(lx / px)), ny = std::max(1.0, std::round(ly / py));
-            if (std::abs(nx * px - lx) > 1e-3 || std::abs(ny * py - ly) > 1e-3)
-                notes.push_back(fmt::format("box {:.2f} x {:.2f} Å: {:g} x {:g} whole tiles of the {} patch at {:g} Å² per lipid (asked {:g} x {:g} Å; "
-                                            "give a multiple of {:.4f} x {:.4f} Å to get it exactly)",
-                                            nx * px, ny * py, nx, ny, t.label, rq.area_per_lipid, lx, ly, px, py));
-            lx = nx * px;
-            ly = ny * py;
-        }
-    }
-    const double area = lx * ly;
-    // Phosphate planes: half the gap beyond the mean head-to-tail-point depth of the leaflet's
-    // conformers (weighted by their species' fractions). The tail points (ends of the two
-    // chains) then meet near the mid-plane, as in OpenMM's equilibrated POPC patch, whose
-    // chain ends lie 1.6 Å from it on average (its P-P distance is 36.6 Å).
-    double z_plane[2];
-    for (int l = 0; l < 2; ++l) {
-        double h = 0;
-        for (const LeafletSpecies& s : leaflet_species[l]) {
-            double mean = 0;
-            for (const Conformer& c : s.conformers) mean += c.patch ? c.head_above : rq.leaflet_gap / 2 + c.tail_depth;
-            h += s.fraction * mean / double(s.conformers.size());
-        }
-        z_plane[l] = h;
-    }
-    b.z_upper = z_plane[0];
-    b.z_lower = -z_plane[1];
-    // How far a lipid's atoms reach beyond its head atom along the normal (for the box).
-    double beyond_head = 0;
-    for (int l = 0; l < 2; ++l)
-        for (const LeafletSpecies& s : leaflet_species[l])
-            for (const Conformer& c : s.conformers) {
-                const PackStructureFile& f = c.file;
-                const Vec3 h = Vec3(float(f.x[c.head]), float(f.y[c.head]), float(f.z[c.head]));
-                for (size_t a = 0; a < f.x.size(); ++a)
-                    beyond_head = std::max<double>(beyond_head, glm::length(Vec3(float(f.x[a]), float(f.y[a]), float(f.z[a])) - h));
-            }
-    // ---- box along z ----
-    double z_hi, z_lo;
-    if (rq.water > 0) {
-        z_hi = z_plane[0] + rq.water;
-        z_lo = -z_plane[1] - rq.water;
-        b.water_from = std::max(hydrophobic_core + 1.0, std::min(z_plane[0], z_plane[1]) + 2.0);
-        need(z_hi - b.water_from >= 3 && -b.water_from - z_lo >= 3,
-             fmt::format("--water {:g}: too thin for a water layer beyond the head groups (the water starts {:.1f} Å from the mid-plane)",
-                         rq.water, b.water_from));
-    } else {
-        z_hi = z_plane[0] + rq.leeway + std::min(beyond_head, 12.0) + 2 * rq.tolerance;
-        z_lo = -(z_plane[1] + rq.leeway + std::min(beyond_head, 12.0) + 2 * rq.tolerance);
-    }
-    b.box[0] = lx;
-    b.box[1] = ly;
-    b.box[2] = z_hi - z_lo;
-    PackInput& in = b.input;
-    in.tolerance = rq.tolerance;
-    in.seed = rq.seed;
-    in.periodic = true;
-    in.pbc_lo[0] = 0; in.pbc_lo[1] = 0; in.pbc_lo[2] = z_lo;
-    in.pbc_hi[0] = lx; in.pbc_hi[1] = ly; in.pbc_hi[2] = z_hi;
-    in.output = "bilayer.pdb";
-    Random rng(rq.seed);
-    // ---- proteins: files, poses, footprints ----
-    struct PlacedProtein {
-        PackStructureFile file;
-        double shift[3] = {0, 0, 0};
-        std::string name;
-    };
-    std::vector<PlacedProtein> proteins;
-    std::vector<glm::dvec2> centres; // per copy: where its centroid goes
-    Footprint all_upper(lx, ly), all_lower(lx, ly);
-    std::vector<double> protein_area; // per copy, both leaflets
-    for (const BilayerProtein& p : rq.proteins) {
-        std::string lower = p.path;
-        std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-        need(lower.find(".cif") == std::string::npos,
-             "--protein " + p.path + ": mmCIF proteins are not read yet; give a PDB file (e.g. gemmi convert in.cif out.pdb)");
-        check_input_file(p.path);
-        const PackStructureFile f = read_pack_structure(p.path, "pdb", 0, true, false);
-        glm::dvec3 c(0.0);
-        double rxy = 0;
-        for (size_t a = 0; a < f.x.size(); ++a) c += glm::dvec3(f.x[a], f.y[a], f.z[a]);
-        c /= double(f.x.size());
-        for (size_t a = 0; a < f.x.size(); ++a) rxy = std::max(rxy, std::hypot(f.x[a] - c.x, f.y[a] - c.y));
-        double charge = 0;
-        if (!formal_charge(f, charge)) {
-            charge = residue_charge(f);
-            notes.push_back(fmt::format("{}: net charge {:+g} e from its residue names at pH 7 (ASP, GLU -1; LYS, ARG +1; histidines neutral)", p.path, charge));
-        } else {
-            notes.push_back(fmt::format("{}: net charge {:+g} e from the formal charges in its columns 79-80", p.path, charge));
-        }
-        for (uint32_t k = 0; k < p.count; ++k) {
-            PlacedProtein pp;
-            pp.file = f;
-            pp.name = fmt::format("{} copy {}", p.path, k + 1);
-            double x = lx / 2, y = ly / 2;
-            if (p.positioned) {
-                x = p.x;
-                y = p.y;
-            } else if (p.count > 1 || rq.proteins.size() > 1) {
-                // Spread: random centres at least the two footprint radii apart (periodic).
-                bool ok = false;
-                for (int attempt = 0; attempt < 2000 && !ok; ++attempt) {
-                    x = rng.uniform() * lx;
-                    y = rng.uniform() * ly;
-                    ok = true;
-                    for (const glm::dvec2& o : centres) {
-                        double dx = x - o.x, dy = y - o.y;
-                        dx -= lx * std::round(dx / lx);
-                        dy -= ly * std::round(dy / ly);
-                        if (std::hypot(dx, dy) < 2 * rxy + rq.tolerance) ok = false;
-                    }
-                }
-                need(ok, fmt::format("--protein {}: {} copies do not fit side by side in the {:g} x {:g} Å membrane", p.path, p.count, lx, ly));
-            }
-            centres.push_back({x, y});
-            pp.shift[0] = x - c.x;
-            pp.shift[1] = y - c.y;
-            pp.shift[2] = p.z;
-            b.net_charge += charge;
-            proteins.push_back(std::move(pp));
-            // Footprints, with the shift applied (the centroid to x, y).
-            Footprint up(lx, ly), low(lx, ly);
-            const double r = footprint_radius(rq.tolerance);
-            for (size_t a = 0; a < f.x.size(); ++a) {
-                const double wx = f.x[a] - c.x + x, wy = f.y[a] - c.y + y, wz = f.z[a] + p.z;
-                if (wz >= 0 && wz <= z_plane[0] + 4) up.paint_disc(wx, wy, r);
-                if (wz <= 0 && wz >= -z_plane[1] - 4) low.paint_disc(wx, wy, r);
-            }
-            up.fill_enclosed();
-            low.fill_enclosed();
-            protein_area.push_back(up.area() + low.area());
-            for (size_t i = 0; i < up.cell.size(); ++i) {
-                all_upper.cell[i] |= up.cell[i];
-                all_lower.cell[i] |= low.cell[i];
-            }
-        }
-    }
-    if (!proteins.empty()) {
-        all_upper.fill_enclosed();
-        all_lower.fill_enclosed();
-    }
-    // ---- lipids per leaflet and their positions ----
-    const Footprint* footprint[2] = {&all_upper, &all_lower};
-    struct LipidPose {
-        uint32_t species, conformer;
-        Vec3 centre_xy; // the centroid's x, y (z: from the leaflet)
-        float spin;
-    };
-    std::vector<LipidPose> poses[2];
-    uint64_t full[2];
-    for (int l = 0; l < 2; ++l) {
-        b.lipid_area[l] = area - (proteins.empty() ? 0.0 : footprint[l]->area());
-        need(b.lipid_area[l] > rq.area_per_lipid, "the proteins leave no room for lipids in the membrane");
-        full[l] = uint64_t(std::llround(area / rq.area_per_lipid));
-        uint64_t n = uint64_t(std::llround(b.lipid_area[l] / rq.area_per_lipid));
-        need(n >= 1, "the membrane is too small for one lipid per leaflet");
-        need(n <= 200'000'000ull, "more than 2e8 lipids per leaflet");
-        b.lipids[l] = n;
-        // Where lipids go: the patch's own positions tiled over the box (scaled to the area per
-        // lipid) when the leaflet's main species is a periodic patch, else a staggered lattice;
-        // never inside the proteins' footprints grown by half a lipid's width.
-        const Footprint blocked = proteins.empty() ? *footprint[l] : footprint[l]->grown(0.5 * std::sqrt(rq.area_per_lipid));
-        const std::vector<LeafletSpecies>& species = leaflet_species[l];
-        struct Slot {
-            Vec3 p;                // the centroid's x, y
-            int32_t conformer = -1;// the tiling species' conformer that sits there, or -1
-        };
-        std::vector<Slot> slots;
-        const int32_t tile = tile_species[l];
-        if (tile >= 0) {
-            const LeafletSpecies& t = species[size_t(tile)];
-            const float side = l == 0 ? 1.0f : -1.0f; // the patch's conformers of this leaflet
-            std::vector<uint32_t> mine;
-            for (uint32_t c = 0; c < t.conformers.size(); ++c)
-                if (t.conformers[c].up.z * side > 0) mine.push_back(c);
-            const double px = t.period[0], py = t.period[1];
-            const double scale = tile_scale[l];
-            const int64_t tx = int64_t(std::ceil(lx / (scale * px))), ty = int64_t(std::ceil(ly / (scale * py)));
-            for (int64_t j = 0; j < ty; ++j)
-                for (int64_t i = 0; i < tx; ++i)
-                    for (uint32_t c : mine) {
-                        const Vec3 o = t.conformers[c].centroid;
-                        const double x = (o.x - px * std::floor(o.x / px) + double(i) * px) * scale;
-                        const double y = (o.y - py * std::floor(o.y / py) + double(j) * py) * scale;
-                        if (x >= lx || y >= ly) continue;
-                        // The patch's own lipids go where their centroid is outside the proteins'
-                        // footprints grown by half a lipid's width.
-                        if (!proteins.empty() && blocked.covers(x, y)) continue;
-                        slots.push_back({Vec3(float(x), float(y), 0.0f), int32_t(c)});
-                    }
-            // Whole tiles: every slot is a lipid, so the count is the tiles' (the area per lipid
-            // exactly as asked outside the proteins, up to the footprint's raster).
-            // With whole tiles every slot is a lipid; else (another patch decided the box) the
-            // count is the area's and the slots cut at the box's edges are made up below.
-            if (whole_tiles[l]) n = slots.size();
-            need(n >= 1, "the proteins leave no room for lipids in the membrane");
-            b.lipids[l] = n;
-            // The leaflet's area outside the proteins is then that outside the grown footprints
-            // (the tiles' lipids were removed from those): the area per lipid stays as asked.
-            if (!proteins.empty()) b.lipid_area[l] = area - blocked.area();
-        } else {
-            double density = double(n) / area;
-            for (int attempt = 0; attempt < 60; ++attempt) {
-                slots.clear();
-                const int64_t ny = std::max<int64_t>(1, int64_t(std::ceil(std::sqrt(density * area * ly / lx))));
-                const int64_t nx = std::max<int64_t>(1, int64_t(std::ceil(density * area / double(ny))));
-                const double sx = lx / double(nx), sy = ly / double(ny);
-                for (int64_t j = 0; j < ny; ++j)
-                    for (int64_t i = 0; i < nx; ++i) {
-                        const double x = (double(i) + 0.25 + 0.5 * double(j % 2)) * sx, y = (double(j) + 0.5) * sy;
-                        if (!proteins.empty() && blocked.covers(x, y)) continue;
-                        slots.push_back({Vec3(float(x), float(y), 0.0f), -1});
-                    }
-                if (slots.size() >= n) break;
-                density *= 1.05;
-            }
-        }
-        // Too few slots (the box's edges cut the tiles, or proteins): random points outside the
-        // footprints make up the count.
-        for (uint64_t tries = 0; slots.size() < n && tries < 1000 * n; ++tries) {
-            const double x = rng.uniform() * lx, y = rng.uniform() * ly;
-            if (!proteins.empty() && blocked.covers(x, y)) continue;
-            slots.push_back({Vec3(float(x), float(y), 0.0f), -1});
-        }
-        need(slots.size() >= n, "could not lay out the lipids around the proteins (too little room)");
-        // A random subset of n slots, kept in their order (neighbours stay close in the molecule
-        // list).
-        std::vector<uint8_t> take(slots.size(), 0);
-        {
-            std::vector<uint32_t> idx(slots.size());
-            std::iota(idx.begin(), idx.end(), 0u);
-            for (size_t i = 0; i < n; ++i) std::swap(idx[i], idx[i + rng.below(idx.size() - i)]);
-            for (size_t i = 0; i < n; ++i) take[idx[i]] = 1;
-        }
-        const double jitter = 0.1 * std::sqrt(rq.area_per_lipid);
-        // Species per lipid: exact counts by largest remainder, in shuffled positions.
-        std::vector<double> fractions;
-        for (const LeafletSpecies& s : species) fractions.push_back(s.fraction);
-        const std::vector<uint64_t> per_species = largest_remainder(n, fractions);
-        std::vector<uint32_t> which;
-        for (size_t s = 0; s < species.size(); ++s) which.insert(which.end(), per_species[s], uint32_t(s));
-        for (size_t i = 0; i + 1 < which.size(); ++i) std::swap(which[i], which[i + rng.below(which.size() - i)]);
-        size_t k = 0;
-        for (size_t p = 0; p < slots.size(); ++p) {
-            if (!take[p]) continue;
-            LipidPose pose;
-            pose.species = which[k++];
-            if (int32_t(pose.species) == tile && slots[p].conformer >= 0) {
-                // The patch's own lipid, as it sat there.
-                pose.conformer = uint32_t(slots[p].conformer);
-                pose.centre_xy = slots[p].p;
-                pose.spin = 0;
-            } else if (tile >= 0 && species[pose.species].conformers[0].patch && slots[p].conformer >= 0) {
-                // Another patch species in a tiled leaflet: one of its conformers of this
-                // leaflet, in the orientation it had in its own patch, over the slot.
-                const LeafletSpecies& sp = species[pose.species];
-                std::vector<uint32_t> mine;
-                for (uint32_t c = 0; c < sp.conformers.size(); ++c)
-                    if ((sp.conformers[c].up.z > 0) == (l == 0)) mine.push_back(c);
-                pose.conformer = mine.empty() ? uint32_t(rng.below(sp.conformers.size())) : mine[rng.below(mine.size())];
-                pose.centre_xy = slots[p].p;
-                pose.spin = 0;
-            } else {
-                pose.conformer = uint32_t(rng.below(species[pose.species].conformers.size()));
-                const double jx = (rng.uniform() - 0.5) * 2 * jitter, jy = (rng.uniform() - 0.5) * 2 * jitter;
-                pose.centre_xy = Vec3(float(slots[p].p.x + jx), float(slots[p].p.y + jy), 0.0f);
-                pose.spin = float(2 * pi * rng.uniform());
-            }
-            poses[l].push_back(pose);
-        }
-    }
-    // Lipids each protein displaced: the full leaflets' counts less the counts laid out, shared
-    // among the copies by their footprint areas.
-    {
-        const uint64_t displaced = (full[0] - std::min(full[0], b.lipids[0])) + (full[1] - std::min(full[1], b.lipids[1]));
-        if (!proteins.empty()) {
-            const double total = std::accumulate(protein_area.begin(), protein_area.end(), 0.0);
-            std::vector<double> share;
-            for (double a : protein_area) share.push_back(total > 0 ? a / total : 1.0 / double(protein_area.size()));
-            b.displaced = largest_remainder(displaced, share);
-            for (const PlacedProtein& p : proteins) b.protein_names.push_back(p.name);
-        }
-    }
-    // ---- the structures: one per conformer and leaflet (with lipids), in leaflet order ----
-    // Per structure: the poses of its molecules (position of the centroid, orientation).
-    std::vector<std::vector<std::pair<Vec3, Quat>>> structure_poses;
-    std::vector<Vec3> structure_up; // per structure: the lipid's up axis (body frame), else zero
-    // Appends a structure with what the bilayer keeps of it (a lipid: its species, head and
-    // chain-end atoms, poses and axis; anything else: none of those).
-    auto add_structure = [&](const PackStructure& st, const PackStructureFile& f, BilayerRole role,
-                             const Conformer* lipid, const std::string& species_label,
-                             std::vector<std::pair<Vec3, Quat>> poses_of_molecules) {
-        in.structures.push_back(st);
-        b.files.push_back(f);
-        b.role.push_back(role);
-        b.species.push_back(species_label);
-        b.head_atom.push_back(lipid ? lipid->head : 0);
-        b.tail_atom[0].push_back(lipid ? lipid->tail[0] : 0);
-        b.tail_atom[1].push_back(lipid ? lipid->tail[1] : 0);
-        structure_poses.push_back(std::move(poses_of_molecules));
-        structure_up.push_back(lipid ? lipid->up : Vec3(0.0f));
-    };
-    double solute_volume[2] = {0, 0}; // Å^3 of lipid and protein atoms inside each water slab
-    auto add_solute = [&](double wz, double mass) {
-        if (rq.water <= 0) return;
-        const double v = mass / solute_density * cubic_angstrom_per_dalton;
-        if (wz >= b.water_from) solute_volume[0] += v;
-        else if (wz <= -b.water_from) solute_volume[1] += v;
-    };
-    for (int l = 0; l < 2; ++l) {
-        const std::vector<LeafletSpecies>& species = leaflet_species[l];
-        const Vec3 normal(0.0f, 0.0f, l == 0 ? 1.0f : -1.0f);
-        for (uint32_t s = 0; s < species.size(); ++s)
-            for (uint32_t c = 0; c < species[s].conformers.size(); ++c) {
-                std::vector<std::pair<Vec3, Quat>> mine;
-                const Conformer& conf = species[s].conformers[c];
-                const PackStructureFile& f = conf.file;
-                const Vec3 head_body = Vec3(float(f.x[conf.head]), float(f.y[conf.head]), float(f.z[conf.head])) - conf.centroid;
-                std::vector<double> mass(f.x.size());
-                for (size_t a = 0; a < f.x.size(); ++a) mass[a] = element_mass(f.elements[a]);
-                for (const LipidPose& p : poses[l]) {
-                    if (p.species != s || p.conformer != c) continue;
-                    const Quat q = upright(conf.up, normal, p.spin);
-                    // The centroid over the lattice point, at its patch height, or so that the
-                    // head atom lies on the leaflet's plane.
-                    const float height = conf.patch ? conf.height : float(z_plane[l]) - glm::dot(head_body, conf.up);
-                    const Vec3 centre(p.centre_xy.x, p.centre_xy.y, l == 0 ? height : -height);
-                    mine.push_back({centre, q});
-                    if (rq.water > 0) {
-                        const glm::mat3 r = glm::mat3_cast(q);
-                        for (size_t a = 0; a < f.x.size(); ++a) {
-                            const Vec3 w = world_point(r, centre, Vec3(float(f.x[a]), float(f.y[a]), float(f.z[a])) - conf.centroid);
-                            add_solute(w.z, mass[a]);
-                        }
-                    }
-                }
-                if (mine.empty()) continue;
-                PackStructure st;
-                st.path = f.path;
-                st.number = mine.size();
-                st.place = false;
-                st.inside_periodic_box = false;
-                st.resnumbers = 3;
-                st.chain = l == 0 ? 'U' : 'L';
-                add_structure(st, f, l == 0 ? BilayerRole::upper_lipid : BilayerRole::lower_lipid, &conf,
-                              species[s].label, std::move(mine));
-                b.net_charge += species[s].charge * double(st.number);
-            }
-    }
-    // ---- proteins (fixed while water is placed around them) ----
-    for (const PlacedProtein& p : proteins) {
-        PackStructure st;
-        st.path = p.name;
-        st.number = 1;
-        st.fixed = true;
-        st.fixed_pose[0] = p.shift[0];
-        st.fixed_pose[1] = p.shift[1];
-        st.fixed_pose[2] = p.shift[2];
-        st.resnumbers = 1;
-        add_structure(st, p.file, BilayerRole::protein, nullptr, "", {});
-        for (size_t a = 0; a < p.file.x.size(); ++a) add_solute(p.file.z[a] + p.shift[2], element_mass(p.file.elements[a]));
-    }
-    // ---- water and ions ----
-    if (rq.water > 0) {
-        PackStructureFile water;
-        {
-            const std::string path = rq.water_file.empty() ? openmm_tip3p : rq.water_file;
-            check_input_file(path);
-            const PackStructureFile whole = read_pack_structure(path, "pdb", 0, true, false);
-            water = split_residues(whole).at(0);
-            water.path = path;
-            double wm = 0;
-            for (const std::string& e : water.elements) wm += element_mass(e);
-            need(water.x.size() == 3 && std::abs(wm - water_molar_mass) < 0.1,
-                 fmt::format("{}: the first residue is not a water molecule (3 atoms, 18.015 g/mol)", path));
-        }
-        const double slab[2] = {(z_hi - b.water_from) * area, (-b.water_from - z_lo) * area};
-        double count[2];
-        for (int k = 0; k < 2; ++k) {
-            const double free_volume = slab[k] - solute_volume[k];
-            need(free_volume > 0, "the water slabs are filled by the proteins: give more --water");
-            count[k] = water_density * free_volume / (water_molar_mass * cubic_angstrom_per_dalton);
-        }
-        const double total_water = count[0] + count[1];
-        const int64_t pairs = std::llround(rq.salt * total_water / water_molarity);
-        const int64_t q = std::llround(b.net_charge);
-        if (std::abs(b.net_charge - double(q)) > 1e-6)
-            notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", b.net_charge, q));
-        b.sodium = uint64_t(pairs + std::max<int64_t>(0, -q));
-        b.chloride = uint64_t(pairs + std::max<int64_t>(0, q));
-        const uint64_t waters = uint64_t(std::max<int64_t>(0, std::llround(total_water) - int64_t(b.sodium + b.chloride)));
-        b.waters = waters;
-        const PackStructureFile sodium = ion_file("SOD", "NA"), chloride = ion_file("CLA", "CL");
-        // One slab of water and ions from the upper surface through the periodic boundary to the
-        // lower one (z in [water_from, box - water_from] before they are wrapped back): no wall
-        // where the two sides meet, so no layer missing there.
-        auto slab_structure = [&](const PackStructureFile& f, uint64_t number, BilayerRole role, char chain) {
-            if (number == 0) return;
-            PackStructure st;
-            st.path = f.path;
-            st.number = number;
-            st.inside_periodic_box = false;
-            st.resnumbers = 3;
-            st.chain = chain;
-            st.jitter = 0.5; // a liquid, not the lattice's layers
-            Constraint box;
-            box.shape = ConstraintShape::box;
-            box.p[0] = 0; box.p[1] = 0;
-            box.p[3] = lx; box.p[4] = ly;
-            box.p[2] = b.water_from;
-            box.p[5] = (z_hi - z_lo) - b.water_from;
-            st.constraints.push_back({box, {}});
-            add_structure(st, f, role, nullptr, "", {});
-        };
-        slab_structure(water, waters, BilayerRole::water, 'W');
-        slab_structure(sodium, b.sodium, BilayerRole::sodium, 'I');
-        slab_structure(chloride, b.chloride, BilayerRole::chloride, 'I');
-        notes.push_back(fmt::format("water: {} molecules at {:g} g/cm³ in |z| >= {:.1f} Å, less the volume of the lipid and protein atoms there at {:g} g/cm³; "
-                                    "{} Na+ and {} Cl- ({} pairs for {:g} mol/L, counter-ions for {:+d} e), each in place of a water",
-                                    waters, water_density, b.water_from, solute_density, b.sodium, b.chloride, pairs, rq.salt, q));
-    } else if (std::abs(b.net_charge) > 1e-6) {
-        notes.push_back(fmt::format("net charge {:+g} e is not neutralised: there is no water (--water)", b.net_charge));
-    }
-    // ---- the scene: water and ions placed by the packer, lipids posed here ----
-    try {
-        b.pack = build_pack_scene(in, b.files, rq.seed);
-    } catch (const PackInputError& e) {
-        throw std::runtime_error(std::string("bilayer: ") + e.what());
-    }
-    Scene& scene = b.pack.scene;
-    scene.leaflet_normal = Vec3(0, 0, 1);
-    scene.centre = Vec3(0.0f);
-    std::map<std::string, int32_t> species_group; // conformers of a species may swap
-    for (const std::string& label : b.species)
-        if (!label.empty() && !species_group.count(label)) species_group.emplace(label, int32_t(species_group.size()));
-    {
-        size_t m = 0;
-        for (size_t s = 0; s < in.structures.size(); ++s) {
-            const auto& mine = structure_poses[s];
-            for (uint64_t c = 0; c < in.structures[s].number; ++c, ++m) {
-                if (b.role[s] == BilayerRole::upper_lipid || b.role[s] == BilayerRole::lower_lipid) {
-                    // A leaflet spring holds its centroid's height and its axis (planar leaflets).
-                    Molecule& mol = scene.molecules[m];
-                    mol.position = mine[c].first;
-                    mol.orientation = mine[c].second;
-                    mol.leaflet = b.role[s] == BilayerRole::upper_lipid ? Leaflet::outer : Leaflet::inner;
-                    mol.target_radius = mol.position.z;
-                } else if (b.role[s] == BilayerRole::protein && !rq.fixed_proteins) {
-                    // A free rigid body that keeps the orientation of its file.
-                    scene.fixed[m] = 0;
-                    scene.type_constraints[s].fixed_orientation = true;
-                }
-            }
-            if (!b.species[s].empty()) {
-                // The lipid's own axis and extents along it (build_pack_scene gives every type z).
-                MoleculeType& t = scene.types[s];
-                t.name = b.species[s];
-                t.up = structure_up[s];
-                t.extent_below = t.extent_above = 0;
-                for (const BodyAtom& a : t.atoms) {
-                    t.extent_below = std::max(t.extent_below, -glm::dot(a.position, t.up));
-                    t.extent_above = std::max(t.extent_above, glm::dot(a.position, t.up));
-                }
-                t.head_height = t.extent_below + glm::dot(t.atoms[b.head_atom[s]].position, t.up);
-            }
-            if (!b.species[s].empty()) scene.type_constraints[s].conformer_group = species_group.at(b.species[s]);
-        }
-    }
-    for (const std::string& n : b.pack.notes) notes.push_back(n);
+    BilayerBuilder builder(rq, b);
+    builder.size_plane();
+    builder.read_lipids();
+    builder.choose_tiles();
+    builder.place_phosphate_planes();
+    builder.size_box_along_z();
+    builder.place_proteins();
+    builder.lay_out_leaflets();
+    builder.add_lipid_structures();
+    builder.add_protein_structures();
+    builder.add_water_and_ions();
+    builder.make_scene();
     return b;
 }
 
