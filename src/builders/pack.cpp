@@ -132,17 +132,12 @@ double grown_region_volume(const std::vector<const Constraint*>& whole, double r
     return v;
 }
 
-} // namespace
-
-PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
-                           uint64_t seed) {
-    if (files.size() != input.structures.size())
-        throw std::invalid_argument("build_pack_scene: one structure file per structure");
-    PackScene pack;
+// ---- one molecule type per structure ----
+// Appends a type and a constraint set per structure to the scene; returns each file's centroid.
+std::vector<Vec3> add_types(const PackInput& input, const std::vector<PackStructureFile>& files, PackScene& pack) {
     Scene& scene = pack.scene;
     const double half_tol = input.tolerance / 2;
     const size_t ns = input.structures.size();
-    // ---- one molecule type per structure ----
     std::vector<Vec3> centroid(ns);
     for (size_t s = 0; s < ns; ++s) {
         const PackStructureFile& f = files[s];
@@ -192,18 +187,20 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         set.fixed_orientation = st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2];
         scene.type_constraints.push_back(std::move(set));
     }
-    if (input.periodic) {
-        scene.periodic.lo = Vec3(float(input.pbc_lo[0]), float(input.pbc_lo[1]), float(input.pbc_lo[2]));
-        scene.periodic.hi = Vec3(float(input.pbc_hi[0]), float(input.pbc_hi[1]), float(input.pbc_hi[2]));
-    }
-    // ---- molecules in output order; fixed ones posed ----
+    return centroid;
+}
+
+// ---- molecules in output order; fixed ones posed ----
+// Appends every molecule; returns the world positions of the fixed molecules' atoms.
+std::vector<Vec3> add_molecules(const PackInput& input, const std::vector<Vec3>& centroid, PackScene& pack) {
+    Scene& scene = pack.scene;
     uint64_t total = 0;
     for (const PackStructure& st : input.structures) total += st.number;
     if (total > 2000000000ull) throw PackInputError(0, "more than 2e9 molecules");
     scene.molecules.reserve(total);
     scene.fixed.reserve(total);
     std::vector<Vec3> fixed_atoms;
-    for (size_t s = 0; s < ns; ++s) {
+    for (size_t s = 0; s < input.structures.size(); ++s) {
         const PackStructure& st = input.structures[s];
         for (uint64_t c = 0; c < st.number; ++c) {
             Molecule m;
@@ -232,11 +229,16 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
             pack.copy_of.push_back(uint32_t(c));
         }
     }
-    // ---- the region of every free structure, grouped by identical regions ----
-    Random rng(seed);
+    return fixed_atoms;
+}
+
+// ---- the region of every free structure, grouped by identical regions ----
+// The structures placed here, grouped by the text of their constraints, in the order each
+// region first appears.
+std::vector<std::vector<size_t>> region_groups(const PackInput& input, const Scene& scene) {
     std::map<std::string, std::vector<size_t>> groups; // region text -> structures
     std::vector<std::string> order;
-    for (size_t s = 0; s < ns; ++s) {
+    for (size_t s = 0; s < input.structures.size(); ++s) {
         if (input.structures[s].fixed || !input.structures[s].place) continue;
         std::string key;
         for (const auto& e : scene.type_constraints[s].entries) {
@@ -247,10 +249,16 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         if (!groups.count(key)) order.push_back(key);
         groups[key].push_back(s);
     }
-    // Bounding box of everything bounded in the input, for regions bounded by nothing (planes).
-    Box everything;
+    std::vector<std::vector<size_t>> out;
+    for (const std::string& key : order) out.push_back(groups[key]);
+    return out;
+}
+
+// Bounding box of everything bounded in the input (regions and fixed atoms), for regions
+// bounded by nothing (planes); false when nothing is bounded.
+bool bound_everything(const Scene& scene, const std::vector<Vec3>& fixed_atoms, Box& everything) {
     bool any_bounded = false;
-    for (size_t s = 0; s < ns; ++s)
+    for (size_t s = 0; s < scene.type_constraints.size(); ++s)
         for (const auto& e : scene.type_constraints[s].entries) {
             Vec3 lo, hi;
             if (e.constraint.bounds(lo, hi)) {
@@ -265,24 +273,72 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         everything.lo = glm::min(everything.lo, w);
         everything.hi = glm::max(everything.hi, w);
     }
-    for (const std::string& key : order) {
-        const std::vector<size_t>& members = groups[key];
-        const size_t s0 = members[0];
-        const PackStructure& st0 = input.structures[s0];
-        float reach = 0; // largest molecule radius in the group
-        uint64_t count = 0, atoms = 0;
+    return any_bounded;
+}
+
+// Constraint c on atoms up to `lever` from the centre, relaxed by that distance: a necessary
+// condition on the centre; false when it binds nothing or is not relaxed (ellipsoids, cylinders).
+bool relax_for_centre(Constraint& c, double lever) {
+    const double r = lever;
+    bool usable = true;
+    switch (c.shape) {
+    case ConstraintShape::sphere:
+        c.p[3] += c.outside ? -r : r;
+        usable = c.p[3] > 0; // outside a sphere of radius <= 0 binds nothing
+        break;
+    case ConstraintShape::plane: {
+        const double n = std::sqrt(c.p[0] * c.p[0] + c.p[1] * c.p[1] + c.p[2] * c.p[2]);
+        c.p[3] += c.outside ? r * n : -r * n;
+        break;
+    }
+    case ConstraintShape::box:
+        for (int k = 0; k < 3; ++k) {
+            c.p[k] += c.outside ? r : -r;
+            c.p[3 + k] += c.outside ? -r : r;
+            if (!(c.p[3 + k] > c.p[k])) usable = false;
+        }
+        break;
+    case ConstraintShape::cube:
+        for (int k = 0; k < 3; ++k) c.p[k] += c.outside ? r : -r;
+        c.p[3] += c.outside ? -2 * r : 2 * r;
+        usable = c.p[3] > 0;
+        break;
+    default:
+        usable = false; // ellipsoids and cylinders: not relaxed, not used for the centre
+    }
+    return usable;
+}
+
+// Places the molecules of one group of structures that share a region: a jittered lattice of
+// centres over the region's bounding box, then orientations.
+class GroupPlacer {
+public:
+    GroupPlacer(const PackInput& input, PackScene& pack, const std::vector<size_t>& members, Random& rng)
+        : input(input), pack(pack), scene(pack.scene), members(members), s0(members[0]),
+          st0(input.structures[s0]), rng(rng) {
         for (size_t s : members) {
             reach = std::max(reach, scene.types[s].bounding_radius);
             count += input.structures[s].number;
             atoms += input.structures[s].number * scene.types[s].atoms.size();
         }
-        Box box;
-        std::vector<const Constraint*> whole; // constraints on every atom: the centre obeys them too
+    }
+
+    void place(const std::vector<Vec3>& fixed_atoms, const Box& everything, bool any_bounded) {
+        bound_region(everything, any_bounded);
+        const double volume = feasible_volume();
+        check_room();
+        std::vector<Vec3> points = lattice_points(fixed_atoms, volume);
+        if (points.size() < count) add_random_points(points);
+        take_points(points);
+        pose_molecules(points);
+    }
+
+private:
+    // The centre's rules and the box that bounds it.
+    void bound_region(const Box& everything, bool any_bounded) {
         // Constraints on some atoms, relaxed by how far those atoms can be from the centre: a
         // necessary condition on the centre, so that molecules start near where they must end
         // (a leaflet's lipids on its shell, not anywhere inside the vesicle).
-        std::deque<Constraint> relaxed_store;
-        std::vector<const Constraint*> centre_rules;
         for (const auto& e : scene.type_constraints[s0].entries) {
             if (e.atoms.empty()) continue;
             float lever = 0;
@@ -290,34 +346,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
                 for (uint32_t a : e.atoms)
                     if (a < scene.types[s].atoms.size()) lever = std::max(lever, glm::length(scene.types[s].atoms[a].position));
             Constraint c = e.constraint;
-            const double r = lever;
-            bool usable = true;
-            switch (c.shape) {
-            case ConstraintShape::sphere:
-                c.p[3] += c.outside ? -r : r;
-                usable = c.p[3] > 0; // outside a sphere of radius <= 0 binds nothing
-                break;
-            case ConstraintShape::plane: {
-                const double n = std::sqrt(c.p[0] * c.p[0] + c.p[1] * c.p[1] + c.p[2] * c.p[2]);
-                c.p[3] += c.outside ? r * n : -r * n;
-                break;
-            }
-            case ConstraintShape::box:
-                for (int k = 0; k < 3; ++k) {
-                    c.p[k] += c.outside ? r : -r;
-                    c.p[3 + k] += c.outside ? -r : r;
-                    if (!(c.p[3 + k] > c.p[k])) usable = false;
-                }
-                break;
-            case ConstraintShape::cube:
-                for (int k = 0; k < 3; ++k) c.p[k] += c.outside ? r : -r;
-                c.p[3] += c.outside ? -2 * r : 2 * r;
-                usable = c.p[3] > 0;
-                break;
-            default:
-                usable = false; // ellipsoids and cylinders: not relaxed, not used for the centre
-            }
-            if (!usable) continue;
+            if (!relax_for_centre(c, lever)) continue;
             relaxed_store.push_back(c);
             centre_rules.push_back(&relaxed_store.back());
         }
@@ -341,78 +370,73 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         for (int k = 0; k < 3; ++k)
             if (!(box.hi[k] > box.lo[k]))
                 throw PackInputError(st0.line, "the region of this structure is empty (its constraints do not overlap)");
-        // Feasible fraction of the box, by 4096 samples.
+    }
+
+    // A uniform random point of the box.
+    Vec3 random_point() {
+        return box.lo + (box.hi - box.lo) * Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+    }
+
+    // Feasible volume of the box, by 4096 samples.
+    double feasible_volume() {
         uint32_t inside = 0;
         const uint32_t samples = 4096;
         for (uint32_t i = 0; i < samples; ++i) {
-            const Vec3 p = box.lo + (box.hi - box.lo) * Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+            const Vec3 p = random_point();
             inside += satisfies(centre_rules, p);
         }
         if (inside == 0)
             throw PackInputError(st0.line, "the region of this structure is empty (no point satisfies all its constraints)");
-        const double volume = box.volume() * inside / samples;
-        // Molecules whose atoms keep `tolerance` apart have disjoint unions of balls of radius
-        // tolerance / 2 around their atoms, and those unions lie in the region grown by that
-        // radius: more union volume than that is infeasible for certain.
-        {
-            double needed = 0;
-            for (size_t s : members)
-                needed += double(input.structures[s].number) * union_volume_lower_bound(scene.types[s], half_tol);
-            double room = grown_region_volume(whole, half_tol);
-            if (input.periodic)
-                room = std::min(room, (input.pbc_hi[0] - input.pbc_lo[0]) * (input.pbc_hi[1] - input.pbc_lo[1]) *
-                                          (input.pbc_hi[2] - input.pbc_lo[2]));
-            if (std::isfinite(room) && needed > room)
-                throw PackInputError(st0.line, fmt::format(
-                    "infeasible: {} molecules ({} atoms) need at least {:.0f} Å^3 at tolerance {:g} Å, but their region holds at most {:.0f} Å^3",
-                    count, atoms, needed, input.tolerance, room));
-        }
+        return box.volume() * inside / samples;
+    }
+
+    // Molecules whose atoms keep `tolerance` apart have disjoint unions of balls of radius
+    // tolerance / 2 around their atoms, and those unions lie in the region grown by that
+    // radius: more union volume than that is infeasible for certain.
+    void check_room() const {
+        const double half_tol = input.tolerance / 2;
+        double needed = 0;
+        for (size_t s : members)
+            needed += double(input.structures[s].number) * union_volume_lower_bound(scene.types[s], half_tol);
+        double room = grown_region_volume(whole, half_tol);
+        if (input.periodic)
+            room = std::min(room, (input.pbc_hi[0] - input.pbc_lo[0]) * (input.pbc_hi[1] - input.pbc_lo[1]) *
+                                      (input.pbc_hi[2] - input.pbc_lo[2]));
+        if (std::isfinite(room) && needed > room)
+            throw PackInputError(st0.line, fmt::format(
+                "infeasible: {} molecules ({} atoms) need at least {:.0f} Å^3 at tolerance {:g} Å, but their region holds at most {:.0f} Å^3",
+                count, atoms, needed, input.tolerance, room));
+    }
+
+    // Lattice spacing for about `count` points in the region; shrink until enough (at most
+    // 40 tries). Points near fixed atoms (and, under pbc, their images) are left out.
+    std::vector<Vec3> lattice_points(const std::vector<Vec3>& fixed_atoms, double volume) {
         // Fixed atoms to keep clear of.
         const double clear = reach + input.tolerance;
-        // Lattice spacing for about `count` points in the region; shrink until enough.
-        double spacing = std::cbrt(volume / double(count));
+        spacing = std::cbrt(volume / double(count));
         std::vector<Vec3> points;
         for (int attempt = 0; attempt < 40; ++attempt) {
             points.clear();
             std::unordered_set<uint64_t> blocked;
             const double cell = std::max({spacing, clear / 3, 1e-3}); // at most 7^3 cells per fixed atom
-            if (!fixed_atoms.empty()) {
-                const int r = int(std::ceil(clear / cell));
-                // Under pbc, the fixed atoms' periodic images that reach the region block too.
-                std::vector<Vec3> images;
-                if (input.periodic) {
-                    const Vec3 period(float(input.pbc_hi[0] - input.pbc_lo[0]), float(input.pbc_hi[1] - input.pbc_lo[1]),
-                                      float(input.pbc_hi[2] - input.pbc_lo[2]));
-                    const Vec3 near_lo = box.lo - Vec3(float(clear)), near_hi = box.hi + Vec3(float(clear));
-                    for (const Vec3& w : fixed_atoms)
-                        for (int a = -1; a <= 1; ++a)
-                            for (int b = -1; b <= 1; ++b)
-                                for (int c = -1; c <= 1; ++c) {
-                                    if (a == 0 && b == 0 && c == 0) continue;
-                                    const Vec3 p = w + Vec3(float(a), float(b), float(c)) * period;
-                                    if (glm::all(glm::greaterThanEqual(p, near_lo)) && glm::all(glm::lessThanEqual(p, near_hi))) images.push_back(p);
-                                }
-                }
-                auto block = [&](const Vec3& w) {
-                    const int64_t i = int64_t(std::floor((w.x - box.lo.x) / cell)), j = int64_t(std::floor((w.y - box.lo.y) / cell)),
-                                  k = int64_t(std::floor((w.z - box.lo.z) / cell));
-                    if (std::abs(i) > (1 << 19) || std::abs(j) > (1 << 19) || std::abs(k) > (1 << 19)) return;
-                    for (int a = -r; a <= r; ++a)
-                        for (int b = -r; b <= r; ++b)
-                            for (int c = -r; c <= r; ++c) blocked.insert(cell_key(i + a, j + b, k + c));
-                };
-                for (const Vec3& w : fixed_atoms) block(w);
-                for (const Vec3& w : images) block(w);
-            }
+            if (!fixed_atoms.empty()) block_fixed(fixed_atoms, clear, cell, blocked);
             const Vec3 offset = Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) * float(spacing);
             const Vec3 extent = box.hi - box.lo;
             const int64_t n[3] = {int64_t(extent.x / spacing) + 1, int64_t(extent.y / spacing) + 1, int64_t(extent.z / spacing) + 1};
             if (double(n[0]) * n[1] * n[2] > 4e8)
                 throw PackInputError(st0.line, "the region of this structure is too large for its number of molecules");
-            for (int64_t k = 0; k < n[2]; ++k)
-                for (int64_t j = 0; j < n[1]; ++j)
+            // The point's offsets along each axis, each a rounded product of its own (computed
+            // ahead of the loop, so that a compiler cannot fuse them into the sum below: the
+            // starting points stay bit for bit as they were).
+            const float step = float(spacing);
+            std::vector<float> along_x(static_cast<size_t>(n[0]));
+            for (int64_t i = 0; i < n[0]; ++i) along_x[size_t(i)] = float(i) * step;
+            for (int64_t k = 0; k < n[2]; ++k) {
+                const float along_z = float(k) * step;
+                for (int64_t j = 0; j < n[1]; ++j) {
+                    const float along_y = float(j) * step;
                     for (int64_t i = 0; i < n[0]; ++i) {
-                        const Vec3 p = box.lo + offset + Vec3(float(i), float(j), float(k)) * float(spacing);
+                        const Vec3 p = box.lo + offset + Vec3(along_x[size_t(i)], along_y, along_z);
                         if (p.x > box.hi.x || p.y > box.hi.y || p.z > box.hi.z) continue;
                         if (!satisfies(centre_rules, p)) continue;
                         if (!blocked.empty()) {
@@ -423,45 +447,86 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
                         }
                         points.push_back(p);
                     }
+                }
+            }
             if (points.size() >= count) break;
             spacing *= 0.93;
         }
-        if (points.size() < count) {
-            // Too few lattice points (a tiny or thin region): uniform random points instead.
-            pack.notes.push_back(fmt::format("structure '{}' (line {}): its region is small for {} molecules; they start at random points", st0.path, st0.line, count));
-            while (points.size() < count) {
-                const Vec3 p = box.lo + (box.hi - box.lo) * Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
-                if (satisfies(centre_rules, p) || points.size() % 1000000 == 999999) points.push_back(p);
-            }
+        return points;
+    }
+
+    // The cells (of size `cell` from the box's corner) within `clear` of a fixed atom.
+    void block_fixed(const std::vector<Vec3>& fixed_atoms, double clear, double cell,
+                     std::unordered_set<uint64_t>& blocked) const {
+        const int r = int(std::ceil(clear / cell));
+        // Under pbc, the fixed atoms' periodic images that reach the region block too.
+        std::vector<Vec3> images;
+        if (input.periodic) {
+            const Vec3 period(float(input.pbc_hi[0] - input.pbc_lo[0]), float(input.pbc_hi[1] - input.pbc_lo[1]),
+                              float(input.pbc_hi[2] - input.pbc_lo[2]));
+            const Vec3 near_lo = box.lo - Vec3(float(clear)), near_hi = box.hi + Vec3(float(clear));
+            for (const Vec3& w : fixed_atoms)
+                for (int a = -1; a <= 1; ++a)
+                    for (int b = -1; b <= 1; ++b)
+                        for (int c = -1; c <= 1; ++c) {
+                            if (a == 0 && b == 0 && c == 0) continue;
+                            const Vec3 p = w + Vec3(float(a), float(b), float(c)) * period;
+                            if (glm::all(glm::greaterThanEqual(p, near_lo)) && glm::all(glm::lessThanEqual(p, near_hi))) images.push_back(p);
+                        }
         }
-        // Random subset in random order (Fisher-Yates with the portable generator), jittered.
+        auto block = [&](const Vec3& w) {
+            const int64_t i = int64_t(std::floor((w.x - box.lo.x) / cell)), j = int64_t(std::floor((w.y - box.lo.y) / cell)),
+                          k = int64_t(std::floor((w.z - box.lo.z) / cell));
+            if (std::abs(i) > (1 << 19) || std::abs(j) > (1 << 19) || std::abs(k) > (1 << 19)) return;
+            for (int a = -r; a <= r; ++a)
+                for (int b = -r; b <= r; ++b)
+                    for (int c = -r; c <= r; ++c) blocked.insert(cell_key(i + a, j + b, k + c));
+        };
+        for (const Vec3& w : fixed_atoms) block(w);
+        for (const Vec3& w : images) block(w);
+    }
+
+    // Too few lattice points (a tiny or thin region): uniform random points instead.
+    void add_random_points(std::vector<Vec3>& points) {
+        pack.notes.push_back(fmt::format("structure '{}' (line {}): its region is small for {} molecules; they start at random points", st0.path, st0.line, count));
+        while (points.size() < count) {
+            const Vec3 p = random_point();
+            if (satisfies(centre_rules, p) || points.size() % 1000000 == 999999) points.push_back(p);
+        }
+    }
+
+    // Random subset in random order (Fisher-Yates with the portable generator). Which point
+    // goes to which structure stays random (a mixture stays mixed), but each structure's
+    // molecules take their points in Morton (Z-curve) order: molecules close in the list are
+    // then close in space, so the solver's passes over molecules read their neighbours from
+    // cache (a random order made every stage several times slower).
+    void take_points(std::vector<Vec3>& points) {
         for (size_t i = 0; i < count; ++i) std::swap(points[i], points[i + rng.below(points.size() - i)]);
-        // Which point goes to which structure stays random (a mixture stays mixed), but each
-        // structure's molecules take their points in Morton (Z-curve) order: molecules close in
-        // the list are then close in space, so the solver's passes over molecules read their
-        // neighbours from cache (a random order made every stage several times slower).
-        {
-            auto morton = [&](Vec3 p) {
-                uint64_t key = 0;
-                const Vec3 f = (p - box.lo) / float(spacing);
-                const uint64_t c[3] = {uint64_t(std::clamp(f.x, 0.0f, 2097151.0f)), uint64_t(std::clamp(f.y, 0.0f, 2097151.0f)),
-                                       uint64_t(std::clamp(f.z, 0.0f, 2097151.0f))};
-                for (int bit = 20; bit >= 0; --bit)
-                    for (int a = 0; a < 3; ++a) key = key << 1 | ((c[a] >> bit) & 1);
-                return key;
-            };
-            size_t begin = 0;
-            for (size_t s : members) {
-                const size_t end = begin + input.structures[s].number;
-                std::vector<std::pair<uint64_t, Vec3>> keyed(end - begin);
-                for (size_t i = begin; i < end; ++i) keyed[i - begin] = {morton(points[i]), points[i]};
-                std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) {
-                    return std::tie(a.first, a.second.x, a.second.y, a.second.z) < std::tie(b.first, b.second.x, b.second.y, b.second.z);
-                });
-                for (size_t i = begin; i < end; ++i) points[i] = keyed[i - begin].second;
-                begin = end;
-            }
+        auto morton = [&](Vec3 p) {
+            uint64_t key = 0;
+            const Vec3 f = (p - box.lo) / float(spacing);
+            const uint64_t c[3] = {uint64_t(std::clamp(f.x, 0.0f, 2097151.0f)), uint64_t(std::clamp(f.y, 0.0f, 2097151.0f)),
+                                   uint64_t(std::clamp(f.z, 0.0f, 2097151.0f))};
+            for (int bit = 20; bit >= 0; --bit)
+                for (int a = 0; a < 3; ++a) key = key << 1 | ((c[a] >> bit) & 1);
+            return key;
+        };
+        size_t begin = 0;
+        for (size_t s : members) {
+            const size_t end = begin + input.structures[s].number;
+            std::vector<std::pair<uint64_t, Vec3>> keyed(end - begin);
+            for (size_t i = begin; i < end; ++i) keyed[i - begin] = {morton(points[i]), points[i]};
+            std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) {
+                return std::tie(a.first, a.second.x, a.second.y, a.second.z) < std::tie(b.first, b.second.x, b.second.y, b.second.z);
+            });
+            for (size_t i = begin; i < end; ++i) points[i] = keyed[i - begin].second;
+            begin = end;
         }
+    }
+
+    // Each molecule of the group at its point, jittered, and a random orientation (uniform, or
+    // within constrain_rotation's bounds).
+    void pose_molecules(const std::vector<Vec3>& points) {
         size_t next = 0;
         const float jitter = float(input.structures[s0].jitter * spacing);
         for (size_t mi = 0; mi < scene.molecules.size(); ++mi) {
@@ -487,6 +552,42 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
             }
         }
     }
+
+    const PackInput& input;
+    PackScene& pack;
+    Scene& scene;
+    const std::vector<size_t>& members;
+    const size_t s0;          // the first structure: the group's region is its
+    const PackStructure& st0;
+    Random& rng;
+    float reach = 0;          // largest molecule radius in the group
+    uint64_t count = 0, atoms = 0;
+    Box box;
+    std::vector<const Constraint*> whole; // constraints on every atom: the centre obeys them too
+    std::deque<Constraint> relaxed_store; // the relaxed constraints centre_rules points to
+    std::vector<const Constraint*> centre_rules;
+    double spacing = 0;       // Å, the lattice's
+};
+
+} // namespace
+
+PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
+                           uint64_t seed) {
+    if (files.size() != input.structures.size())
+        throw std::invalid_argument("build_pack_scene: one structure file per structure");
+    PackScene pack;
+    Scene& scene = pack.scene;
+    const std::vector<Vec3> centroid = add_types(input, files, pack);
+    if (input.periodic) {
+        scene.periodic.lo = Vec3(float(input.pbc_lo[0]), float(input.pbc_lo[1]), float(input.pbc_lo[2]));
+        scene.periodic.hi = Vec3(float(input.pbc_hi[0]), float(input.pbc_hi[1]), float(input.pbc_hi[2]));
+    }
+    const std::vector<Vec3> fixed_atoms = add_molecules(input, centroid, pack);
+    Random rng(seed);
+    const std::vector<std::vector<size_t>> groups = region_groups(input, scene);
+    Box everything;
+    const bool any_bounded = bound_everything(scene, fixed_atoms, everything);
+    for (const std::vector<size_t>& members : groups) GroupPlacer(input, pack, members, rng).place(fixed_atoms, everything, any_bounded);
     // ---- per-atom radii in molecule order ----
     pack.atom_radius.reserve(scene.atom_count());
     for (const Molecule& m : scene.molecules)
