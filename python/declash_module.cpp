@@ -24,6 +24,8 @@
 #include "declash/engine/preset.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/engine/solver.hpp"
+#include "declash/io/mmcif_write.hpp"
+#include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
 
 namespace py = pybind11;

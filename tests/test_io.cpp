@@ -6,6 +6,8 @@
 
 #include <glm/geometric.hpp>
 
+#include "declash/io/mmcif_write.hpp"
+#include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
 #include "declash/builders/vesicle.hpp"
 #include "test_util.hpp"

@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "declash/engine/preset.hpp"
-#include "declash/io/structure_io.hpp"
+#include "declash/io/output_files.hpp"
 #include "viewer_app.hpp"
 
 namespace {

@@ -23,7 +23,7 @@
 #include "camera.hpp"
 #include "offscreen.hpp"
 #include "declash/engine/preset.hpp"
-#include "declash/io/structure_io.hpp"
+#include "declash/io/output_files.hpp"
 #include "solver_worker.hpp"
 #if defined(DECLASH_HAVE_GPU)
 #include "gpu_driver.hpp"

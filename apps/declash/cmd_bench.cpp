@@ -23,6 +23,7 @@
 
 #include "cli_common.hpp"
 #include "declash/engine/solver.hpp"
+#include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
 #include "declash/builders/vesicle.hpp"
 #if defined(DECLASH_HAVE_GPU)

@@ -10,7 +10,7 @@
 
 #include "cli_common.hpp"
 #include "declash/runs/runs.hpp"
-#include "declash/io/structure_io.hpp"
+#include "declash/io/output_files.hpp"
 
 namespace declash::cli {
 

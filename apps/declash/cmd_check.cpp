@@ -11,6 +11,7 @@
 #include "declash/builders/assembly.hpp"
 #include "declash/engine/clash_check.hpp"
 #include "declash/runs/runs.hpp"
+#include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
 
 namespace declash::cli {

@@ -13,6 +13,7 @@
 #include "declash/engine/clash_check.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/io/structure_edit.hpp"
+#include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
 
 namespace declash::cli {

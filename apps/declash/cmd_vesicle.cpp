@@ -13,7 +13,7 @@
 #include "declash/builders/lipid_mix.hpp"
 #include "declash/engine/preset.hpp"
 #include "declash/engine/solver.hpp"
-#include "declash/io/structure_io.hpp"
+#include "declash/io/output_files.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/builders/vesicle.hpp"
 

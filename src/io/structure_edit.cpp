@@ -1,6 +1,6 @@
 // Editing the coordinates of a structure file in place, through gemmi (the second and last
 // translation unit that includes gemmi's headers; the writers' implementations are compiled in
-// src/structure_io.cpp).
+// src/io/mmcif_write.cpp).
 #include "declash/io/structure_edit.hpp"
 
 #include <gemmi/cif.hpp>

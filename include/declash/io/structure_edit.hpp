@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
 
 namespace declash {

@@ -1,10 +1,9 @@
-// Reading molecules from PDB/mmCIF (plain or .gz) and writing scenes as mmCIF, through gemmi.
-// gemmi is included only by src/io/structure_io.cpp (its headers compile slowly).
+// Reading molecules and atom tables from PDB/mmCIF (plain or .gz), through gemmi (in
+// src/io/structure_read.cpp; its headers compile slowly, so no header here includes them).
+// Writing: output_files.hpp (files of a run, gzip) and mmcif_write.hpp (scenes as mmCIF).
 #pragma once
 
 #include <cstdint>
-#include <cstdio>
-#include <functional>
 #include <string>
 #include <vector>
 
@@ -64,55 +63,5 @@ AtomTable read_atom_table(const std::string& path);
 // Refuses (std::runtime_error, naming the path) an input path that does not exist, is a
 // directory or is an empty file.
 void check_input_file(const std::string& path);
-
-// Refuses (std::runtime_error) an output path that is a directory, in a missing or unwritable
-// directory, or that exists while overwrite is false. Call before any long work.
-void check_output_path(const std::string& path, bool overwrite);
-
-// gzip level of every output whose path ends in .gz (see docs/io.md for the measured trade-off).
-constexpr int gzip_output_level = 1;
-
-// Output files of one run (a path ending in .gz is written gzip-compressed), each written to a temporary file beside its path and published
-// together by publish(): a run that fails before publishing leaves nothing behind, and without
-// overwrite no existing file (even one that appeared while the run went on) is replaced.
-class OutputBatch {
-public:
-    explicit OutputBatch(bool overwrite);
-    ~OutputBatch(); // removes temporaries that were not published
-    OutputBatch(const OutputBatch&) = delete;
-    OutputBatch& operator=(const OutputBatch&) = delete;
-
-    void add_text(const std::string& path, const std::string& text);
-    // Streams a file: `write` writes its text to the FILE* of the temporary (a .gz path is
-    // written to memory first, then compressed). Nothing of the text is held in memory otherwise.
-    void add_stream(const std::string& path, const std::function<void(std::FILE*)>& write);
-    // The scene as mmCIF: one residue per molecule (chains of at most 9999 residues), the
-    // original atom names and elements, and exactly the given world coordinates (per atom in
-    // molecule order, e.g. the ones the solver verified).
-    void add_scene_mmcif(const std::string& path, const Scene& scene, const std::string& title,
-                         const float* x, const float* y, const float* z);
-    void publish();
-
-private:
-    struct Item {
-        std::string path, tmp;
-    };
-    std::vector<Item> items_;
-    bool overwrite_;
-};
-
-// The mmCIF text add_scene_mmcif writes. Its _atom_site rows are formatted straight into the
-// text (`fast`, the default), or by gemmi's document writer (`gemmi`: the same bytes, about
-// twice the time and far more memory; kept as the reference the fast rows are tested against).
-enum class MmcifRows { fast, gemmi };
-std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
-                             const float* y, const float* z, MmcifRows rows = MmcifRows::fast);
-
-// The text that `write` writes to a FILE*, in memory.
-std::string render_text(const std::function<void(std::FILE*)>& write);
-
-// One-file conveniences (replace an existing file).
-void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);
-void write_file_atomically(const std::string& path, const std::string& text);
 
 } // namespace declash

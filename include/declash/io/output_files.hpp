@@ -1,0 +1,58 @@
+// The files a run writes: checks of an output path before the work, and OutputBatch, which
+// writes every file to a temporary beside its path (gzip-compressed for a .gz path) and
+// publishes them together (src/io/output_files.cpp; add_scene_mmcif in src/io/mmcif_write.cpp).
+#pragma once
+
+#include <cstdio>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "declash/engine/scene.hpp"
+
+namespace declash {
+
+// Refuses (std::runtime_error) an output path that is a directory, in a missing or unwritable
+// directory, or that exists while overwrite is false. Call before any long work.
+void check_output_path(const std::string& path, bool overwrite);
+
+// gzip level of every output whose path ends in .gz (see docs/io.md for the measured trade-off).
+constexpr int gzip_output_level = 1;
+
+// Output files of one run (a path ending in .gz is written gzip-compressed), each written to a temporary file beside its path and published
+// together by publish(): a run that fails before publishing leaves nothing behind, and without
+// overwrite no existing file (even one that appeared while the run went on) is replaced.
+class OutputBatch {
+public:
+    explicit OutputBatch(bool overwrite);
+    ~OutputBatch(); // removes temporaries that were not published
+    OutputBatch(const OutputBatch&) = delete;
+    OutputBatch& operator=(const OutputBatch&) = delete;
+
+    void add_text(const std::string& path, const std::string& text);
+    // Streams a file: `write` writes its text to the FILE* of the temporary (a .gz path is
+    // written to memory first, then compressed). Nothing of the text is held in memory otherwise.
+    void add_stream(const std::string& path, const std::function<void(std::FILE*)>& write);
+    // The scene as mmCIF: one residue per molecule (chains of at most 9999 residues), the
+    // original atom names and elements, and exactly the given world coordinates (per atom in
+    // molecule order, e.g. the ones the solver verified). The text is scene_mmcif_text's
+    // (mmcif_write.hpp).
+    void add_scene_mmcif(const std::string& path, const Scene& scene, const std::string& title,
+                         const float* x, const float* y, const float* z);
+    void publish();
+
+private:
+    struct Item {
+        std::string path, tmp;
+    };
+    std::vector<Item> items_;
+    bool overwrite_;
+};
+
+// The text that `write` writes to a FILE*, in memory.
+std::string render_text(const std::function<void(std::FILE*)>& write);
+
+// One file written alone through an OutputBatch (replaces an existing file).
+void write_file_atomically(const std::string& path, const std::string& text);
+
+} // namespace declash
