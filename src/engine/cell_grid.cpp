@@ -316,28 +316,29 @@ void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
         int64_t lo, hi;
         owned_cells(cells, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
         const uint32_t span = uint32_t(hi - lo), base = uint32_t(lo);
+        // Real atom i into the next slot of its cell (its index, slot and body recorded);
+        // returns the slot, whose coordinates the caller writes.
+        auto claim = [&](size_t i) {
+            const uint32_t s = cursor[cell[i]]++;
+            const uint32_t atom = input_atom ? input_atom[i] : uint32_t(i);
+            g.sorted_atom[s] = atom;
+            g.atom_slot[atom] = s;
+            g.body[s] = body[i];
+            return s;
+        };
         if (!g.periodic) {
             for (size_t i = 0; i < n; ++i) {
-                const uint32_t c = cell[i];
-                if (c - base < span) {
-                    const uint32_t s = cursor[c]++;
-                    const uint32_t atom = input_atom ? input_atom[i] : uint32_t(i);
-                    g.sorted_atom[s] = atom;
-                    g.atom_slot[atom] = s;
+                if (cell[i] - base < span) {
+                    const uint32_t s = claim(i);
                     g.x[s] = x[i]; g.y[s] = y[i]; g.z[s] = z[i];
-                    g.body[s] = body[i];
                 }
             }
         } else {
             // Real atoms at their image inside the box, then the ghosts (stable: real atoms of a
             // padding cell do not exist, ghosts of an interior cell neither).
             for (size_t i = 0; i < n; ++i) {
-                const uint32_t c = cell[i];
-                if (c - base < span) {
-                    const uint32_t s = cursor[c]++;
-                    const uint32_t atom = input_atom ? input_atom[i] : uint32_t(i);
-                    g.sorted_atom[s] = atom;
-                    g.atom_slot[atom] = s;
+                if (cell[i] - base < span) {
+                    const uint32_t s = claim(i);
                     const float p[3] = {x[i], y[i], z[i]};
                     float* out[3] = {&g.x[s], &g.y[s], &g.z[s]};
                     for (int a = 0; a < 3; ++a) {
@@ -345,7 +346,6 @@ void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
                         *out[a] = g.image_position(p[a], k, a);
                         g.image[3 * size_t(s) + size_t(a)] = k;
                     }
-                    g.body[s] = body[i];
                 }
             }
             for (size_t i = n; i < total; ++i) {

@@ -48,6 +48,15 @@ void reject_unknown(const json& obj, std::initializer_list<const char*> known,
         if (!ok) fail("unknown preset key " + where + it.key());
     }
 }
+
+// The sub-object j[name] when present (an object with only the `known` keys), else null.
+const json* section(const json& j, const char* name, std::initializer_list<const char*> known) {
+    if (!j.contains(name)) return nullptr;
+    const json& o = j[name];
+    if (!o.is_object()) fail(std::string(name) + " must be an object");
+    reject_unknown(o, known, std::string(name) + ".");
+    return &o;
+}
 } // namespace
 
 namespace {
@@ -120,20 +129,16 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
         read_field(j, "max_iterations", s.max_iterations, "");
         read_field(j, "seed", s.seed, "");
         read_field(j, "threads", s.threads, "");
-        if (j.contains("thesis")) {
-            const json& t = j["thesis"];
-            if (!t.is_object()) fail("thesis must be an object");
-            reject_unknown(t, {"k_force", "k_torque", "k_spring", "k_spring_torque"}, "thesis.");
+        if (const json* p = section(j, "thesis", {"k_force", "k_torque", "k_spring", "k_spring_torque"})) {
+            const json& t = *p;
             read_field(t, "k_force", s.thesis.k_force, "thesis.");
             read_field(t, "k_torque", s.thesis.k_torque, "thesis.");
             read_field(t, "k_spring", s.thesis.k_spring, "thesis.");
             read_field(t, "k_spring_torque", s.thesis.k_spring_torque, "thesis.");
         }
-        if (j.contains("overlap")) {
-            const json& o = j["overlap"];
-            if (!o.is_object()) fail("overlap must be an object");
-            reject_unknown(o, {"translation_gain", "rotation_gain", "max_step", "skin", "centre_push",
-                               "spring_rate", "spring_angle_rate", "trial_interval", "trials"}, "overlap.");
+        if (const json* p = section(j, "overlap", {"translation_gain", "rotation_gain", "max_step", "skin", "centre_push",
+                                                   "spring_rate", "spring_angle_rate", "trial_interval", "trials"})) {
+            const json& o = *p;
             read_field(o, "translation_gain", s.overlap.translation_gain, "overlap.");
             read_field(o, "rotation_gain", s.overlap.rotation_gain, "overlap.");
             read_field(o, "max_step", s.overlap.max_step, "overlap.");
@@ -144,20 +149,16 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
             read_field(o, "trial_interval", s.overlap.trial_interval, "overlap.");
             read_field(o, "trials", s.overlap.trials, "overlap.");
         }
-        if (j.contains("radii")) {
-            const json& r = j["radii"];
-            if (!r.is_object()) fail("radii must be an object");
-            reject_unknown(r, {"mode", "scale", "tolerance"}, "radii.");
+        if (const json* p = section(j, "radii", {"mode", "scale", "tolerance"})) {
+            const json& r = *p;
             if (r.contains("mode") &&
                 (!r["mode"].is_string() || !parse_radius_mode(r["mode"].get<std::string>(), s.radii.mode)))
                 fail("radii.mode must be \"uniform\", \"vdw\" or \"atom\"");
             read_field(r, "scale", s.radii.scale, "radii.");
             read_field(r, "tolerance", s.radii.tolerance, "radii.");
         }
-        if (j.contains("anchor")) {
-            const json& a = j["anchor"];
-            if (!a.is_object()) fail("anchor must be an object");
-            reject_unknown(a, {"rate", "angle_rate"}, "anchor.");
+        if (const json* p = section(j, "anchor", {"rate", "angle_rate"})) {
+            const json& a = *p;
             read_field(a, "rate", s.anchor.rate, "anchor.");
             read_field(a, "angle_rate", s.anchor.angle_rate, "anchor.");
         }

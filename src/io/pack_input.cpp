@@ -376,28 +376,27 @@ std::string trim(const std::string& s) {
     return a == std::string::npos ? "" : s.substr(a, b - a + 1);
 }
 
-bool parse_double(const std::string& text, double& v) {
+// `text`, trimmed, read by `read` (std::stod, std::stol) to its last character; false when it is
+// empty, unreadable, out of range or followed by anything else.
+template <class T, class Read>
+bool parse_whole(const std::string& text, T& v, Read read) {
     const std::string t = trim(text);
     if (t.empty()) return false;
     size_t used = 0;
     try {
-        v = std::stod(t, &used);
+        v = read(t, &used);
     } catch (...) {
         return false;
     }
     return used == t.size();
 }
 
+bool parse_double(const std::string& text, double& v) {
+    return parse_whole(text, v, [](const std::string& t, size_t* used) { return std::stod(t, used); });
+}
+
 bool parse_int(const std::string& text, long& v) {
-    const std::string t = trim(text);
-    if (t.empty()) return false;
-    size_t used = 0;
-    try {
-        v = std::stol(t, &used);
-    } catch (...) {
-        return false;
-    }
-    return used == t.size();
+    return parse_whole(text, v, [](const std::string& t, size_t* used) { return std::stol(t, used); });
 }
 
 // Element from PDB columns 77-78, else the first letters of the atom name.
