@@ -17,41 +17,25 @@ Usage: /usr/bin/python3 bench/bilayer_md_readiness.py PATH/TO/declash. Exit 0 pa
 libopenmm-plugins, is absent; under CI=true that fails instead).
 """
 import os
-import subprocess
 import sys
-import tempfile
+
+# The suite's OpenMM test holds the shared parts: OpenMM's CPU platform, the one-tile bilayer.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "cli"))
+from bilayer_openmm import openmm_cpu, tile_bilayer  # noqa: E402
 
 ITERATIONS = 100
 
 
-def skip(why):
-    if os.environ.get("CI") == "true":
-        print(f"FAIL: needed in CI, but absent: {why}")
-        sys.exit(1)
-    print(f"SKIP: {why}")
-    sys.exit(77)
-
-
 def main():
     declash = sys.argv[1]
-    try:
-        import numpy as np
-        import openmm as mm
-        from openmm import app, unit
-    except ImportError as e:
-        skip(f"python3-simtk (OpenMM): {e}")
-    names = [mm.Platform.getPlatform(i).getName() for i in range(mm.Platform.getNumPlatforms())]
-    if "CPU" not in names:
-        skip("OpenMM's CPU platform (Debian's libopenmm-plugins)")
+    np, mm, app, unit, platform, threads = openmm_cpu()
     patch = os.path.join(os.path.dirname(app.__file__), "data", "POPC.pdb")
-    ff = app.ForceField("charmm36.xml", "charmm36/water.xml")
+    bilayer, ff = tile_bilayer(declash, app)
 
-    def minimised_max_force(pdb_path, iterations):
-        pdb = app.PDBFile(pdb_path)
+    def minimised_max_force(pdb, iterations):
         system = ff.createSystem(pdb.topology, nonbondedMethod=app.PME, nonbondedCutoff=1.0 * unit.nanometer,
                                  constraints=app.HBonds, rigidWater=True)
-        context = mm.Context(system, mm.VerletIntegrator(0.001), mm.Platform.getPlatformByName("CPU"),
-                             {"Threads": str(os.cpu_count() or 1)})
+        context = mm.Context(system, mm.VerletIntegrator(0.001), platform, threads)
         context.setPositions(pdb.positions)
         context.applyConstraints(1e-6)
         mm.LocalEnergyMinimizer.minimize(context, 10.0, iterations)
@@ -60,12 +44,8 @@ def main():
         forces = state.getForces(asNumpy=True).value_in_unit(unit.kilojoule_per_mole / unit.nanometer)
         return pdb.topology.getNumAtoms(), energy, float(np.linalg.norm(forces, axis=1).max())
 
-    with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "bilayer.pdb")
-        subprocess.run([declash, "bilayer", "--size", "62.9493x66.0849", "--water", "10", "--salt", "0.15",
-                        "-o", out, "-q"], check=True)
-        atoms, energy, fmax = minimised_max_force(out, ITERATIONS)
-    _, patch_energy, patch_fmax = minimised_max_force(patch, ITERATIONS)
+    atoms, energy, fmax = minimised_max_force(bilayer, ITERATIONS)
+    _, patch_energy, patch_fmax = minimised_max_force(app.PDBFile(patch), ITERATIONS)
     print(f"bilayer: {atoms} atoms, after {ITERATIONS} iterations E = {energy:.1f} kJ/mol, max |F| = {fmax:.1f} kJ/mol/nm")
     print(f"OpenMM's POPC patch: after {ITERATIONS} iterations E = {patch_energy:.1f} kJ/mol, max |F| = {patch_fmax:.1f} kJ/mol/nm")
     ok = True

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds declash and runs the whole test suite: unit tests and command-line end-to-end tests
-# (release build), then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer.
+# (release build), then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
+# (at -O1, as the sanitizers recommend: -O0 made the brute-force comparisons several times slower).
 # Prints each stage's time; scripts/slowest_tests.sh lists the ten slowest tests afterwards.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,7 +18,7 @@ echo "release stage: build $((built - start)) s, tests $((SECONDS - built)) s"
 
 asan_start=$SECONDS
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DDECLASH_SANITIZE=address,undefined \
-      -DDECLASH_NATIVE=OFF "${launcher[@]}"
+      -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" "${launcher[@]}"
 cmake --build build-asan -j"$jobs" --target declash_tests declash_view_tests
 asan_built=$SECONDS
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \

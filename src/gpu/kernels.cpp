@@ -99,6 +99,24 @@ uint float_key(float f) {
 
 } // namespace
 
+// The in-workgroup scan of scan_local and scan_blocks: each invocation gives the total of its
+// run, gets the sum of the runs of the invocations before it (Hillis-Steele in shared memory);
+// totals[last] is then the workgroup's total.
+const char* const workgroup_scan = R"(
+shared uint totals[gl_WorkGroupSize.x];
+uint workgroup_offset(uint lid, uint sum) {
+    totals[lid] = sum;
+    barrier();
+    for (uint step = 1u; step < gl_WorkGroupSize.x; step <<= 1) {
+        uint v = lid >= step ? totals[lid - step] : 0u;
+        barrier();
+        totals[lid] += v;
+        barrier();
+    }
+    return lid > 0u ? totals[lid - 1u] : 0u;
+}
+)";
+
 std::string frames() {
     return head() + quaternion + type_info + frame + float_key + binding(b_types) +
            "readonly buffer Types { TypeInfo types[]; };\n" + binding(b_mol_pos) +
@@ -179,8 +197,7 @@ std::string scan_local() {
            binding(b_block_sums) + "writeonly buffer BlockSums { uint block_sums[]; };\n" +
            "const uint per_thread = " + std::to_string(scan_per_thread) + "u;\n" + R"(
 uniform uint length;
-shared uint totals[gl_WorkGroupSize.x];
-void main() {
+)" + std::string(workgroup_scan) + R"(void main() {
     uint lid = gl_LocalInvocationID.x;
     uint group = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
     // A 2D dispatch may round the group count up: the extra groups have no block (uniform exit).
@@ -189,15 +206,7 @@ void main() {
     uint sum = 0u;
     for (uint k = 0u; k < per_thread; ++k)
         if (base + k < length) { sum += data[base + k]; data[base + k] = sum; }
-    totals[lid] = sum;
-    barrier();
-    for (uint step = 1u; step < gl_WorkGroupSize.x; step <<= 1) {
-        uint v = lid >= step ? totals[lid - step] : 0u;
-        barrier();
-        totals[lid] += v;
-        barrier();
-    }
-    uint offset = lid > 0u ? totals[lid - 1u] : 0u;
+    uint offset = workgroup_offset(lid, sum);
     for (uint k = 0u; k < per_thread; ++k)
         if (base + k < length) data[base + k] += offset;
     if (lid == gl_WorkGroupSize.x - 1u) block_sums[group] = totals[lid];
@@ -208,8 +217,7 @@ void main() {
 std::string scan_blocks() {
     return head(scan_group) + binding(b_block_sums) + "buffer BlockSums { uint block_sums[]; };\n" + R"(
 uniform uint blocks;
-shared uint totals[gl_WorkGroupSize.x];
-// One workgroup: each invocation scans a contiguous run of block totals, then the runs' totals.
+)" + std::string(workgroup_scan) + R"(// One workgroup: each invocation scans a contiguous run of block totals, then the runs' totals.
 void main() {
     uint lid = gl_LocalInvocationID.x;
     uint per = (blocks + gl_WorkGroupSize.x - 1u) / gl_WorkGroupSize.x;
@@ -217,15 +225,7 @@ void main() {
     uint sum = 0u;
     for (uint k = 0u; k < per; ++k)
         if (base + k < blocks) { sum += block_sums[base + k]; block_sums[base + k] = sum; }
-    totals[lid] = sum;
-    barrier();
-    for (uint step = 1u; step < gl_WorkGroupSize.x; step <<= 1) {
-        uint v = lid >= step ? totals[lid - step] : 0u;
-        barrier();
-        totals[lid] += v;
-        barrier();
-    }
-    uint offset = lid > 0u ? totals[lid - 1u] : 0u;
+    uint offset = workgroup_offset(lid, sum);
     for (uint k = 0u; k < per; ++k)
         if (base + k < blocks) block_sums[base + k] += offset;
 }

@@ -34,8 +34,9 @@ def skip(why):
     sys.exit(77)
 
 
-def main():
-    declash = sys.argv[1]
+def openmm_cpu():
+    """numpy, openmm, openmm.app, openmm.unit, the CPU platform and its thread property; skips
+    (fails under CI=true) when OpenMM or its CPU platform is absent."""
     try:
         import numpy as np
         import openmm as mm
@@ -45,15 +46,24 @@ def main():
     names = [mm.Platform.getPlatform(i).getName() for i in range(mm.Platform.getNumPlatforms())]
     if "CPU" not in names:
         skip("OpenMM's CPU platform (Debian's libopenmm-plugins)")
-    platform = mm.Platform.getPlatformByName("CPU")
-    threads = {"Threads": str(os.cpu_count() or 1)}
-    ff = app.ForceField("charmm36.xml", "charmm36/water.xml")
+    return np, mm, app, unit, mm.Platform.getPlatformByName("CPU"), {"Threads": str(os.cpu_count() or 1)}
 
+
+def tile_bilayer(declash, app):
+    """The one-tile solvated POPC bilayer declash builds (10 Å of water, 0.15 M NaCl) as an
+    OpenMM PDBFile, and CHARMM36 (charmm36.xml + charmm36/water.xml)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "bilayer.pdb")
         subprocess.run([declash, "bilayer", "--size", "62.9493x66.0849", "--water", "10", "--salt", "0.15",
                         "-o", out, "-q"], check=True)
-        pdb = app.PDBFile(out)  # every residue must match a CHARMM36 template (createSystem raises)
+        pdb = app.PDBFile(out)
+    return pdb, app.ForceField("charmm36.xml", "charmm36/water.xml")
+
+
+def main():
+    declash = sys.argv[1]
+    np, mm, app, unit, platform, threads = openmm_cpu()
+    pdb, ff = tile_bilayer(declash, app)  # every residue must match a CHARMM36 template (createSystem raises)
 
     def system(constrained):
         return ff.createSystem(pdb.topology, nonbondedMethod=app.PME, nonbondedCutoff=1.0 * unit.nanometer,
