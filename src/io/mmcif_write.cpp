@@ -10,8 +10,12 @@
 #include <gemmi/to_mmcif.hpp>
 #include <gemmi/to_pdb.hpp> // compiled here for src/io/structure_edit.cpp too
 
+#include <algorithm>
 #include <map>
+#include <stdexcept>
 #include <sstream>
+#include <unordered_map>
+#include <unordered_set>
 
 #include "declash/io/output_files.hpp"
 
@@ -113,6 +117,32 @@ bool append_atom_site(std::string& out, const gemmi::Structure& st) {
     return true;
 }
 
+// The _struct_asym loop as gemmi's make_mmcif_document writes it (a row per subchain of the
+// first model: its id and the first entity that lists it, or ?), at its place (before
+// _atom_type, else _atom_site, else last), with a hash map from subchain to entity instead of
+// gemmi's search of every entity's subchains for each subchain, which is quadratic in residues.
+void add_struct_asym(gemmi::cif::Block& block, const gemmi::Structure& st) {
+    if (st.models.empty()) return;
+    std::unordered_map<std::string, const gemmi::Entity*> entity_of;
+    for (const gemmi::Entity& ent : st.entities)
+        for (const std::string& sub : ent.subchains) entity_of.emplace(sub, &ent);
+    gemmi::cif::Item item{gemmi::cif::LoopArg{}};
+    gemmi::cif::Loop& loop = item.loop;
+    loop.tags = {"_struct_asym.id", "_struct_asym.entity_id"};
+    for (const gemmi::Chain& chain : st.models[0].chains)
+        for (const gemmi::ConstResidueSpan& sub : chain.subchains()) {
+            const std::string& id = sub.subchain_id();
+            if (id.empty()) continue;
+            const auto it = entity_of.find(id);
+            loop.add_row({id, it != entity_of.end() ? gemmi::cif::quote(it->second->name) : "?"});
+        }
+    auto at = std::find_if(block.items.begin(), block.items.end(), [](const gemmi::cif::Item& item) {
+        return item.type == gemmi::cif::ItemType::Loop && !item.loop.tags.empty() &&
+               (item.loop.tags[0].rfind("_atom_type.", 0) == 0 || item.loop.tags[0].rfind("_atom_site.", 0) == 0);
+    });
+    block.items.insert(at, std::move(item));
+}
+
 // The mmCIF text declash writes for a structure: entry, entity, struct_asym, title, chem_comp,
 // atom_type and atom_site with group_PDB.
 std::string mmcif_text(const gemmi::Structure& st, MmcifRows rows) {
@@ -120,7 +150,7 @@ std::string mmcif_text(const gemmi::Structure& st, MmcifRows rows) {
     groups.block_name = true;
     groups.entry = true;
     groups.entity = true;
-    groups.struct_asym = true;
+    groups.struct_asym = false; // add_struct_asym below: gemmi's looks each subchain up linearly
     groups.title_keywords = true;
     groups.chem_comp = true;
     groups.atom_type = true;
@@ -128,8 +158,9 @@ std::string mmcif_text(const gemmi::Structure& st, MmcifRows rows) {
     groups.cell = st.cell.is_crystal(); // a periodic box only (never gemmi's 1 x 1 x 1 default)
     groups.symmetry = st.cell.is_crystal();
     std::ostringstream header;
-    gemmi::cif::write_cif_to_stream(header, gemmi::make_mmcif_document(st, groups),
-                                    gemmi::cif::Style::PreferPairs);
+    gemmi::cif::Document doc = gemmi::make_mmcif_document(st, groups);
+    add_struct_asym(doc.blocks.at(0), st);
+    gemmi::cif::write_cif_to_stream(header, doc, gemmi::cif::Style::PreferPairs);
     std::string text = header.str();
     size_t atoms = 0;
     for (const gemmi::Model& model : st.models)
@@ -139,10 +170,42 @@ std::string mmcif_text(const gemmi::Structure& st, MmcifRows rows) {
     if (rows == MmcifRows::fast && append_atom_site(text, st)) return text;
     groups.atoms = true; // gemmi writes what the fast rows do not cover
     std::ostringstream full;
-    gemmi::cif::write_cif_to_stream(full, gemmi::make_mmcif_document(st, groups),
-                                    gemmi::cif::Style::PreferPairs);
+    gemmi::cif::Document full_doc = gemmi::make_mmcif_document(st, groups);
+    add_struct_asym(full_doc.blocks.at(0), st);
+    gemmi::cif::write_cif_to_stream(full, full_doc, gemmi::cif::Style::PreferPairs);
     return full.str();
 }
+} // namespace
+
+namespace {
+
+// gemmi::setup_entities for a scene's residues, all non-polymers: one entity per residue name,
+// in order of first appearance, listing its subchains in order. The same entities, subchains and
+// order as setup_entities, in linear time: its ensure_entities looks every subchain up in every
+// entity's subchain list, which is quadratic in residues (a million waters did not finish in
+// 10 minutes).
+void add_entities(gemmi::Structure& st) {
+    gemmi::assign_subchains(st, /*force=*/false);
+    std::map<std::string, size_t> entity_of_name;
+    // A subchain id seen before keeps the entity it has (as get_entity_of finds it): chain "A"'s
+    // residue 11 and chain "A1"'s residue 1 are both "A11" (from 1.15M molecules on).
+    std::unordered_set<std::string> seen;
+    for (gemmi::Model& model : st.models)
+        for (gemmi::Chain& chain : model.chains)
+            for (gemmi::ResidueSpan& sub : chain.subchains()) {
+                if (sub[0].entity_type != gemmi::EntityType::NonPolymer)
+                    throw std::logic_error("add_entities: a scene residue that is not a non-polymer");
+                if (!seen.insert(sub.subchain_id()).second) continue;
+                const std::string name = sub[0].name + "!"; // setup_entities' name of a non-polymer
+                auto [it, added] = entity_of_name.emplace(name, st.entities.size());
+                if (added) {
+                    st.entities.emplace_back(name);
+                    st.entities.back().entity_type = gemmi::EntityType::NonPolymer;
+                }
+                st.entities[it->second].subchains.push_back(sub.subchain_id());
+            }
+}
+
 } // namespace
 
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
@@ -183,7 +246,7 @@ std::string scene_mmcif_text(const Scene& scene, const std::string& title, const
         }
         chain.residues.push_back(std::move(res));
     }
-    gemmi::setup_entities(st);
+    add_entities(st);
     // Entity ids as the PDB writes them ("1", "2", ...) rather than gemmi's default names.
     for (size_t e = 0; e < st.entities.size(); ++e) st.entities[e].name = std::to_string(e + 1);
     gemmi::assign_serial_numbers(st);

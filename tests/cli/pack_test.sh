@@ -3,7 +3,7 @@
 # Packmol's testing folder, MIT) and the independent checker tools/pack_check.py (gemmi + numpy +
 # scipy, none of declash's code).
 # Usage: pack_test.sh PATH/TO/declash CASE
-#   CASE: suite | expected_failures | conect | determinism | stdin | overfull | bad_input
+#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -106,6 +106,41 @@ determinism)
         pack "$name" --threads 2 --overwrite
         cmp -s "$T/$name.1.pdb" "$T/$name.pdb" || fail "$name: 1 and 2 threads differ"
     done
+    echo "PASS [$CASE]"
+    ;;
+mmcif_entities)
+    # mmCIF output of 24,000 molecules of three residue names (three chains of 9,999 residues):
+    # gemmi reads it, and the entities are what gemmi's own setup_entities makes of the same
+    # residues (one per residue name, in order of first appearance, each with its subchains);
+    # every atom's label_entity_id is its residue name's entity.
+    need_checker
+    cd "$T"
+    for r in AAA BBB CCC; do printf 'HETATM    1  C1  %s     1       0.000   0.000   0.000\nHETATM    2  C2  %s     1       1.000   0.000   0.000\nEND\n' $r $r > $r.pdb; done
+    { printf 'tolerance 2.0\noutput out.cif\nfiletype pdb\n'
+      for r in AAA BBB CCC; do printf 'structure %s.pdb\n  number 8000\n  inside box 0 0 0 300 300 300\nend structure\n' $r; done; } > m.inp
+    "$DECLASH" pack m.inp -o out.cif -q || fail "pack to mmCIF: exit $?"
+    "$PYTHON" - out.cif <<'PY' || fail "the mmCIF's entities are not gemmi's"
+import sys, gemmi
+doc = gemmi.cif.read(sys.argv[1])
+st = gemmi.make_structure_from_block(doc.sole_block())
+assert sum(len(ch) for ch in st[0]) == 24000, "residue count"
+written = [(e.name, e.entity_type, list(e.subchains)) for e in st.entities]
+ref = gemmi.make_structure_from_block(doc.sole_block())
+ref.entities.clear()
+ref.setup_entities()
+# gemmi's own entities, named as declash names them: 1, 2, ... in order
+expected = [(str(i + 1), e.entity_type, list(e.subchains)) for i, e in enumerate(ref.entities)]
+assert written == expected, f"entities {[(n, len(s)) for n, _, s in written]} != {[(n, len(s)) for n, _, s in expected]}"
+assert len(written) == 3
+block = doc.sole_block()
+ent = block.find_values("_atom_site.label_entity_id")
+res = block.find_values("_atom_site.label_comp_id")
+first = {}
+for r in res:
+    first.setdefault(r, str(len(first) + 1))
+assert all(first[r] == e for r, e in zip(res, ent)), "label_entity_id"
+print("ok:", [(n, len(s)) for n, _, s in written])
+PY
     echo "PASS [$CASE]"
     ;;
 stdin)
