@@ -87,21 +87,6 @@ add_library(declash_core INTERFACE)
 target_include_directories(declash_core INTERFACE include)
 target_link_libraries(declash_core INTERFACE declash_runs)
 
-# Every public header compiles on its own in its layer's view: a header that includes a higher
-# layer (or forgets an include it needs) fails the build here.
-set(header_check_sources "")
-foreach(layer ${DECLASH_LAYERS})
-  file(GLOB layer_headers RELATIVE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/include/declash/${layer}/*.hpp)
-  foreach(h ${layer_headers})
-    string(REPLACE "/" "_" stem ${h})
-    set(tu ${CMAKE_BINARY_DIR}/header_check/${stem}.cpp)
-    file(CONFIGURE OUTPUT ${tu} CONTENT "#include \"${h}\"\n")
-    set_source_files_properties(${tu} PROPERTIES INCLUDE_DIRECTORIES ${CMAKE_BINARY_DIR}/layers/${layer})
-    list(APPEND header_check_sources ${tu})
-  endforeach()
-endforeach()
-add_library(declash_header_check OBJECT ${header_check_sources})
-target_link_libraries(declash_header_check PRIVATE glm::glm nlohmann_json::nlohmann_json)
 
 # ---- GPU backend (src/gpu/, declash/gpu_backend.hpp): OpenGL 4.5 compute through libepoxy,
 # headless contexts through EGL (Debian: libepoxy-dev, libegl-dev; Mesa's llvmpipe runs it on
@@ -123,6 +108,32 @@ if(DECLASH_GPU)
     message(STATUS "libepoxy not found (Debian: libepoxy-dev): the GPU backend is not built")
   endif()
 endif()
+
+# Every public header compiles on its own in its layer's view: a header that includes a higher
+# layer (or forgets an include it needs) fails the build here.
+set(header_check_sources "")
+foreach(layer ${DECLASH_LAYERS})
+  file(GLOB layer_headers RELATIVE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/include/declash/${layer}/*.hpp)
+  foreach(h ${layer_headers})
+    string(REPLACE "/" "_" stem ${h})
+    set(tu ${CMAKE_BINARY_DIR}/header_check/${stem}.cpp)
+    file(CONFIGURE OUTPUT ${tu} CONTENT "#include \"${h}\"\n")
+    set_source_files_properties(${tu} PROPERTIES INCLUDE_DIRECTORIES ${CMAKE_BINARY_DIR}/layers/${layer})
+    list(APPEND header_check_sources ${tu})
+  endforeach()
+endforeach()
+if(TARGET declash_gpu)
+  file(GLOB gpu_headers RELATIVE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/include/declash/gpu/*.hpp)
+  foreach(h ${gpu_headers})
+    string(REPLACE "/" "_" stem ${h})
+    set(tu ${CMAKE_BINARY_DIR}/header_check/${stem}.cpp)
+    file(CONFIGURE OUTPUT ${tu} CONTENT "#include \"${h}\"\n")
+    set_source_files_properties(${tu} PROPERTIES INCLUDE_DIRECTORIES ${CMAKE_BINARY_DIR}/layers/gpu)
+    list(APPEND header_check_sources ${tu})
+  endforeach()
+endif()
+add_library(declash_header_check OBJECT ${header_check_sources})
+target_link_libraries(declash_header_check PRIVATE glm::glm nlohmann_json::nlohmann_json)
 
 # ---- Python module (python/CMakeLists.txt) --------------------------------------------------
 # Debian's pybind11-dev ships the CMake config; the interpreter is Debian's /usr/bin/python3

@@ -19,10 +19,27 @@ add_executable(declash_tests
 target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest)
 gtest_discover_tests(declash_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
-# ---- the layers: a wrong-way include fails to compile (tests/layers_test.sh) -------------------
-add_test(NAME layers_enforced
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh ${CMAKE_CXX_COMPILER} ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
-set_tests_properties(layers_enforced PROPERTIES LABELS unit TIMEOUT 300)
+# ---- the layers: a wrong-way include fails to build ----------------------------------------------
+# For each ordered pair of layers, a probe that includes a higher layer's header and is compiled
+# exactly as the lower layer's own sources are (its include directories and link dependencies)
+# must fail to build (WILL_FAIL); the same header compiles in its own layer (declash_header_check,
+# part of every build), so the failure is the layers' doing. The probes are not built by default;
+# each test builds one (serially: they share the build tree).
+foreach(pair engine:io engine:builders engine:runs io:builders io:runs builders:runs)
+  string(REPLACE ":" ";" pair ${pair})
+  list(GET pair 0 low)
+  list(GET pair 1 high)
+  file(GLOB high_headers RELATIVE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/include/declash/${high}/*.hpp)
+  list(GET high_headers 0 header)
+  set(probe layer_probe_${low}_includes_${high})
+  file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/layer_probes/${probe}.cpp CONTENT "#include \"${header}\"\n")
+  add_library(${probe} OBJECT EXCLUDE_FROM_ALL ${CMAKE_BINARY_DIR}/layer_probes/${probe}.cpp)
+  target_include_directories(${probe} PRIVATE $<TARGET_PROPERTY:declash_${low},INCLUDE_DIRECTORIES>)
+  target_link_libraries(${probe} PRIVATE $<TARGET_PROPERTY:declash_${low},LINK_LIBRARIES>)
+  add_test(NAME layers_${low}_cannot_include_${high}
+           COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target ${probe})
+  set_tests_properties(layers_${low}_cannot_include_${high} PROPERTIES LABELS unit WILL_FAIL TRUE RUN_SERIAL TRUE TIMEOUT 300)
+endforeach()
 
 # ---- the GPU backend on the OpenGL driver EGL finds (Mesa's llvmpipe in CI) ----------------
 # Label gpu, not unit: the sanitizer job (ctest -L unit) does not run Mesa under ASan; the

@@ -1,8 +1,11 @@
 // Structure reading/writing and vesicle planning, including bad input.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <string>
 
 #include <glm/geometric.hpp>
 
@@ -201,6 +204,21 @@ TEST(StructureIO, FastAtomSiteRowsAreGemmisBytes) {
         EXPECT_EQ(scene_mmcif_text(v, "v", x.data(), y.data(), z.data()),
                   scene_mmcif_text(v, "v", x.data(), y.data(), z.data(), MmcifRows::gemmi));
     }
+}
+
+TEST(StructureIO, ChainNamesAreLettersAndNeverRepeat) {
+    // A subchain id is chain name + residue number: with a digit in a chain name, chain "A"'s
+    // residue 11 and chain "A1"'s residue 1 would share one.
+    std::set<std::string> names;
+    for (size_t i = 0; i < 52 * 53 + 10; ++i) { // all of one and two letters, and some of three
+        const std::string n = mmcif_chain_name(i);
+        EXPECT_TRUE(std::all_of(n.begin(), n.end(), [](char c) { return std::isalpha(static_cast<unsigned char>(c)); })) << n;
+        EXPECT_TRUE(names.insert(n).second) << "repeated: " << n;
+    }
+    EXPECT_EQ(mmcif_chain_name(0), "A");
+    EXPECT_EQ(mmcif_chain_name(51), "z");
+    EXPECT_EQ(mmcif_chain_name(52), "AA");
+    EXPECT_EQ(mmcif_chain_name(52 + 52 * 52), "AAA");
 }
 
 TEST(StructureIO, GzipOutputReadsBackLikePlain) {

@@ -43,6 +43,7 @@ int run_vesicle(VesicleOptions& o) {
     const SolverSettings& settings = job.settings;
 
     // Refuse unusable or clashing output paths before any long work.
+    if (!o.plan_only) check_output_path(o.output, o.overwrite); // the one output that is not optional: "" is refused
     check_distinct_outputs({o.plan_only ? "" : o.output, o.plan_only ? "" : o.report, o.save_preset},
                            o.overwrite);
     OutputBatch files(o.overwrite); // published together at the end

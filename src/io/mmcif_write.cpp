@@ -15,18 +15,17 @@
 #include <stdexcept>
 #include <sstream>
 #include <unordered_map>
-#include <unordered_set>
 
 #include "declash/io/output_files.hpp"
 
 namespace declash {
 
-namespace {
-
-// Chain names: A..Z, a..z, 0..9, then two characters, then three, ... (never repeating).
-std::string chain_name(size_t index) {
-    static const std::string symbols =
-        "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
+// Chain names: A..Z, a..z, then two letters, then three, ... (never repeating). Letters only:
+// a residue's subchain id is its chain name followed by its number, so a chain named "A1" would
+// give chain "A"'s residue 11 and its own residue 1 the same label_asym_id (before, 0..9 were
+// used after z: from chain 115, 1.15M molecules, ids repeated).
+std::string mmcif_chain_name(size_t index) {
+    static const std::string symbols = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz";
     const size_t k = symbols.size();
     size_t length = 1, block = k;
     while (index >= block) {
@@ -38,6 +37,8 @@ std::string chain_name(size_t index) {
     for (size_t i = length; i-- > 0; index /= k) name[i] = symbols[index % k];
     return name;
 }
+
+namespace {
 
 // The rows of _atom_site exactly as gemmi's writer (add_cif_atoms, group_PDB on) formats them,
 // appended straight to `out` instead of through a cif::Document of one string per value: for
@@ -186,16 +187,12 @@ namespace {
 // 10 minutes).
 void add_entities(gemmi::Structure& st) {
     gemmi::assign_subchains(st, /*force=*/false);
-    std::map<std::string, size_t> entity_of_name;
-    // A subchain id seen before keeps the entity it has (as get_entity_of finds it): chain "A"'s
-    // residue 11 and chain "A1"'s residue 1 are both "A11" (from 1.15M molecules on).
-    std::unordered_set<std::string> seen;
+    std::map<std::string, size_t> entity_of_name; // subchain ids are unique (mmcif_chain_name)
     for (gemmi::Model& model : st.models)
         for (gemmi::Chain& chain : model.chains)
             for (gemmi::ResidueSpan& sub : chain.subchains()) {
                 if (sub[0].entity_type != gemmi::EntityType::NonPolymer)
                     throw std::logic_error("add_entities: a scene residue that is not a non-polymer");
-                if (!seen.insert(sub.subchain_id()).second) continue;
                 const std::string name = sub[0].name + "!"; // setup_entities' name of a non-polymer
                 auto [it, added] = entity_of_name.emplace(name, st.entities.size());
                 if (added) {
@@ -223,7 +220,7 @@ std::string scene_mmcif_text(const Scene& scene, const std::string& title, const
     gemmi::Model& model = st.models.back();
     size_t atom = 0;
     for (size_t m = 0; m < scene.molecules.size(); ++m) {
-        if (m % residues_per_chain == 0) model.chains.emplace_back(chain_name(m / residues_per_chain));
+        if (m % residues_per_chain == 0) model.chains.emplace_back(mmcif_chain_name(m / residues_per_chain));
         gemmi::Chain& chain = model.chains.back();
         const Molecule& mol = scene.molecules[m];
         const MoleculeType& type = scene.types[mol.type];
