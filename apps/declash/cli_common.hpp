@@ -38,8 +38,6 @@ private:
     bool printed_line_ = false;
 };
 
-// The output paths of a command, refused before any work: check_distinct_outputs (runs.hpp).
-
 // Stage profile as a table of milliseconds divided by `divisor` (profile_json is in runs.hpp).
 std::string profile_table(const StageProfile& profile, double divisor);
 
