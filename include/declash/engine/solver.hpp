@@ -34,6 +34,9 @@ struct StepStatus {
     uint32_t colliding_molecules = 0; // molecules with at least one atom in contact
     uint32_t out_of_place = 0;        // molecules outside a leeway
     uint64_t atom_contacts = 0;       // directed atom-atom contacts (each pair counted twice)
+    // Atoms whose positions this step recomputed and binned: every atom on a full pass, only
+    // those of the molecules moved since the last full rebuild on an active-set step.
+    uint64_t active_atoms = 0;
     bool resting = false;             // nothing collides and everything is in place
 };
 
