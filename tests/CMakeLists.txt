@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 add_executable(declash_tests
   test_main.cpp
+  test_active_set.cpp
   test_assembly.cpp
   test_cell_grid.cpp
   test_constraints.cpp

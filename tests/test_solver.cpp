@@ -38,8 +38,10 @@ TEST(Solver, EvaluatingOnlyMovedMoleculesEqualsAFullPass) {
     DECLASH_REQUIRE_POPC();
     Scene a = small_vesicle(300, 65, 9);
     Scene b = a;
-    Solver partial(a, SolverSettings{});
-    Solver full(b, SolverSettings{});
+    SolverSettings s;
+    s.active_set_fraction = 0.0f; // the full pipeline (the active set's own test: test_active_set.cpp)
+    Solver partial(a, s);
+    Solver full(b, s);
     full.set_evaluate_all(true);
     partial.record_atom_contacts(true);
     full.record_atom_contacts(true);

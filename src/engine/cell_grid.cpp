@@ -364,6 +364,20 @@ void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
     }
 }
 
+void grid_remove_atom(CellGrid& g, uint32_t atom) {
+    const uint32_t s = g.atom_slot[atom];
+    if (g.periodic && g.x[s] == g.x[s]) {
+        // The ghosts lie in the padding cells for_each_image gives for the real slot's cell (the
+        // cell of its stored, wrapped position: the cell the scatter put it in).
+        const uint32_t cell = g.cell_of(g.x[s], g.y[s], g.z[s]);
+        for_each_image(g, cell, [&](const int*, uint32_t ghost_cell) {
+            for (uint32_t k = g.cell_start[ghost_cell]; k < g.cell_start[ghost_cell + 1]; ++k)
+                if (g.sorted_atom[k] == atom && k != s) g.x[k] = g.y[k] = g.z[k] = std::numeric_limits<float>::quiet_NaN();
+        });
+    }
+    g.x[s] = g.y[s] = g.z[s] = std::numeric_limits<float>::quiet_NaN();
+}
+
 void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float* z,
                      const uint32_t* body, size_t n, float min_cell_size, int threads,
                      const float* box_lo, const float* box_length) {

@@ -257,6 +257,56 @@ void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& 
         });
 }
 
+// Both grids of an active-set step, queried at each atom's real position: the resting grid
+// (removed entries have NaN coordinates and never pass the distance test), then the active one.
+// Periodic: for_each_atom_near moves the point to its image in the box with the formula the
+// scatter stores slots with, so dx and the shift (the point's image count minus the slot's) are
+// those of the full pass.
+template <class Law>
+void active_set_pass(const ActiveSetGrids& grids, const ContactInput& in,
+                     const MoleculeSubset& subset, const PairThreshold& threshold, const Law& law,
+                     const ContactOutput& out, int threads) {
+    const float radius = threshold.max();
+    const CellGrid& rest = *grids.resting;
+    const CellGrid& act = *grids.active;
+    auto position = [&](uint32_t i, float p[3]) { p[0] = in.x[i]; p[1] = in.y[i]; p[2] = in.z[i]; };
+    if (!rest.periodic) {
+        molecule_pass<false>(in, subset, threshold, law, out, threads, position,
+                             [&](uint32_t i, auto&& visit) {
+            const uint32_t body = in.body[i];
+            for_each_atom_near(rest, in.x[i], in.y[i], in.z[i], radius, body,
+                               [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                                   visit(rest.sorted_atom[j], rest.body[j], dx, dy, dz, d2, nullptr);
+                               });
+            for_each_atom_near(act, in.x[i], in.y[i], in.z[i], radius, body,
+                               [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                                   visit(grids.active_atom[act.sorted_atom[j]], act.body[j], dx, dy, dz, d2, nullptr);
+                               });
+        });
+        return;
+    }
+    const Vec3 length = in.periodic->length();
+    const float L[3] = {length.x, length.y, length.z};
+    molecule_pass<true>(in, subset, threshold, law, out, threads, position,
+                        [&](uint32_t i, auto&& visit) {
+        const uint32_t body = in.body[i];
+        const int32_t k[3] = {rest.wrap_count(in.x[i], 0), rest.wrap_count(in.y[i], 1),
+                              rest.wrap_count(in.z[i], 2)};
+        auto scan = [&](const CellGrid& g, auto&& atom_of) {
+            const int32_t* image = g.image.data();
+            for_each_atom_near(g, in.x[i], in.y[i], in.z[i], radius, body,
+                               [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                float shift[3];
+                for (int a = 0; a < 3; ++a)
+                    shift[a] = float(k[a] - image[3 * size_t(j) + size_t(a)]) * L[a];
+                visit(atom_of(g.sorted_atom[j]), g.body[j], dx, dy, dz, d2, shift);
+            });
+        };
+        scan(rest, [](uint32_t atom) { return atom; });
+        scan(act, [&](uint32_t element) { return grids.active_atom[element]; });
+    });
+}
+
 template <class Law>
 void brute_pass(const ContactInput& in, const PairThreshold& threshold, const Law& law,
                 const ContactOutput& out, int threads) {
@@ -322,6 +372,19 @@ void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeS
             "a periodic contact pass needs a periodic grid, the box and the atoms' real positions");
     with_law(settings, [&](const auto& law) {
         grid_pass(grid, in, subset, pair_threshold(in, settings), law, out, threads);
+    });
+}
+
+void contacts_active_set(const ActiveSetGrids& grids, const ContactInput& in,
+                         const MoleculeSubset& subset, const SolverSettings& settings,
+                         const ContactOutput& out, int threads) {
+    const bool boxed = in.periodic && in.periodic->enabled();
+    if (grids.resting->periodic != boxed || grids.active->periodic != boxed || !in.x || !in.y ||
+        !in.z || !in.body)
+        throw std::invalid_argument(
+            "an active-set contact pass needs two grids of the scene's kind and the atoms' real positions");
+    with_law(settings, [&](const auto& law) {
+        active_set_pass(grids, in, subset, pair_threshold(in, settings), law, out, threads);
     });
 }
 

@@ -8,6 +8,22 @@
 // loop writes only its own elements and sums in a fixed order, so results are bit-identical for
 // any thread count. All buffers are owned and reused: no allocation inside a step once the first
 // step has sized them.
+// Active sets (issue 19): late in a run few molecules move, yet the full pipeline re-grids every
+// atom. So a step may instead keep grid_ as it was last built (the "resting" grid), take the
+// molecules moved since out of it (grid_remove_atom: their slots get NaN coordinates), and bin
+// only their atoms, at their current positions, into active_grid_, a grid of its own sized to
+// them; contacts and pose trials search both (contacts_active_set). The active set only grows
+// until the whole grid is rebuilt, which happens when its atoms pass
+// settings.active_set_fraction of all atoms, after the scene was changed from outside, or when
+// the search distance outgrew the resting grid's cells (choose_active_set). Stages of an
+// active-set step: cell_assign (choose, take the newly moved out of grid_, size active_grid_)
+// -> transform (the active molecules' atoms only, into the atom-order positions and
+// active_grid_'s input) -> cell_count, prefix_sum, scatter of active_grid_ -> contacts (both
+// grids) -> accumulate, pose_trials, integrate as in a full step. The contacts are exactly
+// those of a full step (tests/test_active_set.cpp checks every iteration against a full pass
+// and the brute force); the sums take their candidates in another order. Atom-order positions
+// of every atom are kept in x_ (open space; gathered once from grid_ when a step first uses
+// the active set after a rebuild) or in_x_ (periodic: the grid input is in atom order anyway).
 // Periodic boxes (Scene::periodic): molecules are never wrapped. The grid is sized to the box,
 // holds each atom at its image inside it plus ghost images in the padding (cell_grid.hpp), and
 // the grid input stays in molecule order (it is also the atom-order real positions the contact
@@ -16,6 +32,7 @@
 #include "declash/engine/solver.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -134,6 +151,7 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     out_of_place_.resize(molecules);
     new_pose_.resize(molecules);
     moved_.assign(molecules, 1);
+    active_.assign(molecules, 0);
     evaluated_.resize(molecules);
     touched_.resize(molecules);
     subset_.reserve(molecules);
@@ -184,12 +202,16 @@ size_t Solver::memory_bytes() const {
                bytes_of(molecule_contacts_) + bytes_of(atom_contacts_) + bytes_of(translation_) +
                bytes_of(rotation_) + bytes_of(colliding_) + bytes_of(out_of_place_) +
                bytes_of(moved_) + bytes_of(evaluated_) + bytes_of(touched_) + bytes_of(subset_) +
-               bytes_of(new_pose_);
-    b += bytes_of(grid_.input_cell) + bytes_of(grid_.cell_start) + bytes_of(grid_.sorted_atom) +
-         bytes_of(grid_.atom_slot) + bytes_of(grid_.x) + bytes_of(grid_.y) + bytes_of(grid_.z) +
-         bytes_of(grid_.body) + bytes_of(grid_.image) + bytes_of(grid_.ghost_x) +
-         bytes_of(grid_.ghost_y) + bytes_of(grid_.ghost_z) + bytes_of(grid_.ghost_body) +
-         bytes_of(grid_.ghost_atom) + bytes_of(grid_.ghost_image);
+               bytes_of(new_pose_) + bytes_of(radius_) + bytes_of(body_radius_) +
+               bytes_of(active_) + bytes_of(active_molecules_) + bytes_of(newly_active_) +
+               bytes_of(active_first_) + bytes_of(active_atom_) + bytes_of(act_x_) +
+               bytes_of(act_y_) + bytes_of(act_z_) + bytes_of(act_body_);
+    for (const CellGrid* g : {&grid_, &active_grid_})
+        b += bytes_of(g->input_cell) + bytes_of(g->cell_start) + bytes_of(g->sorted_atom) +
+             bytes_of(g->atom_slot) + bytes_of(g->x) + bytes_of(g->y) + bytes_of(g->z) +
+             bytes_of(g->body) + bytes_of(g->image) + bytes_of(g->ghost_x) + bytes_of(g->ghost_y) +
+             bytes_of(g->ghost_z) + bytes_of(g->ghost_body) + bytes_of(g->ghost_atom) +
+             bytes_of(g->ghost_image);
     return b;
 }
 
@@ -213,6 +235,7 @@ StepStatus Solver::step(bool move) {
         p[stage] += timer.lap();
     }
     step.status.iteration = iterations_;
+    step.status.active_atoms = active_step_ ? active_atom_.size() : body_.size();
     last_ = p;
     total_.add(p);
     return step.status;
@@ -225,29 +248,47 @@ void Solver::run_stage(Stage stage, StepContext& step) {
     const bool moving = step.move && !step.status.resting;
     switch (stage) {
     case Stage::cell_assign:
-        if (grid) set_grid_box();
+        active_step_ = grid && choose_active_set();
+        if (active_step_) {
+            activate_moved();
+            set_active_grid_box();
+        } else if (grid) {
+            clear_active_set();
+            set_grid_box();
+        }
         break;
     case Stage::transform:
+        if (active_step_) {
+            transform_active();
+            if (active_grid_.periodic)
+                grid_add_images(active_grid_, act_x_.data(), act_y_.data(), act_z_.data(),
+                                act_body_.data(), nullptr, threads_);
+            break;
+        }
         transform(); // the grid's input: also the cell of every atom
         if (grid && grid_.periodic) // the image copies in the padding layers
             grid_add_images(grid_, in_x_.data(), in_y_.data(), in_z_.data(), in_body_.data(),
                             in_atom_.data(), threads_);
         break;
     case Stage::cell_count:
-        if (grid) grid_count(grid_, threads_);
+        if (grid) grid_count(active_step_ ? active_grid_ : grid_, threads_);
         break;
     case Stage::prefix_sum:
-        if (grid) grid_prefix_sum(grid_, threads_);
+        if (grid) grid_prefix_sum(active_step_ ? active_grid_ : grid_, threads_);
         break;
     case Stage::scatter:
-        if (grid) {
+        if (active_step_) {
+            grid_scatter(active_grid_, act_x_.data(), act_y_.data(), act_z_.data(),
+                         act_body_.data(), nullptr, threads_);
+        } else if (grid) {
             grid_scatter(grid_, in_x_.data(), in_y_.data(), in_z_.data(), in_body_.data(),
                          in_atom_.data(), threads_);
             have_cell_order_ = true;
         }
         break;
     case Stage::contacts:
-        world_stale_ = grid;
+        // Open space, active set: x_ was kept current by transform_active.
+        world_stale_ = grid && !(active_step_ && !grid_.periodic);
         find_contacts(/*everything=*/!step.move || evaluate_all_next_ || always_all_);
         evaluate_all_next_ = false;
         break;
@@ -330,50 +371,150 @@ void Solver::transform() {
             write_input(a, uint32_t(m), a);
 }
 
-// The grid's box from the molecules alone (no pass over the atoms): the world box of each
-// molecule's rotated body-frame box, which holds all its atoms, widened by a hair so that float
-// rounding of the atom positions cannot leave it. Sized before the transform, so that the
-// transform can write each atom's cell as it writes its position.
-void Solver::set_grid_box() {
-    const int64_t molecules = int64_t(scene_.molecules.size());
+// The world box of the molecules' atoms from the molecules alone (no pass over the atoms): the
+// box of each molecule's rotated body-frame box, which holds all its atoms, widened by a hair
+// so that float rounding of the atom positions cannot leave it. `molecules` lists the molecules
+// (null: all `count` of the scene). Throws on a non-finite pose.
+void Solver::molecules_box(const uint32_t* list, int64_t count, float lo[3], float hi[3]) const {
     float lo0 = 0, lo1 = 0, lo2 = 0, hi0 = 0, hi1 = 0, hi2 = 0;
-    if (molecules > 0) {
+    if (count > 0) {
         lo0 = lo1 = lo2 = std::numeric_limits<float>::max();
         hi0 = hi1 = hi2 = -std::numeric_limits<float>::max();
     }
     bool finite = true;
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(min : lo0, lo1, lo2) \
     reduction(max : hi0, hi1, hi2) reduction(&& : finite)
-    for (int64_t m = 0; m < molecules; ++m) {
-        const Molecule& mol = scene_.molecules[size_t(m)];
+    for (int64_t k = 0; k < count; ++k) {
+        const Molecule& mol = scene_.molecules[list ? list[k] : size_t(k)];
         const glm::mat3 r = glm::mat3_cast(mol.orientation);
         const Vec3 c = mol.position + r * type_box_centre_[mol.type];
         const Vec3 h = glm::mat3(glm::abs(r[0]), glm::abs(r[1]), glm::abs(r[2])) * type_box_half_[mol.type];
         const Vec3 margin = Vec3(0.01f) + 1e-5f * glm::abs(c);
-        const Vec3 lo = c - h - margin, hi = c + h + margin;
-        finite = finite && std::isfinite(lo.x) && std::isfinite(lo.y) && std::isfinite(lo.z) &&
-                 std::isfinite(hi.x) && std::isfinite(hi.y) && std::isfinite(hi.z);
-        lo0 = std::min(lo0, lo.x); lo1 = std::min(lo1, lo.y); lo2 = std::min(lo2, lo.z);
-        hi0 = std::max(hi0, hi.x); hi1 = std::max(hi1, hi.y); hi2 = std::max(hi2, hi.z);
+        const Vec3 l = c - h - margin, u = c + h + margin;
+        finite = finite && std::isfinite(l.x) && std::isfinite(l.y) && std::isfinite(l.z) &&
+                 std::isfinite(u.x) && std::isfinite(u.y) && std::isfinite(u.z);
+        lo0 = std::min(lo0, l.x); lo1 = std::min(lo1, l.y); lo2 = std::min(lo2, l.z);
+        hi0 = std::max(hi0, u.x); hi1 = std::max(hi1, u.y); hi2 = std::max(hi2, u.z);
     }
     if (!finite)
         throw std::runtime_error("a molecule has a non-finite position or orientation (NaN or inf)");
-    const float lo[3] = {lo0, lo1, lo2}, hi[3] = {hi0, hi1, hi2};
-    const size_t n = in_x_.size();
-    if (scene_.periodic.enabled()) {
-        // The box, not the atoms: cells tile it; the search distance bounds the cells (a larger
-        // settings.cell_size is honoured where the box has room for it).
-        const PeriodicBox& box = scene_.periodic;
+    lo[0] = lo0; lo[1] = lo1; lo[2] = lo2;
+    hi[0] = hi0; hi[1] = hi1; hi[2] = hi2;
+}
+
+namespace {
+// A grid over `n` atoms of the scene: the periodic box's (the box, not the atoms: cells tile it;
+// the search distance bounds the cells, a larger settings.cell_size is honoured where the box
+// has room for it) or the open box [lo, hi].
+void size_grid(CellGrid& grid, const PeriodicBox& box, const float lo[3], const float hi[3],
+               size_t n, float cell_size, float search_distance) {
+    if (box.enabled()) {
         const Vec3 length = box.length();
         const float blo[3] = {box.lo.x, box.lo.y, box.lo.z}, blen[3] = {length.x, length.y, length.z};
-        const float wanted = std::max(settings_.cell_size, search_distance_);
-        const float cell = std::max(search_distance_, std::min({wanted, 0.5f * blen[0], 0.5f * blen[1], 0.5f * blen[2]}));
-        grid_set_periodic_box(grid_, blo, blen, n, cell, default_max_cells(n));
+        const float wanted = std::max(cell_size, search_distance);
+        const float cell = std::max(search_distance, std::min({wanted, 0.5f * blen[0], 0.5f * blen[1], 0.5f * blen[2]}));
+        grid_set_periodic_box(grid, blo, blen, n, cell, default_max_cells(n));
     } else {
-        grid_set_box(grid_, lo, hi, n, std::max(settings_.cell_size, search_distance_),
-                     default_max_cells(n));
+        grid_set_box(grid, lo, hi, n, std::max(cell_size, search_distance), default_max_cells(n));
     }
-    grid_.input_cell.resize(n);
+    grid.input_cell.resize(n);
+}
+} // namespace
+
+// The grid's box, sized before the transform so that the transform can write each atom's cell
+// as it writes its position.
+void Solver::set_grid_box() {
+    float lo[3], hi[3];
+    molecules_box(nullptr, int64_t(scene_.molecules.size()), lo, hi);
+    size_grid(grid_, scene_.periodic, lo, hi, in_x_.size(), settings_.cell_size, search_distance_);
+}
+
+// ---- Active sets (see the note at the top) -------------------------------------------------
+
+// Whether this step can use the active set: grid_ holds the current atoms (built, nothing
+// changed from outside), its cells still cover the search distance, and the active set with
+// the molecules the last step moved stays within active_set_fraction of the atoms. Fills
+// newly_active_ (ascending molecule index).
+bool Solver::choose_active_set() {
+    newly_active_.clear();
+    if (!(settings_.active_set_fraction > 0.0f) || !have_cell_order_ || evaluate_all_next_ ||
+        !(search_distance_ <= grid_.cell_size))
+        return false;
+    const double limit = double(settings_.active_set_fraction) * double(body_.size());
+    uint64_t atoms = active_atom_.size();
+    for (size_t m = 0; m < scene_.molecules.size(); ++m)
+        if (moved_[m] && !active_[m]) {
+            newly_active_.push_back(uint32_t(m));
+            atoms += first_atom_[m + 1] - first_atom_[m];
+        }
+    if (double(atoms) > limit) {
+        newly_active_.clear();
+        return false;
+    }
+    return true;
+}
+
+// Adds newly_active_ to the active set: their entries leave grid_ and they get input elements
+// of active_grid_ after those of the molecules already active.
+void Solver::activate_moved() {
+    if (!grid_.periodic) sync_world(); // x_ of the resting atoms, while grid_ still has them all
+    const int64_t count = int64_t(newly_active_.size());
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 64)
+    for (int64_t k = 0; k < count; ++k) {
+        const uint32_t m = newly_active_[size_t(k)];
+        for (uint32_t a = first_atom_[m]; a < first_atom_[m + 1]; ++a) grid_remove_atom(grid_, a);
+    }
+    if (active_first_.empty()) active_first_.push_back(0);
+    for (const uint32_t m : newly_active_) {
+        active_[m] = 1;
+        active_molecules_.push_back(m);
+        for (uint32_t a = first_atom_[m]; a < first_atom_[m + 1]; ++a) active_atom_.push_back(a);
+        active_first_.push_back(uint32_t(active_atom_.size()));
+    }
+    const size_t n = active_atom_.size();
+    act_x_.resize(n); act_y_.resize(n); act_z_.resize(n); act_body_.resize(n);
+}
+
+// Before a full rebuild: every molecule rests again.
+void Solver::clear_active_set() {
+    for (const uint32_t m : active_molecules_) active_[m] = 0;
+    active_molecules_.clear();
+    active_first_.clear();
+    active_atom_.clear();
+}
+
+void Solver::set_active_grid_box() {
+    float lo[3], hi[3];
+    molecules_box(active_molecules_.data(), int64_t(active_molecules_.size()), lo, hi);
+    size_grid(active_grid_, scene_.periodic, lo, hi, active_atom_.size(), settings_.cell_size,
+              search_distance_);
+}
+
+// The transform of the active molecules only: their atoms' world positions into the atom-order
+// arrays (x_ in open space, in_x_ in a periodic box) and active_grid_'s input, with their cells.
+void Solver::transform_active() {
+    const int64_t count = int64_t(active_molecules_.size());
+    const bool periodic = active_grid_.periodic;
+    float* px = periodic ? in_x_.data() : x_.data();
+    float* py = periodic ? in_y_.data() : y_.data();
+    float* pz = periodic ? in_z_.data() : z_.data();
+#pragma omp parallel for num_threads(threads_) schedule(static)
+    for (int64_t k = 0; k < count; ++k) {
+        const uint32_t m = active_molecules_[size_t(k)];
+        const Molecule& mol = scene_.molecules[m];
+        rotations_[m] = glm::mat3_cast(mol.orientation);
+        centres_[m] = mol.position;
+        const uint32_t b0 = type_first_[mol.type];
+        uint32_t e = active_first_[size_t(k)];
+        for (uint32_t a = first_atom_[m]; a < first_atom_[m + 1]; ++a, ++e) {
+            const uint32_t b = b0 + (a - first_atom_[m]);
+            const Vec3 w = world_point(rotations_[m], centres_[m], Vec3(body_x_[b], body_y_[b], body_z_[b]));
+            px[a] = w.x; py[a] = w.y; pz[a] = w.z;
+            act_x_[e] = w.x; act_y_[e] = w.y; act_z_[e] = w.z;
+            act_body_[e] = m;
+            active_grid_.input_cell[e] = active_grid_.any_cell_of(w.x, w.y, w.z);
+        }
+    }
 }
 
 void Solver::sync_world() const {
@@ -396,15 +537,31 @@ void Solver::sync_world() const {
 
 // Per-element radii of the world atoms, from their molecules' current types (pose trials may
 // change a molecule's type).
+// Once, and again after invalidate(); pose trials that change a type update their molecule's
+// radii and the counts themselves (try_new_poses), so a step does not copy every atom's radius.
 void Solver::update_radii() {
-    if (body_radius_.empty()) return;
+    if (body_radius_.empty() || radii_ready_) return;
     radius_.resize(body_.size());
+    type_count_.assign(scene_.types.size(), 0);
+    type_max_radius_.assign(scene_.types.size(), 0.0f);
+    for (size_t t = 0; t < scene_.types.size(); ++t)
+        for (uint32_t b = type_first_[t]; b < type_first_[t + 1]; ++b)
+            type_max_radius_[t] = std::max(type_max_radius_[t], body_radius_[b]);
     for (size_t m = 0; m < scene_.molecules.size(); ++m) {
-        const uint32_t b0 = type_first_[scene_.molecules[m].type];
-        std::copy_n(body_radius_.begin() + b0, first_atom_[m + 1] - first_atom_[m],
+        const uint32_t type = scene_.molecules[m].type;
+        ++type_count_[type];
+        std::copy_n(body_radius_.begin() + type_first_[type], first_atom_[m + 1] - first_atom_[m],
                     radius_.begin() + first_atom_[m]);
     }
-    max_radius_ = radius_.empty() ? 0.0f : *std::max_element(radius_.begin(), radius_.end());
+    update_max_radius();
+    radii_ready_ = true;
+}
+
+// The largest radius of any atom: of the types that some molecule has.
+void Solver::update_max_radius() {
+    max_radius_ = 0.0f;
+    for (size_t t = 0; t < type_count_.size(); ++t)
+        if (type_count_[t] > 0) max_radius_ = std::max(max_radius_, type_max_radius_[t]);
 }
 
 ContactInput Solver::contact_input() const {
@@ -416,6 +573,8 @@ ContactInput Solver::contact_input() const {
         if (search_ == NeighbourSearch::grid) { // the real positions, atom order (transform)
             in.x = in_x_.data(); in.y = in_y_.data(); in.z = in_z_.data(); in.body = in_body_.data();
         }
+    } else if (active_step_) { // kept current by transform_active
+        in.x = x_.data(); in.y = y_.data(); in.z = z_.data(); in.body = body_.data();
     }
     return in;
 }
@@ -438,21 +597,30 @@ void Solver::find_contacts(bool everything) {
     subset_.clear();
     if (everything) {
         for (size_t m = 0; m < molecules; ++m) subset_.push_back(uint32_t(m));
-        contacts_grid(grid_, in, {subset_.data(), subset_.size()}, settings_, out, threads_);
+        contact_pass({subset_.data(), subset_.size()}, in, out);
         return;
     }
     for (size_t m = 0; m < molecules; ++m) {
-        evaluated_[m] = colliding_[m] | moved_[m];
+        // A fixed molecule never collides (accumulate) but keeps its contacts exact too.
+        evaluated_[m] = colliding_[m] | moved_[m] | uint8_t(molecule_contacts_[m].contacts != 0);
         touched_[m] = 0;
         if (evaluated_[m]) subset_.push_back(uint32_t(m));
     }
-    contacts_grid(grid_, in, {subset_.data(), subset_.size(), evaluated_.data(), touched_.data()},
-                  settings_, out, threads_);
+    contact_pass({subset_.data(), subset_.size(), evaluated_.data(), touched_.data()}, in, out);
     subset_.clear();
     for (size_t m = 0; m < molecules; ++m)
         if (touched_[m]) subset_.push_back(uint32_t(m));
-    if (!subset_.empty())
-        contacts_grid(grid_, in, {subset_.data(), subset_.size()}, settings_, out, threads_);
+    if (!subset_.empty()) contact_pass({subset_.data(), subset_.size()}, in, out);
+}
+
+// The grid contact pass of this step: the full grid, or the resting and the active grid.
+void Solver::contact_pass(const MoleculeSubset& subset, const ContactInput& in,
+                          const ContactOutput& out) {
+    if (active_step_)
+        contacts_active_set({&grid_, &active_grid_, active_atom_.data()}, in, subset, settings_,
+                            out, threads_);
+    else
+        contacts_grid(grid_, in, subset, settings_, out, threads_);
 }
 
 StepStatus Solver::accumulate() {
@@ -648,13 +816,20 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
     for (uint32_t i = type_first_[type]; i < type_first_[type + 1]; ++i) {
         const uint32_t k = trial_order_[i];
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
-        for_each_atom_near(grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
-            // The pair's contact distance (per-element radii: r_k + r_j - tolerance).
-            const float t = radii ? body_radius_[k] + radius_[grid_.sorted_atom[j]] - settings_.radii.tolerance : c;
+        // The pair's contact distance (per-element radii: r_k + r_j - tolerance).
+        auto add = [&](uint32_t atom_j, float d2) {
+            const float t = radii ? body_radius_[k] + radius_[atom_j] - settings_.radii.tolerance : c;
             const float gap = t - std::sqrt(d2);
             if (radii && !(gap > 0.0f)) return;
             energy += double(gap) * gap;
+        };
+        for_each_atom_near(grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+            add(grid_.sorted_atom[j], d2);
         });
+        if (active_step_)
+            for_each_atom_near(active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+                add(active_atom_[active_grid_.sorted_atom[j]], d2);
+            });
         if (energy >= bound) break;
     }
     return energy;
@@ -664,7 +839,8 @@ void Solver::try_new_poses() {
     const int64_t molecules = int64_t(scene_.molecules.size());
     const uint32_t trials = std::max<uint32_t>(1, settings_.overlap.trials);
     const float max_tilt = glm::radians(settings_.leeway_angle) * 0.5f;
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 16)
+    bool retyped = false; // some molecule changed its type (radii to update)
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 16) reduction(|| : retyped)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         const size_t m = size_t(mi);
         if (!colliding_[m]) continue;
@@ -737,12 +913,27 @@ void Solver::try_new_poses() {
         }
         if (improved) {
             mol.target_radius += leaflet_sign(mol.leaflet) * (scene_.types[best_type].extent_below - old_type.extent_below);
+            if (best_type != mol.type && !type_count_.empty()) {
+                std::atomic_ref<uint32_t>(type_count_[mol.type]).fetch_sub(1, std::memory_order_relaxed);
+                std::atomic_ref<uint32_t>(type_count_[best_type]).fetch_add(1, std::memory_order_relaxed);
+                retyped = true;
+            }
             mol.type = best_type;
             mol.orientation = best_q;
             mol.position = best_position;
             new_pose_[m] = 1;
         }
     }
+    if (!retyped) return;
+    // The new types' radii, once every trial has read the old ones.
+#pragma omp parallel for num_threads(threads_) schedule(static)
+    for (int64_t mi = 0; mi < molecules; ++mi) {
+        const size_t m = size_t(mi);
+        if (!new_pose_[m]) continue;
+        std::copy_n(body_radius_.begin() + type_first_[scene_.molecules[m].type],
+                    first_atom_[m + 1] - first_atom_[m], radius_.begin() + first_atom_[m]);
+    }
+    update_max_radius();
 }
 
 RunResult run_until_rest(StepSolver& solver,

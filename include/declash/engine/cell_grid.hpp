@@ -158,6 +158,13 @@ void grid_prefix_sum(CellGrid& grid, int threads);
 void grid_scatter(CellGrid& grid, const float* x, const float* y, const float* z,
                   const uint32_t* body, const uint32_t* input_atom, int threads);
 
+// Takes atom `atom` out of the searches of a built grid without rebuilding it: its real slot,
+// and in a periodic grid its ghost slots, get NaN coordinates, which no distance test accepts
+// (the slots stay, so cell ranges and the other atoms' slots are unchanged). The active-set
+// iterations use it for the resting grid's entries of a molecule that starts to move
+// (solver.cpp). O(atoms of the cells that hold the atom's images).
+void grid_remove_atom(CellGrid& grid, uint32_t atom);
+
 // All four stages, the input's atom ids being 0..n-1. With box_lo and box_length (both or
 // neither): the periodic grid of that box, ghosts included.
 void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float* z,

@@ -81,6 +81,26 @@ struct ContactOutput {
 void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
                    const SolverSettings& settings, const ContactOutput& out, int threads);
 
+// The two grids of an active-set step (solver.cpp): `resting`, built at the last full rebuild,
+// whose entries of the molecules that moved since are removed (grid_remove_atom), and `active`,
+// those molecules' atoms at their current positions, built this step from input elements whose
+// atoms are active_atom[element] (so active slot j holds atom active_atom[active.sorted_atom[j]]).
+// Both periodic or both open, body ids = molecule indices, cell sizes at least the search
+// distance.
+struct ActiveSetGrids {
+    const CellGrid* resting;
+    const CellGrid* active;
+    const uint32_t* active_atom;
+};
+
+// Grid pass over the atoms of `subset` against both grids: every candidate is found once, in one
+// of them, so the contacts are those of a full grid pass (the sums may differ in their last bits:
+// the candidates come in another order). Needs the atoms' current real positions and molecules
+// in atom order (in.x, in.y, in.z, in.body) for every atom.
+void contacts_active_set(const ActiveSetGrids& grids, const ContactInput& in,
+                         const MoleculeSubset& subset, const SolverSettings& settings,
+                         const ContactOutput& out, int threads);
+
 // Brute-force O(N^2) reference pass over all molecules with the same force law.
 void contacts_brute_force(const ContactInput& in, const SolverSettings& settings,
                           const ContactOutput& out, int threads);

@@ -85,6 +85,12 @@ struct SolverSettings {
     float constraint_margin = 0.02f;// Å, region pushes aim this deep inside a region's edge
     uint64_t seed = 1;             // random seed of the scene builder and of the pose trials
     int threads = 0;               // OpenMP threads; 0 = all available
+    // Active-set iterations (solver.cpp): while the atoms of the molecules that moved since the
+    // grid was last built are at most this fraction of all atoms, a step bins only those atoms,
+    // into a small grid of their own, and searches it beside the kept grid of the resting
+    // atoms; past it the whole grid is rebuilt. [0, 1]; 0 = rebuild every step (the full
+    // pipeline). The contacts found are the same either way (tests/test_active_set.cpp).
+    float active_set_fraction = 0.1f;
     ThesisForceSettings thesis;
     OverlapForceSettings overlap;
     RadiiSettings radii;

@@ -76,7 +76,7 @@ public:
 
     uint32_t iterations() const override { return iterations_; }
     // Call after changing the scene's molecules from outside: the next step evaluates everything.
-    void invalidate() { evaluate_all_next_ = true; have_cell_order_ = false; }
+    void invalidate() { evaluate_all_next_ = true; have_cell_order_ = false; radii_ready_ = false; }
     // Evaluate every atom each step (off by default: only molecules that moved or collided and
     // those they touch, which gives the same contacts; tests compare the two).
     void set_evaluate_all(bool all) { always_all_ = all; }
@@ -105,14 +105,24 @@ public:
     void record_atom_contacts(bool on) { record_atoms_ = on; }
     const std::vector<AtomContact>& atom_contacts() const { return atom_contacts_; }
     const CellGrid& grid() const { return grid_; }
+    // Whether the last step was an active-set step (see solver.cpp), and its active atoms.
+    bool last_step_active_set() const { return active_step_; }
 
 private:
     struct StepContext; // what one step's stages hand on to each other (solver.cpp)
     void run_stage(Stage stage, StepContext& step);
     void set_grid_box();
+    void molecules_box(const uint32_t* molecules, int64_t count, float lo[3], float hi[3]) const;
+    bool choose_active_set();
+    void activate_moved();
+    void clear_active_set();
+    void set_active_grid_box();
+    void transform_active();
+    void contact_pass(const MoleculeSubset& subset, const ContactInput& in, const ContactOutput& out);
     void transform();
     void sync_world() const;
     void update_radii();
+    void update_max_radius();
     ContactInput contact_input() const;
     void build_grid();
     void find_contacts(bool everything);
@@ -158,6 +168,9 @@ private:
     // radius of every body atom of every type (indexed like body_x_), and of every atom (atom order).
     std::vector<float> body_radius_, radius_;
     float max_radius_ = 0; // Å, the largest of radius_
+    bool radii_ready_ = false; // radius_ and type_count_ follow the molecules' types
+    std::vector<float> type_max_radius_; // per type: its largest body_radius_
+    std::vector<uint32_t> type_count_;   // per type: molecules of it (radii modes only)
     float search_distance_ = 0; // Å, largest contact distance of any pair (grid cell size floor)
     CellGrid grid_;
     // Per molecule motion of this step (translation Å, rotation vector rad).
@@ -167,6 +180,17 @@ private:
     bool evaluate_all_next_ = true, always_all_ = false;
     std::vector<uint8_t> moved_, evaluated_, touched_;
     std::vector<uint32_t> subset_;
+    // Active-set iterations (solver.cpp "Active sets"): the molecules moved since grid_ was
+    // last built, in the order they joined; their grid_ entries are removed and their atoms
+    // are binned each step into active_grid_ (input element e is atom active_atom_[e]).
+    bool active_step_ = false;              // this step searches grid_ + active_grid_
+    std::vector<uint8_t> active_;           // per molecule: in the active set
+    std::vector<uint32_t> active_molecules_, newly_active_;
+    std::vector<uint32_t> active_first_;    // per active molecule + 1: its first input element
+    std::vector<uint32_t> active_atom_;     // per input element of active_grid_: atom index
+    std::vector<float> act_x_, act_y_, act_z_;
+    std::vector<uint32_t> act_body_;
+    CellGrid active_grid_;
     std::vector<uint8_t> new_pose_;            // per molecule: a trial pose replaced this step's move
     std::vector<std::vector<uint32_t>> twins_; // per type: types with the same residue name
 };
