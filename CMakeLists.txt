@@ -50,8 +50,9 @@ set(declash_builders_sources
   src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
   src/builders/pack.cpp src/builders/pack_check.cpp src/builders/vesicle.cpp)
 set(declash_runs_sources
-  src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/pack_run.cpp
-  src/runs/outputs.cpp src/runs/pack_solve.cpp src/runs/resolve_run.cpp src/runs/vesicle_run.cpp)
+  src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/iteration_log.cpp
+  src/runs/outputs.cpp src/runs/pack_run.cpp src/runs/pack_solve.cpp src/runs/resolve_run.cpp
+  src/runs/vesicle_run.cpp)
 
 # declash_layer_view(NAME LAYER...): build/layers/NAME/declash/LAYER -> include/declash/LAYER.
 function(declash_layer_view name)

@@ -7,6 +7,7 @@ add_executable(declash_tests
   test_constraints.cpp
   test_contacts.cpp
   test_io.cpp
+  test_iteration_log.cpp
   test_lipid_mix.cpp
   test_periodic.cpp
   test_pipeline.cpp

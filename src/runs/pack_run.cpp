@@ -132,10 +132,26 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     if (job.trials > 0) settings.overlap.trials = uint32_t(job.trials);
     if (adjust) adjust(settings);
     int solver_threads = 0;
+    // The runs of --remove-unresolved continue the first one's iterations and seconds, in the
+    // progress callback as in the report's iterations and iteration_log.
+    uint32_t iterations_before = 0;
+    double seconds_before = 0;
+    r.iteration_log = IterationLog{};
     auto solve = [&](uint32_t stall) {
         Solver solver(pack.scene, settings);
         solver_threads = solver.threads();
-        return run_pack(solver, stall, progress);
+        IterationLog::Callback continued;
+        if (progress)
+            continued = [&](const StepStatus& s, double seconds) {
+                StepStatus c = s;
+                c.iteration += iterations_before;
+                progress(c, seconds_before + seconds);
+            };
+        PackRunResult result = run_pack(solver, stall, r.iteration_log.recorder(solver, continued));
+        r.iteration_log.finish(solver, result.run);
+        iterations_before += result.run.iterations;
+        seconds_before += result.run.seconds;
+        return result;
     };
     PackRunResult& run = r.run;
     run = solve(job.stall);
@@ -260,6 +276,7 @@ nlohmann::json PackRun::report(const std::string& input_name, double format_seco
     j["notes"] = notes;
     j["stage_ms"] = profile_json(run.run.total, run.run.iterations);
     j["settings"] = nlohmann::json::parse(preset_to_json(settings));
+    j["iteration_log"] = iteration_log.json();
     return j;
 }
 

@@ -112,7 +112,8 @@ ResolveRun run_resolve_job(EditableStructure& structure, const ResolveJob& o,
     s.overlap.trial_interval = 0; // bodies are all different: no conformers to swap
     Solver solver(assembly.scene, s);
     out.threads = solver.threads();
-    out.run = run_until_rest(solver, progress);
+    out.run = run_until_rest(solver, out.iteration_log.recorder(solver, progress));
+    out.iteration_log.finish(solver, out.run);
     const RunResult& run = out.run;
 
     const std::vector<RigidMotion> motions = body_motions(assembly);
@@ -210,6 +211,7 @@ ResolveRun run_resolve_job(EditableStructure& structure, const ResolveJob& o,
     j["per_body"] = all;
     j["notes"] = notes;
     j["settings"] = nlohmann::json::parse(preset_to_json(s));
+    j["iteration_log"] = out.iteration_log.json();
     return out;
 }
 

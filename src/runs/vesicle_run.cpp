@@ -71,7 +71,8 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     StepSolver& solver = *made;
     out.threads = solver.threads();
     if (started) started(scene, solver);
-    out.result = run_until_rest(solver, progress);
+    out.result = run_until_rest(solver, out.iteration_log.recorder(solver, progress));
+    out.iteration_log.finish(solver, out.result);
     const RunResult& result = out.result;
 
     // Independent verification of the final coordinates (a separate pass from the solver's).
@@ -113,6 +114,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                          {"conformers", scene.types.size()},
                          {"species", species_report}};
     report["settings"] = nlohmann::json::parse(preset_to_json(solver.settings())); // as run
+    report["iteration_log"] = out.iteration_log.json();
     return out;
 }
 

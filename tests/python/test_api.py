@@ -83,6 +83,8 @@ def test_resolve_report_equals_cli(cli, crowded_pdb, tmp_path):
     cli_report = json.loads((tmp_path / "cli.json").read_text())
     for d in (report, cli_report):
         del d["seconds"], d["output"]
+        for entry in d["iteration_log"]:  # wall time of each step
+            del entry["ms"]
     assert report == cli_report
 
 

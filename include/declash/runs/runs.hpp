@@ -20,6 +20,7 @@
 #include "declash/builders/lipid_mix.hpp"
 #include "declash/builders/pack.hpp"
 #include "declash/builders/pack_check.hpp"
+#include "declash/runs/iteration_log.hpp"
 #include "declash/runs/pack_solve.hpp"
 #include "declash/engine/solver.hpp"
 #include "declash/io/structure_edit.hpp"
@@ -108,10 +109,12 @@ struct VesicleRun {
     int threads = 0;                 // the solver's
     std::vector<float> x, y, z;      // final world coordinates, per atom in molecule order
     std::string title;               // the mmCIF title
+    IterationLog iteration_log;      // per step (the report's "iteration_log")
     nlohmann::json report;           // the --report keys except "total_seconds" and "output"
 };
 // Builds the planned vesicle and resolves it. `started` (may be empty) is called once the solver
-// exists, before the first step; `progress` (may be empty) after every step.
+// exists, before the first step; `progress` (may be empty) after every step (each step is also
+// recorded in iteration_log).
 VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                            const std::function<void(const Scene&, const StepSolver&)>& started,
                            const ProgressCallback& progress);
@@ -135,6 +138,7 @@ struct ResolveRun {
     std::vector<std::string> notes;
     ClashReport before, after;    // by the user's criterion, on the input and on the written coordinates
     RunResult run;
+    IterationLog iteration_log;   // per step (the report's "iteration_log")
     int threads = 0;
     size_t fixed_bodies = 0, moved_bodies = 0;
     uint64_t clash_pairs_between_fixed_bodies = 0;
@@ -194,7 +198,8 @@ struct PackRun {
     uint64_t seed = 0;
     int threads = 0, solver_threads = 0;
     SolverSettings settings;
-    PackRunResult run;
+    PackRunResult run;                   // iterations summed over the runs of --remove-unresolved
+    IterationLog iteration_log;          // per step of every run (the report's "iteration_log")
     std::vector<double> x, y, z;         // per atom as written (rounded for pdb and mmcif)
     std::vector<float> fx, fy, fz;       // the same in float (what the check measured)
     PackCheck check;                     // Packmol's test on the written coordinates
@@ -218,7 +223,8 @@ void run_pack_job(PackRun& run, const PackJob& job, const std::function<void(con
 // them, --remove-unresolved, the target path. Sets phase[2] (solve) and phase[3] (check).
 // `adjust` (may be empty) may change the solver settings before the run; `solved` (may be empty)
 // may move molecules by whole periodic boxes after each solver run, before the coordinates are
-// taken (declash bilayer wraps its water back into the box).
+// taken (declash bilayer wraps its water back into the box). `progress` sees one run: the
+// iterations and seconds of the runs of --remove-unresolved continue from those before.
 void solve_pack_run(PackRun& run, const PackJob& job, const std::function<void(const std::string&)>& say,
                     const ProgressCallback& progress,
                     const std::function<void(SolverSettings&)>& adjust = {},

@@ -1,0 +1,55 @@
+// The reports' "iteration_log": per solver step the colliding molecules, the active atoms and
+// the step's milliseconds, collected by the runs layer through the progress callback (vesicle,
+// resolve, pack, bilayer), so the CLI's --report and the Python module's report dicts hold the
+// same log.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "declash/engine/solver.hpp"
+
+namespace declash {
+
+// One entry per step that moved molecules, then one final entry: the measurement of the final
+// coordinates (the step that found the scene at rest, or the measure-only step run_until_rest
+// and run_pack take after the cap, a stall or a stop). Entries are numbered 1, 2, ... in the
+// JSON: a run of N iterations logs N + 1 entries, the last numbered N + 1. Runs that solve again
+// (pack's --remove-unresolved) append their steps; only the last run's final entry is kept, so
+// the count stays the report's iterations + 1. 16 bytes per entry.
+class IterationLog {
+public:
+    struct Entry {
+        uint32_t colliding = 0;    // colliding molecules the step measured (before its move)
+        float ms = 0;              // the step's wall milliseconds (its stage profile's total)
+        uint64_t active_atoms = 0; // StepStatus::active_atoms (0 where the solver does not fill it)
+    };
+    using Callback = std::function<void(const StepStatus&, double seconds)>;
+
+    // A progress callback for a run of `solver`: it records each step (its status and the
+    // solver's last_profile().total()), then calls `progress` (may be empty). `solver` must
+    // outlive the callback.
+    Callback recorder(const StepSolver& solver, Callback progress);
+    // One step: a resting status becomes the final entry, any other is appended to the steps
+    // (and drops a final entry left by an earlier run).
+    void record(const StepStatus& status, double ms);
+    // After the run: a run that did not end at rest took a measure-only step (not passed to the
+    // progress callback): it becomes the final entry, with solver.last_profile()'s time.
+    void finish(const StepSolver& solver, const RunResult& run);
+
+    const std::vector<Entry>& steps() const { return steps_; }
+    bool has_final() const { return has_final_; }
+    const Entry& final_entry() const { return final_; }
+    // [{"iteration": 1, "colliding": ..., "active_atoms": ..., "ms": ...}, ...]
+    nlohmann::json json() const;
+
+private:
+    std::vector<Entry> steps_;
+    Entry final_;
+    bool has_final_ = false;
+};
+
+} // namespace declash
