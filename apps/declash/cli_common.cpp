@@ -8,28 +8,59 @@
 
 namespace declash::cli {
 
-Progress::Progress(bool quiet) : quiet_(quiet), terminal_(isatty(STDERR_FILENO) != 0) {}
+Progress::Progress(bool quiet, bool out_of_place)
+    : quiet_(quiet), terminal_(isatty(STDERR_FILENO) != 0), out_of_place_(out_of_place) {}
 
 void Progress::update(const StepStatus& s, double seconds, size_t molecules) {
     if (quiet_) return;
+    ++steps_;
+    last_ = s;
+    last_seconds_ = seconds;
+    last_molecules_ = molecules;
+    pending_ = true;
+    // On a terminal the first step and then at most 5 lines a second; in a log a line every
+    // 10 s; the resting step (the run's last) always.
     const double interval = terminal_ ? 0.2 : 10.0;
-    if (seconds - last_print_ < interval && !s.resting) return;
-    last_print_ = seconds;
-    const std::string line =
-        fmt::format("iteration {:>6}  colliding {:>8}/{}  out of place {:>8}  {:7.1f} s",
-                    s.iteration, s.colliding_molecules, molecules, s.out_of_place, seconds);
+    const bool due = seconds - last_print_ >= interval || (terminal_ && steps_ == 1);
+    if (due || s.resting) print(s, seconds, molecules);
+}
+
+void Progress::print(const StepStatus& s, double seconds, size_t molecules) {
+    // Seconds per iteration since the newest mark at least `window` seconds old, or since the
+    // start: on a terminal over the last 5 s or so, in a log since the line before.
+    const double window = terminal_ ? 5.0 : 0.0;
+    size_t drop = 0;
+    while (drop + 1 < marks_.size() && seconds - marks_[drop + 1].second >= window) ++drop;
+    marks_.erase(marks_.begin(), marks_.begin() + std::ptrdiff_t(drop));
+    const auto [mark_steps, mark_seconds] = marks_.front();
+    std::string pace;
+    if (steps_ > mark_steps)
+        pace = fmt::format("  {:>8.3g} s/it", (seconds - mark_seconds) / double(steps_ - mark_steps));
+    std::string line = fmt::format("iteration {:>6}  colliding {:>8}/{}", s.iteration,
+                                   s.colliding_molecules, molecules);
+    if (out_of_place_) line += fmt::format("  out of place {:>8}", s.out_of_place);
+    if (s.active_atoms > 0) line += fmt::format("  active atoms {:>10}", s.active_atoms);
+    line += fmt::format("{}  {:7.1f} s", pace, seconds);
     if (terminal_) {
+        // Blank what a longer earlier line left behind.
+        const size_t width = line.size();
+        if (width < width_) line.append(width_ - width, ' ');
+        width_ = width;
         fmt::print(stderr, "\r{}", line);
-        printed_line_ = true;
     } else {
         fmt::print(stderr, "{}\n", line);
     }
     std::fflush(stderr);
+    last_print_ = seconds;
+    pending_ = false;
+    marks_.emplace_back(steps_, seconds);
 }
 
 void Progress::finish() {
-    if (printed_line_) fmt::print(stderr, "\n");
-    printed_line_ = false;
+    if (quiet_) return;
+    if (pending_) print(last_, last_seconds_, last_molecules_);
+    if (terminal_ && width_ > 0) fmt::print(stderr, "\n");
+    width_ = 0;
 }
 
 std::string profile_table(const StageProfile& p, double divisor) {

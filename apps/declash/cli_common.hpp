@@ -2,7 +2,10 @@
 #pragma once
 
 #include <chrono>
+#include <cstddef>
+#include <cstdint>
 #include <string>
+#include <utility>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -25,17 +28,32 @@ enum ExitCode : int {
     exit_error = 2,     // bad input or failure: nothing was written
 };
 
-// Prints solver progress: an updating line on a terminal, a line every few seconds in a log.
+// Prints solver progress on stderr, one line per update: the iteration, colliding molecules,
+// molecules out of place (where the command has leeways or regions), active atoms (when the
+// solver reports them), the seconds per iteration over the last few seconds, and the seconds
+// since the run started. On a terminal the line is rewritten in place (carriage return, at
+// most 5 times a second); otherwise (a log) a line is printed every 10 s of the run and once at
+// the end, never one per iteration. quiet: nothing.
 class Progress {
 public:
-    explicit Progress(bool quiet);
+    explicit Progress(bool quiet, bool out_of_place = true);
+    // After every step; seconds: since the run started.
     void update(const StepStatus& status, double seconds, size_t molecules);
+    // After the run: prints the last update if it was not printed, and ends the terminal line.
     void finish();
 
 private:
-    bool quiet_, terminal_;
-    double last_print_ = -1e9;
-    bool printed_line_ = false;
+    void print(const StepStatus& status, double seconds, size_t molecules);
+    bool quiet_, terminal_, out_of_place_;
+    uint64_t steps_ = 0;      // updates so far
+    double last_print_ = 0;   // seconds of the last line printed
+    bool pending_ = false;    // the last update has not been printed
+    StepStatus last_;         // the last update
+    double last_seconds_ = 0;
+    size_t last_molecules_ = 0;
+    size_t width_ = 0;        // of the terminal line printed last
+    // (updates, seconds) at the lines printed over the last few seconds: the recent pace.
+    std::vector<std::pair<uint64_t, double>> marks_{{0, 0.0}};
 };
 
 // Stage profile as a table of milliseconds divided by `divisor` (profile_json is in runs.hpp).

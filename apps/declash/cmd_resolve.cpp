@@ -33,7 +33,8 @@ int run_resolve(const ResolveOptions& o) {
     check_distinct_outputs({job.output, o.report}, o.overwrite);
 
     EditableStructure structure(job.input);
-    Progress progress(o.quiet);
+    // Bodies have no leaflet or region: none is ever out of place.
+    Progress progress(o.quiet, /*out_of_place=*/false);
     size_t bodies = 0;
     const ResolveRun result = run_resolve_job(
         structure, job,
