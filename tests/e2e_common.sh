@@ -50,3 +50,36 @@ expect_py() {
     "$PYTHON" -c "import sys; a = sys.argv[1:]; sys.exit(0 if ($expr) else 1)" "$@" ||
         fail "$what (values: $*)"
 }
+
+# expect_iteration_log REPORT [COLLIDING_KEY]: the report's iteration_log has one entry per
+# iteration and one for the final measurement (iterations + 1 entries, numbered 1, 2, ...), each
+# with integer colliding and active_atoms and ms >= 0; its last entry's colliding is 0 when the
+# run converged and, when COLLIDING_KEY is given, equals that field of the report (the count on
+# the final coordinates).
+expect_iteration_log() {
+    "$PYTHON" - "$@" <<'PY' || fail "iteration_log of $1 (see above)"
+import json, sys
+r = json.load(open(sys.argv[1]))
+log, n = r["iteration_log"], r["iterations"]
+assert len(log) == n + 1, f"{len(log)} entries for {n} iterations"
+assert [e["iteration"] for e in log] == list(range(1, n + 2)), "not numbered 1 .. iterations + 1"
+for e in log:
+    assert set(e) == {"iteration", "colliding", "active_atoms", "ms"}, e
+    assert all(isinstance(e[k], int) and e[k] >= 0 for k in ("colliding", "active_atoms")), e
+    assert isinstance(e["ms"], (int, float)) and e["ms"] >= 0, e
+if r["converged"]:
+    assert log[-1]["colliding"] == 0, log[-1]
+if len(sys.argv) > 2:
+    assert log[-1]["colliding"] == r[sys.argv[2]], (log[-1], sys.argv[2], r[sys.argv[2]])
+PY
+}
+
+# expect_log_progress STDERR_FILE SECONDS: the stderr of a run that was not on a terminal holds
+# its progress as a line every 10 s of the run and a final line, never one per iteration: at
+# least 1 and at most SECONDS / 10 + 1 lines that start with "iteration ".
+expect_log_progress() {
+    local lines
+    lines=$(grep -c '^iteration ' "$1" || true)
+    expect_py "progress lines in a log ($lines for a ${2} s run; stderr: $(head -c 2000 "$1"))" \
+        'int(a[0]) >= 1 and int(a[0]) <= int(float(a[1]) // 10) + 1' "$lines" "$2"
+}

@@ -39,6 +39,7 @@ case $CASE in
 plain)
     "$DECLASH" bilayer --size $TILE -o "$T/b.pdb" --report "$T/b.json" -q
     expect_eq "clashes" "$(clashes "$T/b.pdb" 1.8)" 0
+    expect_iteration_log "$T/b.json"
     "$PYTHON" "$TOOLS/bilayer_check.py" "$T/b.pdb" > "$T/m.json"
     expect_eq "upper lipids" "$(field "$T/m.json" lipids_upper)" 64
     expect_eq "lower lipids" "$(field "$T/m.json" lipids_lower)" 64

@@ -46,12 +46,15 @@ no_stray_files() {
 
 # roundtrip: build a POPC vesicle of about 50k atoms at the default 65 Å² per lipid; its report
 # (converged, no clash, every lipid within its leeways), `declash check` and the independent
-# checker agree that the written file is clash-free at 2 Å.
+# checker agree that the written file is clash-free at 2 Å. The report's iteration_log has an
+# entry per iteration and the final one; stderr (not a terminal) has a progress line per 10 s
+# and the final line, which shows the last iteration.
 case_roundtrip() {
     need_popc
     need_checker
-    "$DECLASH" vesicle --atoms 50000 --seed 3 -o "$T/v.cif" --report "$T/r.json" ||
-        fail "declash vesicle exited $?"
+    local rc
+    run_rc rc "$DECLASH" vesicle --atoms 50000 --seed 3 -o "$T/v.cif" --report "$T/r.json"
+    [[ $rc -eq 0 ]] || fail "declash vesicle exited $rc: $(tail -n 5 err.txt)"
     [[ -s $T/v.cif && -s $T/r.json ]] || fail "vesicle did not write v.cif and r.json"
     local file_atoms
     file_atoms=$(grep -cE '^(ATOM|HETATM) ' "$T/v.cif")
@@ -59,6 +62,12 @@ case_roundtrip() {
     expect_eq "report clashes_remaining" "$(json_get r.json clashes_remaining)" 0
     expect_eq "report molecules_out_of_place" "$(json_get r.json molecules_out_of_place)" 0
     expect_eq "report atoms vs atom records in v.cif" "$(json_get r.json atoms)" "$file_atoms"
+    expect_iteration_log r.json colliding_molecules
+    expect_py "more than 5 iterations (else the progress check below proves little)" \
+        'int(a[0]) > 5' "$(json_get r.json iterations)"
+    expect_log_progress err.txt "$(json_get r.json seconds)"
+    expect_py "the last progress line shows iteration $(json_get r.json iterations)" \
+        'a[0].split()[1] == a[1]' "$(grep '^iteration ' err.txt | tail -n 1)" "$(json_get r.json iterations)"
 
     "$DECLASH" check "$T/v.cif" --report "$T/c.json" || fail "declash check exited $?"
     expect_eq "check clash_pairs" "$(json_get c.json clash_pairs)" 0
@@ -112,18 +121,22 @@ case_check_finds_clashes() {
 
 # determinism: the same run with 1 and 2 threads writes byte-identical mmCIF. A dense vesicle
 # (default 65 Å² per lipid) stopped before rest, so pushes and pose trials are both at work.
+# -q prints nothing; the report's iteration_log ends with the measure-only step after the cap.
 case_determinism() {
     need_popc
     local n rc
     for n in 1 2; do
         rc=0
         "$DECLASH" vesicle --atoms 100000 --seed 5 --max-iterations 20 --threads "$n" \
-            -q -o "$T/t$n.cif" || rc=$?
+            -q -o "$T/t$n.cif" --report "$T/t$n.json" 2>"$T/err$n.txt" || rc=$?
         # 20 iterations do not converge (exit 1); anything else is an error.
-        [[ $rc -eq 0 || $rc -eq 1 ]] || fail "vesicle --threads $n exited $rc"
+        [[ $rc -eq 0 || $rc -eq 1 ]] || fail "vesicle --threads $n exited $rc: $(cat "$T/err$n.txt")"
         [[ -s $T/t$n.cif ]] || fail "vesicle --threads $n wrote no file"
+        [[ ! -s $T/err$n.txt ]] || fail "-q printed on stderr: $(head -c 2000 "$T/err$n.txt")"
     done
     cmp "$T/t1.cif" "$T/t2.cif" || fail "--threads 1 and --threads 2 outputs differ"
+    expect_eq "report iterations at the cap" "$(json_get t1.json iterations)" 20
+    expect_iteration_log t1.json colliding_molecules
     echo "ok: --threads 1 and 2 wrote identical files ($(wc -c <"$T/t1.cif") bytes)"
     no_stray_files
 }

@@ -55,6 +55,7 @@ case_gpu_vesicle() {
     expect_eq "report converged" "$(json_get r1.json converged)" true
     expect_eq "report clashes_remaining" "$(json_get r1.json clashes_remaining)" 0
     expect_eq "report molecules_out_of_place" "$(json_get r1.json molecules_out_of_place)" 0
+    expect_iteration_log r1.json colliding_molecules
     "$PYTHON" -c 'import json, sys; s = json.load(open(sys.argv[1]))["settings"]; sys.exit(s["overlap"]["trial_interval"] != 0)' r1.json ||
         fail "the report's settings do not say trial_interval 0"
     local file_atoms

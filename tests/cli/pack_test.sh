@@ -170,9 +170,12 @@ overfull)
     "$DECLASH" pack full.inp --stall 300 -q --report full.json 2> err.txt || rc=$?
     expect_eq "over-full: exit" "$rc" 1
     expect_eq "over-full: stalled" "$(json_get full.json stalled)" true
+    expect_iteration_log full.json
     grep -q "molecules are still in clash or outside their region" err.txt || fail "over-full: no per-structure message: $(cat err.txt)"
     [[ -s full.pdb_FORCED && ! -e full.pdb ]] || fail "over-full: the best try must be in full.pdb_FORCED only"
     "$DECLASH" pack full.inp --stall 300 -q --report removed.json --remove-unresolved || fail "--remove-unresolved: exit $?"
+    # The runs after each removal continue the log: still iterations + 1 entries, numbered on.
+    expect_iteration_log removed.json
     kept=$(json_get removed.json molecules_written)
     removed=$("$PYTHON" -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["removed"]))' removed.json)
     expect_py "kept + removed = 1500" "int(a[0]) + int(a[1]) == 1500 and int(a[1]) > 0" "$kept" "$removed"

@@ -94,6 +94,8 @@ case_resolve_crowded_bpti() {
     run_rc rc "$DECLASH" resolve crowded.pdb -o resolved.pdb --rigid chain --report r.json --threads 2
     expect_eq "resolve exit (stderr: $(tail -n 3 err.txt))" "$rc" 0
     expect_eq "report clash_free" "$(json_get r.json clash_free)" true
+    expect_iteration_log r.json
+    expect_log_progress err.txt "$(json_get r.json seconds)"
     expect_eq "report clashes_before.pairs = independent count" \
         "$("$PYTHON" -c 'import json,sys; print(json.load(open(sys.argv[1]))["clashes_before"]["pairs"])' r.json)" \
         "$(json_get ind_before.json clash_pairs)"
