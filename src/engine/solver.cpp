@@ -150,6 +150,9 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     colliding_.resize(molecules);
     out_of_place_.resize(molecules);
     new_pose_.resize(molecules);
+    trial_overlap_.assign(molecules, std::numeric_limits<double>::infinity());
+    collide_streak_.assign(molecules, 0);
+    jam_move_.assign(molecules, 0);
     moved_.assign(molecules, 1);
     active_.assign(molecules, 0);
     evaluated_.resize(molecules);
@@ -293,7 +296,7 @@ void Solver::run_stage(Stage stage, StepContext& step) {
         evaluate_all_next_ = false;
         break;
     case Stage::accumulate:
-        step.status = accumulate();
+        step.status = accumulate(step.move);
         break;
     case Stage::pose_trials: {
         const uint32_t interval = settings_.overlap.trial_interval;
@@ -623,14 +626,16 @@ void Solver::contact_pass(const MoleculeSubset& subset, const ContactInput& in,
         contacts_grid(grid_, in, subset, settings_, out, threads_);
 }
 
-StepStatus Solver::accumulate() {
+// `move`: the step moves the molecules (a measure-only step leaves the jam counts alone).
+StepStatus Solver::accumulate(bool move_step) {
     const int64_t molecules = int64_t(scene_.molecules.size());
     const bool thesis = settings_.force_model == ForceModel::thesis;
     const OverlapForceSettings& ov = settings_.overlap;
-    uint32_t colliding = 0, out_of_place = 0;
-    uint64_t atom_contacts = 0;
+    const uint32_t jam = ov.jam_iterations;
+    uint32_t colliding = 0, out_of_place = 0, jammed = 0;
+    uint64_t atom_contacts = 0, freed_push = 0, freed_trial = 0, freed_relocation = 0;
 #pragma omp parallel for num_threads(threads_) schedule(static) \
-    reduction(+ : colliding, out_of_place, atom_contacts)
+    reduction(+ : colliding, out_of_place, atom_contacts, jammed, freed_push, freed_trial, freed_relocation)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         const size_t m = size_t(mi);
         const Molecule& mol = scene_.molecules[m];
@@ -689,6 +694,20 @@ StepStatus Solver::accumulate() {
         rotation_[m] = turn;
         colliding_[m] = touching > 0;
         out_of_place_[m] = !in_place;
+        if (move_step) {
+            if (touching > 0) {
+                ++collide_streak_[m];
+            } else {
+                if (jam > 0 && collide_streak_[m] >= jam) {
+                    freed_push += jam_move_[m] == 0;
+                    freed_trial += jam_move_[m] == 1;
+                    freed_relocation += jam_move_[m] == 2;
+                }
+                collide_streak_[m] = 0;
+                jam_move_[m] = 0;
+            }
+        }
+        jammed += jam > 0 && collide_streak_[m] >= jam;
         colliding += touching > 0;
         out_of_place += !in_place;
         atom_contacts += contacts;
@@ -698,6 +717,11 @@ StepStatus Solver::accumulate() {
     s.out_of_place = out_of_place;
     s.atom_contacts = atom_contacts;
     s.resting = colliding == 0 && out_of_place == 0;
+    jams_broken_.push += freed_push;
+    jams_broken_.pose_trial += freed_trial;
+    jams_broken_.relocation += freed_relocation;
+    s.jammed = jammed;
+    s.jams_broken = jams_broken_;
     return s;
 }
 
@@ -840,10 +864,20 @@ void Solver::try_new_poses() {
     const uint32_t trials = std::max<uint32_t>(1, settings_.overlap.trials);
     const float max_tilt = glm::radians(settings_.leeway_angle) * 0.5f;
     bool retyped = false; // some molecule changed its type (radii to update)
+    const double stall_ratio = settings_.overlap.trial_stall_ratio;
+    const uint32_t jam = settings_.overlap.jam_iterations;
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 16) reduction(|| : retyped)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         const size_t m = size_t(mi);
-        if (!colliding_[m]) continue;
+        if (!colliding_[m]) {
+            trial_overlap_[m] = std::numeric_limits<double>::infinity();
+            continue;
+        }
+        // Pushes still working (the overlap fell enough since the last round): no trials yet.
+        const double overlap_now = molecule_contacts_[m].overlap2;
+        const bool stalled = stall_ratio <= 0.0 || overlap_now >= stall_ratio * trial_overlap_[m];
+        trial_overlap_[m] = overlap_now;
+        if (!stalled) continue;
         Molecule& mol = scene_.molecules[m];
         if (!scene_.type_constraints.empty() && scene_.type_constraints[mol.type].fixed_orientation) continue;
         const MoleculeType& old_type = scene_.types[mol.type];
@@ -866,12 +900,34 @@ void Solver::try_new_poses() {
         // moves of its current pose; random poses rarely beat a near fit.
         const bool nearly_fits = best < 1.0;
         const bool constrained = !scene_.type_constraints.empty() && !scene_.type_constraints[mol.type].entries.empty();
+        const bool jammed = jam > 0 && collide_streak_[m] >= jam;
+        bool relocated = false; // the best pose so far is a relocation
         for (uint32_t t = 0; t < trials; ++t) {
             auto draw = [&](uint64_t k) { return trial_random(settings_.seed, m, iterations_, 8 * t + k); };
+            // The relocations' own draws (another stream, so the other trials keep theirs).
+            auto jam_draw = [&](uint64_t k) { return trial_random(~settings_.seed, m, iterations_, 8 * t + k); };
             uint32_t type = mol.type;
             Quat q;
             Vec3 position;
-            if (constrained && t % 4 == 3) {
+            // Jam moves for molecules with conformers (lipids): small molecules already get
+            // jumps (packings) and have nothing to swap.
+            const bool relocation = jammed && settings_.overlap.jam_shift > 0.0f && twins.size() > 1 && t % 2 == 1;
+            if (relocation) {
+                // A jam move: the conformer trial below around a tail end moved by up to
+                // jam_shift across the target axis (uniform over that disc), so the molecule can
+                // leave the spot it is stuck in.
+                const float phi = float(2.0 * pi * jam_draw(1));
+                const Vec3 e1 = any_perpendicular(up_target), e2 = glm::cross(up_target, e1);
+                const Vec3 shift = (e1 * std::cos(phi) + e2 * std::sin(phi)) *
+                                   (settings_.overlap.jam_shift * float(std::sqrt(jam_draw(0))));
+                type = twins[std::min<size_t>(twins.size() - 1, size_t(draw(0) * double(twins.size())))];
+                const MoleculeType& new_type = scene_.types[type];
+                const float spin = float(2.0 * pi * draw(1));
+                const Vec3 tilt_axis = glm::angleAxis(float(2.0 * pi * draw(2)), up_target) * any_perpendicular(up_target);
+                const Vec3 up = glm::angleAxis(max_tilt * float(draw(3)), tilt_axis) * up_target;
+                q = glm::normalize(glm::angleAxis(spin, up) * rotation_between(glm::normalize(new_type.up), up));
+                position = tail_end + shift + up * new_type.extent_below;
+            } else if (constrained && t % 4 == 3) {
                 // Packings (region constraints): a jump of up to two contact distances in any
                 // direction with any orientation (Shoemake's uniform quaternion), which frees a
                 // molecule caught between its region's wall and its neighbours.
@@ -905,6 +961,7 @@ void Solver::try_new_poses() {
             const double energy = pose_overlap(uint32_t(m), type, q, position, best);
             if (energy < best) {
                 improved = true;
+                relocated = relocation;
                 best = energy;
                 best_type = type;
                 best_q = q;
@@ -922,6 +979,7 @@ void Solver::try_new_poses() {
             mol.orientation = best_q;
             mol.position = best_position;
             new_pose_[m] = 1;
+            if (jammed) jam_move_[m] = relocated ? 2 : 1;
         }
     }
     if (!retyped) return;

@@ -15,6 +15,13 @@ nlohmann::json profile_json(const StageProfile& p, double divisor) {
     return j;
 }
 
+nlohmann::json jams_json(const StepStatus& s) {
+    const JamCounts& b = s.jams_broken;
+    return {{"jammed", s.jammed},
+            {"broken", {{"push", b.push}, {"pose_trial", b.pose_trial}, {"relocation", b.relocation},
+                        {"total", b.total()}}}};
+}
+
 ClashCriterion ClashRule::criterion() const {
     ClashCriterion c;
     if (mode == RadiusMode::vdw) {

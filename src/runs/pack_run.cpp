@@ -140,6 +140,7 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     auto solve = [&](uint32_t stall) {
         Solver solver(pack.scene, settings);
         solver_threads = solver.threads();
+        r.solver_bytes = std::max(r.solver_bytes, solver.memory_bytes());
         IterationLog::Callback continued;
         if (progress)
             continued = [&](const StepStatus& s, double seconds) {
@@ -277,6 +278,8 @@ nlohmann::json PackRun::report(const std::string& input_name, double format_seco
     j["stage_ms"] = profile_json(run.run.total, run.run.iterations);
     j["settings"] = nlohmann::json::parse(preset_to_json(settings));
     j["iteration_log"] = iteration_log.json();
+    j["jams"] = jams_json(run.run.final_status);
+    j["solver_bytes_per_atom"] = pack.scene.atom_count() ? double(solver_bytes) / double(pack.scene.atom_count()) : 0.0;
     return j;
 }
 

@@ -212,6 +212,7 @@ ResolveRun run_resolve_job(EditableStructure& structure, const ResolveJob& o,
     j["notes"] = notes;
     j["settings"] = nlohmann::json::parse(preset_to_json(s));
     j["iteration_log"] = out.iteration_log.json();
+    j["jams"] = jams_json(out.run.final_status);
     return out;
 }
 

@@ -115,6 +115,9 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                          {"species", species_report}};
     report["settings"] = nlohmann::json::parse(preset_to_json(solver.settings())); // as run
     report["iteration_log"] = out.iteration_log.json();
+    report["jams"] = jams_json(result.final_status);
+    if (const Solver* cpu = dynamic_cast<const Solver*>(&solver))
+        report["solver_bytes_per_atom"] = double(cpu->memory_bytes()) / double(std::max<size_t>(1, scene.atom_count()));
     return out;
 }
 

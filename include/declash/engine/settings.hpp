@@ -46,6 +46,19 @@ struct OverlapForceSettings {
     // densities (docs/force_models.md). 0 = never.
     uint32_t trial_interval = 2;   // iterations
     uint32_t trials = 32;          // candidate poses per molecule and round; the best is kept
+    // Trials only where pushes stall: a colliding molecule tries poses in a round when its summed
+    // squared overlap is at least this fraction of what it was at its previous round (a molecule
+    // that just started to collide first gets a round of pushes). [0, 1]; 0 = every colliding
+    // molecule in every round.
+    float trial_stall_ratio = 0.0f;
+    // Jams: a molecule that has collided for jam_iterations steps in a row is jammed (counted in
+    // StepStatus and the reports; 0 = no jams). With jam_shift > 0, half of a jammed molecule's
+    // pose trials are relocations when its type has conformers: the conformer trial around a
+    // tail end moved by up to jam_shift across its axis. Off by default: measured, it lengthened
+    // runs (the 1M vesicle: 387 -> 537 iterations; a 400 Å bilayer with water jammed more,
+    // docs/benchmarks.md "Jams").
+    uint32_t jam_iterations = 16;  // iterations
+    float jam_shift = 0.0f;        // Å, 0 = no relocations
 };
 
 // Which contact distance a pair of atoms has.

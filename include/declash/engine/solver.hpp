@@ -28,6 +28,14 @@ struct StageProfile {
     void add(const StageProfile& other);
 };
 
+// Jams freed since a run began, by the kind of move that freed each last: push (no trial pose
+// accepted since the jam began: the contact pushes did it), pose_trial (a spin, tilt or
+// conformer trial), relocation (a jam move: a trial around a shifted point).
+struct JamCounts {
+    uint64_t push = 0, pose_trial = 0, relocation = 0;
+    uint64_t total() const { return push + pose_trial + relocation; }
+};
+
 // State of the scene as measured by one step (before that step's move).
 struct StepStatus {
     uint32_t iteration = 0;           // 1-based index of the step that measured this
@@ -37,6 +45,10 @@ struct StepStatus {
     // Atoms whose positions this step recomputed and binned: every atom on a full pass, only
     // those of the molecules moved since the last full rebuild on an active-set step.
     uint64_t active_atoms = 0;
+    // Molecules that have collided for settings.overlap.jam_iterations steps in a row, and the
+    // jams broken so far (a jammed molecule that stopped colliding).
+    uint32_t jammed = 0;
+    JamCounts jams_broken;
     bool resting = false;             // nothing collides and everything is in place
 };
 
@@ -126,7 +138,7 @@ private:
     ContactInput contact_input() const;
     void build_grid();
     void find_contacts(bool everything);
-    StepStatus accumulate();
+    StepStatus accumulate(bool move);
     void add_anchor_spring(size_t molecule, Vec3& move, Vec3& turn) const;
     bool add_constraint_pushes(size_t molecule, double* force, double* torque, double& lever2,
                                uint32_t& pushed) const;
@@ -192,6 +204,12 @@ private:
     std::vector<uint32_t> act_body_;
     CellGrid active_grid_;
     std::vector<uint8_t> new_pose_;            // per molecule: a trial pose replaced this step's move
+    std::vector<double> trial_overlap_;        // per molecule: overlap2 at its last trial round (inf: none)
+    // Jams (accumulate, try_new_poses): steps in a row each molecule has collided, the kind of
+    // the last trial accepted since it jammed (0 none, 1 pose trial, 2 relocation), the count.
+    std::vector<uint32_t> collide_streak_;
+    std::vector<uint8_t> jam_move_;
+    JamCounts jams_broken_;
     std::vector<std::vector<uint32_t>> twins_; // per type: types with the same residue name
 };
 

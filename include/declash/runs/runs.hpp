@@ -33,6 +33,10 @@ using ProgressCallback = std::function<void(const StepStatus&, double seconds)>;
 // Stage profile as {"transform": ms, ..., "total": ms} divided by `divisor` (e.g. iterations).
 nlohmann::json profile_json(const StageProfile& profile, double divisor);
 
+// The jams of a run's final status: {"jammed": molecules jammed at the end, "broken": {"push",
+// "pose_trial", "relocation", "total"}} (StepStatus::jams_broken).
+nlohmann::json jams_json(const StepStatus& status);
+
 // Refuses output paths before any work: check_output_path(path, overwrite) for each non-empty
 // path, and std::invalid_argument("PATH is named for two outputs") when two name the same file
 // (compared as std::filesystem::weakly_canonical absolute paths).
@@ -197,6 +201,7 @@ struct PackRun {
     std::string title;
     uint64_t seed = 0;
     int threads = 0, solver_threads = 0;
+    size_t solver_bytes = 0;             // Solver::memory_bytes() of the last run
     SolverSettings settings;
     PackRunResult run;                   // iterations summed over the runs of --remove-unresolved
     IterationLog iteration_log;          // per step of every run (the report's "iteration_log")
