@@ -223,6 +223,7 @@ struct Solver::StepContext {
     bool move = true;     // integrate (false: measure only)
     StepStatus status;    // from accumulate
     bool trials = false;  // pose trials ran this step
+    bool everything = true; // the contact pass evaluated every molecule
 };
 
 // The stages in the order of pipeline_order (pipeline.hpp), each timed into its StageProfile slot.
@@ -292,11 +293,12 @@ void Solver::run_stage(Stage stage, StepContext& step) {
     case Stage::contacts:
         // Open space, active set: x_ was kept current by transform_active.
         world_stale_ = grid && !(active_step_ && !grid_.periodic);
-        find_contacts(/*everything=*/!step.move || evaluate_all_next_ || always_all_);
+        step.everything = !step.move || evaluate_all_next_ || always_all_;
+        find_contacts(step.everything);
         evaluate_all_next_ = false;
         break;
     case Stage::accumulate:
-        step.status = accumulate(step.move);
+        step.status = accumulate(step.move, step.everything);
         break;
     case Stage::pose_trials: {
         const uint32_t interval = settings_.overlap.trial_interval;
@@ -627,7 +629,11 @@ void Solver::contact_pass(const MoleculeSubset& subset, const ContactInput& in,
 }
 
 // `move`: the step moves the molecules (a measure-only step leaves the jam counts alone).
-StepStatus Solver::accumulate(bool move_step) {
+// `everything`: recompute every molecule; otherwise a molecule that did not move in the last
+// step and has no contacts now keeps its last result (no step, the same in-place state): its
+// pose and its contacts are those that gave it, so recomputing would give the same (late in a
+// run this skips the region pushes of nearly every atom).
+StepStatus Solver::accumulate(bool move_step, bool everything) {
     const int64_t molecules = int64_t(scene_.molecules.size());
     const bool thesis = settings_.force_model == ForceModel::thesis;
     const OverlapForceSettings& ov = settings_.overlap;
@@ -638,6 +644,11 @@ StepStatus Solver::accumulate(bool move_step) {
     reduction(+ : colliding, out_of_place, atom_contacts, jammed, freed_push, freed_trial, freed_relocation)
     for (int64_t mi = 0; mi < molecules; ++mi) {
         const size_t m = size_t(mi);
+        if (!everything && !moved_[m] && !colliding_[m] && molecule_contacts_[m].touching == 0) {
+            translation_[m] = rotation_[m] = Vec3(0.0f);
+            out_of_place += out_of_place_[m];
+            continue;
+        }
         const Molecule& mol = scene_.molecules[m];
         const MoleculeType& type = scene_.types[mol.type];
         // The segmented sum over the molecule's atoms was done by the contact pass.

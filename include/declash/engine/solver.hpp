@@ -138,7 +138,7 @@ private:
     ContactInput contact_input() const;
     void build_grid();
     void find_contacts(bool everything);
-    StepStatus accumulate(bool move);
+    StepStatus accumulate(bool move, bool everything);
     void add_anchor_spring(size_t molecule, Vec3& move, Vec3& turn) const;
     bool add_constraint_pushes(size_t molecule, double* force, double* torque, double& lever2,
                                uint32_t& pushed) const;
