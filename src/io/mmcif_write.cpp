@@ -1,4 +1,8 @@
-// The scene as mmCIF text, through gemmi. This translation unit compiles gemmi's writers
+// The scene as mmCIF, streamed: the header categories by gemmi's document writer (from a
+// structure of one residue per residue name, not of the scene's atoms), the _struct_asym and
+// _atom_site rows formatted by hand in parallel chunks (chunked_output.hpp) with gemmi's number
+// format and quoting; the whole scene through gemmi is kept as the reference the tests compare
+// with (MmcifRows::gemmi). This translation unit compiles gemmi's writers
 // (GEMMI_WRITE_IMPLEMENTATION, defined in exactly one file of the library), the PDB writer
 // included for structure_edit.cpp too.
 #define GEMMI_WRITE_IMPLEMENTATION
@@ -11,11 +15,15 @@
 #include <gemmi/to_pdb.hpp> // compiled here for src/io/structure_edit.cpp too
 
 #include <algorithm>
+#include <cstdint>
+#include <cstring>
 #include <map>
 #include <stdexcept>
 #include <sstream>
 #include <unordered_map>
 
+#include "declash/io/chunked_output.hpp"
+#include "declash/io/number_text.hpp"
 #include "declash/io/output_files.hpp"
 
 namespace declash {
@@ -39,84 +47,6 @@ std::string mmcif_chain_name(size_t index) {
 }
 
 namespace {
-
-// The rows of _atom_site exactly as gemmi's writer (add_cif_atoms, group_PDB on) formats them,
-// appended straight to `out` instead of through a cif::Document of one string per value: for
-// 1M atoms that document alone is some 19 million strings. Structures with calc flags, TLS groups
-// or anisotropic B (which add columns or loops) return false and are left to gemmi.
-bool append_atom_site(std::string& out, const gemmi::Structure& st) {
-    for (const gemmi::Model& model : st.models)
-        for (const gemmi::Chain& chain : model.chains)
-            for (const gemmi::Residue& res : chain.residues)
-                for (const gemmi::Atom& atom : res.atoms)
-                    if (atom.calc_flag != gemmi::CalcFlag::NotSet || atom.tls_group_id >= 0 ||
-                        atom.aniso.nonzero())
-                        return false;
-    std::map<std::string, std::string> entity_of_subchain;
-    for (const gemmi::Entity& ent : st.entities)
-        for (const std::string& sub : ent.subchains)
-            entity_of_subchain.emplace(sub, gemmi::cif::quote(ent.name));
-    out += "\nloop_";
-    for (const char* tag : {"group_PDB", "id", "type_symbol", "label_atom_id", "label_alt_id",
-                            "label_comp_id", "label_asym_id", "label_entity_id", "label_seq_id",
-                            "pdbx_PDB_ins_code", "Cartn_x", "Cartn_y", "Cartn_z", "occupancy",
-                            "B_iso_or_equiv", "pdbx_formal_charge", "auth_seq_id",
-                            "auth_asym_id", "pdbx_PDB_model_num"}) {
-        out += "\n_atom_site.";
-        out += tag;
-    }
-    size_t serial = 0;
-    for (const gemmi::Model& model : st.models) {
-        const std::string model_name = model.name.empty() ? "?" : gemmi::cif::quote(model.name);
-        for (const gemmi::Chain& chain : model.chains) {
-            const std::string chain_name = gemmi::cif::quote(chain.name);
-            for (const gemmi::Residue& res : chain.residues) {
-                // One residue's columns that do not change from atom to atom.
-                std::string entity_id;
-                if (auto it = entity_of_subchain.find(res.subchain); it != entity_of_subchain.end())
-                    entity_id = it->second;
-                else
-                    entity_id = res.entity_id.empty() ? "." : gemmi::cif::quote(res.entity_id);
-                const std::string comp = gemmi::cif::quote(res.name);
-                const std::string subchain = res.subchain.empty() ? "." : gemmi::cif::quote(res.subchain);
-                const std::string seq_columns = entity_id + " " + res.label_seq.str('.') + " " +
-                                                std::string(1, res.seqid.has_icode() ? res.seqid.icode : '?');
-                const std::string auth_columns = res.seqid.num.str() + " " + chain_name + " " + model_name;
-                const char* group = res.het_flag != 'H' ? "\nATOM " : "\nHETATM ";
-                for (const gemmi::Atom& atom : res.atoms) {
-                    out += group;
-                    out += std::to_string(++serial);
-                    out += ' ';
-                    out += atom.element.uname();
-                    out += ' ';
-                    out += gemmi::cif::quote(atom.name);
-                    out += ' ';
-                    out += atom.altloc_or('.');
-                    out += ' ';
-                    out += comp;
-                    out += ' ';
-                    out += subchain;
-                    out += ' ';
-                    out += seq_columns;
-                    for (double c : {atom.pos.x, atom.pos.y, atom.pos.z}) {
-                        out += ' ';
-                        out += gemmi::to_str(c); // gemmi's own number format
-                    }
-                    out += ' ';
-                    out += gemmi::to_str(atom.occ);
-                    out += ' ';
-                    out += gemmi::to_str(atom.b_iso);
-                    out += ' ';
-                    out += atom.charge == 0 ? std::string("?") : std::to_string(atom.charge);
-                    out += ' ';
-                    out += auth_columns;
-                }
-            }
-        }
-    }
-    out += '\n';
-    return true;
-}
 
 // The _struct_asym loop as gemmi's make_mmcif_document writes it (a row per subchain of the
 // first model: its id and the first entity that lists it, or ?), at its place (before
@@ -144,36 +74,30 @@ void add_struct_asym(gemmi::cif::Block& block, const gemmi::Structure& st) {
     block.items.insert(at, std::move(item));
 }
 
-// The mmCIF text declash writes for a structure: entry, entity, struct_asym, title, chem_comp,
-// atom_type and atom_site with group_PDB.
-std::string mmcif_text(const gemmi::Structure& st, MmcifRows rows) {
+// The output groups of declash's mmCIF: entry, entity, struct_asym (added by add_struct_asym),
+// title, chem_comp, atom_type and atom_site with group_PDB; the cell and symmetry of a periodic box.
+gemmi::MmcifOutputGroups mmcif_groups(const gemmi::Structure& st, bool atoms) {
     gemmi::MmcifOutputGroups groups(false);
     groups.block_name = true;
     groups.entry = true;
     groups.entity = true;
-    groups.struct_asym = false; // add_struct_asym below: gemmi's looks each subchain up linearly
+    groups.struct_asym = false; // add_struct_asym: gemmi's looks each subchain up linearly
     groups.title_keywords = true;
     groups.chem_comp = true;
     groups.atom_type = true;
     groups.group_pdb = true;
     groups.cell = st.cell.is_crystal(); // a periodic box only (never gemmi's 1 x 1 x 1 default)
     groups.symmetry = st.cell.is_crystal();
-    std::ostringstream header;
-    gemmi::cif::Document doc = gemmi::make_mmcif_document(st, groups);
-    add_struct_asym(doc.blocks.at(0), st);
-    gemmi::cif::write_cif_to_stream(header, doc, gemmi::cif::Style::PreferPairs);
-    std::string text = header.str();
-    size_t atoms = 0;
-    for (const gemmi::Model& model : st.models)
-        for (const gemmi::Chain& chain : model.chains)
-            for (const gemmi::Residue& res : chain.residues) atoms += res.atoms.size();
-    text.reserve(text.size() + 100 * atoms); // about 87 bytes per atom row
-    if (rows == MmcifRows::fast && append_atom_site(text, st)) return text;
-    groups.atoms = true; // gemmi writes what the fast rows do not cover
+    groups.atoms = atoms;
+    return groups;
+}
+
+// The whole text by gemmi's document writer (MmcifRows::gemmi, the reference).
+std::string gemmi_mmcif_text(const gemmi::Structure& st) {
     std::ostringstream full;
-    gemmi::cif::Document full_doc = gemmi::make_mmcif_document(st, groups);
-    add_struct_asym(full_doc.blocks.at(0), st);
-    gemmi::cif::write_cif_to_stream(full, full_doc, gemmi::cif::Style::PreferPairs);
+    gemmi::cif::Document doc = gemmi::make_mmcif_document(st, mmcif_groups(st, true));
+    add_struct_asym(doc.blocks.at(0), st);
+    gemmi::cif::write_cif_to_stream(full, doc, gemmi::cif::Style::PreferPairs);
     return full.str();
 }
 } // namespace
@@ -205,9 +129,13 @@ void add_entities(gemmi::Structure& st) {
 
 } // namespace
 
-std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
-                             const float* y, const float* z, MmcifRows rows) {
-    constexpr size_t residues_per_chain = 9999;
+namespace {
+
+constexpr size_t residues_per_chain = 9999;
+
+// The scene as a gemmi::Structure, every atom in it (the reference writer's input).
+gemmi::Structure scene_structure(const Scene& scene, const std::string& title, const float* x,
+                                 const float* y, const float* z) {
     gemmi::Structure st;
     st.name = "declash";
     st.info["_struct.title"] = title;
@@ -247,14 +175,246 @@ std::string scene_mmcif_text(const Scene& scene, const std::string& title, const
     // Entity ids as the PDB writes them ("1", "2", ...) rather than gemmi's default names.
     for (size_t e = 0; e < st.entities.size(); ++e) st.entities[e].name = std::to_string(e + 1);
     gemmi::assign_serial_numbers(st);
-    return mmcif_text(st, rows);
+    return st;
+}
+
+char* put_uint(char* out, uint64_t v) {
+    char tmp[20];
+    int n = 0;
+    do {
+        tmp[n++] = char('0' + v % 10);
+        v /= 10;
+    } while (v > 0);
+    while (n > 0) *out++ = tmp[--n];
+    return out;
+}
+
+// What the streamed writer needs of a scene, made once (linear in molecules and in the atoms
+// of the molecule types used):
+struct MmcifLayout {
+    // per type used: its entity id, and per atom the columns from type_symbol to label_comp_id
+    // (" C C1 . POP ") concatenated, with the offset of each atom's piece (size atoms + 1).
+    std::vector<int64_t> entity_of_type; // -1: type not used
+    std::vector<std::string> entity_ids; // "1", "2", ... in order of first appearance
+    std::vector<std::string> entity_names; // the residue name of each entity
+    std::vector<std::string> atom_columns;
+    std::vector<std::vector<uint32_t>> atom_column_offset;
+    std::vector<uint8_t> element_used; // per gemmi::El ordinal
+};
+
+MmcifLayout mmcif_layout(const Scene& scene) {
+    MmcifLayout L;
+    const size_t types = scene.types.size();
+    L.entity_of_type.assign(types, -1);
+    L.atom_columns.resize(types);
+    L.atom_column_offset.resize(types);
+    L.element_used.assign(size_t(gemmi::El::END), 0);
+    std::unordered_map<std::string, size_t> entity_of_name;
+    for (const Molecule& mol : scene.molecules) {
+        if (L.entity_of_type[mol.type] >= 0) continue;
+        const MoleculeType& type = scene.types[mol.type];
+        auto [it, added] = entity_of_name.emplace(type.name, L.entity_ids.size());
+        if (added) {
+            L.entity_ids.push_back(std::to_string(L.entity_ids.size() + 1));
+            L.entity_names.push_back(type.name);
+        }
+        L.entity_of_type[mol.type] = int64_t(it->second);
+        const std::string comp = gemmi::cif::quote(type.name);
+        std::string& columns = L.atom_columns[mol.type];
+        std::vector<uint32_t>& offset = L.atom_column_offset[mol.type];
+        offset.push_back(0);
+        for (const BodyAtom& b : type.atoms) {
+            const gemmi::Element el(b.element);
+            L.element_used[size_t(el.ordinal())] = 1;
+            columns += ' ';
+            columns += el.uname();
+            columns += ' ';
+            columns += gemmi::cif::quote(b.name);
+            columns += " . ";
+            columns += comp;
+            columns += ' ';
+            offset.push_back(uint32_t(columns.size()));
+        }
+    }
+    return L;
+}
+
+// The text before and after the rows of _struct_asym, by gemmi's document writer from a
+// structure of one residue per residue name (chem_comp) holding an atom of each element
+// (atom_type) and the entities: every category but _struct_asym and _atom_site is what gemmi
+// writes for the whole scene. _struct_asym gets two placeholder rows where the scene has two or
+// more molecules (a loop: the rows are streamed in their place), else its real row (a pair) or
+// nothing; `after` is then empty and `before` the whole header.
+void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayout& L,
+                  std::string& before, std::string& after) {
+    gemmi::Structure st;
+    st.name = "declash";
+    st.info["_struct.title"] = title;
+    if (scene.periodic.enabled()) {
+        const Vec3 l = scene.periodic.length();
+        st.cell.set(l.x, l.y, l.z, 90.0, 90.0, 90.0);
+        st.spacegroup_hm = "P 1";
+    }
+    st.models.emplace_back("1");
+    if (!scene.molecules.empty()) {
+        gemmi::Model& model = st.models.back();
+        model.chains.emplace_back("A");
+        for (const std::string& name : L.entity_names) {
+            gemmi::Residue res;
+            res.name = name;
+            model.chains.back().residues.push_back(std::move(res));
+        }
+        for (size_t e = 0; e < L.element_used.size(); ++e)
+            if (L.element_used[e]) {
+                gemmi::Atom a;
+                a.element = gemmi::Element(gemmi::El(e));
+                model.chains.back().residues.front().atoms.push_back(a);
+            }
+    }
+    for (const std::string& id : L.entity_ids) {
+        st.entities.emplace_back(id);
+        st.entities.back().entity_type = gemmi::EntityType::NonPolymer;
+    }
+    gemmi::cif::Document doc = gemmi::make_mmcif_document(st, mmcif_groups(st, false));
+    gemmi::cif::Block& block = doc.blocks.at(0);
+    // add_struct_asym's item and place.
+    gemmi::cif::Item item{gemmi::cif::LoopArg{}};
+    item.loop.tags = {"_struct_asym.id", "_struct_asym.entity_id"};
+    const bool placeholder = scene.molecules.size() >= 2;
+    if (placeholder) {
+        item.loop.add_row({"\x01", "\x02"});
+        item.loop.add_row({"\x03", "\x04"});
+    } else if (scene.molecules.size() == 1) {
+        item.loop.add_row({mmcif_chain_name(0) + "1", gemmi::cif::quote(L.entity_ids.at(0))});
+    }
+    auto at = std::find_if(block.items.begin(), block.items.end(), [](const gemmi::cif::Item& it) {
+        return it.type == gemmi::cif::ItemType::Loop && !it.loop.tags.empty() &&
+               (it.loop.tags[0].rfind("_atom_type.", 0) == 0 || it.loop.tags[0].rfind("_atom_site.", 0) == 0);
+    });
+    block.items.insert(at, std::move(item));
+    std::ostringstream os;
+    gemmi::cif::write_cif_to_stream(os, doc, gemmi::cif::Style::PreferPairs);
+    const std::string text = os.str();
+    if (!placeholder) {
+        before = text;
+        after.clear();
+        return;
+    }
+    const std::string rows = "\x01 \x02\n\x03 \x04\n"; // the loop's rows and the newline after it
+    const size_t p = text.find(rows);
+    if (p == std::string::npos || text.find(rows, p + 1) != std::string::npos)
+        throw std::logic_error("mmcif_header: the _struct_asym placeholder rows not found once");
+    before = text.substr(0, p);
+    after = text.substr(p + rows.size());
+}
+
+const char* const atom_site_tags =
+    "\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.type_symbol\n_atom_site.label_atom_id"
+    "\n_atom_site.label_alt_id\n_atom_site.label_comp_id\n_atom_site.label_asym_id"
+    "\n_atom_site.label_entity_id\n_atom_site.label_seq_id\n_atom_site.pdbx_PDB_ins_code"
+    "\n_atom_site.Cartn_x\n_atom_site.Cartn_y\n_atom_site.Cartn_z\n_atom_site.occupancy"
+    "\n_atom_site.B_iso_or_equiv\n_atom_site.pdbx_formal_charge\n_atom_site.auth_seq_id"
+    "\n_atom_site.auth_asym_id\n_atom_site.pdbx_PDB_model_num";
+
+} // namespace
+
+// The rows are those of gemmi's writer (add_cif_atoms with group_PDB) for scene_structure's
+// structure: "HETATM serial El name . comp subchain entity . ? x y z 1 0 ? resnum chain 1", the
+// subchain being chain name + residue number, coordinates by gemmi::to_str (put_cif_float), names
+// quoted by gemmi::cif::quote; each row starts with its newline, and one ends the loop.
+void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& title,
+                       const float* x, const float* y, const float* z, const WriteSettings& settings) {
+    const MmcifLayout L = mmcif_layout(scene);
+    std::string before, after;
+    mmcif_header(scene, title, L, before, after);
+    const size_t molecules = scene.molecules.size();
+    const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
+    put_text(out, before);
+    if (molecules >= 2) {
+        write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
+            const size_t m1 = std::min(molecules, (c + 1) * chunk);
+            size_t chain_index = SIZE_MAX;
+            std::string chain;
+            for (size_t m = c * chunk; m < m1; ++m) {
+                if (m / residues_per_chain != chain_index) {
+                    chain_index = m / residues_per_chain;
+                    chain = mmcif_chain_name(chain_index);
+                }
+                text += chain;
+                text += std::to_string(m % residues_per_chain + 1);
+                text += ' ';
+                text += L.entity_ids[size_t(L.entity_of_type[scene.molecules[m].type])];
+                text += '\n';
+            }
+        });
+        put_text(out, after);
+    }
+    put_text(out, atom_site_tags);
+    const std::vector<uint32_t> first = atom_offsets(scene);
+    const size_t atoms = first.back();
+    write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
+        const size_t a0 = c * chunk, a1 = std::min(atoms, a0 + chunk);
+        size_t m = size_t(std::upper_bound(first.begin(), first.end(), uint32_t(a0)) - first.begin()) - 1;
+        size_t chain_index = SIZE_MAX;
+        std::string chain, middle, tail; // per molecule: after the atom's columns; after z
+        char row[512];
+        for (size_t atom = a0; atom < a1; ++m) {
+            const uint32_t t = scene.molecules[m].type;
+            if (m / residues_per_chain != chain_index) {
+                chain_index = m / residues_per_chain;
+                chain = mmcif_chain_name(chain_index);
+            }
+            const std::string resnum = std::to_string(m % residues_per_chain + 1);
+            middle = chain + resnum + ' ' + L.entity_ids[size_t(L.entity_of_type[t])] + " . ? ";
+            tail = " 1 0 ? " + resnum + ' ' + chain + " 1";
+            const std::string& columns = L.atom_columns[t];
+            const std::vector<uint32_t>& offset = L.atom_column_offset[t];
+            for (size_t a = atom - first[m]; atom < a1 && atom < first[m + 1]; ++a, ++atom) {
+                const size_t piece = offset[a + 1] - offset[a];
+                if (piece + middle.size() + tail.size() + 8 + 20 + 3 * 33 > sizeof row) {
+                    text += "\nHETATM " + std::to_string(atom + 1) + columns.substr(offset[a], piece) + middle;
+                    for (const float* coordinate : {x, y, z}) {
+                        char number[40];
+                        text.append(number, size_t(put_cif_float(number, coordinate[atom]) - number));
+                        if (coordinate != z) text += ' ';
+                    }
+                    text += tail;
+                    continue;
+                }
+                char* p = row;
+                std::memcpy(p, "\nHETATM ", 8);
+                p = put_uint(p + 8, atom + 1);
+                std::memcpy(p, columns.data() + offset[a], piece);
+                p += piece;
+                std::memcpy(p, middle.data(), middle.size());
+                p += middle.size();
+                p = put_cif_float(p, x[atom]);
+                *p++ = ' ';
+                p = put_cif_float(p, y[atom]);
+                *p++ = ' ';
+                p = put_cif_float(p, z[atom]);
+                std::memcpy(p, tail.data(), tail.size());
+                p += tail.size();
+                text.append(row, size_t(p - row));
+            }
+        }
+    });
+    put_text(out, "\n");
+}
+
+std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
+                             const float* y, const float* z, MmcifRows rows,
+                             const WriteSettings& settings) {
+    if (rows == MmcifRows::gemmi) return gemmi_mmcif_text(scene_structure(scene, title, x, y, z));
+    return render_text([&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings); });
 }
 
 // A member of OutputBatch (output_files.hpp) defined here, where the mmCIF text is made.
 void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
                                   const std::string& title, const float* x, const float* y,
                                   const float* z) {
-    add_text(path, scene_mmcif_text(scene, title, x, y, z));
+    const WriteSettings settings = write_;
+    add_stream(path, [&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings); });
 }
 
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title) {

@@ -61,14 +61,27 @@ void write_gzip(const std::string& file, const std::string& path, const std::str
     if (gzclose(gz) != Z_OK || !ok) fail(path + ": write failed (disk full?)");
 }
 
-// Writes `text` into a new temporary file beside `path` (gzip-compressed when `path` ends in
-// .gz); returns the temporary's name.
-std::string write_temporary(const std::string& path, const std::string& text) {
+// A new empty temporary file beside `path`, with the usual permissions; returns its name.
+std::string make_temporary(const std::string& path) {
     const fs::path p(path);
-    std::string tmp = (directory_of(p) / ("." + p.filename().string() + ".tmpXXXXXX")).string();
+    std::string name = "."; // built in steps: GCC 12 warns (-Wrestrict) of "." + name + ".tmp..."
+    name += p.filename().string();
+    name += ".tmpXXXXXX";
+    std::string tmp = (directory_of(p) / name).string();
     const int fd = mkstemp(tmp.data());
     if (fd < 0) fail(path + ": cannot create a temporary file: " + std::strerror(errno));
     close(fd);
+    // mkstemp makes the file private; give it the usual permissions.
+    const mode_t mask = umask(0);
+    umask(mask);
+    chmod(tmp.c_str(), 0666 & ~mask);
+    return tmp;
+}
+
+// Writes `text` into a new temporary file beside `path` (gzip-compressed when `path` ends in
+// .gz); returns the temporary's name.
+std::string write_temporary(const std::string& path, const std::string& text) {
+    const std::string tmp = make_temporary(path);
     try {
         if (ends_with_gz(path)) {
             write_gzip(tmp, path, text);
@@ -79,10 +92,6 @@ std::string write_temporary(const std::string& path, const std::string& text) {
             os.flush();
             if (!os) fail(path + ": write failed (disk full?)");
         }
-        // mkstemp makes the file private; give it the usual permissions.
-        const mode_t mask = umask(0);
-        umask(mask);
-        chmod(tmp.c_str(), 0666 & ~mask);
     } catch (...) {
         std::remove(tmp.c_str());
         throw;
@@ -107,7 +116,7 @@ void publish_file(const std::string& tmp, const std::string& path, bool overwrit
 
 } // namespace
 
-OutputBatch::OutputBatch(bool overwrite) : overwrite_(overwrite) {}
+OutputBatch::OutputBatch(bool overwrite, const WriteSettings& write) : overwrite_(overwrite), write_(write) {}
 
 OutputBatch::~OutputBatch() {
     for (const Item& item : items_)
@@ -136,22 +145,64 @@ std::string render_text(const std::function<void(std::FILE*)>& write) {
     return text;
 }
 
-void OutputBatch::add_stream(const std::string& path, const std::function<void(std::FILE*)>& write) {
-    if (ends_with_gz(path)) {
-        add_text(path, render_text(write));
-        return;
+namespace {
+// A FILE* whose writes go through zlib into `gz` (glibc's fopencookie): the writers stream a .gz
+// output as they stream a plain one. Closing it closes `gz` and fails when zlib did.
+struct GzCookie {
+    gzFile gz;
+    bool ok = true;
+};
+ssize_t gz_cookie_write(void* cookie, const char* data, size_t size) {
+    GzCookie& c = *static_cast<GzCookie*>(cookie);
+    for (size_t done = 0; done < size;) {
+        const unsigned chunk = unsigned(std::min<size_t>(size - done, size_t(1) << 30));
+        if (gzwrite(c.gz, data + done, chunk) != int(chunk)) {
+            c.ok = false;
+            return -1;
+        }
+        done += chunk;
     }
-    const std::string tmp = write_temporary(path, "");
-    items_.push_back({path, tmp});
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) fail(path + ": cannot write " + tmp);
+    return ssize_t(size);
+}
+int gz_cookie_close(void* cookie) {
+    GzCookie* c = static_cast<GzCookie*>(cookie);
+    const bool ok = gzclose(c->gz) == Z_OK && c->ok;
+    delete c;
+    return ok ? 0 : -1;
+}
+} // namespace
+
+void OutputBatch::add_stream(const std::string& path, const std::function<void(std::FILE*)>& write) {
+    const std::string tmp = make_temporary(path);
+    items_.push_back({path, tmp}); // removed by the destructor unless published
+    std::FILE* f = nullptr;
+    if (ends_with_gz(path)) {
+        gzFile gz = gzopen(tmp.c_str(), ("wb" + std::to_string(gzip_output_level)).c_str());
+        if (!gz) fail(path + ": cannot write " + tmp);
+        GzCookie* cookie = new GzCookie{gz};
+        f = fopencookie(cookie, "wb", cookie_io_functions_t{nullptr, gz_cookie_write, nullptr, gz_cookie_close});
+        if (!f) {
+            gzclose(gz);
+            delete cookie;
+            fail(path + ": cannot write " + tmp);
+        }
+    } else {
+        f = std::fopen(tmp.c_str(), "wb");
+        if (!f) fail(path + ": cannot write " + tmp);
+    }
     static thread_local std::vector<char> buffer(size_t(1) << 22);
     std::setvbuf(f, buffer.data(), _IOFBF, buffer.size());
     try {
         write(f);
     } catch (...) {
+        const bool io_error = std::ferror(f) != 0;
         std::fclose(f);
+        if (io_error) fail(path + ": write failed (disk full?)");
         throw;
+    }
+    if (std::ferror(f) != 0) {
+        std::fclose(f);
+        fail(path + ": write failed (disk full?)");
     }
     if (std::fclose(f) != 0) fail(path + ": write failed (disk full?)");
 }

@@ -1,24 +1,40 @@
-// Scenes as mmCIF text, through gemmi (in src/io/mmcif_write.cpp; no header here includes
-// gemmi). OutputBatch::add_scene_mmcif (output_files.hpp) writes the same text into a batch.
+// Scenes as mmCIF (src/io/mmcif_write.cpp; no header here includes gemmi), streamed to a FILE*
+// and formatted in parallel chunks (chunked_output.hpp). OutputBatch::add_scene_mmcif
+// (output_files.hpp) writes the same text into a batch.
 #pragma once
 
 #include <cstddef>
+#include <cstdio>
 #include <string>
 
 #include "declash/engine/scene.hpp"
+#include "declash/io/chunked_output.hpp"
 
 namespace declash {
 
-// The mmCIF text add_scene_mmcif writes. Its _atom_site rows are formatted straight into the
-// text (`fast`, the default), or by gemmi's document writer (`gemmi`: the same bytes, about
-// twice the time and far more memory; kept as the reference the fast rows are tested against).
+// Who writes the text of scene_mmcif_text: the streamed writer (`fast`, what every output is),
+// or gemmi's document writer from a gemmi::Structure of the whole scene (`gemmi`: the same bytes,
+// several times the time and memory; the reference the streamed writer is tested against).
 enum class MmcifRows { fast, gemmi };
 // The name of the index-th chain of a written scene (9,999 residues a chain): A..Z, a..z, then
 // two letters, three, ...; never a digit, so chain name + residue number is a unique subchain id.
 std::string mmcif_chain_name(size_t index);
 
+// Streams the scene as mmCIF to `out`: one residue per molecule (chains of at most 9999
+// residues), one entity per residue name, the original atom names and elements, and exactly the
+// given world coordinates (per atom in molecule order). The header (entry, entity, chem_comp,
+// struct, atom_type, the cell of a periodic box) is gemmi's; the _struct_asym and _atom_site rows
+// are formatted in chunks of settings.chunk_atoms by settings.threads threads. Memory: the
+// header, a few bytes per molecule type's atom, and one chunk of text per thread. Throws
+// std::runtime_error when a write fails.
+void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& title,
+                       const float* x, const float* y, const float* z,
+                       const WriteSettings& settings = {});
+
+// The same text in memory.
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
-                             const float* y, const float* z, MmcifRows rows = MmcifRows::fast);
+                             const float* y, const float* z, MmcifRows rows = MmcifRows::fast,
+                             const WriteSettings& settings = {});
 
 // The scene in its world coordinates as one mmCIF file (replaces an existing file).
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "declash/engine/scene.hpp"
+#include "declash/io/chunked_output.hpp"
 
 namespace declash {
 
@@ -24,22 +25,26 @@ constexpr int gzip_output_level = 1;
 // overwrite no existing file (even one that appeared while the run went on) is replaced.
 class OutputBatch {
 public:
-    explicit OutputBatch(bool overwrite);
+    // `write`: the threads and chunk size of the structure writers (add_scene_mmcif, and
+    // whatever a caller passes write_settings() to).
+    explicit OutputBatch(bool overwrite, const WriteSettings& write = {});
     ~OutputBatch(); // removes temporaries that were not published
     OutputBatch(const OutputBatch&) = delete;
     OutputBatch& operator=(const OutputBatch&) = delete;
 
     void add_text(const std::string& path, const std::string& text);
-    // Streams a file: `write` writes its text to the FILE* of the temporary (a .gz path is
-    // written to memory first, then compressed). Nothing of the text is held in memory otherwise.
+    // Streams a file: `write` writes its text to the FILE* of the temporary (through zlib for a
+    // .gz path). Nothing of the text is held in memory but what `write` holds. A failed write
+    // (disk full) throws "PATH: write failed (disk full?)"; the temporary is removed.
     void add_stream(const std::string& path, const std::function<void(std::FILE*)>& write);
     // The scene as mmCIF: one residue per molecule (chains of at most 9999 residues), the
     // original atom names and elements, and exactly the given world coordinates (per atom in
-    // molecule order, e.g. the ones the solver verified). The text is scene_mmcif_text's
-    // (mmcif_write.hpp).
+    // molecule order, e.g. the ones the solver verified). Streamed by write_scene_mmcif
+    // (mmcif_write.hpp) with write_settings().
     void add_scene_mmcif(const std::string& path, const Scene& scene, const std::string& title,
                          const float* x, const float* y, const float* z);
     void publish();
+    const WriteSettings& write_settings() const { return write_; }
 
 private:
     struct Item {
@@ -47,6 +52,7 @@ private:
     };
     std::vector<Item> items_;
     bool overwrite_;
+    WriteSettings write_;
 };
 
 // The text that `write` writes to a FILE*, in memory.

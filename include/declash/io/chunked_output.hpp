@@ -1,0 +1,39 @@
+// Output text formatted in parallel chunks and written in order (src/io/chunked_output.cpp).
+// Every structure writer cuts its atoms (rows) into chunks of WriteSettings::chunk_atoms; each
+// thread formats one chunk at a time into its own buffer, and the chunks are written to the file
+// in order as soon as they and those before them are done. Memory holds one chunk's text per
+// thread, never the whole file, and the bytes do not depend on the thread count or chunk size.
+#pragma once
+
+#include <cstddef>
+#include <cstdio>
+#include <functional>
+#include <string>
+
+namespace declash {
+
+struct WriteSettings {
+    // Threads that format chunks; 0: OpenMP's default (OMP_NUM_THREADS, else one per core).
+    int threads = 0;
+    // Atoms per chunk (unit: atoms; rows of a table for the writers that write rows, >= 1).
+    // About 90 bytes an atom of mmCIF, 81 of PDB: 1.5 MB of text per thread by default.
+    size_t chunk_atoms = 16384;
+};
+
+// The threads write_chunks uses for `settings` (at least 1).
+int write_threads(const WriteSettings& settings);
+
+// Calls format(chunk, text) for chunk = 0 .. count - 1 (text empty on entry) on
+// write_threads(settings) threads and writes each chunk's text to `out` in chunk order. An
+// exception thrown by format is rethrown (the one of the lowest chunk; later chunks are neither
+// formatted nor written), and a failed write throws std::runtime_error.
+void write_chunks(std::FILE* out, size_t count, const WriteSettings& settings,
+                  const std::function<void(size_t chunk, std::string& text)>& format);
+
+// Writes `text` to `out`; throws std::runtime_error when the write fails (disk full?).
+void put_text(std::FILE* out, const std::string& text);
+
+// The number of chunks of `size` that hold `items` items.
+inline size_t chunk_count(size_t items, size_t size) { return (items + size - 1) / size; }
+
+} // namespace declash

@@ -1,0 +1,187 @@
+// Hand-made number formatting of the structure writers (see number_text.hpp), exact against the
+// formatting each copies. The exact decimal value of a float is an integer times a power of two:
+// v = m * 2^(e2 - 23) with m < 2^24, so v * 10^p = m * 5^p * 2^(e2 - 23 + p) is computed exactly
+// in 128-bit integers and cut by a shift. Where the result could depend on how the copied
+// formatting approximates it (within a few units of a rounding boundary or of a power of ten),
+// the copied formatting is called instead: about 1 value in 2,000, the exact ties.
+#include "declash/io/number_text.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+
+#include <fmt/format.h>
+#include <gemmi/sprintf.hpp> // gstb_sprintf, compiled in mmcif_write.cpp (GEMMI_WRITE_IMPLEMENTATION)
+
+namespace declash {
+
+namespace {
+
+constexpr uint64_t pow10_u64[20] = {1ull,
+                                    10ull,
+                                    100ull,
+                                    1000ull,
+                                    10000ull,
+                                    100000ull,
+                                    1000000ull,
+                                    10000000ull,
+                                    100000000ull,
+                                    1000000000ull,
+                                    10000000000ull,
+                                    100000000000ull,
+                                    1000000000000ull,
+                                    10000000000000ull,
+                                    100000000000000ull,
+                                    1000000000000000ull,
+                                    10000000000000000ull,
+                                    100000000000000000ull,
+                                    1000000000000000000ull,
+                                    10000000000000000000ull};
+
+constexpr uint64_t pow5(int p) {
+    uint64_t v = 1;
+    for (int i = 0; i < p; ++i) v *= 5;
+    return v;
+}
+
+// The decimal digits of v > 0 into `out` (no leading zeros); returns the count.
+int put_digits(char* out, uint64_t v) {
+    char tmp[20];
+    int n = 0;
+    do {
+        tmp[n++] = char('0' + v % 10);
+        v /= 10;
+    } while (v > 0);
+    for (int i = 0; i < n; ++i) out[i] = tmp[n - 1 - i];
+    return n;
+}
+
+char* put_cif_float_reference(char* out, float v) {
+    const int n = gstb_sprintf(out, "%.9g", double(v));
+    return out + (n > 0 ? n : 0);
+}
+
+} // namespace
+
+// stb_sprintf's %.9g (v1.10, stbsp__real_to_str and the 'g' case): tens = its estimate of the
+// decimal exponent from the binary one; bits = v * 10^(18 - tens) as an integer (18 digits, or
+// 19 when the estimate was one short: tens + 1); bits + 10^e / 2 cut to 9 digits (e = digits - 9:
+// half up on the approximation, not on v); trailing zeros dropped; then %f's layout, since
+// 2^-10 <= |v| < 2^17 has a decimal exponent in -3..6 (never %e's).
+char* put_cif_float(char* out, float v) {
+    uint32_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    const int e2 = int((bits >> 23) & 0xff) - 127;
+    if (e2 < -10 || e2 >= 17) return put_cif_float_reference(out, v);
+    const uint64_t m = (bits & 0x7fffff) | 0x800000;
+    int tens = e2 < 0 ? (e2 * 617) / 2048 : (e2 * 1233) / 4096 + 1; // C division, as stb's
+    const int p = 18 - tens;                                          // 13 .. 21
+    const int shift = e2 - 23 + p;
+    static constexpr uint64_t pow5_table[22] = {
+        pow5(0),  pow5(1),  pow5(2),  pow5(3),  pow5(4),  pow5(5),  pow5(6),  pow5(7),
+        pow5(8),  pow5(9),  pow5(10), pow5(11), pow5(12), pow5(13), pow5(14), pow5(15),
+        pow5(16), pow5(17), pow5(18), pow5(19), pow5(20), pow5(21)};
+    const unsigned __int128 exact = static_cast<unsigned __int128>(m) * pow5_table[p];
+    const uint64_t b = shift >= 0 ? uint64_t(exact << shift) : uint64_t(exact >> -shift); // floor
+    // stb's integer comes from double-double arithmetic and may be a unit or two off this one:
+    // leave to stb whatever such a difference could change.
+    constexpr uint64_t margin = 64;
+    // b has 17 to 19 digits (stb's estimate is never more than one short); the divisions are by
+    // constants.
+    uint64_t q, rest, half;
+    if (b >= pow10_u64[18]) { // 19 digits: the estimate was one short
+        if (pow10_u64[19] - b <= margin || b - pow10_u64[18] < margin) return put_cif_float_reference(out, v);
+        ++tens;
+        q = b / pow10_u64[10], rest = b % pow10_u64[10], half = pow10_u64[10] / 2;
+    } else if (b >= pow10_u64[17]) {
+        if (pow10_u64[18] - b <= margin || b - pow10_u64[17] < margin) return put_cif_float_reference(out, v);
+        q = b / pow10_u64[9], rest = b % pow10_u64[9], half = pow10_u64[9] / 2;
+    } else {
+        return put_cif_float_reference(out, v);
+    }
+    if (rest + margin >= half && rest <= half + margin) return put_cif_float_reference(out, v);
+    q += rest >= half ? 1 : 0;
+    if (q == pow10_u64[9]) { // carried into one more digit
+        q = 1;
+        ++tens;
+    }
+    while (q % 10 == 0) q /= 10;
+    char digits[20];
+    const int l = put_digits(digits, q);
+    const int dp = tens;
+    if (bits >> 31) *out++ = '-';
+    if (dp <= 0) {
+        *out++ = '0';
+        *out++ = '.';
+        for (int i = 0; i < -dp; ++i) *out++ = '0';
+        std::memcpy(out, digits, size_t(l));
+        return out + l;
+    }
+    if (dp >= l) {
+        std::memcpy(out, digits, size_t(l));
+        out += l;
+        for (int i = l; i < dp; ++i) *out++ = '0';
+        return out;
+    }
+    std::memcpy(out, digits, size_t(dp));
+    out += dp;
+    *out++ = '.';
+    std::memcpy(out, digits + dp, size_t(l - dp));
+    return out + (l - dp);
+}
+
+// fmt's fixed format is correctly rounded: v * 10^6 exactly, to the nearest integer; exact ties
+// (whose rounding rule is fmt's business) go to fmt.
+char* put_fixed6_w14(char* out, double v) {
+    const float f = float(v);
+    uint32_t bits;
+    std::memcpy(&bits, &f, sizeof bits);
+    const int e2 = int((bits >> 23) & 0xff) - 127;
+    if (double(f) != v || e2 < -10 || e2 >= 17) return fmt::format_to(out, "{:14.6f}", v);
+    const uint64_t m = (bits & 0x7fffff) | 0x800000;
+    const int shift = 17 - e2; // v * 10^6 = m * 5^6 * 2^(e2 - 17), a right shift of 1 .. 27
+    const uint64_t exact = m * 15625;
+    const uint64_t whole = exact >> shift, rest = exact & ((uint64_t(1) << shift) - 1);
+    const uint64_t half = uint64_t(1) << (shift - 1);
+    if (rest == half) return fmt::format_to(out, "{:14.6f}", v);
+    const uint64_t n = whole + (rest > half ? 1 : 0);
+    char text[32];
+    int len = 0;
+    if (bits >> 31) text[len++] = '-';
+    len += put_digits(text + len, n / 1000000);
+    text[len++] = '.';
+    uint64_t frac = n % 1000000;
+    for (int i = 5; i >= 0; --i, frac /= 10) text[len + i] = char('0' + frac % 10);
+    len += 6;
+    for (int i = len; i < 14; ++i) *out++ = ' ';
+    std::memcpy(out, text, size_t(len));
+    return out + len;
+}
+
+// glibc's printf is exact: when v * 1000 (in double, off by at most 1e-7 below 10^9) is within
+// 0.49 of an integer n, the exact product rounds to n too. Its sign is v's, even for -0.000.
+char* put_fixed3_w8(char* out, double v) {
+    const double t = v * 1000.0;
+    const double n = std::nearbyint(t);
+    if (!(std::fabs(v) < 1e6) || std::fabs(t - n) > 0.49) {
+        char text[64];
+        const int len = std::snprintf(text, sizeof text, "%8.3f", v);
+        std::memcpy(out, text, size_t(len));
+        return out + len;
+    }
+    const uint64_t k = uint64_t(std::fabs(n));
+    char text[32];
+    int len = 0;
+    if (std::signbit(v)) text[len++] = '-';
+    len += put_digits(text + len, k / 1000);
+    text[len++] = '.';
+    text[len++] = char('0' + k / 100 % 10);
+    text[len++] = char('0' + k / 10 % 10);
+    text[len++] = char('0' + k % 10);
+    for (int i = len; i < 8; ++i) *out++ = ' ';
+    std::memcpy(out, text, size_t(len));
+    return out + len;
+}
+
+} // namespace declash
