@@ -39,9 +39,9 @@ int run_bilayer_command(BilayerOptions& o) {
     const PackRun& r = br.run;
     if (!br.passed) check_output_path(r.target, true);
     const double before_write = elapsed();
-    OutputBatch batch(br.passed ? o.overwrite : true);
+    OutputBatch batch(br.passed ? o.overwrite : true, WriteSettings{job.solve.threads});
     if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
-    else batch.add_stream(r.target, [&](std::FILE* f) { br.write_pdb(f); });
+    else batch.add_stream(r.target, [&](std::FILE* f) { br.write_pdb(f, batch.write_settings()); });
     if (!o.report.empty()) batch.add_text(o.report, br.report(elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const BilayerQuality& q = br.quality;

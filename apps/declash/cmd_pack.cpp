@@ -57,9 +57,9 @@ int run_pack_command(const PackOptions& o) {
     const PackCheck& check = r.check;
     if (!check.passed) check_output_path(r.target, true);
     const double before_write = elapsed();
-    OutputBatch batch(check.passed ? o.overwrite : true);
+    OutputBatch batch(check.passed ? o.overwrite : true, WriteSettings{job.threads});
     if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
-    else batch.add_stream(r.target, [&](std::FILE* f) { r.write(f); });
+    else batch.add_stream(r.target, [&](std::FILE* f) { r.write(f, batch.write_settings()); });
     if (!o.report.empty()) batch.add_text(o.report, r.report(job.input_name, elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const PackScene& pack = r.pack;

@@ -46,7 +46,7 @@ int run_vesicle(VesicleOptions& o) {
     if (!o.plan_only) check_output_path(o.output, o.overwrite); // the one output that is not optional: "" is refused
     check_distinct_outputs({o.plan_only ? "" : o.output, o.plan_only ? "" : o.report, o.save_preset},
                            o.overwrite);
-    OutputBatch files(o.overwrite); // published together at the end
+    OutputBatch files(o.overwrite, WriteSettings{settings.threads}); // published together at the end
 
     VesicleSetup setup = plan_vesicle_job(job);
     for (const std::string& n : setup.notes) fmt::print(stderr, "note: {}\n", n);

@@ -3,7 +3,10 @@
 // from the structure file (atom name, altloc, residue name), 22 chain, 23-26 residue number,
 // 27 insertion code, 31-54 coordinates, 55-80 kept from the structure file. CONECT records are
 // grouped as Packmol groups them: a new record when the bonded serials stop increasing or after
-// five on one record.
+// five on one record. Every writer formats its atom records (and CONECT records) in parallel chunks
+// of WriteSettings::chunk_atoms atoms, written in order (chunked_output.hpp): the labels that
+// run on from molecule to molecule (serials, chains, residue counters, TER) are made first, in
+// one pass over the molecules.
 #include "declash/io/pack_output.hpp"
 
 #include <algorithm>
@@ -12,6 +15,8 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+
+#include "declash/io/number_text.hpp"
 
 namespace declash {
 
@@ -125,9 +130,28 @@ bool parse_residue(const std::string& r, long& v) {
 
 } // namespace
 
+namespace {
+
+// The molecule whose atoms include `atom` (first: atom_offsets).
+size_t molecule_of_atom(const std::vector<uint32_t>& first, size_t atom) {
+    return size_t(std::upper_bound(first.begin(), first.end(), uint32_t(atom)) - first.begin()) - 1;
+}
+
+// Calls row(m, a, atom) for the atoms [a0, a1) in order (molecule m, its a-th atom, atom index)
+// and end(m) after the last atom of each molecule that ends in the range.
+template <class Row, class End>
+void for_atoms(const std::vector<uint32_t>& first, size_t a0, size_t a1, Row&& row, End&& end) {
+    for (size_t m = molecule_of_atom(first, a0), atom = a0; atom < a1; ++m) {
+        for (; atom < a1 && atom < first[m + 1]; ++atom) row(m, atom - first[m], atom);
+        if (atom == first[m + 1]) end(m);
+    }
+}
+
+} // namespace
+
 void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
                     const std::vector<PackStructureFile>& files, const double* x, const double* y,
-                    const double* z, const std::string& title) {
+                    const double* z, const std::string& title, const WriteSettings& settings) {
     const Scene& scene = pack.scene;
     const bool hex = in.hexadecimal_indices;
     put(out, "HEADER \n");
@@ -204,72 +228,62 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
         }
     }
     const std::vector<uint32_t> first = atom_offsets(scene);
-    const size_t molecules = scene.molecules.size();
-    const size_t chunk = 4096;
-    const size_t chunks = (molecules + chunk - 1) / chunk;
-    const size_t batch = 64; // chunks formatted at once (bounds the memory of the text)
-    std::vector<std::string> text(std::min(chunks, batch));
-    for (size_t c0 = 0; c0 < chunks; c0 += batch) {
-        const size_t c1 = std::min(chunks, c0 + batch);
+    const size_t atoms = first.back();
+    const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
+    write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
         bool too_far = false;
-#pragma omp parallel for schedule(dynamic, 1) reduction(|| : too_far)
-        for (int64_t ci = int64_t(c0); ci < int64_t(c1); ++ci) {
-            std::string& out_text = text[size_t(ci) - c0];
-            out_text.clear();
-            for (size_t m = size_t(ci) * chunk; m < std::min(molecules, size_t(ci + 1) * chunk); ++m) {
+        for_atoms(first, c * chunk, std::min(atoms, (c + 1) * chunk),
+            [&](size_t m, size_t a, size_t atom) {
                 const uint32_t s = scene.molecules[m].type;
                 const PackStructure& st = in.structures[s];
                 const PackStructureFile& f = files[s];
                 const MoleculeLabel& L = labels[m];
-                for (size_t a = 0; a < f.x.size(); ++a) {
-                    const size_t atom = first[m] + a;
-                    const std::string& r = f.records[a];
-                    long imark = 1;
-                    if (!parse_residue(r, imark)) imark = 1;
-                    long iires = 1;
-                    switch (resnumbers[s]) {
-                    case 0: iires = st.fixed ? 1 : L.imol % 9999; break;
-                    case 1: iires = imark; break;
-                    case 2: iires = (imark - f.first_residue + L.irescount) % 9999; break;
-                    case 3: iires = L.iimol % 9999; break;
-                    }
-                    if (!st.fixed && iires == 0) iires = 9999;
-                    const char ch = st.fixed && L.chain == '#' ? r[21] : L.chain;
-                    char line[96];
-                    std::memcpy(line, r.compare(0, 6, "HETATM") == 0 ? "HETATM" : "ATOM  ", 6);
-                    put_serial5(line + 6, L.serial0 + long(a) + 1, hex);
-                    std::memcpy(line + 11, r.data() + 11, 10);
-                    line[21] = ch;
-                    put_resnum4(line + 22, iires, hex);
-                    line[26] = r[26];
-                    line[27] = line[28] = line[29] = ' ';
-                    too_far = !put_coordinate(line + 30, x[atom]) || too_far;
-                    too_far = !put_coordinate(line + 38, y[atom]) || too_far;
-                    too_far = !put_coordinate(line + 46, z[atom]) || too_far;
-                    std::memcpy(line + 54, r.data() + 54, 26);
-                    line[80] = '\n';
-                    out_text.append(line, 81);
-                    if (in.amber_ter_preserve && !f.ter_after[a].empty()) out_text += "TER\n";
+                const std::string& r = f.records[a];
+                long imark = 1;
+                if (!parse_residue(r, imark)) imark = 1;
+                long iires = 1;
+                switch (resnumbers[s]) {
+                case 0: iires = st.fixed ? 1 : L.imol % 9999; break;
+                case 1: iires = imark; break;
+                case 2: iires = (imark - f.first_residue + L.irescount) % 9999; break;
+                case 3: iires = L.iimol % 9999; break;
                 }
-                if (in.add_amber_ter) out_text += "TER\n";
-            }
-        }
+                if (!st.fixed && iires == 0) iires = 9999;
+                const char ch = st.fixed && L.chain == '#' ? r[21] : L.chain;
+                char line[96];
+                std::memcpy(line, r.compare(0, 6, "HETATM") == 0 ? "HETATM" : "ATOM  ", 6);
+                put_serial5(line + 6, L.serial0 + long(a) + 1, hex);
+                std::memcpy(line + 11, r.data() + 11, 10);
+                line[21] = ch;
+                put_resnum4(line + 22, iires, hex);
+                line[26] = r[26];
+                line[27] = line[28] = line[29] = ' ';
+                too_far = !put_coordinate(line + 30, x[atom]) || too_far;
+                too_far = !put_coordinate(line + 38, y[atom]) || too_far;
+                too_far = !put_coordinate(line + 46, z[atom]) || too_far;
+                std::memcpy(line + 54, r.data() + 54, 26);
+                line[80] = '\n';
+                text.append(line, 81);
+                if (in.amber_ter_preserve && !f.ter_after[a].empty()) text += "TER\n";
+            },
+            [&](size_t) {
+                if (in.add_amber_ter) text += "TER\n";
+            });
         if (too_far)
             throw std::runtime_error("a coordinate does not fit the 8 columns of PDB (|x| >= 10000 or x <= -1000): write mmCIF (-o OUT.cif)");
-        for (size_t ci = c0; ci < c1; ++ci) put(out, text[ci - c0]);
-    }
-    std::string line;
+    });
     // CONECT, molecule by molecule, serials offset by the molecule's first atom.
     if (!in.ignore_conect) {
-        long first_serial = 1;
-        for (size_t m = 0; m < scene.molecules.size(); ++m) {
-            const size_t s = pack.structure_of[m];
-            const PackStructure& st = in.structures[s];
-            const PackStructureFile& f = files[s];
-            if (st.connect)
-                for (size_t a = 0; a < f.conect.size(); ++a) {
+        write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
+            std::string line;
+            for_atoms(first, c * chunk, std::min(atoms, (c + 1) * chunk),
+                [&](size_t m, size_t a, size_t) {
+                    const size_t s = pack.structure_of[m];
+                    const PackStructureFile& f = files[s];
+                    if (!in.structures[s].connect || a >= f.conect.size()) return;
                     const std::vector<uint32_t>& bonded = f.conect[a];
-                    if (bonded.empty()) continue;
+                    if (bonded.empty()) return;
+                    const long first_serial = long(first[m]) + 1;
                     const std::string head = "CONECT" + serial5(long(a) + first_serial, hex);
                     line = head;
                     for (size_t k = 0; k < bonded.size(); ++k) {
@@ -277,13 +291,14 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
                         const bool last = k + 1 == bonded.size();
                         const bool continues = !last && bonded[k + 1] > bonded[k] && (k + 1) % 5 != 0;
                         if (!continues) {
-                            put(out, line + "\n");
+                            text += line;
+                            text += '\n';
                             line = head;
                         }
                     }
-                }
-            first_serial += long(f.x.size());
-        }
+                },
+                [](size_t) {});
+        });
     }
     put(out, "END\n");
 }
@@ -291,7 +306,8 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
 void write_md_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
                   const std::vector<PackStructureFile>& files,
                   const std::vector<uint32_t>& segment_of_structure, const double* x,
-                  const double* y, const double* z, const std::string& title) {
+                  const double* y, const double* z, const std::string& title,
+                  const WriteSettings& settings) {
     const Scene& scene = pack.scene;
     const size_t atoms = scene.atom_count();
     if (atoms > 0xFFFFF)
@@ -302,81 +318,115 @@ void write_md_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
         put(out, fmt::format("CRYST1{:9.3f}{:9.3f}{:9.3f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n", in.pbc_hi[0] - in.pbc_lo[0],
                              in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2], 90.0, 90.0, 90.0));
     static const char letters[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
+    // Per molecule, in order: whether a chain ends before it (TER), its chain letter and residue
+    // number; then the atom records in parallel chunks.
+    struct MoleculeLabel {
+        long residue;
+        char chain;
+        bool ter_before, own_residues;
+    };
+    std::vector<MoleculeLabel> labels(scene.molecules.size());
+    {
+        int chain = -1;
+        long residue = 0;
+        uint32_t segment = ~0u;
+        for (size_t m = 0; m < scene.molecules.size(); ++m) {
+            const uint32_t s = pack.structure_of[m];
+            const PackStructureFile& f = files[scene.molecules[m].type];
+            const bool own_residues = f.last_residue != f.first_residue;
+            bool ter = false;
+            if (own_residues || segment_of_structure[s] != segment || residue == 9999) {
+                ter = chain >= 0;
+                ++chain;
+                residue = 0;
+                segment = segment_of_structure[s];
+            }
+            ++residue;
+            labels[m] = {residue, letters[size_t(chain) % (sizeof(letters) - 1)], ter, own_residues};
+            if (own_residues) segment = ~0u; // the next molecule starts a chain of its own
+        }
+    }
     const std::vector<uint32_t> first = atom_offsets(scene);
-    int chain = -1;
-    long residue = 0;
-    uint32_t segment = ~0u;
-    bool too_far = false;
-    std::string text;
-    char line[96];
-    for (size_t m = 0; m < scene.molecules.size(); ++m) {
-        const uint32_t s = pack.structure_of[m];
-        const PackStructureFile& f = files[scene.molecules[m].type];
-        const bool own_residues = f.last_residue != f.first_residue;
-        if (own_residues || segment_of_structure[s] != segment || residue == 9999) {
-            if (chain >= 0) text += "TER\n";
-            ++chain;
-            residue = 0;
-            segment = segment_of_structure[s];
-        }
-        ++residue;
-        const char ch = letters[size_t(chain) % (sizeof(letters) - 1)];
-        for (size_t a = 0; a < f.x.size(); ++a) {
-            const size_t atom = first[m] + a;
-            const std::string& r = f.records[a];
-            std::memcpy(line, r.data(), 80);
-            put_serial5(line + 6, long(atom) + 1, false);
-            if (!own_residues) {
-                line[21] = ch;
-                put_resnum4(line + 22, residue, false);
-                line[26] = ' ';
-            }
-            too_far = !put_coordinate(line + 30, x[atom]) || too_far;
-            too_far = !put_coordinate(line + 38, y[atom]) || too_far;
-            too_far = !put_coordinate(line + 46, z[atom]) || too_far;
-            line[80] = '\n';
-            text.append(line, 81);
-        }
-        if (own_residues) segment = ~0u; // the next molecule starts a chain of its own
-        if (text.size() > (1u << 20)) {
-            put(out, text);
-            text.clear();
-        }
-    }
-    if (too_far) throw std::runtime_error("a coordinate does not fit the 8 columns of PDB: write mmCIF (-o OUT.cif)");
-    text += "TER\n";
-    put(out, text);
-    text.clear();
-    for (size_t m = 0; m < scene.molecules.size(); ++m) {
-        const PackStructureFile& f = files[scene.molecules[m].type];
-        const long first_serial = long(first[m]) + 1;
-        for (size_t a = 0; a < f.conect.size(); ++a) {
-            const std::vector<uint32_t>& bonded = f.conect[a];
-            for (size_t k = 0; k < bonded.size(); k += 4) {
-                text += "CONECT" + serial5(long(a) + first_serial, false);
-                for (size_t j = k; j < bonded.size() && j < k + 4; ++j) text += serial5(long(bonded[j]) + first_serial, false);
-                text += "\n";
-            }
-        }
-        if (text.size() > (1u << 20)) {
-            put(out, text);
-            text.clear();
-        }
-    }
-    text += "END\n";
-    put(out, text);
+    const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
+    write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
+        bool too_far = false;
+        char line[96];
+        for_atoms(first, c * chunk, std::min(atoms, (c + 1) * chunk),
+            [&](size_t m, size_t a, size_t atom) {
+                const MoleculeLabel& L = labels[m];
+                if (a == 0 && L.ter_before) text += "TER\n";
+                const std::string& r = files[scene.molecules[m].type].records[a];
+                std::memcpy(line, r.data(), 80);
+                put_serial5(line + 6, long(atom) + 1, false);
+                if (!L.own_residues) {
+                    line[21] = L.chain;
+                    put_resnum4(line + 22, L.residue, false);
+                    line[26] = ' ';
+                }
+                too_far = !put_coordinate(line + 30, x[atom]) || too_far;
+                too_far = !put_coordinate(line + 38, y[atom]) || too_far;
+                too_far = !put_coordinate(line + 46, z[atom]) || too_far;
+                line[80] = '\n';
+                text.append(line, 81);
+            },
+            [](size_t) {});
+        if (too_far) throw std::runtime_error("a coordinate does not fit the 8 columns of PDB: write mmCIF (-o OUT.cif)");
+    });
+    put(out, "TER\n");
+    write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
+        for_atoms(first, c * chunk, std::min(atoms, (c + 1) * chunk),
+            [&](size_t m, size_t a, size_t) {
+                const PackStructureFile& f = files[scene.molecules[m].type];
+                if (a >= f.conect.size()) return;
+                const long first_serial = long(first[m]) + 1;
+                const std::vector<uint32_t>& bonded = f.conect[a];
+                for (size_t k = 0; k < bonded.size(); k += 4) {
+                    text += "CONECT" + serial5(long(a) + first_serial, false);
+                    for (size_t j = k; j < bonded.size() && j < k + 4; ++j) text += serial5(long(bonded[j]) + first_serial, false);
+                    text += "\n";
+                }
+            },
+            [](size_t) {});
+    });
+    put(out, "END\n");
 }
 
 void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,
-                    const double* x, const double* y, const double* z, const std::string& title) {
+                    const double* x, const double* y, const double* z, const std::string& title,
+                    const WriteSettings& settings) {
     const Scene& scene = pack.scene;
     put(out, fmt::format("{}\n{}\n", scene.atom_count(), title));
-    size_t atom = 0;
-    for (size_t m = 0; m < scene.molecules.size(); ++m) {
-        const PackStructureFile& f = files[pack.structure_of[m]];
-        for (size_t a = 0; a < f.x.size(); ++a, ++atom)
-            put(out, fmt::format("  {:<3}  {:14.6f}  {:14.6f}  {:14.6f}\n", f.elements[a], x[atom], y[atom], z[atom]));
-    }
+    const std::vector<uint32_t> first = atom_offsets(scene);
+    const size_t atoms = first.back();
+    const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
+    // "  {:<3}  {:14.6f}  {:14.6f}  {:14.6f}\n" per atom.
+    write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
+        for_atoms(first, c * chunk, std::min(atoms, (c + 1) * chunk),
+            [&](size_t m, size_t a, size_t atom) {
+                const std::string& element = files[pack.structure_of[m]].elements[a];
+                char line[160];
+                char* p = line;
+                *p++ = ' ';
+                *p++ = ' ';
+                if (element.size() > 32) {
+                    text.append(line, 2);
+                    text += element;
+                    p = line;
+                } else {
+                    std::memcpy(p, element.data(), element.size());
+                    p += element.size();
+                    for (size_t k = element.size(); k < 3; ++k) *p++ = ' ';
+                }
+                for (const double* c : {x, y, z}) {
+                    *p++ = ' ';
+                    *p++ = ' ';
+                    p = put_fixed6_w14(p, c[atom]);
+                }
+                *p++ = '\n';
+                text.append(line, size_t(p - line));
+            },
+            [](size_t) {});
+    });
 }
 
 } // namespace declash

@@ -114,10 +114,10 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     r.title = fmt::format("Built with declash bilayer ({:g} x {:g} A, {} lipids)", b.box[0], b.box[1], b.lipids[0] + b.lipids[1]);
 }
 
-void BilayerRun::write_pdb(std::FILE* out) const {
+void BilayerRun::write_pdb(std::FILE* out, const WriteSettings& settings) const {
     std::vector<uint32_t> segment;
     for (BilayerRole r : build.role) segment.push_back(uint32_t(r));
-    write_md_pdb(out, run.input, run.pack, run.files, segment, run.x.data(), run.y.data(), run.z.data(), run.title);
+    write_md_pdb(out, run.input, run.pack, run.files, segment, run.x.data(), run.y.data(), run.z.data(), run.title, settings);
 }
 
 nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {

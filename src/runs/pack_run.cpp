@@ -212,9 +212,9 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     r.target = check.passed ? r.output : r.output + "_FORCED";
 }
 
-void PackRun::write(std::FILE* out) const {
-    if (format == "pdb") write_pack_pdb(out, input, pack, files, x.data(), y.data(), z.data(), title);
-    else write_pack_xyz(out, pack, files, x.data(), y.data(), z.data(), title);
+void PackRun::write(std::FILE* out, const WriteSettings& settings) const {
+    if (format == "pdb") write_pack_pdb(out, input, pack, files, x.data(), y.data(), z.data(), title, settings);
+    else write_pack_xyz(out, pack, files, x.data(), y.data(), z.data(), title, settings);
 }
 
 nlohmann::json PackRun::report(const std::string& input_name, double format_seconds, double seconds) const {

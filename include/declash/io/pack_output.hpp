@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "declash/io/chunked_output.hpp"
 #include "declash/io/pack_input.hpp"
 
 namespace declash {
@@ -16,11 +17,12 @@ namespace declash {
 // Rounds a coordinate to the 0.001 Å a PDB file holds (the written text is then exact).
 double round_to_pdb(double v);
 
-// Streams the PDB to `out` (nothing is held in memory but one line). Throws std::runtime_error
-// when a coordinate does not fit PDB's 8 columns (|x| >= 10000 or x <= -1000).
+// Streams the PDB to `out`, formatted in chunks of settings.chunk_atoms atoms by settings.threads
+// threads (memory: a chunk's text per thread). Throws std::runtime_error when a coordinate does
+// not fit PDB's 8 columns (|x| >= 10000 or x <= -1000) or a write fails.
 void write_pack_pdb(std::FILE* out, const PackInput& input, const PackScene& pack,
                     const std::vector<PackStructureFile>& files, const double* x, const double* y,
-                    const double* z, const std::string& title);
+                    const double* z, const std::string& title, const WriteSettings& settings = {});
 
 // Streams a PDB laid out for molecular dynamics engines (declash bilayer): CRYST1 from the
 // periodic box; chains that change with the segment of the molecule's structure and every 9,999
@@ -28,15 +30,19 @@ void write_pack_pdb(std::FILE* out, const PackInput& input, const PackScene& pac
 // multi-residue molecules (proteins), which keep their file's chains and residue numbers; the
 // original atom names, residue names and elements; serials decimal up to 99,999, then
 // hexadecimal (as OpenMM writes and reads them); CONECT from the structure files. Throws
-// std::runtime_error past 1,048,575 atoms or for a coordinate PDB cannot hold.
+// std::runtime_error past 1,048,575 atoms or for a coordinate PDB cannot hold. Chunked as
+// write_pack_pdb.
 void write_md_pdb(std::FILE* out, const PackInput& input, const PackScene& pack,
                   const std::vector<PackStructureFile>& files,
                   const std::vector<uint32_t>& segment_of_structure, const double* x,
-                  const double* y, const double* z, const std::string& title);
+                  const double* y, const double* z, const std::string& title,
+                  const WriteSettings& settings = {});
 
-// Streams a plain xyz file: the atom count, a title, then "  El  x y z" per atom.
+// Streams a plain xyz file: the atom count, a title, then "  El  x y z" per atom (fmt's
+// "  {:<3}  {:14.6f}  {:14.6f}  {:14.6f}", put_fixed6_w14). Chunked as write_pack_pdb.
 void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,
-                    const double* x, const double* y, const double* z, const std::string& title);
+                    const double* x, const double* y, const double* z, const std::string& title,
+                    const WriteSettings& settings = {});
 
 // Packmol's chain letter for a 1-based chain counter: A..Z, 1..9, 0, then '#'.
 char packmol_chain_letter(int counter);

@@ -203,7 +203,7 @@ struct PackRun {
     size_t molecules_requested = 0, atoms_requested = 0;
     double phase[4] = {0, 0, 0, 0};      // seconds: read, place, solve, check
     // Writes the PDB or xyz text (mmCIF: OutputBatch::add_scene_mmcif with pack.scene and fx..).
-    void write(std::FILE* out) const;
+    void write(std::FILE* out, const WriteSettings& settings = {}) const;
     nlohmann::json report(const std::string& input_name, double format_seconds, double seconds) const;
 };
 
@@ -250,7 +250,7 @@ struct BilayerRun {
     double build_seconds = 0;
     nlohmann::json report(double format_seconds, double seconds) const;
     // The PDB (write_md_pdb: chains per part, CONECT); mmCIF: OutputBatch::add_scene_mmcif.
-    void write_pdb(std::FILE* out) const;
+    void write_pdb(std::FILE* out, const WriteSettings& settings = {}) const;
 };
 // Builds, solves, rounds and checks. Throws std::runtime_error on bad input (nothing written).
 void run_bilayer_job(BilayerRun& run, const BilayerJob& job, const std::function<void(const std::string&)>& say,
