@@ -486,7 +486,9 @@ py::tuple vesicle(const py::dict& keywords) {
             throw std::invalid_argument(setup.plan.problem + "; use force=True to build it anyway");
         std::vector<std::string> notes = setup.notes;
         VesicleRun run = run_vesicle_job(std::move(setup), job, {}, {});
-        text = scene_mmcif_text(run.scene, run.title, run.x.data(), run.y.data(), run.z.data());
+        const WriteSettings settings{job.settings.threads};
+        text = scene_mmcif_text(run.scene, run.title, run.x.data(), run.y.data(), run.z.data(),
+                                MmcifRows::fast, settings);
         j = std::move(run.report);
         j["total_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         j["output"] = output;
@@ -533,9 +535,9 @@ py::tuple resolve(const std::string& path, const std::string& input_label, const
         ResolveRun run = run_resolve_job(structure, job, {}, {});
         const StructureFormat f = job.output.empty() ? structure.input_format() : structure_format_from_path(job.output);
         format = f == StructureFormat::pdb ? "pdb" : "mmcif";
-        text = structure.text(f);
+        text = render_text([&](std::FILE* out) { structure.write(out, f, WriteSettings{job.threads}); });
         OutputBatch batch(overwrite);
-        if (!job.output.empty()) add_structure(batch, job.output, structure);
+        if (!job.output.empty()) batch.add_text(job.output, text); // text is in job.output's format
         if (!report.empty()) batch.add_text(report, run.report.dump(2) + "\n");
         batch.publish();
         j = std::move(run.report);
@@ -607,10 +609,12 @@ py::tuple pack(const std::string& text, const std::string& input_name, const std
         check_distinct_outputs({write ? r.output : "", report}, overwrite);
         run_pack_job(r, job, {}, {});
         format = r.format;
+        const WriteSettings settings{job.threads};
         if (r.format == "mmcif") {
-            rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
+            rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(),
+                                        MmcifRows::fast, settings);
         } else {
-            rendered = render_text([&](std::FILE* f) { r.write(f); });
+            rendered = render_text([&](std::FILE* f) { r.write(f, settings); });
         }
         j = r.report(job.input_name, 0.0, 0.0);
         OutputBatch batch(r.check.passed ? overwrite : true);
@@ -669,10 +673,12 @@ py::tuple bilayer(const py::dict& keywords) {
         }
         const PackRun& r = br.run;
         format = r.format;
+        const WriteSettings settings{job.solve.threads};
         if (r.format == "mmcif") {
-            rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
+            rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(),
+                                        MmcifRows::fast, settings);
         } else {
-            rendered = render_text([&](std::FILE* f) { br.write_pdb(f); });
+            rendered = render_text([&](std::FILE* f) { br.write_pdb(f, settings); });
         }
         j = br.report(0.0, 0.0);
         OutputBatch batch(br.passed ? overwrite : true);

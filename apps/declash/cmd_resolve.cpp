@@ -62,7 +62,7 @@ int run_resolve(const ResolveOptions& o) {
                                         : fmt::format("{}/{} {}", f.chain, f.seqid, f.name);
     };
 
-    OutputBatch batch(o.overwrite);
+    OutputBatch batch(o.overwrite, WriteSettings{job.threads});
     add_structure(batch, job.output, structure);
     if (!o.report.empty()) batch.add_text(o.report, result.report.dump(2) + "\n");
     batch.publish();

@@ -15,12 +15,17 @@
 
 #include <algorithm>
 #include <cctype>
+#include <ostream>
+#include <streambuf>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 #include <string_view>
 #include <stdexcept>
 #include <unordered_map>
+
+#include "declash/io/chunked_output.hpp"
+#include "declash/io/number_text.hpp"
 
 namespace declash {
 
@@ -284,9 +289,85 @@ void EditableStructure::output_coordinates(std::vector<double>& x, std::vector<d
     }
 }
 
-std::string EditableStructure::text(StructureFormat format) const {
+namespace {
+
+// A std::ostream onto a FILE* (gemmi's PDB writer streams into it); a failed write sets badbit.
+class FileStreambuf : public std::streambuf {
+public:
+    explicit FileStreambuf(std::FILE* f) : f_(f) {}
+
+protected:
+    int_type overflow(int_type c) override {
+        if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
+        return std::fputc(c, f_) == EOF ? traits_type::eof() : c;
+    }
+    std::streamsize xsputn(const char* s, std::streamsize n) override {
+        return std::streamsize(std::fwrite(s, 1, size_t(n), f_));
+    }
+
+private:
+    std::FILE* f_;
+};
+
+// gemmi::cif::write_cif_to_stream(doc, Style::Simple), streamed and with the rows of every loop
+// formatted in parallel chunks of settings.chunk_atoms rows: the same bytes (gemmi's
+// write_out_loop in the Simple style puts no padding, so each row is independent: its first
+// value starts a line, a text field starts its own, the others follow a space). Other items are
+// written by gemmi's write_out_item.
+void write_cif_simple(std::FILE* out, const gemmi::cif::Document& doc, const WriteSettings& settings) {
+    using namespace gemmi::cif;
+    const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
+    bool first_block = true;
+    for (const Block& block : doc.blocks) {
+        if (!first_block) put_text(out, "\n");
+        first_block = false;
+        put_text(out, "data_" + block.name + "\n");
+        const Item* prev = nullptr;
+        for (const Item& item : block.items) {
+            if (item.type == ItemType::Erased) continue;
+            if (prev && should_be_separated_(*prev, item)) put_text(out, "\n");
+            prev = &item;
+            if (item.type != ItemType::Loop) {
+                std::ostringstream os;
+                write_out_item(os, item, Style::Simple);
+                put_text(out, os.str());
+                continue;
+            }
+            const Loop& loop = item.loop;
+            if (loop.values.empty()) continue;
+            std::string head = "loop_";
+            for (const std::string& tag : loop.tags) head += "\n" + tag;
+            put_text(out, head);
+            const size_t ncol = loop.tags.size();
+            const size_t rows = (loop.values.size() + ncol - 1) / ncol;
+            write_chunks(out, chunk_count(rows, chunk), settings, [&](size_t c, std::string& text) {
+                const size_t v1 = std::min(loop.values.size(), (c + 1) * chunk * ncol);
+                bool need_new_line = true; // at a row's start, always
+                for (size_t v = c * chunk * ncol; v < v1; ++v) {
+                    const std::string& val = loop.values[v];
+                    const bool text_field = is_text_field(val);
+                    text += need_new_line || text_field ? '\n' : ' ';
+                    need_new_line = text_field;
+                    if (text_field) { // write_text_field: "\r\n" written as "\n"
+                        for (size_t pos = 0, end = 0; end != std::string::npos; pos = end + 1) {
+                            end = val.find("\r\n", pos);
+                            text.append(val, pos, (end == std::string::npos ? val.size() : end) - pos);
+                        }
+                    } else {
+                        text += val;
+                    }
+                    if (v % ncol == ncol - 1) need_new_line = true;
+                }
+            });
+            put_text(out, "\n");
+        }
+    }
+}
+
+} // namespace
+
+void EditableStructure::write(std::FILE* out, StructureFormat format, const WriteSettings& settings) const {
     const Impl& m = *impl_;
-    std::ostringstream os;
     try {
         if (format == StructureFormat::pdb) {
             for (const gemmi::Model& model : m.st.models)
@@ -300,36 +381,52 @@ std::string EditableStructure::text(StructureFormat format) const {
                                          "write mmCIF (.cif) instead");
             if (!m.pdb_line.empty()) {
                 // PDB to PDB: the input text with the coordinate columns (31-54) of moved atoms
-                // replaced; every other record stays as it was.
-                std::string pdb = m.pdb_text;
-                for (size_t k = 0; k < m.atoms.size(); ++k) {
-                    if (!m.moved[k]) continue;
-                    const gemmi::Position& p = m.atoms[k]->pos;
-                    char buf[32];
-                    std::snprintf(buf, sizeof buf, "%8.3f%8.3f%8.3f", p.x, p.y, p.z);
-                    pdb.replace(m.pdb_line[k] + 30, 24, buf, 24);
-                }
-                return pdb;
+                // replaced (printf's "%8.3f%8.3f%8.3f"); every other record stays as it was.
+                // Chunk c is the text from the line of its first atom to that of the next
+                // chunk's (the first chunk from the file's start, the last to its end).
+                const size_t atoms = m.atoms.size(), chunk = std::max<size_t>(1, settings.chunk_atoms);
+                write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
+                    const size_t k0 = c * chunk, k1 = std::min(atoms, k0 + chunk);
+                    const size_t from = c == 0 ? 0 : m.pdb_line[k0];
+                    const size_t to = k1 == atoms ? m.pdb_text.size() : m.pdb_line[k1];
+                    text.assign(m.pdb_text, from, to - from);
+                    for (size_t k = k0; k < k1; ++k) {
+                        if (!m.moved[k]) continue;
+                        const gemmi::Position& p = m.atoms[k]->pos;
+                        char buf[3 * 32];
+                        char* e = put_fixed3_w8(put_fixed3_w8(put_fixed3_w8(buf, p.x), p.y), p.z);
+                        const size_t n = std::min<size_t>(24, size_t(e - buf));
+                        text.replace(m.pdb_line[k] - from + 30, 24, buf, n);
+                    }
+                });
+                return;
             }
             // gemmi writes a 1 Å "P 1" CRYST1 when there is no cell: not when the input had none.
             gemmi::PdbWriteOptions options;
             options.cryst1_record = m.st.cell.is_crystal() || !m.st.spacegroup_hm.empty();
+            FileStreambuf buffer(out);
+            std::ostream os(&buffer);
             gemmi::write_pdb(m.st, os, options);
+            if (!os) throw std::runtime_error("writing the output failed (disk full?)");
         } else if (m.format == StructureFormat::mmcif) {
-            gemmi::cif::write_cif_to_stream(os, m.doc, gemmi::cif::Style::Simple);
+            write_cif_simple(out, m.doc, settings);
         } else {
-            const gemmi::cif::Document doc = gemmi::make_mmcif_document(m.st);
-            gemmi::cif::write_cif_to_stream(os, doc, gemmi::cif::Style::Simple);
+            write_cif_simple(out, gemmi::make_mmcif_document(m.st), settings);
         }
     } catch (const std::runtime_error& e) {
         fail(std::string("cannot write the structure: ") + e.what());
     }
-    return os.str();
+}
+
+std::string EditableStructure::text(StructureFormat format) const {
+    return render_text([&](std::FILE* f) { write(f, format); });
 }
 
 void add_structure(OutputBatch& batch, const std::string& path, const EditableStructure& structure) {
     // OutputBatch compresses a path ending in .gz.
-    batch.add_text(path, structure.text(structure_format_from_path(path)));
+    const StructureFormat format = structure_format_from_path(path);
+    const WriteSettings settings = batch.write_settings();
+    batch.add_stream(path, [&](std::FILE* f) { structure.write(f, format, settings); });
 }
 
 } // namespace declash

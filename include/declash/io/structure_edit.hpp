@@ -66,9 +66,13 @@ public:
     void output_coordinates(std::vector<double>& x, std::vector<double>& y,
                             std::vector<double>& z) const;
 
-    // The file text in `format` with the current coordinates (OutputBatch gzips a .gz path).
-    // Throws std::runtime_error when the coordinates do not fit the format (PDB: -999.999 to
-    // 9999.999 Å).
+    // Streams the file in `format` with the current coordinates to `out`. The same format as
+    // the input is formatted in parallel chunks of settings.chunk_atoms atoms (PDB lines) or rows
+    // (each mmCIF loop), written in order; a conversion from PDB to mmCIF too, from mmCIF to PDB
+    // streams gemmi's PDB writer. Throws std::runtime_error when the coordinates do not fit the
+    // format (PDB: -999.999 to 9999.999 Å; checked before anything is written) or a write fails.
+    void write(std::FILE* out, StructureFormat format, const WriteSettings& settings = {}) const;
+    // The same text in memory.
     std::string text(StructureFormat format) const;
 
 private:
@@ -76,7 +80,8 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-// Adds the structure to the batch at `path`, in the format of its extension.
+// Adds the structure to the batch at `path`, in the format of its extension, streamed with the
+// batch's write_settings().
 void add_structure(OutputBatch& batch, const std::string& path, const EditableStructure& structure);
 
 } // namespace declash
