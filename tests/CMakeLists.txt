@@ -8,6 +8,7 @@ add_executable(declash_tests
   test_contacts.cpp
   test_io.cpp
   test_lipid_mix.cpp
+  test_output.cpp
   test_periodic.cpp
   test_pipeline.cpp
   test_preset.cpp
@@ -16,7 +17,7 @@ add_executable(declash_tests
   test_solver.cpp
   test_springs.cpp
 )
-target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest)
+target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest fmt::fmt)
 gtest_discover_tests(declash_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # ---- the layers: a wrong-way include fails to build ----------------------------------------------

@@ -165,7 +165,7 @@ char* put_fixed3_w8(char* out, double v) {
     const double t = v * 1000.0;
     const double n = std::nearbyint(t);
     if (!(std::fabs(v) < 1e6) || std::fabs(t - n) > 0.49) {
-        char text[64];
+        char text[400]; // %f of the largest double: 309 digits, the point, 3 decimals, the sign
         const int len = std::snprintf(text, sizeof text, "%8.3f", v);
         std::memcpy(out, text, size_t(len));
         return out + len;

@@ -404,23 +404,22 @@ void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<Pac
         for_atoms(first, c * chunk, std::min(atoms, (c + 1) * chunk),
             [&](size_t m, size_t a, size_t atom) {
                 const std::string& element = files[pack.structure_of[m]].elements[a];
-                char line[160];
+                const double v[3] = {x[atom], y[atom], z[atom]};
+                if (element.size() > 32 || !(std::fabs(v[0]) < 1e20 && std::fabs(v[1]) < 1e20 && std::fabs(v[2]) < 1e20)) {
+                    text += fmt::format("  {:<3}  {:14.6f}  {:14.6f}  {:14.6f}\n", element, v[0], v[1], v[2]);
+                    return;
+                }
+                char line[160]; // 2 + 32 + 3 x (2 + 32) + 1 at most
                 char* p = line;
                 *p++ = ' ';
                 *p++ = ' ';
-                if (element.size() > 32) {
-                    text.append(line, 2);
-                    text += element;
-                    p = line;
-                } else {
-                    std::memcpy(p, element.data(), element.size());
-                    p += element.size();
-                    for (size_t k = element.size(); k < 3; ++k) *p++ = ' ';
-                }
-                for (const double* c : {x, y, z}) {
+                std::memcpy(p, element.data(), element.size());
+                p += element.size();
+                for (size_t k = element.size(); k < 3; ++k) *p++ = ' ';
+                for (double c : v) {
                     *p++ = ' ';
                     *p++ = ' ';
-                    p = put_fixed6_w14(p, c[atom]);
+                    p = put_fixed6_w14(p, c);
                 }
                 *p++ = '\n';
                 text.append(line, size_t(p - line));
