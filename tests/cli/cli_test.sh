@@ -3,7 +3,8 @@
 # Usage: cli_test.sh PATH/TO/declash CASE
 #   CASE: roundtrip | check_finds_clashes | determinism | bad_input | bench, or one of
 #         tests/cli/resolve_cases.sh (check_vdw_radii, resolve_*) or
-#         tests/cli/mixed_cases.sh (mixed_vesicle, clashscore, reading_*)
+#         tests/cli/mixed_cases.sh (mixed_vesicle, clashscore, reading_*) or
+#         tests/cli/output_cases.sh (output_streaming)
 # Exit 0 pass, 1 fail, 77 skipped (a needed file or Python module is absent).
 # Each case runs in a fresh temporary directory that is removed on exit.
 set -euo pipefail
@@ -265,6 +266,8 @@ PY
 source "$HERE/resolve_cases.sh"
 # Mixed membranes, clashscores and reading bad input (same helpers, own file).
 source "$HERE/mixed_cases.sh"
+# The streamed structure writers: threads, read-back, failed writes (same helpers, own file).
+source "$HERE/output_cases.sh"
 
 if declare -F "case_$CASE" >/dev/null; then "case_$CASE"
 else echo "unknown case '$CASE'" >&2; exit 2; fi
