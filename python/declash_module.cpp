@@ -487,9 +487,11 @@ py::tuple vesicle(const py::dict& keywords) {
         std::vector<std::string> notes = setup.notes;
         VesicleRun run = run_vesicle_job(std::move(setup), job, {}, {});
         const WriteSettings settings{job.settings.threads};
+        const auto before_write = std::chrono::steady_clock::now();
         text = scene_mmcif_text(run.scene, run.title, run.x.data(), run.y.data(), run.z.data(),
                                 MmcifRows::fast, settings);
         j = std::move(run.report);
+        j["write_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - before_write).count(); // formatting (in memory)
         j["total_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         j["output"] = output;
         OutputBatch files(overwrite);

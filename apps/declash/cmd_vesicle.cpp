@@ -105,10 +105,13 @@ int run_vesicle(VesicleOptions& o) {
     const ClashReport& check = run.check;
     const double solve_seconds = result.seconds;
     // The file holds exactly the coordinates just verified.
+    const double before_write = elapsed();
     files.add_scene_mmcif(o.output, scene, run.title, run.x.data(), run.y.data(), run.z.data());
+    const double write_seconds = elapsed() - before_write;
     const double divisor = std::max<uint32_t>(1, result.iterations);
 
     nlohmann::json report = run.report;
+    report["write_seconds"] = write_seconds; // formatting and writing the structure file
     report["total_seconds"] = elapsed();
     report["output"] = o.output;
     if (!o.report.empty()) files.add_text(o.report, report.dump(2) + "\n");

@@ -45,6 +45,11 @@ constexpr uint64_t pow5(int p) {
     return v;
 }
 
+constexpr char digit_pairs[] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
 // The decimal digits of v > 0 into `out` (no leading zeros); returns the count.
 int put_digits(char* out, uint64_t v) {
     char tmp[20];
@@ -102,33 +107,38 @@ char* put_cif_float(char* out, float v) {
     }
     if (rest + margin >= half && rest <= half + margin) return put_cif_float_reference(out, v);
     q += rest >= half ? 1 : 0;
-    if (q == pow10_u64[9]) { // carried into one more digit
-        q = 1;
+    // q has 9 digits, or is 10^9 when the rounding carried into one more digit. The copies
+    // below are of fixed sizes (inlined), which may leave scratch past the returned end.
+    char digits[17] = {};
+    int l = 9;
+    if (q == pow10_u64[9]) {
+        digits[0] = '1';
+        l = 1;
         ++tens;
+    } else {
+        uint32_t n = uint32_t(q);
+        digits[8] = char('0' + n % 10);
+        n /= 10;
+        for (int i = 6; i >= 0; i -= 2, n /= 100) std::memcpy(digits + i, digit_pairs + 2 * (n % 100), 2);
+        while (digits[l - 1] == '0') --l; // digits[0] is not 0
     }
-    while (q % 10 == 0) q /= 10;
-    char digits[20];
-    const int l = put_digits(digits, q);
-    const int dp = tens;
+    const int dp = tens; // -3 .. 6
     if (bits >> 31) *out++ = '-';
     if (dp <= 0) {
-        *out++ = '0';
-        *out++ = '.';
-        for (int i = 0; i < -dp; ++i) *out++ = '0';
-        std::memcpy(out, digits, size_t(l));
+        std::memcpy(out, "0.000", 5);
+        out += 2 - dp;
+        std::memcpy(out, digits, 9);
         return out + l;
     }
-    if (dp >= l) {
-        std::memcpy(out, digits, size_t(l));
-        out += l;
-        for (int i = l; i < dp; ++i) *out++ = '0';
-        return out;
+    if (dp >= l) { // no decimals: the digits, then zeros up to the point
+        std::memcpy(out, digits, 9);
+        std::memcpy(out + l, "000000000", 8);
+        return out + dp;
     }
-    std::memcpy(out, digits, size_t(dp));
-    out += dp;
-    *out++ = '.';
-    std::memcpy(out, digits + dp, size_t(l - dp));
-    return out + (l - dp);
+    std::memcpy(out, digits, 8);
+    std::memcpy(out + dp + 1, digits + dp, 8);
+    out[dp] = '.';
+    return out + l + 1;
 }
 
 // fmt's fixed format is correctly rounded: v * 10^6 exactly, to the nearest integer; exact ties

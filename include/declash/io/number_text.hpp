@@ -1,7 +1,8 @@
 // Numbers as the structure writers print them, formatted by hand for speed and byte for byte as
-// the formatting they replace (src/io/number_text.cpp). Each writes at `out` and returns the end;
-// none writes more than 32 characters for |v| < 1e20, NaN or infinities (larger values are
-// written in full, as the copied formatting writes them: up to 330 characters).
+// the formatting they replace (src/io/number_text.cpp). Each writes at `out` and returns the end
+// of the number; none writes more than 32 characters (the number and scratch after it) for
+// |v| < 1e20, NaN or infinities (larger values are written in full, as the copied formatting
+// writes them: up to 330 characters).
 //
 // The fast paths compute the exact decimal value of the number in integers; where the rounding
 // of the formatting they copy could depend on more than that value (a tie, a carry into one more
