@@ -181,6 +181,10 @@ if(DECLASH_TESTS)
   add_subdirectory(tests)
 endif()
 
+# ---- the write phase of every structure writer in MB/s (built, never run by the tests) -----
+add_executable(declash_write_bench bench/write_throughput.cpp)
+target_link_libraries(declash_write_bench PRIVATE declash_core)
+
 # ---- micro-benchmarks (Google Benchmark; built, never run by the tests) -------------------
 option(DECLASH_MICRO_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 if(DECLASH_MICRO_BENCH)

@@ -37,18 +37,27 @@ int write_threads(const WriteSettings& settings) {
 void write_chunks(std::FILE* out, size_t count, const WriteSettings& settings,
                   const std::function<void(size_t chunk, std::string& text)>& format) {
     const int threads = int(std::min<size_t>(size_t(write_threads(settings)), std::max<size_t>(count, 1)));
+    // Chunk c is formatted into slot c % slots once chunk c - slots is written. The slots are
+    // kept from call to call (per calling thread): a new buffer's pages fault in as it grows.
+    const size_t slots = threads == 1 ? 1 : 4 * size_t(threads);
+    thread_local std::vector<std::string> kept;
+    if (kept.size() < slots) kept.resize(slots);
+    std::vector<std::string>& text = kept;
+    struct Trim { // an unusually large chunk's buffer is not kept
+        std::vector<std::string>& text;
+        ~Trim() {
+            for (std::string& t : text)
+                if (t.capacity() > (size_t(8) << 20)) std::string().swap(t);
+        }
+    } trim{text};
     if (threads == 1) {
-        std::string text;
         for (size_t c = 0; c < count; ++c) {
-            text.clear();
-            format(c, text);
-            put_text(out, text);
+            text[0].clear();
+            format(c, text[0]);
+            put_text(out, text[0]);
         }
         return;
     }
-    // Chunk c is formatted into slot c % slots once chunk c - slots is written.
-    const size_t slots = 4 * size_t(threads);
-    std::vector<std::string> text(slots);
     std::vector<std::exception_ptr> thrown(slots);
     std::vector<char> ready(slots, 0);
     std::mutex mutex;
