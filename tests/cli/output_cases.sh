@@ -1,8 +1,8 @@
 # Cases of the streamed structure writers, sourced by cli_test.sh (its helpers: need_*, run_rc,
-# no_stray_files, expect_eq). The writers format chunks of 16,384 atoms on the --threads threads
-# (src/io/chunked_output.cpp); these outputs span several chunks.
+# no_stray_files, expect_eq). The writers format chunks of 4,096 atoms on the --threads threads
+# (src/io/chunked_output.cpp); these outputs span many chunks.
 
-# output_streaming: a 128k-atom vesicle (8 chunks) and a 75k-atom water box (5 chunks) as .cif,
+# output_streaming: a 128k-atom vesicle (32 chunks) and a 75k-atom water box (19 chunks) as .cif,
 # .pdb, .xyz and .pdb.gz are byte-identical with --threads 1 and 2 and with OMP_NUM_THREADS=1
 # and 2; gemmi reads the .pdb and .cif as the atoms of the .xyz (parsed here: elements, and
 # coordinates to the 0.001 Å the PDB holds) and the vesicle as one residue per molecule with
