@@ -16,9 +16,8 @@ struct WriteSettings {
     // Threads that format chunks; 0: OpenMP's default (OMP_NUM_THREADS, else one per core).
     int threads = 0;
     // Atoms per chunk (unit: atoms; rows of a table for the writers that write rows, >= 1).
-    // About 90 bytes an atom of mmCIF, 81 of PDB: 370 KB of text a chunk by default, so the
-    // buffers stay in the cache (chunks of 16,384 atoms wrote 1M atoms of mmCIF 10-20 % slower on
-    // one thread, of 65,536 atoms up to 3 times slower on two: their buffers' page faults).
+    // About 90 bytes an atom of mmCIF, 81 of PDB: 370 KB of text a chunk by default (1,024 to
+    // 16,384 atoms format equally fast; the 4 x threads buffers are kept from call to call).
     size_t chunk_atoms = 4096;
 };
 
