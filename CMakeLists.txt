@@ -44,7 +44,7 @@ set(declash_engine_sources
   src/engine/random.cpp src/engine/scene.cpp src/engine/settings.cpp src/engine/solver.cpp
   src/engine/springs.cpp)
 set(declash_io_sources
-  src/io/mmcif_write.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_output.cpp
+  src/io/chunked_output.cpp src/io/mmcif_write.cpp src/io/number_text.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_output.cpp
   src/io/structure_edit.cpp src/io/structure_read.cpp)
 set(declash_builders_sources
   src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
@@ -181,6 +181,10 @@ if(DECLASH_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# ---- the write phase of every structure writer in MB/s (built, never run by the tests) -----
+add_executable(declash_write_bench bench/write_throughput.cpp)
+target_link_libraries(declash_write_bench PRIVATE declash_core)
 
 # ---- micro-benchmarks (Google Benchmark; built, never run by the tests) -------------------
 option(DECLASH_MICRO_BENCH "Build the Google Benchmark micro-benchmarks" ON)

@@ -10,6 +10,7 @@ add_executable(declash_tests
   test_io.cpp
   test_iteration_log.cpp
   test_lipid_mix.cpp
+  test_output.cpp
   test_periodic.cpp
   test_pipeline.cpp
   test_preset.cpp
@@ -18,7 +19,7 @@ add_executable(declash_tests
   test_solver.cpp
   test_springs.cpp
 )
-target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest)
+target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest fmt::fmt)
 gtest_discover_tests(declash_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # ---- the layers: a wrong-way include fails to build ----------------------------------------------
@@ -60,7 +61,7 @@ endif()
 
 # ---- end-to-end tests of the declash command line (tests/cli/cli_test.sh) -----------------
 # Exit 77 = skipped (the Debian POPC.pdb or python3-gemmi/scipy is absent).
-foreach(case roundtrip check_finds_clashes determinism bad_input bench check_vdw_radii resolve_crowded_bpti resolve_bad_input mixed_vesicle clashscore reading_bad_input)
+foreach(case roundtrip check_finds_clashes determinism bad_input bench check_vdw_radii resolve_crowded_bpti resolve_bad_input mixed_vesicle clashscore reading_bad_input output_streaming)
   add_test(NAME cli_${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
