@@ -184,6 +184,9 @@ endif()
 # ---- the write phase of every structure writer in MB/s (built, never run by the tests) -----
 add_executable(declash_write_bench bench/write_throughput.cpp)
 target_link_libraries(declash_write_bench PRIVATE declash_core)
+# The hand-made number formats against the formatting they copy, on every float of their range.
+add_executable(declash_number_text_check bench/number_text_exhaustive.cpp)
+target_link_libraries(declash_number_text_check PRIVATE declash_core fmt::fmt)
 
 # ---- micro-benchmarks (Google Benchmark; built, never run by the tests) -------------------
 option(DECLASH_MICRO_BENCH "Build the Google Benchmark micro-benchmarks" ON)
