@@ -89,4 +89,9 @@ void add_clash_rule_options(CLI::App* app, ClashRuleOptions& rule) {
         ->capture_default_str()->check(CLI::IsMember({"residue", "chain"}));
 }
 
+uint64_t physical_memory_bytes() {
+    const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+    return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) : 0;
+}
+
 } // namespace declash::cli

@@ -56,6 +56,13 @@ private:
     std::vector<std::pair<uint64_t, double>> marks_{{0, 0.0}};
 };
 
+// Peak memory of a `declash vesicle` run per atom (build, solve, check and the streamed write
+// together), for the plan's estimate: measured 113 B per atom at 10M atoms (peak RSS,
+// docs/benchmarks.md), rounded up.
+constexpr double vesicle_run_bytes_per_atom = 125.0;
+// The machine's physical memory in bytes (0 where it cannot be read).
+uint64_t physical_memory_bytes();
+
 // Stage profile as a table of milliseconds divided by `divisor` (profile_json is in runs.hpp).
 std::string profile_table(const StageProfile& profile, double divisor);
 

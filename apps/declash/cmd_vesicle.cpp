@@ -54,6 +54,8 @@ int run_vesicle(VesicleOptions& o) {
     const std::vector<LipidSpeciesSpec>& specs = setup.specs;
     const std::vector<LipidSpecies>& species = setup.species;
     const VesiclePlan plan = setup.plan;
+    const double memory_needed = double(plan.expected_atoms) * vesicle_run_bytes_per_atom;
+    const uint64_t memory = physical_memory_bytes();
     if (!o.quiet) {
         for (size_t s = 0; s < species.size(); ++s)
             fmt::print(stderr, "vesicle: {} conformers of {} from {} ({:.4g} of each leaflet: "
@@ -61,9 +63,19 @@ int run_vesicle(VesicleOptions& o) {
                        species[s].conformers.size(), species[s].name, specs[s].selection.path,
                        species[s].fraction, plan.outer_by_species[s], plan.inner_by_species[s]);
         fmt::print(stderr,
-                   "  mid-plane radius {:.1f} Å, {} outer + {} inner lipids (~{} atoms), "
-                   "{:.1f} Å² per lipid\n",
-                   plan.radius, plan.outer, plan.inner, plan.expected_atoms, job.apl);
+                   "  mid-plane radius {:.1f} Å, {} outer + {} inner lipids (~{} atoms, ~{:.2g} GB "
+                   "of memory), {:.1f} Å² per lipid\n",
+                   plan.radius, plan.outer, plan.inner, plan.expected_atoms, memory_needed / 1e9, job.apl);
+    }
+    if (memory_needed > double(memory) && memory > 0 && !o.plan_only) {
+        const std::string problem = fmt::format(
+            "the vesicle needs about {:.1f} GB of memory ({:.0f} B per atom) and this machine has {:.1f} GB",
+            memory_needed / 1e9, vesicle_run_bytes_per_atom, double(memory) / 1e9);
+        if (!o.force) {
+            fmt::print(stderr, "declash: error: {}; use --force to build it anyway\n", problem);
+            return exit_error;
+        }
+        fmt::print(stderr, "warning: {} (--force given: building it anyway)\n", problem);
     }
     if (!plan.fits) {
         if (!o.force) {
@@ -175,7 +187,7 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     app->add_option("--report", o->report, "Write a JSON report");
     add_backend_option(app, o->backend);
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
-    app->add_flag("--force", o->force, "Build even when the lipids do not fit the shells");
+    app->add_flag("--force", o->force, "Build even when the lipids do not fit the shells, or the run needs more memory than the machine has");
     app->add_flag("-q,--quiet", o->quiet, "No progress or summary on stderr");
     app->add_flag("--profile", o->profile, "Print the mean time of each stage per iteration");
     app->add_flag("--plan-only", o->plan_only,

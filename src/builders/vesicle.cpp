@@ -268,11 +268,13 @@ VesiclePlan plan_vesicle(const std::vector<LipidSpecies>& species, const Vesicle
         atoms += double(plan.outer_by_species[s] + plan.inner_by_species[s]) *
                  per_species[s].mean_atoms;
     plan.expected_atoms = uint64_t(std::llround(atoms));
-    // Atom indices are 32-bit, and a run needs roughly 1 kB of memory per atom.
-    constexpr uint64_t max_atoms = 100'000'000;
+    // Atom indices are 32-bit. (Memory is the caller's to check: the plan does not know the
+    // machine; `declash vesicle` compares run_memory_estimate with the machine's memory.)
+    constexpr uint64_t max_atoms = std::numeric_limits<uint32_t>::max();
     if (plan.expected_atoms > max_atoms)
         throw std::invalid_argument("the vesicle would have " + std::to_string(plan.expected_atoms) +
-                                    " atoms; declash builds at most " + std::to_string(max_atoms));
+                                    " atoms; atom indices are 32-bit, so declash builds at most " +
+                                    std::to_string(max_atoms));
     return plan;
 }
 
