@@ -228,6 +228,15 @@ EOF
             "$DECLASH" vesicle --radius 60 --lipids 100000 --apl 130 --max-iterations 5 -q -o "$T/o.cif"
     else BAD_SKIPPED+=("over-full vesicle"); fi
 
+    # A vesicle that needs more memory than any test machine has (4.0e9 atoms, ~500 GB) is
+    # refused before any work, pointing at --force; past 2^32 atoms it is refused outright.
+    if have_popc; then
+        expect_refused "vesicle larger than memory" "$T/o.cif" 'memory.*--force' \
+            "$DECLASH" vesicle --radius 30000 --lipids 30000000 -q -o "$T/o.cif"
+        expect_refused "vesicle past 32-bit atom indices" "$T/o.cif" '32-bit' \
+            "$DECLASH" vesicle --radius 30000 --lipids 40000000 --force -q -o "$T/o.cif"
+    else BAD_SKIPPED+=("vesicle larger than memory"); fi
+
     # A preset with a misspelt key is refused, naming the key.
     echo '{"leeway_angel": 3}' >"$T/bad_preset.json"
     expect_refused "misspelt preset key" "$T/o.cif" 'leeway_angel' \
