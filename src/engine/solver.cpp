@@ -168,8 +168,13 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
         type_box_centre_.push_back(0.5f * (lo + hi));
         type_box_half_.push_back(0.5f * (hi - lo));
     }
-    // Per type, its atoms in a golden-ratio stride (a permutation: the stride is coprime to n).
+    // Per type, its atoms in a golden-ratio stride (a permutation: the stride is coprime to n),
+    // the order of the first trial round; later rounds learn theirs (reorder_trial_atoms).
     trial_order_.resize(body_x_.size());
+    trial_hits_.assign(body_x_.size(), 0);
+    trial_checks_.assign(body_x_.size(), 0);
+    trial_stops_.assign(body_x_.size(), 0);
+    trial_type_used_.assign(scene.types.size(), 0);
     for (size_t t = 0; t < scene.types.size(); ++t) {
         const uint32_t n = type_first_[t + 1] - type_first_[t];
         uint32_t stride = std::max<uint32_t>(1, uint32_t(std::lround(0.618 * n)));
@@ -837,10 +842,12 @@ double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64
 
 // Sum of squared overlaps of the molecule's atoms in the given pose with all other atoms of the
 // current grid (the molecule's own atoms in the grid are skipped by body id). Stops early once
-// the sum reaches `bound` (most trial poses are far worse than the current one). Atoms are
-// visited in a strided order that spreads over the whole molecule: overlaps are local (a tail
-// end, a head group), so a bad pose is found out after a few atoms wherever its overlap is
-// (measured: 55 of 134 atoms per rejected trial in chain order).
+// the sum reaches `bound` (most trial poses are far worse than the current one), so the order
+// in which it checks the atoms sets its cost. The first round checks them in a strided order
+// that spreads over the whole molecule (overlaps are local: a tail end, a head group; measured
+// 55 of 134 atoms per rejected trial in chain order, 27 strided, on the default vesicle). Each
+// check is counted, and whether the atom added overlap, so that later rounds check first the
+// atoms most likely to overlap (reorder_trial_atoms: 16 per trial on the same vesicle).
 double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position,
                             double bound) const {
     const glm::mat3 r = glm::mat3_cast(q);
@@ -848,8 +855,12 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
     const float c = radii ? search_distance_ : settings_.contact_distance;
     double energy = pose_constraint_energy(type, r, position);
     if (energy >= bound) return energy;
-    for (uint32_t i = type_first_[type]; i < type_first_[type + 1]; ++i) {
+    std::atomic_ref<uint8_t>(trial_type_used_[type]).store(1, std::memory_order_relaxed);
+    const uint32_t first = type_first_[type], end = type_first_[type + 1];
+    uint32_t i = first;
+    for (; i < end; ++i) {
         const uint32_t k = trial_order_[i];
+        const double before = energy;
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
         // The pair's contact distance (per-element radii: r_k + r_j - tolerance).
         auto add = [&](uint32_t atom_j, float d2) {
@@ -865,9 +876,41 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
             for_each_atom_near(active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
                 add(active_atom_[active_grid_.sorted_atom[j]], d2);
             });
+        if (energy > before) std::atomic_ref<uint32_t>(trial_hits_[k]).fetch_add(1, std::memory_order_relaxed);
         if (energy >= bound) break;
     }
+    // The last position checked (the counts of the positions before it follow in
+    // reorder_trial_atoms).
+    std::atomic_ref<uint32_t>(trial_stops_[std::min(i, end - 1)]).fetch_add(1, std::memory_order_relaxed);
     return energy;
+}
+
+// After a trial round: each type it tried gets its atoms in the order of their estimated chance
+// to add overlap, (hits + 1) / (checks + 2), highest first (ties keep their order). The counts
+// are integer sums, the same whichever thread counted, so the order and the run stay
+// deterministic. Halving both counts of a type once it has many keeps the estimate recent.
+void Solver::reorder_trial_atoms() {
+    for (size_t t = 0; t < trial_type_used_.size(); ++t) {
+        if (!trial_type_used_[t]) continue;
+        trial_type_used_[t] = 0;
+        const uint32_t first = type_first_[t], end = type_first_[t + 1];
+        uint32_t reached = 0; // trials of the round that checked position p: those that stopped at p or later
+        bool halve = false;
+        for (uint32_t p = end; p-- > first;) {
+            reached += trial_stops_[p];
+            trial_stops_[p] = 0;
+            trial_checks_[trial_order_[p]] += reached;
+            halve = halve || trial_checks_[trial_order_[p]] > (1u << 24);
+        }
+        if (halve)
+            for (uint32_t p = first; p < end; ++p) {
+                trial_checks_[p] /= 2;
+                trial_hits_[p] /= 2;
+            }
+        auto chance = [&](uint32_t k) { return (double(trial_hits_[k]) + 1.0) / (double(trial_checks_[k]) + 2.0); };
+        std::stable_sort(trial_order_.begin() + first, trial_order_.begin() + end,
+                         [&](uint32_t a, uint32_t b) { return chance(a) > chance(b); });
+    }
 }
 
 void Solver::try_new_poses() {
@@ -993,6 +1036,7 @@ void Solver::try_new_poses() {
             if (jammed) jam_move_[m] = relocated ? 2 : 1;
         }
     }
+    reorder_trial_atoms();
     if (!retyped) return;
     // The new types' radii, once every trial has read the old ones.
 #pragma omp parallel for num_threads(threads_) schedule(static)

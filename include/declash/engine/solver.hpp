@@ -147,6 +147,7 @@ private:
     void try_new_poses();
     double pose_overlap(uint32_t molecule, uint32_t type, const Quat& q, Vec3 position,
                         double bound) const;
+    void reorder_trial_atoms();
 
     Scene& scene_;
     SolverSettings settings_;
@@ -159,6 +160,13 @@ private:
     std::vector<uint32_t> type_first_;
     std::vector<float> body_x_, body_y_, body_z_;
     std::vector<uint32_t> trial_order_; // per type: its atoms in the order pose trials check them
+    // The statistics that order them (see pose_overlap), per type atom (body index) unless
+    // said: trials in which the atom added overlap, trials that checked it (both since the
+    // run's start, halved when large), and per order position the trials of the last round
+    // that stopped there; per type: whether the last round tried it.
+    mutable std::vector<uint32_t> trial_hits_, trial_stops_;
+    std::vector<uint32_t> trial_checks_;
+    mutable std::vector<uint8_t> trial_type_used_;
     std::vector<Vec3> type_box_centre_, type_box_half_; // per type: box of its body-frame atoms
     std::vector<uint32_t> first_atom_; // per molecule + 1
     std::vector<uint32_t> body_;       // per atom: molecule index
