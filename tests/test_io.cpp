@@ -20,22 +20,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-    fs::path path;
-    TempDir() {
-        path = fs::temp_directory_path() /
-               ("declash_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(path);
-        fs::create_directories(path);
-    }
-    ~TempDir() { fs::remove_all(path); }
-    std::string file(const std::string& name, const std::string& text) const {
-        const fs::path p = path / name;
-        std::ofstream(p) << text;
-        return p.string();
-    }
-};
 
 const char* two_residues_pdb =
     "ATOM      1  P   LIP A   1       0.000   0.000  10.000  1.00  0.00           P\n"
@@ -72,7 +56,7 @@ TEST(StructureIO, ReadsPopcConformersWithHeadsUp) {
 
 TEST(StructureIO, SelectsResiduesSkipsWaterAndUsesTheHeadAtom) {
     TempDir dir;
-    const std::string path = dir.file("two.pdb", two_residues_pdb);
+    const std::string path = dir.write("two.pdb", two_residues_pdb);
     std::vector<std::string> notes;
     MoleculeSelection sel = parse_molecule_spec(path); // no resname: most common non-water
     const auto types = read_molecule_types(sel, &notes);
@@ -89,7 +73,7 @@ TEST(StructureIO, KeepsTheFirstAltlocButNotOnlyUniqueNames) {
     // Residue 1: atom names repeat without altlocs (as in MD and Packmol files) -> all kept.
     // Residue 2: CB in altlocs A and B -> only A kept. Residue 2 of another name shares the
     // number (Packmol's palmitoil does this) -> still its own residue.
-    const std::string path = dir.file(
+    const std::string path = dir.write(
         "alt.pdb",
         "HETATM    1  C   PAT A   1       0.000   0.000   0.000  1.00  0.00           C\n"
         "HETATM    2  C   PAT A   1       1.500   0.000   0.000  1.00  0.00           C\n"
@@ -135,15 +119,15 @@ TEST(StructureIO, BadInputIsAClearError) {
     MoleculeSelection sel;
     sel.path = (dir.path / "missing.pdb").string();
     EXPECT_NE(message(sel).find("no such file"), std::string::npos);
-    sel.path = dir.file("empty.pdb", "");
+    sel.path = dir.write("empty.pdb", "");
     EXPECT_NE(message(sel).find("empty"), std::string::npos);
-    sel.path = dir.file("garbage.pdb", "this is not a structure\nat all\n");
+    sel.path = dir.write("garbage.pdb", "this is not a structure\nat all\n");
     EXPECT_NE(message(sel).find("no "), std::string::npos) << message(sel);
-    sel.path = dir.file("two.pdb", two_residues_pdb);
+    sel.path = dir.write("two.pdb", two_residues_pdb);
     sel.residue_name = "POP";
     EXPECT_NE(message(sel).find("no residue named 'POP'"), std::string::npos);
     sel.residue_name.clear();
-    sel.path = dir.file("nan.pdb",
+    sel.path = dir.write("nan.pdb",
                         "ATOM      1  P   LIP A   1         nan   0.000  10.000  1.00  0.00           P\n"
                         "ATOM      2  C1  LIP A   1       0.000   0.000   5.000  1.00  0.00           C\n");
     EXPECT_NE(message(sel).find("non-finite"), std::string::npos) << message(sel);
@@ -246,7 +230,7 @@ TEST(StructureIO, OutputPathChecksAndAtomicWrites) {
     EXPECT_THROW(check_output_path(dir.path.string(), true), std::runtime_error);
     EXPECT_THROW(check_output_path((dir.path / "no/such/dir/x.cif").string(), true),
                  std::runtime_error);
-    const std::string existing = dir.file("keep.cif", "precious");
+    const std::string existing = dir.write("keep.cif", "precious");
     EXPECT_THROW(check_output_path(existing, false), std::runtime_error);
     EXPECT_NO_THROW(check_output_path(existing, true));
     write_file_atomically(existing, "new");
@@ -324,7 +308,7 @@ TEST(ReadingBadInput, MissingElementColumnsAreInferredFromNamesAndSaid) {
     TempDir dir;
     // Columns 77-78 blank: " CA " (column 14) is carbon, "FE  " (column 13) iron, "1HB " and
     // "HG21" hydrogen, " OXT" oxygen.
-    const std::string pdb = dir.file(
+    const std::string pdb = dir.write(
         "noel.pdb",
         "ATOM      1  CA  ALA A   1       0.000   0.000   0.000  1.00  0.00\n"
         "ATOM      2 1HB  ALA A   1       1.000   0.000   0.000  1.00  0.00\n"
@@ -345,7 +329,7 @@ TEST(ReadingBadInput, MissingElementColumnsAreInferredFromNamesAndSaid) {
     EXPECT_TRUE(has_note(notes, "without an element symbol"));
 
     // mmCIF without _atom_site.type_symbol: the same names, unpadded, as a PDB writer pads them.
-    const std::string cif = dir.file(
+    const std::string cif = dir.write(
         "nosym.cif",
         "data_x\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.label_atom_id\n_atom_site.label_alt_id\n"
         "_atom_site.label_comp_id\n_atom_site.label_asym_id\n_atom_site.label_seq_id\n"
@@ -357,7 +341,7 @@ TEST(ReadingBadInput, MissingElementColumnsAreInferredFromNamesAndSaid) {
     EXPECT_EQ(c.element, (std::vector<std::string>{"C", "H", "O", "H"}));
     EXPECT_TRUE(has_note(c.notes, "4 atoms with a missing or unknown element symbol"));
     // Without columns gemmi needs, the message names them.
-    std::string without_occupancy = read_error(dir.file("noocc.cif", [&] {
+    std::string without_occupancy = read_error(dir.write("noocc.cif", [&] {
         std::string text = std::string(std::istreambuf_iterator<char>(std::ifstream(cif).rdbuf()), {});
         text.replace(text.find("_atom_site.occupancy"), 20, "_atom_site.something");
         return text;
@@ -374,23 +358,23 @@ TEST(ReadingBadInput, TruncatedFilesAreRefusedOrNoted) {
         "ATOM      4  C1  LIP A   2      10.000   0.000   5.000  1.00  0.00           C\n"
         "END\n";
     // Cut inside a coordinate: refused.
-    const std::string cut_line = dir.file("cut.pdb", whole.substr(0, whole.find("10.000   0.000   5") + 3));
+    const std::string cut_line = dir.write("cut.pdb", whole.substr(0, whole.find("10.000   0.000   5") + 3));
     EXPECT_NE(read_error(cut_line).find("cut.pdb"), std::string::npos);
     EXPECT_NE(read_error(cut_line).find("too short"), std::string::npos) << read_error(cut_line);
     EXPECT_NE(types_error(cut_line).find("too short"), std::string::npos);
     // Cut at the end of a line: nothing says so but the missing END, which is noted.
-    const std::string cut_record = dir.file("cut2.pdb", whole.substr(0, whole.find("ATOM      4")));
+    const std::string cut_record = dir.write("cut2.pdb", whole.substr(0, whole.find("ATOM      4")));
     const AtomTable t = read_atom_table(cut_record);
     EXPECT_EQ(t.x.size(), 3u);
     EXPECT_TRUE(has_note(t.notes, "without an END record"));
-    EXPECT_FALSE(has_note(read_atom_table(dir.file("whole.pdb", whole)).notes, "END"));
+    EXPECT_FALSE(has_note(read_atom_table(dir.write("whole.pdb", whole)).notes, "END"));
     // mmCIF cut inside the atom_site loop: refused.
     if (have_popc()) {
         const Scene v = small_vesicle(300, 65, 1);
         std::vector<float> x, y, z;
         world_coordinates(v, x, y, z);
         const std::string text = scene_mmcif_text(v, "t", x.data(), y.data(), z.data());
-        const std::string cif = dir.file("cut.cif", text.substr(0, text.size() / 2 + 7));
+        const std::string cif = dir.write("cut.cif", text.substr(0, text.size() / 2 + 7));
         EXPECT_NE(read_error(cif).find("Wrong number of values"), std::string::npos) << read_error(cif);
         EXPECT_NE(types_error(cif).find("cut.cif"), std::string::npos);
         // A gzip file cut short: refused as such.
@@ -404,10 +388,10 @@ TEST(ReadingBadInput, TruncatedFilesAreRefusedOrNoted) {
 
 TEST(ReadingBadInput, EmptyFilesAreRefused) {
     TempDir dir;
-    EXPECT_NE(read_error(dir.file("empty.cif", "")).find("empty"), std::string::npos);
-    EXPECT_NE(types_error(dir.file("empty.pdb", "")).find("empty"), std::string::npos);
+    EXPECT_NE(read_error(dir.write("empty.cif", "")).find("empty"), std::string::npos);
+    EXPECT_NE(types_error(dir.write("empty.pdb", "")).find("empty"), std::string::npos);
     // Only blank lines / a gzip of nothing: no atoms, or empty once decompressed.
-    EXPECT_NE(read_error(dir.file("blank.pdb", "\n\n  \n")).find("blank.pdb"), std::string::npos);
+    EXPECT_NE(read_error(dir.write("blank.pdb", "\n\n  \n")).find("blank.pdb"), std::string::npos);
     const std::string gz = (dir.path / "empty.pdb.gz").string();
     {
         // An empty gzip member: the 10-byte header, an empty deflate block, CRC 0, size 0.
@@ -420,7 +404,7 @@ TEST(ReadingBadInput, EmptyFilesAreRefused) {
 
 TEST(ReadingBadInput, SeveralModelsUseTheFirstAndSaySo) {
     TempDir dir;
-    const std::string path = dir.file(
+    const std::string path = dir.write(
         "models.pdb",
         "MODEL        1\n"
         "ATOM      1  P   LIP A   1       0.000   0.000  10.000  1.00  0.00           P\n"
@@ -441,7 +425,7 @@ TEST(ReadingBadInput, SeveralModelsUseTheFirstAndSaySo) {
     EXPECT_TRUE(has_note(notes, "2 models, using the first"));
     // Alternate locations: the molecule reader says so too.
     notes.clear();
-    sel.path = dir.file("alt.pdb",
+    sel.path = dir.write("alt.pdb",
                         "ATOM      1  CA  ALA A   2      10.000   0.000   0.000  1.00  0.00           C\n"
                         "ATOM      2  CB AALA A   2      11.000   0.000   0.000  0.50  0.00           C\n"
                         "ATOM      3  CB BALA A   2      11.000   1.000   0.000  0.50  0.00           C\n");

@@ -1,10 +1,12 @@
-// Shared helpers of the unit tests: random points, the POPC conformers, small vesicles.
+// Shared helpers of the unit tests: a temporary directory, random points, the POPC conformers,
+// small vesicles.
 #pragma once
 
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -14,6 +16,29 @@
 #include "declash/builders/vesicle.hpp"
 
 namespace declash::test {
+
+// A directory of its own for a test (named by the test and gtest's seed), removed with it.
+struct TempDir {
+    std::filesystem::path path;
+    TempDir() {
+        path = std::filesystem::temp_directory_path() /
+               ("declash_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+                "_" + ::testing::UnitTest::GetInstance()->current_test_info()->test_suite_name() +
+                "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        std::filesystem::remove_all(path);
+        std::filesystem::create_directories(path);
+    }
+    ~TempDir() { std::filesystem::remove_all(path); }
+    TempDir(const TempDir&) = delete;
+    TempDir& operator=(const TempDir&) = delete;
+    // The path of `name` in it.
+    std::string file(const std::string& name) const { return (path / name).string(); }
+    // Writes `text` (bytes as given) to `name` in it; returns its path.
+    std::string write(const std::string& name, const std::string& text) const {
+        std::ofstream(path / name, std::ios::binary) << text;
+        return file(name);
+    }
+};
 
 struct Points {
     std::vector<float> x, y, z;

@@ -178,16 +178,6 @@ gemmi::Structure scene_structure(const Scene& scene, const std::string& title, c
     return st;
 }
 
-char* put_uint(char* out, uint64_t v) {
-    char tmp[20];
-    int n = 0;
-    do {
-        tmp[n++] = char('0' + v % 10);
-        v /= 10;
-    } while (v > 0);
-    while (n > 0) *out++ = tmp[--n];
-    return out;
-}
 
 // What the streamed writer needs of a scene, made once (linear in molecules and in the atoms
 // of the molecule types used):

@@ -50,17 +50,6 @@ constexpr char digit_pairs[] =
     "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
     "8081828384858687888990919293949596979899";
 
-// The decimal digits of v > 0 into `out` (no leading zeros); returns the count.
-int put_digits(char* out, uint64_t v) {
-    char tmp[20];
-    int n = 0;
-    do {
-        tmp[n++] = char('0' + v % 10);
-        v /= 10;
-    } while (v > 0);
-    for (int i = 0; i < n; ++i) out[i] = tmp[n - 1 - i];
-    return n;
-}
 
 char* put_cif_float_reference(char* out, float v) {
     const int n = gstb_sprintf(out, "%.9g", double(v));
@@ -68,6 +57,17 @@ char* put_cif_float_reference(char* out, float v) {
 }
 
 } // namespace
+
+char* put_uint(char* out, uint64_t v) {
+    char tmp[20];
+    int n = 0;
+    do {
+        tmp[n++] = char('0' + v % 10);
+        v /= 10;
+    } while (v > 0);
+    while (n > 0) *out++ = tmp[--n];
+    return out;
+}
 
 // stb_sprintf's %.9g (v1.10, stbsp__real_to_str and the 'g' case): tens = its estimate of the
 // decimal exponent from the binary one; bits = v * 10^(18 - tens) as an integer (18 digits, or
@@ -159,7 +159,7 @@ char* put_fixed6_w14(char* out, double v) {
     char text[32];
     int len = 0;
     if (bits >> 31) text[len++] = '-';
-    len += put_digits(text + len, n / 1000000);
+    len = int(put_uint(text + len, n / 1000000) - text);
     text[len++] = '.';
     uint64_t frac = n % 1000000;
     for (int i = 5; i >= 0; --i, frac /= 10) text[len + i] = char('0' + frac % 10);
@@ -184,7 +184,7 @@ char* put_fixed3_w8(char* out, double v) {
     char text[32];
     int len = 0;
     if (std::signbit(v)) text[len++] = '-';
-    len += put_digits(text + len, k / 1000);
+    len = int(put_uint(text + len, k / 1000) - text);
     text[len++] = '.';
     text[len++] = char('0' + k / 100 % 10);
     text[len++] = char('0' + k / 10 % 10);

@@ -11,7 +11,13 @@
 // tests/test_output.cpp compares samples and the edge cases on every build.
 #pragma once
 
+#include <cstdint>
+
 namespace declash {
+
+// The decimal digits of v (no sign, no leading zeros) from `out`; returns the end. Serials and
+// counts of every writer.
+char* put_uint(char* out, uint64_t v);
 
 // gemmi::to_str(double(v)): "%.9g" by gemmi's stb_sprintf (which is not correctly rounded: it
 // rounds an 18- or 19-digit approximation half up, so glibc's printf differs on about 1 value in
