@@ -78,6 +78,11 @@ foreach(layer ${DECLASH_LAYERS})
 endforeach()
 target_include_directories(declash_engine PRIVATE ${GEMMI_INCLUDE_DIR}) # elements.cpp: gemmi's element table
 target_include_directories(declash_io PRIVATE ${GEMMI_INCLUDE_DIR})
+# Debian's gemmi takes stb_sprintf from Debian's libstb-dev rather than its bundled copy, as
+# Debian wants, and says so in a #warning wherever gemmi/sprintf.hpp is included: nothing of
+# ours to fix, and it would hide real warnings in the build log.
+set(DECLASH_NO_PREPROCESSOR_WARNINGS $<$<CXX_COMPILER_ID:GNU>:-Wno-cpp> $<$<CXX_COMPILER_ID:Clang>:-Wno-\#warnings>)
+target_compile_options(declash_io PRIVATE ${DECLASH_NO_PREPROCESSOR_WARNINGS})
 # nlohmann_json is public: the reports of runs.hpp are JSON objects.
 target_link_libraries(declash_engine PUBLIC OpenMP::OpenMP_CXX glm::glm nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
 target_link_libraries(declash_io PRIVATE fmt::fmt ZLIB::ZLIB)
@@ -187,6 +192,7 @@ add_executable(declash_write_bench bench/write_throughput.cpp)
 target_link_libraries(declash_write_bench PRIVATE declash_core)
 # The hand-made number formats against the formatting they copy, on every float of their range.
 add_executable(declash_number_text_check bench/number_text_exhaustive.cpp)
+target_compile_options(declash_number_text_check PRIVATE ${DECLASH_NO_PREPROCESSOR_WARNINGS})
 target_link_libraries(declash_number_text_check PRIVATE declash_core fmt::fmt)
 
 # ---- micro-benchmarks (Google Benchmark; built, never run by the tests) -------------------

@@ -20,6 +20,7 @@ add_executable(declash_tests
   test_springs.cpp
 )
 target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest fmt::fmt)
+target_compile_options(declash_tests PRIVATE ${DECLASH_NO_PREPROCESSOR_WARNINGS}) # gemmi's stb note (CMakeLists.txt)
 gtest_discover_tests(declash_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # ---- the layers: a wrong-way include fails to build ----------------------------------------------
