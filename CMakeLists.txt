@@ -24,6 +24,11 @@ find_package(ZLIB REQUIRED)
 find_path(GEMMI_INCLUDE_DIR gemmi/mmread.hpp REQUIRED)
 
 add_compile_options(-Wall -Wextra)
+# No contraction of a * b + c into a fused multiply-add anywhere: GCC's default for C++
+# (-ffp-contract=fast) fuses where the target has FMA, so the kernels' SIMD paths and builds for
+# different CPUs could round differently. With it off, every path and every -march give the same
+# bits.
+add_compile_options(-ffp-contract=off)
 if(DECLASH_NATIVE)
   add_compile_options(-march=native)
 endif()
