@@ -151,50 +151,6 @@ TEST(ActiveSet, VesicleContactsEqualAFullPassEveryIteration) {
     }
 }
 
-// Small molecules in a periodic box, centres near faces and outside the box, some fixed, all
-// held inside a sphere that crosses the box's faces (region pushes move them too).
-Scene boxed_scene(uint64_t seed) {
-    Random rng(seed);
-    Scene scene;
-    scene.periodic.lo = Vec3(-6.0f, -4.0f, 1.0f);
-    scene.periodic.hi = Vec3(12.0f, 13.0f, 17.5f);
-    const Vec3 lo = scene.periodic.lo, hi = scene.periodic.hi;
-    static const char* elements[] = {"H", "C", "N", "O", "S"};
-    for (int t = 0; t < 4; ++t) {
-        MoleculeType type;
-        type.name = "M" + std::to_string(t);
-        for (int a = 0; a < 2 + t; ++a) {
-            BodyAtom b;
-            b.position = Vec3(float(rng.uniform()) * 2.4f - 1.2f, float(rng.uniform()) * 2.4f - 1.2f,
-                              float(rng.uniform()) * 2.4f - 1.2f);
-            b.name = "A" + std::to_string(a);
-            b.element = elements[rng.below(5)];
-            type.atoms.push_back(b);
-        }
-        type.bounding_radius = 2.1f;
-        scene.types.push_back(type);
-        ConstraintSet set;
-        Constraint sphere;
-        sphere.shape = ConstraintShape::sphere;
-        sphere.p[0] = lo.x; sphere.p[1] = 0.5 * (lo.y + hi.y); sphere.p[2] = hi.z; sphere.p[3] = 16.0;
-        set.entries.push_back({sphere, {}});
-        scene.type_constraints.push_back(set);
-    }
-    for (int m = 0; m < 110; ++m) {
-        Molecule mol;
-        mol.type = uint32_t(rng.below(4));
-        mol.position = Vec3(lo.x + float(rng.uniform() * 1.4 - 0.2) * (hi.x - lo.x),
-                            lo.y + float(rng.uniform() * 1.4 - 0.2) * (hi.y - lo.y),
-                            lo.z + float(rng.uniform() * 1.4 - 0.2) * (hi.z - lo.z));
-        const Vec3 axis = glm::normalize(Vec3(float(rng.uniform()) - 0.5f, float(rng.uniform()) - 0.5f,
-                                              float(rng.uniform()) - 0.5f) + Vec3(1e-3f));
-        mol.orientation = glm::angleAxis(float(2 * pi * rng.uniform()), axis);
-        scene.molecules.push_back(mol);
-        scene.fixed.push_back(m % 13 == 0);
-    }
-    return scene;
-}
-
 TEST(ActiveSet, PeriodicBoxWithRegionsAndFixedMoleculesEqualsAFullPassEveryIteration) {
     for (float fraction : {1.0f, 0.6f}) {
         for (RadiusMode radii : {RadiusMode::uniform, RadiusMode::vdw}) {
@@ -203,7 +159,7 @@ TEST(ActiveSet, PeriodicBoxWithRegionsAndFixedMoleculesEqualsAFullPassEveryItera
             s.radii.mode = radii;
             s.threads = 2;
             s.radii.tolerance = 1.0f; // room for them all with van der Waals radii too
-            const RunCounts n = run_and_compare(boxed_scene(3), s, 120, 1);
+            const RunCounts n = run_and_compare(periodic_region_scene(3), s, 120, 1);
             EXPECT_GT(n.active_steps, 10) << "fraction " << fraction;
             if (fraction < 1.0f) EXPECT_GT(n.rebuilds, 0) << "fraction " << fraction;
         }

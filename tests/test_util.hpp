@@ -1,4 +1,5 @@
-// Shared helpers of the unit tests: random points, the POPC conformers, small vesicles.
+// Shared helpers of the unit tests: random points, the POPC conformers, small vesicles, a periodic
+// box with regions.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -8,6 +9,10 @@
 #include <string>
 #include <vector>
 
+#include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
+
+#include "declash/engine/constraints.hpp"
 #include "declash/engine/random.hpp"
 #include "declash/engine/scene.hpp"
 #include "declash/io/structure_io.hpp"
@@ -68,6 +73,50 @@ inline Scene small_vesicle(uint64_t lipids, double apl, uint64_t seed) {
     req.area_per_lipid = apl;
     const VesiclePlan plan = plan_vesicle(types, req);
     return build_vesicle(std::move(types), plan, seed);
+}
+
+// Small molecules in a periodic box, centres near faces and outside the box, some fixed, all
+// held inside a sphere that crosses the box's faces (region pushes move them too).
+inline Scene periodic_region_scene(uint64_t seed) {
+    Random rng(seed);
+    Scene scene;
+    scene.periodic.lo = Vec3(-6.0f, -4.0f, 1.0f);
+    scene.periodic.hi = Vec3(12.0f, 13.0f, 17.5f);
+    const Vec3 lo = scene.periodic.lo, hi = scene.periodic.hi;
+    static const char* elements[] = {"H", "C", "N", "O", "S"};
+    for (int t = 0; t < 4; ++t) {
+        MoleculeType type;
+        type.name = "M" + std::to_string(t);
+        for (int a = 0; a < 2 + t; ++a) {
+            BodyAtom b;
+            b.position = Vec3(float(rng.uniform()) * 2.4f - 1.2f, float(rng.uniform()) * 2.4f - 1.2f,
+                              float(rng.uniform()) * 2.4f - 1.2f);
+            b.name = "A" + std::to_string(a);
+            b.element = elements[rng.below(5)];
+            type.atoms.push_back(b);
+        }
+        type.bounding_radius = 2.1f;
+        scene.types.push_back(type);
+        ConstraintSet set;
+        Constraint sphere;
+        sphere.shape = ConstraintShape::sphere;
+        sphere.p[0] = lo.x; sphere.p[1] = 0.5 * (lo.y + hi.y); sphere.p[2] = hi.z; sphere.p[3] = 16.0;
+        set.entries.push_back({sphere, {}});
+        scene.type_constraints.push_back(set);
+    }
+    for (int m = 0; m < 110; ++m) {
+        Molecule mol;
+        mol.type = uint32_t(rng.below(4));
+        mol.position = Vec3(lo.x + float(rng.uniform() * 1.4 - 0.2) * (hi.x - lo.x),
+                            lo.y + float(rng.uniform() * 1.4 - 0.2) * (hi.y - lo.y),
+                            lo.z + float(rng.uniform() * 1.4 - 0.2) * (hi.z - lo.z));
+        const Vec3 axis = glm::normalize(Vec3(float(rng.uniform()) - 0.5f, float(rng.uniform()) - 0.5f,
+                                              float(rng.uniform()) - 0.5f) + Vec3(1e-3f));
+        mol.orientation = glm::angleAxis(float(2 * pi * rng.uniform()), axis);
+        scene.molecules.push_back(mol);
+        scene.fixed.push_back(m % 13 == 0);
+    }
+    return scene;
 }
 
 } // namespace declash::test

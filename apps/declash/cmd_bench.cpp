@@ -22,6 +22,7 @@
 #include <omp.h>
 
 #include "cli_common.hpp"
+#include "declash/engine/simd.hpp"
 #include "declash/engine/solver.hpp"
 #include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
@@ -257,8 +258,8 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
         gpu ? fmt::format("{}, {} hardware threads; --backend gpu on '{}' (one host thread "
                           "drives it; brute force is CPU only and not run)",
                           cpu_model(), std::thread::hardware_concurrency(), renderer)
-            : fmt::format("{}, {} hardware threads, {} threads used", cpu_model(),
-                          std::thread::hardware_concurrency(), threads);
+            : fmt::format("{}, {} hardware threads, {} threads used, SIMD path {}", cpu_model(),
+                          std::thread::hardware_concurrency(), threads, to_string(simd_path()));
     fmt::print("declash bench: {} model, every atom every iteration; {} warm-up + {} timed "
                "iterations (brute force: {})\nmachine: {}\n\n",
                to_string(settings.force_model), o.warmup, o.iterations, o.brute_iterations, machine);

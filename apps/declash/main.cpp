@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "cli_common.hpp"
+#include "declash/engine/simd.hpp"
 
 int main(int argc, char** argv) {
     using namespace declash::cli;
@@ -19,6 +20,14 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         const int code = app.exit(e);
         return code == 0 ? exit_ok : exit_error;
+    }
+    // DECLASH_SIMD (engine/simd.hpp): an unknown path, or one this CPU cannot run, is refused
+    // before any work.
+    try {
+        (void)declash::simd_path();
+    } catch (const std::exception& e) {
+        fmt::print(stderr, "declash: {}\n", e.what());
+        return exit_error;
     }
     try {
         for (const Subcommand& c : commands)

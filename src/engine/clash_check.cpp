@@ -94,6 +94,7 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
     float min_d2 = std::numeric_limits<float>::infinity();
     std::vector<uint8_t> in_clash(atoms, 0);
     std::vector<ClashPair> closest;
+    const SimdPath simd_choice = simd_path(); // the pass's one SIMD dispatch (simd.hpp)
 #pragma omp parallel num_threads(threads) reduction(+ : pairs) reduction(min : min_d2)
     {
         std::vector<ClashPair> mine; // kept as a max-heap of the `keep` closest
@@ -101,35 +102,37 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
         // once, from the side of the lower slot (periodic: of the lower atom index, since the
         // other side finds an image, not the real slot).
         const int64_t n = int64_t(grid.slot_count());
+        with_simd_path(simd_choice, [&](auto simd) {
 #pragma omp for schedule(dynamic, 4096)
-        for (int64_t s = 0; s < n; ++s) {
-            const uint32_t slot = uint32_t(s);
-            if (box && grid.is_ghost(slot)) continue;
-            const uint32_t a = grid.sorted_atom[slot];
-            for_each_neighbour(grid, slot, report.search_radius,
-                               [&](uint32_t j, float, float, float, float d2) {
-                                   const uint32_t b = grid.sorted_atom[j];
-                                   if (box ? b < a : j < slot) return;
-                                   min_d2 = std::min(min_d2, d2);
-                                   // The pair's clash distance (uniform or r_a + r_b - slack).
-                                   const float limit = radius ? radius[a] + radius[b] - slack : tolerance;
-                                   if (radius ? !(limit > 0.0f) || d2 >= limit * limit : d2 >= tol2) return;
-                                   ++pairs;
-                                   std::atomic_ref<uint8_t>(in_clash[a]).store(1, std::memory_order_relaxed);
-                                   std::atomic_ref<uint8_t>(in_clash[b]).store(1, std::memory_order_relaxed);
-                                   if (keep == 0) return;
-                                   const float d = std::sqrt(d2);
-                                   ClashPair p{std::min(a, b), std::max(a, b), d, limit - d};
-                                   if (mine.size() < keep) {
-                                       mine.push_back(p);
-                                       std::push_heap(mine.begin(), mine.end(), closer);
-                                   } else if (closer(p, mine.front())) {
-                                       std::pop_heap(mine.begin(), mine.end(), closer);
-                                       mine.back() = p;
-                                       std::push_heap(mine.begin(), mine.end(), closer);
-                                   }
-                               });
-        }
+            for (int64_t s = 0; s < n; ++s) {
+                const uint32_t slot = uint32_t(s);
+                if (box && grid.is_ghost(slot)) continue;
+                const uint32_t a = grid.sorted_atom[slot];
+                for_each_neighbour(simd, grid, slot, report.search_radius,
+                                   [&](uint32_t j, float, float, float, float d2) {
+                                       const uint32_t b = grid.sorted_atom[j];
+                                       if (box ? b < a : j < slot) return;
+                                       min_d2 = std::min(min_d2, d2);
+                                       // The pair's clash distance (uniform or r_a + r_b - slack).
+                                       const float limit = radius ? radius[a] + radius[b] - slack : tolerance;
+                                       if (radius ? !(limit > 0.0f) || d2 >= limit * limit : d2 >= tol2) return;
+                                       ++pairs;
+                                       std::atomic_ref<uint8_t>(in_clash[a]).store(1, std::memory_order_relaxed);
+                                       std::atomic_ref<uint8_t>(in_clash[b]).store(1, std::memory_order_relaxed);
+                                       if (keep == 0) return;
+                                       const float d = std::sqrt(d2);
+                                       ClashPair p{std::min(a, b), std::max(a, b), d, limit - d};
+                                       if (mine.size() < keep) {
+                                           mine.push_back(p);
+                                           std::push_heap(mine.begin(), mine.end(), closer);
+                                       } else if (closer(p, mine.front())) {
+                                           std::pop_heap(mine.begin(), mine.end(), closer);
+                                           mine.back() = p;
+                                           std::push_heap(mine.begin(), mine.end(), closer);
+                                       }
+                                   });
+            }
+        });
 #pragma omp critical
         closest.insert(closest.end(), mine.begin(), mine.end());
     }

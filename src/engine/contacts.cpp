@@ -218,8 +218,8 @@ void molecule_pass(const ContactInput& in, const MoleculeSubset& subset,
     }
 }
 
-template <class Law>
-void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& subset,
+template <class Tag, class Law>
+void grid_pass(Tag simd, const CellGrid& g, const ContactInput& in, const MoleculeSubset& subset,
                const PairThreshold& threshold, const Law& law, const ContactOutput& out,
                int threads) {
     const float radius = threshold.max(); // search distance
@@ -231,7 +231,7 @@ void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& 
                 p[0] = g.x[s]; p[1] = g.y[s]; p[2] = g.z[s];
             },
             [&](uint32_t i, auto&& visit) {
-                for_each_neighbour(g, g.atom_slot[i], radius,
+                for_each_neighbour(simd, g, g.atom_slot[i], radius,
                                    [&](uint32_t j, float dx, float dy, float dz, float d2) {
                                        visit(g.sorted_atom[j], g.body[j], dx, dy, dz, d2, nullptr);
                                    });
@@ -248,7 +248,7 @@ void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& 
         [&](uint32_t i, float p[3]) { p[0] = in.x[i]; p[1] = in.y[i]; p[2] = in.z[i]; },
         [&](uint32_t i, auto&& visit) {
             const uint32_t si = g.atom_slot[i];
-            for_each_neighbour(g, si, radius, [&](uint32_t j, float dx, float dy, float dz, float d2) {
+            for_each_neighbour(simd, g, si, radius, [&](uint32_t j, float dx, float dy, float dz, float d2) {
                 float shift[3];
                 for (int a = 0; a < 3; ++a)
                     shift[a] = float(image[3 * size_t(si) + size_t(a)] - image[3 * size_t(j) + size_t(a)]) * L[a];
@@ -262,8 +262,8 @@ void grid_pass(const CellGrid& g, const ContactInput& in, const MoleculeSubset& 
 // Periodic: for_each_atom_near moves the point to its image in the box with the formula the
 // scatter stores slots with, so dx and the shift (the point's image count minus the slot's) are
 // those of the full pass.
-template <class Law>
-void active_set_pass(const ActiveSetGrids& grids, const ContactInput& in,
+template <class Tag, class Law>
+void active_set_pass(Tag simd, const ActiveSetGrids& grids, const ContactInput& in,
                      const MoleculeSubset& subset, const PairThreshold& threshold, const Law& law,
                      const ContactOutput& out, int threads) {
     const float radius = threshold.max();
@@ -274,11 +274,11 @@ void active_set_pass(const ActiveSetGrids& grids, const ContactInput& in,
         molecule_pass<false>(in, subset, threshold, law, out, threads, position,
                              [&](uint32_t i, auto&& visit) {
             const uint32_t body = in.body[i];
-            for_each_atom_near(rest, in.x[i], in.y[i], in.z[i], radius, body,
+            for_each_atom_near(simd, rest, in.x[i], in.y[i], in.z[i], radius, body,
                                [&](uint32_t j, float dx, float dy, float dz, float d2) {
                                    visit(rest.sorted_atom[j], rest.body[j], dx, dy, dz, d2, nullptr);
                                });
-            for_each_atom_near(act, in.x[i], in.y[i], in.z[i], radius, body,
+            for_each_atom_near(simd, act, in.x[i], in.y[i], in.z[i], radius, body,
                                [&](uint32_t j, float dx, float dy, float dz, float d2) {
                                    visit(grids.active_atom[act.sorted_atom[j]], act.body[j], dx, dy, dz, d2, nullptr);
                                });
@@ -294,7 +294,7 @@ void active_set_pass(const ActiveSetGrids& grids, const ContactInput& in,
                               rest.wrap_count(in.z[i], 2)};
         auto scan = [&](const CellGrid& g, auto&& atom_of) {
             const int32_t* image = g.image.data();
-            for_each_atom_near(g, in.x[i], in.y[i], in.z[i], radius, body,
+            for_each_atom_near(simd, g, in.x[i], in.y[i], in.z[i], radius, body,
                                [&](uint32_t j, float dx, float dy, float dz, float d2) {
                 float shift[3];
                 for (int a = 0; a < 3; ++a)
@@ -370,8 +370,11 @@ void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeS
     if (grid.periodic != boxed || (boxed && (!in.x || !in.y || !in.z)))
         throw std::invalid_argument(
             "a periodic contact pass needs a periodic grid, the box and the atoms' real positions");
-    with_law(settings, [&](const auto& law) {
-        grid_pass(grid, in, subset, pair_threshold(in, settings), law, out, threads);
+    // The one SIMD dispatch of the pass (simd.hpp): the kernel is fixed at compile time below.
+    with_simd_path(simd_path(), [&](auto simd) {
+        with_law(settings, [&](const auto& law) {
+            grid_pass(simd, grid, in, subset, pair_threshold(in, settings), law, out, threads);
+        });
     });
 }
 
@@ -383,8 +386,10 @@ void contacts_active_set(const ActiveSetGrids& grids, const ContactInput& in,
         !in.z || !in.body)
         throw std::invalid_argument(
             "an active-set contact pass needs two grids of the scene's kind and the atoms' real positions");
-    with_law(settings, [&](const auto& law) {
-        active_set_pass(grids, in, subset, pair_threshold(in, settings), law, out, threads);
+    with_simd_path(simd_path(), [&](auto simd) {
+        with_law(settings, [&](const auto& law) {
+            active_set_pass(simd, grids, in, subset, pair_threshold(in, settings), law, out, threads);
+        });
     });
 }
 

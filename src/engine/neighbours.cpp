@@ -174,6 +174,7 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
     std::vector<uint64_t>& offset = work.offset;
     offset.assign(n + 1, 0);
     const uint32_t* sorted = grid.sorted_atom.data();
+    const SimdPath simd_choice = simd_path(); // the pass's one SIMD dispatch (simd.hpp)
     auto point_of = [&](uint32_t slot) { const uint32_t e = sorted[slot]; return e < n ? e : ghost_of[e - n]; };
     auto exact_d2 = [&](uint32_t i, uint32_t j) {
         double dx = c[3 * size_t(i)] - c[3 * size_t(j)];
@@ -195,20 +196,22 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
         // in any ordinary density (8 pairs per point). Kept for the next call (the workspace).
         mine.clear();
         mine.reserve(8 * (end - begin) + 1024);
-        for (size_t s = begin; s < end; ++s) {
-            if (sorted[s] >= n) continue; // ghosts are only found, never searched from
-            const uint32_t i = sorted[s];
-            uint32_t pairs_of_i = 0;
-            for_each_in_rows(grid, grid.x[s], grid.y[s], grid.z[s], rs2, grid.body[s],
-                             [&](uint32_t slot, float, float, float, float d2f) {
-                                 const uint32_t j = point_of(slot);
-                                 if (j <= i) return;
-                                 if (!(d2f < inside2) && !(exact_d2(i, j) < r2)) return;
-                                 mine.push_back(uint64_t(i) << 32 | j);
-                                 ++pairs_of_i;
-                             });
-            count[i] = pairs_of_i;
-        }
+        with_simd_path(simd_choice, [&](auto simd) {
+            for (size_t s = begin; s < end; ++s) {
+                if (sorted[s] >= n) continue; // ghosts are only found, never searched from
+                const uint32_t i = sorted[s];
+                uint32_t pairs_of_i = 0;
+                for_each_in_rows(simd, grid, grid.x[s], grid.y[s], grid.z[s], rs2, grid.body[s],
+                                 [&](uint32_t slot, float, float, float, float d2f) {
+                                     const uint32_t j = point_of(slot);
+                                     if (j <= i) return;
+                                     if (!(d2f < inside2) && !(exact_d2(i, j) < r2)) return;
+                                     mine.push_back(uint64_t(i) << 32 | j);
+                                     ++pairs_of_i;
+                                 });
+                count[i] = pairs_of_i;
+            }
+        });
 #pragma omp barrier
 #pragma omp single
         {

@@ -304,7 +304,8 @@ void Solver::run_stage(Stage stage, StepContext& step) {
         const uint32_t interval = settings_.overlap.trial_interval;
         step.trials = moving && settings_.force_model == ForceModel::overlap && interval > 0 &&
                       grid && iterations_ % interval == interval - 1;
-        if (step.trials) try_new_poses();
+        // The pass's one SIMD dispatch (simd.hpp): the trials' kernel is fixed below it.
+        if (step.trials) with_simd_path(simd_path(), [&](auto simd) { try_new_poses(simd); });
         break;
     }
     case Stage::integrate:
@@ -841,7 +842,8 @@ double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64
 // visited in a strided order that spreads over the whole molecule: overlaps are local (a tail
 // end, a head group), so a bad pose is found out after a few atoms wherever its overlap is
 // (measured: 55 of 134 atoms per rejected trial in chain order).
-double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position,
+template <class Simd>
+double Solver::pose_overlap(Simd simd, uint32_t m, uint32_t type, const Quat& q, Vec3 position,
                             double bound) const {
     const glm::mat3 r = glm::mat3_cast(q);
     const bool radii = !body_radius_.empty();
@@ -858,11 +860,11 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
             if (radii && !(gap > 0.0f)) return;
             energy += double(gap) * gap;
         };
-        for_each_atom_near(grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+        for_each_atom_near(simd, grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
             add(grid_.sorted_atom[j], d2);
         });
         if (active_step_)
-            for_each_atom_near(active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+            for_each_atom_near(simd, active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
                 add(active_atom_[active_grid_.sorted_atom[j]], d2);
             });
         if (energy >= bound) break;
@@ -870,7 +872,8 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
     return energy;
 }
 
-void Solver::try_new_poses() {
+template <class Simd>
+void Solver::try_new_poses(Simd simd) {
     const int64_t molecules = int64_t(scene_.molecules.size());
     const uint32_t trials = std::max<uint32_t>(1, settings_.overlap.trials);
     const float max_tilt = glm::radians(settings_.leeway_angle) * 0.5f;
@@ -969,7 +972,7 @@ void Solver::try_new_poses() {
                                    mol.orientation);
                 position = mol.position + direction(4) * (0.5f * float(draw(7)));
             }
-            const double energy = pose_overlap(uint32_t(m), type, q, position, best);
+            const double energy = pose_overlap(simd, uint32_t(m), type, q, position, best);
             if (energy < best) {
                 improved = true;
                 relocated = relocation;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "declash/engine/simd.hpp"
 #include "declash/runs/runs.hpp"
 
 namespace declash {
@@ -57,6 +58,7 @@ CheckRun run_check_job(const AtomTable& table, const CheckJob& job) {
     j["molecules_in_clash"] = r.bodies_in_clash;
     j["min_distance"] = r.has_min_distance ? nlohmann::json(r.min_distance) : nlohmann::json(nullptr);
     j["min_distance_search_radius"] = r.search_radius;
+    j["simd"] = to_string(simd_path());
     j["closest_pairs"] = pairs_json(r.closest, false);
     // The worst `top` serious overlaps (every one is counted in serious_overlaps); their
     // "overlap" is the van der Waals overlap r1 + r2 - d.

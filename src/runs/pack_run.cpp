@@ -9,6 +9,7 @@
 
 #include "declash/io/pack_output.hpp"
 #include "declash/engine/preset.hpp"
+#include "declash/engine/simd.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/io/structure_io.hpp"
 
@@ -255,6 +256,7 @@ nlohmann::json PackRun::report(const std::string& input_name, double format_seco
     j["solve_seconds"] = run.run.seconds;
     j["seconds"] = seconds;
     j["threads"] = solver_threads;
+    j["simd"] = to_string(simd_path());
     j["distance_violations"] = check.distance_violations;
     j["constraint_violations"] = check.constraint_violations;
     j["min_distance"] = check.min_distance >= 0 ? nlohmann::json(check.min_distance) : nlohmann::json(nullptr);

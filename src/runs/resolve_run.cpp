@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "declash/engine/preset.hpp"
+#include "declash/engine/simd.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/engine/springs.hpp"
 
@@ -191,6 +192,7 @@ ResolveRun run_resolve_job(EditableStructure& structure, const ResolveJob& o,
     j["iterations"] = run.iterations;
     j["seconds"] = run.seconds;
     j["threads"] = out.threads;
+    j["simd"] = to_string(simd_path());
     j["displacement"] = {{"max", displacement.empty() ? 0.0 : *std::max_element(displacement.begin(), displacement.end())},
                          {"median", median(displacement)}};
     j["rotation_degrees"] = {{"max", rotation.empty() ? 0.0 : *std::max_element(rotation.begin(), rotation.end())},

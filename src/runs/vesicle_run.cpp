@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "declash/engine/preset.hpp"
+#include "declash/engine/simd.hpp"
 #include "declash/runs/runs.hpp"
 
 namespace declash {
@@ -102,6 +103,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     report["molecules_out_of_place"] = result.final_status.out_of_place;
     report["threads"] = out.threads;
     report["backend"] = solver.backend();
+    report["simd"] = to_string(simd_path()); // the kernels' SIMD path (engine/simd.hpp)
     report["stage_ms"] = profile_json(result.total, divisor);
     report["stage_ms_total"] = profile_json(result.total, 1.0);
     report["contact_distance"] = settings.contact_distance;

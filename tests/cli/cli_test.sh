@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end tests of the declash command line.
 # Usage: cli_test.sh PATH/TO/declash CASE
-#   CASE: roundtrip | check_finds_clashes | determinism | bad_input | bench, or one of
+#   CASE: roundtrip | check_finds_clashes | determinism | bad_input | bench | simd, or one of
 #         tests/cli/resolve_cases.sh (check_vdw_radii, resolve_*) or
 #         tests/cli/mixed_cases.sh (mixed_vesicle, clashscore, reading_*) or
 #         tests/cli/output_cases.sh (output_streaming)
@@ -273,6 +273,47 @@ PY
     run_rc rc "$DECLASH" bench --atoms 3x -q
     [[ $rc -eq 2 ]] || fail "accepted --atoms 3x (exit $rc)"
     grep -q "not an atom count" err.txt || fail "unclear message for --atoms 3x: $(cat err.txt)"
+}
+
+# simd: DECLASH_SIMD forces the kernels' SIMD path (docs/cli.md). Every path this CPU runs writes
+# the same bytes as the default (the best) path, its report names it ("simd"), and bench prints
+# it; an unknown name, or a path this CPU cannot run, exits 2 with the variable named and writes
+# nothing.
+case_simd() {
+    need_popc
+    need_python
+    local flags paths=(scalar) p rc best=scalar
+    flags=$(grep -m1 '^flags' /proc/cpuinfo || true)
+    if [[ " $flags " == *" avx2 "* ]]; then paths+=(avx2); best=avx2; fi
+    if [[ " $flags " == *" avx512f "* && " $flags " == *" bmi2 "* ]]; then paths+=(avx512); best=avx512; fi
+    local run=(vesicle --lipids 400 --seed 3 --max-iterations 30 --threads 2 -q)
+    rc=0
+    env -u DECLASH_SIMD "$DECLASH" "${run[@]}" -o best.cif --report best.json 2>err.txt || rc=$?
+    [[ $rc -eq 0 || $rc -eq 1 ]] || fail "default path exited $rc: $(cat err.txt)"
+    expect_eq "default report simd" "$(json_get best.json simd)" "$best"
+    for p in "${paths[@]}"; do
+        rc=0
+        DECLASH_SIMD=$p "$DECLASH" "${run[@]}" -o "$p.cif" --report "$p.json" 2>err.txt || rc=$?
+        [[ $rc -eq 0 || $rc -eq 1 ]] || fail "DECLASH_SIMD=$p exited $rc: $(cat err.txt)"
+        expect_eq "DECLASH_SIMD=$p report simd" "$(json_get "$p.json" simd)" "$p"
+        cmp best.cif "$p.cif" || fail "DECLASH_SIMD=$p wrote other bytes than the default path ($best)"
+        echo "ok: DECLASH_SIMD=$p: the same $(wc -c <"$p.cif") bytes as $best"
+    done
+    for p in avx2 avx512; do
+        [[ " ${paths[*]} " == *" $p "* ]] && continue
+        expect_refused "DECLASH_SIMD=$p on a CPU without it" "$T/no.cif" "DECLASH_SIMD=$p.*cannot run" \
+            env DECLASH_SIMD=$p "$DECLASH" "${run[@]}" -o "$T/no.cif"
+        [[ $LAST_RC -eq 2 ]] || fail "DECLASH_SIMD=$p: exit $LAST_RC, not 2"
+    done
+    for p in sse AVX512 avx-512; do
+        expect_refused "DECLASH_SIMD=$p" "$T/no.cif" "DECLASH_SIMD=$p: unknown SIMD path" \
+            env DECLASH_SIMD=$p "$DECLASH" "${run[@]}" -o "$T/no.cif"
+        [[ $LAST_RC -eq 2 ]] || fail "DECLASH_SIMD=$p: exit $LAST_RC, not 2"
+    done
+    DECLASH_SIMD=scalar "$DECLASH" bench --atoms 30k --brute-max 0 --stages-at 0 --iterations 1 \
+        >out.txt 2>err.txt || fail "bench under DECLASH_SIMD=scalar failed: $(cat err.txt)"
+    grep -q "SIMD path scalar" out.txt || fail "bench does not print its SIMD path: $(head -n 3 out.txt)"
+    no_stray_files
 }
 
 # The cases of `declash resolve` and of per-element radii (same helpers, own file).

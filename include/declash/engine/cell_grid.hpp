@@ -43,9 +43,11 @@
 #include <cstdint>
 #include <vector>
 
-#if defined(__AVX512F__)
+#if defined(__x86_64__)
 #include <immintrin.h>
 #endif
+
+#include "declash/engine/simd.hpp"
 
 namespace declash {
 
@@ -171,18 +173,17 @@ void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float
                      const uint32_t* body, size_t n, float min_cell_size, int threads,
                      const float* box_lo = nullptr, const float* box_length = nullptr);
 
-// Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom j within sqrt(r2) of the point p
-// (dx = px - x_j) whose body id is not `skip_body` (UINT32_MAX: none), scanning 2 x 2 x-rows of
-// 3 cells as contiguous slot ranges. sqrt(r2) must not exceed g.cell_size; p may lie outside
-// the grid (only the nearest interior layer can then hold atoms within reach). Hits are visited in ascending slot order, so sums over them are
-// deterministic. Atoms of the skipped body are masked out inside the vector compare: in a
-// molecule most atoms within reach are bonded neighbours, so most rows then have no hit at all.
-template <class Visit>
-inline void for_each_in_rows(const CellGrid& g, float px, float py, float pz, float r2,
-                             uint32_t skip_body, Visit&& visit) {
+namespace grid_rows {
+
+// The 2 x 2 x-rows of 3 cells around a point, as 4 contiguous slot ranges [begin, end).
+struct RowRanges {
+    uint32_t begin[4], end[4];
+};
+
+// The point's cell, and in y and z the neighbouring cell on the side of its half (outside the
+// grid: the side toward the point, whose neighbour is the empty padding). Shared by every path.
+inline RowRanges rows_around(const CellGrid& g, float px, float py, float pz) {
     const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
-    // The atom's cell, and in y and z the neighbouring cell on the side of its half (outside the
-    // grid: the side toward the point, whose neighbour is the empty padding).
     const double fx = (double(px) - g.origin[0]) * g.inverse_cell[0];
     const double fy = (double(py) - g.origin[1]) * g.inverse_cell[1];
     const double fz = (double(pz) - g.origin[2]) * g.inverse_cell[2];
@@ -190,65 +191,171 @@ inline void for_each_in_rows(const CellGrid& g, float px, float py, float pz, fl
     const int64_t y0 = fy - double(cy) >= 0.5 ? cy : cy - 1;
     const int64_t z0 = fz - double(cz) >= 0.5 ? cz : cz - 1;
     const int64_t cell = cx + y0 * nx + z0 * nxy;
-    const uint32_t* __restrict start = g.cell_start.data();
-    const float* __restrict gx = g.x.data();
-    const float* __restrict gy = g.y.data();
-    const float* __restrict gz = g.z.data();
-    const uint32_t* __restrict gb = g.body.data();
-#if defined(__AVX512F__)
-    // 16 candidates per masked compare; the same hits in the same order as the scalar loop.
-    const __m512 vx = _mm512_set1_ps(px), vy = _mm512_set1_ps(py), vz = _mm512_set1_ps(pz);
-    const __m512 vr2 = _mm512_set1_ps(r2);
-    const __m512i vskip = _mm512_set1_epi32(int(skip_body));
-#endif
-    for (int64_t dz = 0; dz <= 1; ++dz) {
+    const uint32_t* start = g.cell_start.data();
+    RowRanges r;
+    for (int64_t dz = 0; dz <= 1; ++dz)
         for (int64_t dy = 0; dy <= 1; ++dy) {
             const int64_t row = cell + dy * nx + dz * nxy; // centre cell of this x-row
-            const uint32_t begin = start[row - 1], end = start[row + 2];
-#if defined(__AVX512F__)
-            // Branch-free for the usual row of at most 16 atoms (an empty row gives an empty
-            // mask): the only data-dependent branch is on a hit, which is rare once the atoms of
-            // the own molecule are masked out. Longer rows (large cells) loop.
-            for (uint32_t j = begin;; j += 16) {
-                const uint32_t left = end - j;
-                const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
-                const __mmask16 other = _mm512_mask_cmpneq_epi32_mask(
-                    load, _mm512_maskz_loadu_epi32(load, gb + j), vskip);
-                const __m512 ddx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(other, gx + j));
-                const __m512 ddy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(other, gy + j));
-                const __m512 ddz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(other, gz + j));
-                const __m512 d2 = _mm512_add_ps(
-                    _mm512_add_ps(_mm512_mul_ps(ddx, ddx), _mm512_mul_ps(ddy, ddy)),
-                    _mm512_mul_ps(ddz, ddz));
-                unsigned hit = _mm512_mask_cmp_ps_mask(other, d2, vr2, _CMP_LT_OQ);
-                if (hit) [[unlikely]] {
-                    alignas(64) float bx[16], by[16], bz[16], bd[16];
-                    _mm512_store_ps(bx, ddx); _mm512_store_ps(by, ddy);
-                    _mm512_store_ps(bz, ddz); _mm512_store_ps(bd, d2);
-                    while (hit) {
-                        const unsigned k = unsigned(__builtin_ctz(hit));
-                        hit &= hit - 1;
-                        visit(j + k, bx[k], by[k], bz[k], bd[k]);
-                    }
+            r.begin[2 * dz + dy] = start[row - 1];
+            r.end[2 * dz + dy] = start[row + 2];
+        }
+    return r;
+}
+
+// The point, the squared radius and the skipped body of one scan, and the grid's arrays.
+struct RowQuery {
+    float px, py, pz, r2;
+    uint32_t skip_body;
+    const float* __restrict x;
+    const float* __restrict y;
+    const float* __restrict z;
+    const uint32_t* __restrict body;
+};
+
+inline RowQuery row_query(const CellGrid& g, float px, float py, float pz, float r2, uint32_t skip) {
+    return {px, py, pz, r2, skip, g.x.data(), g.y.data(), g.z.data(), g.body.data()};
+}
+
+// Every path computes dx = p - x_j per axis, then d2 = (dx*dx + dy*dy) + dz*dz with separate
+// multiplies and adds (no FMA: the build has -ffp-contract=off, and the intrinsics are separate
+// mul/add), and keeps d2 < r2 of another body, visiting hits in ascending slot order. So the
+// paths visit the same hits with the same bits, in the same order.
+template <class Visit>
+inline void scan_rows_scalar(const RowRanges& rows, const RowQuery& q, Visit& visit) {
+    for (int r = 0; r < 4; ++r)
+        for (uint32_t j = rows.begin[r]; j < rows.end[r]; ++j) {
+            const float dx = q.px - q.x[j], dy = q.py - q.y[j], dz = q.pz - q.z[j];
+            const float d2 = (dx * dx + dy * dy) + dz * dz;
+            if (d2 < q.r2 && q.body[j] != q.skip_body) visit(j, dx, dy, dz, d2);
+        }
+}
+
+#if defined(__x86_64__)
+// 8 candidates per compare (AVX2): lanes past the row's end and of the skipped body are masked
+// out of the loads and the compare.
+template <class Visit>
+__attribute__((target("avx2"))) inline void scan_rows_avx2(const RowRanges& rows,
+                                                            const RowQuery& q, Visit& visit) {
+    const __m256 vx = _mm256_set1_ps(q.px), vy = _mm256_set1_ps(q.py), vz = _mm256_set1_ps(q.pz);
+    const __m256 vr2 = _mm256_set1_ps(q.r2);
+    const __m256i vskip = _mm256_set1_epi32(int(q.skip_body));
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    for (int r = 0; r < 4; ++r) {
+        const uint32_t end = rows.end[r];
+        for (uint32_t j = rows.begin[r];; j += 8) {
+            const uint32_t left = end - j;
+            const __m256i load = _mm256_cmpgt_epi32(_mm256_set1_epi32(int(left < 8 ? left : 8)), lane);
+            const __m256i b = _mm256_maskload_epi32(reinterpret_cast<const int*>(q.body + j), load);
+            const __m256i other = _mm256_andnot_si256(_mm256_cmpeq_epi32(b, vskip), load);
+            const __m256 ddx = _mm256_sub_ps(vx, _mm256_maskload_ps(q.x + j, other));
+            const __m256 ddy = _mm256_sub_ps(vy, _mm256_maskload_ps(q.y + j, other));
+            const __m256 ddz = _mm256_sub_ps(vz, _mm256_maskload_ps(q.z + j, other));
+            const __m256 d2 = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(ddx, ddx), _mm256_mul_ps(ddy, ddy)),
+                _mm256_mul_ps(ddz, ddz));
+            unsigned hit = unsigned(_mm256_movemask_ps(
+                _mm256_and_ps(_mm256_cmp_ps(d2, vr2, _CMP_LT_OQ), _mm256_castsi256_ps(other))));
+            if (hit) [[unlikely]] {
+                alignas(32) float bx[8], by[8], bz[8], bd[8];
+                _mm256_store_ps(bx, ddx); _mm256_store_ps(by, ddy);
+                _mm256_store_ps(bz, ddz); _mm256_store_ps(bd, d2);
+                while (hit) {
+                    const unsigned k = unsigned(__builtin_ctz(hit));
+                    hit &= hit - 1;
+                    visit(j + k, bx[k], by[k], bz[k], bd[k]);
                 }
-                if (left <= 16) break;
             }
-#else
-            for (uint32_t j = begin; j < end; ++j) {
-                const float dx = px - gx[j], dyv = py - gy[j], dzv = pz - gz[j];
-                const float d2 = dx * dx + dyv * dyv + dzv * dzv;
-                if (d2 < r2 && gb[j] != skip_body) visit(j, dx, dyv, dzv, d2);
-            }
-#endif
+            if (left <= 8) break;
         }
     }
 }
 
+// 16 candidates per masked compare (AVX-512F). Branch-free for the usual row of at most 16
+// atoms (an empty row gives an empty mask): the only data-dependent branch is on a hit, which
+// is rare once the atoms of the own molecule are masked out. Longer rows (large cells) loop.
+template <class Visit>
+__attribute__((target("avx512f,bmi2"))) inline void scan_rows_avx512(const RowRanges& rows,
+                                                                      const RowQuery& q,
+                                                                      Visit& visit) {
+    const __m512 vx = _mm512_set1_ps(q.px), vy = _mm512_set1_ps(q.py), vz = _mm512_set1_ps(q.pz);
+    const __m512 vr2 = _mm512_set1_ps(q.r2);
+    const __m512i vskip = _mm512_set1_epi32(int(q.skip_body));
+    for (int r = 0; r < 4; ++r) {
+        const uint32_t end = rows.end[r];
+        for (uint32_t j = rows.begin[r];; j += 16) {
+            const uint32_t left = end - j;
+            const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
+            const __mmask16 other = _mm512_mask_cmpneq_epi32_mask(
+                load, _mm512_maskz_loadu_epi32(load, q.body + j), vskip);
+            const __m512 ddx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(other, q.x + j));
+            const __m512 ddy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(other, q.y + j));
+            const __m512 ddz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(other, q.z + j));
+            const __m512 d2 = _mm512_add_ps(
+                _mm512_add_ps(_mm512_mul_ps(ddx, ddx), _mm512_mul_ps(ddy, ddy)),
+                _mm512_mul_ps(ddz, ddz));
+            unsigned hit = _mm512_mask_cmp_ps_mask(other, d2, vr2, _CMP_LT_OQ);
+            if (hit) [[unlikely]] {
+                alignas(64) float bx[16], by[16], bz[16], bd[16];
+                _mm512_store_ps(bx, ddx); _mm512_store_ps(by, ddy);
+                _mm512_store_ps(bz, ddz); _mm512_store_ps(bd, d2);
+                while (hit) {
+                    const unsigned k = unsigned(__builtin_ctz(hit));
+                    hit &= hit - 1;
+                    visit(j + k, bx[k], by[k], bz[k], bd[k]);
+                }
+            }
+            if (left <= 16) break;
+        }
+    }
+}
+#endif
+
+} // namespace grid_rows
+
+// Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom j within sqrt(r2) of the point p
+// (dx = px - x_j) whose body id is not `skip_body` (UINT32_MAX: none), scanning 2 x 2 x-rows of
+// 3 cells as contiguous slot ranges, with the kernel of SIMD path P (simd.hpp; the caller's
+// pass chose it once, and the CPU must support it). sqrt(r2) must not exceed g.cell_size; p may
+// lie outside the grid (only the nearest interior layer can then hold atoms within reach). Hits
+// are visited in ascending slot order, so sums over them are deterministic, and every path
+// visits the same hits with the same bits. Atoms of the skipped body are masked out inside the
+// vector compare: in a molecule most atoms within reach are bonded neighbours, so most rows then
+// have no hit at all.
+template <SimdPath P, class Visit>
+inline void for_each_in_rows(SimdTag<P>, const CellGrid& g, float px, float py, float pz,
+                             float r2, uint32_t skip_body, Visit&& visit) {
+    const grid_rows::RowRanges rows = grid_rows::rows_around(g, px, py, pz);
+    const grid_rows::RowQuery q = grid_rows::row_query(g, px, py, pz, r2, skip_body);
+#if defined(__x86_64__)
+    if constexpr (P == SimdPath::avx512) {
+        grid_rows::scan_rows_avx512(rows, q, visit);
+        return;
+    } else if constexpr (P == SimdPath::avx2) {
+        grid_rows::scan_rows_avx2(rows, q, visit);
+        return;
+    }
+#endif
+    grid_rows::scan_rows_scalar(rows, q, visit);
+}
+
+// The scalar path, for cold callers (tests, one-off searches): the same hits as every path.
+template <class Visit>
+inline void for_each_in_rows(const CellGrid& g, float px, float py, float pz, float r2,
+                             uint32_t skip_body, Visit&& visit) {
+    for_each_in_rows(SimdTag<SimdPath::scalar>{}, g, px, py, pz, r2, skip_body, visit);
+}
+
 // Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom j of another body than sorted atom i
 // within `radius` (which must not exceed g.cell_size) of atom i (dx = x_i - x_j).
+// Tag: the kernel of path P; without: the scalar path.
+template <SimdPath P, class Visit>
+inline void for_each_neighbour(SimdTag<P> tag, const CellGrid& g, uint32_t i, float radius,
+                               Visit&& visit) {
+    for_each_in_rows(tag, g, g.x[i], g.y[i], g.z[i], radius * radius, g.body[i], visit);
+}
 template <class Visit>
 inline void for_each_neighbour(const CellGrid& g, uint32_t i, float radius, Visit&& visit) {
-    for_each_in_rows(g, g.x[i], g.y[i], g.z[i], radius * radius, g.body[i], visit);
+    for_each_neighbour(SimdTag<SimdPath::scalar>{}, g, i, radius, visit);
 }
 
 // Calls visit(slot_j, dx, dy, dz, d2) for every sorted atom of a body other than skip_body
@@ -256,11 +363,17 @@ inline void for_each_neighbour(const CellGrid& g, uint32_t i, float radius, Visi
 // the grid (only the nearest interior layer can then hold atoms within reach; NaN ends up in a
 // valid cell too). In a periodic grid the point is first moved to its image in the box, so dx
 // is the minimum-image difference (and slot_j may be a ghost: sorted_atom[slot_j] is the atom).
+// Tag: the kernel of path P; without: the scalar path.
+template <SimdPath P, class Visit>
+inline void for_each_atom_near(SimdTag<P> tag, const CellGrid& g, float px, float py, float pz,
+                               float radius, uint32_t skip_body, Visit&& visit) {
+    if (g.periodic) g.wrap(px, py, pz);
+    for_each_in_rows(tag, g, px, py, pz, radius * radius, skip_body, visit);
+}
 template <class Visit>
 inline void for_each_atom_near(const CellGrid& g, float px, float py, float pz, float radius,
                                uint32_t skip_body, Visit&& visit) {
-    if (g.periodic) g.wrap(px, py, pz);
-    for_each_in_rows(g, px, py, pz, radius * radius, skip_body, visit);
+    for_each_atom_near(SimdTag<SimdPath::scalar>{}, g, px, py, pz, radius, skip_body, visit);
 }
 
 } // namespace declash

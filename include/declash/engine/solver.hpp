@@ -144,8 +144,11 @@ private:
                                uint32_t& pushed) const;
     double pose_constraint_energy(uint32_t type, const glm::mat3& rotation, Vec3 position) const;
     void integrate();
-    void try_new_poses();
-    double pose_overlap(uint32_t molecule, uint32_t type, const Quat& q, Vec3 position,
+    // Simd: the SimdTag of the path step() chose for the pass (simd.hpp).
+    template <class Simd>
+    void try_new_poses(Simd simd);
+    template <class Simd>
+    double pose_overlap(Simd simd, uint32_t molecule, uint32_t type, const Quat& q, Vec3 position,
                         double bound) const;
 
     Scene& scene_;
