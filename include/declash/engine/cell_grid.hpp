@@ -35,6 +35,13 @@
 // whose two padding layers both hold its ghosts (shifted by -L and +L); there the half-cell
 // test has less than the usual 1e-5 margin against rounding. Slots: real atoms and ghosts interleave, so slot_count() may exceed
 // the atom count; is_ghost(slot) tells them apart.
+//
+// The row scan has one kernel per SIMD path (scalar, AVX2, AVX-512; grid_rows below), chosen once
+// per pass at run time (simd.hpp, DECLASH_SIMD). Invariant: every path visits the same hits in
+// the same order with the same float d2 and dx, so results never depend on the path. The AVX
+// kernels carry GCC target attributes; rejected: per-path translation units with per-file -m
+// flags, whose copies of shared inline functions (CellGrid's, glm's, std's) the linker may keep
+// from the AVX unit and then run on a CPU without AVX (ODR).
 #pragma once
 
 #include <algorithm>
