@@ -132,7 +132,8 @@ void expect_paths_equal(const Scene& scene, const SolverSettings& s, int steps, 
         EXPECT_EQ(first_difference, got.size())
             << what << ": path " << to_string(p) << " differs from scalar from byte " << first_difference;
         EXPECT_EQ(t, trials) << what << ": " << to_string(p);
-        std::printf("%s: %s == scalar (%zu bytes, %d steps' results)\n", what, to_string(p), got.size(), steps);
+        if (first_difference == got.size())
+            std::printf("%s: %s == scalar (%zu bytes, %d steps' results)\n", what, to_string(p), got.size(), steps);
     }
 }
 
