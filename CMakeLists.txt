@@ -24,6 +24,11 @@ find_package(ZLIB REQUIRED)
 find_path(GEMMI_INCLUDE_DIR gemmi/mmread.hpp REQUIRED)
 
 add_compile_options(-Wall -Wextra)
+# No contraction of a * b + c into a fused multiply-add anywhere: GCC's default for C++
+# (-ffp-contract=fast) fuses where the target has FMA, so the kernels' SIMD paths and builds for
+# different CPUs could round differently. With it off, every path and every -march give the same
+# bits.
+add_compile_options(-ffp-contract=off)
 if(DECLASH_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -41,7 +46,7 @@ set(DECLASH_LAYERS engine io builders runs)
 set(declash_engine_sources
   src/engine/cell_grid.cpp src/engine/clash_check.cpp src/engine/constraints.cpp
   src/engine/contacts.cpp src/engine/elements.cpp src/engine/neighbours.cpp src/engine/preset.cpp
-  src/engine/random.cpp src/engine/scene.cpp src/engine/settings.cpp src/engine/solver.cpp
+  src/engine/random.cpp src/engine/scene.cpp src/engine/settings.cpp src/engine/simd.cpp src/engine/solver.cpp
   src/engine/springs.cpp)
 set(declash_io_sources
   src/io/chunked_output.cpp src/io/mmcif_write.cpp src/io/number_text.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_output.cpp

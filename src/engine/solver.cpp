@@ -309,7 +309,8 @@ void Solver::run_stage(Stage stage, StepContext& step) {
         const uint32_t interval = settings_.overlap.trial_interval;
         step.trials = moving && settings_.force_model == ForceModel::overlap && interval > 0 &&
                       grid && iterations_ % interval == interval - 1;
-        if (step.trials) try_new_poses();
+        // The pass's one SIMD dispatch (simd.hpp): the trials' kernel is fixed below it.
+        if (step.trials) with_simd_path(simd_path(), [&](auto simd) { try_new_poses(simd); });
         break;
     }
     case Stage::integrate:
@@ -848,7 +849,8 @@ double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64
 // 55 of 134 atoms per rejected trial in chain order, 27 strided, on the default vesicle). Each
 // check is counted, and whether the atom added overlap, so that later rounds check first the
 // atoms most likely to overlap (reorder_trial_atoms: 16 per trial on the same vesicle).
-double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 position,
+template <class Simd>
+double Solver::pose_overlap(Simd simd, uint32_t m, uint32_t type, const Quat& q, Vec3 position,
                             double bound) const {
     const glm::mat3 r = glm::mat3_cast(q);
     const bool radii = !body_radius_.empty();
@@ -869,11 +871,11 @@ double Solver::pose_overlap(uint32_t m, uint32_t type, const Quat& q, Vec3 posit
             if (radii && !(gap > 0.0f)) return;
             energy += double(gap) * gap;
         };
-        for_each_atom_near(grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+        for_each_atom_near(simd, grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
             add(grid_.sorted_atom[j], d2);
         });
         if (active_step_)
-            for_each_atom_near(active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+            for_each_atom_near(simd, active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
                 add(active_atom_[active_grid_.sorted_atom[j]], d2);
             });
         if (energy > before) std::atomic_ref<uint32_t>(trial_hits_[k]).fetch_add(1, std::memory_order_relaxed);
@@ -913,7 +915,8 @@ void Solver::reorder_trial_atoms() {
     }
 }
 
-void Solver::try_new_poses() {
+template <class Simd>
+void Solver::try_new_poses(Simd simd) {
     const int64_t molecules = int64_t(scene_.molecules.size());
     const uint32_t trials = std::max<uint32_t>(1, settings_.overlap.trials);
     const float max_tilt = glm::radians(settings_.leeway_angle) * 0.5f;
@@ -1012,7 +1015,7 @@ void Solver::try_new_poses() {
                                    mol.orientation);
                 position = mol.position + direction(4) * (0.5f * float(draw(7)));
             }
-            const double energy = pose_overlap(uint32_t(m), type, q, position, best);
+            const double energy = pose_overlap(simd, uint32_t(m), type, q, position, best);
             if (energy < best) {
                 improved = true;
                 relocated = relocation;
