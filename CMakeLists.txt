@@ -76,6 +76,15 @@ foreach(layer ${DECLASH_LAYERS})
   endif()
   set(previous ${layer})
 endforeach()
+# clang with libstdc++ in C++20 mode (the ThreadSanitizer stage of scripts/test.sh builds with
+# clang) rejects gemmi's cifdoc.hpp: cif::Block's inline constructor instantiates the constexpr
+# ~vector<cif::Item> while Item is still incomplete ("arithmetic on a pointer to an incomplete
+# type"); GCC accepts it. The sources that include gemmi's CIF document need nothing of C++20,
+# so under clang they alone are compiled as C++17 (the last -std option wins).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  set_source_files_properties(src/io/mmcif_write.cpp src/io/structure_edit.cpp src/io/structure_read.cpp
+                              PROPERTIES COMPILE_OPTIONS -std=c++17)
+endif()
 target_include_directories(declash_engine PRIVATE ${GEMMI_INCLUDE_DIR}) # elements.cpp: gemmi's element table
 target_include_directories(declash_io PRIVATE ${GEMMI_INCLUDE_DIR})
 # nlohmann_json is public: the reports of runs.hpp are JSON objects.
