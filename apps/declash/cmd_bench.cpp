@@ -5,6 +5,13 @@
 // the default area per lipid). An iteration is one full Solver::step() on every atom (the
 // solver's skipping of resting molecules is switched off, so every iteration does the work the
 // thesis's GPU did); it is timed with a steady clock after `--warmup` iterations.
+//
+// Beside that full-pass figure, what a user sees: each size up to `--amortised-max` is also run
+// as `declash vesicle --atoms N` runs it (run_vesicle_job: the same build, the default settings
+// with their active-set steps and pose trials, plus --seed, --threads, --model when given) from
+// the vesicle's start to rest or `--amortised-cap` iterations; amortised_ms is its solve seconds
+// per iteration and bytes_per_atom its Solver::memory_bytes() per atom at the end (the vesicle
+// report's solver_bytes_per_atom).
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -26,6 +33,7 @@
 #include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
 #include "declash/builders/vesicle.hpp"
+#include "declash/runs/runs.hpp"
 #if defined(DECLASH_HAVE_GPU)
 #include "declash/gpu/gpu_backend.hpp"
 #endif
@@ -38,6 +46,8 @@ struct BenchOptions {
     std::string atoms = "50k,100k,200k,400k,1M,2M,4M";
     std::string brute_max = "200k";
     std::string stages_at = "3M";
+    std::string amortised_max = "1M"; // largest size also run from its start to rest (0: none)
+    uint32_t amortised_cap = SolverSettings{}.max_iterations; // that run's iteration cap
     int iterations = 20;
     int warmup = 3;
     int brute_iterations = 2;
@@ -172,6 +182,14 @@ struct Row {
     Timing brute;
     uint64_t peak_rss = 0, baseline_rss = 0;
     size_t solver_bytes = 0;
+    // The real run from the vesicle's start (the default settings), when it ran.
+    bool amortised_run = false;
+    uint32_t amortised_iterations = 0;
+    bool amortised_converged = false;
+    double amortised_seconds = 0; // RunResult::seconds: the solve, without build and re-check
+    double amortised_ms = 0;      // amortised_seconds * 1000 / iterations
+    bool have_bytes_per_atom = false; // the CPU solver only (the GPU's buffers are not counted)
+    double bytes_per_atom = 0;    // that run's Solver::memory_bytes() / atoms at its end
     // Peak resident memory beyond what was resident before the scene was built, per atom.
     double rss_bytes_per_atom() const {
         return double(peak_rss > baseline_rss ? peak_rss - baseline_rss : 0) / double(atoms);
@@ -224,6 +242,7 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
     const std::vector<uint64_t> sizes = parse_counts(o.atoms);
     const uint64_t brute_max = o.brute_max == "0" ? 0 : parse_count(o.brute_max);
     const bool want_stages = o.stages_at != "0";
+    const uint64_t amortised_max = o.amortised_max == "0" ? 0 : parse_count(o.amortised_max);
     const uint64_t stages_at = want_stages ? parse_count(o.stages_at) : 0;
     SolverSettings settings;
     if (!parse_force_model(o.model, settings.force_model))
@@ -240,7 +259,16 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
         throw std::invalid_argument("--csv and --plot name the same file");
     const int threads = settings.threads > 0 ? settings.threads : omp_get_max_threads();
     const bool gpu = o.backend == "gpu";
+    // The real runs: `declash vesicle`'s settings for the same options (its default model unless
+    // --model is given), capped at --amortised-cap iterations.
+    SolverChoices real_choices;
+    real_choices.seed = o.seed;
+    if (app.count("--threads")) real_choices.threads = o.threads;
+    if (app.count("--model")) real_choices.model = o.model;
+    real_choices.max_iterations = o.amortised_cap;
     std::vector<std::string> backend_notes;
+    const SolverSettings real_settings =
+        backend_settings(o.backend, settle_solver_settings(real_choices), &backend_notes);
     settings = backend_settings(o.backend, settings, &backend_notes);
     for (const std::string& n : backend_notes) fmt::print(stderr, "note: {}\n", n);
     // The GPU's headless context lives until the end (exit 2 when there is none).
@@ -262,6 +290,11 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
     fmt::print("declash bench: {} model, every atom every iteration; {} warm-up + {} timed "
                "iterations (brute force: {})\nmachine: {}\n\n",
                to_string(settings.force_model), o.warmup, o.iterations, o.brute_iterations, machine);
+    if (amortised_max > 0)
+        fmt::print("real runs up to {} atoms: as `declash vesicle` runs them ({} model, "
+                   "active-set steps {}), from the start to rest or {} iterations\n\n",
+                   amortised_max, to_string(real_settings.force_model),
+                   real_settings.active_set_fraction > 0 ? "on" : "off", real_settings.max_iterations);
     std::fflush(stdout);
 
     auto make_scene = [&](uint64_t atoms) {
@@ -277,34 +310,68 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
         return build_vesicle(lipids, plan, settings.seed, threads);
     };
 
+    // One real run of a vesicle of `atoms`, built and solved as `declash vesicle --atoms N` does.
+    auto real_run = [&](uint64_t atoms, Row& r) {
+        VesicleJob job;
+        job.atoms = atoms;
+        job.solver = real_choices;
+        job.settings = real_settings;
+        if (gpu)
+            job.make_solver = [&](Scene& s, const SolverSettings& st) {
+                return make_step_solver(o.backend, s, st);
+            };
+        VesicleSetup setup;
+        try {
+            setup = plan_vesicle_job(job);
+        } catch (const std::invalid_argument& e) {
+            throw std::invalid_argument(fmt::format("size {}: {}", atoms, e.what()));
+        }
+        const VesicleRun run = run_vesicle_job(std::move(setup), job, {}, {});
+        r.amortised_run = true;
+        r.amortised_iterations = run.result.iterations;
+        r.amortised_converged = run.result.converged;
+        r.amortised_seconds = run.result.seconds;
+        r.amortised_ms = run.result.seconds * 1e3 / double(std::max<uint32_t>(1, run.result.iterations));
+        if (run.report.contains("solver_bytes_per_atom")) {
+            r.have_bytes_per_atom = true;
+            r.bytes_per_atom = run.report["solver_bytes_per_atom"].get<double>();
+        }
+    };
+
     std::vector<Row> rows;
     for (uint64_t atoms : sizes) {
         Row r;
-        reset_peak_rss();
-        r.baseline_rss = current_rss_bytes();
-        Scene scene = make_scene(atoms);
-        r.atoms = scene.atom_count();
-        r.molecules = scene.molecules.size();
-        if (!o.quiet) fmt::print(stderr, "  {} atoms: grid...\n", r.atoms);
-        if (gpu) { // evaluates every atom every iteration anyway
-            Scene work = scene;
-            const std::unique_ptr<StepSolver> solver = make_step_solver(o.backend, work, settings);
-            r.grid = time_iterations(*solver, r.atoms, o.warmup, o.iterations);
-            r.peak_rss = peak_rss_bytes();
-        } else {
-            Scene work = scene;
-            Solver solver(work, settings);
-            solver.set_evaluate_all(true);
-            r.grid = time_iterations(solver, r.atoms, o.warmup, o.iterations);
-            r.solver_bytes = solver.memory_bytes();
-            r.peak_rss = peak_rss_bytes();
-        }
-        if (atoms <= brute_max && !gpu) { // the requested size (the vesicle's count is close to it)
-            if (!o.quiet) fmt::print(stderr, "  {} atoms: brute force...\n", r.atoms);
-            Scene work = scene;
-            Solver solver(work, settings, NeighbourSearch::brute_force);
-            r.brute = time_iterations(solver, r.atoms, 0, o.brute_iterations); // nothing to warm up
-            r.brute_run = true;
+        {
+            reset_peak_rss();
+            r.baseline_rss = current_rss_bytes();
+            Scene scene = make_scene(atoms);
+            r.atoms = scene.atom_count();
+            r.molecules = scene.molecules.size();
+            if (!o.quiet) fmt::print(stderr, "  {} atoms: grid...\n", r.atoms);
+            if (gpu) { // evaluates every atom every iteration anyway
+                Scene work = scene;
+                const std::unique_ptr<StepSolver> solver = make_step_solver(o.backend, work, settings);
+                r.grid = time_iterations(*solver, r.atoms, o.warmup, o.iterations);
+                r.peak_rss = peak_rss_bytes();
+            } else {
+                Scene work = scene;
+                Solver solver(work, settings);
+                solver.set_evaluate_all(true);
+                r.grid = time_iterations(solver, r.atoms, o.warmup, o.iterations);
+                r.solver_bytes = solver.memory_bytes();
+                r.peak_rss = peak_rss_bytes();
+            }
+            if (atoms <= brute_max && !gpu) { // the requested size (the vesicle's count is close to it)
+                if (!o.quiet) fmt::print(stderr, "  {} atoms: brute force...\n", r.atoms);
+                Scene work = scene;
+                Solver solver(work, settings, NeighbourSearch::brute_force);
+                r.brute = time_iterations(solver, r.atoms, 0, o.brute_iterations); // nothing to warm up
+                r.brute_run = true;
+            }
+        } // the full-pass scene is freed before the real run
+        if (atoms <= amortised_max) { // the requested size, as for the brute force
+            if (!o.quiet) fmt::print(stderr, "  {} atoms: real run from the start...\n", r.atoms);
+            real_run(atoms, r);
         }
         rows.push_back(r);
     }
@@ -329,6 +396,23 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
     fmt::print("(cpu ms: median CPU time of all threads per grid iteration; RSS MB: peak resident memory of the process while this size ran; B/atom RSS: that "
                "peak minus the memory before the scene was built, per atom; B/atom solv: the "
                "solver's own buffers per atom)\n\n");
+    if (amortised_max > 0) {
+        fmt::print("Real runs from the vesicle's start ({} model, default settings): amortised ms per "
+                   "iteration beside the full pass\n", to_string(real_settings.force_model));
+        fmt::print("{:>10} {:>10} {:>10} {:>10} {:>13} {:>13} {:>12}\n", "atoms", "iterations",
+                   "at rest", "solve s", "amortised ms", "full-pass ms", "B/atom solv");
+        for (const Row& r : rows) {
+            if (!r.amortised_run) continue;
+            fmt::print("{:>10} {:>10} {:>10} {:>10.3f} {:>13.4f} {:>13.4f} {:>12}\n", r.atoms,
+                       r.amortised_iterations, r.amortised_converged ? "yes" : "no",
+                       r.amortised_seconds, r.amortised_ms, r.grid.median,
+                       r.have_bytes_per_atom ? fmt::format("{:.3f}", r.bytes_per_atom) : std::string("-"));
+        }
+        fmt::print("(amortised ms: solve seconds / iterations of the whole run, active-set steps "
+                   "included; full-pass ms: the median grid iteration above ({} model, every atom); "
+                   "B/atom solv: the real run's solver buffers per atom at its end)\n\n",
+                   to_string(settings.force_model));
+    }
     std::fflush(stdout);
 
     // Table 5.2
@@ -374,10 +458,11 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
     if (!o.csv.empty()) {
         std::string csv = "atoms,molecules,grid_ms_median,grid_ms_min,grid_ms_max,brute_ms_median,"
                           "brute_over_grid,peak_rss_bytes,bytes_per_atom_rss,solver_bytes_per_atom,"
-                          "thesis_grid_ms,thesis_brute_ms,threads,model,grid_cpu_ms_median,backend\n";
+                          "thesis_grid_ms,thesis_brute_ms,threads,model,grid_cpu_ms_median,backend,"
+                          "amortised_ms,bytes_per_atom\n";
         for (const Row& r : rows) {
             const ThesisRow* t = thesis_row_near(r.atoms);
-            csv += fmt::format("{},{},{:.4f},{:.4f},{:.4f},{},{},{},{:.1f},{:.1f},{},{},{},{},{:.4f},{}\n",
+            csv += fmt::format("{},{},{:.4f},{:.4f},{:.4f},{},{},{},{:.1f},{:.1f},{},{},{},{},{:.4f},{},{},{}\n",
                                r.atoms, r.molecules, r.grid.median, r.grid.min, r.grid.max,
                                fmt_or_empty(r.brute_run, r.brute.median),
                                fmt_or_empty(r.brute_run, r.brute.median / r.grid.median, "{:.2f}"),
@@ -385,7 +470,9 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
                                double(r.solver_bytes) / double(r.atoms),
                                t ? fmt::format("{:g}", t->grid_ms) : "",
                                t ? fmt::format("{:g}", t->brute_ms) : "", threads,
-                               to_string(settings.force_model), r.grid.cpu_median, o.backend);
+                               to_string(settings.force_model), r.grid.cpu_median, o.backend,
+                               fmt_or_empty(r.amortised_run, r.amortised_ms, "{:.4f}"),
+                               fmt_or_empty(r.have_bytes_per_atom, r.bytes_per_atom));
         }
         OutputBatch files(o.overwrite);
         files.add_text(o.csv, csv);
@@ -412,6 +499,12 @@ Subcommand add_bench_command(CLI::App& parent) {
         ->capture_default_str();
     app->add_option("--stages-at", o->stages_at, "Size of the per-stage table (0: no table)")
         ->capture_default_str();
+    app->add_option("--amortised-max", o->amortised_max,
+                    "Largest size also run from its start to rest as `declash vesicle` runs it "
+                    "(amortised ms per iteration, solver bytes per atom; 0: none)")
+        ->capture_default_str();
+    app->add_option("--amortised-cap", o->amortised_cap, "Iteration cap of those runs")
+        ->capture_default_str()->check(CLI::Range(uint32_t(1), uint32_t(100'000'000)));
     app->add_option("--iterations", o->iterations, "Timed iterations per size")
         ->capture_default_str()->check(CLI::Range(1, 100000));
     app->add_option("--warmup", o->warmup, "Untimed iterations before timing")

@@ -239,30 +239,70 @@ EOF
 }
 
 # declash bench on small sizes: the tables are printed, the CSV has the issue's leading columns
-# and one row per size with the brute force run exactly where asked, and the plot is a PNG.
-# Timings are never asserted.
+# and one row per size with the brute force and the real run exactly where asked, and the plot is
+# a PNG. The real run's columns are checked against answers found without the bench: the same
+# vesicle run by `declash vesicle` (its report's iterations and solver_bytes_per_atom), the
+# printed solve seconds (amortised_ms x iterations), and the same bench on 1 thread (the same
+# iterations and bytes). Timings are never asserted.
 case_bench() {
     need_popc
     need_python
-    run_rc rc "$DECLASH" bench --atoms 30k,40k --brute-max 30k --iterations 2 --warmup 1 \
-        --brute-iterations 1 --stages-at 40k --csv b.csv --plot b.png -q
+    run_rc rc "$DECLASH" bench --atoms 30k,40k --brute-max 30k --amortised-max 30k --iterations 2 \
+        --warmup 1 --brute-iterations 1 --stages-at 40k --threads 2 --csv b.csv --plot b.png -q
     [[ $rc -eq 0 ]] || fail "bench exited $rc: $(cat err.txt)"
+    cp out.txt bench_out.txt
     grep -q "Table 5.1" out.txt || fail "no Table 5.1 in the output"
     grep -q "Table 5.2" out.txt || fail "no Table 5.2 in the output"
+    grep -q "Real runs from the vesicle's start" out.txt || fail "no table of the real runs"
     grep -q "machine:" out.txt || fail "the machine is not printed"
-    "$PYTHON" - b.csv <<'PY' || fail "CSV content"
-import csv, sys
+    # The same vesicle as `declash vesicle` builds and solves it (the bench's seed 1, 2 threads).
+    run_rc rc "$DECLASH" vesicle --atoms 30000 --seed 1 --threads 2 --force -o v.cif --report r.json -q
+    [[ $rc -eq 0 ]] || fail "declash vesicle --atoms 30000 exited $rc: $(cat err.txt)"
+    run_rc rc "$DECLASH" bench --atoms 30k --brute-max 0 --stages-at 0 --iterations 1 --warmup 0 \
+        --amortised-max 30k --threads 1 --csv b1.csv -q
+    [[ $rc -eq 0 ]] || fail "bench --threads 1 exited $rc: $(cat err.txt)"
+    "$PYTHON" - b.csv r.json bench_out.txt b1.csv <<'PY' || fail "CSV content"
+import csv, json, sys
 rows = list(csv.reader(open(sys.argv[1])))
-lead = "atoms,molecules,grid_ms_median,grid_ms_min,grid_ms_max,brute_ms_median,brute_over_grid,peak_rss_bytes".split(",")
-assert rows[0][:8] == lead, rows[0]
+lead = ("atoms,molecules,grid_ms_median,grid_ms_min,grid_ms_max,brute_ms_median,brute_over_grid,"
+        "peak_rss_bytes,bytes_per_atom_rss,solver_bytes_per_atom,thesis_grid_ms,thesis_brute_ms,"
+        "threads,model,grid_cpu_ms_median,backend").split(",")
+assert rows[0] == lead + ["amortised_ms", "bytes_per_atom"], rows[0]
+col = {name: i for i, name in enumerate(rows[0])}
 assert len(rows) == 3, rows
 small, large = rows[1], rows[2]
+assert all(len(r) == len(rows[0]) for r in rows[1:]), rows
 assert 28000 <= int(small[0]) <= 32000 and 38000 <= int(large[0]) <= 42000, (small[0], large[0])
 for r in (small, large):
     assert float(r[3]) <= float(r[2]) <= float(r[4]), r   # min <= median <= max
     assert int(r[7]) > 0
 assert small[5] != "" and float(small[6]) > 0     # brute force run at 30k
 assert large[5] == "" and large[6] == ""          # ... and not beyond --brute-max
+# The real run: at 30k, not beyond --amortised-max.
+assert large[col["amortised_ms"]] == "" and large[col["bytes_per_atom"]] == "", large
+amortised, bpa = float(small[col["amortised_ms"]]), float(small[col["bytes_per_atom"]])
+report = json.load(open(sys.argv[2]))
+assert report["atoms"] == int(small[0]), (report["atoms"], small[0])
+assert abs(bpa - report["solver_bytes_per_atom"]) < 1e-3, (bpa, report["solver_bytes_per_atom"])
+# The printed row of the real run: atoms iterations at-rest solve-s amortised-ms full-pass-ms B/atom.
+out = open(sys.argv[3]).read().splitlines()
+start = next(i for i, l in enumerate(out) if l.startswith("Real runs from the vesicle's start"))
+printed = [l.split() for l in out[start + 2:] if l.split() and l.split()[0] == small[0]]
+assert len(printed) == 1, out[start:start + 5]
+atoms, iterations, at_rest, seconds, ms, full_ms, bytes_printed = printed[0]
+assert int(iterations) == report["iterations"], (iterations, report["iterations"])
+assert at_rest == ("yes" if report["converged"] else "no"), (at_rest, report["converged"])
+assert float(ms) == amortised and float(bytes_printed) == bpa, (printed, small)
+assert float(full_ms) == float(small[col["grid_ms_median"]]), (full_ms, small)
+# amortised_ms x iterations = the solve seconds (printed to 1 ms: 0.5 ms of rounding, plus the
+# amortised figure's own rounding of 0.00005 ms per iteration).
+assert abs(amortised * int(iterations) - float(seconds) * 1e3) <= 0.5 + 5e-5 * int(iterations) + 1e-9, \
+    (amortised, iterations, seconds)
+# One thread: the same run, so the same iterations (printed) and the same solver bytes per atom.
+one = list(csv.reader(open(sys.argv[4])))
+assert one[0] == rows[0] and len(one) == 2 and one[1][0] == small[0], one
+assert abs(float(one[1][col["bytes_per_atom"]]) - bpa) < 1e-3, (one[1], small)
+assert one[1][col["threads"]] == "1" and small[col["threads"]] == "2"
 PY
     if command -v gnuplot >/dev/null; then
         head -c 8 b.png | od -An -tx1 | tr -d ' \n' | grep -q 89504e470d0a1a0a || fail "b.png is not a PNG"
@@ -273,6 +313,12 @@ PY
     run_rc rc "$DECLASH" bench --atoms 3x -q
     [[ $rc -eq 2 ]] || fail "accepted --atoms 3x (exit $rc)"
     grep -q "not an atom count" err.txt || fail "unclear message for --atoms 3x: $(cat err.txt)"
+    run_rc rc "$DECLASH" bench --atoms 30k --amortised-max 3x -q
+    [[ $rc -eq 2 ]] || fail "accepted --amortised-max 3x (exit $rc)"
+    grep -q "'3x' is not an atom count" err.txt || fail "unclear message for --amortised-max 3x: $(cat err.txt)"
+    run_rc rc "$DECLASH" bench --atoms 30k --amortised-cap 0 -q
+    [[ $rc -eq 2 ]] || fail "accepted --amortised-cap 0 (exit $rc)"
+    grep -q -- "--amortised-cap" err.txt || fail "unclear message for --amortised-cap 0: $(cat err.txt)"
 }
 
 # The cases of `declash resolve` and of per-element radii (same helpers, own file).

@@ -109,7 +109,8 @@ case_gpu_refused() {
     echo "ok"
 }
 
-# gpu_bench: declash bench --backend gpu prints both tables and names the renderer.
+# gpu_bench: declash bench --backend gpu prints both tables, names the renderer and runs the
+# real run (amortised_ms) on the GPU too.
 case_gpu_bench() {
     need_popc
     need_gpu
@@ -119,7 +120,14 @@ case_gpu_bench() {
     grep -q "Table 5.1" out.txt || fail "no Table 5.1"
     grep -q "Table 5.2" out.txt || fail "no Table 5.2"
     grep -q -- "--backend gpu on '" out.txt || fail "the renderer is not named: $(cat out.txt)"
-    expect_py "CSV says gpu" 'open(a[0]).read().splitlines()[1].endswith(",gpu")' b.csv
+    # The backend column says gpu; the real run ran on it (amortised_ms), and the solver bytes are
+    # empty (the GPU's buffers are not counted).
+    "$PYTHON" - b.csv <<'PY' || fail "CSV content: $(cat b.csv)"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+assert len(rows) == 1 and rows[0]["backend"] == "gpu", rows
+assert float(rows[0]["amortised_ms"]) > 0 and rows[0]["bytes_per_atom"] == "", rows
+PY
     echo "ok"
 }
 
