@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds declash and runs the whole test suite: unit tests and command-line end-to-end tests
 # (release build), then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
-# (at -O1, as the sanitizers recommend: -O0 made the brute-force comparisons several times slower).
+# (at -O1, as the sanitizers recommend: -O0 made the brute-force comparisons several times slower),
+# then the unit tests under ThreadSanitizer (clang, LLVM's libomp and its Archer tool, -O1).
 # Prints each stage's time; scripts/slowest_tests.sh lists the ten slowest tests afterwards.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,4 +25,32 @@ asan_built=$SECONDS
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
    ctest --output-on-failure -j"$jobs" -L unit)
 echo "sanitizer stage: build $((asan_built - asan_start)) s, tests $((SECONDS - asan_built)) s"
+
+# ThreadSanitizer on the unit tests. GCC's libgomp is not instrumented, so TSan cannot see its
+# barriers and reports races between the loops of one parallel region that are none; clang with
+# LLVM's libomp loads Archer (an OMPT tool, Debian libomp-14-dev), which tells TSan about every
+# barrier, task and lock of the OpenMP runtime. OMP_TOOL_LIBRARIES names it (libomp would find it
+# by itself; naming it fails loudly if it is missing), and the check below proves it is active.
+# ignore_noninstrumented_modules: no reports from inside libomp, libgomp-free system libraries
+# (Archer's documentation recommends it). halt_on_error: a race fails its test at once.
+# Only what ctest -L unit runs is built; the layer probes (also labelled unit) are not rerun,
+# they test the include views, not threads.
+tsan_start=$SECONDS
+archer=/usr/lib/llvm-14/lib/libarcher.so
+[[ -r $archer ]] || { echo "scripts/test.sh: $archer is absent (Debian libomp-14-dev)" >&2; exit 1; }
+cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++-14 \
+      -DDECLASH_SANITIZE=thread -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" \
+      -DDECLASH_PYTHON=OFF -DDECLASH_VIEWER=OFF -DDECLASH_GPU=OFF -DDECLASH_MICRO_BENCH=OFF \
+      "${launcher[@]}"
+cmake --build build-tsan -j"$jobs" --target declash_tests declash_view_tests
+tsan_built=$SECONDS
+export OMP_TOOL_LIBRARIES=$archer
+export TSAN_OPTIONS="ignore_noninstrumented_modules=1 halt_on_error=1 second_deadlock_stack=1"
+# Archer must say it is active (else TSan would miss OpenMP's synchronisation).
+ARCHER_OPTIONS=verbose=1 build-tsan/tests/declash_tests --gtest_filter=Solver.OneAndTwoThreadsGiveBitIdenticalCoordinates 2>&1 |
+  grep -q "Archer detected OpenMP application with TSan" ||
+  { echo "scripts/test.sh: Archer is not active in the ThreadSanitizer build" >&2; exit 1; }
+(cd build-tsan && ctest --output-on-failure -j"$jobs" -L unit -E '^layers_')
+unset OMP_TOOL_LIBRARIES TSAN_OPTIONS
+echo "thread sanitizer stage: build $((tsan_built - tsan_start)) s, tests $((SECONDS - tsan_built)) s"
 echo "scripts/test.sh: all tests passed in $((SECONDS - start)) s"

@@ -261,7 +261,7 @@ case_bench() {
     run_rc rc "$DECLASH" bench --atoms 30k --brute-max 0 --stages-at 0 --iterations 1 --warmup 0 \
         --amortised-max 30k --threads 1 --csv b1.csv -q
     [[ $rc -eq 0 ]] || fail "bench --threads 1 exited $rc: $(cat err.txt)"
-    "$PYTHON" - b.csv r.json bench_out.txt b1.csv <<'PY' || fail "CSV content"
+    "$PYTHON" - b.csv r.json bench_out.txt b1.csv out.txt <<'PY' || fail "CSV content"
 import csv, json, sys
 rows = list(csv.reader(open(sys.argv[1])))
 lead = ("atoms,molecules,grid_ms_median,grid_ms_min,grid_ms_max,brute_ms_median,brute_over_grid,"
@@ -285,11 +285,13 @@ report = json.load(open(sys.argv[2]))
 assert report["atoms"] == int(small[0]), (report["atoms"], small[0])
 assert abs(bpa - report["solver_bytes_per_atom"]) < 1e-3, (bpa, report["solver_bytes_per_atom"])
 # The printed row of the real run: atoms iterations at-rest solve-s amortised-ms full-pass-ms B/atom.
-out = open(sys.argv[3]).read().splitlines()
-start = next(i for i, l in enumerate(out) if l.startswith("Real runs from the vesicle's start"))
-printed = [l.split() for l in out[start + 2:] if l.split() and l.split()[0] == small[0]]
-assert len(printed) == 1, out[start:start + 5]
-atoms, iterations, at_rest, seconds, ms, full_ms, bytes_printed = printed[0]
+def real_run_row(path, atoms):
+    out = open(path).read().splitlines()
+    start = next(i for i, l in enumerate(out) if l.startswith("Real runs from the vesicle's start"))
+    printed = [l.split() for l in out[start + 2:] if l.split() and l.split()[0] == atoms]
+    assert len(printed) == 1, out[start:start + 5]
+    return printed[0]
+atoms, iterations, at_rest, seconds, ms, full_ms, bytes_printed = real_run_row(sys.argv[3], small[0])
 assert int(iterations) == report["iterations"], (iterations, report["iterations"])
 assert at_rest == ("yes" if report["converged"] else "no"), (at_rest, report["converged"])
 assert float(ms) == amortised and float(bytes_printed) == bpa, (printed, small)
@@ -303,6 +305,7 @@ one = list(csv.reader(open(sys.argv[4])))
 assert one[0] == rows[0] and len(one) == 2 and one[1][0] == small[0], one
 assert abs(float(one[1][col["bytes_per_atom"]]) - bpa) < 1e-3, (one[1], small)
 assert one[1][col["threads"]] == "1" and small[col["threads"]] == "2"
+assert real_run_row(sys.argv[5], small[0])[1] == iterations
 PY
     if command -v gnuplot >/dev/null; then
         head -c 8 b.png | od -An -tx1 | tr -d ' \n' | grep -q 89504e470d0a1a0a || fail "b.png is not a PNG"
