@@ -20,6 +20,10 @@ packages=(
   libglfw3-dev libimgui-dev libepoxy-dev      # declash-view (GLFW, Dear ImGui 1.86, OpenGL loader)
   xvfb xauth libgl1-mesa-dri libx11-dev       # its tests: X server, Mesa llvmpipe, Xlib (key presses)
   libegl-dev libegl-mesa0                     # --backend gpu: headless EGL contexts (llvmpipe in CI)
+  # scripts/test.sh's ThreadSanitizer stage: clang, its TSan runtime (only recommended by clang-14,
+  # so named here), and LLVM's libomp with Archer (libarcher.so), which tells TSan about OpenMP's
+  # barriers (GCC's libgomp is not instrumented: TSan reports false races at its barriers)
+  clang-14 libclang-rt-14-dev libomp-14-dev
 )
 
 missing=()

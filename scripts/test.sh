@@ -33,24 +33,34 @@ echo "sanitizer stage: build $((asan_built - asan_start)) s, tests $((SECONDS - 
 # by itself; naming it fails loudly if it is missing), and the check below proves it is active.
 # ignore_noninstrumented_modules: no reports from inside libomp, libgomp-free system libraries
 # (Archer's documentation recommends it). halt_on_error: a race fails its test at once.
-# Only what ctest -L unit runs is built; the layer probes (also labelled unit) are not rerun,
-# they test the include views, not threads.
+# Only what ctest -L unit runs is built, with line tables only (file:line in the reports, a third
+# less compile time than -g). Not rerun here: the layer probes (labelled unit; they test include
+# views, not threads) and the six unit tests that cost 67-611 s each under TSan (1177 of the 1500
+# test seconds of a full TSan run, which passed without a race): they compare contacts with the
+# brute force on 40k-atom scenes, or every writer on every chunking, and their parallel code runs
+# here in smaller tests (Radii.GridEqualsBruteForceWithMixedRadii, ActiveSet.OneAndTwoThreads...,
+# ActiveSet.PeriodicBox..., Solver.*, StreamedWriters.*, ChunkedOutput.*).
 tsan_start=$SECONDS
 archer=/usr/lib/llvm-14/lib/libarcher.so
 [[ -r $archer ]] || { echo "scripts/test.sh: $archer is absent (Debian libomp-14-dev)" >&2; exit 1; }
 cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++-14 \
-      -DDECLASH_SANITIZE=thread -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" \
+      -DDECLASH_SANITIZE=thread -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-gline-tables-only -O1" \
       -DDECLASH_PYTHON=OFF -DDECLASH_VIEWER=OFF -DDECLASH_GPU=OFF -DDECLASH_MICRO_BENCH=OFF \
       "${launcher[@]}"
 cmake --build build-tsan -j"$jobs" --target declash_tests declash_view_tests
 tsan_built=$SECONDS
 export OMP_TOOL_LIBRARIES=$archer
 export TSAN_OPTIONS="ignore_noninstrumented_modules=1 halt_on_error=1 second_deadlock_stack=1"
-# Archer must say it is active (else TSan would miss OpenMP's synchronisation).
-ARCHER_OPTIONS=verbose=1 build-tsan/tests/declash_tests --gtest_filter=Solver.OneAndTwoThreadsGiveBitIdenticalCoordinates 2>&1 |
-  grep -q "Archer detected OpenMP application with TSan" ||
+# Archer must say it is active (else TSan would miss OpenMP's synchronisation). The output is
+# kept, not piped into grep -q: that would close the pipe early and fail under pipefail.
+archer_said=$(ARCHER_OPTIONS=verbose=1 build-tsan/tests/declash_tests \
+                --gtest_filter=Radii.GridEqualsBruteForceWithMixedRadii 2>&1) ||
+  { echo "$archer_said" >&2; echo "scripts/test.sh: the Archer check's test failed" >&2; exit 1; }
+grep -q "Archer detected OpenMP application with TSan" <<<"$archer_said" ||
   { echo "scripts/test.sh: Archer is not active in the ThreadSanitizer build" >&2; exit 1; }
-(cd build-tsan && ctest --output-on-failure -j"$jobs" -L unit -E '^layers_')
+tsan_skip='^layers_|^ActiveSet[.]VesicleContactsEqualAFullPassEveryIteration$|^Contacts[.]Grid(From'
+tsan_skip+='ThePreviousCellOrder)?EqualsBruteForce|^StreamedWriters[.]ResolveOutputsForAnyChunking'
+(cd build-tsan && ctest --output-on-failure -j"$jobs" -L unit -E "$tsan_skip")
 unset OMP_TOOL_LIBRARIES TSAN_OPTIONS
 echo "thread sanitizer stage: build $((tsan_built - tsan_start)) s, tests $((SECONDS - tsan_built)) s"
 echo "scripts/test.sh: all tests passed in $((SECONDS - start)) s"
