@@ -31,10 +31,12 @@ echo "sanitizer stage: build $((asan_built - asan_start)) s, tests $((SECONDS - 
 # LLVM's libomp loads Archer (an OMPT tool, Debian libomp-14-dev), which tells TSan about every
 # barrier, task and lock of the OpenMP runtime. OMP_TOOL_LIBRARIES names it (libomp would find it
 # by itself; naming it fails loudly if it is missing), and the check below proves it is active.
-# ignore_noninstrumented_modules: no reports from inside libomp, libgomp-free system libraries
-# (Archer's documentation recommends it). halt_on_error: a race fails its test at once.
-# Only what ctest -L unit runs is built, with line tables only (file:line in the reports, a third
-# less compile time than -g). Not rerun here: the layer probes (labelled unit; they test include
+# ignore_noninstrumented_modules: no reports from inside libomp or other uninstrumented libraries
+# (Archer's documentation recommends it). halt_on_error: a race fails its test at once. No
+# suppressions. A race injected into Solver::integrate (a write to the next molecule's flag)
+# failed Solver.OneAndTwoThreadsGiveBitIdenticalCoordinates here with both stacks at file:line.
+# Only what ctest -L unit runs is built, with line tables only (file:line in the reports, less
+# debug information to compile than -g). Not rerun here: the layer probes (labelled unit; they test include
 # views, not threads) and the six unit tests that cost 67-611 s each under TSan (1177 of the 1500
 # test seconds of a full TSan run, which passed without a race): they compare contacts with the
 # brute force on 40k-atom scenes, or every writer on every chunking, and their parallel code runs
