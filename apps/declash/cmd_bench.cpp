@@ -270,7 +270,11 @@ int run_bench(const BenchOptions& o, CLI::App& app) {
     const SolverSettings real_settings =
         backend_settings(o.backend, settle_solver_settings(real_choices), &backend_notes);
     settings = backend_settings(o.backend, settings, &backend_notes);
-    for (const std::string& n : backend_notes) fmt::print(stderr, "note: {}\n", n);
+    // Both settings give the backend's notes (gpu: pose trials off): each is printed once.
+    for (size_t i = 0; i < backend_notes.size(); ++i)
+        if (std::find(backend_notes.begin(), backend_notes.begin() + i, backend_notes[i]) ==
+            backend_notes.begin() + i)
+            fmt::print(stderr, "note: {}\n", backend_notes[i]);
     // The GPU's headless context lives until the end (exit 2 when there is none).
     const std::shared_ptr<void> context = open_backend(o.backend, true);
     std::string renderer;
