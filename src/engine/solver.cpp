@@ -847,17 +847,18 @@ double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64
 // in which it checks the atoms sets its cost. The first round checks them in a strided order
 // that spreads over the whole molecule (overlaps are local: a tail end, a head group; measured
 // 55 of 134 atoms per rejected trial in chain order, 27 strided, on the default vesicle). Each
-// check is counted, and whether the atom added overlap, so that later rounds check first the
-// atoms most likely to overlap (reorder_trial_atoms: 16 per trial on the same vesicle).
+// check of a sample of the trials (`count`: one in 8, as the counts are shared atomics) is
+// counted, and whether the atom added overlap, so that later rounds check first the atoms most
+// likely to overlap (reorder_trial_atoms: 16 per trial on the same vesicle).
 template <class Simd>
 double Solver::pose_overlap(Simd simd, uint32_t m, uint32_t type, const Quat& q, Vec3 position,
-                            double bound) const {
+                            double bound, bool count) const {
     const glm::mat3 r = glm::mat3_cast(q);
     const bool radii = !body_radius_.empty();
     const float c = radii ? search_distance_ : settings_.contact_distance;
     double energy = pose_constraint_energy(type, r, position);
     if (energy >= bound) return energy;
-    std::atomic_ref<uint8_t>(trial_type_used_[type]).store(1, std::memory_order_relaxed);
+    if (count) std::atomic_ref<uint8_t>(trial_type_used_[type]).store(1, std::memory_order_relaxed);
     const uint32_t first = type_first_[type], end = type_first_[type + 1];
     uint32_t i = first;
     for (; i < end; ++i) {
@@ -878,12 +879,12 @@ double Solver::pose_overlap(Simd simd, uint32_t m, uint32_t type, const Quat& q,
             for_each_atom_near(simd, active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
                 add(active_atom_[active_grid_.sorted_atom[j]], d2);
             });
-        if (energy > before) std::atomic_ref<uint32_t>(trial_hits_[k]).fetch_add(1, std::memory_order_relaxed);
+        if (count && energy > before) std::atomic_ref<uint32_t>(trial_hits_[k]).fetch_add(1, std::memory_order_relaxed);
         if (energy >= bound) break;
     }
     // The last position checked (the counts of the positions before it follow in
     // reorder_trial_atoms).
-    std::atomic_ref<uint32_t>(trial_stops_[std::min(i, end - 1)]).fetch_add(1, std::memory_order_relaxed);
+    if (count) std::atomic_ref<uint32_t>(trial_stops_[std::min(i, end - 1)]).fetch_add(1, std::memory_order_relaxed);
     return energy;
 }
 
@@ -1015,7 +1016,7 @@ void Solver::try_new_poses(Simd simd) {
                                    mol.orientation);
                 position = mol.position + direction(4) * (0.5f * float(draw(7)));
             }
-            const double energy = pose_overlap(simd, uint32_t(m), type, q, position, best);
+            const double energy = pose_overlap(simd, uint32_t(m), type, q, position, best, t % 8 == 0);
             if (energy < best) {
                 improved = true;
                 relocated = relocation;

@@ -149,7 +149,7 @@ private:
     void try_new_poses(Simd simd);
     template <class Simd>
     double pose_overlap(Simd simd, uint32_t molecule, uint32_t type, const Quat& q, Vec3 position,
-                        double bound) const;
+                        double bound, bool count) const;
     void reorder_trial_atoms();
 
     Scene& scene_;
