@@ -97,7 +97,7 @@ Subcommand add_bilayer_command(CLI::App& parent) {
     app->add_option("--max-iterations", o->job.solve.max_iterations, "Iteration cap (0: 20000)")->capture_default_str();
     app->add_option("--stall", o->job.solve.stall, "Stop when the unresolved count has not improved for this many iterations (0: never)")->capture_default_str();
     app->add_option("--trial-interval", o->job.solve.trial_interval, "Pose trials every this many iterations (0: none) [default: 2]")->check(CLI::Range(0, 1000000));
-    app->add_option("--trials", o->job.solve.trials, "Poses each colliding molecule tries per round [default: 64]")->check(CLI::Range(1, 100000));
+    app->add_option("--trials", o->job.solve.trials, "Poses each colliding molecule tries per round [default: 32; 64 resolves jammed bilayers sooner, docs/bilayer.md]")->check(CLI::Range(1, 100000));
     app->add_flag("--remove-unresolved", o->job.solve.remove_unresolved, "If it fails, remove the molecules still in violation and write the rest");
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress or notes");

@@ -81,11 +81,6 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     solve_pack_run(r, job.solve, say, progress, [&](SolverSettings& s) {
         s.leeway_position = float(job.request.leeway);
         s.leeway_angle = float(job.request.leeway_angle);
-        // Lipids tiled at a denser area than their patch's jam where 32 poses per round do not
-        // find a way out: 64 came to rest in 108-286 iterations on three seeds of the 400 Å
-        // bilayer with 20 Å of water, where 32 needed 311 and 476 and jammed on the third
-        // (docs/benchmarks.md). --trials still sets it.
-        if (job.solve.trials <= 0) s.overlap.trials = bilayer_trials;
     }, [&](Scene& scene) {
         // Water and ions were packed in one slab through the periodic boundary: molecules whose
         // centroid lies beyond the box's top go back by a box height (the same periodic model),

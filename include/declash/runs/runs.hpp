@@ -236,8 +236,6 @@ void solve_pack_run(PackRun& run, const PackJob& job, const std::function<void(c
                     const std::function<void(Scene&)>& solved = {});
 
 // ---- bilayer (planar periodic membranes) -----------------------------------------------------
-// Pose trials per round of a bilayer run unless its job says (the solver's default is 32).
-constexpr uint32_t bilayer_trials = 32;
 struct BilayerJob {
     BilayerRequest request;
     std::string output = "bilayer.pdb"; // .pdb (CRYST1, CONECT) or .cif (_cell)
