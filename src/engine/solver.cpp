@@ -213,7 +213,9 @@ size_t Solver::memory_bytes() const {
                bytes_of(new_pose_) + bytes_of(radius_) + bytes_of(body_radius_) +
                bytes_of(active_) + bytes_of(active_molecules_) + bytes_of(newly_active_) +
                bytes_of(active_first_) + bytes_of(active_atom_) + bytes_of(act_x_) +
-               bytes_of(act_y_) + bytes_of(act_z_) + bytes_of(act_body_);
+               bytes_of(act_y_) + bytes_of(act_z_) + bytes_of(act_body_) + bytes_of(trial_order_) +
+               bytes_of(trial_hits_) + bytes_of(trial_checks_) + bytes_of(trial_stops_) +
+               bytes_of(trial_type_used_);
     for (const CellGrid* g : {&grid_, &active_grid_})
         b += bytes_of(g->input_cell) + bytes_of(g->cell_start) + bytes_of(g->sorted_atom) +
              bytes_of(g->atom_slot) + bytes_of(g->x) + bytes_of(g->y) + bytes_of(g->z) +
