@@ -42,12 +42,9 @@ echo "sanitizer stage: build $((asan_built - asan_start)) s, tests $((SECONDS - 
 # brute force on 40k-atom scenes, or every writer on every chunking, and their parallel code runs
 # here in smaller tests (Radii.GridEqualsBruteForceWithMixedRadii, ActiveSet.OneAndTwoThreads...,
 # ActiveSet.PeriodicBox..., Solver.*, StreamedWriters.*, ChunkedOutput.*).
-# The ThreadSanitizer stage runs only with DECLASH_TSAN=1 for now: since the SIMD dispatch
-# (engine/simd.hpp) clang 14 rejects src/engine/clash_check.cpp (an OpenMP worksharing loop
-# inside a generic lambda inside a parallel region with reductions), found too late to fix and
-# check in the same stop.
-if [[ ${DECLASH_TSAN:-0} != 1 ]]; then
-  echo "thread sanitizer stage: skipped (DECLASH_TSAN=1 runs it; see the note above it in scripts/test.sh)"
+# DECLASH_TSAN=0 skips the stage (for a quick local run; CI always runs it).
+if [[ ${DECLASH_TSAN:-1} == 0 ]]; then
+  echo "thread sanitizer stage: skipped (DECLASH_TSAN=0)"
   echo "scripts/test.sh: all tests passed in $((SECONDS - start)) s"
   exit 0
 fi

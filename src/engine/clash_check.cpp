@@ -25,6 +25,76 @@ bool closer(const ClashPair& a, const ClashPair& b) {
     return std::tie(b.overlap, a.distance, a.atom_a, a.atom_b) <
            std::tie(a.overlap, b.distance, b.atom_a, b.atom_b);
 }
+
+struct ClashScan {
+    const CellGrid& grid;
+    float search_radius;
+    bool periodic;
+    float tolerance;
+    const float* radius; // per atom, or null: the uniform tolerance
+    float slack;
+    size_t keep;
+    int threads;
+};
+
+struct ClashScanResult {
+    uint64_t pairs = 0;
+    float min_d2 = std::numeric_limits<float>::infinity();
+    std::vector<ClashPair> closest; // the `keep` worst of each thread, unsorted
+};
+
+// Every slot of a real atom (periodic: ghosts are only candidates); each unordered pair once,
+// from the side of the lower slot (periodic: of the lower atom index, since the other side finds
+// an image, not the real slot). Marks in_clash[atom] for both atoms of each clash.
+template <class Simd>
+ClashScanResult scan_clashes(Simd simd, const ClashScan& scan, std::vector<uint8_t>& in_clash) {
+    const CellGrid& grid = scan.grid;
+    const bool box = scan.periodic;
+    const float* radius = scan.radius;
+    const float tolerance = scan.tolerance, slack = scan.slack;
+    const float tol2 = tolerance * tolerance;
+    const size_t keep = scan.keep;
+    uint64_t pairs = 0;
+    float min_d2 = std::numeric_limits<float>::infinity();
+    std::vector<ClashPair> closest;
+#pragma omp parallel num_threads(scan.threads) reduction(+ : pairs) reduction(min : min_d2)
+    {
+        std::vector<ClashPair> mine; // kept as a max-heap of the `keep` closest
+        const int64_t n = int64_t(grid.slot_count());
+#pragma omp for schedule(dynamic, 4096)
+        for (int64_t s = 0; s < n; ++s) {
+            const uint32_t slot = uint32_t(s);
+            if (box && grid.is_ghost(slot)) continue;
+            const uint32_t a = grid.sorted_atom[slot];
+            for_each_neighbour(simd, grid, slot, scan.search_radius,
+                               [&](uint32_t j, float, float, float, float d2) {
+                                   const uint32_t b = grid.sorted_atom[j];
+                                   if (box ? b < a : j < slot) return;
+                                   min_d2 = std::min(min_d2, d2);
+                                   // The pair's clash distance (uniform or r_a + r_b - slack).
+                                   const float limit = radius ? radius[a] + radius[b] - slack : tolerance;
+                                   if (radius ? !(limit > 0.0f) || d2 >= limit * limit : d2 >= tol2) return;
+                                   ++pairs;
+                                   std::atomic_ref<uint8_t>(in_clash[a]).store(1, std::memory_order_relaxed);
+                                   std::atomic_ref<uint8_t>(in_clash[b]).store(1, std::memory_order_relaxed);
+                                   if (keep == 0) return;
+                                   const float d = std::sqrt(d2);
+                                   ClashPair p{std::min(a, b), std::max(a, b), d, limit - d};
+                                   if (mine.size() < keep) {
+                                       mine.push_back(p);
+                                       std::push_heap(mine.begin(), mine.end(), closer);
+                                   } else if (closer(p, mine.front())) {
+                                       std::pop_heap(mine.begin(), mine.end(), closer);
+                                       mine.back() = p;
+                                       std::push_heap(mine.begin(), mine.end(), closer);
+                                   }
+                               });
+        }
+#pragma omp critical
+        closest.insert(closest.end(), mine.begin(), mine.end());
+    }
+    return {pairs, min_d2, std::move(closest)};
+}
 } // namespace
 
 ClashReport find_clashes(const float* x, const float* y, const float* z, const uint32_t* body,
@@ -89,53 +159,14 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
     CellGrid grid;
     build_cell_grid(grid, x, y, z, body, atoms, report.search_radius, threads,
                     box ? box_lo : nullptr, box ? box_length : nullptr);
-    const float tol2 = tolerance * tolerance;
-    uint64_t pairs = 0;
-    float min_d2 = std::numeric_limits<float>::infinity();
     std::vector<uint8_t> in_clash(atoms, 0);
-    std::vector<ClashPair> closest;
-    const SimdPath simd_choice = simd_path(); // the pass's one SIMD dispatch (simd.hpp)
-#pragma omp parallel num_threads(threads) reduction(+ : pairs) reduction(min : min_d2)
-    {
-        std::vector<ClashPair> mine; // kept as a max-heap of the `keep` closest
-        // Every slot of a real atom (periodic: ghosts are only candidates); each unordered pair
-        // once, from the side of the lower slot (periodic: of the lower atom index, since the
-        // other side finds an image, not the real slot).
-        const int64_t n = int64_t(grid.slot_count());
-        with_simd_path(simd_choice, [&](auto simd) {
-#pragma omp for schedule(dynamic, 4096)
-            for (int64_t s = 0; s < n; ++s) {
-                const uint32_t slot = uint32_t(s);
-                if (box && grid.is_ghost(slot)) continue;
-                const uint32_t a = grid.sorted_atom[slot];
-                for_each_neighbour(simd, grid, slot, report.search_radius,
-                                   [&](uint32_t j, float, float, float, float d2) {
-                                       const uint32_t b = grid.sorted_atom[j];
-                                       if (box ? b < a : j < slot) return;
-                                       min_d2 = std::min(min_d2, d2);
-                                       // The pair's clash distance (uniform or r_a + r_b - slack).
-                                       const float limit = radius ? radius[a] + radius[b] - slack : tolerance;
-                                       if (radius ? !(limit > 0.0f) || d2 >= limit * limit : d2 >= tol2) return;
-                                       ++pairs;
-                                       std::atomic_ref<uint8_t>(in_clash[a]).store(1, std::memory_order_relaxed);
-                                       std::atomic_ref<uint8_t>(in_clash[b]).store(1, std::memory_order_relaxed);
-                                       if (keep == 0) return;
-                                       const float d = std::sqrt(d2);
-                                       ClashPair p{std::min(a, b), std::max(a, b), d, limit - d};
-                                       if (mine.size() < keep) {
-                                           mine.push_back(p);
-                                           std::push_heap(mine.begin(), mine.end(), closer);
-                                       } else if (closer(p, mine.front())) {
-                                           std::pop_heap(mine.begin(), mine.end(), closer);
-                                           mine.back() = p;
-                                           std::push_heap(mine.begin(), mine.end(), closer);
-                                       }
-                                   });
-            }
-        });
-#pragma omp critical
-        closest.insert(closest.end(), mine.begin(), mine.end());
-    }
+    const ClashScan scan{grid, report.search_radius, box != nullptr, tolerance, radius, slack, keep, threads};
+    // The pass's one SIMD dispatch (simd.hpp), outside the parallel region: clang rejects a
+    // worksharing loop inside a generic lambda.
+    ClashScanResult found = with_simd_path(simd_path(), [&](auto simd) { return scan_clashes(simd, scan, in_clash); });
+    std::vector<ClashPair>& closest = found.closest;
+    const uint64_t pairs = found.pairs;
+    const float min_d2 = found.min_d2;
     std::sort(closest.begin(), closest.end(), closer);
     if (closest.size() > keep) closest.resize(keep);
     report.closest = std::move(closest);
