@@ -238,6 +238,22 @@ inline void scan_rows_scalar(const RowRanges& rows, const RowQuery& q, Visit& vi
 }
 
 #if defined(__x86_64__)
+// One vector's per-lane differences and squared distances, stored for the visits.
+template <int Lanes>
+struct alignas(4 * Lanes) LaneValues {
+    float dx[Lanes], dy[Lanes], dz[Lanes], d2[Lanes];
+};
+
+// Visits the hits of one vector compare in ascending lane order: lane k is slot j + k.
+template <int Lanes, class Visit>
+inline void visit_lane_hits(unsigned hit, uint32_t j, const LaneValues<Lanes>& lanes, Visit& visit) {
+    while (hit) {
+        const unsigned k = unsigned(__builtin_ctz(hit));
+        hit &= hit - 1;
+        visit(j + k, lanes.dx[k], lanes.dy[k], lanes.dz[k], lanes.d2[k]);
+    }
+}
+
 // 8 candidates per compare (AVX2): lanes past the row's end and of the skipped body are masked
 // out of the loads and the compare.
 template <class Visit>
@@ -263,14 +279,10 @@ __attribute__((target("avx2"))) inline void scan_rows_avx2(const RowRanges& rows
             unsigned hit = unsigned(_mm256_movemask_ps(
                 _mm256_and_ps(_mm256_cmp_ps(d2, vr2, _CMP_LT_OQ), _mm256_castsi256_ps(other))));
             if (hit) [[unlikely]] {
-                alignas(32) float bx[8], by[8], bz[8], bd[8];
-                _mm256_store_ps(bx, ddx); _mm256_store_ps(by, ddy);
-                _mm256_store_ps(bz, ddz); _mm256_store_ps(bd, d2);
-                while (hit) {
-                    const unsigned k = unsigned(__builtin_ctz(hit));
-                    hit &= hit - 1;
-                    visit(j + k, bx[k], by[k], bz[k], bd[k]);
-                }
+                LaneValues<8> lanes;
+                _mm256_store_ps(lanes.dx, ddx); _mm256_store_ps(lanes.dy, ddy);
+                _mm256_store_ps(lanes.dz, ddz); _mm256_store_ps(lanes.d2, d2);
+                visit_lane_hits(hit, j, lanes, visit);
             }
             if (left <= 8) break;
         }
@@ -302,14 +314,10 @@ __attribute__((target("avx512f,bmi2"))) inline void scan_rows_avx512(const RowRa
                 _mm512_mul_ps(ddz, ddz));
             unsigned hit = _mm512_mask_cmp_ps_mask(other, d2, vr2, _CMP_LT_OQ);
             if (hit) [[unlikely]] {
-                alignas(64) float bx[16], by[16], bz[16], bd[16];
-                _mm512_store_ps(bx, ddx); _mm512_store_ps(by, ddy);
-                _mm512_store_ps(bz, ddz); _mm512_store_ps(bd, d2);
-                while (hit) {
-                    const unsigned k = unsigned(__builtin_ctz(hit));
-                    hit &= hit - 1;
-                    visit(j + k, bx[k], by[k], bz[k], bd[k]);
-                }
+                LaneValues<16> lanes;
+                _mm512_store_ps(lanes.dx, ddx); _mm512_store_ps(lanes.dy, ddy);
+                _mm512_store_ps(lanes.dz, ddz); _mm512_store_ps(lanes.d2, d2);
+                visit_lane_hits(hit, j, lanes, visit);
             }
             if (left <= 16) break;
         }
