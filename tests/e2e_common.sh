@@ -64,11 +64,11 @@ log, n = r["iteration_log"], r["iterations"]
 assert len(log) == n + 1, f"{len(log)} entries for {n} iterations"
 assert [e["iteration"] for e in log] == list(range(1, n + 2)), "not numbered 1 .. iterations + 1"
 for e in log:
-    assert set(e) == {"iteration", "colliding", "active_atoms", "ms"}, e
-    assert all(isinstance(e[k], int) and e[k] >= 0 for k in ("colliding", "active_atoms")), e
+    assert set(e) == {"iteration", "colliding", "out_of_place", "active_atoms", "ms"}, e
+    assert all(isinstance(e[k], int) and e[k] >= 0 for k in ("colliding", "out_of_place", "active_atoms")), e
     assert isinstance(e["ms"], (int, float)) and e["ms"] >= 0, e
 if r["converged"]:
-    assert log[-1]["colliding"] == 0, log[-1]
+    assert log[-1]["colliding"] == 0 and log[-1]["out_of_place"] == 0, log[-1]
 if len(sys.argv) > 2:
     assert log[-1]["colliding"] == r[sys.argv[2]], (log[-1], sys.argv[2], r[sys.argv[2]])
 PY

@@ -3,6 +3,7 @@
 // inside is not moved), the solver pulling rigid molecules into their regions, and Packmol's
 // Euler convention for fixed molecules against rotations composed by hand.
 #include <cmath>
+#include <cstdio>
 
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtx/rotate_vector.hpp>
@@ -169,4 +170,58 @@ TEST(PackInput, ParsesPackmolsKeywordsAndRefusesUnknownOnes) {
         EXPECT_EQ(e.line, 3);
     }
     EXPECT_THROW(parse_pack_input("output o.pdb\nstructure w.pdb\n inside box 0 0 0 1 1\nend structure\n"), PackInputError);
+}
+
+namespace {
+// A straight 10-atom rod along x (13.5 Å from its first to its last atom), as a structure file.
+PackStructureFile rod_file() {
+    PackStructureFile f;
+    f.path = "rod.xyz";
+    f.pdb = false;
+    for (int a = 0; a < 10; ++a) {
+        f.names.push_back("C");
+        f.elements.push_back("C");
+        f.x.push_back(1.5 * a);
+        f.y.push_back(0.0);
+        f.z.push_back(0.0);
+    }
+    f.conect.resize(10);
+    f.ter_after.resize(10);
+    return f;
+}
+
+// The rods of a pack scene whose first atom is at most 4 Å high and whose last is at least 16 Å
+// high, from the world coordinates (the test's own rule, not the Constraint code).
+size_t rods_upright(const PackScene& pack) {
+    std::vector<float> x, y, z;
+    world_coordinates(pack.scene, x, y, z);
+    size_t upright = 0;
+    for (size_t m = 0; m < pack.scene.molecules.size(); ++m) upright += z[10 * m] <= 4.0f && z[10 * m + 9] >= 16.0f;
+    return upright;
+}
+} // namespace
+
+TEST(PackPlacement, MoleculesWithAtomRulesStartInPosesThatSatisfyThem) {
+    // 200 rods in a 20 Å slab, their first atom below z = 4 and their last above z = 16: only
+    // rods within 27 degrees of the vertical, centred near z = 10, satisfy both. Uniform random
+    // orientations at the lattice points satisfy few; the placement's search nearly all.
+    const PackInput input = parse_pack_input(
+        "tolerance 2.0\noutput rods.xyz\nstructure rod.xyz\n  number 200\n  inside box 0. 0. 0. 80. 80. 20.\n"
+        "  atoms 1\n    below plane 0. 0. 1. 4.\n  end atoms\n  atoms 10\n    over plane 0. 0. 1. 16.\n  end atoms\n"
+        "end structure\n");
+    const std::vector<PackStructureFile> files{rod_file()};
+    const PackScene searched = build_pack_scene(input, files, 7);
+    PackPlacementSettings uniform;
+    uniform.orientation_draws = uniform.orientation_turns = 0;
+    const PackScene random = build_pack_scene(input, files, 7, uniform);
+    const size_t with_search = rods_upright(searched), without = rods_upright(random);
+    std::printf("upright rods: %zu with the search, %zu without, of 200\n", with_search, without);
+    EXPECT_GE(with_search, 190u) << "of 200";
+    EXPECT_LE(without, 60u) << "of 200";
+    // The same seed gives the same scene.
+    const PackScene again = build_pack_scene(input, files, 7);
+    for (size_t m = 0; m < searched.scene.molecules.size(); ++m) {
+        EXPECT_EQ(searched.scene.molecules[m].position, again.scene.molecules[m].position);
+        EXPECT_EQ(searched.scene.molecules[m].orientation, again.scene.molecules[m].orientation);
+    }
 }

@@ -10,6 +10,7 @@ StepStatus status(uint32_t iteration, uint32_t colliding, bool resting = false) 
     StepStatus s;
     s.iteration = iteration;
     s.colliding_molecules = colliding;
+    s.out_of_place = colliding / 2;
     s.active_atoms = 100 + iteration;
     s.resting = resting;
     return s;
@@ -26,6 +27,7 @@ TEST(IterationLog, StepsThenTheRestingStepNumberedFromOne) {
     ASSERT_EQ(j.size(), 3u);
     for (size_t i = 0; i < j.size(); ++i) EXPECT_EQ(j[i]["iteration"], i + 1);
     EXPECT_EQ(j[0]["colliding"], 30);
+    EXPECT_EQ(j[0]["out_of_place"], 15);
     EXPECT_EQ(j[0]["active_atoms"], 101);
     EXPECT_DOUBLE_EQ(j[0]["ms"].get<double>(), 2.5);
     EXPECT_EQ(j[2]["colliding"], 0);

@@ -5,7 +5,10 @@
 // as many lattice points as molecules, points near fixed molecules left out. This starts the
 // solver far closer to a packing than uniform random centres (which overlap everywhere at liquid
 // density). Orientations are uniform random (Shoemake), or drawn inside constrain_rotation's
-// bounds with Packmol's own Euler convention. Everything is driven by one seeded Random, so the
+// bounds with Packmol's own Euler convention. A molecule with rules on some of its atoms (a
+// lipid's head and tail planes or spheres) starts in the pose of least penalty of those atoms
+// among a few dozen orientations, each moved by its atoms' mean correction
+// (PackPlacementSettings), so it starts near where the rules want it. Everything is driven by one seeded Random, so the
 // scene does not depend on the thread count.
 #include <algorithm>
 #include <chrono>
@@ -313,9 +316,10 @@ bool relax_for_centre(Constraint& c, double lever) {
 // centres over the region's bounding box, then orientations.
 class GroupPlacer {
 public:
-    GroupPlacer(const PackInput& input, PackScene& pack, const std::vector<size_t>& members, Random& rng)
+    GroupPlacer(const PackInput& input, PackScene& pack, const std::vector<size_t>& members, Random& rng,
+                const PackPlacementSettings& placement_settings)
         : input(input), pack(pack), scene(pack.scene), members(members), s0(members[0]),
-          st0(input.structures[s0]), rng(rng) {
+          st0(input.structures[s0]), rng(rng), placement_settings(placement_settings) {
         for (size_t s : members) {
             reach = std::max(reach, scene.types[s].bounding_radius);
             count += input.structures[s].number;
@@ -549,8 +553,82 @@ private:
                 m.orientation = packmol_free_rotation(angle[1], angle[2], angle[0]);
             } else {
                 m.orientation = random_rotation(rng);
+                if (has_atom_rules(s)) {
+                    const StartPose pose = best_start_pose(s, m.position, m.orientation);
+                    m.position = pose.position;
+                    m.orientation = pose.orientation;
+                }
             }
         }
+    }
+
+    // Whether some constraint of structure s applies to listed atoms only (a lipid's head and
+    // tail rules): its molecules then start in the orientation that best satisfies them.
+    bool has_atom_rules(uint32_t s) const {
+        for (const auto& e : scene.type_constraints[s].entries)
+            if (!e.atoms.empty()) return true;
+        return false;
+    }
+
+    // A start pose of a molecule: its centre and orientation.
+    struct StartPose {
+        Vec3 position;
+        Quat orientation;
+        double penalty = 0; // of the listed-atom rules, at this pose
+    };
+
+    // The molecule of structure s at `position` turned by `orientation`, moved by the mean of
+    // the corrections its listed atoms need (one step, as the solver's region pushes), with
+    // Packmol's penalty of those atoms there: 0 when each is where its rule wants it.
+    StartPose settled_pose(uint32_t s, Vec3 position, Quat orientation) const {
+        const glm::mat3 turn = glm::mat3_cast(orientation);
+        const std::vector<BodyAtom>& atoms = scene.types[s].atoms;
+        const auto& entries = scene.type_constraints[s].entries;
+        Vec3 shift(0.0f);
+        uint32_t named = 0;
+        for (const auto& e : entries)
+            for (uint32_t a : e.atoms) {
+                if (a >= atoms.size()) continue;
+                shift += e.constraint.correction(position + turn * atoms[a].position, 0.0f);
+                ++named;
+            }
+        StartPose pose{position + (named ? shift / float(named) : Vec3(0.0f)), orientation, 0.0};
+        for (const auto& e : entries)
+            for (uint32_t a : e.atoms) {
+                if (a >= atoms.size()) continue;
+                const Vec3 w = pose.position + turn * atoms[a].position;
+                const double x[3] = {w.x, w.y, w.z};
+                pose.penalty += e.constraint.penalty(x);
+            }
+        return pose;
+    }
+
+    // The settled pose of least penalty among `start`, uniform random orientations, then random
+    // turns about the best so far by shrinking angles; stops at the first that satisfies every
+    // rule. Only the placement's Random is drawn, so the scene stays deterministic.
+    StartPose best_start_pose(uint32_t s, Vec3 position, Quat start) {
+        StartPose best = settled_pose(s, position, start);
+        const PackPlacementSettings& set = placement_settings;
+        for (int t = 0; t < set.orientation_draws && best.penalty > 0; ++t) {
+            const StartPose p = settled_pose(s, position, random_rotation(rng));
+            if (p.penalty < best.penalty) best = p;
+        }
+        for (int t = 0; t < set.orientation_turns && best.penalty > 0; ++t) {
+            const double angle = set.first_turn_degrees * pi / 180 *
+                                 std::pow(set.last_turn_degrees / set.first_turn_degrees,
+                                          double(t) / std::max(1, set.orientation_turns - 1));
+            const Quat turn = glm::angleAxis(float(angle), random_axis());
+            const StartPose p = settled_pose(s, position, glm::normalize(turn * best.orientation));
+            if (p.penalty < best.penalty) best = p;
+        }
+        return best;
+    }
+
+    // A uniform random unit vector.
+    Vec3 random_axis() {
+        const double z = 2 * rng.uniform() - 1, phi = 2 * pi * rng.uniform();
+        const double r = std::sqrt(std::max(0.0, 1 - z * z));
+        return Vec3(float(r * std::cos(phi)), float(r * std::sin(phi)), float(z));
     }
 
     const PackInput& input;
@@ -560,6 +638,7 @@ private:
     const size_t s0;          // the first structure: the group's region is its
     const PackStructure& st0;
     Random& rng;
+    const PackPlacementSettings& placement_settings;
     float reach = 0;          // largest molecule radius in the group
     uint64_t count = 0, atoms = 0;
     Box box;
@@ -572,7 +651,7 @@ private:
 } // namespace
 
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
-                           uint64_t seed) {
+                           uint64_t seed, const PackPlacementSettings& placement) {
     if (files.size() != input.structures.size())
         throw std::invalid_argument("build_pack_scene: one structure file per structure");
     PackScene pack;
@@ -587,7 +666,7 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     const std::vector<std::vector<size_t>> groups = region_groups(input, scene);
     Box everything;
     const bool any_bounded = bound_everything(scene, fixed_atoms, everything);
-    for (const std::vector<size_t>& members : groups) GroupPlacer(input, pack, members, rng).place(fixed_atoms, everything, any_bounded);
+    for (const std::vector<size_t>& members : groups) GroupPlacer(input, pack, members, rng, placement).place(fixed_atoms, everything, any_bounded);
     // ---- per-atom radii in molecule order ----
     pack.atom_radius.reserve(scene.atom_count());
     for (const Molecule& m : scene.molecules)

@@ -14,7 +14,7 @@ IterationLog::Callback IterationLog::recorder(const StepSolver& solver, Callback
 }
 
 void IterationLog::record(const StepStatus& s, double ms) {
-    const Entry e{s.colliding_molecules, float(ms), s.active_atoms};
+    const Entry e{s.colliding_molecules, s.out_of_place, float(ms), s.active_atoms};
     if (s.resting) {
         final_ = e;
         has_final_ = true;
@@ -27,7 +27,7 @@ void IterationLog::record(const StepStatus& s, double ms) {
 void IterationLog::finish(const StepSolver& solver, const RunResult& run) {
     if (run.converged && has_final_) return; // the resting step was recorded
     const StepStatus& s = run.final_status;
-    final_ = Entry{s.colliding_molecules, float(solver.last_profile().total()), s.active_atoms};
+    final_ = Entry{s.colliding_molecules, s.out_of_place, float(solver.last_profile().total()), s.active_atoms};
     has_final_ = true;
 }
 
@@ -36,6 +36,7 @@ nlohmann::json IterationLog::json() const {
     auto add = [&](const Entry& e) {
         out.push_back({{"iteration", out.size() + 1},
                        {"colliding", e.colliding},
+                       {"out_of_place", e.out_of_place},
                        {"active_atoms", e.active_atoms},
                        {"ms", std::round(double(e.ms) * 1000.0) / 1000.0}}); // to the microsecond
     };

@@ -22,8 +22,21 @@ namespace declash {
 // Builds the molecules, poses the fixed ones and places the free ones inside their regions.
 // Throws PackInputError for inputs that are infeasible before any work (molecules more than the
 // region holds, a fixed molecule outside the periodic box, an unbounded region, ...).
+//
+// Molecules whose constraints name some of their atoms (a lipid's head and tail rules) start in
+// the orientation that best satisfies those rules: see PackPlacementSettings.
+struct PackPlacementSettings {
+    // Uniform random orientations drawn after the first, and then random turns about the best
+    // so far, their angles shrinking geometrically from first_turn_degrees to last_turn_degrees;
+    // the best is the one of least Packmol penalty of the named atoms, and the search stops at
+    // the first that satisfies every rule. 0 and 0: the first uniform random orientation.
+    int orientation_draws = 31;
+    int orientation_turns = 32;
+    double first_turn_degrees = 30; // degrees
+    double last_turn_degrees = 2;   // degrees
+};
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
-                           uint64_t seed);
+                           uint64_t seed, const PackPlacementSettings& placement = {});
 
 // Packmol's rotation matrix for `fixed` (its eulerfixed: counter-clockwise about x by a, y by b,
 // z by g), as a quaternion (body -> world).

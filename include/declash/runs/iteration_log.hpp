@@ -1,4 +1,4 @@
-// The reports' "iteration_log": per solver step the colliding molecules, the active atoms and
+// The reports' "iteration_log": per solver step the colliding molecules, those out of place, the active atoms and
 // the step's milliseconds, collected by the runs layer through the progress callback (vesicle,
 // resolve, pack, bilayer), so the CLI's --report and the Python module's report dicts hold the
 // same log.
@@ -19,11 +19,12 @@ namespace declash {
 // and run_pack take after the cap, a stall or a stop). Entries are numbered 1, 2, ... in the
 // JSON: a run of N iterations logs N + 1 entries, the last numbered N + 1. Runs that solve again
 // (pack's --remove-unresolved) append their steps; only the last run's final entry is kept, so
-// the count stays the report's iterations + 1. 16 bytes per entry.
+// the count stays the report's iterations + 1. 24 bytes per entry.
 class IterationLog {
 public:
     struct Entry {
         uint32_t colliding = 0;    // colliding molecules the step measured (before its move)
+        uint32_t out_of_place = 0; // molecules it found outside a leeway or region (StepStatus)
         float ms = 0;              // the step's wall milliseconds (its stage profile's total)
         uint64_t active_atoms = 0; // StepStatus::active_atoms (0 where the solver does not fill it)
     };
@@ -43,7 +44,7 @@ public:
     const std::vector<Entry>& steps() const { return steps_; }
     bool has_final() const { return has_final_; }
     const Entry& final_entry() const { return final_; }
-    // [{"iteration": 1, "colliding": ..., "active_atoms": ..., "ms": ...}, ...]
+    // [{"iteration": 1, "colliding": ..., "out_of_place": ..., "active_atoms": ..., "ms": ...}, ...]
     nlohmann::json json() const;
 
 private:
