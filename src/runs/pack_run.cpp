@@ -138,25 +138,6 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     uint32_t iterations_before = 0;
     double seconds_before = 0;
     r.iteration_log = IterationLog{};
-    auto solve = [&](uint32_t stall) {
-        Solver solver(pack.scene, settings);
-        solver_threads = solver.threads();
-        r.solver_bytes = std::max(r.solver_bytes, solver.memory_bytes());
-        IterationLog::Callback continued;
-        if (progress)
-            continued = [&](const StepStatus& s, double seconds) {
-                StepStatus c = s;
-                c.iteration += iterations_before;
-                progress(c, seconds_before + seconds);
-            };
-        PackRunResult result = run_pack(solver, stall, r.iteration_log.recorder(solver, continued));
-        r.iteration_log.finish(solver, result.run);
-        iterations_before += result.run.iterations;
-        seconds_before += result.run.seconds;
-        return result;
-    };
-    PackRunResult& run = r.run;
-    run = solve(job.stall);
     // ---- the coordinates as they will be written, and Packmol's test on them ----
     std::vector<double>& x = r.x; std::vector<double>& y = r.y; std::vector<double>& z = r.z;
     std::vector<float>& fx = r.fx; std::vector<float>& fy = r.fy; std::vector<float>& fz = r.fz;
@@ -174,6 +155,30 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
         }
         return check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
     };
+    // A plain pack run may stop as soon as the coordinates as written pass Packmol's test; a
+    // bilayer's (`solved` given) may not: its lipids are also held by leaflet leeways, which
+    // Packmol's test does not judge, and `solved` edits the scene.
+    std::function<bool()> passes_test;
+    if (!solved) passes_test = [&] { return measure().passed; };
+    auto solve = [&](uint32_t stall) {
+        Solver solver(pack.scene, settings);
+        solver_threads = solver.threads();
+        r.solver_bytes = std::max(r.solver_bytes, solver.memory_bytes());
+        IterationLog::Callback continued;
+        if (progress)
+            continued = [&](const StepStatus& s, double seconds) {
+                StepStatus c = s;
+                c.iteration += iterations_before;
+                progress(c, seconds_before + seconds);
+            };
+        PackRunResult result = run_pack(solver, stall, r.iteration_log.recorder(solver, continued), passes_test);
+        r.iteration_log.finish(solver, result.run);
+        iterations_before += result.run.iterations;
+        seconds_before += result.run.seconds;
+        return result;
+    };
+    PackRunResult& run = r.run;
+    run = solve(job.stall);
     const double t_solve = elapsed();
     PackCheck& check = r.check;
     check = measure();
@@ -253,6 +258,7 @@ nlohmann::json PackRun::report(const std::string& input_name, double format_seco
     j["iterations"] = run.run.iterations;
     j["converged"] = run.run.converged;
     j["stalled"] = run.stalled;
+    j["stopped_on_packmol_test"] = run.passed_test;
     j["solve_seconds"] = run.run.seconds;
     j["seconds"] = seconds;
     j["threads"] = solver_threads;

@@ -10,7 +10,8 @@
 namespace declash {
 
 PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
-                       const std::function<void(const StepStatus&, double)>& progress) {
+                       const std::function<void(const StepStatus&, double)>& progress,
+                       const std::function<bool()>& passes_test) {
     const auto start = std::chrono::steady_clock::now();
     auto seconds = [&] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -20,10 +21,18 @@ PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
     uint32_t best_at = 0;
     StepStatus status;
     const uint32_t cap = solver.settings().max_iterations;
+    uint32_t collision_free = 0, next_test = 1; // steps with only molecules out of place
     while (solver.iterations() < cap) {
         status = solver.step();
         if (progress) progress(status, seconds());
         if (status.resting) break;
+        if (passes_test && status.colliding_molecules == 0 && ++collision_free == next_test) {
+            next_test += std::min<uint32_t>(next_test, 16);
+            if (passes_test()) {
+                r.passed_test = true;
+                break;
+            }
+        }
         const uint32_t unresolved = status.colliding_molecules + status.out_of_place;
         if (unresolved < r.best_unresolved) {
             r.best_unresolved = unresolved;

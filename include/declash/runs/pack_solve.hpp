@@ -13,13 +13,19 @@ namespace declash {
 
 // Runs the solver until the packing rests, the iteration cap, or no progress: the count of
 // molecules in clash or out of their regions has not reached a new low for `stall_iterations`.
+// With `passes_test` given, also until it returns true: it is asked after steps that found no
+// collision but molecules out of place (the solver's test of a region is stricter than Packmol's,
+// which lets an atom be up to sqrt(precision) out), at the 1st, 2nd, 4th, 8th and 16th such step
+// and every 16th after, so it costs a few checks in a tail of such steps.
 struct PackRunResult {
     RunResult run;
     bool stalled = false;      // stopped for lack of progress
+    bool passed_test = false;  // stopped because passes_test returned true
     uint32_t best_unresolved = 0; // lowest count of colliding + out-of-region molecules seen
 };
 PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
-                       const std::function<void(const StepStatus&, double seconds)>& progress);
+                       const std::function<void(const StepStatus&, double seconds)>& progress,
+                       const std::function<bool()>& passes_test = {});
 
 // Removes the molecules with gone[m] != 0 from pack (and from the per-atom x, y, z if given).
 void remove_molecules(PackScene& pack, const std::vector<uint8_t>& gone, std::vector<float>* x = nullptr,
