@@ -15,7 +15,7 @@ namespace declash {
 // molecules in clash or out of their regions has not reached a new low for `stall_iterations`.
 // With `passes_test` given, also until it returns true: it is asked after steps that found no
 // collision but molecules out of place (the solver's test of a region is stricter than Packmol's,
-// which lets an atom be up to sqrt(precision) out), at the 1st, 2nd, 4th, 8th and 16th such step
+// which passes an atom whose penalty is below precision), at the 1st, 2nd, 4th, 8th and 16th such step
 // and every 16th after, so it costs a few checks in a tail of such steps.
 struct PackRunResult {
     RunResult run;
