@@ -49,7 +49,7 @@ set(declash_engine_sources
   src/engine/random.cpp src/engine/scene.cpp src/engine/settings.cpp src/engine/simd.cpp src/engine/solver.cpp
   src/engine/springs.cpp)
 set(declash_io_sources
-  src/io/chunked_output.cpp src/io/mmcif_write.cpp src/io/number_text.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_output.cpp
+  src/io/chunked_output.cpp src/io/mmcif_write.cpp src/io/number_text.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_mmcif_read.cpp src/io/pack_output.cpp
   src/io/structure_edit.cpp src/io/structure_read.cpp)
 set(declash_builders_sources
   src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
@@ -87,7 +87,7 @@ endforeach()
 # type"); GCC accepts it. The sources that include gemmi's CIF document need nothing of C++20,
 # so under clang they alone are compiled as C++17 (the last -std option wins).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-  set_source_files_properties(src/io/mmcif_write.cpp src/io/structure_edit.cpp src/io/structure_read.cpp
+  set_source_files_properties(src/io/mmcif_write.cpp src/io/pack_mmcif_read.cpp src/io/structure_edit.cpp src/io/structure_read.cpp
                               PROPERTIES COMPILE_OPTIONS -std=c++17)
 endif()
 target_include_directories(declash_engine PRIVATE ${GEMMI_INCLUDE_DIR}) # elements.cpp: gemmi's element table

@@ -612,12 +612,7 @@ py::tuple pack(const std::string& text, const std::string& input_name, const std
         run_pack_job(r, job, {}, {});
         format = r.format;
         const WriteSettings settings{job.threads};
-        if (r.format == "mmcif") {
-            rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(),
-                                        MmcifRows::fast, settings);
-        } else {
-            rendered = render_text([&](std::FILE* f) { r.write(f, settings); });
-        }
+        rendered = render_text([&](std::FILE* f) { r.write(f, settings); });
         j = r.report(job.input_name, 0.0, 0.0);
         OutputBatch batch(r.check.passed ? overwrite : true);
         if (write) batch.add_text(r.target, rendered);

@@ -1,12 +1,13 @@
 #!/usr/bin/python3
 """Independent checker of a Packmol-style packing (does not use any declash code).
 
-Usage: pack_check.py INPUT.inp OUTPUT.pdb [--base DIR] [--json] [--tolerance-factor F]
+Usage: pack_check.py INPUT.inp OUTPUT.pdb|OUTPUT.cif [--base DIR] [--json] [--tolerance-factor F]
                      [--coord-slack S] [--rmsd-max A] [--fixed-max A] [--check-resnumbers]
 
 Reads the Packmol input itself, the structure files it names (resolved against --base, default
 the current directory, as `packmol < input_files/x.inp` run from the suite folder does) and the
-output PDB, and checks, the way Packmol 21.x defines things (src/comprest.f90, src/fparc.f90,
+output PDB (structure files and output may also be mmCIF, .cif or .mmcif, plain or .gz, read by
+gemmi's CIF parser: the _atom_site columns as the PDB columns, _cell for CRYST1), and checks, the way Packmol 21.x defines things (src/comprest.f90, src/fparc.f90,
 src/polartocart.f90, src/cenmass.f90, app/packmol.f90, src/output.f90):
 
  1. atom count = sum(number x atoms of the structure); molecules in input order, each copy with the
@@ -384,6 +385,65 @@ def read_pdb(path, want_cryst=False):
     return out
 
 
+def is_mmcif(path):
+    p = path[:-3] if path.endswith(".gz") else path
+    return p.lower().endswith((".cif", ".mmcif"))
+
+
+def read_mmcif(path, want_cryst=False):
+    """The _atom_site rows of an mmCIF (plain or .gz) as read_pdb's fields, by gemmi's CIF parser:
+    names (auth_atom_id, else label_atom_id), elements (type_symbol), resseq (auth_seq_id),
+    chain (auth_asym_id), record (group_PDB); cryst1 a CRYST1 line made of _cell.length_a..c."""
+    import gemmi
+    try:
+        block = gemmi.cif.read(path).sole_block()
+    except (RuntimeError, ValueError, OSError) as e:
+        raise UsageError(f"cannot read {path} as mmCIF: {e}")
+
+    def column(*tags):
+        for t in tags:
+            v = block.find_values("_atom_site." + t)
+            if v:
+                return [gemmi.cif.as_string(x) for x in v]
+        return None
+
+    x, y, z = column("Cartn_x"), column("Cartn_y"), column("Cartn_z")
+    if x is None:
+        raise UsageError(f"{path}: no _atom_site coordinates")
+    n = len(x)
+    try:
+        coords = np.array([x, y, z], dtype=float).T.reshape(n, 3)
+    except ValueError:
+        raise UsageError(f"{path}: cannot read the _atom_site coordinates")
+    if n and not np.all(np.isfinite(coords)):
+        raise UsageError(f"{path}: non-finite coordinates")
+
+    def as_bytes(values, default=""):
+        vals = values if values is not None else [default] * n
+        return np.array([v.encode() for v in vals], dtype=bytes)
+
+    out = {"n": n, "coords": coords,
+           "names": as_bytes(column("auth_atom_id", "label_atom_id")),
+           "elements": as_bytes(column("type_symbol")),
+           "resseq": as_bytes(column("auth_seq_id", "label_seq_id")),
+           # an empty chain ('', as gemmi writes a PDB's blank one) is PDB's blank column
+           "chain": np.array([c or b" " for c in as_bytes(column("auth_asym_id", "label_asym_id"))],
+                             dtype=bytes),
+           "record": np.array([v.encode().ljust(6) for v in (column("group_PDB") or ["ATOM"] * n)],
+                              dtype="S6")}
+    if want_cryst:
+        a, b, c = (block.find_value("_cell.length_" + k) for k in "abc")
+        out["cryst1"] = None if a is None else (
+            "CRYST1%9.3f%9.3f%9.3f" % (gemmi.cif.as_number(a), gemmi.cif.as_number(b),
+                                      gemmi.cif.as_number(c))).encode()
+    return out
+
+
+def read_structure(path, want_cryst=False):
+    """A structure file or output: mmCIF by its extension, else PDB."""
+    return read_mmcif(path, want_cryst) if is_mmcif(path) else read_pdb(path, want_cryst)
+
+
 def _isfloat(t):
     try:
         float(t)
@@ -455,7 +515,7 @@ def check(args):
     # structure files
     for s in structs:
         p = s.path if os.path.isabs(s.path) else os.path.join(args.base, s.path)
-        rec = read_pdb(p)
+        rec = read_structure(p)
         if rec["n"] == 0:
             raise UsageError(f"{p}: no ATOM/HETATM records")
         s.rec = rec
@@ -463,7 +523,7 @@ def check(args):
         for idx, _c in s.atom_constraints:
             if max(idx) > s.natoms or min(idx) < 1:
                 raise UsageError(f"{p}: atom selection {idx} outside 1..{s.natoms}")
-    out = read_pdb(args.output, want_cryst=True)
+    out = read_structure(args.output, want_cryst=True)
 
     natoms_exp = sum(s.number * s.natoms for s in structs)
     nmol_exp = sum(s.number for s in structs)

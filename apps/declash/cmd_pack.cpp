@@ -58,8 +58,7 @@ int run_pack_command(const PackOptions& o) {
     if (!check.passed) check_output_path(r.target, true);
     const double before_write = elapsed();
     OutputBatch batch(check.passed ? o.overwrite : true, WriteSettings{job.threads});
-    if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
-    else batch.add_stream(r.target, [&](std::FILE* f) { r.write(f, batch.write_settings()); });
+    batch.add_stream(r.target, [&](std::FILE* f) { r.write(f, batch.write_settings()); });
     if (!o.report.empty()) batch.add_text(o.report, r.report(job.input_name, elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const PackScene& pack = r.pack;
@@ -101,7 +100,7 @@ Subcommand add_pack_command(CLI::App& parent) {
     auto o = std::make_shared<PackOptions>();
     CLI::App* app = parent.add_subcommand("pack", "Run a Packmol input file: pack molecules into regions, clash-free");
     app->add_option("input", o->input, "Packmol input file (.inp); omitted or -: read standard input");
-    app->add_option("-o,--output", o->job.output, "Output file (overrides the input's 'output'; .pdb, .xyz or .cif)");
+    app->add_option("-o,--output", o->job.output, "Output file (overrides the input's 'output'; .pdb, .xyz or .cif, .gz compresses; else the input's filetype)");
     app->add_option("--report", o->report, "Write a JSON report");
     app->add_option("--threads", o->job.threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
     app->add_option("--max-iterations", o->job.max_iterations, "Iteration cap (0: nloop x maxit of the input, else 20000)")->capture_default_str();

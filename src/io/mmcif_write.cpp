@@ -229,40 +229,40 @@ MmcifLayout mmcif_layout(const Scene& scene) {
     return L;
 }
 
-// The text before and after the rows of _struct_asym, by gemmi's document writer from a
-// structure of one residue per residue name (chem_comp) holding an atom of each element
-// (atom_type) and the entities: every category but _struct_asym and _atom_site is what gemmi
-// writes for the whole scene. _struct_asym gets two placeholder rows where the scene has two or
-// more molecules (a loop: the rows are streamed in their place), else its real row (a pair) or
-// nothing; `after` is then empty and `before` the whole header.
-void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayout& L,
-                  std::string& before, std::string& after) {
+} // namespace
+
+std::string mmcif_quote(const std::string& value) { return gemmi::cif::quote(value); }
+
+std::string mmcif_element_symbol(const std::string& symbol) { return gemmi::Element(symbol).uname(); }
+
+void mmcif_header_text(const MmcifHeader& h, std::string& before, std::string& after) {
+    std::vector<uint8_t> element_used(size_t(gemmi::El::END), 0);
+    for (const std::string& symbol : h.elements) element_used[size_t(gemmi::Element(symbol).ordinal())] = 1;
     gemmi::Structure st;
     st.name = "declash";
-    st.info["_struct.title"] = title;
-    if (scene.periodic.enabled()) {
-        const Vec3 l = scene.periodic.length();
-        st.cell.set(l.x, l.y, l.z, 90.0, 90.0, 90.0);
+    st.info["_struct.title"] = h.title;
+    if (h.periodic) {
+        st.cell.set(h.box[0], h.box[1], h.box[2], 90.0, 90.0, 90.0);
         st.spacegroup_hm = "P 1";
     }
     st.models.emplace_back("1");
-    if (!scene.molecules.empty()) {
+    if (h.subchains > 0) {
         gemmi::Model& model = st.models.back();
         model.chains.emplace_back("A");
-        for (const std::string& name : L.entity_names) {
+        for (const std::string& name : h.entity_names) {
             gemmi::Residue res;
             res.name = name;
             model.chains.back().residues.push_back(std::move(res));
         }
-        for (size_t e = 0; e < L.element_used.size(); ++e)
-            if (L.element_used[e]) {
+        for (size_t e = 0; e < element_used.size(); ++e)
+            if (element_used[e]) {
                 gemmi::Atom a;
                 a.element = gemmi::Element(gemmi::El(e));
                 model.chains.back().residues.front().atoms.push_back(a);
             }
     }
-    for (const std::string& id : L.entity_ids) {
-        st.entities.emplace_back(id);
+    for (size_t e = 0; e < h.entity_names.size(); ++e) {
+        st.entities.emplace_back(std::to_string(e + 1));
         st.entities.back().entity_type = gemmi::EntityType::NonPolymer;
     }
     gemmi::cif::Document doc = gemmi::make_mmcif_document(st, mmcif_groups(st, false));
@@ -270,12 +270,12 @@ void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayou
     // add_struct_asym's item and place.
     gemmi::cif::Item item{gemmi::cif::LoopArg{}};
     item.loop.tags = {"_struct_asym.id", "_struct_asym.entity_id"};
-    const bool placeholder = scene.molecules.size() >= 2;
+    const bool placeholder = h.subchains >= 2;
     if (placeholder) {
         item.loop.add_row({"\x01", "\x02"});
         item.loop.add_row({"\x03", "\x04"});
-    } else if (scene.molecules.size() == 1) {
-        item.loop.add_row({mmcif_chain_name(0) + "1", gemmi::cif::quote(L.entity_ids.at(0))});
+    } else if (h.subchains == 1) {
+        item.loop.add_row({gemmi::cif::quote(h.sole_subchain), gemmi::cif::quote(h.sole_subchain_entity)});
     }
     auto at = std::find_if(block.items.begin(), block.items.end(), [](const gemmi::cif::Item& it) {
         return it.type == gemmi::cif::ItemType::Loop && !it.loop.tags.empty() &&
@@ -293,9 +293,35 @@ void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayou
     const std::string rows = "\x01 \x02\n\x03 \x04\n"; // the loop's rows and the newline after it
     const size_t p = text.find(rows);
     if (p == std::string::npos || text.find(rows, p + 1) != std::string::npos)
-        throw std::logic_error("mmcif_header: the _struct_asym placeholder rows not found once");
+        throw std::logic_error("mmcif_header_text: the _struct_asym placeholder rows not found once");
     before = text.substr(0, p);
     after = text.substr(p + rows.size());
+}
+
+namespace {
+
+// The header of a scene's mmCIF (mmcif_header_text with its entities, elements and one subchain
+// per molecule).
+void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayout& L,
+                  std::string& before, std::string& after) {
+    MmcifHeader h;
+    h.title = title;
+    h.periodic = scene.periodic.enabled();
+    if (h.periodic) {
+        const Vec3 l = scene.periodic.length();
+        h.box[0] = l.x;
+        h.box[1] = l.y;
+        h.box[2] = l.z;
+    }
+    h.entity_names = L.entity_names;
+    for (size_t e = 0; e < L.element_used.size(); ++e)
+        if (L.element_used[e]) h.elements.push_back(gemmi::Element(gemmi::El(e)).name());
+    h.subchains = scene.molecules.size();
+    if (h.subchains == 1) {
+        h.sole_subchain = mmcif_chain_name(0) + "1";
+        h.sole_subchain_entity = L.entity_ids.at(0);
+    }
+    mmcif_header_text(h, before, after);
 }
 
 const char* const atom_site_tags =

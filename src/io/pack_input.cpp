@@ -285,6 +285,7 @@ PackInput parse_pack_input(const std::string& text) {
             if (t != "pdb" && t != "xyz" && t != "tinker" && t != "mmcif" && t != "cif")
                 throw PackInputError(l.number, fmt::format("filetype '{}' is not supported (pdb, xyz, tinker or mmcif)", l.words[1]));
             in.filetype = t == "cif" ? "mmcif" : t == "tinker" ? "xyz" : t;
+            in.filetype_given = true;
             if (t == "tinker") note("tinker", "filetype tinker is read and written as plain xyz");
         } else if (k == "pbc") {
             expect_words(l, 4, "pbc LX LY LZ  or  pbc XMIN YMIN ZMIN XMAX YMAX ZMAX");
@@ -416,18 +417,45 @@ std::string element_of(const std::string& record) {
             return letters.substr(0, 2);
     return letters.substr(0, 1);
 }
+
+// The mmCIF writer's labels of a PDB record (see PackStructureFile), its residue number read.
+void add_record_labels(PackStructureFile& s, const std::string& r, long residue_number) {
+    s.residue_names.push_back(trim(r.substr(17, 4)));
+    s.residue_numbers.push_back(int(residue_number));
+    s.chains.push_back(trim(r.substr(21, 1)));
+    s.altlocs.push_back(r[16] == ' ' ? '\0' : r[16]);
+    s.insertion_codes.push_back(r[26]);
+    s.hetatm.push_back(r.compare(0, 6, "HETATM") == 0);
+    double v = 0;
+    s.occupancy.push_back(parse_double(r.substr(54, 6), v) ? float(v) : 1.0f);
+    s.b_factor.push_back(parse_double(r.substr(60, 6), v) ? float(v) : 0.0f);
+    const char digit = r[78], sign = r[79];
+    s.charges.push_back(digit >= '0' && digit <= '9' && (sign == '+' || sign == '-')
+                            ? (signed char)((sign == '-' ? -1 : 1) * (digit - '0')) : (signed char)0);
+}
 } // namespace
+
+std::string pack_structure_format(const std::string& path, const std::string& filetype) {
+    std::string name = lower(std::filesystem::path(path).filename().string());
+    if (name.size() > 3 && name.compare(name.size() - 3, 3, ".gz") == 0) name.resize(name.size() - 3);
+    const std::string ext = std::filesystem::path(name).extension().string();
+    if (ext == ".pdb" || ext == ".ent") return "pdb";
+    if (ext == ".cif" || ext == ".mmcif") return "mmcif";
+    if (ext == ".xyz") return "xyz";
+    return filetype;
+}
 
 PackStructureFile read_pack_structure(const std::string& path, const std::string& filetype,
                                       int line, bool read_conect, bool non_standard_conect) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) throw PackInputError(line, fmt::format("cannot open the structure file '{}'", path));
+    const std::string format = pack_structure_format(path, filetype);
+    if (format == "mmcif") return read_pack_mmcif(path, line, read_conect);
+    std::istringstream f(read_pack_structure_text(path, line));
     PackStructureFile s;
     s.path = path;
+    s.format = format;
     std::string raw;
     int n = 0;
-    const std::string ext = lower(std::filesystem::path(path).extension().string());
-    const bool xyz = ext == ".xyz" || (ext != ".pdb" && ext != ".ent" && filetype == "xyz");
+    const bool xyz = format == "xyz";
     if (xyz) {
         s.pdb = false;
         long count = -1;
@@ -454,6 +482,16 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
         s.residue_name = "MOL";
         s.conect.resize(s.x.size());
         s.ter_after.resize(s.x.size());
+        const size_t atoms = s.x.size();
+        s.residue_names.assign(atoms, s.residue_name);
+        s.residue_numbers.assign(atoms, 1);
+        s.chains.assign(atoms, "");
+        s.altlocs.assign(atoms, '\0');
+        s.insertion_codes.assign(atoms, ' ');
+        s.hetatm.assign(atoms, 1);
+        s.occupancy.assign(atoms, 1.0f);
+        s.b_factor.assign(atoms, 0.0f);
+        s.charges.assign(atoms, 0);
     } else {
         std::map<long, uint32_t> serial_to_atom;
         std::vector<std::pair<int, std::string>> conect_lines;
@@ -493,6 +531,7 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
                     s.residue_name = trim(r.substr(17, 4));
                 }
                 s.last_residue = int(resnum);
+                add_record_labels(s, r, resnum);
                 s.records.push_back(r);
                 s.names.push_back(trim(r.substr(12, 4)));
                 s.elements.push_back(element_of(r));

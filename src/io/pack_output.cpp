@@ -12,10 +12,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
+#include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
+#include "declash/io/mmcif_write.hpp"
 #include "declash/io/number_text.hpp"
 
 namespace declash {
@@ -149,6 +152,68 @@ void for_atoms(const std::vector<uint32_t>& first, size_t a0, size_t a1, Row&& r
 
 } // namespace
 
+std::vector<int> packmol_resnumbers(const PackInput& in, const std::vector<PackStructureFile>& files) {
+    std::vector<int> resnumbers(in.structures.size());
+    for (size_t s = 0; s < resnumbers.size(); ++s)
+        resnumbers[s] = in.structures[s].resnumbers >= 0 ? in.structures[s].resnumbers : default_resnumbers(files[s]);
+    return resnumbers;
+}
+
+std::vector<PackmolLabel> packmol_labels(const PackInput& in, const PackScene& pack,
+                                         const std::vector<PackStructureFile>& files) {
+    const Scene& scene = pack.scene;
+    const size_t ns = in.structures.size();
+    std::vector<PackmolLabel> labels(scene.molecules.size());
+    long serial = 0, irescount = 1, iimol = 0;
+    int ichain = 0;
+    // Molecules in order (a structure's copies are contiguous; some may have been removed).
+    std::vector<long> seen(ns, 0);
+    std::vector<char> even(ns, ' '), odd(ns, ' ');
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        const size_t s = pack.structure_of[m];
+        const PackStructure& st = in.structures[s];
+        const PackStructureFile& f = files[s];
+        const long nres = long(f.last_residue) - f.first_residue + 1;
+        const long imol = ++seen[s];
+        ++iimol;
+        char chain;
+        if (st.fixed) {
+            chain = st.chain; // '#': the file's own chain, per atom
+        } else if (st.chain == '#') {
+            if (imol == 1 || imol % 9999 == 1) {
+                ++ichain;
+                if (st.changechains) {
+                    odd[s] = packmol_chain_letter(ichain);
+                    ++ichain;
+                    even[s] = packmol_chain_letter(ichain);
+                } else {
+                    even[s] = odd[s] = packmol_chain_letter(ichain);
+                }
+            }
+            chain = imol % 2 == 0 ? even[s] : odd[s];
+        } else {
+            chain = st.chain;
+        }
+        labels[m] = {serial, imol, iimol, irescount, chain};
+        serial += long(f.x.size());
+        irescount += nres;
+    }
+    return labels;
+}
+
+long packmol_residue_number(int resnumbers, const PackStructure& st, const PackStructureFile& f,
+                            const PackmolLabel& L, long file_residue) {
+    long iires = 1;
+    switch (resnumbers) {
+    case 0: iires = st.fixed ? 1 : L.imol % 9999; break;
+    case 1: iires = file_residue; break;
+    case 2: iires = (file_residue - f.first_residue + L.irescount) % 9999; break;
+    case 3: iires = L.iimol % 9999; break;
+    }
+    if (!st.fixed && iires == 0) iires = 9999;
+    return iires;
+}
+
 void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
                     const std::vector<PackStructureFile>& files, const double* x, const double* y,
                     const double* z, const std::string& title, const WriteSettings& settings) {
@@ -177,56 +242,10 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
         put(out, fmt::format("CRYST1{:9.2f}{:9.2f}{:9.2f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n",
                              side[0], side[1], side[2], 90.0, 90.0, 90.0));
     }
-    // Per structure: its residue numbering and the residues its file spans.
-    const size_t ns = in.structures.size();
-    std::vector<int> resnumbers(ns);
-    for (size_t s = 0; s < ns; ++s)
-        resnumbers[s] = in.structures[s].resnumbers >= 0 ? in.structures[s].resnumbers : default_resnumbers(files[s]);
-    // Per molecule, in order: its first serial, chain letter and residue counters (cheap and
-    // sequential); then the atom records, formatted in parallel chunks and written in order.
-    struct MoleculeLabel {
-        long serial0, imol, iimol, irescount;
-        char chain;
-    };
-    std::vector<MoleculeLabel> labels(scene.molecules.size());
-    {
-        long serial = 0, irescount = 1, iimol = 0;
-        int ichain = 0;
-        // Molecules in order (a structure's copies are contiguous; some may have been removed).
-        std::vector<long> seen(ns, 0);
-        std::vector<char> even(ns, ' '), odd(ns, ' ');
-        for (size_t s = 0; s < ns; ++s)
-            if (files[s].records.empty()) throw std::runtime_error("write_pack_pdb needs PDB structure files");
-        for (size_t m = 0; m < scene.molecules.size(); ++m) {
-            const size_t s = pack.structure_of[m];
-            const PackStructure& st = in.structures[s];
-            const PackStructureFile& f = files[s];
-            const long nres = long(f.last_residue) - f.first_residue + 1;
-            const long imol = ++seen[s];
-            ++iimol;
-            char chain;
-            if (st.fixed) {
-                chain = st.chain; // '#': the file's own chain, per atom
-            } else if (st.chain == '#') {
-                if (imol == 1 || imol % 9999 == 1) {
-                    ++ichain;
-                    if (st.changechains) {
-                        odd[s] = packmol_chain_letter(ichain);
-                        ++ichain;
-                        even[s] = packmol_chain_letter(ichain);
-                    } else {
-                        even[s] = odd[s] = packmol_chain_letter(ichain);
-                    }
-                }
-                chain = imol % 2 == 0 ? even[s] : odd[s];
-            } else {
-                chain = st.chain;
-            }
-            labels[m] = {serial, imol, iimol, irescount, chain};
-            serial += long(f.x.size());
-            irescount += nres;
-        }
-    }
+    for (const PackStructureFile& f : files)
+        if (f.records.empty()) throw std::runtime_error("write_pack_pdb needs PDB structure files");
+    const std::vector<int> resnumbers = packmol_resnumbers(in, files);
+    const std::vector<PackmolLabel> labels = packmol_labels(in, pack, files);
     const std::vector<uint32_t> first = atom_offsets(scene);
     const size_t atoms = first.back();
     const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
@@ -237,18 +256,11 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
                 const uint32_t s = scene.molecules[m].type;
                 const PackStructure& st = in.structures[s];
                 const PackStructureFile& f = files[s];
-                const MoleculeLabel& L = labels[m];
+                const PackmolLabel& L = labels[m];
                 const std::string& r = f.records[a];
                 long imark = 1;
                 if (!parse_residue(r, imark)) imark = 1;
-                long iires = 1;
-                switch (resnumbers[s]) {
-                case 0: iires = st.fixed ? 1 : L.imol % 9999; break;
-                case 1: iires = imark; break;
-                case 2: iires = (imark - f.first_residue + L.irescount) % 9999; break;
-                case 3: iires = L.iimol % 9999; break;
-                }
-                if (!st.fixed && iires == 0) iires = 9999;
+                const long iires = packmol_residue_number(resnumbers[s], st, f, L, imark);
                 const char ch = st.fixed && L.chain == '#' ? r[21] : L.chain;
                 char line[96];
                 std::memcpy(line, r.compare(0, 6, "HETATM") == 0 ? "HETATM" : "ATOM  ", 6);
@@ -425,6 +437,209 @@ void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<Pac
                 text.append(line, size_t(p - line));
             },
             [](size_t) {});
+    });
+}
+
+} // namespace declash
+
+namespace declash {
+
+namespace {
+
+// What write_pack_mmcif needs of each structure file, made once per structure written.
+struct MmcifStructureLayout {
+    bool used = false;
+    std::vector<uint32_t> residue_of_atom;   // index of the atom's residue in the file
+    std::vector<std::string> entity_of_residue; // entity id of each residue
+    std::vector<std::string> head;   // per atom: " El name alt comp " (type_symbol to label_comp_id)
+    std::vector<std::string> insertion; // per atom: pdbx_PDB_ins_code
+    std::vector<std::string> tail;   // per atom: " occupancy B charge " (the columns after z)
+    std::vector<std::string> partner_comp, partner_atom; // per atom: _struct_conn's " comp " and
+                                      // " name alt symmetry" (before and after label_seq_id)
+    std::vector<std::string> chain;   // per atom: its file's chain, quoted
+    std::vector<std::pair<uint32_t, uint32_t>> bonds; // a < b, in order of the first CONECT
+};
+
+std::string residue_name_or_mol(const std::string& name) { return name.empty() ? "MOL" : name; }
+
+} // namespace
+
+void write_pack_mmcif(std::FILE* out, const PackInput& in, const PackScene& pack,
+                      const std::vector<PackStructureFile>& files, const float* x, const float* y,
+                      const float* z, const std::string& title, const WriteSettings& settings) {
+    const Scene& scene = pack.scene;
+    const size_t molecules = scene.molecules.size();
+    const std::vector<int> resnumbers = packmol_resnumbers(in, files);
+    const std::vector<PackmolLabel> labels = packmol_labels(in, pack, files);
+    // Per structure written: its residues (a new one wherever the residue number, insertion code,
+    // residue name or chain changes from the atom before), entities (one per residue name, in
+    // order of first appearance), the text of each atom's columns and its bonds.
+    std::vector<MmcifStructureLayout> layout(in.structures.size());
+    std::vector<std::string> entity_names, elements;
+    std::map<std::string, size_t> entity_of_name;
+    std::set<std::string> element_seen;
+    for (size_t m = 0; m < molecules; ++m) {
+        const uint32_t s = pack.structure_of[m];
+        MmcifStructureLayout& L = layout[s];
+        if (L.used) continue;
+        L.used = true;
+        const PackStructureFile& f = files[s];
+        const size_t atoms = f.x.size();
+        if (f.residue_names.size() != atoms)
+            throw std::logic_error("write_pack_mmcif: a structure file without its atoms' labels");
+        const bool bonds = !in.ignore_conect && in.structures[s].connect;
+        std::set<std::pair<uint32_t, uint32_t>> bonded;
+        for (size_t a = 0; a < atoms; ++a) {
+            const std::string comp = residue_name_or_mol(f.residue_names[a]);
+            const bool new_residue = a == 0 || f.residue_numbers[a] != f.residue_numbers[a - 1] ||
+                                     f.insertion_codes[a] != f.insertion_codes[a - 1] ||
+                                     f.residue_names[a] != f.residue_names[a - 1] || f.chains[a] != f.chains[a - 1];
+            if (new_residue) {
+                auto [it, added] = entity_of_name.emplace(comp, entity_names.size());
+                if (added) entity_names.push_back(comp);
+                L.entity_of_residue.push_back(std::to_string(it->second + 1));
+            }
+            L.residue_of_atom.push_back(uint32_t(L.entity_of_residue.size() - 1));
+            const std::string element = mmcif_element_symbol(f.elements[a]);
+            if (element_seen.insert(element).second) elements.push_back(element);
+            const std::string name = mmcif_quote(f.names[a]);
+            const std::string alt = f.altlocs[a] ? mmcif_quote(std::string(1, f.altlocs[a])) : ".";
+            const std::string quoted_comp = mmcif_quote(comp);
+            L.head.push_back(fmt::format(" {} {} {} {} ", element, name, alt, quoted_comp));
+            L.insertion.push_back(f.insertion_codes[a] != ' ' ? mmcif_quote(std::string(1, f.insertion_codes[a])) : "?");
+            L.tail.push_back(fmt::format(" {} {} {} ", f.occupancy[a], f.b_factor[a],
+                                         f.charges[a] ? std::to_string(int(f.charges[a])) : "?"));
+            L.partner_comp.push_back(fmt::format(" {} ", quoted_comp));
+            L.partner_atom.push_back(fmt::format(" {} {} 1_555", name, f.altlocs[a] ? alt : "?"));
+            L.chain.push_back(mmcif_quote(f.chains[a]));
+            if (bonds && a < f.conect.size())
+                for (uint32_t b : f.conect[a]) {
+                    const std::pair<uint32_t, uint32_t> pair(std::min(uint32_t(a), b), std::max(uint32_t(a), b));
+                    if (pair.first != pair.second && bonded.insert(pair).second) L.bonds.push_back(pair);
+                }
+        }
+    }
+    // Per molecule: its first residue (subchain) and first bond among all written.
+    std::vector<size_t> residue_base(molecules + 1, 0), bond_base(molecules + 1, 0);
+    for (size_t m = 0; m < molecules; ++m) {
+        const MmcifStructureLayout& L = layout[pack.structure_of[m]];
+        residue_base[m + 1] = residue_base[m] + L.entity_of_residue.size();
+        bond_base[m + 1] = bond_base[m] + L.bonds.size();
+    }
+    const size_t residues = residue_base[molecules], bonds = bond_base[molecules];
+    MmcifHeader header;
+    header.title = title;
+    header.periodic = in.periodic;
+    for (int k = 0; k < 3; ++k) header.box[k] = in.pbc_hi[k] - in.pbc_lo[k];
+    header.entity_names = entity_names;
+    header.elements = elements;
+    header.subchains = residues;
+    if (residues == 1) {
+        header.sole_subchain = mmcif_chain_name(0);
+        header.sole_subchain_entity = layout[pack.structure_of[0]].entity_of_residue[0];
+    }
+    std::string before, after;
+    mmcif_header_text(header, before, after);
+    put(out, before);
+    const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
+    // The atom's labels that depend on its molecule: residue number and chain.
+    auto residue_number = [&](size_t m, size_t a) {
+        const uint32_t s = pack.structure_of[m];
+        return packmol_residue_number(resnumbers[s], in.structures[s], files[s], labels[m], files[s].residue_numbers[a]);
+    };
+    auto chain_of = [&](size_t m, size_t a) {
+        const uint32_t s = pack.structure_of[m];
+        const char c = labels[m].chain;
+        return in.structures[s].fixed && c == '#' ? layout[s].chain[a] : mmcif_quote(std::string(1, c));
+    };
+    if (residues >= 2) {
+        write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
+            for (size_t m = c * chunk; m < std::min(molecules, (c + 1) * chunk); ++m) {
+                const MmcifStructureLayout& L = layout[pack.structure_of[m]];
+                for (size_t r = 0; r < L.entity_of_residue.size(); ++r) {
+                    text += mmcif_chain_name(residue_base[m] + r);
+                    text += ' ';
+                    text += L.entity_of_residue[r];
+                    text += '\n';
+                }
+            }
+        });
+        put(out, after);
+    }
+    put(out, "\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.type_symbol\n_atom_site.label_atom_id"
+             "\n_atom_site.label_alt_id\n_atom_site.label_comp_id\n_atom_site.label_asym_id"
+             "\n_atom_site.label_entity_id\n_atom_site.label_seq_id\n_atom_site.pdbx_PDB_ins_code"
+             "\n_atom_site.Cartn_x\n_atom_site.Cartn_y\n_atom_site.Cartn_z\n_atom_site.occupancy"
+             "\n_atom_site.B_iso_or_equiv\n_atom_site.pdbx_formal_charge\n_atom_site.auth_seq_id"
+             "\n_atom_site.auth_asym_id\n_atom_site.pdbx_PDB_model_num");
+    const std::vector<uint32_t> first = atom_offsets(scene);
+    const size_t atoms = first.back();
+    write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
+        std::string subchain, number;
+        size_t subchain_of = SIZE_MAX;
+        for_atoms(first, c * chunk, std::min(atoms, (c + 1) * chunk),
+            [&](size_t m, size_t a, size_t atom) {
+                const uint32_t s = pack.structure_of[m];
+                const MmcifStructureLayout& L = layout[s];
+                const size_t residue = residue_base[m] + L.residue_of_atom[a];
+                if (residue != subchain_of) {
+                    subchain_of = residue;
+                    subchain = mmcif_chain_name(residue);
+                    number = std::to_string(residue_number(m, a));
+                }
+                char coordinates[3 * 40];
+                char* p = coordinates;
+                p = put_cif_float(p, x[atom]);
+                *p++ = ' ';
+                p = put_cif_float(p, y[atom]);
+                *p++ = ' ';
+                p = put_cif_float(p, z[atom]);
+                text += files[s].hetatm[a] ? "\nHETATM " : "\nATOM ";
+                text += std::to_string(atom + 1);
+                text += L.head[a];
+                text += subchain;
+                text += ' ';
+                text += L.entity_of_residue[L.residue_of_atom[a]];
+                text += ' ';
+                text += number;
+                text += ' ';
+                text += L.insertion[a];
+                text += ' ';
+                text.append(coordinates, size_t(p - coordinates));
+                text += L.tail[a];
+                text += number;
+                text += ' ';
+                text += chain_of(m, a);
+                text += " 1";
+            },
+            [](size_t) {});
+    });
+    put(out, "\n");
+    if (bonds == 0) return;
+    put(out, "\nloop_\n_struct_conn.id\n_struct_conn.conn_type_id\n_struct_conn.ptnr1_label_asym_id"
+             "\n_struct_conn.ptnr1_label_comp_id\n_struct_conn.ptnr1_label_seq_id\n_struct_conn.ptnr1_label_atom_id"
+             "\n_struct_conn.pdbx_ptnr1_label_alt_id\n_struct_conn.ptnr1_symmetry\n_struct_conn.ptnr2_label_asym_id"
+             "\n_struct_conn.ptnr2_label_comp_id\n_struct_conn.ptnr2_label_seq_id\n_struct_conn.ptnr2_label_atom_id"
+             "\n_struct_conn.pdbx_ptnr2_label_alt_id\n_struct_conn.ptnr2_symmetry\n");
+    write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
+        for (size_t m = c * chunk; m < std::min(molecules, (c + 1) * chunk); ++m) {
+            const MmcifStructureLayout& L = layout[pack.structure_of[m]];
+            auto partner = [&](uint32_t a) { // "subchain comp seq name alt 1_555"
+                text += mmcif_chain_name(residue_base[m] + L.residue_of_atom[a]);
+                text += L.partner_comp[a];
+                text += std::to_string(residue_number(m, a));
+                text += L.partner_atom[a];
+            };
+            for (size_t b = 0; b < L.bonds.size(); ++b) {
+                text += "covale";
+                text += std::to_string(bond_base[m] + b + 1);
+                text += " covale ";
+                partner(L.bonds[b].first);
+                text += ' ';
+                partner(L.bonds[b].second);
+                text += '\n';
+            }
+        }
     });
 }
 

@@ -1,6 +1,7 @@
 // Reading molecules and atom tables from PDB/mmCIF files (plain or gzip) through gemmi, and
 // the checks of an input path. Writing is in output_files.cpp (files, gzip) and mmcif_write.cpp.
 #include "declash/io/structure_io.hpp"
+#include "structure_read_gemmi.hpp"
 
 #include <gemmi/fileutil.hpp>
 #include <gemmi/gz.hpp>
@@ -114,11 +115,9 @@ void note(std::vector<std::string>* notes, const std::string& text) {
     if (notes) notes->push_back(text);
 }
 
-// Reads a PDB or mmCIF file (plain or gzip) with gemmi, refusing what cannot be read with a
-// message naming the file, and noting (in `notes`) what was inferred: elements from atom names,
-// a PDB file that ends without END.
-gemmi::Structure read_structure_checked(const std::string& path,
-                                        std::vector<std::string>* notes = nullptr) {
+} // namespace
+
+gemmi::Structure read_structure_checked(const std::string& path, std::vector<std::string>* notes) {
     check_input_file(path);
     gemmi::MaybeGzipped input(path);
     gemmi::CharArray text;
@@ -183,6 +182,8 @@ gemmi::Structure read_structure_checked(const std::string& path,
                         "radius 1.0 Å");
     return st;
 }
+
+namespace {
 
 // Keeps, in every residue, the atoms without an alternate location and those of the first
 // alternate location that residue uses; returns how many atoms were dropped. (gemmi's

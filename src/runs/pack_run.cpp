@@ -16,14 +16,13 @@
 namespace declash {
 
 namespace {
-std::string output_format(const std::string& path, const std::string& filetype) {
-    std::string p = path;
-    if (p.size() > 3 && p.compare(p.size() - 3, 3, ".gz") == 0) p.resize(p.size() - 3);
-    const std::string ext = std::filesystem::path(p).extension().string();
-    if (ext == ".cif" || ext == ".mmcif") return "mmcif";
-    if (ext == ".xyz") return "xyz";
-    if (ext == ".pdb" || ext == ".ent") return "pdb";
-    return filetype;
+// The output's format: its extension's (.pdb/.ent, .cif/.mmcif, .xyz, each also with .gz), else
+// the input's `filetype` (Packmol's rule), else the first structure file's format.
+std::string output_format(const std::string& path, const PackInput& in) {
+    const std::string by_name = pack_structure_format(path, "");
+    if (!by_name.empty()) return by_name;
+    if (in.filetype_given) return in.filetype;
+    return pack_structure_format(in.structures.at(0).path, in.filetype);
 }
 
 nlohmann::json violation_json(const PackViolation& v, const PackScene& pack, const PackInput& in) {
@@ -57,7 +56,7 @@ PackRun prepare_pack_job(const PackJob& job) {
         r.input = parse_pack_input(job.text + "\noutput " + job.output + "\n");
     }
     r.output = job.output.empty() ? r.input.output : job.output;
-    r.format = output_format(r.output, r.input.filetype);
+    r.format = output_format(r.output, r.input);
     r.target = r.output;
     return r;
 }
@@ -87,6 +86,7 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
         } catch (const PackInputError& e) {
             throw std::runtime_error(input_name + ": " + e.what());
         }
+        for (const std::string& n : files.back().notes) tell("note: " + n);
         if (r.format == "pdb" && !files.back().pdb)
             throw std::runtime_error(fmt::format("{}: line {}: PDB output needs PDB structure files ('{}' is xyz); write .xyz or .cif", input_name, st.line, st.path));
     }
@@ -232,6 +232,7 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
 
 void PackRun::write(std::FILE* out, const WriteSettings& settings) const {
     if (format == "pdb") write_pack_pdb(out, input, pack, files, x.data(), y.data(), z.data(), title, settings);
+    else if (format == "mmcif") write_pack_mmcif(out, input, pack, files, fx.data(), fy.data(), fz.data(), title, settings);
     else write_pack_xyz(out, pack, files, x.data(), y.data(), z.data(), title, settings);
 }
 

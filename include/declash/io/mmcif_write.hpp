@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "declash/engine/scene.hpp"
 #include "declash/io/chunked_output.hpp"
@@ -19,6 +20,27 @@ enum class MmcifRows { fast, gemmi };
 // The name of the index-th chain of a written scene (9,999 residues a chain): A..Z, a..z, then
 // two letters, three, ...; never a digit, so chain name + residue number is a unique subchain id.
 std::string mmcif_chain_name(size_t index);
+
+// The header of declash's mmCIF files, by gemmi's document writer (entry, one non-polymer entity
+// per residue name with ids "1", "2", ..., struct title, chem_comp, atom_type of the elements,
+// the cell and symmetry P 1 of a periodic box), with a _struct_asym loop whose rows the caller
+// streams between `before` and `after` when there are 2 or more subchains (with one: its row is
+// in `before`, `after` is empty; with none: no rows).
+struct MmcifHeader {
+    std::string title;
+    bool periodic = false;
+    double box[3] = {0, 0, 0};              // the periodic box's edges (Å)
+    std::vector<std::string> entity_names;  // residue name of each entity, in entity order
+    std::vector<std::string> elements;      // element symbols used (any order)
+    size_t subchains = 0;
+    std::string sole_subchain, sole_subchain_entity; // the row when there is one subchain
+};
+void mmcif_header_text(const MmcifHeader& header, std::string& before, std::string& after);
+
+// A CIF value as gemmi's writer quotes it (gemmi::cif::quote).
+std::string mmcif_quote(const std::string& value);
+// The _atom_site.type_symbol gemmi writes for an element symbol (upper case; X when unknown).
+std::string mmcif_element_symbol(const std::string& symbol);
 
 // Streams the scene as mmCIF to `out`: one residue per molecule (chains of at most 9999
 // residues), one entity per residue name, the original atom names and elements, and exactly the

@@ -3,8 +3,8 @@
 //
 //   parse_pack_input    the .inp text -> PackInput (every keyword of Packmol's parser is known;
 //                       an unknown one or a malformed line is a PackInputError with its line)
-//   read_pack_structure a structure file (PDB or xyz) -> PackStructureFile (records kept
-//                       verbatim for the writer, CONECT as Packmol stores it)
+//   read_pack_structure a structure file (PDB, mmCIF or xyz; plain or gzip) -> PackStructureFile
+//                       (PDB records kept verbatim for the writer, CONECT as Packmol stores it)
 #pragma once
 
 #include <cstdint>
@@ -57,7 +57,8 @@ struct PackInput {
     uint64_t seed = 1234567;    // Packmol's default seed
     bool seed_from_clock = false; // `seed -1`
     std::string output;         // `output`
-    std::string filetype = "pdb"; // pdb, xyz (tinker) or mmcif (declash's extension)
+    std::string filetype = "pdb"; // pdb, xyz (tinker) or mmcif
+    bool filetype_given = false;  // `filetype` is in the input (else pdb, Packmol's default)
     bool periodic = false;      // `pbc`
     double pbc_lo[3] = {0, 0, 0}, pbc_hi[3] = {0, 0, 0};
     bool avoid_overlap = true;
@@ -74,26 +75,53 @@ struct PackInput {
 // Parses Packmol's input text (comments start with #; keywords are case-insensitive).
 PackInput parse_pack_input(const std::string& text);
 
+// The format a structure file is read in: by its extension (.pdb/.ent, .cif/.mmcif, .xyz, each
+// also with .gz), else by `filetype` ("pdb", "mmcif" or "xyz"), as Packmol reads every file as
+// its filetype.
+std::string pack_structure_format(const std::string& path, const std::string& filetype);
+
 // A structure file, as Packmol reads it.
 struct PackStructureFile {
     std::string path;                 // resolved path
-    std::vector<std::string> records; // PDB: each ATOM/HETATM line padded to 80 columns
+    std::string format = "pdb";       // "pdb", "mmcif" or "xyz"
+    std::vector<std::string> records; // PDB: each ATOM/HETATM line padded to 80 columns (mmCIF:
+                                      // made from its atoms; xyz: none)
     std::vector<std::string> elements;// element symbols (PDB columns 77-78, else from the name)
     std::vector<std::string> names;   // atom names (xyz: the element)
     std::vector<double> x, y, z;      // Å, as in the file
     std::vector<std::vector<uint32_t>> conect; // per atom: bonded atoms (0-based), in record order
+                                      // (mmCIF: from its covalent _struct_conn rows)
     std::vector<std::string> ter_after; // per atom: "TER" when a TER record follows (amber_ter_preserve)
+    // Per atom, what the mmCIF writer labels it with (PDB: from the record's columns; xyz: MOL 1):
+    std::vector<std::string> residue_names; // PDB columns 18-21 trimmed; mmCIF label_comp_id
+    std::vector<int> residue_numbers; // PDB columns 23-26 (1 when unreadable); mmCIF auth_seq_id
+    std::vector<std::string> chains;  // PDB column 22 trimmed; mmCIF auth_asym_id
+    std::vector<char> altlocs;        // PDB column 17; '\0': none
+    std::vector<char> insertion_codes;// PDB column 27; ' ': none
+    std::vector<uint8_t> hetatm;      // 1: HETATM (xyz: every atom)
+    std::vector<float> occupancy, b_factor; // PDB columns 55-60, 61-66 (1 and 0 when blank)
+    std::vector<signed char> charges; // PDB columns 79-80 ("2+", "1-"); 0: none
     double cell[2] = {0, 0};          // PDB: Å, the a and b edges of a CRYST1 record before the
                                       // first atom (0 when there is none or it does not parse)
     std::string residue_name;         // of the first atom
     int first_residue = 1, last_residue = 1; // PDB residue numbers of the first and last atom
-    bool pdb = true;
+    bool pdb = true;                  // records are there (PDB or mmCIF): a PDB can be written
+    std::vector<std::string> notes;   // what reading inferred (mmCIF: elements from names, ...)
 };
 
-// Reads a PDB (ATOM/HETATM columns 31-54) or xyz file. Throws PackInputError(line) with the
-// structure's input line for a missing, empty, truncated or non-finite file.
+// Reads a PDB (ATOM/HETATM columns 31-54), mmCIF (through gemmi: the first model, every atom
+// of it) or xyz file, plain or gzip, in the format pack_structure_format gives. Throws
+// PackInputError(line) with the structure's input line for a missing, empty, truncated,
+// malformed or non-finite file.
 PackStructureFile read_pack_structure(const std::string& path, const std::string& filetype,
                                       int input_line, bool read_conect, bool non_standard_conect);
+
+// The mmCIF part of read_pack_structure (src/io/pack_structure_mmcif.cpp, where gemmi is).
+PackStructureFile read_pack_mmcif(const std::string& path, int input_line, bool read_conect);
+
+// The text of a structure file, decompressed when it is gzip (a PackInputError(input_line) when it
+// cannot be read).
+std::string read_pack_structure_text(const std::string& path, int input_line);
 
 // Where a path in the input is looked for: as given (relative to the working directory, as
 // Packmol does), then relative to the input file's folder. Empty when neither exists.

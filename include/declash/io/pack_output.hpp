@@ -44,6 +44,37 @@ void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<Pac
                     const double* x, const double* y, const double* z, const std::string& title,
                     const WriteSettings& settings = {});
 
+// Packmol's labels of a molecule (its output.f90), the same for every format written: the
+// 0-based serial of its first atom, its copy number within its structure (imol, 1-based), its
+// number among all molecules (iimol), its structure's residue counter (irescount, for
+// resnumbers 2) and its chain letter ('#': a fixed structure without `chain` keeps its file's
+// chain, atom by atom). In molecule order.
+struct PackmolLabel {
+    long serial0, imol, iimol, irescount;
+    char chain;
+};
+std::vector<PackmolLabel> packmol_labels(const PackInput& input, const PackScene& pack,
+                                         const std::vector<PackStructureFile>& files);
+// Per structure, its `resnumbers` (given, else default_resnumbers).
+std::vector<int> packmol_resnumbers(const PackInput& input, const std::vector<PackStructureFile>& files);
+// Packmol's residue number for an atom of molecule `label` whose file residue number is
+// `file_residue`, under `resnumbers` 0..3 (wrapping at 9,999 as Packmol's i4 does).
+long packmol_residue_number(int resnumbers, const PackStructure& structure,
+                            const PackStructureFile& file, const PackmolLabel& label, long file_residue);
+
+// Streams mmCIF: the atoms labelled as the PDB writer labels them
+// (packmol_labels: chains, residue numbers per resnumbers), each residue of the structure files
+// its own subchain (label_asym_id) of a non-polymer entity per residue name, the files' atom
+// names, elements, alternate locations, insertion codes, occupancies and B factors, label_seq_id
+// and auth_seq_id the residue number, and the structure files' bonds (CONECT, or an mmCIF's
+// covalent _struct_conn; none under ignore_conect or `connect no`) as _struct_conn rows of
+// conn_type_id covale, partners by label_asym_id, label_seq_id and atom name (as OpenMM's
+// PDBxFile reads them). Coordinates as given (floats of the rounded values), by gemmi's format.
+// Chunked as write_pack_pdb.
+void write_pack_mmcif(std::FILE* out, const PackInput& input, const PackScene& pack,
+                      const std::vector<PackStructureFile>& files, const float* x, const float* y,
+                      const float* z, const std::string& title, const WriteSettings& settings = {});
+
 // Packmol's chain letter for a 1-based chain counter: A..Z, 1..9, 0, then '#'.
 char packmol_chain_letter(int counter);
 

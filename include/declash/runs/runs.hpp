@@ -212,7 +212,7 @@ struct PackRun {
     std::vector<std::string> removed;    // "file copy N" of molecules removed
     size_t molecules_requested = 0, atoms_requested = 0;
     double phase[4] = {0, 0, 0, 0};      // seconds: read, place, solve, check
-    // Writes the PDB or xyz text (mmCIF: OutputBatch::add_scene_mmcif with pack.scene and fx..).
+    // Writes the output in `format`: PDB, xyz or mmCIF (write_pack_mmcif, from fx, fy, fz).
     void write(std::FILE* out, const WriteSettings& settings = {}) const;
     nlohmann::json report(const std::string& input_name, double format_seconds, double seconds) const;
 };
