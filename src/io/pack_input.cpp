@@ -573,7 +573,13 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
             }
         }
     }
-    if (s.x.empty()) throw PackInputError(line, fmt::format("the structure file '{}' has no atoms", path));
+    s.element_symbols = s.pdb ? gemmi_pdb_elements(s.records) : s.elements;
+    if (s.x.empty()) {
+        const bool by_filetype = pack_structure_format(path, "").empty();
+        throw PackInputError(line, fmt::format("the structure file '{}' has no atoms{}", path, by_filetype
+            ? fmt::format(" (read as {}, the input's filetype: its extension is not .pdb/.ent, .cif/.mmcif or .xyz)",
+                          format == "xyz" ? "xyz" : "PDB") : ""));
+    }
     return s;
 }
 

@@ -3,10 +3,12 @@
 // read_pack_structure in pack_input.hpp).
 #include <gemmi/gz.hpp>
 #include <gemmi/model.hpp>
+#include <gemmi/pdb.hpp>
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <unordered_map>
 
 #include <fmt/format.h>
@@ -17,6 +19,8 @@
 namespace declash {
 
 std::string read_pack_structure_text(const std::string& path, int input_line) {
+    std::error_code ec;
+    if (std::filesystem::file_size(path, ec) == 0 && !ec) return ""; // refused as "has no atoms"
     gemmi::MaybeGzipped input(path);
     try {
         const gemmi::CharArray text = gemmi::read_into_buffer(input);
@@ -26,6 +30,20 @@ std::string read_pack_structure_text(const std::string& path, int input_line) {
             ? fmt::format("cannot decompress the structure file '{}' (a truncated or damaged gzip file?)", path)
             : fmt::format("cannot open the structure file '{}'", path));
     }
+}
+
+std::vector<std::string> gemmi_pdb_elements(const std::vector<std::string>& records) {
+    std::string text;
+    for (const std::string& r : records) text += r + "\n";
+    const gemmi::Structure st = gemmi::read_pdb_from_memory(text.data(), text.size(), "records");
+    std::vector<std::string> elements;
+    if (!st.models.empty())
+        for (const gemmi::Chain& chain : st.models[0].chains)
+            for (const gemmi::Residue& res : chain.residues)
+                for (const gemmi::Atom& a : res.atoms) elements.push_back(a.element.name());
+    if (elements.size() != records.size())
+        throw std::logic_error("gemmi_pdb_elements: gemmi read another number of atoms");
+    return elements;
 }
 
 namespace {
@@ -59,7 +77,7 @@ PackStructureFile read_pack_mmcif(const std::string& path, int line, bool read_c
     s.format = "mmcif";
     gemmi::Structure st;
     try {
-        st = read_structure_checked(path, &s.notes);
+        st = read_structure_checked(path, &s.notes, /*infer_elements=*/false);
     } catch (const std::exception& e) {
         throw PackInputError(line, e.what());
     }
@@ -77,6 +95,7 @@ PackStructureFile read_pack_mmcif(const std::string& path, int line, bool read_c
                 s.records.push_back(pdb_record(chain, res, a));
                 s.names.push_back(a.name);
                 s.elements.push_back(a.element.name());
+                s.element_symbols.push_back(a.element.name());
                 s.x.push_back(a.pos.x);
                 s.y.push_back(a.pos.y);
                 s.z.push_back(a.pos.z);

@@ -471,8 +471,8 @@ void write_pack_mmcif(std::FILE* out, const PackInput& in, const PackScene& pack
     const size_t molecules = scene.molecules.size();
     const std::vector<int> resnumbers = packmol_resnumbers(in, files);
     const std::vector<PackmolLabel> labels = packmol_labels(in, pack, files);
-    // Per structure written: its residues (a new one wherever the residue number, insertion code,
-    // residue name or chain changes from the atom before), entities (one per residue name, in
+    // Per structure written: its residues (a new one wherever the written residue number, the
+    // insertion code, the residue name or the written chain changes from the atom before), entities (one per residue name, in
     // order of first appearance), the text of each atom's columns and its bonds.
     std::vector<MmcifStructureLayout> layout(in.structures.size());
     std::vector<std::string> entity_names, elements;
@@ -485,22 +485,28 @@ void write_pack_mmcif(std::FILE* out, const PackInput& in, const PackScene& pack
         L.used = true;
         const PackStructureFile& f = files[s];
         const size_t atoms = f.x.size();
-        if (f.residue_names.size() != atoms)
+        if (f.residue_names.size() != atoms || f.element_symbols.size() != atoms)
             throw std::logic_error("write_pack_mmcif: a structure file without its atoms' labels");
         const bool bonds = !in.ignore_conect && in.structures[s].connect;
+        // The residues as written: the residue number follows the file's under resnumbers 1
+        // and 2 (else it is one number per molecule), the chain is the file's only for a fixed
+        // structure without `chain`.
+        const bool numbers_from_file = resnumbers[s] == 1 || resnumbers[s] == 2;
+        const bool chains_from_file = in.structures[s].fixed && in.structures[s].chain == '#';
         std::set<std::pair<uint32_t, uint32_t>> bonded;
         for (size_t a = 0; a < atoms; ++a) {
             const std::string comp = residue_name_or_mol(f.residue_names[a]);
-            const bool new_residue = a == 0 || f.residue_numbers[a] != f.residue_numbers[a - 1] ||
+            const bool new_residue = a == 0 || (numbers_from_file && f.residue_numbers[a] != f.residue_numbers[a - 1]) ||
                                      f.insertion_codes[a] != f.insertion_codes[a - 1] ||
-                                     f.residue_names[a] != f.residue_names[a - 1] || f.chains[a] != f.chains[a - 1];
+                                     f.residue_names[a] != f.residue_names[a - 1] ||
+                                     (chains_from_file && f.chains[a] != f.chains[a - 1]);
             if (new_residue) {
                 auto [it, added] = entity_of_name.emplace(comp, entity_names.size());
                 if (added) entity_names.push_back(comp);
                 L.entity_of_residue.push_back(std::to_string(it->second + 1));
             }
             L.residue_of_atom.push_back(uint32_t(L.entity_of_residue.size() - 1));
-            const std::string element = mmcif_element_symbol(f.elements[a]);
+            const std::string element = mmcif_element_symbol(f.element_symbols[a]);
             if (element_seen.insert(element).second) elements.push_back(element);
             const std::string name = mmcif_quote(f.names[a]);
             const std::string alt = f.altlocs[a] ? mmcif_quote(std::string(1, f.altlocs[a])) : ".";

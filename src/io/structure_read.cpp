@@ -117,7 +117,8 @@ void note(std::vector<std::string>* notes, const std::string& text) {
 
 } // namespace
 
-gemmi::Structure read_structure_checked(const std::string& path, std::vector<std::string>* notes) {
+gemmi::Structure read_structure_checked(const std::string& path, std::vector<std::string>* notes,
+                                        bool infer_elements) {
     check_input_file(path);
     gemmi::MaybeGzipped input(path);
     gemmi::CharArray text;
@@ -159,7 +160,7 @@ gemmi::Structure read_structure_checked(const std::string& path, std::vector<std
         for (gemmi::Chain& ch : model.chains)
             for (gemmi::Residue& r : ch.residues)
                 for (gemmi::Atom& a : r.atoms) {
-                    if (a.element != gemmi::El::X) continue;
+                    if (a.element != gemmi::El::X || !infer_elements) continue;
                     a.element = element_from_atom_name(a.name, cache);
                     if (a.element == gemmi::El::X) {
                         ++unknown;

@@ -12,8 +12,10 @@ namespace declash {
 
 // Reads a PDB or mmCIF file (plain or gzip; the format from the content) with gemmi, refusing
 // (std::runtime_error) what cannot be read with a message naming the file, and noting (in
-// `notes`) what was inferred: elements from atom names, a PDB file that ends without END.
+// `notes`) what was inferred: elements from atom names (unless infer_elements is false: then an
+// unknown element stays X, as the file has it), a PDB file that ends without END.
 gemmi::Structure read_structure_checked(const std::string& path,
-                                        std::vector<std::string>* notes = nullptr);
+                                        std::vector<std::string>* notes = nullptr,
+                                        bool infer_elements = true);
 
 } // namespace declash

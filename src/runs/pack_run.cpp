@@ -21,6 +21,11 @@ namespace {
 std::string output_format(const std::string& path, const PackInput& in) {
     const std::string by_name = pack_structure_format(path, "");
     if (!by_name.empty()) return by_name;
+    std::string name = std::filesystem::path(path).filename().string();
+    if (name.size() > 3 && name.compare(name.size() - 3, 3, ".gz") == 0) name.resize(name.size() - 3);
+    const std::string ext = std::filesystem::path(name).extension().string();
+    if (!ext.empty())
+        throw std::runtime_error(fmt::format("{}: the output's extension '{}' is not one declash pack writes (.pdb/.ent, .cif/.mmcif or .xyz, each optionally .gz)", path, ext));
     if (in.filetype_given) return in.filetype;
     return pack_structure_format(in.structures.at(0).path, in.filetype);
 }

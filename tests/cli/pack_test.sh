@@ -4,6 +4,7 @@
 # scipy, none of declash's code).
 # Usage: pack_test.sh PATH/TO/declash CASE
 #   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input
+#         | formats_benzene2 | formats_mixture | formats_solvprotein | formats_water_box_pbc
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -220,6 +221,19 @@ bad_input)
         check_bad fixed_number "fixed structure must have 'number 1'"
     printf 'tolerance 2.0\noutput out.pdb\npbc 10 10\nstructure w.pdb\n  number 2\nend structure\n' |
         check_bad pbc_numbers "'pbc' is incomplete|'pbc' takes 3 numbers"
+    # mmCIF structure files (gemmi reads them): malformed, without atoms, non-finite; a file
+    # whose extension is none of the formats is read as the filetype and refused if it is not;
+    # an output name whose extension declash does not write.
+    printf 'data_x\nloop_\n_atom_site.id\n_atom_site.Cartn_x\n1 2 3\n' > malformed.cif
+    printf 'data_x\n_entry.id x\n' > nomodel.cif
+    printf 'data_x\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.type_symbol\n_atom_site.label_atom_id\n_atom_site.label_alt_id\n_atom_site.label_comp_id\n_atom_site.label_asym_id\n_atom_site.label_seq_id\n_atom_site.Cartn_x\n_atom_site.Cartn_y\n_atom_site.Cartn_z\n_atom_site.occupancy\n_atom_site.B_iso_or_equiv\n_atom_site.auth_seq_id\n_atom_site.auth_asym_id\nHETATM 1 O O . HOH A 1 0.0 nan 0.0 1 0 1 A\n' > nan.cif
+    printf '@<TRIPOS>MOLECULE\nwater\n' > w.mol2
+    body malformed.cif 10 'inside box 0 0 0 20 20 20' | check_bad malformed_mmcif "line 3: malformed.cif: cannot read as PDB or mmCIF: .*Wrong number of values"
+    body nomodel.cif 10 'inside box 0 0 0 20 20 20' | check_bad mmcif_without_atoms "line 3: nomodel.cif: no atoms found"
+    body nan.cif 10 'inside box 0 0 0 20 20 20' | check_bad nan_mmcif "line 3: 'nan.cif': atom 1 .*not finite"
+    body w.mol2 10 'inside box 0 0 0 20 20 20' | check_bad unknown_extension "line 3: the structure file 'w.mol2' has no atoms \(read as PDB, the input's filetype: its extension is not"
+    body w.pdb 10 'inside box 0 0 0 20 20 20' | sed 's/^output out.pdb/output out.gro/' |
+        check_bad unknown_output_extension "out.gro: the output's extension '.gro' is not one declash pack writes"
     # An existing output is kept without --overwrite.
     body w.pdb 4 'inside box 0 0 0 20 20 20' > ok.inp
     echo keep > out.pdb
@@ -234,6 +248,86 @@ bad_input)
     sed 's/^tolerance 2.0/tolerance 2.0\nmovefrac 0.05\ndiscale 1.5/' ok.inp > tune.inp
     "$DECLASH" pack tune.inp -o tune.pdb 2> err.txt || fail "tuning keywords: exit $?"
     grep -q "'movefrac' tunes Packmol's optimiser" err.txt || fail "tuning keywords: no note"
+    echo "PASS [$CASE]"
+    ;;
+formats_*)
+    # The same packings from PDB structure files, from mmCIF files that gemmi converts them to
+    # here (with a _struct_conn row per CONECT bond; one input gzipped) and from xyz files:
+    # identical coordinates. The mmCIF output (from either) passes the independent checker, and
+    # per atom it holds the PDB output's coordinates, names, elements, chains and residue
+    # numbers, and its bonds as _struct_conn rows (tests/cli/pack_formats_check.py: by gemmi's
+    # CIF parser, and OpenMM's PDBxFile where atom names are unique within residues).
+    need_suite
+    need_checker
+    "$PYTHON" -c 'import openmm.app' 2>/dev/null || skip "the check needs python3-simtk (OpenMM)"
+    FORMATS="$HERE/pack_formats_check.py"
+    CONVERT="$HERE/convert_structures.py"
+    # One input per case (each within the suite's time): formats_benzene2 (bonds atom by atom,
+    # then the output's format rules), formats_mixture (two structures), formats_solvprotein (a
+    # fixed protein: its file's chain; resnumbers 2; gzipped mmCIF), formats_water_box_pbc (_cell).
+    for name in ${CASE#formats_}; do
+        [[ -f $SUITE/input_files/$name.inp ]] || fail "no suite input $name"
+        mkdir -p "$T/$name"
+        # solvprotein takes its seed from the clock (seed -1): a fixed one, so runs compare.
+        sed 's/^seed -1/seed 5/' "$SUITE/input_files/$name.inp" > "$T/$name/pdb.inp"
+        zip=""
+        [[ $name == solvprotein ]] && zip=--gzip
+        (cd "$SUITE" && "$PYTHON" "$CONVERT" "$T/$name/pdb.inp" . "$T/$name" $zip)
+        for from in pdb cif; do
+            for to in pdb cif; do
+                (cd "$SUITE" && "$DECLASH" pack "$T/$name/$from.inp" -o "$T/$name/$from.$to" -q) ||
+                    fail "$name: $from structure files to .$to: exit $?"
+            done
+        done
+        for from in pdb xyz; do
+            (cd "$SUITE" && "$DECLASH" pack "$T/$name/$from.inp" -o "$T/$name/$from.xyz" -q) ||
+                fail "$name: $from structure files to .xyz: exit $?"
+        done
+        cmp -s <(grep -E '^(ATOM|HETATM)' "$T/$name/pdb.pdb" | cut -c31-54) \
+               <(grep -E '^(ATOM|HETATM)' "$T/$name/cif.pdb" | cut -c31-54) ||
+            fail "$name: the coordinates from mmCIF structure files differ from those from PDB"
+        # (the coordinates: the xyz files name gemmi's elements, the PDB files may have none)
+        cmp -s <(tail -n +3 "$T/$name/pdb.xyz" | awk '{print $2, $3, $4}') <(tail -n +3 "$T/$name/xyz.xyz" | awk '{print $2, $3, $4}') ||
+            fail "$name: the packing from xyz structure files differs from that from PDB"
+        exact=""
+        [[ $name == benzene2 ]] && exact=--exact-bonds # unique atom names: bonds atom by atom
+        for from in pdb cif; do
+            (cd "$SUITE" && "$PYTHON" "$CHECKER" "$T/$name/$from.inp" "$T/$name/$from.cif" --coord-slack 0 --check-resnumbers > "$T/$name/check") ||
+                { cat "$T/$name/check" >&2; fail "$name: the independent checker rejects the mmCIF from $from structure files"; }
+            "$PYTHON" "$FORMATS" "$T/$name/$from.cif" "$T/$name/$from.pdb" $exact > "$T/$name/formats" ||
+                fail "$name: the mmCIF from $from structure files does not hold the PDB's labels and bonds"
+        done
+        # Bonds read from mmCIF (_struct_conn) come out as the PDB input's CONECT bonds (the
+        # same pairs; a PDB's repeated CONECT of a double bond has no _struct_conn row of its own).
+        if [[ -n $exact ]]; then
+            "$PYTHON" - "$T/$name/pdb.pdb" "$T/$name/cif.pdb" <<'PY' || fail "$name: CONECT from the mmCIF structure file's _struct_conn differs from the PDB's"
+import sys
+def pairs(path):
+    out = set()
+    for line in open(path):
+        if line.startswith("CONECT"):
+            line = line.rstrip("\n").ljust(31)
+            a = int(line[6:11])
+            out |= {tuple(sorted((a, int(line[c:c + 5])))) for c in range(11, 31, 5) if line[c:c + 5].strip()}
+    return out
+a, b = pairs(sys.argv[1]), pairs(sys.argv[2])
+assert a == b and a, (len(a), len(b))
+PY
+        fi
+        echo "$name: $(cat "$T/$name/formats")"
+    done
+    [[ $CASE == formats_benzene2 ]] || { echo "PASS [$CASE]"; exit 0; }
+    # An output name without an extension: the format of the input's filetype (Packmol), else
+    # of the structure files; the mmCIF writer gives the same bytes on 1 and 2 threads.
+    sed '/^filetype/d' "$T/benzene2/cif.inp" > "$T/benzene2/noft.inp"
+    (cd "$SUITE" && "$DECLASH" pack "$T/benzene2/noft.inp" -o "$T/benzene2/noext" -q) || fail "no extension: exit $?"
+    head -1 "$T/benzene2/noext" | grep -q '^data_' || fail "no extension, mmCIF structure files: not written as mmCIF"
+    sed 's/^filetype pdb/filetype xyz/' "$T/benzene2/cif.inp" > "$T/benzene2/ft.inp"
+    (cd "$SUITE" && "$DECLASH" pack "$T/benzene2/ft.inp" -o "$T/benzene2/ft" -q) || fail "filetype xyz: exit $?"
+    expect_eq "filetype xyz: the output is xyz" "$(head -1 "$T/benzene2/ft")" 24
+    (cd "$SUITE" && "$DECLASH" pack "$T/benzene2/pdb.inp" -o "$T/benzene2/t2.cif" -q --threads 2 &&
+        "$DECLASH" pack "$T/benzene2/pdb.inp" -o "$T/benzene2/t1.cif" -q --threads 1)
+    cmp -s "$T/benzene2/t1.cif" "$T/benzene2/t2.cif" || fail "mmCIF: 1 and 2 threads differ"
     echo "PASS [$CASE]"
     ;;
 *)

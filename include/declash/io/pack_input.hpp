@@ -87,6 +87,8 @@ struct PackStructureFile {
     std::vector<std::string> records; // PDB: each ATOM/HETATM line padded to 80 columns (mmCIF:
                                       // made from its atoms; xyz: none)
     std::vector<std::string> elements;// element symbols (PDB columns 77-78, else from the name)
+    std::vector<std::string> element_symbols; // as gemmi reads each record (columns 77-78, else
+                                      // its inference from the name; X when unknown): mmCIF's
     std::vector<std::string> names;   // atom names (xyz: the element)
     std::vector<double> x, y, z;      // Å, as in the file
     std::vector<std::vector<uint32_t>> conect; // per atom: bonded atoms (0-based), in record order
@@ -118,6 +120,9 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
 
 // The mmCIF part of read_pack_structure (src/io/pack_structure_mmcif.cpp, where gemmi is).
 PackStructureFile read_pack_mmcif(const std::string& path, int input_line, bool read_conect);
+
+// The element gemmi reads for each PDB record (gemmi's PDB reader on the records).
+std::vector<std::string> gemmi_pdb_elements(const std::vector<std::string>& records);
 
 // The text of a structure file, decompressed when it is gzip (a PackInputError(input_line) when it
 // cannot be read).
