@@ -353,6 +353,40 @@ TEST(StreamedWriters, PackPdbXyzAndMdPdbForAnyChunkingReadBack) {
     }
 }
 
+// The packing's mmCIF: the same bytes for any chunking, and gemmi reads from it what it reads
+// from the PDB writer's file of the same packing (atom by atom: name, chain, residue name and
+// number, coordinates), with one _struct_conn row per CONECT bond (two per water).
+TEST(StreamedWriters, PackMmcifForAnyChunkingReadsBackAsThePdb) {
+    SmallPacking p("");
+    const PackRun& r = p.run;
+    auto cif = [&](std::FILE* f, const WriteSettings& s) {
+        write_pack_mmcif(f, r.input, r.pack, r.files, r.fx.data(), r.fy.data(), r.fz.data(), r.title, s);
+    };
+    expect_same_for_any_chunking("pack mmCIF", cif);
+    const std::string cif_text = rendered(WriteSettings{2, 7}, cif);
+    const std::string pdb_text = rendered(WriteSettings{1, 4096}, [&](std::FILE* f, const WriteSettings& s) {
+        write_pack_pdb(f, r.input, r.pack, r.files, r.x.data(), r.y.data(), r.z.data(), r.title, s);
+    });
+    const AtomTable from_cif = read_atom_table(p.dir.write("w.cif", cif_text));
+    const AtomTable from_pdb = read_atom_table(p.dir.write("w.pdb", pdb_text));
+    ASSERT_EQ(from_cif.x.size(), r.pack.scene.atom_count());
+    ASSERT_EQ(from_pdb.x.size(), from_cif.x.size());
+    size_t mismatches = 0;
+    for (size_t i = 0; i < from_cif.x.size(); ++i) {
+        const ResidueLabel& c = from_cif.residues[from_cif.residue[i]];
+        const ResidueLabel& d = from_pdb.residues[from_pdb.residue[i]];
+        if (c.chain != d.chain || c.name != d.name || c.seqid != d.seqid || from_cif.atom_name[i] != from_pdb.atom_name[i] ||
+            std::fabs(from_cif.x[i] + from_cif.origin[0] - (from_pdb.x[i] + from_pdb.origin[0])) > 2e-5)
+            if (++mismatches < 5)
+                ADD_FAILURE() << "atom " << i << ": " << c.chain << " " << c.name << " " << c.seqid << " vs "
+                              << d.chain << " " << d.name << " " << d.seqid;
+    }
+    EXPECT_EQ(mismatches, 0u);
+    size_t rows = 0;
+    for (size_t at = cif_text.find("\ncovale"); at != std::string::npos; at = cif_text.find("\ncovale", at + 1)) ++rows;
+    EXPECT_EQ(rows, 2u * 10100u);
+}
+
 TEST(StreamedWriters, ResolveOutputsForAnyChunkingHoldTheMotions) {
     SmallPacking p("");
     const PackRun& r = p.run;
