@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <set>
 
 #include <fmt/format.h>
 
@@ -28,6 +29,21 @@ std::string output_format(const std::string& path, const PackInput& in) {
         throw std::runtime_error(fmt::format("{}: the output's extension '{}' is not one declash pack writes (.pdb/.ent, .cif/.mmcif or .xyz, each optionally .gz)", path, ext));
     if (in.filetype_given) return in.filetype;
     return pack_structure_format(in.structures.at(0).path, in.filetype);
+}
+
+// The first atom name that repeats within a residue of a structure file with bonds (empty: none).
+std::string repeated_bonded_atom_name(const PackStructureFile& f) {
+    bool bonded = false;
+    for (const std::vector<uint32_t>& b : f.conect) bonded = bonded || !b.empty();
+    if (!bonded) return "";
+    std::set<std::string> names;
+    for (size_t a = 0; a < f.names.size(); ++a) {
+        if (a > 0 && (f.residue_numbers[a] != f.residue_numbers[a - 1] || f.residue_names[a] != f.residue_names[a - 1] ||
+                      f.chains[a] != f.chains[a - 1] || f.insertion_codes[a] != f.insertion_codes[a - 1]))
+            names.clear();
+        if (!names.insert(f.names[a]).second) return f.names[a];
+    }
+    return "";
 }
 
 nlohmann::json violation_json(const PackViolation& v, const PackScene& pack, const PackInput& in) {
@@ -92,6 +108,13 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
             throw std::runtime_error(input_name + ": " + e.what());
         }
         for (const std::string& n : files.back().notes) tell("note: " + n);
+        if (r.format == "mmcif" && !in.ignore_conect && st.connect) {
+            const std::string name = repeated_bonded_atom_name(files.back());
+            if (!name.empty())
+                tell(fmt::format("note: '{}': the atom name {} repeats within a residue, so the mmCIF's "
+                                 "_struct_conn rows (which name atoms) cannot tell its bonds apart; "
+                                 "the PDB output's CONECT can", st.path, name));
+        }
         if (r.format == "pdb" && !files.back().pdb)
             throw std::runtime_error(fmt::format("{}: line {}: PDB output needs PDB structure files ('{}' is xyz); write .xyz or .cif", input_name, st.line, st.path));
     }
