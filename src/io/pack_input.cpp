@@ -573,7 +573,8 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
             }
         }
     }
-    s.element_symbols = s.pdb ? gemmi_pdb_elements(s.records) : s.elements;
+    if (s.pdb) s.element_symbols = gemmi_pdb_elements(s.records);
+    if (s.element_symbols.size() != s.x.size()) s.element_symbols = s.elements; // xyz, or gemmi could not
     if (s.x.empty()) {
         const bool by_filetype = pack_structure_format(path, "").empty();
         throw PackInputError(line, fmt::format("the structure file '{}' has no atoms{}", path, by_filetype

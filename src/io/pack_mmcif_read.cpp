@@ -35,14 +35,17 @@ std::string read_pack_structure_text(const std::string& path, int input_line) {
 std::vector<std::string> gemmi_pdb_elements(const std::vector<std::string>& records) {
     std::string text;
     for (const std::string& r : records) text += r + "\n";
-    const gemmi::Structure st = gemmi::read_pdb_from_memory(text.data(), text.size(), "records");
     std::vector<std::string> elements;
-    if (!st.models.empty())
-        for (const gemmi::Chain& chain : st.models[0].chains)
-            for (const gemmi::Residue& res : chain.residues)
-                for (const gemmi::Atom& a : res.atoms) elements.push_back(a.element.name());
-    if (elements.size() != records.size())
-        throw std::logic_error("gemmi_pdb_elements: gemmi read another number of atoms");
+    try {
+        const gemmi::Structure st = gemmi::read_pdb_from_memory(text.data(), text.size(), "records");
+        if (!st.models.empty())
+            for (const gemmi::Chain& chain : st.models[0].chains)
+                for (const gemmi::Residue& res : chain.residues)
+                    for (const gemmi::Atom& a : res.atoms) elements.push_back(a.element.name());
+    } catch (const std::exception&) {
+        elements.clear();
+    }
+    if (elements.size() != records.size()) elements.clear();
     return elements;
 }
 

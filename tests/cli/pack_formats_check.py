@@ -2,13 +2,14 @@
 """Compares declash pack's mmCIF output with its PDB output of the same packing, by gemmi's CIF
 parser (and OpenMM's PDBxFile), for tests/cli/pack_test.sh formats.
 
-Usage: pack_formats_check.py OUT.cif OUT.pdb [--exact-bonds]
-Per atom, in order: coordinates, atom name, element (gemmi's reading of the PDB), chain and
+Usage: pack_formats_check.py [--exact-bonds] [--same-conect A.pdb B.pdb] OUT.cif OUT.pdb [OUT2.cif OUT2.pdb ...]
+For each pair (one process for all: the tests' time), per atom, in order: coordinates, atom name, element (gemmi's reading of the PDB), chain and
 residue number equal the PDB's columns (22, 23-26; a blank chain is mmCIF's ''), one residue of
 gemmi per residue of the PDB. Bonds: the _struct_conn rows are covale, as many as the PDB's
 distinct CONECT pairs; with --exact-bonds (atom names unique within residues), the rows' partners
 (label_asym_id, label_seq_id, atom name, looked up in _atom_site) are exactly the CONECT pairs,
 and OpenMM's PDBxFile loads as many bonds as OpenMM's PDBFile reads from the PDB's CONECT.
+--same-conect A.pdb B.pdb: the two PDBs' CONECT records bond the same pairs of atoms.
 """
 import sys
 import warnings
@@ -34,9 +35,7 @@ def pdb_atoms(path):
     return atoms, bonds
 
 
-def main():
-    cif, pdb = sys.argv[1:3]
-    exact = "--exact-bonds" in sys.argv[3:]
+def check_pair(cif, pdb, exact):
     atoms, conect = pdb_atoms(pdb)
     block = gemmi.cif.read(cif).sole_block()
     site = block.find("_atom_site.", ["Cartn_x", "Cartn_y", "Cartn_z", "label_atom_id", "auth_asym_id",
@@ -75,7 +74,23 @@ def main():
             n_cif = PDBxFile(cif).topology.getNumBonds()
             n_pdb = PDBFile(pdb).topology.getNumBonds()
         assert n_cif == n_pdb == len(conect), f"OpenMM: {n_cif} bonds from the mmCIF, {n_pdb} from the PDB, {len(conect)} CONECT pairs"
-    print(f"ok: {len(atoms)} atoms, {residues} residues, {len(conect)} bonds" + (" (exact, OpenMM too)" if exact else ""))
+    return (f"{len(atoms)} atoms, {residues} residues, {len(conect)} bonds" + (" (exact, OpenMM too)" if exact else ""))
+
+
+
+def main():
+    args = sys.argv[1:]
+    exact = "--exact-bonds" in args
+    if exact:
+        args.remove("--exact-bonds")
+    if "--same-conect" in args:
+        k = args.index("--same-conect")
+        a, b = args[k + 1:k + 3]
+        del args[k:k + 3]
+        ca, cb = pdb_atoms(a)[1], pdb_atoms(b)[1]
+        assert ca == cb and ca, f"CONECT of {a} ({len(ca)} pairs) and {b} ({len(cb)}) bond other atoms"
+    results = [check_pair(args[k], args[k + 1], exact) for k in range(0, len(args), 2)]
+    print("ok: " + "; ".join(results))
 
 
 if __name__ == "__main__":

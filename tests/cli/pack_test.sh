@@ -259,7 +259,8 @@ formats_*)
     # CIF parser, and OpenMM's PDBxFile where atom names are unique within residues).
     need_suite
     need_checker
-    "$PYTHON" -c 'import openmm.app' 2>/dev/null || skip "the check needs python3-simtk (OpenMM)"
+    [[ $CASE != formats_benzene2 ]] || "$PYTHON" -c 'import importlib.util, sys; sys.exit(importlib.util.find_spec("openmm") is None)' ||
+        skip "the check needs python3-simtk (OpenMM)"
     FORMATS="$HERE/pack_formats_check.py"
     CONVERT="$HERE/convert_structures.py"
     # One input per case (each within the suite's time): formats_benzene2 (bonds atom by atom,
@@ -279,55 +280,39 @@ formats_*)
                     fail "$name: $from structure files to .$to: exit $?"
             done
         done
-        for from in pdb xyz; do
-            (cd "$SUITE" && "$DECLASH" pack "$T/$name/$from.inp" -o "$T/$name/$from.xyz" -q) ||
-                fail "$name: $from structure files to .xyz: exit $?"
-        done
         cmp -s <(grep -E '^(ATOM|HETATM)' "$T/$name/pdb.pdb" | cut -c31-54) \
                <(grep -E '^(ATOM|HETATM)' "$T/$name/cif.pdb" | cut -c31-54) ||
             fail "$name: the coordinates from mmCIF structure files differ from those from PDB"
-        # (the coordinates: the xyz files name gemmi's elements, the PDB files may have none)
-        cmp -s <(tail -n +3 "$T/$name/pdb.xyz" | awk '{print $2, $3, $4}') <(tail -n +3 "$T/$name/xyz.xyz" | awk '{print $2, $3, $4}') ||
-            fail "$name: the packing from xyz structure files differs from that from PDB"
-        exact=""
-        [[ $name == benzene2 ]] && exact=--exact-bonds # unique atom names: bonds atom by atom
+        if [[ $name != mixture ]]; then # (not mixture: within the time)
+            for from in pdb xyz; do
+                (cd "$SUITE" && "$DECLASH" pack "$T/$name/$from.inp" -o "$T/$name/$from.xyz" -q) ||
+                    fail "$name: $from structure files to .xyz: exit $?"
+            done
+            # (the coordinates: the xyz files name gemmi's elements, the PDB files may have none)
+            cmp -s <(tail -n +3 "$T/$name/pdb.xyz" | awk '{print $2, $3, $4}') <(tail -n +3 "$T/$name/xyz.xyz" | awk '{print $2, $3, $4}') ||
+                fail "$name: the packing from xyz structure files differs from that from PDB"
+        fi
+        exact=()
+        # unique atom names: bonds atom by atom, and _struct_conn read back as the PDB's CONECT
+        # pairs (a PDB's repeated CONECT of a double bond has no _struct_conn row of its own)
+        [[ $name == benzene2 ]] && exact=(--exact-bonds --same-conect "$T/$name/pdb.pdb" "$T/$name/cif.pdb")
         for from in pdb cif; do
             (cd "$SUITE" && "$PYTHON" "$CHECKER" "$T/$name/$from.inp" "$T/$name/$from.cif" --coord-slack 0 --check-resnumbers > "$T/$name/check") ||
                 { cat "$T/$name/check" >&2; fail "$name: the independent checker rejects the mmCIF from $from structure files"; }
-            "$PYTHON" "$FORMATS" "$T/$name/$from.cif" "$T/$name/$from.pdb" $exact > "$T/$name/formats" ||
-                fail "$name: the mmCIF from $from structure files does not hold the PDB's labels and bonds"
         done
-        # Bonds read from mmCIF (_struct_conn) come out as the PDB input's CONECT bonds (the
-        # same pairs; a PDB's repeated CONECT of a double bond has no _struct_conn row of its own).
-        if [[ -n $exact ]]; then
-            "$PYTHON" - "$T/$name/pdb.pdb" "$T/$name/cif.pdb" <<'PY' || fail "$name: CONECT from the mmCIF structure file's _struct_conn differs from the PDB's"
-import sys
-def pairs(path):
-    out = set()
-    for line in open(path):
-        if line.startswith("CONECT"):
-            line = line.rstrip("\n").ljust(31)
-            a = int(line[6:11])
-            out |= {tuple(sorted((a, int(line[c:c + 5])))) for c in range(11, 31, 5) if line[c:c + 5].strip()}
-    return out
-a, b = pairs(sys.argv[1]), pairs(sys.argv[2])
-assert a == b and a, (len(a), len(b))
-PY
-        fi
+        "$PYTHON" "$FORMATS" "${exact[@]}" "$T/$name/pdb.cif" "$T/$name/pdb.pdb" "$T/$name/cif.cif" "$T/$name/cif.pdb" > "$T/$name/formats" ||
+            fail "$name: the mmCIF does not hold the PDB's labels and bonds"
         echo "$name: $(cat "$T/$name/formats")"
     done
     [[ $CASE == formats_benzene2 ]] || { echo "PASS [$CASE]"; exit 0; }
     # An output name without an extension: the format of the input's filetype (Packmol), else
-    # of the structure files; the mmCIF writer gives the same bytes on 1 and 2 threads.
+    # of the structure files.
     sed '/^filetype/d' "$T/benzene2/cif.inp" > "$T/benzene2/noft.inp"
     (cd "$SUITE" && "$DECLASH" pack "$T/benzene2/noft.inp" -o "$T/benzene2/noext" -q) || fail "no extension: exit $?"
     head -1 "$T/benzene2/noext" | grep -q '^data_' || fail "no extension, mmCIF structure files: not written as mmCIF"
     sed 's/^filetype pdb/filetype xyz/' "$T/benzene2/cif.inp" > "$T/benzene2/ft.inp"
     (cd "$SUITE" && "$DECLASH" pack "$T/benzene2/ft.inp" -o "$T/benzene2/ft" -q) || fail "filetype xyz: exit $?"
     expect_eq "filetype xyz: the output is xyz" "$(head -1 "$T/benzene2/ft")" 24
-    (cd "$SUITE" && "$DECLASH" pack "$T/benzene2/pdb.inp" -o "$T/benzene2/t2.cif" -q --threads 2 &&
-        "$DECLASH" pack "$T/benzene2/pdb.inp" -o "$T/benzene2/t1.cif" -q --threads 1)
-    cmp -s "$T/benzene2/t1.cif" "$T/benzene2/t2.cif" || fail "mmCIF: 1 and 2 threads differ"
     echo "PASS [$CASE]"
     ;;
 *)

@@ -121,7 +121,8 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
 // The mmCIF part of read_pack_structure (src/io/pack_structure_mmcif.cpp, where gemmi is).
 PackStructureFile read_pack_mmcif(const std::string& path, int input_line, bool read_conect);
 
-// The element gemmi reads for each PDB record (gemmi's PDB reader on the records).
+// The element gemmi reads for each PDB record (gemmi's PDB reader on the records); empty when
+// gemmi cannot read them one atom per record.
 std::vector<std::string> gemmi_pdb_elements(const std::vector<std::string>& records);
 
 // The text of a structure file, decompressed when it is gzip (a PackInputError(input_line) when it
