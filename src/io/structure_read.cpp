@@ -1,6 +1,7 @@
 // Reading molecules and atom tables from PDB/mmCIF files (plain or gzip) through gemmi, and
 // the checks of an input path. Writing is in output_files.cpp (files, gzip) and mmcif_write.cpp.
 #include "declash/io/structure_io.hpp"
+#include "structure_read_gemmi.hpp"
 
 #include <gemmi/fileutil.hpp>
 #include <gemmi/gz.hpp>
@@ -114,11 +115,10 @@ void note(std::vector<std::string>* notes, const std::string& text) {
     if (notes) notes->push_back(text);
 }
 
-// Reads a PDB or mmCIF file (plain or gzip) with gemmi, refusing what cannot be read with a
-// message naming the file, and noting (in `notes`) what was inferred: elements from atom names,
-// a PDB file that ends without END.
-gemmi::Structure read_structure_checked(const std::string& path,
-                                        std::vector<std::string>* notes = nullptr) {
+} // namespace
+
+gemmi::Structure read_structure_checked(const std::string& path, std::vector<std::string>* notes,
+                                        bool infer_elements) {
     check_input_file(path);
     gemmi::MaybeGzipped input(path);
     gemmi::CharArray text;
@@ -160,7 +160,7 @@ gemmi::Structure read_structure_checked(const std::string& path,
         for (gemmi::Chain& ch : model.chains)
             for (gemmi::Residue& r : ch.residues)
                 for (gemmi::Atom& a : r.atoms) {
-                    if (a.element != gemmi::El::X) continue;
+                    if (a.element != gemmi::El::X || !infer_elements) continue;
                     a.element = element_from_atom_name(a.name, cache);
                     if (a.element == gemmi::El::X) {
                         ++unknown;
@@ -183,6 +183,8 @@ gemmi::Structure read_structure_checked(const std::string& path,
                         "radius 1.0 Å");
     return st;
 }
+
+namespace {
 
 // Keeps, in every residue, the atoms without an alternate location and those of the first
 // alternate location that residue uses; returns how many atoms were dropped. (gemmi's

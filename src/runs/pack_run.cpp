@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <set>
 
 #include <fmt/format.h>
 
@@ -16,14 +17,33 @@
 namespace declash {
 
 namespace {
-std::string output_format(const std::string& path, const std::string& filetype) {
-    std::string p = path;
-    if (p.size() > 3 && p.compare(p.size() - 3, 3, ".gz") == 0) p.resize(p.size() - 3);
-    const std::string ext = std::filesystem::path(p).extension().string();
-    if (ext == ".cif" || ext == ".mmcif") return "mmcif";
-    if (ext == ".xyz") return "xyz";
-    if (ext == ".pdb" || ext == ".ent") return "pdb";
-    return filetype;
+// The output's format: its extension's (.pdb/.ent, .cif/.mmcif, .xyz, each also with .gz), else
+// the input's `filetype` (Packmol's rule), else the first structure file's format.
+std::string output_format(const std::string& path, const PackInput& in) {
+    const std::string by_name = pack_structure_format(path, "");
+    if (!by_name.empty()) return by_name;
+    std::string name = std::filesystem::path(path).filename().string();
+    if (name.size() > 3 && name.compare(name.size() - 3, 3, ".gz") == 0) name.resize(name.size() - 3);
+    const std::string ext = std::filesystem::path(name).extension().string();
+    if (!ext.empty())
+        throw std::runtime_error(fmt::format("{}: the output's extension '{}' is not one declash pack writes (.pdb/.ent, .cif/.mmcif or .xyz, each optionally .gz)", path, ext));
+    if (in.filetype_given) return in.filetype;
+    return pack_structure_format(in.structures.at(0).path, in.filetype);
+}
+
+// The first atom name that repeats within a residue of a structure file with bonds (empty: none).
+std::string repeated_bonded_atom_name(const PackStructureFile& f) {
+    bool bonded = false;
+    for (const std::vector<uint32_t>& b : f.conect) bonded = bonded || !b.empty();
+    if (!bonded) return "";
+    std::set<std::string> names;
+    for (size_t a = 0; a < f.names.size(); ++a) {
+        if (a > 0 && (f.residue_numbers[a] != f.residue_numbers[a - 1] || f.residue_names[a] != f.residue_names[a - 1] ||
+                      f.chains[a] != f.chains[a - 1] || f.insertion_codes[a] != f.insertion_codes[a - 1]))
+            names.clear();
+        if (!names.insert(f.names[a]).second) return f.names[a];
+    }
+    return "";
 }
 
 nlohmann::json violation_json(const PackViolation& v, const PackScene& pack, const PackInput& in) {
@@ -57,7 +77,7 @@ PackRun prepare_pack_job(const PackJob& job) {
         r.input = parse_pack_input(job.text + "\noutput " + job.output + "\n");
     }
     r.output = job.output.empty() ? r.input.output : job.output;
-    r.format = output_format(r.output, r.input.filetype);
+    r.format = output_format(r.output, r.input);
     r.target = r.output;
     return r;
 }
@@ -86,6 +106,14 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
             files.push_back(read_pack_structure(path, in.filetype, st.line, !in.ignore_conect, in.non_standard_conect));
         } catch (const PackInputError& e) {
             throw std::runtime_error(input_name + ": " + e.what());
+        }
+        for (const std::string& n : files.back().notes) tell("note: " + n);
+        if (r.format == "mmcif" && !in.ignore_conect && st.connect) {
+            const std::string name = repeated_bonded_atom_name(files.back());
+            if (!name.empty())
+                tell(fmt::format("note: '{}': the atom name {} repeats within a residue, so the mmCIF's "
+                                 "_struct_conn rows (which name atoms) cannot tell its bonds apart; "
+                                 "the PDB output's CONECT can", st.path, name));
         }
         if (r.format == "pdb" && !files.back().pdb)
             throw std::runtime_error(fmt::format("{}: line {}: PDB output needs PDB structure files ('{}' is xyz); write .xyz or .cif", input_name, st.line, st.path));
@@ -237,6 +265,7 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
 
 void PackRun::write(std::FILE* out, const WriteSettings& settings) const {
     if (format == "pdb") write_pack_pdb(out, input, pack, files, x.data(), y.data(), z.data(), title, settings);
+    else if (format == "mmcif") write_pack_mmcif(out, input, pack, files, fx.data(), fy.data(), fz.data(), title, settings);
     else write_pack_xyz(out, pack, files, x.data(), y.data(), z.data(), title, settings);
 }
 
