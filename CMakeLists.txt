@@ -44,7 +44,7 @@ endif()
 # sources directly, and in every header through declash_header_check below.
 set(DECLASH_LAYERS engine io builders runs)
 set(declash_engine_sources
-  src/engine/cell_grid.cpp src/engine/clash_check.cpp src/engine/constraints.cpp
+  src/engine/cell_grid.cpp src/engine/clash_check.cpp src/engine/constraints.cpp src/engine/orientation_bounds.cpp
   src/engine/contacts.cpp src/engine/elements.cpp src/engine/neighbours.cpp src/engine/preset.cpp
   src/engine/random.cpp src/engine/scene.cpp src/engine/settings.cpp src/engine/simd.cpp src/engine/solver.cpp
   src/engine/springs.cpp)

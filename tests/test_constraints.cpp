@@ -2,7 +2,9 @@
 // their definition (after the move the point is inside, at least the margin deep; a point deep
 // inside is not moved), the solver pulling rigid molecules into their regions, and Packmol's
 // Euler convention for fixed molecules against rotations composed by hand.
+#include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtx/rotate_vector.hpp>
@@ -169,4 +171,92 @@ TEST(PackInput, ParsesPackmolsKeywordsAndRefusesUnknownOnes) {
         EXPECT_EQ(e.line, 3);
     }
     EXPECT_THROW(parse_pack_input("output o.pdb\nstructure w.pdb\n inside box 0 0 0 1 1\nend structure\n"), PackInputError);
+}
+
+// ---- constrain_rotation: Packmol's free-molecule Euler angles and bounds on them ----
+
+namespace {
+// eulerrmat's matrix composed by hand: R = Rz(-gama) Rx(-teta) Rz(-beta) (z-x-z, checked
+// against polartocart.f90's columns written out).
+Quat eulerrmat_by_hand(double beta, double gama, double teta) {
+    return glm::angleAxis(float(-gama), Vec3(0, 0, 1)) * glm::angleAxis(float(-teta), Vec3(1, 0, 0)) *
+           glm::angleAxis(float(-beta), Vec3(0, 0, 1));
+}
+float rotation_gap(Quat a, Quat b) { // largest difference of the rotated axes
+    float g = 0;
+    for (Vec3 e : {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)}) g = std::max(g, glm::length(a * e - b * e));
+    return g;
+}
+OrientationBounds bounds_of(std::initializer_list<std::tuple<int, double, double>> axes) { // degrees
+    OrientationBounds b;
+    for (auto [k, c, w] : axes) {
+        b.bounded[k] = true;
+        b.centre[k] = c * pi / 180;
+        b.half_width[k] = w * pi / 180;
+    }
+    return b;
+}
+} // namespace
+
+TEST(OrientationBounds, EulerRotationIsPackmolsZXZComposition) {
+    Random rng(5);
+    for (int i = 0; i < 200; ++i) {
+        const double b = 7 * rng.uniform() - 3.5, g = 7 * rng.uniform() - 3.5, t = 7 * rng.uniform() - 3.5;
+        EXPECT_LT(rotation_gap(euler_rotation({b, g, t}), eulerrmat_by_hand(b, g, t)), 2e-6f);
+        // The matrix's third column is (sin g sin t, cos g sin t, cos t) (polartocart.f90's v3).
+        const Vec3 v3 = euler_rotation({b, g, t}) * Vec3(0, 0, 1);
+        EXPECT_NEAR(v3.x, std::sin(g) * std::sin(t), 2e-6);
+        EXPECT_NEAR(v3.y, std::cos(g) * std::sin(t), 2e-6);
+        EXPECT_NEAR(v3.z, std::cos(t), 2e-6);
+    }
+}
+
+TEST(OrientationBounds, AnglesOfARotationGiveItBackAndInsideIsKept) {
+    Random rng(6);
+    const OrientationBounds none;
+    const OrientationBounds b = bounds_of({{0, 90, 25}, {1, 30, 20}, {2, -40, 15}});
+    for (int i = 0; i < 500; ++i) {
+        // Any rotation: its angles rebuild it.
+        const Quat q = euler_rotation({7 * rng.uniform(), 7 * rng.uniform(), 7 * rng.uniform()});
+        const EulerAngles a = euler_angles(q, none);
+        EXPECT_LT(rotation_gap(euler_rotation(a), q), 4e-6f);
+        EXPECT_GE(a.teta, 0.0);
+        // A rotation drawn inside the bounds is inside (excess ~0) and projection keeps it as is.
+        const Quat inside = random_bounded_orientation(b, rng.uniform(), rng.uniform(), rng.uniform());
+        double excess = 1;
+        euler_angles(inside, b, &excess);
+        EXPECT_LT(excess, orientation_bounds_slack);
+        const Quat kept = project_orientation(inside, b);
+        EXPECT_EQ(kept.w, inside.w);
+        EXPECT_EQ(kept.x, inside.x);
+        // The other triple of the same rotation (beta + pi, gama + pi, -teta) counts too: a
+        // rotation written with teta in [-115, -65] degrees is inside x 90 +- 25 only that way.
+        const EulerAngles ia = euler_angles(inside, b);
+        const Quat same = euler_rotation({ia.beta + pi, ia.gama + pi, -ia.teta});
+        euler_angles(same, b, &excess);
+        EXPECT_LT(excess, 1e-5);
+        // Projection of any rotation lands inside the bounds.
+        const Quat projected = project_orientation(q, b);
+        euler_angles(projected, b, &excess);
+        EXPECT_LT(excess, 1e-5) << i;
+    }
+}
+
+TEST(OrientationBounds, ProjectionClampsTheAngleOutside) {
+    // teta = 100 degrees, bounds x 0 +- 30, beta and gama free: the projection turns teta to 30
+    // degrees and leaves the rest, so the body z axis ends 30 degrees from world z.
+    const OrientationBounds b = bounds_of({{0, 0, 30}});
+    const Quat q = euler_rotation({0.4, 1.2, 100 * pi / 180});
+    const Quat p = project_orientation(q, b);
+    const Vec3 z = p * Vec3(0, 0, 1);
+    EXPECT_NEAR(std::acos(z.z) * 180 / pi, 30.0, 1e-3);
+    // gama (the azimuth of body z) is kept.
+    EXPECT_NEAR(std::atan2(z.x, z.y), 1.2, 1e-5);
+    // At teta = 0 only beta + gama is defined: bounds on both are met by splitting it.
+    const OrientationBounds both = bounds_of({{1, 50, 10}, {2, 50, 10}});
+    double excess = 1;
+    euler_angles(euler_rotation({1.0, 0.0, 0.0}), both, &excess); // beta + gama = 57 degrees: not reachable
+    EXPECT_GT(excess, 0.1);
+    euler_angles(euler_rotation({0.0, 100 * pi / 180, 0.0}), both, &excess); // 100 = 50 + 50
+    EXPECT_LT(excess, 1e-5);
 }

@@ -24,7 +24,14 @@ src/polartocart.f90, src/cenmass.f90, app/packmol.f90, src/output.f90):
  5. constraints: per atom the sum of comprest.f90's penalties of its constraints (the structure's
     own, those of `atoms` blocks holding it, and under pbc the implicit `inside box` of the
     periodic cell for non-fixed atoms) < precision; fixed molecules carry no constraint;
- 6. under pbc: CRYST1 present and its a, b, c equal to the box lengths (0.01 A).
+ 6. under pbc: CRYST1 present and its a, b, c equal to the box lengths (0.01 A);
+ 7. constrain_rotation x|y|z C W: per molecule its rotation R (body = file atoms minus their
+    mean, world = output copy minus its mean), recovered by the superposition of 2., must have
+    Euler angles of polartocart.f90's eulerrmat (beta about y, gama about z, teta about x; two
+    triples per rotation, any whole turns) with each constrained angle in [C - |W|, C + |W|]
+    degrees, up to --rotation-slack (default: the angle the PDB's rounding can hide, per
+    molecule 2 sqrt(3) 0.0005 A / its radius of gyration, plus 1e-4 degrees). Packmol holds these
+    as bounds of its variables (src/pgencan.f90), so they always hold in its output.
  Reported too (a failure only with --check-resnumbers): residue numbers (resnumbers 0..3 and
  Packmol's default) and chain identifiers as src/output.f90 writes them.
 
@@ -202,6 +209,7 @@ class Structure:
         self.resnumbers = None
         self.chain = None
         self.changechains = False
+        self.rotation_bounds = {}  # axis 'x'|'y'|'z' -> (centre, half width), degrees
 
 
 def parse_input(path):
@@ -305,6 +313,11 @@ def parse_input(path):
             cur.chain = tok[1][0] if len(tok) > 1 else None
         elif kw == "changechains":
             cur.changechains = True
+        elif kw == "constrain_rotation":
+            if len(tok) < 4 or arg not in ("x", "y", "z"):
+                raise UsageError(f"line {no}: constrain_rotation needs x|y|z centre half-width")
+            cur.rotation_bounds[arg] = (fnum(tok[2], "constrain_rotation"),
+                                        abs(fnum(tok[3], "constrain_rotation")))
         # other keywords ignored
     if cur is not None:
         raise UsageError("structure not ending with 'end structure'")
@@ -419,6 +432,60 @@ def euler_fixed(beta, gama, teta):
     v2 = [-c2 * s3, c1 * c3 - s1 * s2 * s3, c1 * s2 * s3 + c3 * s1]
     v3 = [s2, -c2 * s1, c1 * c2]
     return np.array([v1, v2, v3]).T
+
+
+def kabsch_rotations(X, Y):
+    """Per copy the proper rotation R (3x3) that best takes Y (n,3), centred, onto X (m,n,3),
+    centred: x - mean(x) ~ R (y - mean(y))."""
+    Xc = X - X.mean(axis=1, keepdims=True)
+    Yc = Y - Y.mean(axis=0)
+    H = np.matmul(Yc.T[None, :, :], Xc)  # sum y x^T
+    U, _S, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(np.matmul(Vt.transpose(0, 2, 1), U.transpose(0, 2, 1))))
+    D = np.zeros((len(X), 3, 3))
+    D[:, 0, 0] = 1.0
+    D[:, 1, 1] = 1.0
+    D[:, 2, 2] = np.where(d < 0, -1.0, 1.0)
+    return np.matmul(np.matmul(Vt.transpose(0, 2, 1), D), U.transpose(0, 2, 1))
+
+
+def _outside(angle, interval):
+    """How far (radians) angle, shifted by any whole turns, lies outside [lo, hi] (0 inside)."""
+    lo, hi = interval
+    c = 0.5 * (lo + hi)
+    a = c + math.remainder(angle - c, 2.0 * math.pi)
+    return max(0.0, abs(a - c) - 0.5 * (hi - lo))
+
+
+def rotation_bound_excess(R, bounds):
+    """Smallest, over the Euler triples (beta, gama, teta) of eulerrmat giving R (world = R body),
+    of the largest distance (radians) of a bounded angle outside its interval. bounds: dict
+    'y' (beta), 'z' (gama), 'x' (teta) -> (lo, hi) radians."""
+    # eulerrmat: R[:, 2] = (sg st, cg st, ct), R[2, :] = (sb st, -cb st, ct)
+    ct = max(-1.0, min(1.0, R[2, 2]))
+    st = math.hypot(R[0, 2], R[1, 2])
+    if st > 1e-6:
+        teta = math.atan2(st, ct)
+        gama = math.atan2(R[0, 2], R[1, 2])
+        beta = math.atan2(R[2, 0], -R[2, 1])
+        best = math.inf
+        for b, g, t in ((beta, gama, teta), (beta + math.pi, gama + math.pi, -teta)):
+            e = 0.0
+            for axis, v in (("y", b), ("z", g), ("x", t)):
+                if axis in bounds:
+                    e = max(e, _outside(v, bounds[axis]))
+            best = min(best, e)
+        return best
+    # teta = 0: R[:, 0] = (cos(b + g), -sin(b + g), 0); teta = pi: (cos(b - g), sin(b - g), 0)
+    up = ct > 0
+    phi = math.atan2(-R[1, 0], R[0, 0]) if up else math.atan2(R[1, 0], R[0, 0])
+    e = _outside(0.0 if up else math.pi, bounds["x"]) if "x" in bounds else 0.0
+    if "y" in bounds and "z" in bounds:
+        (bl, bh), (gl, gh) = bounds["y"], bounds["z"]
+        # b + g (or b - g) covers an interval: phi must fall in it up to whole turns
+        rng = (bl + gl, bh + gh) if up else (bl - gh, bh - gl)
+        e = max(e, _outside(phi, rng))
+    return e
 
 
 def kabsch_rmsd(X, Y):
@@ -570,6 +637,33 @@ def check(args):
             failures.append(f"fixed: structure {si + 1} ({s.path}) deviates up to {dev:.4f} A "
                             f"from Packmol's placement (limit {args.fixed_max} A)")
     res["max_fixed_dev"] = max_fixed
+
+    # 7. constrain_rotation: the orientations within their bounds
+    max_rot = None
+    for si, s in enumerate(structs):
+        if not s.rotation_bounds or s.natoms < 2:
+            continue
+        n, m = s.natoms, s.number
+        Y = s.rec["coords"]
+        Xs = X[s.start:s.start + n * m].reshape(m, n, 3)
+        Rs = kabsch_rotations(Xs, Y)
+        rg = float(np.sqrt(((Y - Y.mean(axis=0)) ** 2).sum(-1).mean()))
+        if args.rotation_slack is not None:
+            slack_rad = math.radians(args.rotation_slack)
+        else:
+            slack_rad = 2.0 * math.sqrt(3.0) * 0.0005 / max(rg, 1e-3) + math.radians(1e-4)
+        bounds = {a: (math.radians(c - w), math.radians(c + w))
+                  for a, (c, w) in s.rotation_bounds.items()}
+        ex = np.array([rotation_bound_excess(R, bounds) for R in Rs])
+        k = int(np.argmax(ex))
+        worst_deg = math.degrees(float(ex[k]))
+        max_rot = worst_deg if max_rot is None else max(max_rot, worst_deg)
+        nbad_rot = int(np.sum(ex > slack_rad))
+        if nbad_rot:
+            failures.append(f"constrain_rotation: {nbad_rot} molecules of structure {si + 1} "
+                            f"({s.path}) turned outside their bounds (worst copy {k + 1}: "
+                            f"{worst_deg:.4f} degrees out; slack {math.degrees(slack_rad):.4f})")
+    res["max_rotation_bound_excess_degrees"] = max_rot
 
     # 4. distances
     from scipy.spatial import cKDTree
@@ -872,6 +966,9 @@ def main(argv=None):
                     "(default 0.0005 A; 0 = strict)")
     ap.add_argument("--rmsd-max", type=float, default=0.02)
     ap.add_argument("--fixed-max", type=float, default=0.01)
+    ap.add_argument("--rotation-slack", type=float, default=None,
+                    help="degrees a constrain_rotation angle may lie outside its bounds "
+                    "(default: what the 3-decimal rounding can hide, per molecule)")
     ap.add_argument("--check-resnumbers", action="store_true",
                     help="also fail on residue numbers/chains that differ from Packmol's")
     try:
@@ -911,6 +1008,9 @@ def _report(r):
               f"none within {r.get('pair_search_radius', 0):.3f} A if n/a)")
         print(f"max (tol^2 - d^2)              {f(r.get('max_overlap_measure'), '.5f')} "
               f"(must be < {r['precision']})")
+        if r.get("max_rotation_bound_excess_degrees") is not None:
+            print(f"constrain_rotation: worst excess {r['max_rotation_bound_excess_degrees']:.5f}"
+                  " degrees outside the bounds")
         print(f"worst constraint penalty       {f(r.get('worst_constraint_penalty'), '.5g')}"
               + (f"  {r['worst_constraint']}" if r.get("worst_constraint") else ""))
         if r.get("pbc") is not None:

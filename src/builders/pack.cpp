@@ -5,7 +5,8 @@
 // as many lattice points as molecules, points near fixed molecules left out. This starts the
 // solver far closer to a packing than uniform random centres (which overlap everywhere at liquid
 // density). Orientations are uniform random (Shoemake), or drawn inside constrain_rotation's
-// bounds with Packmol's own Euler convention. Everything is driven by one seeded Random, so the
+// bounds with Packmol's own Euler convention (engine/orientation_bounds.hpp), and the solver keeps
+// them there. Everything is driven by one seeded Random, so the
 // scene does not depend on the thread count.
 #include <algorithm>
 #include <chrono>
@@ -39,16 +40,6 @@ Quat packmol_fixed_rotation(double a, double b, double g) {
 }
 
 namespace {
-
-// Packmol's eulerrmat (the rotation of free molecules): beta about y, gama about z, teta about x.
-Quat packmol_free_rotation(double beta, double gama, double teta) {
-    const double cb = std::cos(beta), sb = std::sin(beta), cg = std::cos(gama), sg = std::sin(gama),
-                 ct = std::cos(teta), st = std::sin(teta);
-    const glm::dmat3 m(glm::dvec3(-sb * sg * ct + cb * cg, -sb * cg * ct - cb * sg, sb * st),
-                       glm::dvec3(cb * sg * ct + sb * cg, cb * cg * ct - sb * sg, -cb * st),
-                       glm::dvec3(sg * st, cg * st, ct));
-    return Quat(glm::normalize(glm::quat_cast(m)));
-}
 
 Quat random_rotation(Random& rng) {
     // Shoemake's uniform quaternion.
@@ -184,7 +175,7 @@ std::vector<Vec3> add_types(const PackInput& input, const std::vector<PackStruct
             }
             set.entries.push_back({box, {}});
         }
-        set.fixed_orientation = st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2];
+        set.orientation_bounds = pack_orientation_bounds(st);
         scene.type_constraints.push_back(std::move(set));
     }
     return centroid;
@@ -538,15 +529,10 @@ private:
             const Vec3 j = Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) - Vec3(0.5f);
             if (satisfies(centre_rules, p + j * (2 * jitter))) p += j * (2 * jitter);
             m.position = p;
-            if (st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2]) {
-                // eulerrmat's angles: beta about y, gama about z, teta about x.
-                double angle[3];
-                for (int a = 0; a < 3; ++a) {
-                    angle[a] = st.rotation_constrained[a]
-                                   ? (st.rotation_bounds[a][0] + (2 * rng.uniform() - 1) * st.rotation_bounds[a][1]) * pi / 180
-                                   : 2 * pi * rng.uniform();
-                }
-                m.orientation = packmol_free_rotation(angle[1], angle[2], angle[0]);
+            if (const OrientationBounds bounds = pack_orientation_bounds(st); bounds.any()) {
+                // Packmol's order of draws: the angle about x, then y, then z.
+                const double u_teta = rng.uniform(), u_beta = rng.uniform(), u_gama = rng.uniform();
+                m.orientation = random_bounded_orientation(bounds, u_beta, u_gama, u_teta);
             } else {
                 m.orientation = random_rotation(rng);
             }
@@ -570,6 +556,16 @@ private:
 };
 
 } // namespace
+
+OrientationBounds pack_orientation_bounds(const PackStructure& st) {
+    OrientationBounds b;
+    for (int k = 0; k < 3; ++k) {
+        b.bounded[k] = st.rotation_constrained[k];
+        b.centre[k] = st.rotation_bounds[k][0] * pi / 180;
+        b.half_width[k] = st.rotation_bounds[k][1] * pi / 180;
+    }
+    return b;
+}
 
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
                            uint64_t seed) {

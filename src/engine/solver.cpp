@@ -825,8 +825,12 @@ void Solver::integrate() {
         if (new_pose_[size_t(mi)]) continue;
         mol.position += t;
         const float angle = glm::length(w);
-        if (angle > 0.0f)
+        if (angle > 0.0f) {
             mol.orientation = glm::normalize(glm::angleAxis(angle, w / angle) * mol.orientation);
+            // Bounded orientations (constrain_rotation) go back into their bounds.
+            if (!scene_.type_constraints.empty() && scene_.type_constraints[mol.type].orientation_bounds.any())
+                mol.orientation = project_orientation(mol.orientation, scene_.type_constraints[mol.type].orientation_bounds);
+        }
     }
 }
 
@@ -960,6 +964,11 @@ void Solver::try_new_poses(Simd simd) {
         // moves of its current pose; random poses rarely beat a near fit.
         const bool nearly_fits = best < 1.0;
         const bool constrained = !scene_.type_constraints.empty() && !scene_.type_constraints[mol.type].entries.empty();
+        // constrain_rotation: random orientations are drawn inside the bounds, the others are
+        // projected into them.
+        const OrientationBounds* bounds =
+            !scene_.type_constraints.empty() && scene_.type_constraints[mol.type].orientation_bounds.any()
+                ? &scene_.type_constraints[mol.type].orientation_bounds : nullptr;
         const bool jammed = jam > 0 && collide_streak_[m] >= jam;
         bool relocated = false; // the best pose so far is a relocation
         for (uint32_t t = 0; t < trials; ++t) {
@@ -991,10 +1000,14 @@ void Solver::try_new_poses(Simd simd) {
                 // Packings (region constraints): a jump of up to two contact distances in any
                 // direction with any orientation (Shoemake's uniform quaternion), which frees a
                 // molecule caught between its region's wall and its neighbours.
-                const double u1 = draw(0), u2 = 2 * pi * draw(1), u3 = 2 * pi * draw(2);
-                const double qa = std::sqrt(1 - u1), qb = std::sqrt(u1);
-                q = glm::normalize(Quat(float(qb * std::cos(u3)), float(qa * std::sin(u2)),
-                                        float(qa * std::cos(u2)), float(qb * std::sin(u3))));
+                if (bounds) {
+                    q = random_bounded_orientation(*bounds, draw(0), draw(1), draw(2));
+                } else {
+                    const double u1 = draw(0), u2 = 2 * pi * draw(1), u3 = 2 * pi * draw(2);
+                    const double qa = std::sqrt(1 - u1), qb = std::sqrt(u1);
+                    q = glm::normalize(Quat(float(qb * std::cos(u3)), float(qa * std::sin(u2)),
+                                            float(qa * std::cos(u2)), float(qb * std::sin(u3))));
+                }
                 const Vec3 dir = glm::normalize(Vec3(float(draw(3)) - 0.5f, float(draw(4)) - 0.5f,
                                                      float(draw(5)) - 0.5f) + Vec3(1e-6f));
                 position = mol.position + dir * (2.0f * settings_.contact_distance * float(draw(6)));
@@ -1018,6 +1031,7 @@ void Solver::try_new_poses(Simd simd) {
                                    mol.orientation);
                 position = mol.position + direction(4) * (0.5f * float(draw(7)));
             }
+            if (bounds) q = project_orientation(q, *bounds);
             const double energy = pose_overlap(simd, uint32_t(m), type, q, position, best, t % 8 == 0);
             if (energy < best) {
                 improved = true;

@@ -270,7 +270,7 @@ void check_gpu_support(const Scene& scene, const SolverSettings& s) {
     if (scene.leaflet_normal != Vec3(0.0f))
         throw std::invalid_argument("--backend gpu does not support planar leaflets (use --backend cpu)");
     for (const ConstraintSet& c : scene.type_constraints)
-        if (!c.entries.empty() || c.fixed_orientation)
+        if (!c.entries.empty() || c.fixed_orientation || c.orientation_bounds.any())
             throw std::invalid_argument("--backend gpu does not support region constraints (use --backend cpu)");
     if (!scene.anchors.empty() || !scene.fixed.empty())
         throw std::invalid_argument("--backend gpu does not support anchors or fixed molecules (use --backend cpu)");

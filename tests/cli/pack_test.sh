@@ -3,7 +3,7 @@
 # Packmol's testing folder, MIT) and the independent checker tools/pack_check.py (gemmi + numpy +
 # scipy, none of declash's code).
 # Usage: pack_test.sh PATH/TO/declash CASE
-#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input
+#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input | rotation
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -182,6 +182,41 @@ overfull)
     sed "s/number 1500/number $kept/" full.inp > kept.inp
     "$PYTHON" "$CHECKER" kept.inp full.pdb --coord-slack 0 > check.txt || { cat check.txt >&2; fail "--remove-unresolved: the checker rejects the rest"; }
     echo "PASS [$CASE]: kept $kept, removed $removed"
+    ;;
+rotation)
+    # constrain_rotation: zigzag rods 13 A long in a slab 3 A thick, their angle about x held to
+    # 90 +- 25 degrees. Drawn at random inside the bounds, about half of the rods stand too
+    # steep for the slab (kept fixed, as declash did before, the run fails); turning within the
+    # bounds they all fit. The checker recovers each rod's rotation by superposition and checks
+    # its Euler angles against the bounds; with bounds 90 +- 5 the same file must fail there.
+    need_checker
+    cd "$T"
+    awk 'BEGIN { for (i = 0; i < 11; i++) printf "HETATM%5d  C   ROD     1    %8.3f%8.3f%8.3f  1.00  0.00           C\n", i + 1, 0.8 * (i % 2), 0, 1.3 * i }' > rod.pdb
+    echo END >> rod.pdb
+    rods() { printf 'tolerance 2.0\nseed %s\noutput rods.pdb\nstructure rod.pdb\n  number 20\n  inside box 0 0 0 50 50 3\n  %s\nend structure\n' "$1" "$2"; }
+    for seed in 7 11; do
+        rods $seed 'constrain_rotation x 90 25' > rods$seed.inp
+        rc=0
+        "$DECLASH" pack rods$seed.inp -o rods$seed.pdb --report rods$seed.json -q || rc=$?
+        expect_eq "seed $seed: exit status" "$rc" 0
+        "$PYTHON" "$CHECKER" rods$seed.inp rods$seed.pdb > check$seed.txt ||
+            { cat check$seed.txt >&2; fail "seed $seed: the checker rejects the packing"; }
+        grep -q "constrain_rotation: worst excess" check$seed.txt || fail "seed $seed: the checker did not check the rotations"
+        rods $seed 'constrain_rotation x 90 5' > narrow$seed.inp
+        rc=0
+        "$PYTHON" "$CHECKER" narrow$seed.inp rods$seed.pdb > narrow$seed.txt || rc=$?
+        expect_eq "seed $seed: checker with bounds 90 +- 5" "$rc" 1
+        grep -q "FAIL: constrain_rotation" narrow$seed.txt || fail "seed $seed: the narrow bounds did not fail on the rotations"
+    done
+    # All three axes bounded at once.
+    rods 7 'constrain_rotation x 90 25
+  constrain_rotation y 30 20
+  constrain_rotation z -40 15' > three.inp
+    rc=0
+    "$DECLASH" pack three.inp -o three.pdb -q || rc=$?
+    expect_eq "three axes: exit status" "$rc" 0
+    "$PYTHON" "$CHECKER" three.inp three.pdb > three.txt || { cat three.txt >&2; fail "three axes: the checker rejects the packing"; }
+    echo "PASS [$CASE]"
     ;;
 bad_input)
     # Each bad input: exit 2, its message, and nothing written.

@@ -29,6 +29,10 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
 // z by g), as a quaternion (body -> world).
 Quat packmol_fixed_rotation(double a, double b, double g);
 
+// constrain_rotation's bounds of a structure (degrees in the input, radians here), in Packmol's
+// free-molecule Euler angles (engine/orientation_bounds.hpp).
+OrientationBounds pack_orientation_bounds(const PackStructure& st);
+
 // The solver settings of a pack run: the overlap model, the contact distance = tolerance plus
 // a clearance for the 0.001 Å rounding of the written file (or per-atom radii when `radius`
 // is used), free orientations in pose trials.

@@ -15,6 +15,8 @@
 
 #include <glm/vec3.hpp>
 
+#include "declash/engine/orientation_bounds.hpp"
+
 namespace declash {
 
 using Vec3 = glm::vec3;
@@ -57,14 +59,16 @@ struct ConstraintSet {
         std::vector<uint32_t> atoms; // empty: every atom
     };
     std::vector<Entry> entries;
-    // Packmol's constrain_rotation: the molecule keeps the orientation it was placed with (the
-    // solver only translates it).
+    // The molecule keeps the orientation it was placed with (the solver only translates it).
     bool fixed_orientation = false;
+    // Packmol's constrain_rotation: the molecule turns, but its Euler angles stay within these
+    // bounds (orientation_bounds.hpp; steps and pose trials are projected back into them).
+    OrientationBounds orientation_bounds;
     // Types whose sets have the same group (>= 0) and as many atoms are conformers of one
     // molecule, which pose trials may swap (declash bilayer's lipid species); -1: never swapped
     // (each of pack's structures keeps its own coordinates).
     int32_t conformer_group = -1;
-    bool empty() const { return entries.empty() && !fixed_orientation; }
+    bool empty() const { return entries.empty() && !fixed_orientation && !orientation_bounds.any(); }
     // Calls visit(constraint, atom) for each constraint and each atom it applies to, in a
     // molecule of `atoms` atoms, entries in order.
     template <class Visit>
