@@ -10,6 +10,7 @@
 #include <glm/geometric.hpp>
 
 #include "declash/io/mmcif_write.hpp"
+#include "declash/io/pack_input.hpp"
 #include "declash/io/output_files.hpp"
 #include "declash/io/structure_io.hpp"
 #include "declash/builders/vesicle.hpp"
@@ -431,6 +432,32 @@ TEST(ReadingBadInput, SeveralModelsUseTheFirstAndSaySo) {
                         "ATOM      3  CB BALA A   2      11.000   1.000   0.000  0.50  0.00           C\n");
     EXPECT_EQ(read_molecule_types(sel, &notes).at(0).atoms.size(), 2u);
     EXPECT_TRUE(has_note(notes, "alternate locations skipped (first kept)"));
+}
+
+// Packmol's restart files: lines written by Packmol 20.14 (tests/data/pack_restart, box.restart
+// lines 1-2 and mix_all.restart line 41: a constrain_rotation methanol at its bound) read back
+// to the same numbers and written again byte for byte.
+TEST(PackRestart, PackmolsLinesReadAndWrittenByteForByte) {
+    const std::string text = "  3.0184413527530842E+00  5.7281444036500115E+00  7.1418397893197438E+00  1.9845483560878876E+00  7.2210149033709070E-01  4.8084691244150379E+00\n"
+                             "  1.0887956845270121E+01  5.8166999659960938E-01  5.4204914388694743E+00  7.7711076051303299E-02 -3.4404666833962878E-02  5.1718511359455661E+00\n"
+                             "  9.7747926614768073E+00  1.4920712241646580E+01  1.3827867744691407E+00  5.6822097266330109E+00  1.3593914658509705E+00  8.7266462599716466E-01\n";
+    const std::filesystem::path path = std::filesystem::temp_directory_path() / "declash_test_packmol.restart";
+    { std::ofstream(path, std::ios::binary) << text; }
+    const std::vector<PackRestartPose> poses = read_pack_restart(path.string(), 3, 7);
+    ASSERT_EQ(poses.size(), 3u);
+    EXPECT_EQ(poses[0].centre[0], 3.0184413527530842);
+    EXPECT_EQ(poses[1].gama, -3.4404666833962878E-02);
+    EXPECT_EQ(poses[2].teta, 8.7266462599716466E-01);
+    EXPECT_EQ(format_pack_restart(poses), text);
+    // A count other than the input's is refused with the input's line.
+    try {
+        read_pack_restart(path.string(), 4, 7);
+        FAIL() << "a short restart file was accepted";
+    } catch (const PackInputError& e) {
+        EXPECT_EQ(e.line, 7);
+        EXPECT_NE(std::string(e.what()).find("has 3 molecules, expected 4"), std::string::npos) << e.what();
+    }
+    std::filesystem::remove(path);
 }
 
 } // namespace

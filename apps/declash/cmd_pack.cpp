@@ -46,7 +46,11 @@ int run_pack_command(const PackOptions& o) {
         job.input_dir = std::filesystem::path(o.input).parent_path().string();
     }
     PackRun r = prepare_pack_job(job);
-    check_distinct_outputs({r.output, o.report}, o.overwrite);
+    std::vector<std::string> outputs = {r.output, o.report};
+    if (!r.input.restart_to.empty()) outputs.push_back(r.input.restart_to);
+    for (const PackStructure& st : r.input.structures)
+        if (!st.restart_to.empty()) outputs.push_back(st.restart_to);
+    check_distinct_outputs(outputs, o.overwrite);
     auto say = [&](const std::string& line) {
         if (!o.quiet) fmt::print(stderr, "{}\n", line);
     };
@@ -60,6 +64,7 @@ int run_pack_command(const PackOptions& o) {
     OutputBatch batch(check.passed ? o.overwrite : true, WriteSettings{job.threads});
     if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
     else batch.add_stream(r.target, [&](std::FILE* f) { r.write(f, batch.write_settings()); });
+    for (const auto& [path, text] : r.restart_files()) batch.add_text(path, text);
     if (!o.report.empty()) batch.add_text(o.report, r.report(job.input_name, elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const PackScene& pack = r.pack;

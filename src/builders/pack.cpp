@@ -226,11 +226,13 @@ std::vector<Vec3> add_molecules(const PackInput& input, const std::vector<Vec3>&
 // ---- the region of every free structure, grouped by identical regions ----
 // The structures placed here, grouped by the text of their constraints, in the order each
 // region first appears.
-std::vector<std::vector<size_t>> region_groups(const PackInput& input, const Scene& scene) {
+std::vector<std::vector<size_t>> region_groups(const PackInput& input, const Scene& scene,
+                                               const std::vector<std::vector<PackRestartPose>>& start_poses) {
     std::map<std::string, std::vector<size_t>> groups; // region text -> structures
     std::vector<std::string> order;
     for (size_t s = 0; s < input.structures.size(); ++s) {
         if (input.structures[s].fixed || !input.structures[s].place) continue;
+        if (s < start_poses.size() && !start_poses[s].empty()) continue; // posed from a restart file
         std::string key;
         for (const auto& e : scene.type_constraints[s].entries) {
             key += e.constraint.describe();
@@ -568,7 +570,7 @@ OrientationBounds pack_orientation_bounds(const PackStructure& st) {
 }
 
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
-                           uint64_t seed) {
+                           uint64_t seed, const std::vector<std::vector<PackRestartPose>>& start_poses) {
     if (files.size() != input.structures.size())
         throw std::invalid_argument("build_pack_scene: one structure file per structure");
     PackScene pack;
@@ -580,7 +582,18 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     }
     const std::vector<Vec3> fixed_atoms = add_molecules(input, centroid, pack);
     Random rng(seed);
-    const std::vector<std::vector<size_t>> groups = region_groups(input, scene);
+    // Molecules posed from restart files (Packmol's restart_from): centre and Euler angles.
+    for (size_t mi = 0; mi < scene.molecules.size(); ++mi) {
+        const uint32_t s = pack.structure_of[mi];
+        if (s >= start_poses.size() || start_poses[s].empty()) continue;
+        if (start_poses[s].size() != input.structures[s].number)
+            throw std::invalid_argument("build_pack_scene: one start pose per molecule of a restarted structure");
+        const PackRestartPose& p = start_poses[s][pack.copy_of[mi]];
+        Molecule& m = scene.molecules[mi];
+        m.position = Vec3(float(p.centre[0]), float(p.centre[1]), float(p.centre[2]));
+        m.orientation = euler_rotation({p.beta, p.gama, p.teta});
+    }
+    const std::vector<std::vector<size_t>> groups = region_groups(input, scene, start_poses);
     Box everything;
     const bool any_bounded = bound_everything(scene, fixed_atoms, everything);
     for (const std::vector<size_t>& members : groups) GroupPlacer(input, pack, members, rng).place(fixed_atoms, everything, any_bounded);
@@ -589,6 +602,28 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     for (const Molecule& m : scene.molecules)
         for (const BodyAtom& b : scene.types[m.type].atoms) pack.atom_radius.push_back(b.radius);
     return pack;
+}
+
+std::vector<PackRestartPose> pack_restart_poses(const PackScene& pack, int64_t structure) {
+    std::vector<PackRestartPose> poses;
+    const Scene& scene = pack.scene;
+    for (size_t mi = 0; mi < scene.molecules.size(); ++mi) {
+        if (!scene.fixed.empty() && scene.fixed[mi]) continue;
+        if (structure >= 0 && pack.structure_of[mi] != uint64_t(structure)) continue;
+        const Molecule& m = scene.molecules[mi];
+        const OrientationBounds& bounds = scene.type_constraints.empty() ? OrientationBounds{}
+                                                                         : scene.type_constraints[m.type].orientation_bounds;
+        // Of the rotation's angle triples, the one within constrain_rotation's bounds: Packmol
+        // clamps its angles into them when it reads the file.
+        const EulerAngles a = euler_angles(m.orientation, bounds);
+        PackRestartPose p;
+        for (int k = 0; k < 3; ++k) p.centre[k] = double(m.position[k]);
+        p.beta = a.beta;
+        p.gama = a.gama;
+        p.teta = a.teta;
+        poses.push_back(p);
+    }
+    return poses;
 }
 
 SolverSettings pack_solver_settings(const PackInput& input, const PackScene& pack, uint64_t seed,

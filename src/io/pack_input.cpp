@@ -66,9 +66,9 @@ void expect_words(const Line& l, size_t at_least, const char* usage) {
 // Keywords of Packmol's optimiser that declash accepts without using (a note each).
 const std::set<std::string> ignored_tuning = {
     "movefrac", "movebadrandom", "disable_movebad", "discale", "sidemax", "fbins", "maxmove",
-    "nloop0", "randominitialpoint", "check", "writebad", "chkgrad", "writeout", "iprint1",
+    "nloop0", "randominitialpoint", "writebad", "chkgrad", "writeout", "iprint1",
     "iprint2", "packall", "use_short_tol", "short_tol_dist", "short_tol_scale", "fscale",
-    "short_radius", "short_radius_scale", "writecrd", "restart_from", "restart_to"};
+    "short_radius", "short_radius_scale", "writecrd"};
 
 // Parses one constraint line (inside/outside/over/above/below) into c.
 Constraint parse_constraint(const Line& l) {
@@ -249,6 +249,12 @@ PackInput parse_pack_input(const std::string& text) {
             } else if (k == "connect") {
                 expect_words(l, 2, "connect yes|no");
                 s->connect = lower(l.words[1]) != "no";
+            } else if (k == "restart_from" || k == "restart_to") {
+                expect_words(l, 2, "restart_from FILE / restart_to FILE");
+                std::string& path = k == "restart_from" ? s->restart_from : s->restart_to;
+                if (!path.empty()) throw PackInputError(l.number, fmt::format("'{}' is given twice for this structure", k));
+                path = l.words[1];
+                (k == "restart_from" ? s->restart_from_line : s->restart_to_line) = l.number;
             } else if (k == "nloop" || k == "maxit" || ignored_tuning.count(k)) {
                 note(k, fmt::format("'{}' tunes Packmol's optimiser; declash has none to tune: ignored", k));
             } else {
@@ -328,6 +334,16 @@ PackInput parse_pack_input(const std::string& text) {
             const int64_t v = integer_at(l, 1, "an integer");
             if (v < 1) throw PackInputError(l.number, fmt::format("'{}' must be at least 1", k));
             (k == "nloop" ? in.nloop : in.maxit) = v;
+        } else if (k == "restart_from" || k == "restart_to") {
+            expect_words(l, 2, "restart_from FILE / restart_to FILE");
+            std::string& path = k == "restart_from" ? in.restart_from : in.restart_to;
+            if (!path.empty())
+                throw PackInputError(l.number, fmt::format("'{}' is given twice for the whole system", k));
+            path = l.words[1];
+            (k == "restart_from" ? in.restart_from_line : in.restart_to_line) = l.number;
+        } else if (k == "check") {
+            no_args();
+            in.check = true;
         } else if (k == "connect" || k == "chain" || k == "changechains" || k == "resnumbers" ||
                    k == "segid" || k == "radius" || k == "number" || k == "fixed" ||
                    k == "center" || k == "centerofmass" || k == "constrain_rotation" ||
@@ -355,6 +371,12 @@ PackInput parse_pack_input(const std::string& text) {
             throw PackInputError(st.line, "this structure has no region (inside/outside/over/below ...) and there is no 'pbc' box: nothing bounds it");
         if (st.fixed && (st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2]))
             throw PackInputError(st.line, "'constrain_rotation' cannot apply to a fixed structure");
+        if (st.fixed && (!st.restart_from.empty() || !st.restart_to.empty()))
+            throw PackInputError(st.restart_from.empty() ? st.restart_to_line : st.restart_from_line,
+                                 "restart files cannot be used for fixed molecules (as in Packmol)");
+        if (!st.restart_from.empty() && !in.restart_from.empty())
+            throw PackInputError(st.restart_from_line, fmt::format(
+                "'restart_from' for this structure and for the whole system (line {}): give one", in.restart_from_line));
     }
     return in;
 }
@@ -536,6 +558,52 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
     }
     if (s.x.empty()) throw PackInputError(line, fmt::format("the structure file '{}' has no atoms", path));
     return s;
+}
+
+std::vector<PackRestartPose> read_pack_restart(const std::string& path, size_t molecules, int input_line) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw PackInputError(input_line, fmt::format("cannot open the restart file '{}'", path));
+    std::vector<PackRestartPose> poses;
+    std::string raw;
+    int n = 0;
+    while (std::getline(f, raw)) {
+        ++n;
+        for (char& c : raw)
+            if (c == ',' || c == '\t' || c == '\r') c = ' ';
+        std::istringstream words(raw);
+        std::vector<std::string> w;
+        std::string word;
+        while (words >> word) w.push_back(word);
+        if (w.empty()) continue;
+        if (w.size() != 6)
+            throw PackInputError(input_line, fmt::format("restart file '{}' line {}: {} numbers, expected 6 (x y z beta gama teta)", path, n, w.size()));
+        double v[6];
+        for (int k = 0; k < 6; ++k) {
+            std::string t = w[size_t(k)];
+            for (char& c : t)
+                if (c == 'd' || c == 'D') c = 'e';
+            if (!parse_double(t, v[k]) || !std::isfinite(v[k]))
+                throw PackInputError(input_line, fmt::format("restart file '{}' line {}: '{}' is not a finite number", path, n, w[size_t(k)]));
+        }
+        if (poses.size() == molecules)
+            throw PackInputError(input_line, fmt::format("restart file '{}' has more than the {} molecules it is for (line {})", path, molecules, n));
+        PackRestartPose p;
+        p.centre[0] = v[0]; p.centre[1] = v[1]; p.centre[2] = v[2];
+        p.beta = v[3]; p.gama = v[4]; p.teta = v[5];
+        poses.push_back(p);
+    }
+    if (poses.size() != molecules)
+        throw PackInputError(input_line, fmt::format("restart file '{}' has {} molecules, expected {}", path, poses.size(), molecules));
+    return poses;
+}
+
+std::string format_pack_restart(const std::vector<PackRestartPose>& poses) {
+    std::string out;
+    out.reserve(poses.size() * 145);
+    for (const PackRestartPose& p : poses)
+        out += fmt::format(" {:23.16E} {:23.16E} {:23.16E} {:23.16E} {:23.16E} {:23.16E}\n", p.centre[0], p.centre[1],
+                           p.centre[2], p.beta, p.gama, p.teta);
+    return out;
 }
 
 } // namespace declash

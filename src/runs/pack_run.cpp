@@ -90,10 +90,43 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
         if (r.format == "pdb" && !files.back().pdb)
             throw std::runtime_error(fmt::format("{}: line {}: PDB output needs PDB structure files ('{}' is xyz); write .xyz or .cif", input_name, st.line, st.path));
     }
+    // ---- restart files (restart_from): the poses some or all molecules start from ----
+    std::vector<std::vector<PackRestartPose>> start_poses(in.structures.size());
+    auto read_restart = [&](const std::string& given, int line, size_t molecules) {
+        const std::string path = resolve_pack_path(given, job.input_dir);
+        if (path.empty())
+            throw std::runtime_error(fmt::format("{}: line {}: the restart file '{}' does not exist (looked in the working directory{})",
+                                                 input_name, line, given, job.input_dir.empty() ? "" : " and in " + job.input_dir));
+        try {
+            return read_pack_restart(path, molecules, line);
+        } catch (const PackInputError& e) {
+            throw std::runtime_error(input_name + ": " + e.what());
+        }
+    };
+    if (!in.restart_from.empty()) {
+        // The whole system: every free molecule, structures in input order (Packmol's order).
+        size_t free_molecules = 0;
+        for (const PackStructure& st : in.structures)
+            if (!st.fixed) free_molecules += st.number;
+        const std::vector<PackRestartPose> all = read_restart(in.restart_from, in.restart_from_line, free_molecules);
+        size_t next = 0;
+        for (size_t s = 0; s < in.structures.size(); ++s) {
+            if (in.structures[s].fixed) continue;
+            start_poses[s].assign(all.begin() + ptrdiff_t(next), all.begin() + ptrdiff_t(next + in.structures[s].number));
+            next += in.structures[s].number;
+        }
+        tell(fmt::format("note: every free molecule starts from the restart file '{}'", in.restart_from));
+    }
+    for (size_t s = 0; s < in.structures.size(); ++s) {
+        const PackStructure& st = in.structures[s];
+        if (st.restart_from.empty()) continue;
+        start_poses[s] = read_restart(st.restart_from, st.restart_from_line, st.number);
+        tell(fmt::format("note: the {} molecules of '{}' start from the restart file '{}'", st.number, st.path, st.restart_from));
+    }
     const double t_read = elapsed();
     PackScene& pack = r.pack;
     try {
-        pack = build_pack_scene(in, files, r.seed);
+        pack = build_pack_scene(in, files, r.seed, start_poses);
     } catch (const PackInputError& e) {
         throw std::runtime_error(input_name + ": " + e.what());
     }
@@ -131,6 +164,7 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     if (job.max_iterations > 0) settings.max_iterations = job.max_iterations;
     if (job.trial_interval >= 0) settings.overlap.trial_interval = uint32_t(job.trial_interval);
     if (job.trials > 0) settings.overlap.trials = uint32_t(job.trials);
+    if (in.check) settings.max_iterations = 0; // Packmol's `check`: the starting point as it is
     if (adjust) adjust(settings);
     int solver_threads = 0;
     // The runs of --remove-unresolved continue the first one's iterations and seconds, in the
@@ -233,6 +267,15 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
 void PackRun::write(std::FILE* out, const WriteSettings& settings) const {
     if (format == "pdb") write_pack_pdb(out, input, pack, files, x.data(), y.data(), z.data(), title, settings);
     else write_pack_xyz(out, pack, files, x.data(), y.data(), z.data(), title, settings);
+}
+
+std::vector<std::pair<std::string, std::string>> PackRun::restart_files() const {
+    std::vector<std::pair<std::string, std::string>> files_out;
+    if (!input.restart_to.empty()) files_out.emplace_back(input.restart_to, format_pack_restart(pack_restart_poses(pack, -1)));
+    for (size_t s = 0; s < input.structures.size(); ++s)
+        if (!input.structures[s].restart_to.empty())
+            files_out.emplace_back(input.structures[s].restart_to, format_pack_restart(pack_restart_poses(pack, int64_t(s))));
+    return files_out;
 }
 
 nlohmann::json PackRun::report(const std::string& input_name, double format_seconds, double seconds) const {

@@ -3,7 +3,7 @@
 # Packmol's testing folder, MIT) and the independent checker tools/pack_check.py (gemmi + numpy +
 # scipy, none of declash's code).
 # Usage: pack_test.sh PATH/TO/declash CASE
-#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input | rotation
+#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input | rotation | restart
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -216,6 +216,106 @@ rotation)
     "$DECLASH" pack three.inp -o three.pdb -q || rc=$?
     expect_eq "three axes: exit status" "$rc" 0
     "$PYTHON" "$CHECKER" three.inp three.pdb > three.txt || { cat three.txt >&2; fail "three axes: the checker rejects the packing"; }
+    echo "PASS [$CASE]"
+    ;;
+restart)
+    # Packmol's restart files (tests/data/pack_restart: written by Packmol 20.14, see its README).
+    # (a) declash places molecules from Packmol's restart files (whole system, per structure)
+    #     where Packmol's own output has them: `check` writes the starting point unsolved;
+    # (b) declash's restart_to, read back by declash, gives its output again;
+    # (c) Packmol, where installed, reads declash's restart file to the same coordinates;
+    # (d) molecules added to a packing restarted from Packmol's; (e) bad restart files: exit 2.
+    need_checker
+    D="$HERE/../data/pack_restart"
+    cd "$T"
+    coords_diff() { # the largest coordinate difference of two PDBs (same atom count)
+        "$PYTHON" - "$1" "$2" <<'PY'
+import sys
+def coords(p):
+    return [(float(l[30:38]), float(l[38:46]), float(l[46:54])) for l in open(p) if l.startswith(("ATOM", "HETATM"))]
+a, b = coords(sys.argv[1]), coords(sys.argv[2])
+print("count %d %d" % (len(a), len(b)) if len(a) != len(b) or not a else
+      "%.4f" % max(abs(x - y) for p, q in zip(a, b) for x, y in zip(p, q)))
+PY
+    }
+    expect_same_coords() { # WHAT A B
+        local d
+        d=$(coords_diff "$2" "$3")
+        [[ $d == 0.0000 || $d == 0.0010 ]] || fail "$1: coordinates differ by $d (expected at most 0.001 A)"
+    }
+    # the inputs of the data folder, with their paths made absolute and `restart_to` turned into
+    # `restart_from` (the output named by -o)
+    from_packmol() { # INPUT [sed expressions...]
+        local f=$1
+        shift
+        sed "$@" -e "s|^structure |structure $D/|" -e "s|restart_to |restart_from $D/|" "$D/$f"
+    }
+    # (a) the whole system, then per structure
+    from_packmol box.inp -e 's/^tolerance/check\ntolerance/' > a_box.inp
+    rc=0; "$DECLASH" pack a_box.inp -o a_box.pdb -q || rc=$?
+    expect_eq "(a) box: exit status" "$rc" 0
+    expect_same_coords "(a) box from Packmol's restart" a_box.pdb "$D/box_packmol.pdb"
+    from_packmol mix.inp -e 's/^tolerance/check\ntolerance/' -e '/^  restart_to/d' > a_mix_all.inp
+    grep -q "restart_from $D/mix_all.restart" a_mix_all.inp || fail "(a) mix: the input was not rewritten"
+    rc=0; "$DECLASH" pack a_mix_all.inp -o a_mix_all.pdb -q || rc=$?
+    expect_eq "(a) mix, whole system: exit status" "$rc" 0
+    expect_same_coords "(a) mix from Packmol's whole-system restart" a_mix_all.pdb "$D/mix_packmol.pdb"
+    from_packmol mix.inp -e 's/^tolerance/check\ntolerance/' -e '/^restart_to/d' > a_mix_each.inp
+    rc=0; "$DECLASH" pack a_mix_each.inp -o a_mix_each.pdb -q || rc=$?
+    expect_eq "(a) mix, per structure: exit status" "$rc" 0
+    expect_same_coords "(a) mix from Packmol's per-structure restarts" a_mix_each.pdb "$D/mix_packmol.pdb"
+    # (b) declash writes restart files (whole system and per structure) and reads them back
+    sed -e "s|^structure |structure $D/|" -e 's/^seed 202/seed 5/' -e 's/restart_to mix_/restart_to b_/' \
+        "$D/mix.inp" > b_run.inp
+    rc=0; "$DECLASH" pack b_run.inp -o b_run.pdb -q || rc=$?
+    expect_eq "(b) the run: exit status" "$rc" 0
+    expect_eq "(b) whole-system restart lines" "$(wc -l < b_all.restart)" 52
+    expect_eq "(b) water restart lines" "$(wc -l < b_water.restart)" 40
+    expect_eq "(b) methanol restart lines" "$(wc -l < b_methanol.restart)" 12
+    "$PYTHON" "$CHECKER" b_run.inp b_run.pdb > b_run.check || { cat b_run.check >&2; fail "(b) the checker rejects the run"; }
+    sed -e 's/^restart_to b_all.restart/check\nrestart_from b_all.restart/' -e '/^  restart_to/d' b_run.inp > b_all.inp
+    rc=0; "$DECLASH" pack b_all.inp -o b_all.pdb -q || rc=$?
+    expect_eq "(b) from declash's whole-system restart: exit status" "$rc" 0
+    expect_same_coords "(b) from declash's whole-system restart" b_all.pdb b_run.pdb
+    sed -e 's/^restart_to b_all.restart/check/' -e 's/restart_to b_/restart_from b_/' b_run.inp > b_each.inp
+    rc=0; "$DECLASH" pack b_each.inp -o b_each.pdb -q || rc=$?
+    expect_eq "(b) from declash's per-structure restarts: exit status" "$rc" 0
+    expect_same_coords "(b) from declash's per-structure restarts" b_each.pdb b_run.pdb
+    # An existing restart_to file is kept without --overwrite (exit 2, nothing written).
+    rc=0; "$DECLASH" pack b_run.inp -o b_again.pdb -q 2> b_again.err || rc=$?
+    expect_eq "(b) existing restart_to: exit status" "$rc" 2
+    [[ ! -e b_again.pdb ]] || fail "(b) existing restart_to: the output was written"
+    # (c) Packmol reads declash's restart file
+    if command -v packmol > /dev/null; then
+        sed -e 's/^output .*/output c_packmol.pdb/' b_all.inp > c.inp
+        packmol < c.inp > c.log 2>&1 || { tail -20 c.log >&2; fail "(c) packmol failed on declash's restart"; }
+        expect_same_coords "(c) Packmol from declash's restart" c_packmol.pdb b_run.pdb
+    else
+        echo "(c) skipped: packmol is not installed"
+    fi
+    # (d) 20 more waters added to Packmol's packing of 60 in a larger box: the 60 start where
+    # Packmol left them, the 20 are placed; the result passes the checker
+    printf 'tolerance 2.0\noutput d.pdb\nstructure %s/water.pdb\n  number 60\n  inside box 0. 0. 0. 16. 16. 16.\n  restart_from %s/box.restart\nend structure\nstructure %s/water.pdb\n  number 20\n  inside box 0. 0. 0. 16. 16. 16.\nend structure\n' \
+        "$D" "$D" "$D" > d.inp
+    rc=0; "$DECLASH" pack d.inp -q || rc=$?
+    expect_eq "(d) added molecules: exit status" "$rc" 0
+    "$PYTHON" "$CHECKER" d.inp d.pdb > d.check || { cat d.check >&2; fail "(d) the checker rejects the packing"; }
+    # (e) bad restart files
+    head -59 "$D/box.restart" > short.restart
+    sed '3s/.*/  1.0 2.0 NaN 0.1 0.2 0.3/' "$D/box.restart" > nan.restart
+    sed '4s/.*/  1.0 2.0 3.0 0.1 0.2/' "$D/box.restart" > five.restart
+    for bad in missing:"line 5: the restart file 'missing.restart' does not exist" \
+               short:"line 5: restart file 'short.restart' has 59 molecules, expected 60" \
+               nan:"line 5: restart file 'nan.restart' line 3: 'NaN' is not a finite number" \
+               five:"line 5: restart file 'five.restart' line 4: 5 numbers, expected 6"; do
+        name=${bad%%:*}
+        sed -e "s|^structure |structure $D/|" -e "s|restart_to box.restart|restart_from $name.restart|" \
+            -e 's/^output .*/output e.pdb/' "$D/box.inp" > e_$name.inp
+        rc=0; "$DECLASH" pack e_$name.inp -q 2> e_$name.err || rc=$?
+        expect_eq "(e) $name: exit status" "$rc" 2
+        grep -qF "${bad#*:}" e_$name.err || fail "(e) $name: message '$(cat e_$name.err)'"
+        [[ ! -e e.pdb && ! -e e.pdb_FORCED ]] || fail "(e) $name: something was written"
+    done
     echo "PASS [$CASE]"
     ;;
 bad_input)

@@ -22,8 +22,15 @@ namespace declash {
 // Builds the molecules, poses the fixed ones and places the free ones inside their regions.
 // Throws PackInputError for inputs that are infeasible before any work (molecules more than the
 // region holds, a fixed molecule outside the periodic box, an unbounded region, ...).
+// start_poses (optional, per structure): the poses of a structure's molecules read from a restart
+// file (one per copy); an empty entry: placed as usual.
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
-                           uint64_t seed);
+                           uint64_t seed, const std::vector<std::vector<PackRestartPose>>& start_poses = {});
+
+// The poses of the free molecules as Packmol's restart_to writes them: every free molecule in
+// scene order (structure < 0) or those of one structure; each rotation's Euler angles taken
+// within its constrain_rotation bounds.
+std::vector<PackRestartPose> pack_restart_poses(const PackScene& pack, int64_t structure);
 
 // Packmol's rotation matrix for `fixed` (its eulerfixed: counter-clockwise about x by a, y by b,
 // z by g), as a quaternion (body -> world).

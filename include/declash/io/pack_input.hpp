@@ -40,6 +40,8 @@ struct PackStructure {
     std::string segid;
     bool connect = true;        // `connect no` drops its CONECT records
     double radius = -1;         // Å, every atom's radius; < 0: tolerance / 2
+    std::string restart_from, restart_to; // `restart_from FILE` / `restart_to FILE` (empty: none)
+    int restart_from_line = 0, restart_to_line = 0;
     bool rotation_constrained[3] = {false, false, false}; // x, y, z
     double rotation_bounds[3][2] = {{0, 0}, {0, 0}, {0, 0}}; // degrees: centre, half width
     // Not Packmol keywords (the parser never sets them); for builders that generate inputs:
@@ -67,6 +69,11 @@ struct PackInput {
     bool hexadecimal_indices = false;
     bool ignore_conect = false, non_standard_conect = false;
     int64_t nloop = -1, maxit = -1; // Packmol's optimiser budget; -1: not given
+    bool check = false;         // `check`: write the starting point without solving
+    // `restart_from FILE` / `restart_to FILE` for the whole system (every free molecule, in
+    // input order); empty: none
+    std::string restart_from, restart_to;
+    int restart_from_line = 0, restart_to_line = 0;
     std::vector<PackStructure> structures;
     std::vector<std::string> notes; // one line per keyword accepted but mapped or ignored
 };
@@ -98,6 +105,23 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
 // Where a path in the input is looked for: as given (relative to the working directory, as
 // Packmol does), then relative to the input file's folder. Empty when neither exists.
 std::string resolve_pack_path(const std::string& path, const std::string& input_dir);
+
+// One molecule of a Packmol restart file: the centre of its atoms (Å, unit masses) and the
+// Euler angles of its rotation (radians; engine/orientation_bounds.hpp), world = centre +
+// R(beta, gama, teta) * (file atom - file centroid). Packmol writes one line per free molecule,
+// `6(tr1,es23.16)`: x y z beta gama teta (src/output.f90), and reads them list-directed.
+struct PackRestartPose {
+    double centre[3] = {0, 0, 0};
+    double beta = 0, gama = 0, teta = 0;
+};
+
+// Reads a restart file that must hold `molecules` poses: one line of 6 numbers each (blank lines
+// skipped; Fortran's 1.0D+00 exponents read). Throws PackInputError(input_line) naming the file's
+// line for a missing file, a line that is not 6 finite numbers, or a count other than `molecules`.
+std::vector<PackRestartPose> read_pack_restart(const std::string& path, size_t molecules, int input_line);
+
+// The text of a restart file, byte for byte as Packmol's `6(tr1,es23.16)` writes it.
+std::string format_pack_restart(const std::vector<PackRestartPose>& poses);
 
 // The scene of a parsed input.
 struct PackScene {

@@ -215,6 +215,9 @@ struct PackRun {
     // Writes the PDB or xyz text (mmCIF: OutputBatch::add_scene_mmcif with pack.scene and fx..).
     void write(std::FILE* out, const WriteSettings& settings = {}) const;
     nlohmann::json report(const std::string& input_name, double format_seconds, double seconds) const;
+    // The restart_to files of the input (global and per structure): (path, text) of the poses
+    // written, in Packmol's restart format (written with the output, success or not).
+    std::vector<std::pair<std::string, std::string>> restart_files() const;
 };
 
 // Parses the input and settles the output path and format (cheap: call it before any work to
