@@ -10,6 +10,7 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 
 #include <fmt/format.h>
 
@@ -22,7 +23,7 @@ namespace declash::cli {
 namespace {
 
 struct PackOptions {
-    std::string input, report;
+    std::string input, input_option, report; // input_option: -i (Packmol 21's `packmol -i in.inp`)
     PackJob job; // output, threads, iteration cap, stall, trials, remove_unresolved
     bool overwrite = false, quiet = false;
 };
@@ -106,6 +107,7 @@ Subcommand add_pack_command(CLI::App& parent) {
     auto o = std::make_shared<PackOptions>();
     CLI::App* app = parent.add_subcommand("pack", "Run a Packmol input file: pack molecules into regions, clash-free");
     app->add_option("input", o->input, "Packmol input file (.inp); omitted or -: read standard input");
+    app->add_option("-i", o->input_option, "Packmol input file, as `packmol -i IN -o OUT` (instead of INPUT)");
     app->add_option("-o,--output", o->job.output, "Output file (overrides the input's 'output'; .pdb, .xyz or .cif)");
     app->add_option("--report", o->report, "Write a JSON report");
     app->add_option("--threads", o->job.threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
@@ -116,7 +118,13 @@ Subcommand add_pack_command(CLI::App& parent) {
     app->add_flag("--remove-unresolved", o->job.remove_unresolved, "If the packing fails, remove the molecules still in violation (the most violating first) and write the rest");
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress or notes");
-    return {app, [o] { return run_pack_command(*o); }};
+    return {app, [o] {
+                if (!o->input_option.empty()) {
+                    if (!o->input.empty()) throw std::invalid_argument("the input is given twice (INPUT and -i): give it once");
+                    o->input = o->input_option;
+                }
+                return run_pack_command(*o);
+            }};
 }
 
 } // namespace declash::cli

@@ -70,6 +70,14 @@ const std::set<std::string> ignored_tuning = {
     "iprint2", "packall", "use_short_tol", "short_tol_dist", "short_tol_scale", "fscale",
     "short_radius", "short_radius_scale", "writecrd"};
 
+// The note for an accepted optimiser keyword.
+std::string tuning_note(const std::string& k) {
+    if (k == "disable_movebad")
+        return "'disable_movebad' turns off Packmol's move-bad heuristic (moving its worst molecules next to good ones); "
+               "declash has no such heuristic (its pose trials, jumps included, stay on): nothing changes";
+    return fmt::format("'{}' tunes Packmol's optimiser; declash has none to tune: ignored", k);
+}
+
 // Parses one constraint line (inside/outside/over/above/below) into c.
 Constraint parse_constraint(const Line& l) {
     Constraint c;
@@ -256,7 +264,7 @@ PackInput parse_pack_input(const std::string& text) {
                 path = l.words[1];
                 (k == "restart_from" ? s->restart_from_line : s->restart_to_line) = l.number;
             } else if (k == "nloop" || k == "maxit" || ignored_tuning.count(k)) {
-                note(k, fmt::format("'{}' tunes Packmol's optimiser; declash has none to tune: ignored", k));
+                note(k, tuning_note(k));
             } else {
                 throw PackInputError(l.number, fmt::format("unknown keyword '{}' in a structure block", l.words[0]));
             }
@@ -351,7 +359,7 @@ PackInput parse_pack_input(const std::string& text) {
                    k == "below" || k == "atoms") {
             throw PackInputError(l.number, fmt::format("'{}' belongs inside a structure block", l.words[0]));
         } else if (ignored_tuning.count(k)) {
-            note(k, fmt::format("'{}' tunes Packmol's optimiser; declash has none to tune: ignored", k));
+            note(k, tuning_note(k));
         } else {
             throw PackInputError(l.number, fmt::format("unknown keyword '{}'", l.words[0]));
         }
@@ -531,27 +539,39 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
         s.conect.resize(s.x.size());
         if (read_conect) {
             for (const auto& [ln, text] : conect_lines) {
-                // Standard PDB: the atom in columns 7-11, bonded atoms in 12-16, 17-21, 22-26, 27-31.
-                // non_standard_conect (Packmol's option) reads the same fixed columns.
-                (void)non_standard_conect;
-                std::string t = text;
-                if (t.size() < 31) t.resize(31, ' ');
+                // Standard PDB: the atom in columns 7-11, bonded atoms in 12-16, 17-21, 22-26,
+                // 27-31. non_standard_conect (Packmol 21's option): the numbers after CONECT
+                // separated by spaces, any width and any count.
+                std::vector<std::string> fields;
+                if (non_standard_conect) {
+                    std::istringstream words(text.substr(6));
+                    std::string w;
+                    while (words >> w) fields.push_back(w);
+                } else {
+                    std::string t = text;
+                    if (t.size() < 31) t.resize(31, ' ');
+                    fields.push_back(t.substr(6, 5));
+                    for (size_t c = 11; c + 5 <= t.size(); c += 5) {
+                        if (trim(t.substr(c, 5)).empty()) continue;
+                        fields.push_back(t.substr(c, 5));
+                        if (c >= 26) break; // at most four bonded atoms
+                    }
+                }
                 long a = 0;
-                if (!parse_int(t.substr(6, 5), a))
-                    throw PackInputError(line, fmt::format("'{}' line {}: cannot read the atom of a CONECT record", path, ln));
+                if (fields.empty() || !parse_int(fields[0], a))
+                    throw PackInputError(line, fmt::format("'{}' line {}: cannot read the atom of a CONECT record{}", path, ln,
+                                                           non_standard_conect ? "" : " (columns 7-11; non_standard_conect reads numbers separated by spaces)"));
                 const auto ia = serial_to_atom.find(a);
                 if (ia == serial_to_atom.end())
                     throw PackInputError(line, fmt::format("'{}' line {}: CONECT names atom {}, which the file does not have", path, ln, a));
-                for (size_t c = 11; c + 5 <= t.size(); c += 5) {
+                for (size_t k = 1; k < fields.size(); ++k) {
                     long b = 0;
-                    if (trim(t.substr(c, 5)).empty()) continue;
-                    if (!parse_int(t.substr(c, 5), b))
+                    if (!parse_int(fields[k], b))
                         throw PackInputError(line, fmt::format("'{}' line {}: cannot read a bonded atom of a CONECT record", path, ln));
                     const auto ib = serial_to_atom.find(b);
                     if (ib == serial_to_atom.end())
                         throw PackInputError(line, fmt::format("'{}' line {}: CONECT names atom {}, which the file does not have", path, ln, b));
                     s.conect[ia->second].push_back(ib->second);
-                    if (c >= 26) break;
                 }
             }
         }

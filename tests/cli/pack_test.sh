@@ -3,7 +3,7 @@
 # Packmol's testing folder, MIT) and the independent checker tools/pack_check.py (gemmi + numpy +
 # scipy, none of declash's code).
 # Usage: pack_test.sh PATH/TO/declash CASE
-#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input | rotation | restart
+#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input | rotation | restart | packmol21
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -316,6 +316,48 @@ PY
         grep -qF "${bad#*:}" e_$name.err || fail "(e) $name: message '$(cat e_$name.err)'"
         [[ ! -e e.pdb && ! -e e.pdb_FORCED ]] || fail "(e) $name: something was written"
     done
+    echo "PASS [$CASE]"
+    ;;
+packmol21)
+    # Packmol 21's additions: `declash pack -i IN -o OUT` writes what `declash pack IN -o OUT`
+    # writes; `disable_movebad` changes nothing (declash has no move-bad heuristic);
+    # `non_standard_conect` reads CONECT numbers separated by spaces: a file written that way
+    # gives the output of the same bonds in standard columns, and without the keyword it is
+    # refused (exit 2).
+    cd "$T"
+    atoms='HETATM    1  C1  MOH     1       0.000   0.000   0.000  1.00  0.00           C
+HETATM    2  O1  MOH     1       1.420   0.000   0.000  1.00  0.00           O
+HETATM    3  HO  MOH     1       1.740   0.900   0.000  1.00  0.00           H
+HETATM    4  H1  MOH     1      -0.360   1.030   0.000  1.00  0.00           H
+HETATM    5  H2  MOH     1      -0.360  -0.510   0.890  1.00  0.00           H
+HETATM    6  H3  MOH     1      -0.360  -0.510  -0.890  1.00  0.00           H'
+    printf '%s\nCONECT    1    2    4    5    6\nCONECT    2    1    3\nEND\n' "$atoms" > standard.pdb
+    printf '%s\nCONECT 1 2 4 5 6\nCONECT 2 1 3\nEND\n' "$atoms" > spaces.pdb
+    inp() { printf 'tolerance 2.0\n%s\noutput %s\nstructure %s\n  number 20\n  inside box 0. 0. 0. 14. 14. 14.\nend structure\n' "$1" "$2" "$3"; }
+    inp '' standard.out.pdb standard.pdb > standard.inp
+    rc=0; "$DECLASH" pack standard.inp -q || rc=$?
+    expect_eq "standard CONECT: exit status" "$rc" 0
+    [[ $(grep -c '^CONECT' standard.out.pdb) -eq 40 ]] || fail "standard CONECT: expected 40 CONECT records"
+    inp non_standard_conect spaces.out.pdb spaces.pdb > spaces.inp
+    rc=0; "$DECLASH" pack spaces.inp -q || rc=$?
+    expect_eq "non_standard_conect: exit status" "$rc" 0
+    cmp <(grep -v '^REMARK\|^TITLE' standard.out.pdb) <(grep -v '^REMARK\|^TITLE' spaces.out.pdb) ||
+        fail "non_standard_conect: the output differs from the standard file's"
+    inp '' refused.pdb spaces.pdb > refused.inp
+    rc=0; "$DECLASH" pack refused.inp -q 2> refused.err || rc=$?
+    expect_eq "spaces without non_standard_conect: exit status" "$rc" 2
+    grep -q "cannot read the atom of a CONECT record" refused.err || fail "spaces without non_standard_conect: message '$(cat refused.err)'"
+    [[ ! -e refused.pdb ]] || fail "spaces without non_standard_conect: something was written"
+    rc=0; "$DECLASH" pack -i standard.inp -o dash_i.pdb -q || rc=$?
+    expect_eq "-i: exit status" "$rc" 0
+    "$DECLASH" pack standard.inp -o positional.pdb -q
+    cmp <(grep -v '^REMARK\|^TITLE' dash_i.pdb) <(grep -v '^REMARK\|^TITLE' positional.pdb) || fail "-i: the output differs"
+    rc=0; "$DECLASH" pack standard.inp -i standard.inp -o twice.pdb -q 2> twice.err || rc=$?
+    expect_eq "INPUT and -i: exit status" "$rc" 2
+    inp disable_movebad movebad.pdb standard.pdb > movebad.inp
+    "$DECLASH" pack movebad.inp -q
+    cmp <(grep -v '^REMARK\|^TITLE' movebad.pdb) <(grep -v '^REMARK\|^TITLE' standard.out.pdb) ||
+        fail "disable_movebad: the output differs"
     echo "PASS [$CASE]"
     ;;
 bad_input)
