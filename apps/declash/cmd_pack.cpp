@@ -28,6 +28,12 @@ struct PackOptions {
     bool overwrite = false, quiet = false;
 };
 
+// The packing's coordinates (run.x, y, z; fx, fy, fz for mmCIF) as `path` in the run's format.
+void add_packing(OutputBatch& batch, const PackRun& run, const std::string& path) {
+    if (run.format == "mmcif") batch.add_scene_mmcif(path, run.pack.scene, run.title, run.fx.data(), run.fy.data(), run.fz.data());
+    else batch.add_stream(path, [&run, &batch](std::FILE* f) { run.write(f, batch.write_settings()); });
+}
+
 int run_pack_command(const PackOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
@@ -55,6 +61,22 @@ int run_pack_command(const PackOptions& o) {
     auto say = [&](const std::string& line) {
         if (!o.quiet) fmt::print(stderr, "{}\n", line);
     };
+    // writeout N / writebad: the try so far, every N iterations, to OUTPUT_FORCED (the name of a
+    // try that is not a solution), with the restart_to files; unchecked, so never the output's
+    // own name. Removed again when the run succeeds.
+    const std::string try_path = r.output + "_FORCED";
+    bool try_written = false;
+    if (r.input.writeout > 0) {
+        check_output_path(try_path, true);
+        job.write_try = [&](const PackRun& run, uint32_t iteration) {
+            OutputBatch tries(true, WriteSettings{job.threads});
+            add_packing(tries, run, try_path);
+            for (const auto& [path, text] : run.restart_files()) tries.add_text(path, text);
+            tries.publish();
+            try_written = true;
+            say(fmt::format("writeout: iteration {}: the try so far is written to {} (not checked)", iteration, try_path));
+        };
+    }
     Progress progress(o.quiet);
     run_pack_job(r, job, say, [&](const StepStatus& s, double t) { progress.update(s, t, r.pack.scene.molecules.size()); });
     progress.finish();
@@ -62,14 +84,20 @@ int run_pack_command(const PackOptions& o) {
     const PackCheck& check = r.check;
     if (!check.passed) check_output_path(r.target, true);
     const double before_write = elapsed();
-    OutputBatch batch(check.passed ? o.overwrite : true, WriteSettings{job.threads});
-    if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
-    else batch.add_stream(r.target, [&](std::FILE* f) { r.write(f, batch.write_settings()); });
+    // The outputs were checked free (or --overwrite) before the run; after writeout tries, the
+    // restart_to files that exist are this run's own, and are replaced.
+    OutputBatch batch(check.passed ? o.overwrite || try_written : true, WriteSettings{job.threads});
+    add_packing(batch, r, r.target);
     for (const auto& [path, text] : r.restart_files()) batch.add_text(path, text);
     if (!o.report.empty()) batch.add_text(o.report, r.report(job.input_name, elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const PackScene& pack = r.pack;
     if (check.passed) {
+        if (try_written) {
+            std::error_code ec;
+            std::filesystem::remove(try_path, ec);
+            say(fmt::format("note: the run succeeded: its writeout try {} is removed", try_path));
+        }
         if (!r.removed.empty())
             say(fmt::format("note: {} molecules were removed (--remove-unresolved): the report lists them", r.removed.size()));
         say(fmt::format("Success! {} molecules, {} atoms packed in {} iterations, {:.2f} s; closest pair {:.3f} Å; written {}",

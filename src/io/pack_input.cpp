@@ -66,7 +66,7 @@ void expect_words(const Line& l, size_t at_least, const char* usage) {
 // Keywords of Packmol's optimiser that declash accepts without using (a note each).
 const std::set<std::string> ignored_tuning = {
     "movefrac", "movebadrandom", "disable_movebad", "discale", "sidemax", "fbins", "maxmove",
-    "nloop0", "randominitialpoint", "writebad", "chkgrad", "writeout", "iprint1",
+    "nloop0", "randominitialpoint", "chkgrad", "iprint1",
     "iprint2", "packall", "use_short_tol", "short_tol_dist", "short_tol_scale", "fscale",
     "short_radius", "short_radius_scale", "writecrd"};
 
@@ -352,6 +352,13 @@ PackInput parse_pack_input(const std::string& text) {
         } else if (k == "check") {
             no_args();
             in.check = true;
+        } else if (k == "writeout") {
+            expect_words(l, 2, "writeout N (solver iterations)");
+            in.writeout = integer_at(l, 1, "an integer");
+            if (in.writeout < 1) throw PackInputError(l.number, "'writeout' must be at least 1 (iterations)");
+        } else if (k == "writebad") {
+            no_args();
+            in.writebad = true;
         } else if (k == "connect" || k == "chain" || k == "changechains" || k == "resnumbers" ||
                    k == "segid" || k == "radius" || k == "number" || k == "fixed" ||
                    k == "center" || k == "centerofmass" || k == "constrain_rotation" ||
@@ -368,6 +375,7 @@ PackInput parse_pack_input(const std::string& text) {
     if (in.structures.empty()) throw PackInputError(0, "the input has no 'structure' block");
     if (!tolerance_seen) note("tolerance", "no 'tolerance' given: 2.0 Å (Packmol's usual value)");
     if (!output_seen) throw PackInputError(0, "the input has no 'output' (or give -o)");
+    if (in.writebad && in.writeout == 0) in.writeout = 10; // Packmol's default writeout
     if (in.nloop > 0 || in.maxit > 0)
         note("nloop", "nloop x maxit (Packmol's default nloop 200 per structure, maxit 20) caps declash's iterations");
     for (const PackStructure& st : in.structures) {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -141,8 +142,8 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
     const double t_place = elapsed();
     r.phase[0] = t_read;
     r.phase[1] = t_place - t_read;
-    solve_pack_run(r, job, say, progress);
     r.title = fmt::format("Built with declash pack from {}", input_name);
+    solve_pack_run(r, job, say, progress);
 }
 
 void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(const std::string&)>& say,
@@ -171,17 +172,29 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     // progress callback as in the report's iterations and iteration_log.
     uint32_t iterations_before = 0;
     double seconds_before = 0;
+    uint32_t best_written = std::numeric_limits<uint32_t>::max(); // writeout: the lowest count written
+    uint32_t last_written = 0;                                     // and the iteration of the last write
     r.iteration_log = IterationLog{};
     auto solve = [&](uint32_t stall) {
         Solver solver(pack.scene, settings);
         solver_threads = solver.threads();
         r.solver_bytes = std::max(r.solver_bytes, solver.memory_bytes());
         IterationLog::Callback continued;
-        if (progress)
-            continued = [&](const StepStatus& s, double seconds) {
+        const uint32_t writeout = job.write_try ? uint32_t(std::clamp<int64_t>(in.writeout, 0, 1000000000)) : 0;
+        if (progress || writeout > 0)
+            continued = [&, writeout](const StepStatus& s, double seconds) {
                 StepStatus c = s;
                 c.iteration += iterations_before;
-                progress(c, seconds_before + seconds);
+                if (progress) progress(c, seconds_before + seconds);
+                // writeout: the try so far (after this step's moves), if a new low (writebad: always).
+                const uint32_t unresolved = s.colliding_molecules + s.out_of_place;
+                if (writeout > 0 && !s.resting && c.iteration > last_written && c.iteration % writeout == 0 &&
+                    (in.writebad || unresolved < best_written)) {
+                    best_written = std::min(best_written, unresolved);
+                    last_written = c.iteration;
+                    r.take_coordinates();
+                    job.write_try(r, c.iteration);
+                }
             };
         PackRunResult result = run_pack(solver, stall, r.iteration_log.recorder(solver, continued));
         r.iteration_log.finish(solver, result.run);
@@ -194,18 +207,9 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     // ---- the coordinates as they will be written, and Packmol's test on them ----
     std::vector<double>& x = r.x; std::vector<double>& y = r.y; std::vector<double>& z = r.z;
     std::vector<float>& fx = r.fx; std::vector<float>& fy = r.fy; std::vector<float>& fz = r.fz;
-    const bool pdb_rounding = r.format == "pdb" || r.format == "mmcif";
     auto measure = [&] {
         if (solved) solved(pack.scene);
-        world_coordinates(pack.scene, fx, fy, fz);
-        const size_t n = fx.size();
-        x.resize(n); y.resize(n); z.resize(n);
-        for (size_t i = 0; i < n; ++i) {
-            x[i] = pdb_rounding ? round_to_pdb(fx[i]) : fx[i];
-            y[i] = pdb_rounding ? round_to_pdb(fy[i]) : fy[i];
-            z[i] = pdb_rounding ? round_to_pdb(fz[i]) : fz[i];
-            fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
-        }
+        r.take_coordinates();
         return check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
     };
     const double t_solve = elapsed();
@@ -262,6 +266,19 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     r.phase[3] = t_check - t_solve;
     r.solver_threads = solver_threads;
     r.target = check.passed ? r.output : r.output + "_FORCED";
+}
+
+void PackRun::take_coordinates() {
+    const bool pdb_rounding = format == "pdb" || format == "mmcif";
+    world_coordinates(pack.scene, fx, fy, fz);
+    const size_t n = fx.size();
+    x.resize(n); y.resize(n); z.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        x[i] = pdb_rounding ? round_to_pdb(fx[i]) : fx[i];
+        y[i] = pdb_rounding ? round_to_pdb(fy[i]) : fy[i];
+        z[i] = pdb_rounding ? round_to_pdb(fz[i]) : fz[i];
+        fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
+    }
 }
 
 void PackRun::write(std::FILE* out, const WriteSettings& settings) const {

@@ -3,7 +3,7 @@
 # Packmol's testing folder, MIT) and the independent checker tools/pack_check.py (gemmi + numpy +
 # scipy, none of declash's code).
 # Usage: pack_test.sh PATH/TO/declash CASE
-#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input | rotation | restart | packmol21
+#   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input | rotation | restart | packmol21 | writeout
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -37,6 +37,13 @@ pack() {
     shift
     (cd "$SUITE" && "$DECLASH" pack "input_files/$name.inp" -o "$T/$name.pdb" --report "$T/$name.json" -q "$@")
 }
+
+# write_rod: a zigzag rod of 11 carbons, 13 A long along z (not collinear, so a superposition
+# fixes its rotation); rods SEED 'KEYWORDS': 20 of them in a slab 3 A thick (output rods.pdb).
+write_rod() {
+    awk 'BEGIN { for (i = 0; i < 11; i++) printf "HETATM%5d  C   ROD     1    %8.3f%8.3f%8.3f  1.00  0.00           C\n", i + 1, 0.8 * (i % 2), 0, 1.3 * i; print "END" }'
+}
+rods() { printf 'tolerance 2.0\nseed %s\noutput rods.pdb\nstructure rod.pdb\n  number 20\n  inside box 0 0 0 50 50 3\n  %s\nend structure\n' "$1" "$2"; }
 
 case $CASE in
 suite)
@@ -191,9 +198,7 @@ rotation)
     # its Euler angles against the bounds; with bounds 90 +- 5 the same file must fail there.
     need_checker
     cd "$T"
-    awk 'BEGIN { for (i = 0; i < 11; i++) printf "HETATM%5d  C   ROD     1    %8.3f%8.3f%8.3f  1.00  0.00           C\n", i + 1, 0.8 * (i % 2), 0, 1.3 * i }' > rod.pdb
-    echo END >> rod.pdb
-    rods() { printf 'tolerance 2.0\nseed %s\noutput rods.pdb\nstructure rod.pdb\n  number 20\n  inside box 0 0 0 50 50 3\n  %s\nend structure\n' "$1" "$2"; }
+    write_rod > rod.pdb
     for seed in 7 11; do
         rods $seed 'constrain_rotation x 90 25' > rods$seed.inp
         rc=0
@@ -316,6 +321,32 @@ PY
         grep -qF "${bad#*:}" e_$name.err || fail "(e) $name: message '$(cat e_$name.err)'"
         [[ ! -e e.pdb && ! -e e.pdb_FORCED ]] || fail "(e) $name: something was written"
     done
+    echo "PASS [$CASE]"
+    ;;
+writeout)
+    # writeout N: every N iterations the try so far goes to OUTPUT_FORCED when its count of
+    # unresolved molecules is a new low (writebad: every time), with the restart_to files; a run
+    # that succeeds removes it and writes OUTPUT; one that fails leaves its final, checked best
+    # try there.
+    need_checker
+    cd "$T"
+    write_rod > rod.pdb
+    rods 7 'constrain_rotation x 90 25' | sed 's/^output rods.pdb/output w.pdb\nwriteout 2\nrestart_to w.restart/' > w.inp
+    rc=0; "$DECLASH" pack w.inp --report w.json 2> w.err || rc=$?
+    expect_eq "writeout 2: exit status" "$rc" 0
+    tr '\r' '\n' < w.err | grep '^writeout: iteration' > w.lines || fail "writeout 2: nothing was written during the run"
+    ! grep -Ev '^writeout: iteration [0-9]*[02468]: ' w.lines || fail "writeout 2: a write at an odd iteration"
+    [[ ! -e w.pdb_FORCED ]] || fail "writeout 2: the try was not removed after success"
+    [[ $(wc -l < w.restart) -eq 20 ]] || fail "writeout 2: restart_to not written"
+    "$PYTHON" "$CHECKER" w.inp w.pdb > w.check || { cat w.check >&2; fail "writeout 2: the checker rejects the output"; }
+    # writebad: a write at every second iteration of a run capped at 9 (which fails)
+    sed 's/^writeout 2/writeout 2\nwritebad/' w.inp > wb.inp
+    rc=0; "$DECLASH" pack wb.inp --max-iterations 9 --overwrite --report wb.json 2> wb.err || rc=$?
+    expect_eq "writebad: exit status" "$rc" 1
+    expect_eq "writebad: writes" "$(tr '\r' '\n' < wb.err | grep -c '^writeout: iteration')" 4
+    [[ -e w.pdb_FORCED ]] || fail "writebad: no best try written"
+    rc=0; "$PYTHON" "$CHECKER" wb.inp w.pdb_FORCED > wb.check || rc=$?
+    expect_eq "writebad: the checker on the failed try" "$rc" 1
     echo "PASS [$CASE]"
     ;;
 packmol21)

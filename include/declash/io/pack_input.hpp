@@ -70,6 +70,10 @@ struct PackInput {
     bool ignore_conect = false, non_standard_conect = false;
     int64_t nloop = -1, maxit = -1; // Packmol's optimiser budget; -1: not given
     bool check = false;         // `check`: write the starting point without solving
+    // `writeout N` / `writebad`: every N solver iterations the try so far is written to
+    // OUTPUT_FORCED when it is a new best (writebad: always); 0: never (writebad alone: 10)
+    int64_t writeout = 0;
+    bool writebad = false;
     // `restart_from FILE` / `restart_to FILE` for the whole system (every free molecule, in
     // input order); empty: none
     std::string restart_from, restart_to;

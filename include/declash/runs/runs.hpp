@@ -181,6 +181,8 @@ struct CheckJob {
 CheckRun run_check_job(const AtomTable& table, const CheckJob& job);
 
 // ---- pack (Packmol's input files) ------------------------------------------------------------
+struct PackRun;
+
 struct PackJob {
     std::string text;                    // the Packmol input
     std::string input_name = "<input>";  // in messages and the output's title
@@ -191,6 +193,11 @@ struct PackJob {
     uint32_t stall = 2000;               // iterations without a new low of unresolved molecules
     int trial_interval = -1, trials = -1;// pose trials (-1: the solver's defaults)
     bool remove_unresolved = false;      // remove molecules until the rest passes
+    // The input's `writeout N` (and `writebad`): called every N iterations with the try so far
+    // in run.x, y, z (as written: rounded), when its count of unresolved molecules is a new low
+    // since the last call (writebad: every time). Unchecked: the caller writes it as a failed
+    // try (OUTPUT_FORCED). Empty: nothing is called.
+    std::function<void(const PackRun& run, uint32_t iteration)> write_try;
 };
 
 struct PackRun {
@@ -214,6 +221,8 @@ struct PackRun {
     double phase[4] = {0, 0, 0, 0};      // seconds: read, place, solve, check
     // Writes the PDB or xyz text (mmCIF: OutputBatch::add_scene_mmcif with pack.scene and fx..).
     void write(std::FILE* out, const WriteSettings& settings = {}) const;
+    // x, y, z and fx, fy, fz from pack.scene's poses, rounded as the format holds them.
+    void take_coordinates();
     nlohmann::json report(const std::string& input_name, double format_seconds, double seconds) const;
     // The restart_to files of the input (global and per structure): (path, text) of the poses
     // written, in Packmol's restart format (written with the output, success or not).
