@@ -29,7 +29,8 @@ src/polartocart.f90, src/cenmass.f90, app/packmol.f90, src/output.f90):
     mean, world = output copy minus its mean), recovered by the superposition of 2., must have
     Euler angles of polartocart.f90's eulerrmat (beta about y, gama about z, teta about x; two
     triples per rotation, any whole turns) with each constrained angle in [C - |W|, C + |W|]
-    degrees, up to --rotation-slack (default: the angle the PDB's rounding can hide, per
+    degrees (molecules whose atoms are collinear are listed as unchecked: their spin is free),
+    up to --rotation-slack (default: the angle the PDB's rounding can hide, per
     molecule 2 sqrt(3) 0.0005 A / its radius of gyration, plus 1e-4 degrees). Packmol holds these
     as bounds of its variables (src/pgencan.f90), so they always hold in its output.
  Reported too (a failure only with --check-resnumbers): residue numbers (resnumbers 0..3 and
@@ -645,6 +646,10 @@ def check(args):
             continue
         n, m = s.natoms, s.number
         Y = s.rec["coords"]
+        if np.linalg.svd(Y - Y.mean(axis=0), compute_uv=False)[1] < 1e-3:
+            # collinear atoms: the superposition leaves the spin about their line free
+            res.setdefault("rotation_unchecked", []).append(s.path)
+            continue
         Xs = X[s.start:s.start + n * m].reshape(m, n, 3)
         Rs = kabsch_rotations(Xs, Y)
         rg = float(np.sqrt(((Y - Y.mean(axis=0)) ** 2).sum(-1).mean()))
@@ -1008,6 +1013,8 @@ def _report(r):
               f"none within {r.get('pair_search_radius', 0):.3f} A if n/a)")
         print(f"max (tol^2 - d^2)              {f(r.get('max_overlap_measure'), '.5f')} "
               f"(must be < {r['precision']})")
+        if r.get("rotation_unchecked"):
+            print(f"constrain_rotation not checked (collinear atoms): {r['rotation_unchecked']}")
         if r.get("max_rotation_bound_excess_degrees") is not None:
             print(f"constrain_rotation: worst excess {r['max_rotation_bound_excess_degrees']:.5f}"
                   " degrees outside the bounds")
