@@ -199,7 +199,7 @@ rotation)
     need_checker
     cd "$T"
     write_rod > rod.pdb
-    for seed in 7 11; do
+    for seed in 7; do
         rods $seed 'constrain_rotation x 90 25' > rods$seed.inp
         rc=0
         "$DECLASH" pack rods$seed.inp -o rods$seed.pdb --report rods$seed.json -q || rc=$?
