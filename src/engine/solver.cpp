@@ -29,6 +29,10 @@
 // the grid input stays in molecule order (it is also the atom-order real positions the contact
 // pass reads for lever arms and world_x() returns). Pose trials find images through
 // for_each_atom_near, which wraps the trial atom into the box.
+// Orientation bounds (ConstraintSet::orientation_bounds, Packmol's constrain_rotation): integrate
+// projects a bounded molecule's new orientation back into them, and pose trials draw their
+// random orientations inside them and project the others (engine/orientation_bounds.hpp); a
+// fixed_orientation type is only translated.
 #include "declash/engine/solver.hpp"
 
 #include <algorithm>
