@@ -307,5 +307,53 @@ class PackCheckTest(unittest.TestCase):
         self.assertAlmostEqual(pack_check.penalty(C(("above", "plane"), 1, "above plane 1 1 0 10".split()), pt)[0], 9.0)
 
 
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _eulerrmat(beta, gama, teta):
+    """polartocart.f90's eulerrmat as a composition of axis rotations (world = R body)."""
+    return _rz(-gama) @ _rx(-teta) @ _rz(-beta)
+
+
+class RotationBounds(unittest.TestCase):
+    """constrain_rotation: Euler angles recovered from rotations, against known angles."""
+
+    def test_superposition_recovers_the_rotation(self):
+        R = _eulerrmat(0.4, -1.1, 2.0)
+        X = (TETRA - TETRA.mean(axis=0)) @ R.T + np.array([5.0, 6.0, 7.0])
+        got = pack_check.kabsch_rotations(X[None], TETRA)[0]
+        self.assertLess(np.abs(got - R).max(), 1e-9)
+
+    def test_angles_inside_and_outside(self):
+        rng = np.random.default_rng(4)
+        rad = math.radians
+        bounds = {"x": (rad(20), rad(40)), "y": (rad(-50), rad(10)), "z": (rad(100), rad(130))}
+        for _ in range(200):
+            b, g, t = rng.uniform(-50, 10), rng.uniform(100, 130), rng.uniform(20, 40)
+            R = _eulerrmat(rad(b), rad(g), rad(t))
+            self.assertLess(pack_check.rotation_bound_excess(R, bounds), 1e-9)
+            # whole turns and the other triple (beta + pi, gama + pi, -teta) are the same rotation
+            R2 = _eulerrmat(rad(b) + math.pi + 2 * math.pi, rad(g) - math.pi, -rad(t))
+            self.assertLess(pack_check.rotation_bound_excess(R2, bounds), 1e-9)
+        # teta 10 degrees past its bound (beta, gama free): 10 degrees out
+        only_x = {"x": (rad(20), rad(40))}
+        for b, g in ((0.3, 1.2), (-2.0, 0.5)):
+            self.assertAlmostEqual(math.degrees(pack_check.rotation_bound_excess(
+                _eulerrmat(b, g, rad(50)), only_x)), 10.0, places=6)
+        # teta = 0: only beta + gama is defined; with beta in [-50, 10] and gama in [100, 130]
+        # the sum can be [50, 140] degrees: 10 + 100 is inside, 60 + 120 = 180 is 40 out
+        self.assertLess(pack_check.rotation_bound_excess(_eulerrmat(rad(10), rad(100), 0.0),
+                                                         {"y": bounds["y"], "z": bounds["z"]}), 1e-9)
+        self.assertAlmostEqual(math.degrees(pack_check.rotation_bound_excess(
+            _eulerrmat(rad(60), rad(120), 0.0), {"y": bounds["y"], "z": bounds["z"]})), 40.0, places=6)
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)
