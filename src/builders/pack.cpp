@@ -591,7 +591,9 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
         const PackRestartPose& p = start_poses[s][pack.copy_of[mi]];
         Molecule& m = scene.molecules[mi];
         m.position = Vec3(float(p.centre[0]), float(p.centre[1]), float(p.centre[2]));
-        m.orientation = euler_rotation({p.beta, p.gama, p.teta});
+        // Angles outside constrain_rotation's bounds are clamped into them, as Packmol's
+        // optimiser does with its starting point.
+        m.orientation = euler_rotation(clamp_to_bounds({p.beta, p.gama, p.teta}, pack_orientation_bounds(input.structures[s])));
     }
     const std::vector<std::vector<size_t>> groups = region_groups(input, scene, start_poses);
     Box everything;

@@ -87,14 +87,19 @@ EulerAngles euler_angles(const glm::quat& q, const OrientationBounds& b, double*
     return best;
 }
 
+EulerAngles clamp_to_bounds(const EulerAngles& angles, const OrientationBounds& b) {
+    EulerAngles a = angles;
+    for (int k = 0; k < 3; ++k)
+        if (b.bounded[k]) angle_of(a, k) = clamp_to(angle_of(a, k), b, k);
+    return a;
+}
+
 glm::quat project_orientation(const glm::quat& q, const OrientationBounds& b) {
     if (!b.any()) return q;
     double excess = 0.0;
-    EulerAngles a = euler_angles(q, b, &excess);
+    const EulerAngles a = euler_angles(q, b, &excess);
     if (excess <= orientation_bounds_slack) return q;
-    for (int k = 0; k < 3; ++k)
-        if (b.bounded[k]) angle_of(a, k) = clamp_to(angle_of(a, k), b, k);
-    return euler_rotation(a);
+    return euler_rotation(clamp_to_bounds(a, b));
 }
 
 glm::quat random_bounded_orientation(const OrientationBounds& b, double u_beta, double u_gama,

@@ -45,6 +45,10 @@ EulerAngles euler_angles(const glm::quat& q, const OrientationBounds& bounds, do
 // as inside (float quaternions carry about 1e-7 of rounding).
 constexpr double orientation_bounds_slack = 1e-6;
 
+// The angles with each bounded one clamped into its interval, as they are (no whole turns):
+// what Packmol's optimiser does to a starting point's angles (its variables' bounds).
+EulerAngles clamp_to_bounds(const EulerAngles& angles, const OrientationBounds& bounds);
+
 // q when it is within the bounds (up to the slack); else the rotation whose nearest angle
 // triple has its bounded angles clamped into their intervals.
 glm::quat project_orientation(const glm::quat& q, const OrientationBounds& bounds);
