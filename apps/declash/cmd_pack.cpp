@@ -10,6 +10,7 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 
 #include <fmt/format.h>
 
@@ -22,10 +23,16 @@ namespace declash::cli {
 namespace {
 
 struct PackOptions {
-    std::string input, report;
+    std::string input, input_option, report; // input_option: -i (Packmol 21's `packmol -i in.inp`)
     PackJob job; // output, threads, iteration cap, stall, trials, remove_unresolved
     bool overwrite = false, quiet = false;
 };
+
+// The packing's coordinates (run.x, y, z) as `path` in the run's format (PackRun::write: PDB,
+// xyz or mmCIF).
+void add_packing(OutputBatch& batch, const PackRun& run, const std::string& path) {
+    batch.add_stream(path, [&run, &batch](std::FILE* f) { run.write(f, batch.write_settings()); });
+}
 
 int run_pack_command(const PackOptions& o) {
     const auto start = std::chrono::steady_clock::now();
@@ -46,10 +53,30 @@ int run_pack_command(const PackOptions& o) {
         job.input_dir = std::filesystem::path(o.input).parent_path().string();
     }
     PackRun r = prepare_pack_job(job);
-    check_distinct_outputs({r.output, o.report}, o.overwrite);
+    std::vector<std::string> outputs = {r.output, o.report};
+    if (!r.input.restart_to.empty()) outputs.push_back(r.input.restart_to);
+    for (const PackStructure& st : r.input.structures)
+        if (!st.restart_to.empty()) outputs.push_back(st.restart_to);
+    check_distinct_outputs(outputs, o.overwrite);
     auto say = [&](const std::string& line) {
         if (!o.quiet) fmt::print(stderr, "{}\n", line);
     };
+    // writeout N / writebad: the try so far, every N iterations, to OUTPUT_FORCED (the name of a
+    // try that is not a solution), with the restart_to files; unchecked, so never the output's
+    // own name. Removed again when the run succeeds.
+    const std::string try_path = r.output + "_FORCED";
+    bool try_written = false;
+    if (r.input.writeout > 0) {
+        check_output_path(try_path, true);
+        job.write_try = [&](const PackRun& run, uint32_t iteration) {
+            OutputBatch tries(true, WriteSettings{job.threads});
+            add_packing(tries, run, try_path);
+            for (const auto& [path, text] : run.restart_files()) tries.add_text(path, text);
+            tries.publish();
+            try_written = true;
+            say(fmt::format("writeout: iteration {}: the try so far is written to {} (not checked)", iteration, try_path));
+        };
+    }
     Progress progress(o.quiet);
     run_pack_job(r, job, say, [&](const StepStatus& s, double t) { progress.update(s, t, r.pack.scene.molecules.size()); });
     progress.finish();
@@ -57,12 +84,20 @@ int run_pack_command(const PackOptions& o) {
     const PackCheck& check = r.check;
     if (!check.passed) check_output_path(r.target, true);
     const double before_write = elapsed();
-    OutputBatch batch(check.passed ? o.overwrite : true, WriteSettings{job.threads});
-    batch.add_stream(r.target, [&](std::FILE* f) { r.write(f, batch.write_settings()); });
+    // The outputs were checked free (or --overwrite) before the run; after writeout tries, the
+    // restart_to files that exist are this run's own, and are replaced.
+    OutputBatch batch(check.passed ? o.overwrite || try_written : true, WriteSettings{job.threads});
+    add_packing(batch, r, r.target);
+    for (const auto& [path, text] : r.restart_files()) batch.add_text(path, text);
     if (!o.report.empty()) batch.add_text(o.report, r.report(job.input_name, elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const PackScene& pack = r.pack;
     if (check.passed) {
+        if (try_written) {
+            std::error_code ec;
+            std::filesystem::remove(try_path, ec);
+            say(fmt::format("note: the run succeeded: its writeout try {} is removed", try_path));
+        }
         if (!r.removed.empty())
             say(fmt::format("note: {} molecules were removed (--remove-unresolved): the report lists them", r.removed.size()));
         say(fmt::format("Success! {} molecules, {} atoms packed in {} iterations, {:.2f} s; closest pair {:.3f} Å; written {}",
@@ -100,6 +135,7 @@ Subcommand add_pack_command(CLI::App& parent) {
     auto o = std::make_shared<PackOptions>();
     CLI::App* app = parent.add_subcommand("pack", "Run a Packmol input file: pack molecules into regions, clash-free");
     app->add_option("input", o->input, "Packmol input file (.inp); omitted or -: read standard input");
+    app->add_option("-i", o->input_option, "Packmol input file, as `packmol -i IN -o OUT` (instead of INPUT)");
     app->add_option("-o,--output", o->job.output, "Output file (overrides the input's 'output'; .pdb, .xyz or .cif, .gz compresses; else the input's filetype)");
     app->add_option("--report", o->report, "Write a JSON report");
     app->add_option("--threads", o->job.threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
@@ -110,7 +146,13 @@ Subcommand add_pack_command(CLI::App& parent) {
     app->add_flag("--remove-unresolved", o->job.remove_unresolved, "If the packing fails, remove the molecules still in violation (the most violating first) and write the rest");
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress or notes");
-    return {app, [o] { return run_pack_command(*o); }};
+    return {app, [o] {
+                if (!o->input_option.empty()) {
+                    if (!o->input.empty()) throw std::invalid_argument("the input is given twice (INPUT and -i): give it once");
+                    o->input = o->input_option;
+                }
+                return run_pack_command(*o);
+            }};
 }
 
 } // namespace declash::cli

@@ -5,10 +5,11 @@
 // as many lattice points as molecules, points near fixed molecules left out. This starts the
 // solver far closer to a packing than uniform random centres (which overlap everywhere at liquid
 // density). Orientations are uniform random (Shoemake), or drawn inside constrain_rotation's
-// bounds with Packmol's own Euler convention. A molecule with rules on some of its atoms (a
-// lipid's head and tail planes or spheres) starts in the pose of least penalty of those atoms
-// among a few dozen orientations, each moved by its atoms' mean correction
-// (PackPlacementSettings), so it starts near where the rules want it. Everything is driven by one seeded Random, so the
+// bounds with Packmol's own Euler convention (engine/orientation_bounds.hpp), and the solver keeps
+// them there. A molecule with rules on some of its atoms (a lipid's head and tail planes or
+// spheres) starts in the pose of least penalty of those atoms among a few dozen orientations,
+// each moved by its atoms' mean correction (PackPlacementSettings), so it starts near where the
+// rules want it. Everything is driven by one seeded Random, so the
 // scene does not depend on the thread count.
 #include <algorithm>
 #include <chrono>
@@ -42,16 +43,6 @@ Quat packmol_fixed_rotation(double a, double b, double g) {
 }
 
 namespace {
-
-// Packmol's eulerrmat (the rotation of free molecules): beta about y, gama about z, teta about x.
-Quat packmol_free_rotation(double beta, double gama, double teta) {
-    const double cb = std::cos(beta), sb = std::sin(beta), cg = std::cos(gama), sg = std::sin(gama),
-                 ct = std::cos(teta), st = std::sin(teta);
-    const glm::dmat3 m(glm::dvec3(-sb * sg * ct + cb * cg, -sb * cg * ct - cb * sg, sb * st),
-                       glm::dvec3(cb * sg * ct + sb * cg, cb * cg * ct - sb * sg, -cb * st),
-                       glm::dvec3(sg * st, cg * st, ct));
-    return Quat(glm::normalize(glm::quat_cast(m)));
-}
 
 Quat random_rotation(Random& rng) {
     // Shoemake's uniform quaternion.
@@ -187,7 +178,7 @@ std::vector<Vec3> add_types(const PackInput& input, const std::vector<PackStruct
             }
             set.entries.push_back({box, {}});
         }
-        set.fixed_orientation = st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2];
+        set.orientation_bounds = pack_orientation_bounds(st);
         scene.type_constraints.push_back(std::move(set));
     }
     return centroid;
@@ -238,11 +229,13 @@ std::vector<Vec3> add_molecules(const PackInput& input, const std::vector<Vec3>&
 // ---- the region of every free structure, grouped by identical regions ----
 // The structures placed here, grouped by the text of their constraints, in the order each
 // region first appears.
-std::vector<std::vector<size_t>> region_groups(const PackInput& input, const Scene& scene) {
+std::vector<std::vector<size_t>> region_groups(const PackInput& input, const Scene& scene,
+                                               const std::vector<std::vector<PackRestartPose>>& start_poses) {
     std::map<std::string, std::vector<size_t>> groups; // region text -> structures
     std::vector<std::string> order;
     for (size_t s = 0; s < input.structures.size(); ++s) {
         if (input.structures[s].fixed || !input.structures[s].place) continue;
+        if (s < start_poses.size() && !start_poses[s].empty()) continue; // posed from a restart file
         std::string key;
         for (const auto& e : scene.type_constraints[s].entries) {
             key += e.constraint.describe();
@@ -542,15 +535,10 @@ private:
             const Vec3 j = Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) - Vec3(0.5f);
             if (satisfies(centre_rules, p + j * (2 * jitter))) p += j * (2 * jitter);
             m.position = p;
-            if (st.rotation_constrained[0] || st.rotation_constrained[1] || st.rotation_constrained[2]) {
-                // eulerrmat's angles: beta about y, gama about z, teta about x.
-                double angle[3];
-                for (int a = 0; a < 3; ++a) {
-                    angle[a] = st.rotation_constrained[a]
-                                   ? (st.rotation_bounds[a][0] + (2 * rng.uniform() - 1) * st.rotation_bounds[a][1]) * pi / 180
-                                   : 2 * pi * rng.uniform();
-                }
-                m.orientation = packmol_free_rotation(angle[1], angle[2], angle[0]);
+            if (const OrientationBounds bounds = pack_orientation_bounds(st); bounds.any()) {
+                // Packmol's order of draws: the angle about x, then y, then z.
+                const double u_teta = rng.uniform(), u_beta = rng.uniform(), u_gama = rng.uniform();
+                m.orientation = random_bounded_orientation(bounds, u_beta, u_gama, u_teta);
             } else {
                 m.orientation = random_rotation(rng);
                 if (has_atom_rules(s)) {
@@ -650,8 +638,19 @@ private:
 
 } // namespace
 
+OrientationBounds pack_orientation_bounds(const PackStructure& st) {
+    OrientationBounds b;
+    for (int k = 0; k < 3; ++k) {
+        b.bounded[k] = st.rotation_constrained[k];
+        b.centre[k] = st.rotation_bounds[k][0] * pi / 180;
+        b.half_width[k] = st.rotation_bounds[k][1] * pi / 180;
+    }
+    return b;
+}
+
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
-                           uint64_t seed, const PackPlacementSettings& placement) {
+                           uint64_t seed, const std::vector<std::vector<PackRestartPose>>& start_poses,
+                           const PackPlacementSettings& placement) {
     if (files.size() != input.structures.size())
         throw std::invalid_argument("build_pack_scene: one structure file per structure");
     PackScene pack;
@@ -663,7 +662,20 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     }
     const std::vector<Vec3> fixed_atoms = add_molecules(input, centroid, pack);
     Random rng(seed);
-    const std::vector<std::vector<size_t>> groups = region_groups(input, scene);
+    // Molecules posed from restart files (Packmol's restart_from): centre and Euler angles.
+    for (size_t mi = 0; mi < scene.molecules.size(); ++mi) {
+        const uint32_t s = pack.structure_of[mi];
+        if (s >= start_poses.size() || start_poses[s].empty()) continue;
+        if (start_poses[s].size() != input.structures[s].number)
+            throw std::invalid_argument("build_pack_scene: one start pose per molecule of a restarted structure");
+        const PackRestartPose& p = start_poses[s][pack.copy_of[mi]];
+        Molecule& m = scene.molecules[mi];
+        m.position = Vec3(float(p.centre[0]), float(p.centre[1]), float(p.centre[2]));
+        // Angles outside constrain_rotation's bounds are clamped into them, as Packmol's
+        // optimiser does with its starting point.
+        m.orientation = euler_rotation(clamp_to_bounds({p.beta, p.gama, p.teta}, pack_orientation_bounds(input.structures[s])));
+    }
+    const std::vector<std::vector<size_t>> groups = region_groups(input, scene, start_poses);
     Box everything;
     const bool any_bounded = bound_everything(scene, fixed_atoms, everything);
     for (const std::vector<size_t>& members : groups) GroupPlacer(input, pack, members, rng, placement).place(fixed_atoms, everything, any_bounded);
@@ -672,6 +684,28 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     for (const Molecule& m : scene.molecules)
         for (const BodyAtom& b : scene.types[m.type].atoms) pack.atom_radius.push_back(b.radius);
     return pack;
+}
+
+std::vector<PackRestartPose> pack_restart_poses(const PackScene& pack, int64_t structure) {
+    std::vector<PackRestartPose> poses;
+    const Scene& scene = pack.scene;
+    for (size_t mi = 0; mi < scene.molecules.size(); ++mi) {
+        if (!scene.fixed.empty() && scene.fixed[mi]) continue;
+        if (structure >= 0 && pack.structure_of[mi] != uint64_t(structure)) continue;
+        const Molecule& m = scene.molecules[mi];
+        const OrientationBounds& bounds = scene.type_constraints.empty() ? OrientationBounds{}
+                                                                         : scene.type_constraints[m.type].orientation_bounds;
+        // Of the rotation's angle triples, the one within constrain_rotation's bounds: Packmol
+        // clamps its angles into them when it reads the file.
+        const EulerAngles a = euler_angles(m.orientation, bounds);
+        PackRestartPose p;
+        for (int k = 0; k < 3; ++k) p.centre[k] = double(m.position[k]);
+        p.beta = a.beta;
+        p.gama = a.gama;
+        p.teta = a.teta;
+        poses.push_back(p);
+    }
+    return poses;
 }
 
 SolverSettings pack_solver_settings(const PackInput& input, const PackScene& pack, uint64_t seed,

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <set>
 
 #include <fmt/format.h>
@@ -118,10 +119,43 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
         if (r.format == "pdb" && !files.back().pdb)
             throw std::runtime_error(fmt::format("{}: line {}: PDB output needs PDB structure files ('{}' is xyz); write .xyz or .cif", input_name, st.line, st.path));
     }
+    // ---- restart files (restart_from): the poses some or all molecules start from ----
+    std::vector<std::vector<PackRestartPose>> start_poses(in.structures.size());
+    auto read_restart = [&](const std::string& given, int line, size_t molecules) {
+        const std::string path = resolve_pack_path(given, job.input_dir);
+        if (path.empty())
+            throw std::runtime_error(fmt::format("{}: line {}: the restart file '{}' does not exist (looked in the working directory{})",
+                                                 input_name, line, given, job.input_dir.empty() ? "" : " and in " + job.input_dir));
+        try {
+            return read_pack_restart(path, molecules, line);
+        } catch (const PackInputError& e) {
+            throw std::runtime_error(input_name + ": " + e.what());
+        }
+    };
+    if (!in.restart_from.empty()) {
+        // The whole system: every free molecule, structures in input order (Packmol's order).
+        size_t free_molecules = 0;
+        for (const PackStructure& st : in.structures)
+            if (!st.fixed) free_molecules += st.number;
+        const std::vector<PackRestartPose> all = read_restart(in.restart_from, in.restart_from_line, free_molecules);
+        size_t next = 0;
+        for (size_t s = 0; s < in.structures.size(); ++s) {
+            if (in.structures[s].fixed) continue;
+            start_poses[s].assign(all.begin() + ptrdiff_t(next), all.begin() + ptrdiff_t(next + in.structures[s].number));
+            next += in.structures[s].number;
+        }
+        tell(fmt::format("note: every free molecule starts from the restart file '{}'", in.restart_from));
+    }
+    for (size_t s = 0; s < in.structures.size(); ++s) {
+        const PackStructure& st = in.structures[s];
+        if (st.restart_from.empty()) continue;
+        start_poses[s] = read_restart(st.restart_from, st.restart_from_line, st.number);
+        tell(fmt::format("note: the {} molecules of '{}' start from the restart file '{}'", st.number, st.path, st.restart_from));
+    }
     const double t_read = elapsed();
     PackScene& pack = r.pack;
     try {
-        pack = build_pack_scene(in, files, r.seed);
+        pack = build_pack_scene(in, files, r.seed, start_poses);
     } catch (const PackInputError& e) {
         throw std::runtime_error(input_name + ": " + e.what());
     }
@@ -136,8 +170,8 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
     const double t_place = elapsed();
     r.phase[0] = t_read;
     r.phase[1] = t_place - t_read;
-    solve_pack_run(r, job, say, progress);
     r.title = fmt::format("Built with declash pack from {}", input_name);
+    solve_pack_run(r, job, say, progress);
 }
 
 void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(const std::string&)>& say,
@@ -159,28 +193,22 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     if (job.max_iterations > 0) settings.max_iterations = job.max_iterations;
     if (job.trial_interval >= 0) settings.overlap.trial_interval = uint32_t(job.trial_interval);
     if (job.trials > 0) settings.overlap.trials = uint32_t(job.trials);
+    if (in.check) settings.max_iterations = 0; // Packmol's `check`: the starting point as it is
     if (adjust) adjust(settings);
     int solver_threads = 0;
     // The runs of --remove-unresolved continue the first one's iterations and seconds, in the
     // progress callback as in the report's iterations and iteration_log.
     uint32_t iterations_before = 0;
     double seconds_before = 0;
+    uint32_t best_written = std::numeric_limits<uint32_t>::max(); // writeout: the lowest count written
+    uint32_t last_written = 0;                                     // and the iteration of the last write
     r.iteration_log = IterationLog{};
     // ---- the coordinates as they will be written, and Packmol's test on them ----
     std::vector<double>& x = r.x; std::vector<double>& y = r.y; std::vector<double>& z = r.z;
     std::vector<float>& fx = r.fx; std::vector<float>& fy = r.fy; std::vector<float>& fz = r.fz;
-    const bool pdb_rounding = r.format == "pdb" || r.format == "mmcif";
     auto measure = [&] {
         if (solved) solved(pack.scene);
-        world_coordinates(pack.scene, fx, fy, fz);
-        const size_t n = fx.size();
-        x.resize(n); y.resize(n); z.resize(n);
-        for (size_t i = 0; i < n; ++i) {
-            x[i] = pdb_rounding ? round_to_pdb(fx[i]) : fx[i];
-            y[i] = pdb_rounding ? round_to_pdb(fy[i]) : fy[i];
-            z[i] = pdb_rounding ? round_to_pdb(fz[i]) : fz[i];
-            fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
-        }
+        r.take_coordinates();
         return check_packing(in, pack, fx.data(), fy.data(), fz.data(), threads);
     };
     // A plain pack run may stop as soon as the coordinates as written pass Packmol's test; a
@@ -193,11 +221,21 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
         solver_threads = solver.threads();
         r.solver_bytes = std::max(r.solver_bytes, solver.memory_bytes());
         IterationLog::Callback continued;
-        if (progress)
-            continued = [&](const StepStatus& s, double seconds) {
+        const uint32_t writeout = job.write_try ? uint32_t(std::clamp<int64_t>(in.writeout, 0, 1000000000)) : 0;
+        if (progress || writeout > 0)
+            continued = [&, writeout](const StepStatus& s, double seconds) {
                 StepStatus c = s;
                 c.iteration += iterations_before;
-                progress(c, seconds_before + seconds);
+                if (progress) progress(c, seconds_before + seconds);
+                // writeout: the try so far (after this step's moves), if a new low (writebad: always).
+                const uint32_t unresolved = s.colliding_molecules + s.out_of_place;
+                if (writeout > 0 && !s.resting && c.iteration > last_written && c.iteration % writeout == 0 &&
+                    (in.writebad || unresolved < best_written)) {
+                    best_written = std::min(best_written, unresolved);
+                    last_written = c.iteration;
+                    r.take_coordinates();
+                    job.write_try(r, c.iteration);
+                }
             };
         PackRunResult result = run_pack(solver, stall, r.iteration_log.recorder(solver, continued), passes_test);
         r.iteration_log.finish(solver, result.run);
@@ -263,10 +301,32 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     r.target = check.passed ? r.output : r.output + "_FORCED";
 }
 
+void PackRun::take_coordinates() {
+    const bool pdb_rounding = format == "pdb" || format == "mmcif";
+    world_coordinates(pack.scene, fx, fy, fz);
+    const size_t n = fx.size();
+    x.resize(n); y.resize(n); z.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        x[i] = pdb_rounding ? round_to_pdb(fx[i]) : fx[i];
+        y[i] = pdb_rounding ? round_to_pdb(fy[i]) : fy[i];
+        z[i] = pdb_rounding ? round_to_pdb(fz[i]) : fz[i];
+        fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
+    }
+}
+
 void PackRun::write(std::FILE* out, const WriteSettings& settings) const {
     if (format == "pdb") write_pack_pdb(out, input, pack, files, x.data(), y.data(), z.data(), title, settings);
     else if (format == "mmcif") write_pack_mmcif(out, input, pack, files, fx.data(), fy.data(), fz.data(), title, settings);
     else write_pack_xyz(out, pack, files, x.data(), y.data(), z.data(), title, settings);
+}
+
+std::vector<std::pair<std::string, std::string>> PackRun::restart_files() const {
+    std::vector<std::pair<std::string, std::string>> files_out;
+    if (!input.restart_to.empty()) files_out.emplace_back(input.restart_to, format_pack_restart(pack_restart_poses(pack, -1)));
+    for (size_t s = 0; s < input.structures.size(); ++s)
+        if (!input.structures[s].restart_to.empty())
+            files_out.emplace_back(input.structures[s].restart_to, format_pack_restart(pack_restart_poses(pack, int64_t(s))));
+    return files_out;
 }
 
 nlohmann::json PackRun::report(const std::string& input_name, double format_seconds, double seconds) const {

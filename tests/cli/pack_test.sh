@@ -5,6 +5,7 @@
 # Usage: pack_test.sh PATH/TO/declash CASE
 #   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input
 #         | formats_benzene2 | formats_mixture | formats_solvprotein | formats_water_box_pbc
+#         | rotation | restart | packmol21 | writeout
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -38,6 +39,13 @@ pack() {
     shift
     (cd "$SUITE" && "$DECLASH" pack "input_files/$name.inp" -o "$T/$name.pdb" --report "$T/$name.json" -q "$@")
 }
+
+# write_rod: a zigzag rod of 11 carbons, 13 A long along z (not collinear, so a superposition
+# fixes its rotation); rods SEED 'KEYWORDS': 20 of them in a slab 3 A thick (output rods.pdb).
+write_rod() {
+    awk 'BEGIN { for (i = 0; i < 11; i++) printf "HETATM%5d  C   ROD     1    %8.3f%8.3f%8.3f  1.00  0.00           C\n", i + 1, 0.8 * (i % 2), 0, 1.3 * i; print "END" }'
+}
+rods() { printf 'tolerance 2.0\nseed %s\noutput rods.pdb\nstructure rod.pdb\n  number 20\n  inside box 0 0 0 50 50 3\n  %s\nend structure\n' "$1" "$2"; }
 
 case $CASE in
 suite)
@@ -183,6 +191,207 @@ overfull)
     sed "s/number 1500/number $kept/" full.inp > kept.inp
     "$PYTHON" "$CHECKER" kept.inp full.pdb --coord-slack 0 > check.txt || { cat check.txt >&2; fail "--remove-unresolved: the checker rejects the rest"; }
     echo "PASS [$CASE]: kept $kept, removed $removed"
+    ;;
+rotation)
+    # constrain_rotation: zigzag rods 13 A long in a slab 3 A thick, their angle about x held to
+    # 90 +- 25 degrees. Drawn at random inside the bounds, about half of the rods stand too
+    # steep for the slab (kept fixed, as declash did before, the run fails); turning within the
+    # bounds they all fit. The checker recovers each rod's rotation by superposition and checks
+    # its Euler angles against the bounds; with bounds 90 +- 5 the same file must fail there.
+    need_checker
+    cd "$T"
+    write_rod > rod.pdb
+    for seed in 7; do
+        rods $seed 'constrain_rotation x 90 25' > rods$seed.inp
+        rc=0
+        "$DECLASH" pack rods$seed.inp -o rods$seed.pdb --report rods$seed.json -q || rc=$?
+        expect_eq "seed $seed: exit status" "$rc" 0
+        "$PYTHON" "$CHECKER" rods$seed.inp rods$seed.pdb > check$seed.txt ||
+            { cat check$seed.txt >&2; fail "seed $seed: the checker rejects the packing"; }
+        grep -q "constrain_rotation: worst excess" check$seed.txt || fail "seed $seed: the checker did not check the rotations"
+        rods $seed 'constrain_rotation x 90 5' > narrow$seed.inp
+        rc=0
+        "$PYTHON" "$CHECKER" narrow$seed.inp rods$seed.pdb > narrow$seed.txt || rc=$?
+        expect_eq "seed $seed: checker with bounds 90 +- 5" "$rc" 1
+        grep -q "FAIL: constrain_rotation" narrow$seed.txt || fail "seed $seed: the narrow bounds did not fail on the rotations"
+    done
+    # All three axes bounded at once.
+    rods 7 'constrain_rotation x 90 25
+  constrain_rotation y 30 20
+  constrain_rotation z -40 15' > three.inp
+    rc=0
+    "$DECLASH" pack three.inp -o three.pdb -q || rc=$?
+    expect_eq "three axes: exit status" "$rc" 0
+    "$PYTHON" "$CHECKER" three.inp three.pdb > three.txt || { cat three.txt >&2; fail "three axes: the checker rejects the packing"; }
+    echo "PASS [$CASE]"
+    ;;
+restart)
+    # Packmol's restart files (tests/data/pack_restart: written by Packmol 20.14, see its README).
+    # (a) declash places molecules from Packmol's restart files (whole system, per structure)
+    #     where Packmol's own output has them: `check` writes the starting point unsolved;
+    # (b) declash's restart_to, read back by declash, gives its output again;
+    # (c) Packmol, where installed, reads declash's restart file to the same coordinates;
+    # (d) molecules added to a packing restarted from Packmol's; (e) bad restart files: exit 2.
+    need_checker
+    D="$HERE/../data/pack_restart"
+    cd "$T"
+    coords_diff() { # the largest coordinate difference of two PDBs (same atom count)
+        "$PYTHON" - "$1" "$2" <<'PY'
+import sys
+def coords(p):
+    return [(float(l[30:38]), float(l[38:46]), float(l[46:54])) for l in open(p) if l.startswith(("ATOM", "HETATM"))]
+a, b = coords(sys.argv[1]), coords(sys.argv[2])
+print("count %d %d" % (len(a), len(b)) if len(a) != len(b) or not a else
+      "%.4f" % max(abs(x - y) for p, q in zip(a, b) for x, y in zip(p, q)))
+PY
+    }
+    expect_same_coords() { # WHAT A B
+        local d
+        d=$(coords_diff "$2" "$3")
+        [[ $d == 0.0000 || $d == 0.0010 ]] || fail "$1: coordinates differ by $d (expected at most 0.001 A)"
+    }
+    # the inputs of the data folder, with their paths made absolute and `restart_to` turned into
+    # `restart_from` (the output named by -o)
+    from_packmol() { # INPUT [sed expressions...]
+        local f=$1
+        shift
+        sed "$@" -e "s|^structure |structure $D/|" -e "s|restart_to |restart_from $D/|" "$D/$f"
+    }
+    # (a) the whole system, then per structure
+    from_packmol box.inp -e 's/^tolerance/check\ntolerance/' > a_box.inp
+    rc=0; "$DECLASH" pack a_box.inp -o a_box.pdb -q || rc=$?
+    expect_eq "(a) box: exit status" "$rc" 0
+    expect_same_coords "(a) box from Packmol's restart" a_box.pdb "$D/box_packmol.pdb"
+    from_packmol mix.inp -e 's/^tolerance/check\ntolerance/' -e '/^  restart_to/d' > a_mix_all.inp
+    grep -q "restart_from $D/mix_all.restart" a_mix_all.inp || fail "(a) mix: the input was not rewritten"
+    rc=0; "$DECLASH" pack a_mix_all.inp -o a_mix_all.pdb -q || rc=$?
+    expect_eq "(a) mix, whole system: exit status" "$rc" 0
+    expect_same_coords "(a) mix from Packmol's whole-system restart" a_mix_all.pdb "$D/mix_packmol.pdb"
+    from_packmol mix.inp -e 's/^tolerance/check\ntolerance/' -e '/^restart_to/d' > a_mix_each.inp
+    rc=0; "$DECLASH" pack a_mix_each.inp -o a_mix_each.pdb -q || rc=$?
+    expect_eq "(a) mix, per structure: exit status" "$rc" 0
+    expect_same_coords "(a) mix from Packmol's per-structure restarts" a_mix_each.pdb "$D/mix_packmol.pdb"
+    # (b) declash writes restart files (whole system and per structure) and reads them back
+    sed -e "s|^structure |structure $D/|" -e 's/^seed 202/seed 5/' -e 's/restart_to mix_/restart_to b_/' \
+        "$D/mix.inp" > b_run.inp
+    rc=0; "$DECLASH" pack b_run.inp -o b_run.pdb -q || rc=$?
+    expect_eq "(b) the run: exit status" "$rc" 0
+    expect_eq "(b) whole-system restart lines" "$(wc -l < b_all.restart)" 52
+    expect_eq "(b) water restart lines" "$(wc -l < b_water.restart)" 40
+    expect_eq "(b) methanol restart lines" "$(wc -l < b_methanol.restart)" 12
+    "$PYTHON" "$CHECKER" b_run.inp b_run.pdb > b_run.check || { cat b_run.check >&2; fail "(b) the checker rejects the run"; }
+    sed -e 's/^restart_to b_all.restart/check\nrestart_from b_all.restart/' -e '/^  restart_to/d' b_run.inp > b_all.inp
+    rc=0; "$DECLASH" pack b_all.inp -o b_all.pdb -q || rc=$?
+    expect_eq "(b) from declash's whole-system restart: exit status" "$rc" 0
+    expect_same_coords "(b) from declash's whole-system restart" b_all.pdb b_run.pdb
+    sed -e 's/^restart_to b_all.restart/check/' -e 's/restart_to b_/restart_from b_/' b_run.inp > b_each.inp
+    rc=0; "$DECLASH" pack b_each.inp -o b_each.pdb -q || rc=$?
+    expect_eq "(b) from declash's per-structure restarts: exit status" "$rc" 0
+    expect_same_coords "(b) from declash's per-structure restarts" b_each.pdb b_run.pdb
+    # An existing restart_to file is kept without --overwrite (exit 2, nothing written).
+    rc=0; "$DECLASH" pack b_run.inp -o b_again.pdb -q 2> b_again.err || rc=$?
+    expect_eq "(b) existing restart_to: exit status" "$rc" 2
+    [[ ! -e b_again.pdb ]] || fail "(b) existing restart_to: the output was written"
+    # (c) Packmol reads declash's restart file
+    if command -v packmol > /dev/null; then
+        sed -e 's/^output .*/output c_packmol.pdb/' b_all.inp > c.inp
+        packmol < c.inp > c.log 2>&1 || { tail -20 c.log >&2; fail "(c) packmol failed on declash's restart"; }
+        expect_same_coords "(c) Packmol from declash's restart" c_packmol.pdb b_run.pdb
+    else
+        echo "(c) skipped: packmol is not installed"
+    fi
+    # (d) 20 more waters added to Packmol's packing of 60 in a larger box: the 60 start where
+    # Packmol left them, the 20 are placed; the result passes the checker
+    printf 'tolerance 2.0\noutput d.pdb\nstructure %s/water.pdb\n  number 60\n  inside box 0. 0. 0. 16. 16. 16.\n  restart_from %s/box.restart\nend structure\nstructure %s/water.pdb\n  number 20\n  inside box 0. 0. 0. 16. 16. 16.\nend structure\n' \
+        "$D" "$D" "$D" > d.inp
+    rc=0; "$DECLASH" pack d.inp -q || rc=$?
+    expect_eq "(d) added molecules: exit status" "$rc" 0
+    "$PYTHON" "$CHECKER" d.inp d.pdb > d.check || { cat d.check >&2; fail "(d) the checker rejects the packing"; }
+    # (e) bad restart files
+    head -59 "$D/box.restart" > short.restart
+    sed '3s/.*/  1.0 2.0 NaN 0.1 0.2 0.3/' "$D/box.restart" > nan.restart
+    sed '4s/.*/  1.0 2.0 3.0 0.1 0.2/' "$D/box.restart" > five.restart
+    for bad in missing:"line 5: the restart file 'missing.restart' does not exist" \
+               short:"line 5: restart file 'short.restart' has 59 molecules, expected 60" \
+               nan:"line 5: restart file 'nan.restart' line 3: 'NaN' is not a finite number" \
+               five:"line 5: restart file 'five.restart' line 4: 5 numbers, expected 6"; do
+        name=${bad%%:*}
+        sed -e "s|^structure |structure $D/|" -e "s|restart_to box.restart|restart_from $name.restart|" \
+            -e 's/^output .*/output e.pdb/' "$D/box.inp" > e_$name.inp
+        rc=0; "$DECLASH" pack e_$name.inp -q 2> e_$name.err || rc=$?
+        expect_eq "(e) $name: exit status" "$rc" 2
+        grep -qF "${bad#*:}" e_$name.err || fail "(e) $name: message '$(cat e_$name.err)'"
+        [[ ! -e e.pdb && ! -e e.pdb_FORCED ]] || fail "(e) $name: something was written"
+    done
+    echo "PASS [$CASE]"
+    ;;
+writeout)
+    # writeout N: every N iterations the try so far goes to OUTPUT_FORCED when its count of
+    # unresolved molecules is a new low (writebad: every time), with the restart_to files; a run
+    # that succeeds removes it and writes OUTPUT; one that fails leaves its final, checked best
+    # try there.
+    need_checker
+    cd "$T"
+    write_rod > rod.pdb
+    rods 7 'constrain_rotation x 90 25' | sed 's/^output rods.pdb/output w.pdb\nwriteout 2\nrestart_to w.restart/' > w.inp
+    rc=0; "$DECLASH" pack w.inp --report w.json 2> w.err || rc=$?
+    expect_eq "writeout 2: exit status" "$rc" 0
+    tr '\r' '\n' < w.err | grep '^writeout: iteration' > w.lines || fail "writeout 2: nothing was written during the run"
+    ! grep -Ev '^writeout: iteration [0-9]*[02468]: ' w.lines || fail "writeout 2: a write at an odd iteration"
+    [[ ! -e w.pdb_FORCED ]] || fail "writeout 2: the try was not removed after success"
+    [[ $(wc -l < w.restart) -eq 20 ]] || fail "writeout 2: restart_to not written"
+    "$PYTHON" "$CHECKER" w.inp w.pdb > w.check || { cat w.check >&2; fail "writeout 2: the checker rejects the output"; }
+    # writebad: a write at every second iteration of a run capped at 9 (which fails)
+    sed 's/^writeout 2/writeout 2\nwritebad/' w.inp > wb.inp
+    rc=0; "$DECLASH" pack wb.inp --max-iterations 9 --overwrite --report wb.json 2> wb.err || rc=$?
+    expect_eq "writebad: exit status" "$rc" 1
+    expect_eq "writebad: writes" "$(tr '\r' '\n' < wb.err | grep -c '^writeout: iteration')" 4
+    [[ -e w.pdb_FORCED ]] || fail "writebad: no best try written"
+    rc=0; "$PYTHON" "$CHECKER" wb.inp w.pdb_FORCED > wb.check || rc=$?
+    expect_eq "writebad: the checker on the failed try" "$rc" 1
+    echo "PASS [$CASE]"
+    ;;
+packmol21)
+    # Packmol 21's additions: `declash pack -i IN -o OUT` writes what `declash pack IN -o OUT`
+    # writes; `disable_movebad` changes nothing (declash has no move-bad heuristic);
+    # `non_standard_conect` reads CONECT numbers separated by spaces: a file written that way
+    # gives the output of the same bonds in standard columns, and without the keyword it is
+    # refused (exit 2).
+    cd "$T"
+    atoms='HETATM    1  C1  MOH     1       0.000   0.000   0.000  1.00  0.00           C
+HETATM    2  O1  MOH     1       1.420   0.000   0.000  1.00  0.00           O
+HETATM    3  HO  MOH     1       1.740   0.900   0.000  1.00  0.00           H
+HETATM    4  H1  MOH     1      -0.360   1.030   0.000  1.00  0.00           H
+HETATM    5  H2  MOH     1      -0.360  -0.510   0.890  1.00  0.00           H
+HETATM    6  H3  MOH     1      -0.360  -0.510  -0.890  1.00  0.00           H'
+    printf '%s\nCONECT    1    2    4    5    6\nCONECT    2    1    3\nEND\n' "$atoms" > standard.pdb
+    printf '%s\nCONECT 1 2 4 5 6\nCONECT 2 1 3\nEND\n' "$atoms" > spaces.pdb
+    inp() { printf 'tolerance 2.0\n%s\noutput %s\nstructure %s\n  number 20\n  inside box 0. 0. 0. 14. 14. 14.\nend structure\n' "$1" "$2" "$3"; }
+    inp '' standard.out.pdb standard.pdb > standard.inp
+    rc=0; "$DECLASH" pack standard.inp -q || rc=$?
+    expect_eq "standard CONECT: exit status" "$rc" 0
+    [[ $(grep -c '^CONECT' standard.out.pdb) -eq 40 ]] || fail "standard CONECT: expected 40 CONECT records"
+    inp non_standard_conect spaces.out.pdb spaces.pdb > spaces.inp
+    rc=0; "$DECLASH" pack spaces.inp -q || rc=$?
+    expect_eq "non_standard_conect: exit status" "$rc" 0
+    cmp <(grep -v '^REMARK\|^TITLE' standard.out.pdb) <(grep -v '^REMARK\|^TITLE' spaces.out.pdb) ||
+        fail "non_standard_conect: the output differs from the standard file's"
+    inp '' refused.pdb spaces.pdb > refused.inp
+    rc=0; "$DECLASH" pack refused.inp -q 2> refused.err || rc=$?
+    expect_eq "spaces without non_standard_conect: exit status" "$rc" 2
+    grep -q "cannot read the atom of a CONECT record" refused.err || fail "spaces without non_standard_conect: message '$(cat refused.err)'"
+    [[ ! -e refused.pdb ]] || fail "spaces without non_standard_conect: something was written"
+    rc=0; "$DECLASH" pack -i standard.inp -o dash_i.pdb -q || rc=$?
+    expect_eq "-i: exit status" "$rc" 0
+    "$DECLASH" pack standard.inp -o positional.pdb -q
+    cmp <(grep -v '^REMARK\|^TITLE' dash_i.pdb) <(grep -v '^REMARK\|^TITLE' positional.pdb) || fail "-i: the output differs"
+    rc=0; "$DECLASH" pack standard.inp -i standard.inp -o twice.pdb -q 2> twice.err || rc=$?
+    expect_eq "INPUT and -i: exit status" "$rc" 2
+    inp disable_movebad movebad.pdb standard.pdb > movebad.inp
+    "$DECLASH" pack movebad.inp -q
+    cmp <(grep -v '^REMARK\|^TITLE' movebad.pdb) <(grep -v '^REMARK\|^TITLE' standard.out.pdb) ||
+        fail "disable_movebad: the output differs"
+    echo "PASS [$CASE]"
     ;;
 bad_input)
     # Each bad input: exit 2, its message, and nothing written.

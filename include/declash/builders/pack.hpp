@@ -23,6 +23,9 @@ namespace declash {
 // Throws PackInputError for inputs that are infeasible before any work (molecules more than the
 // region holds, a fixed molecule outside the periodic box, an unbounded region, ...).
 //
+// start_poses (optional, per structure): the poses of a structure's molecules read from a restart
+// file (one per copy); an empty entry: placed as usual.
+//
 // Molecules whose constraints name some of their atoms (a lipid's head and tail rules) start in
 // the orientation that best satisfies those rules: see PackPlacementSettings.
 struct PackPlacementSettings {
@@ -36,11 +39,21 @@ struct PackPlacementSettings {
     double last_turn_degrees = 2;   // degrees
 };
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
-                           uint64_t seed, const PackPlacementSettings& placement = {});
+                           uint64_t seed, const std::vector<std::vector<PackRestartPose>>& start_poses = {},
+                           const PackPlacementSettings& placement = {});
+
+// The poses of the free molecules as Packmol's restart_to writes them: every free molecule in
+// scene order (structure < 0) or those of one structure; each rotation's Euler angles taken
+// within its constrain_rotation bounds.
+std::vector<PackRestartPose> pack_restart_poses(const PackScene& pack, int64_t structure);
 
 // Packmol's rotation matrix for `fixed` (its eulerfixed: counter-clockwise about x by a, y by b,
 // z by g), as a quaternion (body -> world).
 Quat packmol_fixed_rotation(double a, double b, double g);
+
+// constrain_rotation's bounds of a structure (degrees in the input, radians here), in Packmol's
+// free-molecule Euler angles (engine/orientation_bounds.hpp).
+OrientationBounds pack_orientation_bounds(const PackStructure& st);
 
 // The solver settings of a pack run: the overlap model, the contact distance = tolerance plus
 // a clearance for the 0.001 Å rounding of the written file (or per-atom radii when `radius`
