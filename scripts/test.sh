@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds declash and runs the whole test suite: unit tests and command-line end-to-end tests
 # (release build), then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
-# (at -O1, as the sanitizers recommend: -O0 made the brute-force comparisons several times slower),
+# (at -O1, as the sanitizers recommend: -O0 made the brute-force comparisons several times slower;
+# -g1, line tables only: file:line in the reports, about a fifth less compile time than -g),
 # then the unit tests under ThreadSanitizer (clang, LLVM's libomp and its Archer tool, -O1).
 # Prints each stage's time; scripts/slowest_tests.sh lists the ten slowest tests afterwards.
 set -euo pipefail
@@ -19,7 +20,7 @@ echo "release stage: build $((built - start)) s, tests $((SECONDS - built)) s"
 
 asan_start=$SECONDS
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DDECLASH_SANITIZE=address,undefined \
-      -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" "${launcher[@]}"
+      -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O1" "${launcher[@]}"
 cmake --build build-asan -j"$jobs" --target declash_tests declash_view_tests
 asan_built=$SECONDS
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
