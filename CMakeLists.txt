@@ -53,7 +53,7 @@ set(declash_io_sources
   src/io/structure_edit.cpp src/io/structure_read.cpp)
 set(declash_builders_sources
   src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
-  src/builders/pack.cpp src/builders/pack_check.cpp src/builders/vesicle.cpp)
+  src/builders/pack.cpp src/builders/pack_check.cpp src/builders/solution.cpp src/builders/vesicle.cpp)
 set(declash_runs_sources
   src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/iteration_log.cpp
   src/runs/outputs.cpp src/runs/pack_run.cpp src/runs/pack_solve.cpp src/runs/resolve_run.cpp

@@ -293,6 +293,9 @@ def parse_input(path):
                 cur.all_constraints.append(c)
             else:
                 cur.atom_constraints.append((list(atoms_sel), c))
+        elif kw == "molarity":
+            raise UsageError(f"line {no}: 'molarity' (declash's, not Packmol's): this checker takes counts from "
+                             "'number'; check against the same input with the counts declash printed as 'number'")
         elif kw == "number":
             cur.number = inum(tok[1] if len(tok) > 1 else "", "number")
             if cur.number < 1:

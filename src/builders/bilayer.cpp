@@ -31,9 +31,6 @@ namespace declash {
 
 namespace {
 
-constexpr double avogadro = 6.02214076e23;
-// Å^3 per (g/mol) at 1 g/cm^3: 1e24 / N_A.
-constexpr double cubic_angstrom_per_dalton = 1e24 / avogadro;
 const char* const openmm_tip3p = "/usr/lib/python3/dist-packages/openmm/app/data/tip3p.pdb";
 
 std::string trim(const std::string& s) {
@@ -97,40 +94,6 @@ PackStructureFile ion_file(const std::string& name, const std::string& element) 
     f.conect.emplace_back();
     f.ter_after.push_back("");
     return f;
-}
-
-// Formal charges of a PDB file's records (columns 79-80, e.g. "1-", "2+"); false when none is given.
-bool formal_charge(const PackStructureFile& f, double& charge) {
-    bool any = false;
-    charge = 0;
-    for (const std::string& r : f.records) {
-        const std::string c = trim(r.substr(78, 2));
-        if (c.empty()) continue;
-        const char sign = c.back() == '-' || c.front() == '-' ? -1 : 1;
-        int v = 0;
-        for (char ch : c)
-            if (ch >= '0' && ch <= '9') v = v * 10 + (ch - '0');
-        if (v == 0) continue;
-        charge += sign * v;
-        any = true;
-    }
-    return any;
-}
-
-// Net charge of a protein at pH 7 from its residue names: ASP, GLU -1; LYS, ARG +1; histidine
-// neutral; the termini of each chain cancel.
-double residue_charge(const PackStructureFile& f) {
-    double q = 0;
-    std::string last;
-    for (const std::string& r : f.records) {
-        const std::string key = r.substr(17, 10);
-        if (key == last) continue;
-        last = key;
-        const std::string name = trim(r.substr(17, 3));
-        if (name == "ASP" || name == "GLU") q -= 1;
-        else if (name == "LYS" || name == "ARG") q += 1;
-    }
-    return q;
 }
 
 // A 1 Å raster of the box's x-y plane (periodic).

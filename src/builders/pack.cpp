@@ -28,7 +28,9 @@
 
 #include "declash/engine/clash_check.hpp"
 #include "declash/builders/pack.hpp"
+#include "declash/engine/elements.hpp"
 #include "declash/engine/random.hpp"
+#include "declash/builders/solution.hpp"
 
 namespace declash {
 
@@ -636,7 +638,105 @@ private:
     double spacing = 0;       // Å, the lattice's
 };
 
+// Volume (Å^3) of the points that satisfy every constraint, on a grid of cells of edge h over
+// their common bounding box (h doubled from 0.25 Å until at most 2^24 cells); false when no
+// constraint is bounded.
+bool region_volume(const std::vector<const Constraint*>& whole, double& volume) {
+    Box region;
+    for (const Constraint* c : whole) {
+        Vec3 lo, hi;
+        if (c->bounds(lo, hi)) region.intersect(lo, hi);
+    }
+    if (!region.bounded) return false;
+    const glm::dvec3 lo(region.lo), ext = glm::max(glm::dvec3(region.hi) - lo, glm::dvec3(0.0));
+    double h = 0.25;
+    auto cells = [&](double e) { return std::max<int64_t>(1, int64_t(std::ceil(e / h))); };
+    while (double(cells(ext.x)) * double(cells(ext.y)) * double(cells(ext.z)) > double(1 << 24)) h *= 2;
+    const int64_t n[3] = {cells(ext.x), cells(ext.y), cells(ext.z)};
+    const double step[3] = {ext.x / double(n[0]), ext.y / double(n[1]), ext.z / double(n[2])};
+    int64_t inside = 0;
+#pragma omp parallel for reduction(+ : inside) schedule(static)
+    for (int64_t k = 0; k < n[2]; ++k)
+        for (int64_t j = 0; j < n[1]; ++j)
+            for (int64_t i = 0; i < n[0]; ++i) {
+                const Vec3 p(float(lo.x + (double(i) + 0.5) * step[0]), float(lo.y + (double(j) + 0.5) * step[1]),
+                             float(lo.z + (double(k) + 0.5) * step[2]));
+                if (satisfies(whole, p)) ++inside;
+            }
+    volume = double(inside) * step[0] * step[1] * step[2];
+    return true;
+}
+
 } // namespace
+
+std::vector<std::string> resolve_pack_concentrations(PackInput& input, const std::vector<PackStructureFile>& files) {
+    std::vector<std::string> notes;
+    const size_t ns = input.structures.size();
+    if (files.size() != ns) throw std::invalid_argument("resolve_pack_concentrations: one structure file per structure");
+    bool any = false;
+    for (const PackStructure& st : input.structures) any = any || st.molarity > 0;
+    if (!any) return notes;
+    // The regions as build_pack_scene makes them (the periodic box included), and the fixed atoms.
+    PackScene probe;
+    const std::vector<Vec3> centroid = add_types(input, files, probe);
+    const std::vector<Vec3> fixed_atoms = add_molecules(input, centroid, probe);
+    std::vector<double> fixed_mass;
+    for (size_t mi = 0; mi < probe.scene.molecules.size(); ++mi)
+        if (probe.scene.fixed[mi])
+            for (const BodyAtom& b : probe.scene.types[probe.scene.molecules[mi].type].atoms) fixed_mass.push_back(element_mass(b.element));
+    std::vector<double> charge(ns);
+    for (size_t s = 0; s < ns; ++s) {
+        const PackStructure& st = input.structures[s];
+        if (std::isfinite(st.charge)) {
+            charge[s] = st.charge;
+        } else {
+            const MoleculeCharge q = molecule_charge(files[s]);
+            charge[s] = q.charge;
+            if (q.charge != 0 || st.molarity > 0)
+                notes.push_back(fmt::format("'{}': charge {:+g} e per molecule, from {} (give 'charge Q' to set it)", st.path, q.charge, q.source));
+        }
+    }
+    for (size_t s = 0; s < ns; ++s) {
+        PackStructure& st = input.structures[s];
+        if (!(st.molarity > 0)) continue;
+        std::vector<const Constraint*> whole;
+        for (const auto& e : probe.scene.type_constraints[s].entries)
+            if (e.atoms.empty()) whole.push_back(&e.constraint);
+        double volume = 0;
+        if (!region_volume(whole, volume))
+            throw PackInputError(st.molarity_line, "'molarity' needs a bounded region for the whole molecule (inside box, sphere, ... or pbc) to measure its volume");
+        double solute = 0;
+        for (size_t a = 0; a < fixed_atoms.size(); ++a)
+            if (satisfies(whole, fixed_atoms[a])) solute += fixed_mass[a] / solute_density * cubic_angstrom_per_dalton;
+        const double free_volume = volume - solute;
+        const uint64_t n = molecules_at_molarity(st.molarity, std::max(0.0, free_volume));
+        if (n == 0)
+            throw PackInputError(st.molarity_line, fmt::format("'molarity {:g}' asks for no molecule in the region's free volume of {:.0f} Å³ "
+                                                               "(region {:.0f} Å³ less {:.0f} Å³ of fixed molecules)", st.molarity, free_volume, volume, solute));
+        st.number = n;
+        notes.push_back(fmt::format("'{}': molarity {:g} mol/L in a free volume of {:.0f} Å³ (region {:.0f} Å³ less {:.0f} Å³ of fixed molecules' atoms at {:g} g/cm³): {} molecules",
+                                    st.path, st.molarity, free_volume, volume, solute, solute_density, n));
+    }
+    double net = 0;
+    for (size_t s = 0; s < ns; ++s) net += charge[s] * double(input.structures[s].number);
+    if (std::abs(net) > 1e-6) {
+        size_t counter = ns;
+        for (size_t s = 0; s < ns && counter == ns; ++s)
+            if (input.structures[s].molarity > 0 && charge[s] * net < 0) counter = s;
+        if (counter == ns) {
+            notes.push_back(fmt::format("the net charge {:+g} e is not neutralised: no 'molarity' structure has a charge of the opposite sign", net));
+        } else {
+            PackStructure& st = input.structures[counter];
+            const double exact = std::abs(net / charge[counter]);
+            const uint64_t k = uint64_t(std::llround(std::floor(exact + 1e-6)));
+            st.number += k;
+            const double left = net + double(k) * charge[counter];
+            notes.push_back(fmt::format("'{}': {} more as counter-ions for the net charge {:+g} e ({} molecules in all){}", st.path, k, net, st.number,
+                                        std::abs(left) > 1e-6 ? fmt::format("; {:+g} e is left, not a whole number of these ions", left) : ""));
+        }
+    }
+    return notes;
+}
 
 OrientationBounds pack_orientation_bounds(const PackStructure& st) {
     OrientationBounds b;

@@ -206,6 +206,18 @@ PackInput parse_pack_input(const std::string& text) {
                 const int64_t n = integer_at(l, 1, "a count");
                 if (n < 1) throw PackInputError(l.number, fmt::format("'number' must be at least 1 (got {})", n));
                 s->number = uint64_t(n);
+                s->number_given = true;
+            } else if (k == "molarity") {
+                expect_words(l, 2, "molarity M (mol/L)");
+                s->molarity = number_at(l, 1, "a concentration in mol/L");
+                if (!(s->molarity > 0) || s->molarity > 100)
+                    throw PackInputError(l.number, fmt::format("'molarity' must be above 0 and at most 100 mol/L (got {:g})", s->molarity));
+                s->molarity_line = l.number;
+            } else if (k == "charge") {
+                expect_words(l, 2, "charge Q (e per molecule)");
+                s->charge = number_at(l, 1, "a charge in e");
+                if (std::abs(s->charge) > 1000)
+                    throw PackInputError(l.number, fmt::format("'charge' {:g} e per molecule is not plausible", s->charge));
             } else if (k == "fixed") {
                 expect_words(l, 7, "fixed x y z a b g (Å and radians)");
                 for (int i = 0; i < 6; ++i) s->fixed_pose[i] = number_at(l, size_t(1 + i), "x y z a b g");
@@ -362,6 +374,7 @@ PackInput parse_pack_input(const std::string& text) {
             in.writebad = true;
         } else if (k == "connect" || k == "chain" || k == "changechains" || k == "resnumbers" ||
                    k == "segid" || k == "radius" || k == "number" || k == "fixed" ||
+                   k == "molarity" || k == "charge" ||
                    k == "center" || k == "centerofmass" || k == "constrain_rotation" ||
                    k == "inside" || k == "outside" || k == "over" || k == "above" ||
                    k == "below" || k == "atoms") {
@@ -382,6 +395,10 @@ PackInput parse_pack_input(const std::string& text) {
     for (const PackStructure& st : in.structures) {
         if (st.fixed && st.number != 1)
             throw PackInputError(st.line, "a fixed structure must have 'number 1'");
+        if (st.molarity > 0 && st.number_given)
+            throw PackInputError(st.molarity_line, "give 'number' or 'molarity' for a structure, not both");
+        if (st.molarity > 0 && st.fixed)
+            throw PackInputError(st.molarity_line, "'molarity' cannot apply to a fixed structure");
         if (st.chain != '#' && st.changechains)
             throw PackInputError(st.line, "'chain' and 'changechains' cannot both be given for one structure");
         if (!st.fixed && st.constraints.empty() && !in.periodic)

@@ -119,6 +119,12 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
         if (r.format == "pdb" && !files.back().pdb)
             throw std::runtime_error(fmt::format("{}: line {}: PDB output needs PDB structure files ('{}' is xyz); write .xyz or .cif", input_name, st.line, st.path));
     }
+    // ---- counts from concentrations (`molarity`) and counter-ions ----
+    try {
+        for (const std::string& n : resolve_pack_concentrations(r.input, files)) tell("note: " + n);
+    } catch (const PackInputError& e) {
+        throw std::runtime_error(input_name + ": " + e.what());
+    }
     // ---- restart files (restart_from): the poses some or all molecules start from ----
     std::vector<std::vector<PackRestartPose>> start_poses(in.structures.size());
     auto read_restart = [&](const std::string& given, int line, size_t molecules) {

@@ -5,7 +5,7 @@
 # Usage: pack_test.sh PATH/TO/declash CASE
 #   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input
 #         | formats_benzene2 | formats_mixture | formats_solvprotein | formats_water_box_pbc
-#         | rotation | restart | packmol21 | writeout
+#         | rotation | restart | packmol21 | writeout | molarity
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -224,6 +224,65 @@ rotation)
     expect_eq "three axes: exit status" "$rc" 0
     "$PYTHON" "$CHECKER" three.inp three.pdb > three.txt || { cat three.txt >&2; fail "three axes: the checker rejects the packing"; }
     echo "PASS [$CASE]"
+    ;;
+molarity)
+    # `molarity M` (and `charge Q`): the ion counts from the region's free volume, against an
+    # independent count (the sphere's analytic volume less the fixed protein's mass / 1.35 g/cm^3,
+    # gemmi's masses), plus counter-ions for the protein's charge; the same file as the input with
+    # those counts given by `number`; Packmol's test by the checker; refusals exit 2.
+    need_suite
+    need_checker
+    S="$SUITE/structure_files"
+    cd "$T"
+    solvated() { # the suite's solvprotein with 0.15 M of each ion (SOD, CLA: charge from their names)
+        printf 'tolerance 2.0\nseed 7\noutput %s\nstructure %s/protein.pdb\n  number 1\n  fixed 0. 0. 0. 0. 0. 0.\n  center\n  charge -4\nend structure\n' "$1" "$S"
+        printf 'structure %s/water.pdb\n  number 1000\n  inside sphere 0. 0. 0. 50.\nend structure\n' "$S"
+        printf 'structure %s/CLA.pdb\n  %b\n  inside sphere 0. 0. 0. 50.\nend structure\n' "$S" "$2"
+        printf 'structure %s/SOD.pdb\n  %b\n  inside sphere 0. 0. 0. 50.\nend structure\n' "$S" "$3"
+    }
+    read -r ncl nna < <("$PYTHON" - "$S/protein.pdb" <<'PY'
+import math, sys, gemmi
+st = gemmi.read_structure(sys.argv[1])
+atoms = [a for r in st[0][0] for a in r] if len(st[0]) == 1 else [a for c in st[0] for r in c for a in r]
+n = len(atoms)
+c = [sum(a.pos.x for a in atoms) / n, sum(a.pos.y for a in atoms) / n, sum(a.pos.z for a in atoms) / n]
+mass = sum(a.element.weight for a in atoms
+           if math.dist((a.pos.x, a.pos.y, a.pos.z), c) <= 50)
+free = 4 / 3 * math.pi * 50 ** 3 - mass / 1.35 * 1e24 / 6.02214076e23
+pairs = 0.15 * 6.02214076e23 * free / 1e27
+if abs(pairs - math.floor(pairs) - 0.5) < 0.05:
+    sys.exit("the expected count %.3f is too near a half to compare" % pairs)
+pairs = round(pairs)
+print(pairs, pairs + 4)  # CLA, SOD: the protein's -4 e neutralised by 4 more Na+
+PY
+)
+    solvated mol.pdb 'molarity 0.15' 'molarity 0.15' > mol.inp
+    rc=0; "$DECLASH" pack mol.inp --report mol.json > mol.log 2>&1 || rc=$?
+    expect_eq "molarity: exit status" "$rc" 0
+    grep -q "counter-ions for the net charge -4 e" mol.log || fail "molarity: no note of the counter-ions: $(cat mol.log)"
+    expect_eq "molarity: Cl- count" "$(grep -c '^HETATM.* CLA ' mol.pdb)" "$ncl"
+    expect_eq "molarity: Na+ count" "$(grep -c '^HETATM.* SOD ' mol.pdb)" "$nna"
+    solvated num.pdb "number $ncl" "number $nna" > num.inp
+    "$DECLASH" pack num.inp -q
+    cmp <(grep -v '^TITLE' mol.pdb) <(grep -v '^TITLE' num.pdb) || fail "molarity: the output differs from the same input with 'number' (TITLE aside: it names the input)"
+    "$PYTHON" "$CHECKER" num.inp mol.pdb > mol.check || { cat mol.check >&2; fail "molarity: the checker rejects the packing"; }
+    # refusals
+    expect_refused() { # WHAT INPUT MESSAGE
+        local rc=0
+        "$DECLASH" pack "$2" -q > r.log 2>&1 || rc=$?
+        expect_eq "$1: exit status" "$rc" 2
+        grep -q "$3" r.log || fail "$1: expected '$3' in: $(cat r.log)"
+    }
+    solvated r1.pdb 'molarity 0.15\n  number 3' 'molarity 0.15' > r1.inp
+    expect_refused "molarity and number" r1.inp "not both"
+    printf 'tolerance 2.0\noutput r2.pdb\nstructure %s/SOD.pdb\n  molarity 0.1\n  over plane 0 0 1 0\nend structure\n' "$S" > r2.inp
+    expect_refused "unbounded region" r2.inp "needs a bounded region"
+    printf 'tolerance 2.0\noutput r3.pdb\nstructure %s/SOD.pdb\n  molarity 0.1\n  inside box 0 0 0 5 5 5\nend structure\n' "$S" > r3.inp
+    expect_refused "no molecule" r3.inp "asks for no molecule"
+    printf 'tolerance 2.0\noutput r4.pdb\nstructure %s/SOD.pdb\n  molarity -1\n  inside box 0 0 0 50 50 50\nend structure\n' "$S" > r4.inp
+    expect_refused "negative molarity" r4.inp "must be above 0"
+    printf 'tolerance 2.0\noutput r5.pdb\nstructure %s/SOD.pdb\n  molarity nan\n  inside box 0 0 0 50 50 50\nend structure\n' "$S" > r5.inp
+    expect_refused "NaN molarity" r5.inp "not a number"
     ;;
 restart)
     # Packmol's restart files (tests/data/pack_restart: written by Packmol 20.14, see its README).

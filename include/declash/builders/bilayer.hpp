@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "declash/builders/pack.hpp"
+#include "declash/builders/solution.hpp"
 
 namespace declash {
 
@@ -35,11 +36,8 @@ struct BilayerProtein {
 // Parses FILE[@X,Y[,Z]][:COUNT]. Throws std::invalid_argument naming the item.
 BilayerProtein parse_bilayer_protein(const std::string& spec);
 
-// Density of solute atoms (lipid head groups, proteins) where they reach into the water slabs,
-// used to count the water they displace: 1.35 g/cm^3, the density of proteins (partial specific
-// volume 0.74 cm^3/g) and close to that of phosphatidylcholine head groups (Kucerka et al. 2008:
-// 331 A^3 for the 268 g/mol of choline, phosphate, glycerol and carbonyls: 1.34 g/cm^3).
-constexpr double solute_density = 1.35;     // g/cm^3
+// (solute_density, solution.hpp, counts the water that solute atoms reaching into the water
+// slabs displace.)
 constexpr double water_density = 1.0;      // g/cm^3
 constexpr double water_molar_mass = 18.015; // g/mol
 constexpr double water_molarity = 55.51;    // mol/L of water at 1.0 g/cm^3

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "declash/engine/settings.hpp"
@@ -41,6 +42,17 @@ struct PackPlacementSettings {
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
                            uint64_t seed, const std::vector<std::vector<PackRestartPose>>& start_poses = {},
                            const PackPlacementSettings& placement = {});
+
+// Concentrations (`molarity M`, not a Packmol keyword): each such structure's count is
+// round(M * N_A * V / 1e27) with V its region's free volume in Å^3: the volume where every atom of
+// the molecule may go (its rules on all its atoms, and the periodic box), measured on a grid of
+// at most 2^24 points, less the volume of the fixed molecules' atoms inside it (mass /
+// solute_density, as `declash bilayer` counts its water). Then the net charge of everything
+// (each molecule's `charge`, else solution.hpp's molecule_charge) is neutralised by adding
+// counter-ions to the first `molarity` structure of the opposite charge. Nothing changes without
+// `molarity`. Returns one note per count decided; throws PackInputError when a region is
+// unbounded or its free volume holds no molecule.
+std::vector<std::string> resolve_pack_concentrations(PackInput& input, const std::vector<PackStructureFile>& files);
 
 // The poses of the free molecules as Packmol's restart_to writes them: every free molecule in
 // scene order (structure < 0) or those of one structure; each rotation's Euler angles taken

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <stdexcept>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -28,7 +29,14 @@ public:
 struct PackStructure {
     int line = 0;               // line of `structure`
     std::string path;           // as written in the input
-    uint64_t number = 1;        // copies
+    uint64_t number = 1;        // copies (with `molarity`: set by resolve_pack_concentrations)
+    bool number_given = false;  // `number` is in the block
+    // `molarity M` (not Packmol's): mol/L in the free volume of the structure's region; the count
+    // follows from it (and counter-ions are added), see resolve_pack_concentrations. 0: not given.
+    double molarity = 0;
+    int molarity_line = 0;
+    // `charge Q` (not Packmol's): net charge of one molecule in e; NaN: from the file
+    double charge = std::numeric_limits<double>::quiet_NaN();
     bool fixed = false;         // `fixed x y z a b g`
     double fixed_pose[6] = {0, 0, 0, 0, 0, 0}; // Å and radians (the input gives radians)
     bool center = false;        // `center` / `centerofmass`: the file's centroid goes to x y z
