@@ -46,48 +46,17 @@ def main():
     import numpy as np
     from scipy.spatial import cKDTree
 
-    st = gemmi.read_structure(args.file)
-    if len(st) == 0:
-        raise ValueError(f"{args.file}: no models")
-    model = st[0]
-    # Keep atoms without an alternate location and those of each residue's first one.
-    # (gemmi's remove_alternative_conformations() would also drop atoms that only share a name.)
-    for chain in model:
-        for residue in chain:
-            altlocs = [a.altloc for a in residue if a.altloc != '\0']
-            if altlocs:
-                first = altlocs[0]
-                for i in reversed(range(len(residue))):
-                    if residue[i].altloc not in ('\0', first):
-                        del residue[i]
-
-    # One integer per residue, assigned while walking chains and residues, so that two
-    # residues that happen to share (chain, seqid, name) in different places stay distinct.
-    # With --rigid chain, one integer per chain name instead.
-    coords, body_of_atom, radius_of_atom = [], [], []
-    n_residues = 0
-    chain_ids = {}
-    for chain in model:
-        for residue in chain:
-            if args.rigid == "chain":
-                body = chain_ids.setdefault(chain.name, len(chain_ids))
-            else:
-                body = n_residues
-            for atom in residue:
-                coords.append((atom.pos.x, atom.pos.y, atom.pos.z))
-                body_of_atom.append(body)
-                radius_of_atom.append(atom.element.vdw_r * args.radius_scale)
-            n_residues += 1
-    xyz = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
-    res = np.asarray(body_of_atom, dtype=np.int64)
-    rad = np.asarray(radius_of_atom, dtype=np.float64)
+    columns = read_mmcif_columns(args.file, args.rigid, args.radius_scale, gemmi, np) if is_mmcif(args.file) else None
+    if columns is not None:
+        xyz, res, rad, n_residues, cell = columns
+    else:
+        xyz, res, rad, n_residues, cell = read_with_structure(args.file, args.rigid, args.radius_scale, gemmi, np)
     if len(xyz) == 0:
         raise ValueError(f"{args.file}: no atoms")
     if not np.all(np.isfinite(xyz)):
         raise ValueError(f"{args.file}: non-finite coordinates")
     box = None
     if args.periodic:
-        cell = st.cell
         if not (cell.a > 0 and cell.b > 0 and cell.c > 0):
             raise ValueError(f"{args.file}: --periodic, but the file has no unit cell")
         if any(abs(angle - 90.0) > 1e-3 for angle in (cell.alpha, cell.beta, cell.gamma)):
@@ -105,19 +74,22 @@ def main():
             d -= box * np.round(d / box)
         return np.linalg.norm(d, axis=1)
 
-    clash_pairs, min_distance, max_overlap, near_limit = 0, None, None, 0
+    # One search at the larger of the two distances below; each count then keeps its own pairs.
+    clash_pairs, min_distance, max_overlap, near_limit, serious = 0, None, None, 0, 0
     if len(xyz) > 1:
         largest = 2 * rad.max() - args.tolerance if vdw else args.tolerance
         search = max(largest, 3.0)
-        pairs = tree().query_pairs(search, output_type="ndarray")
+        bondi = rad / args.radius_scale
+        serious_search = 2 * bondi.max() - 0.4
+        pairs = tree().query_pairs(max(search, serious_search), output_type="ndarray")
         if len(pairs):
             pairs = pairs[res[pairs[:, 0]] != res[pairs[:, 1]]]
         if len(pairs):
-            d = distances(pairs)
-            keep = d <= search
-            d, pairs = d[keep], pairs[keep]
+            d_all = distances(pairs)
+            keep = d_all <= search
+            d, near = d_all[keep], pairs[keep]
             if vdw:
-                limit = rad[pairs[:, 0]] + rad[pairs[:, 1]] - args.tolerance
+                limit = rad[near[:, 0]] + rad[near[:, 1]] - args.tolerance
             else:
                 limit = np.full(len(d), args.tolerance)
             clashing = d < limit
@@ -128,16 +100,10 @@ def main():
                 max_overlap = float((limit - d)[clashing].max())
             if len(d):
                 min_distance = float(d.min())
-
-    # Clashscore: its own search, unscaled radii, overlap >= 0.4 Å (inclusive).
-    serious = 0
-    if len(xyz) > 1:
-        bondi = np.asarray([r / args.radius_scale for r in radius_of_atom])
-        pairs = tree().query_pairs(2 * bondi.max() - 0.4, output_type="ndarray")
-        if len(pairs):
-            pairs = pairs[res[pairs[:, 0]] != res[pairs[:, 1]]]
-            d = distances(pairs)
-            serious = int(np.count_nonzero(bondi[pairs[:, 0]] + bondi[pairs[:, 1]] - d >= 0.4))
+            # Clashscore: unscaled radii, overlap >= 0.4 Å (inclusive).
+            within = d_all <= serious_search
+            sp, sd = pairs[within], d_all[within]
+            serious = int(np.count_nonzero(bondi[sp[:, 0]] + bondi[sp[:, 1]] - sd >= 0.4))
 
     print(json.dumps({"atoms": int(len(xyz)), "residues": n_residues,
                       "bodies": int(len(np.unique(res))), "clash_pairs": clash_pairs,
@@ -146,6 +112,139 @@ def main():
                       "serious_overlaps": serious,
                       "clashscore": 1000.0 * serious / len(xyz)}))
     return 0
+
+
+def is_mmcif(path):
+    """mmCIF by its content (as gemmi decides): the first non-blank, non-comment line is data_."""
+    import gzip
+    opener = gzip.open if path.endswith(".gz") else open
+    with opener(path, "rt", errors="replace") as f:
+        for line in f:
+            t = line.strip()
+            if t and not t.startswith("#"):
+                return t.lower().startswith("data_")
+    return False
+
+
+def read_with_structure(path, rigid, radius_scale, gemmi, np):
+    """PDB through gemmi's Structure: the first model, each residue's first alternate location."""
+    st = gemmi.read_structure(path)
+    if len(st) == 0:
+        raise ValueError(f"{path}: no models")
+    model = st[0]
+    # Keep atoms without an alternate location and those of each residue's first one.
+    # (gemmi's remove_alternative_conformations() would also drop atoms that only share a name.)
+    for chain in model:
+        for residue in chain:
+            altlocs = [a.altloc for a in residue if a.altloc != '\0']
+            if altlocs:
+                first = altlocs[0]
+                for i in reversed(range(len(residue))):
+                    if residue[i].altloc not in ('\0', first):
+                        del residue[i]
+
+    # One integer per residue, assigned while walking chains and residues, so that two
+    # residues that happen to share (chain, seqid, name) in different places stay distinct.
+    # With rigid == "chain", one integer per chain name instead.
+    coords, body_of_atom, radius_of_atom = [], [], []
+    n_residues = 0
+    chain_ids = {}
+    for chain in model:
+        for residue in chain:
+            if rigid == "chain":
+                body = chain_ids.setdefault(chain.name, len(chain_ids))
+            else:
+                body = n_residues
+            for atom in residue:
+                coords.append((atom.pos.x, atom.pos.y, atom.pos.z))
+                body_of_atom.append(body)
+                radius_of_atom.append(atom.element.vdw_r * radius_scale)
+            n_residues += 1
+    return (np.asarray(coords, dtype=np.float64).reshape(-1, 3), np.asarray(body_of_atom, dtype=np.int64),
+            np.asarray(radius_of_atom, dtype=np.float64), n_residues, st.cell)
+
+
+def read_mmcif_columns(path, rigid, radius_scale, gemmi, np):
+    """mmCIF by its _atom_site columns (gemmi's CIF parser, no Structure: building one for a
+    model of a million one-residue chains takes gemmi tens of minutes). The same selection as
+    read_with_structure: the first model; a residue is a run of consecutive rows with the same
+    (auth_asym_id, auth_seq_id, pdbx_PDB_ins_code, label_comp_id); within it the atoms without an
+    alternate location and those of its first one; a chain is an auth_asym_id."""
+    block = gemmi.cif.read(path).sole_block()
+    if block.find_value("_atom_site.Cartn_x") is None and not block.find_loop("_atom_site.Cartn_x"):
+        raise ValueError(f"{path}: no _atom_site coordinates")
+    want = ["Cartn_x", "Cartn_y", "Cartn_z", "?type_symbol", "?label_alt_id", "?pdbx_PDB_model_num",
+            "?auth_asym_id", "?label_asym_id", "?auth_seq_id", "?label_seq_id", "?pdbx_PDB_ins_code",
+            "?label_comp_id", "?auth_comp_id"]
+    table = block.find("_atom_site.", want)
+    if len(table) == 0:
+        raise ValueError(f"{path}: no _atom_site rows")
+
+    def column(name):
+        i = want.index(name) if name in want else want.index("?" + name)
+        return np.asarray(list(table.column(i)), dtype=object) if table.has_column(i) else None
+
+    def either(a, b):
+        x = column(a)
+        return x if x is not None else column(b)
+
+    def as_floats(name):
+        try:
+            return np.asarray([gemmi.cif.as_number(v) for v in table.column(want.index(name))], dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{path}: _atom_site.{name}: {e}")
+
+    n = len(table)
+    keep = np.ones(n, dtype=bool)
+    model = column("pdbx_PDB_model_num")
+    if model is not None:
+        keep &= model == model[0]
+    chain = either("auth_asym_id", "label_asym_id")
+    seq = either("auth_seq_id", "label_seq_id")
+    ins = column("pdbx_PDB_ins_code")
+    comp = either("label_comp_id", "auth_comp_id")
+    parts = [p for p in (chain, seq, ins, comp) if p is not None]
+    if not parts:
+        raise ValueError(f"{path}: _atom_site has no chain, residue number or residue name")
+    new_residue = np.zeros(n, dtype=bool)
+    new_residue[0] = True
+    for p in parts:
+        new_residue[1:] |= p[1:] != p[:-1]
+    residue = np.cumsum(new_residue) - 1
+    alt = column("label_alt_id")
+    if alt is not None:
+        has_alt = (alt != ".") & (alt != "?")
+        # each residue's first alternate location: the first row with one, per residue
+        first_alt = {}
+        for r, a in zip(residue[has_alt], alt[has_alt]):
+            first_alt.setdefault(r, a)
+        if first_alt:
+            firsts = np.array([first_alt.get(r, None) for r in residue], dtype=object)
+            keep &= ~has_alt | (alt == firsts)
+    xyz = np.stack([as_floats("Cartn_x"), as_floats("Cartn_y"), as_floats("Cartn_z")], axis=1)[keep]
+    residue = residue[keep]
+    n_residues = int(len(np.unique(residue))) if len(residue) else 0
+    if rigid == "chain":
+        _, body = np.unique(chain[keep], return_inverse=True)
+    else:
+        _, body = np.unique(residue, return_inverse=True)
+    symbols = column("type_symbol")
+    if symbols is None:
+        return None  # elements from the atom names: gemmi's Structure infers them
+    symbols = symbols[keep]
+    radius_of = {}
+    for sym in set(symbols):
+        radius_of[sym] = gemmi.Element(sym).vdw_r * radius_scale
+    rad = np.asarray([radius_of[sym] for sym in symbols], dtype=np.float64)
+    cell = gemmi.UnitCell()
+    try:
+        values = [block.find_value("_cell." + k) for k in
+                  ("length_a", "length_b", "length_c", "angle_alpha", "angle_beta", "angle_gamma")]
+        if all(v is not None for v in values):
+            cell = gemmi.UnitCell(*[gemmi.cif.as_number(v) for v in values])
+    except (TypeError, ValueError):
+        pass
+    return xyz, body.astype(np.int64), rad, n_residues, cell
 
 
 if __name__ == "__main__":
