@@ -55,7 +55,7 @@ set(declash_builders_sources
   src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
   src/builders/pack.cpp src/builders/pack_check.cpp src/builders/solution.cpp src/builders/vesicle.cpp)
 set(declash_runs_sources
-  src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/iteration_log.cpp
+  src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/greedy_removal.cpp src/runs/iteration_log.cpp
   src/runs/outputs.cpp src/runs/pack_run.cpp src/runs/pack_solve.cpp src/runs/resolve_run.cpp
   src/runs/vesicle_run.cpp)
 

@@ -523,6 +523,7 @@ py::tuple resolve(const std::string& path, const std::string& input_label, const
     k.get("threads", job.threads);
     check_threads(job.threads);
     k.get("top", job.top);
+    k.get("remove_unresolved", job.remove_unresolved);
     k.get("overwrite", overwrite);
     k.done();
     checked_rule(job.rule, {}, 20.0); // option errors before any work

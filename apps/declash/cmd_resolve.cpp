@@ -69,8 +69,15 @@ int run_resolve(const ResolveOptions& o) {
     batch.publish();
 
     if (between_fixed > 0) fmt::print(stderr, "note: {}\n", result.notes.back());
-    fmt::print("{} -> {}: {} atoms in {} bodies ({} fixed), {} moved\n", job.input, job.output,
-               table.x.size(), bodies, fixed_bodies, moved);
+    if (!result.removed.empty()) {
+        fmt::print(stderr, "note: --remove-unresolved: removed {} {} ({} atoms) that still clashed:", result.removed.size(),
+                   result.rule.bodies(), result.removed_atoms);
+        for (size_t k = 0; k < std::min<size_t>(result.removed.size(), 10); ++k) fmt::print(stderr, " {}", label(result.removed[k]));
+        fmt::print(stderr, "{}\n", result.removed.size() > 10 ? " ... (the report lists them all)" : "");
+    }
+    fmt::print("{} -> {}: {} atoms in {} bodies ({} fixed), {} moved{}\n", job.input, job.output,
+               table.x.size(), bodies, fixed_bodies, moved,
+               result.removed.empty() ? "" : fmt::format(", {} removed ({} atoms)", result.removed.size(), result.removed_atoms));
     fmt::print("clashing pairs before {} (in {} bodies), after {} (in {} bodies); {} iterations, {:.2f} s{}\n",
                before.clash_pairs, before.bodies_in_clash, after.clash_pairs, after.bodies_in_clash,
                run.iterations, run.seconds, run.converged ? "" : " (iteration cap reached)");
@@ -110,6 +117,8 @@ Subcommand add_resolve_command(CLI::App& parent) {
         ->capture_default_str();
     app->add_option("--threads", o->job.threads, "Threads [default: all cores]")->check(CLI::Range(1, 1024));
     app->add_option("--top", o->job.top, "Bodies listed as the largest moves in the report")->capture_default_str();
+    app->add_flag("--remove-unresolved", o->job.remove_unresolved,
+                  "If clashes remain, remove the bodies still in clash (never fixed ones), the most clashing first, and write the rest");
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("-q,--quiet", o->quiet, "No progress output");
     return {app, [o] { return run_resolve(*o); }};

@@ -110,8 +110,8 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
 def resolve(structure_or_path, rigid: str = "residue", fixed: Optional[str] = None, *, leeway: float = 1.0,
             leeway_angle: float = 10.0, radii: str = "vdw", radius_scale: float = 1.0,
             tolerance: Optional[float] = None, max_iterations: int = 20000, seed: int = 1, threads: int = 0,
-            top: int = 10, output: Optional[str] = None, report: Optional[str] = None,
-            overwrite: bool = False) -> Tuple[Any, Dict[str, Any]]:
+            top: int = 10, remove_unresolved: bool = False, output: Optional[str] = None,
+            report: Optional[str] = None, overwrite: bool = False) -> Tuple[Any, Dict[str, Any]]:
     """Remove clashes between the rigid bodies of a structure (declash resolve).
 
     structure_or_path: a PDB/mmCIF path (.gz ok) or a gemmi.Structure. rigid: "residue" or
@@ -119,8 +119,9 @@ def resolve(structure_or_path, rigid: str = "residue", fixed: Optional[str] = No
     leeway (Å) / leeway_angle (degrees): how far a body moves before its anchor spring pulls
     back; radii "vdw" (default) or "uniform", radius_scale, tolerance (vdw: overlap allowed,
     default 0.4 Å; uniform: clash distance, default 2.0 Å); top: bodies listed as the largest
-    moves in the report; output: also write the file (format from its extension, as the CLI);
-    report: write the CLI's JSON report.
+    moves in the report; remove_unresolved: if clashes remain, remove the bodies still in clash
+    (never fixed ones), the most clashing first (the report's "removed" lists them); output: also
+    write the file (format from its extension, as the CLI); report: write the CLI's JSON report.
     Returns (gemmi.Structure with the moved coordinates, report dict with the CLI's report keys).
     """
     keywords = _keywords(locals(), "structure_or_path")

@@ -19,8 +19,8 @@ def vesicle(atoms: Optional[int] = ..., lipids: Optional[int] = ..., radius: Opt
 def resolve(structure_or_path: Any, rigid: str = ..., fixed: Optional[str] = ..., *, leeway: float = ...,
             leeway_angle: float = ..., radii: str = ..., radius_scale: float = ...,
             tolerance: Optional[float] = ..., max_iterations: int = ..., seed: int = ..., threads: int = ...,
-            top: int = ..., output: Optional[_Path] = ..., report: Optional[_Path] = ...,
-            overwrite: bool = ...) -> Tuple[Any, Dict[str, Any]]:
+            top: int = ..., remove_unresolved: bool = ..., output: Optional[_Path] = ...,
+            report: Optional[_Path] = ..., overwrite: bool = ...) -> Tuple[Any, Dict[str, Any]]:
     """(gemmi.Structure with moved coordinates, the CLI's report as a dict)."""
 
 def pack(input: str, output: Optional[_Path] = ..., *, report: Optional[_Path] = ..., threads: int = ...,

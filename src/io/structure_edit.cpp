@@ -19,6 +19,9 @@
 #include <streambuf>
 #include <cmath>
 #include <cstdio>
+#include <functional>
+#include <set>
+#include <tuple>
 #include <sstream>
 #include <string_view>
 #include <stdexcept>
@@ -73,6 +76,12 @@ struct EditableStructure::Impl {
     std::vector<size_t> row;            // mmCIF: per atom, its _atom_site row
     std::vector<std::string> input_text[3]; // mmCIF: per atom, the input Cartn_x/y/z values
     std::vector<uint8_t> moved;         // per atom
+    std::vector<uint8_t> removed;       // per atom: left out of the output (remove_residues)
+    std::vector<uint8_t> removed_residue; // per table residue
+    bool any_removed = false;
+    // mmCIF: the rows each loop leaves out (remove_residues)
+    std::vector<std::pair<const gemmi::cif::Loop*, std::vector<uint8_t>>> skipped_rows;
+    void skip_mmcif_rows();
     std::vector<uint32_t> primary;      // table atom -> index into atoms
     // PDB input: the file text and, per atom, the offset of its ATOM/HETATM line (empty when
     // the lines could not be matched to the atoms one to one: then gemmi writes the PDB).
@@ -230,6 +239,8 @@ EditableStructure::EditableStructure(const std::string& path) : impl_(std::make_
     if (unknown > 0)
         m.table.notes.push_back(std::to_string(unknown) + " atoms of unknown element (radius 1.0 Å)");
     m.moved.assign(m.atoms.size(), 0);
+    m.removed.assign(m.atoms.size(), 0);
+    m.removed_residue.assign(m.table.residues.size(), 0);
     if (m.format == StructureFormat::mmcif) m.map_rows();
     else m.map_pdb_lines();
 }
@@ -275,6 +286,95 @@ void EditableStructure::apply_motions(const std::vector<uint32_t>& body_of_resid
     }
 }
 
+void EditableStructure::remove_residues(const std::vector<uint8_t>& gone) {
+    Impl& m = *impl_;
+    if (gone.size() != m.table.residues.size())
+        throw std::invalid_argument("remove_residues: one flag per residue is needed");
+    m.removed_residue = gone;
+    m.any_removed = std::find(gone.begin(), gone.end(), 1) != gone.end();
+    for (size_t a = 0; a < m.atoms.size(); ++a) m.removed[a] = gone[m.residue_of[a]];
+    m.skipped_rows.clear();
+    if (m.format == StructureFormat::mmcif && m.any_removed) m.skip_mmcif_rows();
+}
+
+namespace {
+
+std::string trimmed(std::string_view v) {
+    const size_t b = v.find_first_not_of(' '), e = v.find_last_not_of(' ');
+    return b == std::string_view::npos ? std::string() : std::string(v.substr(b, e - b + 1));
+}
+
+// (chain, residue number with insertion code, residue name) of the removed residues, as PDB
+// records and gemmi's addresses name them.
+using ResidueKey = std::tuple<std::string, std::string, std::string>;
+
+} // namespace
+
+// The _atom_site rows of removed atoms, the _atom_site_anisotrop rows of their ids and the
+// _struct_conn rows with a removed partner (matched by label_asym_id, label_comp_id and
+// auth_seq_id with its insertion code, or label_seq_id where auth_seq_id is absent).
+void EditableStructure::Impl::skip_mmcif_rows() {
+    gemmi::cif::Block& block = doc.blocks.at(0);
+    std::set<int> ids;
+    if (gemmi::cif::Loop* loop = block.find_loop("_atom_site.id").get_loop()) {
+        std::vector<uint8_t> skip(loop->length(), 0);
+        for (size_t a = 0; a < atoms.size(); ++a)
+            if (removed[a]) {
+                skip[row[a]] = 1;
+                ids.insert(atoms[a]->serial);
+            }
+        skipped_rows.emplace_back(loop, std::move(skip));
+    }
+    if (gemmi::cif::Loop* loop = block.find_loop("_atom_site_anisotrop.id").get_loop()) {
+        const int col = loop->find_tag("_atom_site_anisotrop.id");
+        std::vector<uint8_t> skip(loop->length(), 0);
+        for (size_t r = 0; r < loop->length(); ++r) {
+            const std::string& v = loop->val(r, size_t(col));
+            char* end = nullptr;
+            const long id = std::strtol(v.c_str(), &end, 10);
+            skip[r] = !v.empty() && *end == '\0' && ids.count(int(id));
+        }
+        skipped_rows.emplace_back(loop, std::move(skip));
+    }
+    // removed residues: (label_asym_id, label_comp_id, auth_seq_id + icode) and (.., label_seq_id)
+    std::set<ResidueKey> by_auth, by_label;
+    size_t index = 0;
+    for (const gemmi::Chain& ch : st.models[0].chains)
+        for (const gemmi::Residue& r : ch.residues) {
+            if (removed_residue[index++]) {
+                by_auth.emplace(r.subchain, r.seqid.str(), r.name);
+                by_label.emplace(r.subchain, r.label_seq.str(), r.name);
+            }
+        }
+    if (gemmi::cif::Loop* loop = block.find_loop("_struct_conn.id").get_loop()) {
+        std::vector<uint8_t> skip(loop->length(), 0);
+        for (int p = 1; p <= 2; ++p) {
+            const std::string n = std::to_string(p);
+            const int asym = loop->find_tag("_struct_conn.ptnr" + n + "_label_asym_id");
+            const int comp = loop->find_tag("_struct_conn.ptnr" + n + "_label_comp_id");
+            const int auth = loop->find_tag("_struct_conn.ptnr" + n + "_auth_seq_id");
+            const int label = loop->find_tag("_struct_conn.ptnr" + n + "_label_seq_id");
+            const int icode = loop->find_tag("_struct_conn.pdbx_ptnr" + n + "_PDB_ins_code");
+            if (asym < 0 || comp < 0 || (auth < 0 && label < 0)) continue;
+            for (size_t r = 0; r < loop->length(); ++r) {
+                const std::string a = gemmi::cif::as_string(loop->val(r, size_t(asym)));
+                const std::string c = gemmi::cif::as_string(loop->val(r, size_t(comp)));
+                if (auth >= 0) {
+                    std::string seq = gemmi::cif::as_string(loop->val(r, size_t(auth)));
+                    if (icode >= 0) {
+                        const std::string i = gemmi::cif::as_string(loop->val(r, size_t(icode)));
+                        if (!gemmi::cif::is_null(loop->val(r, size_t(icode))) && !i.empty()) seq += i;
+                    }
+                    if (by_auth.count({a, seq, c})) skip[r] = 1;
+                } else if (by_label.count({a, gemmi::cif::as_string(loop->val(r, size_t(label))), c})) {
+                    skip[r] = 1;
+                }
+            }
+        }
+        skipped_rows.emplace_back(loop, std::move(skip));
+    }
+}
+
 void EditableStructure::output_coordinates(std::vector<double>& x, std::vector<double>& y,
                                            std::vector<double>& z) const {
     const Impl& m = *impl_;
@@ -314,7 +414,11 @@ private:
 // write_out_loop in the Simple style puts no padding, so each row is independent: its first
 // value starts a line, a text field starts its own, the others follow a space). Other items are
 // written by gemmi's write_out_item.
-void write_cif_simple(std::FILE* out, const gemmi::cif::Document& doc, const WriteSettings& settings) {
+// skip (may be empty): per loop, the rows to leave out (null: none); a loop left with no row is
+// left out whole.
+using RowSkip = std::function<const std::vector<uint8_t>*(const gemmi::cif::Loop&)>;
+void write_cif_simple(std::FILE* out, const gemmi::cif::Document& doc, const WriteSettings& settings,
+                      const RowSkip& skip = {}) {
     using namespace gemmi::cif;
     const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
     bool first_block = true;
@@ -335,6 +439,8 @@ void write_cif_simple(std::FILE* out, const gemmi::cif::Document& doc, const Wri
             }
             const Loop& loop = item.loop;
             if (loop.values.empty()) continue;
+            const std::vector<uint8_t>* left_out = skip ? skip(loop) : nullptr;
+            if (left_out && std::find(left_out->begin(), left_out->end(), 0) == left_out->end()) continue;
             std::string head = "loop_";
             for (const std::string& tag : loop.tags) head += "\n" + tag;
             put_text(out, head);
@@ -344,6 +450,7 @@ void write_cif_simple(std::FILE* out, const gemmi::cif::Document& doc, const Wri
                 const size_t v1 = std::min(loop.values.size(), (c + 1) * chunk * ncol);
                 bool need_new_line = true; // at a row's start, always
                 for (size_t v = c * chunk * ncol; v < v1; ++v) {
+                    if (left_out && (*left_out)[v / ncol]) continue;
                     const std::string& val = loop.values[v];
                     const bool text_field = is_text_field(val);
                     text += need_new_line || text_field ? '\n' : ' ';
@@ -364,6 +471,103 @@ void write_cif_simple(std::FILE* out, const gemmi::cif::Document& doc, const Wri
     }
 }
 
+
+// PDB text edited in place (chunk text from offset `from` of the file, atoms k0..k1): the lines
+// of removed atoms and the ANISOU/SIGATM/SIGUIJ lines after them go; CONECT records lose the
+// serials of removed atoms (a record about a removed atom, or left with none, goes); LINK and
+// SSBOND records naming a removed residue go.
+void drop_removed_records(std::string& text, const std::vector<size_t>& line, size_t from, size_t k0, size_t k1,
+                          const std::vector<uint8_t>& removed, const std::set<int>& serials,
+                          const std::set<ResidueKey>& residues) {
+    auto line_end = [&](size_t pos) {
+        const size_t e = text.find('\n', pos);
+        return e == std::string::npos ? text.size() : e + 1;
+    };
+    for (size_t k = k1; k-- > k0;) {
+        if (!removed[k]) continue;
+        const size_t pos = line[k] - from;
+        text.erase(pos, line_end(pos) - pos);
+        while (pos < text.size() && (text.compare(pos, 6, "ANISOU") == 0 || text.compare(pos, 6, "SIGATM") == 0 ||
+                                     text.compare(pos, 6, "SIGUIJ") == 0))
+            text.erase(pos, line_end(pos) - pos);
+    }
+    auto serial_at = [](const std::string& l, size_t col, int& v) {
+        if (l.size() < col + 5) return false;
+        const std::string f = trimmed(std::string_view(l).substr(col, 5));
+        char* end = nullptr;
+        v = int(std::strtol(f.c_str(), &end, 10));
+        return !f.empty() && *end == '\0';
+    };
+    auto names_removed = [&](const std::string& l, size_t name, size_t chain, size_t seq, size_t icode) {
+        if (l.size() <= icode) return false;
+        std::string number = trimmed(std::string_view(l).substr(seq, 4));
+        if (l[icode] != ' ') number += l[icode];
+        return residues.count({trimmed(std::string_view(l).substr(chain, 1)), number, trimmed(std::string_view(l).substr(name, 3))}) > 0;
+    };
+    std::string kept;
+    kept.reserve(text.size());
+    for (size_t pos = 0; pos < text.size();) {
+        const size_t end = line_end(pos);
+        std::string l = text.substr(pos, end - pos);
+        pos = end;
+        if (l.compare(0, 6, "CONECT") == 0) {
+            std::string eol;
+            while (!l.empty() && (l.back() == '\n' || l.back() == '\r')) {
+                eol.insert(eol.begin(), l.back());
+                l.pop_back();
+            }
+            int v = 0;
+            if (serial_at(l, 6, v) && serials.count(v)) continue;
+            std::string out = l.substr(0, std::min<size_t>(11, l.size()));
+            bool any = false, changed = false;
+            size_t col = 11;
+            for (; col < 31 && col < l.size(); col += 5) {
+                if (serial_at(l, col, v) && serials.count(v)) {
+                    changed = true;
+                    continue;
+                }
+                const std::string field = l.substr(col, 5);
+                any = any || !trimmed(field).empty();
+                out += field;
+            }
+            if (!changed) {
+                kept += l + eol;
+                continue;
+            }
+            if (!any) continue;
+            if (col < l.size()) out += l.substr(col);
+            kept += out + eol;
+            continue;
+        }
+        if (l.compare(0, 6, "LINK  ") == 0 && (names_removed(l, 17, 21, 22, 26) || names_removed(l, 47, 51, 52, 56))) continue;
+        if (l.compare(0, 6, "SSBOND") == 0 && (names_removed(l, 11, 15, 17, 21) || names_removed(l, 25, 29, 31, 35))) continue;
+        kept += l;
+    }
+    text.swap(kept);
+}
+
+// A copy of the structure without the removed residues of its first model (gone: per residue in
+// model order) and the connections that name them.
+gemmi::Structure without_removed(const gemmi::Structure& st, const std::vector<uint8_t>& gone) {
+    gemmi::Structure copy = st;
+    std::set<ResidueKey> keys;
+    size_t index = 0;
+    for (gemmi::Chain& ch : copy.models[0].chains) {
+        std::vector<gemmi::Residue> kept;
+        for (gemmi::Residue& r : ch.residues) {
+            if (gone[index++]) keys.emplace(ch.name, r.seqid.str(), r.name);
+            else kept.push_back(std::move(r));
+        }
+        ch.residues = std::move(kept);
+    }
+    auto& chains = copy.models[0].chains;
+    chains.erase(std::remove_if(chains.begin(), chains.end(), [](const gemmi::Chain& c) { return c.residues.empty(); }), chains.end());
+    auto names = [&](const gemmi::AtomAddress& a) { return keys.count({a.chain_name, a.res_id.seqid.str(), a.res_id.name}) > 0; };
+    copy.connections.erase(std::remove_if(copy.connections.begin(), copy.connections.end(),
+                                          [&](const gemmi::Connection& c) { return names(c.partner1) || names(c.partner2); }),
+                           copy.connections.end());
+    return copy;
+}
 } // namespace
 
 void EditableStructure::write(std::FILE* out, StructureFormat format, const WriteSettings& settings) const {
@@ -385,6 +589,15 @@ void EditableStructure::write(std::FILE* out, StructureFormat format, const Writ
                 // Chunk c is the text from the line of its first atom to that of the next
                 // chunk's (the first chunk from the file's start, the last to its end).
                 const size_t atoms = m.atoms.size(), chunk = std::max<size_t>(1, settings.chunk_atoms);
+                std::set<int> removed_serials;
+                std::set<ResidueKey> removed_keys;
+                if (m.any_removed) {
+                    for (size_t a = 0; a < atoms; ++a)
+                        if (m.removed[a]) removed_serials.insert(m.atoms[a]->serial);
+                    for (size_t r = 0; r < m.table.residues.size(); ++r)
+                        if (m.removed_residue[r])
+                            removed_keys.emplace(m.table.residues[r].chain, m.table.residues[r].seqid, m.table.residues[r].name);
+                }
                 write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
                     const size_t k0 = c * chunk, k1 = std::min(atoms, k0 + chunk);
                     const size_t from = c == 0 ? 0 : m.pdb_line[k0];
@@ -398,6 +611,7 @@ void EditableStructure::write(std::FILE* out, StructureFormat format, const Writ
                         const size_t n = std::min<size_t>(24, size_t(e - buf));
                         text.replace(m.pdb_line[k] - from + 30, 24, buf, n);
                     }
+                    if (m.any_removed) drop_removed_records(text, m.pdb_line, from, k0, k1, m.removed, removed_serials, removed_keys);
                 });
                 return;
             }
@@ -406,12 +620,20 @@ void EditableStructure::write(std::FILE* out, StructureFormat format, const Writ
             options.cryst1_record = m.st.cell.is_crystal() || !m.st.spacegroup_hm.empty();
             FileStreambuf buffer(out);
             std::ostream os(&buffer);
-            gemmi::write_pdb(m.st, os, options);
+            if (m.any_removed) gemmi::write_pdb(without_removed(m.st, m.removed_residue), os, options);
+            else gemmi::write_pdb(m.st, os, options);
             if (!os) throw std::runtime_error("writing the output failed (disk full?)");
         } else if (m.format == StructureFormat::mmcif) {
-            write_cif_simple(out, m.doc, settings);
+            RowSkip skip;
+            if (!m.skipped_rows.empty())
+                skip = [&m](const gemmi::cif::Loop& loop) -> const std::vector<uint8_t>* {
+                    for (const auto& [l, rows] : m.skipped_rows)
+                        if (l == &loop) return &rows;
+                    return nullptr;
+                };
+            write_cif_simple(out, m.doc, settings, skip);
         } else {
-            write_cif_simple(out, gemmi::make_mmcif_document(m.st), settings);
+            write_cif_simple(out, gemmi::make_mmcif_document(m.any_removed ? without_removed(m.st, m.removed_residue) : m.st), settings);
         }
     } catch (const std::runtime_error& e) {
         fail(std::string("cannot write the structure: ") + e.what());

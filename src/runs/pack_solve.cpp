@@ -6,6 +6,7 @@
 
 #include "declash/builders/pack_check.hpp"
 #include "declash/runs/pack_solve.hpp"
+#include "declash/runs/greedy_removal.hpp"
 
 namespace declash {
 
@@ -86,37 +87,8 @@ std::vector<uint32_t> remove_unresolved(const PackInput& input, PackScene& pack,
     for (int round = 0; round < 8; ++round) {
         PackUnresolved u = find_unresolved(input, pack, x.data(), y.data(), z.data(), threads);
         const size_t molecules = pack.scene.molecules.size();
-        // Greedy: remove the free molecule with the highest score, update its partners, repeat.
-        std::vector<std::vector<uint32_t>> partners(molecules);
-        for (const auto& [a, b] : u.pairs) {
-            partners[a].push_back(b);
-            partners[b].push_back(a);
-        }
-        std::vector<uint8_t> gone(molecules, 0);
-        std::vector<std::pair<uint32_t, uint32_t>> heap; // (score, -index) max-heap, lazy
-        auto key = [&](uint32_t m) { return std::make_pair(u.score[m], uint32_t(molecules - 1 - m)); };
-        for (uint32_t m = 0; m < molecules; ++m)
-            if (u.score[m] > 0 && !pack.scene.fixed[m]) heap.push_back(key(m));
-        std::make_heap(heap.begin(), heap.end());
-        bool any = false;
-        while (!heap.empty()) {
-            std::pop_heap(heap.begin(), heap.end());
-            const auto top = heap.back();
-            heap.pop_back();
-            const uint32_t m = uint32_t(molecules - 1 - top.second);
-            if (gone[m] || u.score[m] != top.first || u.score[m] == 0) continue; // stale
-            gone[m] = 1;
-            any = true;
-            for (uint32_t p : partners[m])
-                if (!gone[p] && u.score[p] > 0) {
-                    --u.score[p];
-                    if (!pack.scene.fixed[p] && u.score[p] > 0) {
-                        heap.push_back(key(p));
-                        std::push_heap(heap.begin(), heap.end());
-                    }
-                }
-            u.score[m] = 0;
-        }
+        const std::vector<uint8_t> gone = greedy_removal(std::move(u.score), u.pairs, pack.scene.fixed);
+        const bool any = std::find(gone.begin(), gone.end(), 1) != gone.end();
         if (!any) break;
         // Compact the scene and the coordinates.
         remove_molecules(pack, gone, &x, &y, &z);

@@ -7,6 +7,7 @@
 
 #include "declash/engine/preset.hpp"
 #include "declash/engine/simd.hpp"
+#include "declash/runs/greedy_removal.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/engine/springs.hpp"
 
@@ -31,6 +32,59 @@ double median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
     const size_t h = v.size() / 2;
     return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
+
+
+// --remove-unresolved: removes bodies that still clash (greedy_removal over every clashing pair
+// of the written coordinates; pairs of two fixed bodies cannot be helped and are left), then
+// counts the clashes again on the atoms kept (pair indices mapped back to table atoms).
+void remove_unresolved_bodies(ResolveRun& out, EditableStructure& structure, const ResolveJob& o,
+                              const std::vector<double>& ox, const std::vector<double>& oy, const std::vector<double>& oz) {
+    const AssemblyScene& assembly = out.assembly;
+    const AtomTable& table = structure.table();
+    const size_t bodies = assembly.scene.molecules.size();
+    const ClashCriterion criterion = out.rule.criterion();
+    std::vector<float> fx, fy, fz;
+    shifted_coordinates(assembly, ox, oy, oz, fx, fy, fz);
+    const ClashReport all = find_clashes(fx.data(), fy.data(), fz.data(), assembly.body_of_atom.data(), fx.size(),
+                                         criterion, out.after.clash_pairs, o.threads);
+    std::vector<uint32_t> score(bodies, 0);
+    std::vector<std::pair<uint32_t, uint32_t>> pairs;
+    for (const ClashPair& p : all.closest) {
+        const uint32_t a = assembly.body_of_atom[p.atom_a], b = assembly.body_of_atom[p.atom_b];
+        if (assembly.fixed[a] && assembly.fixed[b]) continue;
+        pairs.emplace_back(a, b);
+        ++score[a];
+        ++score[b];
+    }
+    const std::vector<uint8_t> gone = greedy_removal(std::move(score), pairs, assembly.fixed);
+    for (size_t b = 0; b < bodies; ++b)
+        if (gone[b]) out.removed.push_back(b);
+    if (out.removed.empty()) return;
+    std::vector<uint8_t> gone_residue(table.residues.size(), 0);
+    for (size_t r = 0; r < gone_residue.size(); ++r) gone_residue[r] = gone[assembly.body_of_residue[r]];
+    structure.remove_residues(gone_residue);
+    // The clash count of the atoms written.
+    std::vector<uint32_t> kept;
+    for (uint32_t i = 0; i < fx.size(); ++i)
+        if (!gone[assembly.body_of_atom[i]]) kept.push_back(i);
+    out.removed_atoms = fx.size() - kept.size();
+    std::vector<float> kx, ky, kz, kr;
+    std::vector<uint32_t> kb;
+    for (uint32_t i : kept) {
+        kx.push_back(fx[i]); ky.push_back(fy[i]); kz.push_back(fz[i]);
+        kb.push_back(assembly.body_of_atom[i]);
+        if (criterion.radius) kr.push_back(criterion.radius[i]);
+    }
+    ClashCriterion c = criterion;
+    if (criterion.radius) c.radius = kr.data();
+    out.after = find_clashes(kx.data(), ky.data(), kz.data(), kb.data(), kx.size(), c, std::max<size_t>(o.top, 1), o.threads);
+    for (ClashPair& p : out.after.closest) {
+        p.atom_a = kept[p.atom_a];
+        p.atom_b = kept[p.atom_b];
+    }
+    out.notes.push_back("--remove-unresolved: removed " + std::to_string(out.removed.size()) + " " + out.rule.bodies() +
+                        " (" + std::to_string(out.removed_atoms) + " atoms) that still clashed; the report lists them");
 }
 
 } // namespace
@@ -122,6 +176,7 @@ ResolveRun run_resolve_job(EditableStructure& structure, const ResolveJob& o,
     std::vector<double> ox, oy, oz;
     structure.output_coordinates(ox, oy, oz);
     out.after = count_clashes(ox, oy, oz, std::max<size_t>(o.top, 1));
+    if (out.after.clash_pairs > 0 && o.remove_unresolved) remove_unresolved_bodies(out, structure, o, ox, oy, oz);
 
     // Per-body displacement (centroid, Å), rotation (degrees) and largest atom shift (Å).
     std::vector<double>& shift = out.shift;
@@ -210,6 +265,11 @@ ResolveRun run_resolve_job(EditableStructure& structure, const ResolveJob& o,
     for (size_t k = 0; k < std::min(o.top, bodies); ++k) largest.push_back(body_json(order[k]));
     for (size_t b = 0; b < bodies; ++b) all.push_back(body_json(b));
     j["largest"] = largest;
+    nlohmann::json removed = nlohmann::json::array();
+    for (size_t b : out.removed) removed.push_back(body_json(b));
+    j["remove_unresolved"] = o.remove_unresolved;
+    j["removed"] = removed;
+    j["removed_atoms"] = out.removed_atoms;
     j["per_body"] = all;
     j["notes"] = notes;
     j["settings"] = nlohmann::json::parse(preset_to_json(s));

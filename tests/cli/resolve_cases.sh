@@ -137,6 +137,87 @@ PY
     no_stray_files
 }
 
+# resolve_remove_unresolved: --remove-unresolved after a run cut short. (a) 8 crowded BPTI copies,
+# 3 iterations: the copies still in clash are removed, the rest is clash-free by `declash check`
+# and the independent checker, the report's "removed" names exactly the chains gone, the atom
+# count drops by theirs; PDB -> PDB (text), mmCIF -> mmCIF (rows left out) and PDB -> mmCIF
+# (gemmi) alike. (b) BPTI with 3 waters buried in it and 1 far away (a chain each), CONECT records
+# for the waters, chain A fixed, no iteration: the buried waters go, with their CONECT records; the far
+# water and the disulfide CONECTs stay, every CONECT serial names an atom written. Without the
+# flag the same run exits 1 with every atom written.
+case_resolve_remove_unresolved() {
+    need_bpti
+    need_checker
+    "$PYTHON" "$MAKE_COPIES" "$BPTI" crowded.pdb --copies 8 --spacing 24 --seed 1 || fail "could not write crowded.pdb"
+    "$PYTHON" "$MAKE_COPIES" "$BPTI" crowded.cif --copies 8 --spacing 24 --seed 1 || fail "could not write crowded.cif"
+    local rc in out
+    for pair in crowded.pdb:kept.pdb crowded.cif:kept.cif crowded.pdb:converted.cif; do
+        in=${pair%%:*} out=${pair##*:}
+        run_rc rc "$DECLASH" resolve "$in" -o "$out" --rigid chain --max-iterations 3 --remove-unresolved --report "$out.json"
+        expect_eq "$in -> $out: exit (stderr: $(tail -n 3 err.txt))" "$rc" 0
+        grep -q "remove-unresolved: removed" err.txt || fail "$out: no note of the removal: $(cat err.txt)"
+        resolve_clean "$out" --radii vdw --rigid chain
+        "$PYTHON" - "$in" "$out" "$out.json" <<'PY' || fail "$out: the removed chains do not match the report"
+import json, sys, gemmi
+before, after, r = gemmi.read_structure(sys.argv[1]), gemmi.read_structure(sys.argv[2]), json.load(open(sys.argv[3]))
+chains = lambda st: {c.name: c.count_atom_sites() for c in st[0]}
+b, a = chains(before), chains(after)
+gone = sorted(set(b) - set(a))
+listed = sorted(x["chain"] for x in r["removed"])
+assert gone and gone == listed, (gone, listed)
+assert all(a[c] == b[c] for c in a), "a kept chain lost atoms"
+assert r["removed_atoms"] == sum(b[c] for c in gone) == before[0].count_atom_sites() - after[0].count_atom_sites()
+assert r["clash_free"] is True
+print("ok: removed chains", gone, "of", len(b))
+PY
+    done
+    run_rc rc "$DECLASH" resolve crowded.pdb -o unflagged.pdb --rigid chain --max-iterations 3
+    expect_eq "without --remove-unresolved: exit" "$rc" 1
+    expect_eq "without --remove-unresolved: atoms" "$(grep -c '^ATOM\|^HETATM' unflagged.pdb)" "$(grep -c '^ATOM\|^HETATM' crowded.pdb)"
+    # (b) buried waters and CONECT records
+    "$PYTHON" - "$BPTI" waters.pdb <<'PY' || fail "could not write waters.pdb"
+import sys
+lines = [l for l in open(sys.argv[1]) if not l.startswith(("END", "CONECT"))]
+conect = [l for l in open(sys.argv[1]) if l.startswith("CONECT")]
+ca = [l for l in lines if l.startswith("ATOM") and l[12:16] == " CA " and int(l[22:26]) in (10, 30, 45)]
+serial, out, bonds = 900, [], []
+spots = [(float(l[30:38]) + 0.3, float(l[38:46]), float(l[46:54])) for l in ca] + [(80.0, 80.0, 80.0)]
+for k, (x, y, z) in enumerate(spots):
+    ids = []
+    for name, dx, dy, el in ((" OW ", 0, 0, "O"), (" HW1", 0.96, 0, "H"), (" HW2", -0.24, 0.93, "H")):
+        out.append("HETATM%5d %s HOH %s%4d    %8.3f%8.3f%8.3f  1.00  0.00          %2s\n" % (serial, name, "WXYZ"[k], k + 1, x + dx, y + dy, z, el))
+        ids.append(serial)
+        serial += 1
+    bonds.append("CONECT%5d%5d%5d\n" % tuple(ids))
+    bonds.append("CONECT%5d%5d\n" % (ids[1], ids[0]))
+open(sys.argv[2], "w").writelines(lines + out + ["TER\n"] + conect + bonds + ["END\n"])
+PY
+    run_rc rc "$DECLASH" resolve waters.pdb -o dry.pdb --rigid chain --fixed A --max-iterations 0 --remove-unresolved --report dry.json
+    expect_eq "waters: exit (stderr: $(tail -n 3 err.txt))" "$rc" 0
+    "$PYTHON" "$CHECKER" dry.pdb --radii vdw --rigid chain >dry_ind.json || fail "independent checker exited $? on dry.pdb"
+    expect_eq "waters: independent clash pairs (chain bodies)" "$(json_get dry_ind.json clash_pairs)" 0
+    "$PYTHON" - waters.pdb dry.pdb dry.json <<'PY' || fail "waters: wrong atoms or CONECT records"
+import json, sys
+def read(p):
+    atoms = {int(l[6:11]): l for l in open(p) if l.startswith(("ATOM", "HETATM"))}
+    conect = [[int(l[c:c + 5]) for c in range(6, 31, 5) if l[c:c + 5].strip()] for l in open(p) if l.startswith("CONECT")]
+    return atoms, conect
+a0, c0 = read(sys.argv[1])
+a1, c1 = read(sys.argv[2])
+r = json.load(open(sys.argv[3]))
+waters = lambda atoms: sorted({int(l[22:26]) for l in atoms.values() if l[17:20] == "HOH"})
+assert waters(a0) == [1, 2, 3, 4] and waters(a1) == [4], waters(a1)
+assert sorted(int(x["first"]) for x in r["removed"]) == [1, 2, 3] and r["removed_atoms"] == 9, r["removed"]
+assert len(a1) == len(a0) - 9
+assert all(s in a1 for rec in c1 for s in rec), "a CONECT names an atom not written"
+kept = [rec for rec in c0 if all(s in a1 for s in rec)]
+assert c1 == kept, (c1, kept)  # the disulfides and the far water's, in their order
+assert len(c1) == 6 + 2
+print("ok: buried waters removed with their CONECT records;", len(c1), "CONECT records kept")
+PY
+    no_stray_files
+}
+
 # A small molecule of 6 atoms (residue LIG): name, element, x, y, z.
 LIG_ATOMS='C1 C 0.000 0.000 0.000
 C2 C 1.520 0.000 0.000

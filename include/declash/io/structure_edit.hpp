@@ -61,6 +61,15 @@ public:
     void apply_motions(const std::vector<uint32_t>& body_of_residue,
                        const std::vector<RigidMotion>& motions);
 
+    // Leaves the residues with gone[r] != 0 (r: table().residues) out of the output, every atom of
+    // theirs (alternate locations too), with what refers to them: in a PDB edited as text their
+    // ATOM/HETATM lines and the ANISOU/SIGATM/SIGUIJ lines after them, and their serials in
+    // CONECT records (a record left with no partner, or about a removed atom, goes); in an mmCIF
+    // their _atom_site and _atom_site_anisotrop rows and the _struct_conn rows that name them;
+    // through gemmi (conversions), the residues and their connections. Other models are written
+    // as they were. Replaces any earlier call's selection.
+    void remove_residues(const std::vector<uint8_t>& gone);
+
     // Coordinates of the table's atoms as the output file will hold them (rounded to 0.001 Å
     // for moved atoms; unmoved atoms keep their input values).
     void output_coordinates(std::vector<double>& x, std::vector<double>& y,

@@ -134,6 +134,9 @@ struct ResolveJob {
     uint64_t seed = 1;
     int threads = 0;
     size_t top = 10;            // bodies listed as the largest moves (and pairs kept after)
+    // If clashes remain: remove bodies (never fixed ones) until none is left but between fixed
+    // bodies, the most clashing first (greedy_removal), and write the rest
+    bool remove_unresolved = false;
 };
 
 struct ResolveRun {
@@ -147,6 +150,8 @@ struct ResolveRun {
     size_t fixed_bodies = 0, moved_bodies = 0;
     uint64_t clash_pairs_between_fixed_bodies = 0;
     bool clean = false;           // after.clash_pairs == 0
+    std::vector<size_t> removed;  // bodies removed by remove_unresolved (ascending)
+    size_t removed_atoms = 0;     // their atoms in the table
     std::vector<double> shift, displacement, rotation; // per body: Å, Å, degrees
     std::vector<size_t> order;    // bodies by descending largest atom shift
     SolverSettings settings;
