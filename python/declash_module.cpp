@@ -609,16 +609,32 @@ py::tuple pack(const std::string& text, const std::string& input_name, const std
     {
         py::gil_scoped_release release;
         PackRun r = prepare_pack_job(job);
-        check_distinct_outputs({write ? r.output : "", report}, overwrite);
+        // restart_to files are written with the output, as the CLI writes them
+        std::vector<std::string> outputs{write ? r.output : "", report};
+        if (write) {
+            if (!r.input.restart_to.empty()) outputs.push_back(r.input.restart_to);
+            for (const PackStructure& st : r.input.structures)
+                if (!st.restart_to.empty()) outputs.push_back(st.restart_to);
+        }
+        check_distinct_outputs(outputs, overwrite);
         run_pack_job(r, job, {}, {});
         format = r.format;
         const WriteSettings settings{job.threads};
         rendered = render_text([&](std::FILE* f) { r.write(f, settings); });
         j = r.report(job.input_name, 0.0, 0.0);
+        const std::vector<std::pair<std::string, std::string>> restarts = r.restart_files();
         OutputBatch batch(r.check.passed ? overwrite : true);
         if (write) batch.add_text(r.target, rendered);
+        if (write)
+            for (const auto& [path, restart] : restarts) batch.add_text(path, restart);
         if (!report.empty()) batch.add_text(report, j.dump(2) + "\n");
         batch.publish();
+        // The returned dict (not the report file) also holds the restart texts, by path.
+        if (!restarts.empty()) {
+            nlohmann::json texts = nlohmann::json::object();
+            for (const auto& [path, restart] : restarts) texts[path] = restart;
+            j["restart_to"] = texts;
+        }
     }
     return py::make_tuple(py::bytes(rendered), format, json_to_python(j));
 }

@@ -147,7 +147,8 @@ def pack(input: str, output: Optional[str] = None, *, report: Optional[str] = No
     each jammed molecule tries per round (None: 32); remove_unresolved: if the packing fails,
     remove the molecules still in violation and keep the rest; report: write the CLI's JSON report.
     Returns (gemmi.Structure, or the xyz text for xyz output; report dict with the CLI's keys,
-    `success` among them).
+    `success` among them). An input with restart_to gives the restart texts in the dict's
+    `restart_to` ({path: text}, Packmol's format); with output given they are also written there.
     """
     keywords = _keywords(locals(), "input")
     if os.path.isfile(input):

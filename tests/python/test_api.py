@@ -294,6 +294,48 @@ def test_pack_pose_trial_options_equal_cli(cli, tmp_path, monkeypatch):
         declash.pack("input_files/mixture_pbc.inp", output=tmp_path / "same.pdb", report=tmp_path / "same.pdb")
 
 
+def test_pack_restart_to_equals_cli(cli, tmp_path):
+    """An input with restart_to: declash.pack returns the restart texts the CLI writes, and
+    writes them beside the output when output is given."""
+    water = SUITE / "structure_files" / "water.pdb"
+    if not water.exists():
+        skip_unless_ci(f"{water} is absent")
+    for where in ("cli", "py"):
+        (tmp_path / where).mkdir()
+        (tmp_path / where / "in.inp").write_text(
+            f"tolerance 2.0\nseed 3\noutput out.pdb\nrestart_to all.restart\nstructure {water}\n  number 50\n"
+            f"  inside box 0. 0. 0. 20. 20. 20.\n  restart_to water.restart\nend structure\n")
+    subprocess.run([cli, "pack", "in.inp", "-q"], check=True, cwd=tmp_path / "cli")
+    cwd = os.getcwd()
+    try:
+        os.chdir(tmp_path / "py")
+        _, report = declash.pack("in.inp", output="out.pdb")
+    finally:
+        os.chdir(cwd)
+    assert report["success"] is True
+    texts = report["restart_to"]
+    assert sorted(texts) == ["all.restart", "water.restart"]
+    for name in texts:
+        assert texts[name] == (tmp_path / "cli" / name).read_text() == (tmp_path / "py" / name).read_text()
+        assert len(texts[name].splitlines()) == 50
+
+
+def test_resolve_remove_unresolved_equals_cli(cli, crowded_pdb, tmp_path):
+    """remove_unresolved reaches resolve as the CLI's --remove-unresolved: the same file, the
+    same removed bodies."""
+    by_cli, by_python = tmp_path / "cli.pdb", tmp_path / "py.pdb"
+    rc = subprocess.run([cli, "resolve", str(crowded_pdb), "-o", str(by_cli), "--rigid", "chain", "--max-iterations", "2",
+                         "--remove-unresolved", "--report", str(tmp_path / "cli.json"), "-q"]).returncode
+    assert rc == 0
+    structure, report = declash.resolve(str(crowded_pdb), rigid="chain", max_iterations=2, remove_unresolved=True,
+                                        output=str(by_python))
+    assert by_python.read_bytes() == by_cli.read_bytes()
+    cli_report = json.loads((tmp_path / "cli.json").read_text())
+    assert report["removed"] == cli_report["removed"] and len(report["removed"]) > 0
+    assert report["clash_free"] is True
+    assert len(structure[0]) == 4 - len(report["removed"])
+
+
 def test_bilayer_bytes_equal_cli(cli, tmp_path):
     """declash.bilayer writes the CLI's bytes and returns its report."""
     by_cli, by_python = tmp_path / "cli.pdb", tmp_path / "py.pdb"
