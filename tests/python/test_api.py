@@ -305,7 +305,7 @@ def test_pack_restart_to_equals_cli(cli, tmp_path):
         (tmp_path / where / "in.inp").write_text(
             f"tolerance 2.0\nseed 3\noutput out.pdb\nrestart_to all.restart\nstructure {water}\n  number 50\n"
             f"  inside box 0. 0. 0. 20. 20. 20.\n  restart_to water.restart\nend structure\n")
-    subprocess.run([cli, "pack", "in.inp", "-q"], check=True, cwd=tmp_path / "cli")
+    subprocess.run([os.path.abspath(cli), "pack", "in.inp", "-q"], check=True, cwd=tmp_path / "cli")
     cwd = os.getcwd()
     try:
         os.chdir(tmp_path / "py")
