@@ -47,7 +47,7 @@ set(declash_engine_sources
   src/engine/cell_grid.cpp src/engine/clash_check.cpp src/engine/constraints.cpp src/engine/orientation_bounds.cpp
   src/engine/contacts.cpp src/engine/elements.cpp src/engine/neighbours.cpp src/engine/preset.cpp
   src/engine/random.cpp src/engine/scene.cpp src/engine/settings.cpp src/engine/simd.cpp src/engine/solver.cpp
-  src/engine/springs.cpp)
+  src/engine/springs.cpp src/engine/unit_cell.cpp)
 set(declash_io_sources
   src/io/chunked_output.cpp src/io/mmcif_write.cpp src/io/number_text.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_mmcif_read.cpp src/io/pack_output.cpp
   src/io/structure_edit.cpp src/io/structure_read.cpp)

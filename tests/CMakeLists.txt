@@ -19,6 +19,7 @@ add_executable(declash_tests
   test_simd.cpp
   test_solver.cpp
   test_springs.cpp
+  test_triclinic.cpp
 )
 target_link_libraries(declash_tests PRIVATE declash_core GTest::gtest fmt::fmt)
 target_compile_options(declash_tests PRIVATE ${DECLASH_NO_PREPROCESSOR_WARNINGS}) # gemmi's stb note (CMakeLists.txt)

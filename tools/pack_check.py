@@ -131,6 +131,73 @@ class Constraint:
         return c
 
 
+def cell_rows(a, b, c, alpha, beta, gamma):
+    """Rows a, b, c of the cell (A): a along x, b in the xy plane (the crystallographic
+    convention declash documents); angles in degrees."""
+    ca, cb, cg = (math.cos(math.radians(v)) for v in (alpha, beta, gamma))
+    sg = math.sin(math.radians(gamma))
+    cy = c * (ca - cb * cg) / sg
+    cz2 = c * c - (c * cb) ** 2 - cy ** 2
+    if not cz2 > 0:
+        raise UsageError(f"no cell has the angles {alpha} {beta} {gamma}")
+    return np.array([[a, 0, 0], [b * cg, b * sg, 0], [c * cb, cy, math.sqrt(cz2)]])
+
+
+def parse_cell(tok, no):
+    """`unitcell a b c alpha beta gamma`, `pbc dodecahedron d`, `pbc octahedron d`: the cell as
+    (origin, rows), centred at the origin (declash and Packmol.jl's unitcell)."""
+    if tok[0].lower() == "unitcell":
+        if len(tok) != 7:
+            raise UsageError(f"line {no}: unitcell needs 6 numbers")
+        H = cell_rows(*[fnum(t, "unitcell") for t in tok[1:7]])
+    else:
+        d = fnum(tok[2], "pbc")
+        if tok[1].lower() == "dodecahedron":  # square xy face: a, b = d, angles 60 60 90
+            H = cell_rows(d, d, d, 60.0, 60.0, 90.0)
+        else:  # truncated octahedron: 70.53 109.47 70.53 (cos = 1/3, -1/3, 1/3)
+            t = math.degrees(math.acos(1.0 / 3.0))
+            H = cell_rows(d, d, d, t, 180.0 - t, t)
+    return -0.5 * H.sum(axis=0), H
+
+
+def cell_fractional(cell, X):
+    origin, H = cell
+    return np.linalg.solve(H.T, (X - origin).reshape(-1, 3).T).T.reshape(X.shape)
+
+
+def cell_widths(H):
+    v = abs(np.linalg.det(H))
+    return np.array([v / np.linalg.norm(np.cross(H[(k + 1) % 3], H[(k + 2) % 3])) for k in range(3)])
+
+
+def cell_penalty(cell, X):
+    """declash's inside-cell penalty (its docs/pack.md): the squared distance beyond each pair
+    of faces, summed."""
+    s = cell_fractional(cell, X)
+    w = cell_widths(cell[1])
+    e = (np.minimum(s, 0.0) + np.maximum(s - 1.0, 0.0)) * w
+    return SCALE * (e * e).sum(-1)
+
+
+def cell_min_image(cell, dv):
+    """Shortest images of the differences dv (..., 3): every shift n in {-2..2}^3 of the lattice
+    tried on the wrapped fractional difference (brute force, no reduction assumed)."""
+    H = cell[1]
+    s = np.linalg.solve(H.T, dv.reshape(-1, 3).T).T
+    s -= np.round(s)
+    base = s @ H
+    best = base.copy()
+    best2 = (base ** 2).sum(-1)
+    r = range(-2, 3)
+    for n in [(i, j, k) for i in r for j in r for k in r if (i, j, k) != (0, 0, 0)]:
+        e = base + np.array(n, dtype=float) @ H
+        e2 = (e ** 2).sum(-1)
+        m = e2 < best2
+        best[m] = e[m]
+        best2[m] = e2[m]
+    return best.reshape(dv.shape)
+
+
 def box_bounds(c):
     """The corners of a cube (codes 2, 6: corner and side) or box (3, 7: two corners)."""
     p = c.p
@@ -141,6 +208,8 @@ def box_bounds(c):
 
 def penalty(c, X):
     """comprest.f90's penalty of constraint c at points X (..., 3)."""
+    if c.code == 100:
+        return cell_penalty(c.cell, X)
     p = c.p
     x, y, z = X[..., 0], X[..., 1], X[..., 2]
     code = c.code
@@ -220,7 +289,7 @@ def parse_input(path):
             raw = f.read().splitlines()
     except OSError as e:
         raise UsageError(f"cannot read input {path}: {e}")
-    inp = {"tolerance": None, "precision": 0.01, "pbc": None, "filetype": "pdb",
+    inp = {"tolerance": None, "precision": 0.01, "pbc": None, "cell": None, "filetype": "pdb",
            "structures": [], "hexadecimal_indices": False}
     cur = None
     atoms_sel = None
@@ -255,6 +324,9 @@ def parse_input(path):
                 inp["filetype"] = arg
             elif kw == "hexadecimal_indices":
                 inp["hexadecimal_indices"] = True
+            elif kw == "unitcell" or (kw == "pbc" and len(tok) >= 2 and
+                                      tok[1].lower() in ("dodecahedron", "octahedron")):
+                inp["cell"] = parse_cell(tok, no)
             elif kw == "pbc":
                 vals = [fnum(t, "pbc") for t in tok[1:7]] if len(tok) >= 7 else \
                     [fnum(t, "pbc") for t in tok[1:4]]
@@ -447,9 +519,12 @@ def read_mmcif(path, want_cryst=False):
                               dtype="S6")}
     if want_cryst:
         a, b, c = (block.find_value("_cell.length_" + k) for k in "abc")
+        angles = [block.find_value("_cell.angle_" + k) for k in ("alpha", "beta", "gamma")]
+        angles = [90.0 if v is None else gemmi.cif.as_number(v) for v in angles]
         out["cryst1"] = None if a is None else (
-            "CRYST1%9.3f%9.3f%9.3f" % (gemmi.cif.as_number(a), gemmi.cif.as_number(b),
-                                      gemmi.cif.as_number(c))).encode()
+            "CRYST1%9.3f%9.3f%9.3f%7.2f%7.2f%7.2f" % (
+                gemmi.cif.as_number(a), gemmi.cif.as_number(b), gemmi.cif.as_number(c),
+                *angles)).encode()
     return out
 
 
@@ -573,11 +648,13 @@ def check(args):
     tol = inp["tolerance"]
     prec = inp["precision"]
     pbc = inp["pbc"]
+    cell = inp["cell"]
     slack = args.coord_slack
     structs = inp["structures"]
     failures = []
     res = {"input": args.input, "output": args.output, "tolerance": tol, "precision": prec,
            "pbc": None if pbc is None else [list(map(float, pbc[0])), list(map(float, pbc[1]))],
+           "cell": None if cell is None else [list(map(float, cell[0])), cell[1].tolist()],
            "coord_slack": slack}
 
     # structure files
@@ -692,6 +769,8 @@ def check(args):
         if pbc is not None:
             L = pbc[1] - pbc[0]
             dv -= L * np.round(dv / L)
+        if cell is not None:
+            dv = cell_min_image(cell, dv)
         dev = float(np.sqrt((dv ** 2).sum(-1)).max())
         max_fixed = dev if max_fixed is None else max(max_fixed, dev)
         if dev > args.fixed_max:
@@ -741,9 +820,28 @@ def check(args):
         P[P >= L] = 0.0
         P[P < 0] = 0.0
         tree = cKDTree(P, boxsize=L)
+    elif cell is not None:
+        # Every atom wrapped into the cell, then pairs with each of the 27 shifted copies; the
+        # shortest image is taken below.
+        H = cell[1]
+        if rq > 0.5 * cell_widths(H).min():
+            raise UsageError("the cell is too small for the pair search radius")
+        S = cell_fractional(cell, X)
+        P = (S - np.floor(S)) @ H
+        tree = cKDTree(P)
+        found = []
+        r = (-1, 0, 1)
+        for n in [(a, b, c) for a in r for b in r for c in r]:
+            other = cKDTree(P + np.array(n, dtype=float) @ H)
+            m = tree.sparse_distance_matrix(other, rq, output_type="ndarray")
+            found.append(np.stack([m["i"], m["j"]], axis=1))
+        pairs = np.concatenate(found)
+        pairs = np.sort(pairs, axis=1)
+        pairs = np.unique(pairs[pairs[:, 0] != pairs[:, 1]], axis=0)
     else:
         tree = cKDTree(X)
-    pairs = tree.query_pairs(rq, output_type="ndarray")
+    if cell is None:
+        pairs = tree.query_pairs(rq, output_type="ndarray")
     del tree
     i, j = pairs[:, 0], pairs[:, 1]
     keep = (molid[i] != molid[j]) & ~(isfixed[i] & isfixed[j])
@@ -752,6 +850,8 @@ def check(args):
     dv = X[i] - X[j]
     if pbc is not None:
         dv -= (pbc[1] - pbc[0]) * np.round(dv / (pbc[1] - pbc[0]))
+    if cell is not None:
+        dv = cell_min_image(cell, dv)
     d2 = (dv ** 2).sum(-1)
     del dv
     tij = radius[i] + radius[j]
@@ -808,7 +908,7 @@ def check(args):
             continue  # Packmol applies no constraint to fixed molecules
         n, m = s.natoms, s.number
         Xs = X[s.start:s.start + n * m].reshape(m, n, 3)
-        plist = _atom_constraints(s, pbc)
+        plist = _atom_constraints(s, pbc, cell)
         Pen = np.zeros((m, n))
         for a in range(n):
             cl = plist[a]
@@ -852,6 +952,30 @@ def check(args):
                         f"{w['penalty']:.5g} at structure {w['structure']} copy {w['copy']} "
                         f"(molecule {w['molecule']}) atom {w['atom']} ({w['atom_name']}) "
                         f"at {tuple(round(v, 3) for v in w['position'])}: {w['constraint']!r}")
+
+    # 6. CRYST1 under a non-orthogonal cell: a b c alpha beta gamma of the input's cell
+    if cell is not None:
+        H = cell[1]
+        ln = np.linalg.norm(H, axis=1)
+        ang = [math.degrees(math.acos(float(H[u] @ H[v]) / (ln[u] * ln[v])))
+               for u, v in ((1, 2), (0, 2), (0, 1))]
+        cr = out["cryst1"]
+        res["cryst1_present"] = cr is not None
+        ok = False
+        if cr is not None:
+            try:
+                vals = [float(cr[6:15]), float(cr[15:24]), float(cr[24:33]),
+                        float(cr[33:40]), float(cr[40:47]), float(cr[47:54])]
+                res["cryst1_cell"] = vals
+                ok = all(abs(a - b) <= 0.0051 for a, b in zip(vals[:3], ln)) and \
+                    all(abs(a - b) <= 0.0051 for a, b in zip(vals[3:], ang))
+            except ValueError:
+                res["cryst1_cell"] = None
+        res["cryst1_matches"] = ok
+        if not ok:
+            failures.append("cell: CRYST1 " + ("missing" if cr is None else
+                            f"{cr[:54].decode(errors='replace')!r} does not match the cell "
+                            f"{[round(float(v), 3) for v in ln]} {[round(v, 2) for v in ang]}"))
 
     # 6. CRYST1 under pbc
     if pbc is not None:
@@ -902,7 +1026,7 @@ def _pair_text(res, structs, a, b):
             f"molecule {q['molecule']} atom {q['atom']} (structure {q['structure']})")
 
 
-def _atom_constraints(s, pbc):
+def _atom_constraints(s, pbc, cell=None):
     """Constraints per atom (0-based) as app/packmol.f90 assigns them."""
     lst = [list(s.all_constraints) for _ in range(s.natoms)]
     for idx, c in s.atom_constraints:
@@ -913,7 +1037,20 @@ def _atom_constraints(s, pbc):
             f"{v:g}" for v in list(pbc[0]) + list(pbc[1])))
         for cl in lst:
             cl.append(box)
+    if cell is not None:
+        for cl in lst:
+            cl.append(CellConstraint(cell))
     return lst
+
+
+class CellConstraint:
+    """Under a non-orthogonal cell, every free atom inside it (as pbc's implicit box)."""
+    code = 100
+    line = -1
+
+    def __init__(self, cell):
+        self.cell = cell
+        self.text = "pbc: inside the periodic cell"
 
 
 CHAINS = " ABCDEFGHIJKLMNOPQRSTUVWXYZ1234567890"

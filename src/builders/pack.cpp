@@ -29,6 +29,7 @@
 #include "declash/engine/clash_check.hpp"
 #include "declash/builders/pack.hpp"
 #include "declash/engine/random.hpp"
+#include "declash/engine/unit_cell.hpp"
 
 namespace declash {
 
@@ -168,7 +169,16 @@ std::vector<Vec3> add_types(const PackInput& input, const std::vector<PackStruct
         scene.types.push_back(std::move(t));
         ConstraintSet set;
         for (const auto& e : st.constraints) set.entries.push_back(e);
-        if (input.periodic && !st.fixed && st.inside_periodic_box) {
+        if (input.periodic && input.cell.triclinic && !st.fixed && st.inside_periodic_box) {
+            // A non-orthogonal cell: every free atom inside the cell, as the box below.
+            Constraint cell;
+            cell.shape = ConstraintShape::cell;
+            for (int k = 0; k < 3; ++k) cell.p[k] = input.pbc_lo[k];
+            const double (*h)[3] = input.cell.h;
+            const double rows[6] = {h[0][0], h[1][0], h[1][1], h[2][0], h[2][1], h[2][2]};
+            for (int k = 0; k < 6; ++k) cell.p[3 + k] = rows[k];
+            set.entries.push_back({cell, {}});
+        } else if (input.periodic && !st.fixed && st.inside_periodic_box) {
             // Packmol adds the periodic box as an inside-box constraint of every free atom.
             Constraint box;
             box.shape = ConstraintShape::box;
@@ -208,7 +218,16 @@ std::vector<Vec3> add_molecules(const PackInput& input, const std::vector<Vec3>&
                 const glm::mat3 r = glm::mat3_cast(m.orientation);
                 for (const BodyAtom& b : scene.types[s].atoms) {
                     const Vec3 w = world_point(r, m.position, b.position);
-                    if (input.periodic)
+                    if (input.periodic && input.cell.triclinic) {
+                        const double q[3] = {w.x, w.y, w.z};
+                        double f[3];
+                        to_fractional(input.cell, q, f);
+                        for (int k = 0; k < 3; ++k)
+                            if (!(f[k] >= -1e-6 && f[k] <= 1.0 + 1e-6))
+                                throw PackInputError(st.line, fmt::format(
+                                    "the fixed molecule '{}' is outside the periodic cell: an atom at ({:.3f}, {:.3f}, {:.3f}) has the fractional coordinate {:.4f} along {}",
+                                    st.path, w.x, w.y, w.z, f[k], "abc"[k]));
+                    } else if (input.periodic)
                         for (int k = 0; k < 3; ++k)
                             if (w[k] < input.pbc_lo[k] || w[k] > input.pbc_hi[k])
                                 throw PackInputError(st.line, fmt::format(
@@ -396,7 +415,7 @@ private:
         for (size_t s : members)
             needed += double(input.structures[s].number) * union_volume_lower_bound(scene.types[s], half_tol);
         double room = grown_region_volume(whole, half_tol);
-        if (input.periodic)
+        if (input.periodic) // a triclinic cell's brick has the cell's volume
             room = std::min(room, (input.pbc_hi[0] - input.pbc_lo[0]) * (input.pbc_hi[1] - input.pbc_lo[1]) *
                                       (input.pbc_hi[2] - input.pbc_lo[2]));
         if (std::isfinite(room) && needed > room)
@@ -462,12 +481,17 @@ private:
             const Vec3 period(float(input.pbc_hi[0] - input.pbc_lo[0]), float(input.pbc_hi[1] - input.pbc_lo[1]),
                               float(input.pbc_hi[2] - input.pbc_lo[2]));
             const Vec3 near_lo = box.lo - Vec3(float(clear)), near_hi = box.hi + Vec3(float(clear));
+            double h[3][3];
+            cell_vectors(input.periodic && input.cell.triclinic ? input.cell : PeriodicBox{}, h);
             for (const Vec3& w : fixed_atoms)
                 for (int a = -1; a <= 1; ++a)
                     for (int b = -1; b <= 1; ++b)
                         for (int c = -1; c <= 1; ++c) {
                             if (a == 0 && b == 0 && c == 0) continue;
-                            const Vec3 p = w + Vec3(float(a), float(b), float(c)) * period;
+                            const Vec3 p = input.cell.triclinic
+                                ? w + Vec3(float(a * h[0][0] + b * h[1][0] + c * h[2][0]),
+                                           float(b * h[1][1] + c * h[2][1]), float(c * h[2][2]))
+                                : w + Vec3(float(a), float(b), float(c)) * period;
                             if (glm::all(glm::greaterThanEqual(p, near_lo)) && glm::all(glm::lessThanEqual(p, near_hi))) images.push_back(p);
                         }
         }
@@ -656,7 +680,9 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     PackScene pack;
     Scene& scene = pack.scene;
     const std::vector<Vec3> centroid = add_types(input, files, pack);
-    if (input.periodic) {
+    if (input.periodic && input.cell.triclinic) {
+        scene.periodic = input.cell;
+    } else if (input.periodic) {
         scene.periodic.lo = Vec3(float(input.pbc_lo[0]), float(input.pbc_lo[1]), float(input.pbc_lo[2]));
         scene.periodic.hi = Vec3(float(input.pbc_hi[0]), float(input.pbc_hi[1]), float(input.pbc_hi[2]));
     }

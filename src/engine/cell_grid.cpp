@@ -55,6 +55,7 @@ void grid_set_box(CellGrid& g, const float lo[3], const float hi[3], size_t n, f
     };
     while (cells_for(cell) > double(max_cells)) cell *= 1.25;
     g.periodic = false;
+    g.triclinic = false;
     g.atoms = n;
     g.cell_size = float(cell);
     g.cell_size_yz = float(edge(cell, 1));
@@ -99,6 +100,7 @@ void grid_set_periodic_box(CellGrid& g, const float lo[3], const float length[3]
     double cell = min_cell_size;
     while (total(cell) > double(max_cells)) cell *= 1.25; // 27 cells at most fit any max_cells
     g.periodic = true;
+    g.triclinic = false;
     g.atoms = n;
     double edge[3];
     for (int a = 0; a < 3; ++a) {
@@ -115,6 +117,22 @@ void grid_set_periodic_box(CellGrid& g, const float lo[3], const float length[3]
     g.cell_size = float(std::min({edge[0], 0.5 * edge[1] / (1.0 + 1e-5), 0.5 * edge[2] / (1.0 + 1e-5)}));
     if (g.cell_size < min_cell_size) g.cell_size = min_cell_size; // an edge of exactly 2 * c
     g.cell_size_yz = float(std::min(edge[1], edge[2]));
+}
+
+void grid_set_periodic_cell(CellGrid& g, const float lo[3], const double h[3][3], size_t n,
+                            float min_cell_size, int64_t max_cells) {
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            if (!std::isfinite(h[i][k]) || (k > i && h[i][k] != 0.0))
+                throw std::invalid_argument("the periodic cell's vectors must be finite and lower-triangular");
+    if (!(std::abs(h[1][0]) <= 0.5 * h[0][0] && std::abs(h[2][0]) <= 0.5 * h[0][0] &&
+          std::abs(h[2][1]) <= 0.5 * h[1][1]))
+        throw std::invalid_argument("the periodic cell must be reduced (|b_x|, |c_x| <= a_x / 2, |c_y| <= b_y / 2)");
+    const float brick[3] = {float(h[0][0]), float(h[1][1]), float(h[2][2])};
+    grid_set_periodic_box(g, lo, brick, n, min_cell_size, max_cells);
+    g.triclinic = true;
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k) g.cell_h[i][k] = h[i][k];
 }
 
 void grid_assign_cells(CellGrid& g, const float* x, const float* y, const float* z, size_t n,
@@ -184,6 +202,60 @@ inline void for_each_image(const CellGrid& g, uint32_t cell, Emit&& emit) {
                 emit(shift, uint32_t(at[0] + at[1] * nx + at[2] * nxy));
             }
 }
+// Triclinic cells: the images of a real atom stored at w (its wrapped position in the brick)
+// that fall in the padding: w + h^T n for the lattice shifts n != 0 that land inside the padded
+// grid but outside its interior. The reduced cell bounds them: |n_c| <= 1, |n_b| <= 2,
+// |n_a| <= 3 (the brick's images tile space, the padding is at most one brick edge thick and the
+// reduced vectors lean by at most half an edge). A function of w alone (grid_remove_atom finds
+// the same cells again from the stored position); w is first clamped into the brick, so that a
+// position rounded onto the far face still gets every image once and no image lands inside.
+// Calls emit(shift[3], flat cell), shifts in a fixed order.
+template <class Emit>
+inline void for_each_cell_image(const CellGrid& g, const float wf[3], Emit&& emit) {
+    double w[3], pad_lo[3], pad_hi[3];
+    for (int a = 0; a < 3; ++a) {
+        const double lo = g.box_lo[a], hi = g.box_lo[a] + g.box_length[a];
+        const double v = double(wf[a]);
+        w[a] = v == v ? std::min(std::max(v, lo), std::nextafter(hi, lo)) : lo;
+        pad_lo[a] = double(g.origin[a]);
+        pad_hi[a] = double(g.origin[a]) + double(g.dims[a]) / g.inverse_cell[a];
+    }
+    const double (*h)[3] = g.cell_h;
+    const int64_t nx = g.dims[0], nxy = g.dims[0] * g.dims[1];
+    auto index = [&](double p, int a) {
+        const double f = std::floor((p - pad_lo[a]) * g.inverse_cell[a]);
+        return f < 0.0 ? int64_t(0) : f >= double(g.dims[a] - 1) ? g.dims[a] - 1 : int64_t(f);
+    };
+    for (int kc = -1; kc <= 1; ++kc) {
+        const double z = w[2] + kc * h[2][2];
+        if (!(z >= pad_lo[2] && z < pad_hi[2])) continue;
+        for (int kb = -2; kb <= 2; ++kb) {
+            const double y = w[1] + kc * h[2][1] + kb * h[1][1];
+            if (!(y >= pad_lo[1] && y < pad_hi[1])) continue;
+            for (int ka = -3; ka <= 3; ++ka) {
+                if (ka == 0 && kb == 0 && kc == 0) continue;
+                const double x = w[0] + kc * h[2][0] + kb * h[1][0] + ka * h[0][0];
+                if (!(x >= pad_lo[0] && x < pad_hi[0])) continue;
+                const int64_t c[3] = {index(x, 0), index(y, 1), index(z, 2)};
+                bool padding = false;
+                for (int a = 0; a < 3; ++a) padding = padding || c[a] == 0 || c[a] == g.dims[a] - 1;
+                if (!padding) continue; // only by rounding at a face: the atom is there already
+                const int shift[3] = {ka, kb, kc};
+                emit(shift, uint32_t(c[0] + c[1] * nx + c[2] * nxy));
+            }
+        }
+    }
+}
+
+// The images in padding cells of a real atom: by cell (orthorhombic) or by stored position
+// (triclinic).
+template <class Emit>
+inline void for_each_padding_image(const CellGrid& g, uint32_t cell, const float w[3], Emit&& emit) {
+    if (g.triclinic)
+        for_each_cell_image(g, w, emit);
+    else
+        for_each_image(g, cell, emit);
+}
 } // namespace
 
 void grid_add_images(CellGrid& g, const float* x, const float* y, const float* z,
@@ -204,8 +276,19 @@ void grid_add_images(CellGrid& g, const float* x, const float* y, const float* z
         block_first.assign(size_t(T) + 1, 0);
         const size_t lo = n * size_t(t) / size_t(T), hi = n * size_t(t + 1) / size_t(T);
         size_t mine = 0;
-        for (size_t i = lo; i < hi; ++i)
-            for_each_image(g, g.input_cell[i], [&](const int*, uint32_t) { ++mine; });
+        if (g.triclinic) {
+            for (size_t i = lo; i < hi; ++i) {
+                const float p[3] = {x[i], y[i], z[i]};
+                int32_t k[3];
+                float w[3];
+                g.wrap_counts(p[0], p[1], p[2], k);
+                g.image_point(p, k, w);
+                for_each_cell_image(g, w, [&](const int*, uint32_t) { ++mine; });
+            }
+        } else {
+            for (size_t i = lo; i < hi; ++i)
+                for_each_image(g, g.input_cell[i], [&](const int*, uint32_t) { ++mine; });
+        }
         block_first[size_t(t) + 1] = mine;
 #pragma omp barrier
 #pragma omp single
@@ -221,13 +304,25 @@ void grid_add_images(CellGrid& g, const float* x, const float* y, const float* z
         for (size_t i = lo; i < hi; ++i) {
             const float p[3] = {x[i], y[i], z[i]};
             int32_t k[3];
-            for (int a = 0; a < 3; ++a) k[a] = g.wrap_count(p[a], a);
-            for_each_image(g, g.input_cell[i], [&](const int* shift, uint32_t cell) {
+            float w[3] = {0, 0, 0};
+            if (g.triclinic) {
+                g.wrap_counts(p[0], p[1], p[2], k);
+                g.image_point(p, k, w);
+            } else {
+                for (int a = 0; a < 3; ++a) k[a] = g.wrap_count(p[a], a);
+            }
+            for_each_padding_image(g, g.input_cell[i], w, [&](const int* shift, uint32_t cell) {
                 int32_t img[3];
                 for (int a = 0; a < 3; ++a) img[a] = k[a] + shift[a];
-                g.ghost_x[out] = g.image_position(p[0], img[0], 0);
-                g.ghost_y[out] = g.image_position(p[1], img[1], 1);
-                g.ghost_z[out] = g.image_position(p[2], img[2], 2);
+                if (g.triclinic) {
+                    float q[3];
+                    g.image_point(p, img, q);
+                    g.ghost_x[out] = q[0]; g.ghost_y[out] = q[1]; g.ghost_z[out] = q[2];
+                } else {
+                    g.ghost_x[out] = g.image_position(p[0], img[0], 0);
+                    g.ghost_y[out] = g.image_position(p[1], img[1], 1);
+                    g.ghost_z[out] = g.image_position(p[2], img[2], 2);
+                }
                 g.ghost_body[out] = body[i];
                 g.ghost_atom[out] = input_atom ? input_atom[i] : uint32_t(i);
                 for (int a = 0; a < 3; ++a) g.ghost_image[3 * out + size_t(a)] = img[a];
@@ -333,6 +428,19 @@ void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
                     g.x[s] = x[i]; g.y[s] = y[i]; g.z[s] = z[i];
                 }
             }
+        } else if (g.triclinic) {
+            for (size_t i = 0; i < n; ++i) {
+                if (cell[i] - base < span) {
+                    const uint32_t s = claim(i);
+                    const float p[3] = {x[i], y[i], z[i]};
+                    int32_t k[3];
+                    float w[3];
+                    g.wrap_counts(p[0], p[1], p[2], k);
+                    g.image_point(p, k, w);
+                    g.x[s] = w[0]; g.y[s] = w[1]; g.z[s] = w[2];
+                    for (int a = 0; a < 3; ++a) g.image[3 * size_t(s) + size_t(a)] = k[a];
+                }
+            }
         } else {
             // Real atoms at their image inside the box, then the ghosts (stable: real atoms of a
             // padding cell do not exist, ghosts of an interior cell neither).
@@ -348,6 +456,8 @@ void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
                     }
                 }
             }
+        }
+        if (g.periodic) {
             for (size_t i = n; i < total; ++i) {
                 const uint32_t c = cell[i];
                 if (c - base < span) {
@@ -368,9 +478,11 @@ void grid_remove_atom(CellGrid& g, uint32_t atom) {
     const uint32_t s = g.atom_slot[atom];
     if (g.periodic && g.x[s] == g.x[s]) {
         // The ghosts lie in the padding cells for_each_image gives for the real slot's cell (the
-        // cell of its stored, wrapped position: the cell the scatter put it in).
+        // cell of its stored, wrapped position: the cell the scatter put it in; triclinic: those
+        // for_each_cell_image gives for that position).
         const uint32_t cell = g.cell_of(g.x[s], g.y[s], g.z[s]);
-        for_each_image(g, cell, [&](const int*, uint32_t ghost_cell) {
+        const float w[3] = {g.x[s], g.y[s], g.z[s]};
+        for_each_padding_image(g, cell, w, [&](const int*, uint32_t ghost_cell) {
             for (uint32_t k = g.cell_start[ghost_cell]; k < g.cell_start[ghost_cell + 1]; ++k)
                 if (g.sorted_atom[k] == atom && k != s) g.x[k] = g.y[k] = g.z[k] = std::numeric_limits<float>::quiet_NaN();
         });
@@ -380,8 +492,18 @@ void grid_remove_atom(CellGrid& g, uint32_t atom) {
 
 void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float* z,
                      const uint32_t* body, size_t n, float min_cell_size, int threads,
-                     const float* box_lo, const float* box_length) {
-    if (box_lo && box_length) {
+                     const float* box_lo, const float* box_length, const double (*cell_h)[3]) {
+    if (box_lo && cell_h) {
+        bool finite = true;
+        for (size_t i = 0; i < n; ++i)
+            finite = finite && std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]);
+        if (!finite) throw std::runtime_error("an atom has a non-finite coordinate (NaN or inf)");
+        grid_set_periodic_cell(grid, box_lo, cell_h, n, min_cell_size, default_max_cells(n));
+        grid.input_cell.resize(n);
+#pragma omp parallel for num_threads(threads) schedule(static)
+        for (size_t i = 0; i < n; ++i) grid.input_cell[i] = grid.any_cell_of(x[i], y[i], z[i]);
+        grid_add_images(grid, x, y, z, body, nullptr, threads);
+    } else if (box_lo && box_length) {
         grid_assign_cells_periodic(grid, x, y, z, n, box_lo, box_length, min_cell_size,
                                    default_max_cells(n), threads);
         grid_add_images(grid, x, y, z, body, nullptr, threads);

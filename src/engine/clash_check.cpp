@@ -16,6 +16,7 @@
 #include <omp.h>
 
 #include "declash/engine/cell_grid.hpp"
+#include "declash/engine/unit_cell.hpp"
 
 namespace declash {
 
@@ -147,7 +148,16 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
                     std::to_string(box_length[a]) + " Å) must be at least twice the largest clash distance (2 x " +
                     std::to_string(largest) + " Å)");
         }
-        const float half = 0.5f * std::min({box_length[0], box_length[1], box_length[2]});
+        float half = 0.5f * std::min({box_length[0], box_length[1], box_length[2]});
+        if (box->triclinic) {
+            // Non-orthogonal cell: half its smallest width between opposite faces bounds both.
+            const double width = cell_min_width(*box);
+            if (!std::isfinite(width) || !(width >= 2.0 * double(largest)))
+                throw std::invalid_argument(
+                    "the periodic cell's smallest width between opposite faces (" + std::to_string(width) +
+                    " Å) must be at least twice the largest clash distance (2 x " + std::to_string(largest) + " Å)");
+            half = std::min(half, float(0.5 * width));
+        }
         report.search_radius = std::max(largest, std::min(3.0f, half));
     }
     {
@@ -158,7 +168,8 @@ ClashReport find_clashes(const float* x, const float* y, const float* z, const u
     if (atoms == 0) return report;
     CellGrid grid;
     build_cell_grid(grid, x, y, z, body, atoms, report.search_radius, threads,
-                    box ? box_lo : nullptr, box ? box_length : nullptr);
+                    box ? box_lo : nullptr, box ? box_length : nullptr,
+                    box && box->triclinic ? box->h : nullptr);
     std::vector<uint8_t> in_clash(atoms, 0);
     const ClashScan scan{grid, report.search_radius, box != nullptr, tolerance, radius, slack, keep, threads};
     // The pass's one SIMD dispatch (simd.hpp), outside the parallel region: clang rejects a

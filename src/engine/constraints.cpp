@@ -30,6 +30,25 @@ double outside_box_penalty(const double x[3], const double lo[3], const double h
     return scale * f;
 }
 
+// A cell constraint's fractional coordinates of x and the widths between its opposite faces
+// (p as in constraints.hpp: origin, then ax bx by cx cy cz).
+void cell_fractional(const double* p, const double x[3], double s[3]) {
+    s[2] = (x[2] - p[2]) / p[8];
+    s[1] = (x[1] - p[1] - s[2] * p[7]) / p[5];
+    s[0] = (x[0] - p[0] - s[1] * p[4] - s[2] * p[6]) / p[3];
+}
+void cell_widths(const double* p, double w[3]) {
+    const double a[3] = {p[3], 0, 0}, b[3] = {p[4], p[5], 0}, c[3] = {p[6], p[7], p[8]};
+    const double* v[3] = {a, b, c};
+    const double volume = p[3] * p[5] * p[8];
+    for (int k = 0; k < 3; ++k) {
+        const double* u = v[(k + 1) % 3];
+        const double* t = v[(k + 2) % 3];
+        const double x = u[1] * t[2] - u[2] * t[1], y = u[2] * t[0] - u[0] * t[2], z = u[0] * t[1] - u[1] * t[0];
+        w[k] = volume / std::sqrt(x * x + y * y + z * z);
+    }
+}
+
 Vec3 unit_or_x(Vec3 v) {
     const float l = glm::length(v);
     return l > 1e-12f ? v / l : Vec3(1, 0, 0);
@@ -73,6 +92,15 @@ double Constraint::penalty(const double x[3]) const {
     case ConstraintShape::plane: {
         const double w = p[0] * x[0] + p[1] * x[1] + p[2] * x[2] - p[3];
         return scale * sq(outside ? std::max(w, 0.0) : std::min(w, 0.0));
+    }
+    case ConstraintShape::cell: {
+        // The inside-box penalty's analogue: the squared distance beyond each pair of faces.
+        double s[3], w[3];
+        cell_fractional(p, x, s);
+        cell_widths(p, w);
+        double f = 0.0;
+        for (int k = 0; k < 3; ++k) f += sq(w[k] * (std::min(s[k], 0.0) + std::max(s[k] - 1.0, 0.0)));
+        return scale * f;
     }
     }
     return 0.0;
@@ -167,6 +195,24 @@ Vec3 Constraint::correction(Vec3 x, float m) const {
         if (!outside) return s < m ? n / nl * (m - s) : zero;
         return s > -m ? -n / nl * (s + m) : zero;
     }
+    case ConstraintShape::cell: {
+        // Along the cell's vectors to the clamped fractional point, `m` deep from each face: not
+        // the shortest move in a skewed cell, but exact in one step and zero when x is that deep.
+        const double xd[3] = {x.x, x.y, x.z};
+        double s[3], w[3], t[3];
+        cell_fractional(p, xd, s);
+        cell_widths(p, w);
+        bool inside = true;
+        for (int k = 0; k < 3; ++k) {
+            const double a = double(m) / w[k], b = 1.0 - a;
+            t[k] = a <= b ? std::clamp(s[k], a, b) : 0.5;
+            inside = inside && t[k] == s[k];
+        }
+        if (inside) return zero;
+        const double d[3] = {t[0] - s[0], t[1] - s[1], t[2] - s[2]};
+        return Vec3(float(d[0] * p[3] + d[1] * p[4] + d[2] * p[6]), float(d[1] * p[5] + d[2] * p[7]),
+                    float(d[2] * p[8]));
+    }
     }
     return zero;
 }
@@ -203,6 +249,16 @@ bool Constraint::bounds(Vec3& lo, Vec3& hi) const {
         return true;
     case ConstraintShape::plane:
         return false;
+    case ConstraintShape::cell:
+        lo = hi = Vec3(float(p[0]), float(p[1]), float(p[2]));
+        for (int corner = 1; corner < 8; ++corner) {
+            const double f[3] = {double(corner & 1), double((corner >> 1) & 1), double((corner >> 2) & 1)};
+            const Vec3 q(float(p[0] + f[0] * p[3] + f[1] * p[4] + f[2] * p[6]),
+                         float(p[1] + f[1] * p[5] + f[2] * p[7]), float(p[2] + f[2] * p[8]));
+            lo = glm::min(lo, q);
+            hi = glm::max(hi, q);
+        }
+        return true;
     }
     return false;
 }
@@ -218,13 +274,14 @@ double Constraint::volume() const {
         return 4.0 / 3.0 * M_PI * std::abs(p[3] * p[4] * p[5]) * std::pow(std::abs(p[6]), 3);
     case ConstraintShape::cylinder: return M_PI * p[6] * p[6] * p[7];
     case ConstraintShape::plane: return -1.0;
+    case ConstraintShape::cell: return std::abs(p[3] * p[5] * p[8]);
     }
     return -1.0;
 }
 
 std::string Constraint::describe() const {
-    static const char* names[] = {"box", "cube", "sphere", "ellipsoid", "cylinder", "plane"};
-    static const int counts[] = {6, 4, 4, 7, 8, 4};
+    static const char* names[] = {"box", "cube", "sphere", "ellipsoid", "cylinder", "plane", "cell"};
+    static const int counts[] = {6, 4, 4, 7, 8, 4, 9};
     const int s = int(shape);
     std::string text = shape == ConstraintShape::plane ? (outside ? "below plane" : "over plane")
                                                        : std::string(outside ? "outside " : "inside ") + names[s];

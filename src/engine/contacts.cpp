@@ -21,6 +21,7 @@
 // molecules larger than half the box are still pushed consistently. The open-space passes are
 // separate instantiations (template bool), unchanged.
 #include "declash/engine/contacts.hpp"
+#include "declash/engine/unit_cell.hpp"
 
 #include <atomic>
 #include <cmath>
@@ -240,6 +241,24 @@ void grid_pass(Tag simd, const CellGrid& g, const ContactInput& in, const Molecu
     }
     // Periodic: the grid holds wrapped images (ghosts in the padding); lever arms come from the
     // real positions, the centre shift from the two slots' image counts.
+    if (g.triclinic) {
+        const int32_t* image = g.image.data();
+        molecule_pass<true>(
+            in, subset, threshold, law, out, threads,
+            [&](uint32_t i, float p[3]) { p[0] = in.x[i]; p[1] = in.y[i]; p[2] = in.z[i]; },
+            [&](uint32_t i, auto&& visit) {
+                const uint32_t si = g.atom_slot[i];
+                for_each_neighbour(simd, g, si, radius, [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                    int32_t dk[3];
+                    for (int a = 0; a < 3; ++a)
+                        dk[a] = image[3 * size_t(si) + size_t(a)] - image[3 * size_t(j) + size_t(a)];
+                    float shift[3];
+                    g.image_shift(dk, shift);
+                    visit(g.sorted_atom[j], g.body[j], dx, dy, dz, d2, shift);
+                });
+            });
+        return;
+    }
     const Vec3 length = in.periodic->length();
     const float L[3] = {length.x, length.y, length.z};
     const int32_t* image = g.image.data();
@@ -282,6 +301,28 @@ void active_set_pass(Tag simd, const ActiveSetGrids& grids, const ContactInput& 
                                [&](uint32_t j, float dx, float dy, float dz, float d2) {
                                    visit(grids.active_atom[act.sorted_atom[j]], act.body[j], dx, dy, dz, d2, nullptr);
                                });
+        });
+        return;
+    }
+    if (rest.triclinic) {
+        molecule_pass<true>(in, subset, threshold, law, out, threads, position,
+                            [&](uint32_t i, auto&& visit) {
+            const uint32_t body = in.body[i];
+            int32_t k[3];
+            rest.wrap_counts(in.x[i], in.y[i], in.z[i], k);
+            auto scan = [&](const CellGrid& g, auto&& atom_of) {
+                const int32_t* image = g.image.data();
+                for_each_atom_near(simd, g, in.x[i], in.y[i], in.z[i], radius, body,
+                                   [&](uint32_t j, float dx, float dy, float dz, float d2) {
+                    int32_t dk[3];
+                    for (int a = 0; a < 3; ++a) dk[a] = k[a] - image[3 * size_t(j) + size_t(a)];
+                    float shift[3];
+                    g.image_shift(dk, shift);
+                    visit(atom_of(g.sorted_atom[j]), g.body[j], dx, dy, dz, d2, shift);
+                });
+            };
+            scan(rest, [](uint32_t atom) { return atom; });
+            scan(act, [&](uint32_t element) { return grids.active_atom[element]; });
         });
         return;
     }
@@ -329,6 +370,24 @@ void brute_pass(const ContactInput& in, const PairThreshold& threshold, const La
         });
         return;
     }
+    if (in.periodic->triclinic) {
+        // Non-orthogonal cell: the shortest image in double precision (unit_cell.hpp).
+        const PeriodicBox& box = *in.periodic;
+        molecule_pass<true>(in, subset, threshold, law, out, threads, position,
+                            [&](uint32_t i, auto&& visit) {
+            for (int64_t j = 0; j < n; ++j) {
+                double d[3] = {double(in.x[i]) - in.x[j], double(in.y[i]) - in.y[j], double(in.z[i]) - in.z[j]};
+                const double raw[3] = {d[0], d[1], d[2]};
+                int m[3];
+                minimum_image(box, d, m);
+                const float f[3] = {float(d[0]), float(d[1]), float(d[2])};
+                const float shift[3] = {float(d[0] - raw[0]), float(d[1] - raw[1]), float(d[2] - raw[2])};
+                const float d2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+                if (d2 < r2 && j != i) visit(uint32_t(j), in.body[j], f[0], f[1], f[2], d2, shift);
+            }
+        });
+        return;
+    }
     // Minimum image, the formula of PeriodicBox: d = r_i - r_j - L * round((r_i - r_j) / L).
     const Vec3 length = in.periodic->length();
     const float L[3] = {length.x, length.y, length.z};
@@ -367,7 +426,8 @@ float max_contact_distance(const ContactInput& in, const SolverSettings& setting
 void contacts_grid(const CellGrid& grid, const ContactInput& in, const MoleculeSubset& subset,
                    const SolverSettings& settings, const ContactOutput& out, int threads) {
     const bool boxed = in.periodic && in.periodic->enabled();
-    if (grid.periodic != boxed || (boxed && (!in.x || !in.y || !in.z)))
+    if (grid.periodic != boxed || (boxed && (!in.x || !in.y || !in.z)) ||
+        (boxed && grid.triclinic != in.periodic->triclinic))
         throw std::invalid_argument(
             "a periodic contact pass needs a periodic grid, the box and the atoms' real positions");
     // The one SIMD dispatch of the pass (simd.hpp): the kernel is fixed at compile time below.
@@ -383,7 +443,9 @@ void contacts_active_set(const ActiveSetGrids& grids, const ContactInput& in,
                          const ContactOutput& out, int threads) {
     const bool boxed = in.periodic && in.periodic->enabled();
     if (grids.resting->periodic != boxed || grids.active->periodic != boxed || !in.x || !in.y ||
-        !in.z || !in.body)
+        !in.z || !in.body ||
+        (boxed && (grids.resting->triclinic != in.periodic->triclinic ||
+                   grids.active->triclinic != in.periodic->triclinic)))
         throw std::invalid_argument(
             "an active-set contact pass needs two grids of the scene's kind and the atoms' real positions");
     with_simd_path(simd_path(), [&](auto simd) {

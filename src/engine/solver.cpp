@@ -34,6 +34,7 @@
 // random orientations inside them and project the others (engine/orientation_bounds.hpp); a
 // fixed_orientation type is only translated.
 #include "declash/engine/solver.hpp"
+#include "declash/engine/unit_cell.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -124,6 +125,14 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
         if (!body_radius_.empty())
             largest = 2.0f * *std::max_element(body_radius_.begin(), body_radius_.end()) -
                       settings_.radii.tolerance;
+        if (scene.periodic.triclinic) {
+            const double width = cell_min_width(scene.periodic);
+            if (!std::isfinite(width) || !(width >= 2.0 * double(largest)))
+                throw std::invalid_argument(
+                    "the periodic cell's smallest width between opposite faces (" + std::to_string(width) +
+                    " Å) must be at least twice the largest contact distance (2 x " +
+                    std::to_string(largest) + " Å)");
+        }
         const Vec3 length = scene.periodic.length();
         const float edges[3] = {length.x, length.y, length.z};
         for (int a = 0; a < 3; ++a)
@@ -425,7 +434,12 @@ namespace {
 // has room for it) or the open box [lo, hi].
 void size_grid(CellGrid& grid, const PeriodicBox& box, const float lo[3], const float hi[3],
                size_t n, float cell_size, float search_distance) {
-    if (box.enabled()) {
+    if (box.enabled() && box.triclinic) {
+        const float blo[3] = {box.lo.x, box.lo.y, box.lo.z};
+        const float wanted = std::max(cell_size, search_distance);
+        const float cell = std::max(search_distance, std::min(wanted, float(0.5 * cell_min_width(box))));
+        grid_set_periodic_cell(grid, blo, box.h, n, cell, default_max_cells(n));
+    } else if (box.enabled()) {
         const Vec3 length = box.length();
         const float blo[3] = {box.lo.x, box.lo.y, box.lo.z}, blen[3] = {length.x, length.y, length.z};
         const float wanted = std::max(cell_size, search_distance);

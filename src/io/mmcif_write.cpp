@@ -7,6 +7,7 @@
 // included for structure_edit.cpp too.
 #define GEMMI_WRITE_IMPLEMENTATION
 #include "declash/io/mmcif_write.hpp"
+#include "declash/engine/unit_cell.hpp"
 
 #include <gemmi/modify.hpp>
 #include <gemmi/polyheur.hpp>
@@ -141,7 +142,12 @@ gemmi::Structure scene_structure(const Scene& scene, const std::string& title, c
     st.info["_struct.title"] = title;
     if (scene.periodic.enabled()) { // the periodic box as the unit cell (_cell, _symmetry P 1)
         const Vec3 l = scene.periodic.length();
-        st.cell.set(l.x, l.y, l.z, 90.0, 90.0, 90.0);
+        if (scene.periodic.triclinic) {
+            const CellParameters c = cell_parameters(scene.periodic);
+            st.cell.set(c.a, c.b, c.c, c.alpha, c.beta, c.gamma);
+        } else {
+            st.cell.set(l.x, l.y, l.z, 90.0, 90.0, 90.0);
+        }
         st.spacegroup_hm = "P 1";
     }
     st.models.emplace_back("1");
@@ -242,7 +248,7 @@ void mmcif_header_text(const MmcifHeader& h, std::string& before, std::string& a
     st.name = "declash";
     st.info["_struct.title"] = h.title;
     if (h.periodic) {
-        st.cell.set(h.box[0], h.box[1], h.box[2], 90.0, 90.0, 90.0);
+        st.cell.set(h.box[0], h.box[1], h.box[2], h.angles[0], h.angles[1], h.angles[2]);
         st.spacegroup_hm = "P 1";
     }
     st.models.emplace_back("1");
@@ -312,6 +318,11 @@ void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayou
         h.box[0] = l.x;
         h.box[1] = l.y;
         h.box[2] = l.z;
+        if (scene.periodic.triclinic) {
+            const CellParameters c = cell_parameters(scene.periodic);
+            h.box[0] = c.a; h.box[1] = c.b; h.box[2] = c.c;
+            h.angles[0] = c.alpha; h.angles[1] = c.beta; h.angles[2] = c.gamma;
+        }
     }
     h.entity_names = L.entity_names;
     for (size_t e = 0; e < L.element_used.size(); ++e)

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "declash/io/pack_input.hpp"
+#include "declash/engine/unit_cell.hpp"
 
 namespace declash {
 
@@ -301,8 +302,44 @@ PackInput parse_pack_input(const std::string& text) {
             in.filetype = t == "cif" ? "mmcif" : t == "tinker" ? "xyz" : t;
             in.filetype_given = true;
             if (t == "tinker") note("tinker", "filetype tinker is read and written as plain xyz");
+        } else if (k == "unitcell" || (k == "pbc" && l.words.size() >= 2 &&
+                                         (lower(l.words[1]) == "dodecahedron" || lower(l.words[1]) == "octahedron"))) {
+            if (in.periodic)
+                throw PackInputError(l.number, "the periodic cell is given twice ('pbc' or 'unitcell')");
+            const double zero[3] = {0, 0, 0};
+            PeriodicBox cell;
+            try {
+                if (k == "unitcell") {
+                    if (l.words.size() != 7)
+                        throw PackInputError(l.number, "'unitcell' takes 6 numbers: a b c alpha beta gamma (Å, degrees)");
+                    double v[6];
+                    for (int a = 0; a < 6; ++a) v[a] = number_at(l, size_t(1 + a), "cell lengths and angles");
+                    cell = triclinic_cell(zero, v[0], v[1], v[2], v[3], v[4], v[5]);
+                } else {
+                    const std::string shape = lower(l.words[1]);
+                    if (l.words.size() != 3)
+                        throw PackInputError(l.number, fmt::format("'pbc {}' takes 1 number: the distance between periodic images (Å)", shape));
+                    const double d = number_at(l, 2, "image distance");
+                    cell = shape == "dodecahedron" ? dodecahedron_cell(zero, d) : octahedron_cell(zero, d);
+                }
+            } catch (const std::invalid_argument& e) {
+                throw PackInputError(l.number, e.what());
+            }
+            // Centred at the origin: origin = -(a + b + c) / 2 of the reduced cell.
+            double lo[3];
+            for (int a = 0; a < 3; ++a) lo[a] = -0.5 * (cell.h[0][a] + cell.h[1][a] + cell.h[2][a]);
+            in.cell = cell_from_vectors(lo, cell.h);
+            in.cell_keyword.clear();
+            for (const std::string& w : l.words) in.cell_keyword += (in.cell_keyword.empty() ? "" : " ") + w;
+            for (int a = 0; a < 3; ++a) {
+                in.pbc_lo[a] = lo[a];
+                in.pbc_hi[a] = lo[a] + in.cell.h[a][a];
+            }
+            in.periodic = true;
         } else if (k == "pbc") {
             expect_words(l, 4, "pbc LX LY LZ  or  pbc XMIN YMIN ZMIN XMAX YMAX ZMAX");
+            if (in.periodic)
+                throw PackInputError(l.number, "the periodic cell is given twice ('pbc' or 'unitcell')");
             if (l.words.size() == 4) {
                 for (int a = 0; a < 3; ++a) in.pbc_hi[a] = number_at(l, size_t(1 + a), "box lengths");
             } else if (l.words.size() == 7) {

@@ -8,6 +8,7 @@
 // run on from molecule to molecule (serials, chains, residue counters, TER) are made first, in
 // one pass over the molecules.
 #include "declash/io/pack_output.hpp"
+#include "declash/engine/unit_cell.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -239,8 +240,14 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
                 side[k] = hi - lo + 2 * 1.1 * in.tolerance + in.add_box_sides_fix;
             }
         }
+        double angle[3] = {90.0, 90.0, 90.0};
+        if (in.periodic && in.cell.triclinic) {
+            const CellParameters c = cell_parameters(in.cell);
+            side[0] = c.a; side[1] = c.b; side[2] = c.c;
+            angle[0] = c.alpha; angle[1] = c.beta; angle[2] = c.gamma;
+        }
         put(out, fmt::format("CRYST1{:9.2f}{:9.2f}{:9.2f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n",
-                             side[0], side[1], side[2], 90.0, 90.0, 90.0));
+                             side[0], side[1], side[2], angle[0], angle[1], angle[2]));
     }
     for (const PackStructureFile& f : files)
         if (f.records.empty()) throw std::runtime_error("write_pack_pdb needs PDB structure files");
@@ -326,7 +333,11 @@ void write_md_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
         throw std::runtime_error(fmt::format("PDB holds at most 1,048,575 atoms (with hexadecimal serials); this model has {}: write mmCIF (-o OUT.cif)", atoms));
     put(out, fmt::format("TITLE     {}\n", title));
     put(out, "REMARK   declash: one residue per molecule, chains change every 9999 residues\n");
-    if (in.periodic)
+    if (in.periodic && in.cell.triclinic) {
+        const CellParameters c = cell_parameters(in.cell);
+        put(out, fmt::format("CRYST1{:9.3f}{:9.3f}{:9.3f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n", c.a, c.b, c.c,
+                             c.alpha, c.beta, c.gamma));
+    } else if (in.periodic)
         put(out, fmt::format("CRYST1{:9.3f}{:9.3f}{:9.3f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n", in.pbc_hi[0] - in.pbc_lo[0],
                              in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2], 90.0, 90.0, 90.0));
     static const char letters[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
@@ -537,6 +548,11 @@ void write_pack_mmcif(std::FILE* out, const PackInput& in, const PackScene& pack
     header.title = title;
     header.periodic = in.periodic;
     for (int k = 0; k < 3; ++k) header.box[k] = in.pbc_hi[k] - in.pbc_lo[k];
+    if (in.periodic && in.cell.triclinic) {
+        const CellParameters c = cell_parameters(in.cell);
+        header.box[0] = c.a; header.box[1] = c.b; header.box[2] = c.c;
+        header.angles[0] = c.alpha; header.angles[1] = c.beta; header.angles[2] = c.gamma;
+    }
     header.entity_names = entity_names;
     header.elements = elements;
     header.subchains = residues;

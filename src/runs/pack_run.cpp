@@ -165,7 +165,8 @@ void run_pack_job(PackRun& r, const PackJob& job, const std::function<void(const
     r.atoms_requested = atoms;
     tell(fmt::format("declash pack: {} structures, {} molecules, {} atoms, tolerance {:g} Å{}",
                     in.structures.size(), molecules, atoms, in.tolerance,
-                    in.periodic ? fmt::format(", periodic box {:g} x {:g} x {:g} Å", in.pbc_hi[0] - in.pbc_lo[0],
+                    in.periodic && in.cell.triclinic ? fmt::format(", periodic cell '{}'", in.cell_keyword)
+                    : in.periodic ? fmt::format(", periodic box {:g} x {:g} x {:g} Å", in.pbc_hi[0] - in.pbc_lo[0],
                                               in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2]) : ""));
     const double t_place = elapsed();
     r.phase[0] = t_read;

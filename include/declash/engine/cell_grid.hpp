@@ -86,6 +86,14 @@ struct CellGrid {
     std::vector<float> ghost_x, ghost_y, ghost_z;
     std::vector<uint32_t> ghost_body, ghost_atom;
     std::vector<int32_t> ghost_image; // 3 per ghost
+    // Non-orthogonal cell (grid_set_periodic_cell): the lattice rows a, b, c (Å, lower-triangular
+    // and reduced, unit_cell.hpp); box_lo / box_length are then the brick [lo, lo + (a_x, b_y,
+    // c_z)), an orthorhombic fundamental domain of the lattice that the cells tile. Slot position
+    // = real position + h^T image (image: integer lattice coordinates), and the padding holds
+    // every image of a real atom that falls in it (any of the lattice shifts, not only the
+    // opposite layer's).
+    bool triclinic = false;
+    double cell_h[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
 
     int64_t cell_count() const { return dims[0] * dims[1] * dims[2]; }
     size_t slot_count() const { return sorted_atom.size(); }
@@ -101,8 +109,52 @@ struct CellGrid {
     float image_position(float p, int32_t k, int a) const {
         return float(double(p) + double(k) * box_length[a]);
     }
+    // Periodic: the lattice counts that bring p into the box (triclinic: into the brick, c
+    // first, then b, then a; orthorhombic: wrap_count per axis).
+    void wrap_counts(float px, float py, float pz, int32_t k[3]) const {
+        if (!triclinic) {
+            k[0] = wrap_count(px, 0); k[1] = wrap_count(py, 1); k[2] = wrap_count(pz, 2);
+            return;
+        }
+        const double z = double(pz) - box_lo[2];
+        k[2] = clamp_count(-std::floor(z * inverse_length[2]));
+        const double y = double(py) - box_lo[1] + double(k[2]) * cell_h[2][1];
+        k[1] = clamp_count(-std::floor(y * inverse_length[1]));
+        const double x = double(px) - box_lo[0] + double(k[2]) * cell_h[2][0] + double(k[1]) * cell_h[1][0];
+        k[0] = clamp_count(-std::floor(x * inverse_length[0]));
+    }
+    static int32_t clamp_count(double k) {
+        if (!(k > -2147483647.0)) return k != k ? 0 : -2147483647; // NaN: 0
+        return k > 2147483647.0 ? 2147483647 : int32_t(k);
+    }
+    // Periodic: p + h^T k (the one formula for stored real and ghost positions; orthorhombic:
+    // image_position per axis).
+    void image_point(const float p[3], const int32_t k[3], float out[3]) const {
+        if (!triclinic) {
+            for (int a = 0; a < 3; ++a) out[a] = image_position(p[a], k[a], a);
+            return;
+        }
+        for (int a = 0; a < 3; ++a)
+            out[a] = float(double(p[a]) + (double(k[0]) * cell_h[0][a] + double(k[1]) * cell_h[1][a] +
+                                           double(k[2]) * cell_h[2][a]));
+    }
+    // Triclinic: the vector h^T dk (Å) between two images dk lattice steps apart.
+    void image_shift(const int32_t dk[3], float out[3]) const {
+        for (int a = 0; a < 3; ++a)
+            out[a] = float(double(dk[0]) * cell_h[0][a] + double(dk[1]) * cell_h[1][a] +
+                           double(dk[2]) * cell_h[2][a]);
+    }
     // Periodic: the image of a point inside the box.
     void wrap(float& px, float& py, float& pz) const {
+        if (triclinic) {
+            int32_t k[3];
+            wrap_counts(px, py, pz, k);
+            const float p[3] = {px, py, pz};
+            float w[3];
+            image_point(p, k, w);
+            px = w[0]; py = w[1]; pz = w[2];
+            return;
+        }
         px = image_position(px, wrap_count(px, 0), 0);
         py = image_position(py, wrap_count(py, 1), 1);
         pz = image_position(pz, wrap_count(pz, 2), 2);
@@ -143,6 +195,14 @@ void grid_set_box(CellGrid& grid, const float lo[3], const float hi[3], size_t n
 void grid_set_periodic_box(CellGrid& grid, const float lo[3], const float length[3], size_t n,
                            float min_cell_size, int64_t max_cells);
 
+// A non-orthogonal periodic cell with origin lo and lattice rows h (Å; lower-triangular and
+// reduced, unit_cell.hpp): the cells tile the brick [lo, lo + (h[0][0], h[1][1], h[2][2])) as
+// grid_set_periodic_box tiles a box, and triclinic = true. The caller must make sure the search
+// radius is at most half the cell's smallest perpendicular width (then at most one image of an
+// atom is in reach, and every brick edge, being at least that width, passes the box's test).
+void grid_set_periodic_cell(CellGrid& grid, const float lo[3], const double h[3][3], size_t n,
+                            float min_cell_size, int64_t max_cells);
+
 // Stage 1: bounding box, cell size and dimensions, and the cell of every input atom.
 // Throws std::runtime_error on a non-finite coordinate.
 void grid_assign_cells(CellGrid& grid, const float* x, const float* y, const float* z, size_t n,
@@ -176,9 +236,12 @@ void grid_remove_atom(CellGrid& grid, uint32_t atom);
 
 // All four stages, the input's atom ids being 0..n-1. With box_lo and box_length (both or
 // neither): the periodic grid of that box, ghosts included.
+// With cell_h too (rows a, b, c, as for grid_set_periodic_cell; box_length is then ignored):
+// the grid of that non-orthogonal cell.
 void build_cell_grid(CellGrid& grid, const float* x, const float* y, const float* z,
                      const uint32_t* body, size_t n, float min_cell_size, int threads,
-                     const float* box_lo = nullptr, const float* box_length = nullptr);
+                     const float* box_lo = nullptr, const float* box_length = nullptr,
+                     const double (*cell_h)[3] = nullptr);
 
 namespace grid_rows {
 

@@ -28,6 +28,10 @@ enum class ConstraintShape : uint8_t {
     ellipsoid, // p: cx cy cz a b c d   ((x-cx)/a)^2 + ((y-cy)/b)^2 + ((z-cz)/c)^2 <= d^2
     cylinder,  // p: ax ay az vx vy vz radius length (axis from a along unit v, length l)
     plane,     // p: a b c d   the plane a x + b y + c z = d
+    // p: ox oy oz ax bx by cx cy cz: a periodic cell's parallelepiped (origin, lower-triangular
+    // rows a = (ax,0,0), b = (bx,by,0), c = (cx,cy,cz)); fractional coordinates in [0, 1]. Inside
+    // only: what `pbc` under a non-orthogonal cell adds to every free atom (pack.cpp).
+    cell,
 };
 
 struct Constraint {
@@ -35,7 +39,7 @@ struct Constraint {
     // inside (box, cube, sphere, ellipsoid, cylinder) / above (plane: a·x >= d) when false;
     // outside / below (a·x <= d) when true.
     bool outside = false;
-    double p[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    double p[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
 
     // Packmol's per-atom penalty at x (>= 0; 0 inside the allowed region).
     double penalty(const double x[3]) const;

@@ -70,8 +70,19 @@ struct Molecule {
 // copy in one piece; writers and checkers apply the minimum image). Enabled when hi > lo on
 // every axis; every edge must be at least twice the largest contact distance (the solver refuses
 // smaller boxes, where an atom could touch two images of the same atom).
+//
+// Non-orthogonal cells (triclinic == true; triclinic_cell() in engine/unit_cell.hpp builds them
+// from a b c alpha beta gamma): the lattice vectors are the rows of h, lower-triangular as in
+// GROMACS (a along x, b in the xy plane) and reduced (|b_x|, |c_x| <= a_x / 2, |c_y| <= b_y / 2).
+// lo is the cell's origin (fractional 0) and hi = lo + (a_x, b_y, c_z): the "brick", an
+// orthorhombic fundamental domain of the same lattice that the grid tiles (length() is its
+// edges, never a period of the lattice on its own). Pairs are at the minimum image d - h^T n
+// over integer n; the largest contact distance must not exceed half the smallest perpendicular
+// width of the cell (min_width()), so that at most one image is in reach.
 struct PeriodicBox {
-    Vec3 lo{0.0f}, hi{0.0f}; // Å, corners
+    Vec3 lo{0.0f}, hi{0.0f}; // Å, corners (triclinic: origin and the brick's far corner)
+    bool triclinic = false;
+    double h[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}; // Å, rows a, b, c (triclinic only)
     bool enabled() const { return hi.x > lo.x && hi.y > lo.y && hi.z > lo.z; }
     Vec3 length() const { return hi - lo; }
 };

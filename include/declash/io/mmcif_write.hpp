@@ -29,7 +29,8 @@ std::string mmcif_chain_name(size_t index);
 struct MmcifHeader {
     std::string title;
     bool periodic = false;
-    double box[3] = {0, 0, 0};              // the periodic box's edges (Å)
+    double box[3] = {0, 0, 0};              // the periodic box's edges (Å; a cell's a, b, c)
+    double angles[3] = {90, 90, 90};        // the cell's alpha, beta, gamma (degrees)
     std::vector<std::string> entity_names;  // residue name of each entity, in entity order
     std::vector<std::string> elements;      // element symbols used (any order)
     size_t subchains = 0;

@@ -61,8 +61,13 @@ struct PackInput {
     std::string output;         // `output`
     std::string filetype = "pdb"; // pdb, xyz (tinker) or mmcif
     bool filetype_given = false;  // `filetype` is in the input (else pdb, Packmol's default)
-    bool periodic = false;      // `pbc`
-    double pbc_lo[3] = {0, 0, 0}, pbc_hi[3] = {0, 0, 0};
+    bool periodic = false;      // `pbc` or `unitcell`
+    double pbc_lo[3] = {0, 0, 0}, pbc_hi[3] = {0, 0, 0}; // triclinic: the cell's brick
+    // A non-orthogonal cell (`unitcell a b c alpha beta gamma`, `pbc dodecahedron D`,
+    // `pbc octahedron D`; centred at the origin, as Packmol.jl's unitcell): cell.triclinic is
+    // then true and cell is the scene's periodic box (unit_cell.hpp); cell_keyword the words.
+    PeriodicBox cell;
+    std::string cell_keyword;
     bool avoid_overlap = true;
     bool add_box_sides = false;
     double add_box_sides_fix = 0.0; // Å added to each side
