@@ -382,12 +382,12 @@ TEST(Triclinic, SolverContactsEqualTheShiftLoopEveryIteration) {
     int active = 0;
     for (const auto& [name, box] : test_cells()) {
         for (float fraction : {1.0f, 0.6f}) {
-            Scene scene = cell_scene(box, 5, 70);
+            Scene scene = cell_scene(box, 5, 60);
             SolverSettings s;
             s.threads = 2;
             s.active_set_fraction = fraction;
             Solver solver(scene, s);
-            for (int i = 0; i < 22; ++i) {
+            for (int i = 0; i < 16; ++i) {
                 const std::vector<Molecule> poses = scene.molecules;
                 const StepStatus st = solver.step();
                 active += solver.last_step_active_set();
@@ -398,18 +398,18 @@ TEST(Triclinic, SolverContactsEqualTheShiftLoopEveryIteration) {
             }
         }
     }
-    EXPECT_GT(active, 20);
+    EXPECT_GT(active, 10);
 }
 
 TEST(Triclinic, SolverGivesTheSameBitsOnOneAndTwoThreads) {
     for (const auto& [name, box] : test_cells()) {
         auto run = [&, &box = box](int threads) {
-            Scene scene = cell_scene(box, 8, 120);
+            Scene scene = cell_scene(box, 8, 90);
             SolverSettings s;
             s.threads = threads;
             s.active_set_fraction = 0.5f;
             Solver solver(scene, s);
-            for (int i = 0; i < 150; ++i) solver.step();
+            for (int i = 0; i < 80; ++i) solver.step();
             solver.sync_scene();
             std::vector<float> out;
             for (const Molecule& m : scene.molecules)

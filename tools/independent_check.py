@@ -11,7 +11,8 @@ atoms of different bodies within max(largest clash distance, 3) Å (null if ther
 Also the clashscore as `declash check` defines it, counted separately: 1000 * (pairs of atoms of
 different bodies whose van der Waals overlap r1 + r2 - d is at least 0.4 Å, gemmi's radii
 unscaled) / atoms. With --periodic, every distance is taken at its minimum image in the file's
-orthorhombic unit cell (PDB CRYST1, mmCIF _cell). Prints one JSON object: {"atoms", "residues", "bodies", "clash_pairs",
+unit cell (PDB CRYST1, mmCIF _cell), orthorhombic or not (a non-orthogonal cell: every point
+wrapped into the cell, then pairs with each of the 27 shifted copies, the shortest kept). Prints one JSON object: {"atoms", "residues", "bodies", "clash_pairs",
 "min_distance", "max_overlap", "near_limit_pairs" (pairs within 1e-4 Å of their clash distance,
 which a float implementation may count either way), "serious_overlaps", "clashscore"}. Exit 0 on
 success (clashes or not), 2 on any error (also: no atoms).
@@ -32,7 +33,7 @@ def main():
     parser.add_argument("--radius-scale", type=float, default=1.0)
     parser.add_argument("--rigid", choices=("residue", "chain"), default="residue")
     parser.add_argument("--periodic", action="store_true",
-                        help="minimum-image distances in the file's orthorhombic unit cell")
+                        help="minimum-image distances in the file's unit cell (any angles)")
     args = parser.parse_args()
     vdw = args.radii == "vdw"
     if args.tolerance is None:
@@ -91,10 +92,34 @@ def main():
         if not (cell.a > 0 and cell.b > 0 and cell.c > 0):
             raise ValueError(f"{args.file}: --periodic, but the file has no unit cell")
         if any(abs(angle - 90.0) > 1e-3 for angle in (cell.alpha, cell.beta, cell.gamma)):
-            raise ValueError(f"{args.file}: --periodic needs an orthorhombic cell")
-        box = np.array([cell.a, cell.b, cell.c])
-        xyz = np.mod(xyz, box)
-        xyz[xyz >= box] = 0.0  # np.mod can round up to the edge itself
+            # Rows a, b, c of the cell (gemmi's orthogonalisation matrix holds them as columns).
+            lattice = np.array(cell.orth.mat.tolist()).T
+            frac = np.linalg.solve(lattice.T, xyz.T).T
+            xyz = (frac - np.floor(frac)) @ lattice
+        else:
+            box = np.array([cell.a, cell.b, cell.c])
+            xyz = np.mod(xyz, box)
+            xyz[xyz >= box] = 0.0  # np.mod can round up to the edge itself
+    lattice = locals().get("lattice")
+
+    def cell_pairs(search):
+        """Pairs (i < j) within `search` at their shortest image among the 27 shifted copies."""
+        base = cKDTree(xyz)
+        best = {}
+        r = (-1, 0, 1)
+        for n in [(a, b, c) for a in r for b in r for c in r]:
+            shift = np.array(n, dtype=float) @ lattice
+            m = base.sparse_distance_matrix(cKDTree(xyz + shift), search, output_type="ndarray")
+            for i, j, d in zip(m["i"], m["j"], m["v"]):
+                if i == j:
+                    continue
+                key = (min(i, j), max(i, j))
+                if d < best.get(key, np.inf):
+                    best[key] = d
+        if not best:
+            return np.zeros((0, 2), dtype=np.int64), np.zeros(0)
+        keys = np.array(list(best.keys()), dtype=np.int64)
+        return keys, np.array(list(best.values()))
 
     def tree():
         return cKDTree(xyz, boxsize=box) if box is not None else cKDTree(xyz)
@@ -109,11 +134,17 @@ def main():
     if len(xyz) > 1:
         largest = 2 * rad.max() - args.tolerance if vdw else args.tolerance
         search = max(largest, 3.0)
-        pairs = tree().query_pairs(search, output_type="ndarray")
+        if lattice is not None:
+            pairs, d_all = cell_pairs(search)
+        else:
+            pairs = tree().query_pairs(search, output_type="ndarray")
+            d_all = None
         if len(pairs):
-            pairs = pairs[res[pairs[:, 0]] != res[pairs[:, 1]]]
+            other = res[pairs[:, 0]] != res[pairs[:, 1]]
+            pairs = pairs[other]
+            d_all = d_all[other] if d_all is not None else None
         if len(pairs):
-            d = distances(pairs)
+            d = distances(pairs) if d_all is None else d_all
             keep = d <= search
             d, pairs = d[keep], pairs[keep]
             if vdw:
@@ -133,10 +164,15 @@ def main():
     serious = 0
     if len(xyz) > 1:
         bondi = np.asarray([r / args.radius_scale for r in radius_of_atom])
-        pairs = tree().query_pairs(2 * bondi.max() - 0.4, output_type="ndarray")
+        if lattice is not None:
+            pairs, d_all = cell_pairs(2 * bondi.max() - 0.4)
+        else:
+            pairs = tree().query_pairs(2 * bondi.max() - 0.4, output_type="ndarray")
+            d_all = None
         if len(pairs):
-            pairs = pairs[res[pairs[:, 0]] != res[pairs[:, 1]]]
-            d = distances(pairs)
+            other = res[pairs[:, 0]] != res[pairs[:, 1]]
+            pairs = pairs[other]
+            d = distances(pairs) if d_all is None else d_all[other]
             serious = int(np.count_nonzero(bondi[pairs[:, 0]] + bondi[pairs[:, 1]] - d >= 0.4))
 
     print(json.dumps({"atoms": int(len(xyz)), "residues": n_residues,

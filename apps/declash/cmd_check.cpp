@@ -87,6 +87,8 @@ Subcommand add_check_command(CLI::App& parent) {
     app->add_option("--report,--json", o->report, "Write a JSON report (counts, worst pairs, clashscore)");
     app->add_option("--top", o->job.top, "Worst pairs to print (and of the clashscore, to report)")
         ->capture_default_str();
+    app->add_flag("--periodic", o->job.periodic,
+                  "Distances at the minimum image of the file's unit cell (CRYST1 / _cell; any angles)");
     app->add_option("--threads", o->job.threads, "Threads [default: all cores]")
         ->check(CLI::Range(1, 1024));
     app->add_flag("--overwrite", o->overwrite, "Replace an existing report");

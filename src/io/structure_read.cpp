@@ -353,6 +353,11 @@ AtomTable read_atom_table(const std::string& path) {
     if (st.models.size() > 1)
         table.notes.push_back(std::to_string(st.models.size()) + " models, checking the first");
     gemmi::Model& model = st.models[0];
+    if (st.cell.is_crystal()) {
+        table.has_cell = true;
+        const double c[6] = {st.cell.a, st.cell.b, st.cell.c, st.cell.alpha, st.cell.beta, st.cell.gamma};
+        for (int k = 0; k < 6; ++k) table.cell[k] = c[k];
+    }
     const size_t dropped = keep_first_altloc(model);
     // The bounding-box centre becomes the origin of the float coordinates.
     double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};

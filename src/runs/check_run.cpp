@@ -2,8 +2,10 @@
 // and the report. Printing stays in apps/declash/cmd_check.cpp.
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "declash/engine/simd.hpp"
+#include "declash/engine/unit_cell.hpp"
 #include "declash/runs/runs.hpp"
 
 namespace declash {
@@ -16,14 +18,32 @@ CheckRun run_check_job(const AtomTable& table, const CheckJob& job) {
     CheckRun c;
     c.rule = make_clash_rule(o, table.element, 100.0);
     const std::vector<uint32_t> body = atom_bodies(table, c.rule.unit);
+    // --periodic: the file's cell (the coordinates are relative to table.origin; the cell's
+    // origin does not matter to a minimum image).
+    PeriodicBox box;
+    if (job.periodic) {
+        if (!table.has_cell)
+            throw std::invalid_argument(input + ": --periodic needs a unit cell in the file (CRYST1 or _cell), and it has none");
+        const double* p = table.cell;
+        if (p[3] == 90.0 && p[4] == 90.0 && p[5] == 90.0) {
+            box.lo = Vec3(0.0f);
+            box.hi = Vec3(float(p[0]), float(p[1]), float(p[2]));
+        } else {
+            const double lo[3] = {0, 0, 0};
+            box = triclinic_cell(lo, p[0], p[1], p[2], p[3], p[4], p[5]);
+        }
+    }
+    ClashCriterion rule = c.rule.criterion();
+    if (job.periodic) rule.periodic = &box;
     c.clashes = find_clashes(table.x.data(), table.y.data(), table.z.data(), body.data(),
-                             table.x.size(), c.rule.criterion(), std::max<size_t>(top, 100), threads);
+                             table.x.size(), rule, std::max<size_t>(top, 100), threads);
     // Clashscore: its own pass with Bondi radii (unscaled) and an inclusive 0.4 Å cutoff (one
     // float step below 0.4, as find_clashes counts overlaps strictly greater than its allowance).
     c.bondi = vdw_radii(table.element, 1.0f);
     ClashCriterion serious;
     serious.radius = c.bondi.data();
     serious.overlap_tolerance = std::nextafter(serious_overlap, 0.0f);
+    if (job.periodic) serious.periodic = &box;
     c.serious = find_clashes(table.x.data(), table.y.data(), table.z.data(), body.data(),
                              table.x.size(), serious, top, threads);
     const ClashReport& r = c.clashes;
@@ -54,6 +74,8 @@ CheckRun run_check_job(const AtomTable& table, const CheckJob& job) {
     j["radii"] = o.radii;
     j["radius_scale"] = o.radius_scale;
     j["rigid"] = o.rigid;
+    if (job.periodic)
+        j["periodic_cell"] = {table.cell[0], table.cell[1], table.cell[2], table.cell[3], table.cell[4], table.cell[5]};
     j["clash_pairs"] = r.clash_pairs;
     j["molecules_in_clash"] = r.bodies_in_clash;
     j["min_distance"] = r.has_min_distance ? nlohmann::json(r.min_distance) : nlohmann::json(nullptr);

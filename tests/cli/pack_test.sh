@@ -5,7 +5,7 @@
 # Usage: pack_test.sh PATH/TO/declash CASE
 #   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input
 #         | formats_benzene2 | formats_mixture | formats_solvprotein | formats_water_box_pbc
-#         | rotation | restart | packmol21 | writeout
+#         | rotation | restart | packmol21 | writeout | triclinic
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -522,6 +522,83 @@ formats_*)
     sed 's/^filetype pdb/filetype xyz/' "$T/benzene2/cif.inp" > "$T/benzene2/ft.inp"
     (cd "$SUITE" && "$DECLASH" pack "$T/benzene2/ft.inp" -o "$T/benzene2/ft" -q) || fail "filetype xyz: exit $?"
     expect_eq "filetype xyz: the output is xyz" "$(head -1 "$T/benzene2/ft")" 24
+    echo "PASS [$CASE]"
+    ;;
+triclinic)
+    # Non-orthogonal cells: 'unitcell a b c alpha beta gamma' and 'pbc dodecahedron D' (inputs
+    # written here; the suite's water): exit 0, the independent checker's verdict (its own
+    # minimum image over lattice shifts and inside-cell penalty), the cell read back by gemmi
+    # from CRYST1 and _cell, the same bytes with 1 and 2 threads, and refusals (exit 2).
+    need_suite
+    need_checker
+    cd "$T"
+    cp "$SUITE/structure_files/water.pdb" .
+    cell_input() { # NAME CELL_LINE COUNT EXT
+        printf 'tolerance 2.0\noutput %s.%s\n%s\nseed 7\nstructure water.pdb\n  number %s\nend structure\n' "$1" "$4" "$2" "$3" > "$1.inp"
+    }
+    read_cell() { "$PYTHON" -c 'import gemmi, sys; c = gemmi.read_structure(sys.argv[1]).cell; print("%.2f %.2f %.2f %.2f %.2f %.2f" % (c.a, c.b, c.c, c.alpha, c.beta, c.gamma))' "$1"; }
+    for ext in pdb cif; do
+        cell_input tric_$ext 'unitcell 42 40 38 80 100 75' 1100 $ext
+        cell_input dodec_$ext 'pbc dodecahedron 40' 900 $ext
+        for name in tric_$ext dodec_$ext; do
+            rc=0
+            "$DECLASH" pack $name.inp --threads 2 --report $name.json -q || rc=$?
+            expect_eq "$name: exit status" "$rc" 0
+            expect_eq "$name: report success" "$(json_get $name.json success)" true
+            "$PYTHON" "$CHECKER" $name.inp $name.$ext --coord-slack 0 > $name.check ||
+                { cat $name.check >&2; fail "$name: the independent checker rejects the output"; }
+        done
+        expect_eq "tric_$ext: the cell" "$(read_cell tric_$ext.$ext)" "42.00 40.00 38.00 80.00 100.00 75.00"
+        expect_eq "dodec_$ext: the cell" "$(read_cell dodec_$ext.$ext)" "40.00 40.00 40.00 60.00 60.00 90.00"
+    done
+    # The truncated octahedron: 70.53 109.47 70.53.
+    cell_input oct 'pbc octahedron 38' 800 pdb
+    "$DECLASH" pack oct.inp --threads 2 -q || fail "oct: exit $?"
+    "$PYTHON" "$CHECKER" oct.inp oct.pdb --coord-slack 0 > oct.check || { cat oct.check >&2; fail "oct: the independent checker rejects the output"; }
+    expect_eq "oct: the cell" "$(read_cell oct.pdb)" "38.00 38.00 38.00 70.53 109.47 70.53"
+    # Determinism: OMP_NUM_THREADS 1 and 2 (and --threads) give the same bytes.
+    cell_input det 'unitcell 42 40 38 80 100 75' 1100 pdb
+    OMP_NUM_THREADS=1 "$DECLASH" pack det.inp -o det1.pdb -q || fail "det 1: exit $?"
+    OMP_NUM_THREADS=2 "$DECLASH" pack det.inp -o det2.pdb --threads 2 -q || fail "det 2: exit $?"
+    cmp -s det1.pdb det2.pdb || fail "triclinic: 1 and 2 threads differ"
+    # declash check --periodic on the packed files against tools/independent_check.py (its own
+    # minimum image over the 27 shifted copies of the wrapped atoms), at a tolerance that finds
+    # clashes; a file without a cell is refused.
+    for f in tric_pdb.pdb dodec_cif.cif oct.pdb; do
+        rc=0
+        "$DECLASH" check $f --periodic --tolerance 2.6 --report $f.json > /dev/null 2>&1 || rc=$?
+        expect_eq "check $f: exit status" "$rc" 1
+        "$PYTHON" "$HERE/../../tools/independent_check.py" $f --periodic --tolerance 2.6 > $f.indep
+        "$PYTHON" - $f.json $f.indep <<'PY' || fail "check $f: declash check and independent_check.py differ"
+import json, sys
+a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert a["clash_pairs"] > 100, a["clash_pairs"]
+assert abs(a["clash_pairs"] - b["clash_pairs"]) <= b["near_limit_pairs"], (a["clash_pairs"], b["clash_pairs"])
+assert abs(a["min_distance"] - b["min_distance"]) < 1e-3, (a["min_distance"], b["min_distance"])
+assert a["clashscore"]["serious_overlaps"] == b["serious_overlaps"]
+PY
+    done
+    rc=0
+    "$DECLASH" check water.pdb --periodic 2> nocell.err || rc=$?
+    expect_eq "check --periodic without a cell: exit status" "$rc" 2
+    grep -q "needs a unit cell in the file" nocell.err || fail "check --periodic without a cell: $(cat nocell.err)"
+    # Refusals.
+    bad_cell() { # NAME CELL_LINE MESSAGE_REGEX
+        local rc=0
+        cell_input "$1" "$2" 5 pdb
+        "$DECLASH" pack "$1.inp" -q 2> "$1.err" || rc=$?
+        expect_eq "$1: exit status" "$rc" 2
+        grep -Eq "$3" "$1.err" || fail "$1: message '$(cat "$1.err")' does not match /$3/"
+        [[ ! -e $1.pdb && ! -e $1.pdb_FORCED ]] || fail "$1: something was written"
+    }
+    bad_cell angles 'unitcell 20 20 20 30 30 100' 'line 3: no cell has the angles alpha 30 beta 30 gamma 100'
+    bad_cell angle180 'unitcell 20 20 20 90 180 90' 'line 3: the cell angle beta \(180\) must be between 0 and 180'
+    bad_cell nan 'unitcell 20 20 nan 90 90 90' "line 3: 'unitcell': 'nan' is not a number"
+    bad_cell words 'unitcell 20 20 20 90 90' "line 3: 'unitcell' takes 6 numbers"
+    bad_cell length 'pbc octahedron -5' "line 3: the octahedron's image distance \(-5\) must be a positive"
+    bad_cell small 'pbc dodecahedron 5' 'smallest width between opposite faces \(3.53.* must be at least twice the largest contact distance'
+    bad_cell twice 'unitcell 30 30 30 90 90 90
+pbc 30 30 30' 'line 4: the periodic cell is given twice'
     echo "PASS [$CASE]"
     ;;
 *)

@@ -57,6 +57,10 @@ struct AtomTable {
     std::vector<std::string> element;  // element symbol as gemmi reads it ("X" when unknown)
     std::vector<ResidueLabel> residues;
     std::vector<std::string> notes;    // choices made while reading (models, altlocs)
+    // The file's unit cell (CRYST1 / _cell): a b c (Å), alpha beta gamma (degrees); has_cell
+    // false when the file has none (or gemmi's 1 x 1 x 1 default).
+    bool has_cell = false;
+    double cell[6] = {0, 0, 0, 90, 90, 90};
 };
 AtomTable read_atom_table(const std::string& path);
 

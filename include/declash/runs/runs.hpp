@@ -177,6 +177,10 @@ struct CheckJob {
     ClashRuleOptions rule{"uniform"};
     size_t top = 10;                  // worst pairs kept (and printed by the CLI)
     int threads = 0;                  // 0: all cores
+    // Distances at the minimum image of the file's cell (CRYST1 / _cell), any angles: 90s give
+    // an orthorhombic box, others a triclinic cell (unit_cell.hpp). A file without a cell, or a
+    // cell too small for the clash distance, is refused (std::invalid_argument).
+    bool periodic = false;
 };
 CheckRun run_check_job(const AtomTable& table, const CheckJob& job);
 
