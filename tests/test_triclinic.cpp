@@ -2,10 +2,12 @@
 // with an O(N^2) loop written here in double precision over the lattice shifts n in {-2..2}^3
 // (more than the 27 the proof in unit_cell.hpp needs), which assumes nothing about the cell:
 // the grid's pairs and its query around any point (pose trials), the solver's grid pass at every
-// iteration of a moving scene (full and active-set steps) and its brute force, find_clashes; the
+// iteration of a moving scene (full and active-set steps) and its brute force, find_clashes, every
+// SIMD path against the scalar one; the
 // cells' volumes and angles; refusals of impossible cells and of cells too small.
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <set>
@@ -16,6 +18,7 @@
 #include "declash/engine/cell_grid.hpp"
 #include "declash/engine/clash_check.hpp"
 #include "declash/engine/contacts.hpp"
+#include "declash/engine/simd.hpp"
 #include "declash/engine/solver.hpp"
 #include "declash/engine/unit_cell.hpp"
 #include "test_util.hpp"
@@ -420,6 +423,52 @@ TEST(Triclinic, SolverGivesTheSameBitsOnOneAndTwoThreads) {
         const std::vector<float> one = run(1), two = run(2);
         ASSERT_EQ(one.size(), two.size());
         EXPECT_EQ(std::memcmp(one.data(), two.data(), one.size() * sizeof(float)), 0) << name;
+    }
+}
+
+TEST(Triclinic, EverySimdPathGivesTheSameBits) {
+    // The triclinic grid feeds the same row scan: every path this CPU runs gives the scalar
+    // path's poses and find_clashes counts (the paths it lacks are skipped by name).
+    struct Restore {
+        ~Restore() { select_simd_path(best_simd_path()); }
+    } restore;
+    const PeriodicBox box = test_cells()[2].second; // the octahedron
+    auto run = [&](SimdPath path) {
+        select_simd_path(path);
+        Scene scene = cell_scene(box, 12, 90);
+        SolverSettings s;
+        s.threads = 2;
+        s.active_set_fraction = 0.5f;
+        Solver solver(scene, s);
+        for (int i = 0; i < 40; ++i) solver.step();
+        solver.sync_scene();
+        std::vector<float> out;
+        for (const Molecule& m : scene.molecules)
+            out.insert(out.end(), {m.position.x, m.position.y, m.position.z, m.orientation.x,
+                                   m.orientation.y, m.orientation.z, m.orientation.w});
+        std::vector<float> x, y, z;
+        world_coordinates(scene, x, y, z);
+        std::vector<uint32_t> body;
+        const std::vector<uint32_t> first = atom_offsets(scene);
+        for (size_t m = 0; m + 1 < first.size(); ++m)
+            for (uint32_t a = first[m]; a < first[m + 1]; ++a) body.push_back(uint32_t(m));
+        ClashCriterion c;
+        c.distance = 2.5f;
+        c.periodic = &scene.periodic;
+        const ClashReport r = find_clashes(x.data(), y.data(), z.data(), body.data(), x.size(), c, 5, 2);
+        out.push_back(float(r.clash_pairs));
+        out.push_back(r.min_distance);
+        return out;
+    };
+    const std::vector<float> scalar = run(SimdPath::scalar);
+    for (SimdPath p : {SimdPath::avx2, SimdPath::avx512}) {
+        if (!cpu_supports(p)) {
+            std::printf("skipped: this CPU cannot run %s\n", std::string(to_string(p)).c_str());
+            continue;
+        }
+        const std::vector<float> got = run(p);
+        ASSERT_EQ(got.size(), scalar.size());
+        EXPECT_EQ(std::memcmp(got.data(), scalar.data(), got.size() * sizeof(float)), 0) << to_string(p);
     }
 }
 

@@ -157,6 +157,16 @@ def parse_cell(tok, no):
         else:  # truncated octahedron: 70.53 109.47 70.53 (cos = 1/3, -1/3, 1/3)
             t = math.degrees(math.acos(1.0 / 3.0))
             H = cell_rows(d, d, d, t, 180.0 - t, t)
+    # docs/pack.md: a cell whose b_x, c_x exceed a_x / 2 or c_y exceeds b_y / 2 (beyond rounding)
+    # is replaced by the same lattice's reduced cell (only such components change), centred the
+    # same way.
+    H = H.copy()
+    if abs(H[2, 1]) > 0.5 * H[1, 1] * (1 + 1e-9):
+        H[2] -= round(H[2, 1] / H[1, 1]) * H[1]
+    if abs(H[2, 0]) > 0.5 * H[0, 0] * (1 + 1e-9):
+        H[2] -= round(H[2, 0] / H[0, 0]) * H[0]
+    if abs(H[1, 0]) > 0.5 * H[0, 0] * (1 + 1e-9):
+        H[1] -= round(H[1, 0] / H[0, 0]) * H[0]
     return -0.5 * H.sum(axis=0), H
 
 

@@ -125,8 +125,11 @@ void grid_set_periodic_cell(CellGrid& g, const float lo[3], const double h[3][3]
         for (int k = 0; k < 3; ++k)
             if (!std::isfinite(h[i][k]) || (k > i && h[i][k] != 0.0))
                 throw std::invalid_argument("the periodic cell's vectors must be finite and lower-triangular");
-    if (!(std::abs(h[1][0]) <= 0.5 * h[0][0] && std::abs(h[2][0]) <= 0.5 * h[0][0] &&
-          std::abs(h[2][1]) <= 0.5 * h[1][1]))
+    // (1 + 1e-9: a half edge rounded up, as unit_cell.cpp accepts; the image bounds of
+    // for_each_cell_image have whole cells of slack)
+    const double half = 0.5 * (1.0 + 1e-9);
+    if (!(std::abs(h[1][0]) <= half * h[0][0] && std::abs(h[2][0]) <= half * h[0][0] &&
+          std::abs(h[2][1]) <= half * h[1][1]))
         throw std::invalid_argument("the periodic cell must be reduced (|b_x|, |c_x| <= a_x / 2, |c_y| <= b_y / 2)");
     const float brick[3] = {float(h[0][0]), float(h[1][1]), float(h[2][2])};
     grid_set_periodic_box(g, lo, brick, n, min_cell_size, max_cells);

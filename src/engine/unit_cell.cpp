@@ -34,9 +34,11 @@ PeriodicBox cell_from_vectors(const double lo[3], const double h_in[3][3]) {
     if (!(h[0][0] > 0.0 && h[1][1] > 0.0 && h[2][2] > 0.0))
         throw std::invalid_argument("the periodic cell must be right-handed with a positive volume (a_x, b_y, c_z > 0)");
     // Reduction (the same lattice): c against b, then c and b against a, only where a component
-    // exceeds half the edge (a cell already reduced, such as the dodecahedron with c_y = b_y / 2
-    // exactly, is kept as given).
-    auto steps = [](double v, double edge) { return std::abs(v) > 0.5 * edge ? std::round(v / edge) : 0.0; };
+    // exceeds half the edge by more than rounding (a cell already reduced, such as the
+    // dodecahedron with c_y = b_y / 2, also from the angles 60 60 90, is kept as given).
+    auto steps = [](double v, double edge) {
+        return std::abs(v) > 0.5 * edge * (1.0 + 1e-9) ? std::round(v / edge) : 0.0;
+    };
     const double kc = steps(h[2][1], h[1][1]);
     for (int k = 0; k < 3; ++k) h[2][k] -= kc * h[1][k];
     const double kca = steps(h[2][0], h[0][0]);

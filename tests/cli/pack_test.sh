@@ -556,6 +556,11 @@ triclinic)
     "$DECLASH" pack oct.inp --threads 2 -q || fail "oct: exit $?"
     "$PYTHON" "$CHECKER" oct.inp oct.pdb --coord-slack 0 > oct.check || { cat oct.check >&2; fail "oct: the independent checker rejects the output"; }
     expect_eq "oct: the cell" "$(read_cell oct.pdb)" "38.00 38.00 38.00 70.53 109.47 70.53"
+    # A skewed cell given unreduced: packed in the same lattice's reduced cell (docs/pack.md),
+    # which the checker derives by itself.
+    cell_input skew 'unitcell 30 34 32 60 128 125' 600 pdb
+    "$DECLASH" pack skew.inp --threads 2 -q || fail "skew: exit $?"
+    "$PYTHON" "$CHECKER" skew.inp skew.pdb --coord-slack 0 > skew.check || { cat skew.check >&2; fail "skew: the independent checker rejects the output"; }
     # Determinism: OMP_NUM_THREADS 1 and 2 (and --threads) give the same bytes.
     cell_input det 'unitcell 42 40 38 80 100 75' 1100 pdb
     OMP_NUM_THREADS=1 "$DECLASH" pack det.inp -o det1.pdb -q || fail "det 1: exit $?"
