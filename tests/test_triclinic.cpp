@@ -102,11 +102,9 @@ TEST(Triclinic, CellsHaveTheirVolumesAnglesAndWidths) {
     EXPECT_NEAR(pd.alpha, 60.0, 1e-9); EXPECT_NEAR(pd.beta, 60.0, 1e-9); EXPECT_NEAR(pd.gamma, 90.0, 1e-9);
     const double t = std::acos(1.0 / 3.0) * 180.0 / pi; // 70.53
     EXPECT_NEAR(po.alpha, t, 1e-9); EXPECT_NEAR(po.beta, 180.0 - t, 1e-9); EXPECT_NEAR(po.gamma, t, 1e-9);
-    // Every image of a point is d away in both (12 and 14 nearest images); widths d sqrt(2/3)
-    // (dodecahedron: the distance between opposite rhombic faces, d/sqrt(2)... of the brick) and
-    // the narrowest one is at least d/sqrt(2) * ... : check it against the loop's nearest image.
+    // The nearest images are d away in both (12 and 8 of them); the parallelepiped's narrowest
+    // width between opposite faces (the solver's bound) is d / sqrt(2) and d sqrt(2/3).
     for (const PeriodicBox* box : {&dod, &oct}) {
-        const double a[3] = {0, 0, 0};
         double nearest = 1e300;
         for (int i = -2; i <= 2; ++i)
             for (int j = -2; j <= 2; ++j)
@@ -116,10 +114,8 @@ TEST(Triclinic, CellsHaveTheirVolumesAnglesAndWidths) {
                     for (int c = 0; c < 3; ++c) v[c] = i * box->h[0][c] + j * box->h[1][c] + k * box->h[2][c];
                     nearest = std::min(nearest, std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
                 }
-        (void)a;
         EXPECT_NEAR(nearest, d, 1e-9);
-        EXPECT_LE(cell_min_width(*box), d + 1e-9);
-        EXPECT_GT(cell_min_width(*box), 0.7 * d); // the parallelepiped's faces, not the polyhedron's
+        EXPECT_NEAR(cell_min_width(*box), box == &dod ? d / std::sqrt(2.0) : d * std::sqrt(2.0 / 3.0), 1e-9);
     }
     // a b c alpha beta gamma round trip, reduced cells as given.
     const PeriodicBox tri = triclinic_cell(zero3, 42, 40, 38, 80, 100, 75);
