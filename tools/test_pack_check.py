@@ -59,7 +59,8 @@ class Case:
         with open(self.out, "w") as f:
             f.write("HEADER\nREMARK test\n")
             if cryst is not None:
-                f.write("CRYST1%9.2f%9.2f%9.2f  90.00  90.00  90.00 P 1           1\n" % tuple(cryst))
+                cell = tuple(cryst) + (90.0, 90.0, 90.0)[len(cryst) - 3:]
+                f.write("CRYST1%9.2f%9.2f%9.2f%7.2f%7.2f%7.2f P 1           1\n" % cell[:6])
             serial = 0
             for imol, (names, resn, xyz) in enumerate(molecules, 1):
                 for n, c in zip(names, xyz):
@@ -213,6 +214,34 @@ class PackCheckTest(unittest.TestCase):
         self.assertFalse(r["cryst1_matches"])
         self.assertAlmostEqual(r["worst_constraint_penalty"], 0.25, places=5)
         self.assertIn("pbc", r["worst_constraint"]["constraint"])
+
+    def test_dodecahedron_clash_across_a_slanted_face(self):
+        # pbc dodecahedron 20: rows a = (20,0,0), b = (0,20,0), c = (10,10,14.142), centred at the
+        # origin. Two ions 0.98 c apart inside the cell are 0.04 |c| = 0.8 A apart at the image
+        # across the c faces (18.8 A as written).
+        inp = "tolerance 2.0\npbc dodecahedron 20\nstructure ion.pdb\n  number 2\nend structure\n"
+        a, b, c = np.array([20.0, 0, 0]), np.array([0, 20.0, 0]), np.array([10, 10, 20 / math.sqrt(2)])
+        o = -(a + b + c) / 2
+        p1 = o + 0.3 * a + 0.3 * b + 0.01 * c
+        mols = [([" NA "], "NA ", np.array([p1])), ([" NA "], "NA ", np.array([p1 + 0.96 * c]))]
+        rc, r, _ = Case(self.tmp.name, inp, mols, cryst=(20, 20, 20, 60, 60, 90)).run("--coord-slack", "0")
+        self.assertEqual(rc, 1)
+        self.assertAlmostEqual(r["min_distance"], 0.04 * 20, places=2)
+        self.assertTrue(r["cryst1_matches"])
+        self.assertEqual(r["worst_constraint_penalty"], 0.0)
+        # far apart: passes; a CRYST1 with the wrong angles does not
+        mols[1] = ([" NA "], "NA ", np.array([p1 + 0.5 * c]))
+        rc, r, _ = Case(self.tmp.name, inp, mols, cryst=(20, 20, 20, 60, 60, 90)).run("--coord-slack", "0")
+        self.assertEqual(rc, 0, r)
+        rc, r, _ = Case(self.tmp.name, inp, mols, cryst=(20, 20, 20)).run("--coord-slack", "0")
+        self.assertEqual(rc, 1)
+        self.assertFalse(r["cryst1_matches"])
+        # 0.05 of c below the cell: 0.05 x the c-face width (c_z = 14.142) beyond it, squared
+        mols[1] = ([" NA "], "NA ", np.array([p1 - 0.06 * c]))
+        rc, r, _ = Case(self.tmp.name, inp, mols, cryst=(20, 20, 20, 60, 60, 90)).run("--coord-slack", "0")
+        self.assertEqual(rc, 1)
+        self.assertAlmostEqual(r["worst_constraint_penalty"], (0.05 * 20 / math.sqrt(2)) ** 2, delta=2e-3)  # 3-decimal PDB
+        self.assertIn("periodic cell", r["worst_constraint"]["constraint"])
 
     def test_rounding_slack(self):
         inp = "tolerance 2.0\nstructure ion.pdb\n  number 2\n  inside sphere 0 0 0 20\nend structure\n"
