@@ -49,7 +49,7 @@ set(declash_engine_sources
   src/engine/random.cpp src/engine/scene.cpp src/engine/settings.cpp src/engine/simd.cpp src/engine/solver.cpp
   src/engine/springs.cpp)
 set(declash_io_sources
-  src/io/chunked_output.cpp src/io/mmcif_write.cpp src/io/number_text.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_mmcif_read.cpp src/io/pack_output.cpp
+  src/io/chunked_output.cpp src/io/gromacs.cpp src/io/mmcif_write.cpp src/io/number_text.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_mmcif_read.cpp src/io/pack_output.cpp
   src/io/structure_edit.cpp src/io/structure_read.cpp)
 set(declash_builders_sources
   src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp

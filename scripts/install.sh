@@ -16,6 +16,9 @@ packages=(
   libopenmm-plugins        # OpenMM's CPU platform, for the bilayer's MD-readiness test
   python3-gemmi python3-scipy python3-numpy   # the independent checker used by the tests
   packmol                  # Packmol 20.14: cli_pack_restart reads its restart files back (part c)
+  gromacs                  # GROMACS 2022 (and gromacs-data's charmm27.ff): the -o .gro/.top tests run
+                           # gmx grompp, pdb2gmx and mdrun (its own preprocessor: cpp, only
+                           # recommended, is not needed; the thread-MPI gmx needs no mpirun)
   gnuplot-nox              # declash bench --plot
   pybind11-dev python3-pybind11 python3-pytest  # the Python module (python/) and its tests
   libglfw3-dev libimgui-dev libepoxy-dev      # declash-view (GLFW, Dear ImGui 1.86, OpenGL loader)

@@ -76,6 +76,13 @@ foreach(case plain water protein asymmetric determinism bad_input)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_bilayer_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
 endforeach()
+# GROMACS output (tests/cli/gromacs_test.sh): grompp, pdb2gmx, a steepest-descent minimisation.
+# Exit 77 = skipped (GROMACS or its charmm27.ff absent, or mdrun cannot run on this CPU).
+foreach(case grompp pdb2gmx em bad_input)
+  add_test(NAME cli_gromacs_${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/gromacs_test.sh $<TARGET_FILE:declash> ${case})
+  set_tests_properties(cli_gromacs_${case} PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
+endforeach()
 add_test(NAME cli_bilayer_openmm
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_openmm.py $<TARGET_FILE:declash>)
 set_tests_properties(cli_bilayer_openmm PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)

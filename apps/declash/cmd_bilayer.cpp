@@ -28,7 +28,8 @@ int run_bilayer_command(BilayerOptions& o) {
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     BilayerJob& job = o.job;
     apply_bilayer_layout(o.layout, job.request);
-    check_distinct_outputs({job.output, o.report}, o.overwrite);
+    const bool gro = job.output.size() > 4 && job.output.compare(job.output.size() - 4, 4, ".gro") == 0;
+    check_distinct_outputs({job.output, gro ? bilayer_top_path(job.output, job.top_output) : std::string(), o.report}, o.overwrite);
     auto say = [&](const std::string& line) {
         if (!o.quiet) fmt::print(stderr, "{}\n", line);
     };
@@ -38,10 +39,14 @@ int run_bilayer_command(BilayerOptions& o) {
     progress.finish();
     const PackRun& r = br.run;
     if (!br.passed) check_output_path(r.target, true);
+    if (!br.passed && gro) check_output_path(br.top_target, true);
     const double before_write = elapsed();
     OutputBatch batch(br.passed ? o.overwrite : true, WriteSettings{job.solve.threads});
     if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
-    else batch.add_stream(r.target, [&](std::FILE* f) { br.write_pdb(f, batch.write_settings()); });
+    else if (r.format == "gro") {
+        batch.add_stream(r.target, [&](std::FILE* f) { br.write_gro(f, batch.write_settings()); });
+        batch.add_text(br.top_target, br.top_text());
+    } else batch.add_stream(r.target, [&](std::FILE* f) { br.write_pdb(f, batch.write_settings()); });
     if (!o.report.empty()) batch.add_text(o.report, br.report(elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const BilayerQuality& q = br.quality;
@@ -91,7 +96,9 @@ Subcommand add_bilayer_command(CLI::App& parent) {
     app->add_option("--gap", o->job.request.leaflet_gap, "Gap between the leaflets' mean chain ends (Å)")->capture_default_str();
     app->add_option("--head", o->job.request.head_atom, "Head atom name of the lipids [default: P]");
     app->add_option("--seed", o->job.request.seed, "Random seed")->capture_default_str();
-    app->add_option("-o,--output", o->job.output, "Output: .pdb (CRYST1, CONECT) or .cif (_cell); .gz compresses")->capture_default_str();
+    app->add_option("-o,--output", o->job.output, "Output: .pdb (CRYST1, CONECT), .cif (_cell, _struct_conn; .gz compresses either) or .gro (GROMACS, with a .top for charmm27)")->capture_default_str();
+    app->add_option("--top", o->job.top_output, "With -o OUT.gro: the GROMACS topology's path [default: OUT.top]");
+    app->add_option("--gromacs-top", o->job.gromacs_dir, "With -o OUT.gro: GROMACS's top directory holding charmm27.ff [default: $GMXLIB, else $GMXDATA/top, else /usr/share/gromacs/top]");
     app->add_option("--report", o->report, "Write a JSON report");
     app->add_option("--threads", o->job.solve.threads, "OpenMP threads (0 = all, or 1 below 50,000 atoms)")->capture_default_str();
     app->add_option("--max-iterations", o->job.solve.max_iterations, "Iteration cap (0: 20000)")->capture_default_str();

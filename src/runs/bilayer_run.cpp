@@ -30,7 +30,92 @@ void parse_size(const std::string& text, double& x, double& y) {
     y = sep == std::string::npos ? x : number(text.substr(sep + 1));
 }
 
+std::string upper_text(std::string s) {
+    for (char& c : s) c = char(std::toupper(static_cast<unsigned char>(c)));
+    return s;
+}
+
+// GROMACS output: per molecule type its species in charmm27's terms (lipids matched to the
+// lipids.rtp residue of their species by the bond graph; TIP3P water as SOL OW HW1 HW2; Na+ and
+// Cl- as ions.itp's NA and CL), each lipid residue's generated [ moleculetype ] once. Throws
+// std::runtime_error for what charmm27 cannot describe.
+void plan_gromacs(BilayerRun& br, const std::string& output, const std::string& gromacs_dir) {
+    const BilayerBuild& b = br.build;
+    const std::vector<PackStructureFile>& files = b.files;
+    const std::string ff_dir = gromacs_top_dir(gromacs_dir) + "/" + gromacs_forcefield + ".ff";
+    if (!std::filesystem::is_directory(ff_dir))
+        throw std::runtime_error(fmt::format("-o {}: GROMACS output needs the force field {}.ff of a GROMACS installation, not found at {} "
+                                             "(install GROMACS, e.g. Debian's gromacs-data, or give --gromacs-top DIR, or set GMXLIB / GMXDATA)",
+                                             output, gromacs_forcefield, ff_dir));
+    RtpFile rtp;
+    bool rtp_read = false;
+    std::map<std::string, uint32_t> species_index; // by moleculetype for water and ions, by residue for lipids
+    auto add = [&](GromacsSpecies sp, const std::string& key) {
+        auto [it, added] = species_index.emplace(key, uint32_t(br.gro_species.size()));
+        if (added) br.gro_species.push_back(std::move(sp));
+        return it->second;
+    };
+    br.gro_species_of_type.assign(files.size(), 0);
+    bool water = false, ions = false;
+    for (size_t t = 0; t < files.size(); ++t) {
+        const PackStructureFile& f = files[t];
+        const BilayerRole role = b.role.at(t);
+        const std::string what = fmt::format("'{}'", f.path);
+        if (role == BilayerRole::protein)
+            throw std::runtime_error(fmt::format("-o {}: proteins are not written to GROMACS topologies (write .pdb and prepare the protein with gmx pdb2gmx)", output));
+        if (role == BilayerRole::water) {
+            std::vector<uint32_t> o, h;
+            for (uint32_t a = 0; a < f.elements.size(); ++a) {
+                const std::string e = upper_text(f.elements[a]);
+                if (e == "O") o.push_back(a);
+                else if (e == "H") h.push_back(a);
+            }
+            if (o.size() != 1 || h.size() != 2 || f.elements.size() != 3)
+                throw std::runtime_error(fmt::format("-o {}: the water {} is not a 3-site water (O, H, H): charmm27's TIP3P (tip3p.itp) needs one", output, what));
+            br.gro_species_of_type[t] = add({"SOL", "SOL", {"OW", "HW1", "HW2"}, {o[0], h[0], h[1]}}, "SOL");
+            water = true;
+        } else if (role == BilayerRole::sodium || role == BilayerRole::chloride) {
+            const std::string name = role == BilayerRole::sodium ? "NA" : "CL";
+            if (f.elements.size() != 1 || upper_text(f.elements[0]) != name)
+                throw std::runtime_error(fmt::format("-o {}: the ion {} is not one {} atom", output, what, name));
+            br.gro_species_of_type[t] = add({name, name, {name}, {0}}, name);
+            ions = true;
+        } else {
+            if (!rtp_read) {
+                rtp = read_rtp(ff_dir + "/lipids.rtp", read_atomtype_masses(ff_dir + "/atomtypes.atp"));
+                rtp_read = true;
+            }
+            const std::string species = upper_text(b.species.at(t));
+            auto it = rtp.residues.find(species);
+            if (it == rtp.residues.end()) {
+                std::string known;
+                for (const auto& [name, r] : rtp.residues) known += (known.empty() ? "" : " ") + name;
+                throw std::runtime_error(fmt::format("-o {}: the lipid species {} has no entry in {}/lipids.rtp, so GROMACS cannot type it (its lipids: {})",
+                                                     output, b.species.at(t), ff_dir, known));
+            }
+            const RtpResidue& r = it->second;
+            GromacsSpecies sp{r.name, r.name, {}, match_to_rtp(r, f.elements, f.conect, fmt::format("-o {}: the {} lipid {}", output, b.species.at(t), what))};
+            for (const RtpAtom& a : r.atoms) sp.names.push_back(a.name);
+            if (!species_index.count(r.name)) br.gro_moleculetypes.push_back(format_moleculetype(r, rtp.types));
+            // Conformers of one species share the moleculetype, each with its own atom order.
+            const uint32_t k = uint32_t(br.gro_species.size());
+            species_index.emplace(r.name, k);
+            br.gro_species.push_back(std::move(sp));
+            br.gro_species_of_type[t] = k;
+        }
+    }
+    if (water) br.gro_includes.push_back("tip3p.itp");
+    if (ions) br.gro_includes.push_back("ions.itp");
+}
+
 } // namespace
+
+std::string bilayer_top_path(const std::string& output, const std::string& top) {
+    if (!top.empty()) return top;
+    std::filesystem::path p(output);
+    p.replace_extension(".top");
+    return p.string();
+}
 
 void apply_bilayer_layout(const BilayerLayout& o, BilayerRequest& rq) {
     if (!o.lipid.empty() && (!o.upper.empty() || !o.lower.empty()))
@@ -58,9 +143,19 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     std::string ext = job.output;
     if (ext.size() > 3 && ext.compare(ext.size() - 3, 3, ".gz") == 0) ext.resize(ext.size() - 3);
     ext = std::filesystem::path(ext).extension().string();
-    if (ext != ".pdb" && ext != ".cif" && ext != ".mmcif")
-        throw std::runtime_error("-o " + job.output + ": the output must end in .pdb or .cif (optionally .gz)");
+    if (ext != ".pdb" && ext != ".cif" && ext != ".mmcif" && ext != ".gro")
+        throw std::runtime_error("-o " + job.output + ": the output must end in .pdb, .cif (optionally .gz) or .gro");
+    const bool gro = ext == ".gro";
+    if (gro && job.output.size() > 3 && job.output.compare(job.output.size() - 3, 3, ".gz") == 0)
+        throw std::runtime_error("-o " + job.output + ": GROMACS reads .gro uncompressed: write OUT.gro");
+    if (!gro && !job.top_output.empty()) throw std::runtime_error("--top goes with -o OUT.gro");
+    if (gro && !job.request.proteins.empty())
+        throw std::runtime_error(fmt::format("-o {}: proteins are not written to GROMACS topologies (write .pdb and prepare the protein with gmx pdb2gmx)", job.output));
     br.build = build_bilayer(job.request);
+    if (gro) {
+        plan_gromacs(br, job.output, job.gromacs_dir);
+        br.top_output = bilayer_top_path(job.output, job.top_output);
+    }
     BilayerBuild& b = br.build;
     for (const std::string& n : b.notes) tell("note: " + n);
     PackRun& r = br.run;
@@ -68,7 +163,7 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     r.files = std::move(b.files);
     r.pack = std::move(b.pack);
     r.output = job.output;
-    r.format = ext == ".pdb" ? "pdb" : "mmcif";
+    r.format = ext == ".pdb" ? "pdb" : gro ? "gro" : "mmcif";
     r.target = r.output;
     r.seed = job.request.seed;
     r.molecules_requested = r.pack.scene.molecules.size();
@@ -81,6 +176,9 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     solve_pack_run(r, job.solve, say, progress, [&](SolverSettings& s) {
         s.leeway_position = float(job.request.leeway);
         s.leeway_angle = float(job.request.leeway_angle);
+        // A .gro holds 0.01 Å: the clearance for that rounding instead of the PDB's 0.001 Å
+        // (each coordinate moves at most 0.005 Å, a distance at most 2 * sqrt(3) * 0.005).
+        if (gro) s.contact_distance += float(gro_rounding_clearance - pack_rounding_clearance);
     }, [&](Scene& scene) {
         // Water and ions were packed in one slab through the periodic boundary: molecules whose
         // centroid lies beyond the box's top go back by a box height (the same periodic model),
@@ -111,6 +209,7 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     // grooves of the protein's surface; contacts with the protein are in Packmol's test.)
     br.passed = r.check.passed && br.quality.water_atoms_in_core == 0;
     r.target = br.passed ? r.output : r.output + "_FORCED";
+    if (gro) br.top_target = br.passed ? br.top_output : br.top_output + "_FORCED";
     r.title = fmt::format("Built with declash bilayer ({:g} x {:g} A, {} lipids)", b.box[0], b.box[1], b.lipids[0] + b.lipids[1]);
 }
 
@@ -118,6 +217,26 @@ void BilayerRun::write_pdb(std::FILE* out, const WriteSettings& settings) const 
     std::vector<uint32_t> segment;
     for (BilayerRole r : build.role) segment.push_back(uint32_t(r));
     write_md_pdb(out, run.input, run.pack, run.files, segment, run.x.data(), run.y.data(), run.z.data(), run.title, settings);
+}
+
+void BilayerRun::write_gro(std::FILE* out, const WriteSettings& settings) const {
+    const Scene& scene = run.pack.scene;
+    std::vector<uint32_t> species_of(scene.molecules.size()), offset(scene.molecules.size());
+    uint32_t atoms = 0;
+    for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        species_of[m] = gro_species_of_type.at(scene.molecules[m].type);
+        offset[m] = atoms;
+        atoms += uint32_t(scene.types[scene.molecules[m].type].atoms.size());
+    }
+    const double box[3] = {run.input.pbc_hi[0] - run.input.pbc_lo[0], run.input.pbc_hi[1] - run.input.pbc_lo[1],
+                           run.input.pbc_hi[2] - run.input.pbc_lo[2]};
+    ::declash::write_gro(out, gro_species, species_of, offset, run.x.data(), run.y.data(), run.z.data(), box, run.title, settings);
+}
+
+std::string BilayerRun::top_text() const {
+    std::vector<uint32_t> species_of;
+    for (const Molecule& m : run.pack.scene.molecules) species_of.push_back(gro_species_of_type.at(m.type));
+    return format_top(gromacs_forcefield, gro_moleculetypes, gro_includes, gro_species, species_of, run.title);
 }
 
 nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {

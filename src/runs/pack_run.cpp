@@ -307,9 +307,15 @@ void PackRun::take_coordinates() {
     const size_t n = fx.size();
     x.resize(n); y.resize(n); z.resize(n);
     for (size_t i = 0; i < n; ++i) {
-        x[i] = pdb_rounding ? round_to_pdb(fx[i]) : fx[i];
-        y[i] = pdb_rounding ? round_to_pdb(fy[i]) : fy[i];
-        z[i] = pdb_rounding ? round_to_pdb(fz[i]) : fz[i];
+        if (format == "gro") { // declash bilayer -o .gro: 0.001 nm
+            x[i] = round_to_gro(fx[i]);
+            y[i] = round_to_gro(fy[i]);
+            z[i] = round_to_gro(fz[i]);
+        } else {
+            x[i] = pdb_rounding ? round_to_pdb(fx[i]) : fx[i];
+            y[i] = pdb_rounding ? round_to_pdb(fy[i]) : fy[i];
+            z[i] = pdb_rounding ? round_to_pdb(fz[i]) : fz[i];
+        }
         fx[i] = float(x[i]); fy[i] = float(y[i]); fz[i] = float(z[i]);
     }
 }

@@ -23,6 +23,7 @@
 #include "declash/runs/iteration_log.hpp"
 #include "declash/runs/pack_solve.hpp"
 #include "declash/engine/solver.hpp"
+#include "declash/io/gromacs.hpp"
 #include "declash/io/structure_edit.hpp"
 #include "declash/builders/vesicle.hpp"
 
@@ -250,7 +251,9 @@ void solve_pack_run(PackRun& run, const PackJob& job, const std::function<void(c
 // ---- bilayer (planar periodic membranes) -----------------------------------------------------
 struct BilayerJob {
     BilayerRequest request;
-    std::string output = "bilayer.pdb"; // .pdb (CRYST1, CONECT) or .cif (_cell)
+    std::string output = "bilayer.pdb"; // .pdb (CRYST1, CONECT), .cif (_cell) or .gro (with a .top)
+    std::string top_output;             // .gro: the topology's path (empty: the output's, .top)
+    std::string gromacs_dir;            // .gro: GROMACS's top directory (empty: gromacs_top_dir)
     // The solver run's options, as pack's (threads, iteration cap, stall, pose trials,
     // remove_unresolved); its text, input and output fields are unused.
     PackJob solve;
@@ -274,7 +277,19 @@ struct BilayerRun {
     nlohmann::json report(double format_seconds, double seconds) const;
     // The PDB (write_md_pdb: chains per part, CONECT); mmCIF: OutputBatch::add_scene_mmcif.
     void write_pdb(std::FILE* out, const WriteSettings& settings = {}) const;
+    // GROMACS (-o .gro): per molecule type its species (gro_species_of_type), the lipids'
+    // [ moleculetype ]s generated from charmm27.ff's lipids.rtp, the includes (water, ions).
+    std::string top_output, top_target;  // the .top path, and where it goes (+ _FORCED)
+    std::vector<GromacsSpecies> gro_species;
+    std::vector<uint32_t> gro_species_of_type;
+    std::vector<std::string> gro_moleculetypes, gro_includes;
+    void write_gro(std::FILE* out, const WriteSettings& settings = {}) const;
+    std::string top_text() const;
 };
+// The force field of GROMACS output.
+inline constexpr const char* gromacs_forcefield = "charmm27";
+// The .top path of -o OUT.gro: `top` if given, else OUT with .top for .gro.
+std::string bilayer_top_path(const std::string& output, const std::string& top);
 // Builds, solves, rounds and checks. Throws std::runtime_error on bad input (nothing written).
 void run_bilayer_job(BilayerRun& run, const BilayerJob& job, const std::function<void(const std::string&)>& say,
                      const ProgressCallback& progress);
