@@ -7,6 +7,7 @@ add_executable(declash_tests
   test_cell_grid.cpp
   test_constraints.cpp
   test_contacts.cpp
+  test_gromacs.cpp
   test_io.cpp
   test_iteration_log.cpp
   test_lipid_mix.cpp
@@ -83,6 +84,9 @@ foreach(case grompp pdb2gmx em bad_input)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/gromacs_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_gromacs_${case} PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
+add_test(NAME cli_bilayer_mmcif_openmm
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_mmcif_openmm.py $<TARGET_FILE:declash>)
+set_tests_properties(cli_bilayer_mmcif_openmm PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
 add_test(NAME cli_bilayer_openmm
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_openmm.py $<TARGET_FILE:declash>)
 set_tests_properties(cli_bilayer_openmm PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)

@@ -42,7 +42,8 @@ int run_bilayer_command(BilayerOptions& o) {
     if (!br.passed && gro) check_output_path(br.top_target, true);
     const double before_write = elapsed();
     OutputBatch batch(br.passed ? o.overwrite : true, WriteSettings{job.solve.threads});
-    if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
+    const auto bonds = r.format == "mmcif" ? br.bonds_per_type() : std::vector<std::vector<std::pair<uint32_t, uint32_t>>>{};
+    if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(), &bonds);
     else if (r.format == "gro") {
         batch.add_stream(r.target, [&](std::FILE* f) { br.write_gro(f, batch.write_settings()); });
         batch.add_text(br.top_target, br.top_text());

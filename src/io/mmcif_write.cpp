@@ -339,7 +339,8 @@ const char* const atom_site_tags =
 // subchain being chain name + residue number, coordinates by gemmi::to_str (put_cif_float), names
 // quoted by gemmi::cif::quote; each row starts with its newline, and one ends the loop.
 void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& title,
-                       const float* x, const float* y, const float* z, const WriteSettings& settings) {
+                       const float* x, const float* y, const float* z, const WriteSettings& settings,
+                       const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds) {
     const MmcifLayout L = mmcif_layout(scene);
     std::string before, after;
     mmcif_header(scene, title, L, before, after);
@@ -416,6 +417,47 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
         }
     });
     put_text(out, "\n");
+    if (!bonds) return;
+    // _struct_conn: partners by label_asym_id (the subchain), label_seq_id (the residue number,
+    // as auth_seq_id: OpenMM's PDBxFile looks partners up by those) and atom name.
+    std::vector<size_t> bond_base(molecules + 1, 0);
+    for (size_t m = 0; m < molecules; ++m) {
+        const uint32_t t = scene.molecules[m].type;
+        bond_base[m + 1] = bond_base[m] + (t < bonds->size() ? (*bonds)[t].size() : 0);
+    }
+    if (bond_base[molecules] == 0) return;
+    std::vector<std::vector<std::string>> quoted(scene.types.size()); // per type: its atoms' names, quoted
+    std::vector<std::string> comp(scene.types.size());
+    for (size_t t = 0; t < scene.types.size() && t < bonds->size(); ++t) {
+        if ((*bonds)[t].empty()) continue;
+        comp[t] = gemmi::cif::quote(scene.types[t].name);
+        for (const BodyAtom& a : scene.types[t].atoms) quoted[t].push_back(gemmi::cif::quote(a.name));
+    }
+    put_text(out, "\nloop_\n_struct_conn.id\n_struct_conn.conn_type_id\n_struct_conn.ptnr1_label_asym_id"
+                  "\n_struct_conn.ptnr1_label_comp_id\n_struct_conn.ptnr1_label_seq_id\n_struct_conn.ptnr1_label_atom_id"
+                  "\n_struct_conn.pdbx_ptnr1_label_alt_id\n_struct_conn.ptnr1_symmetry\n_struct_conn.ptnr2_label_asym_id"
+                  "\n_struct_conn.ptnr2_label_comp_id\n_struct_conn.ptnr2_label_seq_id\n_struct_conn.ptnr2_label_atom_id"
+                  "\n_struct_conn.pdbx_ptnr2_label_alt_id\n_struct_conn.ptnr2_symmetry\n");
+    write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
+        for (size_t m = c * chunk; m < std::min(molecules, (c + 1) * chunk); ++m) {
+            const uint32_t t = scene.molecules[m].type;
+            if (bond_base[m + 1] == bond_base[m]) continue;
+            const std::string resnum = std::to_string(m % residues_per_chain + 1);
+            const std::string partner = mmcif_chain_name(m / residues_per_chain) + resnum + ' ' + comp[t] + ' ' + resnum + ' ';
+            const auto& list = (*bonds)[t];
+            for (size_t b = 0; b < list.size(); ++b) {
+                text += "covale";
+                text += std::to_string(bond_base[m] + b + 1);
+                text += " covale ";
+                text += partner;
+                text += quoted[t].at(list[b].first);
+                text += " ? 1_555 ";
+                text += partner;
+                text += quoted[t].at(list[b].second);
+                text += " ? 1_555\n";
+            }
+        }
+    });
 }
 
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
@@ -428,9 +470,10 @@ std::string scene_mmcif_text(const Scene& scene, const std::string& title, const
 // A member of OutputBatch (output_files.hpp) defined here, where the mmCIF text is made.
 void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
                                   const std::string& title, const float* x, const float* y,
-                                  const float* z) {
+                                  const float* z,
+                                  const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds) {
     const WriteSettings settings = write_;
-    add_stream(path, [&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings); });
+    add_stream(path, [&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings, bonds); });
 }
 
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title) {

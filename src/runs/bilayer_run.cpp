@@ -1,6 +1,7 @@
 // The work of `declash bilayer` as a library call (see runs.hpp): build_bilayer, then the pack
 // run (solver, written coordinates, Packmol's test), then the model's quality on the written
 // coordinates.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -231,6 +232,19 @@ void BilayerRun::write_gro(std::FILE* out, const WriteSettings& settings) const 
     const double box[3] = {run.input.pbc_hi[0] - run.input.pbc_lo[0], run.input.pbc_hi[1] - run.input.pbc_lo[1],
                            run.input.pbc_hi[2] - run.input.pbc_lo[2]};
     ::declash::write_gro(out, gro_species, species_of, offset, run.x.data(), run.y.data(), run.z.data(), box, run.title, settings);
+}
+
+std::vector<std::vector<std::pair<uint32_t, uint32_t>>> BilayerRun::bonds_per_type() const {
+    std::vector<std::vector<std::pair<uint32_t, uint32_t>>> bonds(run.files.size());
+    for (size_t t = 0; t < run.files.size(); ++t) {
+        const PackStructureFile& f = run.files[t];
+        for (uint32_t a = 0; a < f.conect.size(); ++a)
+            for (uint32_t b : f.conect[a])
+                if (a < b) bonds[t].emplace_back(a, b);
+        std::sort(bonds[t].begin(), bonds[t].end());
+        bonds[t].erase(std::unique(bonds[t].begin(), bonds[t].end()), bonds[t].end());
+    }
+    return bonds;
 }
 
 std::string BilayerRun::top_text() const {

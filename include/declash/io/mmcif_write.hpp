@@ -4,8 +4,10 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "declash/engine/scene.hpp"
@@ -49,9 +51,14 @@ std::string mmcif_element_symbol(const std::string& symbol);
 // are formatted in chunks of settings.chunk_atoms by settings.threads threads. Memory: the
 // header, a few bytes per molecule type's atom, and one chunk of text per thread. Throws
 // std::runtime_error when a write fails.
+// With `bonds` (per molecule type: pairs of its atoms, 0-based), a _struct_conn loop follows
+// with a covale row per bond of every molecule, partners by label_asym_id (the subchain),
+// label_comp_id, label_seq_id (the residue number, as auth_seq_id) and atom name, as OpenMM's
+// PDBxFile reads them; without bonds or with none the text is as before.
 void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& title,
                        const float* x, const float* y, const float* z,
-                       const WriteSettings& settings = {});
+                       const WriteSettings& settings = {},
+                       const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr);
 
 // The same text in memory.
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,

@@ -3,9 +3,11 @@
 // publishes them together (src/io/output_files.cpp; add_scene_mmcif in src/io/mmcif_write.cpp).
 #pragma once
 
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "declash/engine/scene.hpp"
@@ -41,8 +43,10 @@ public:
     // original atom names and elements, and exactly the given world coordinates (per atom in
     // molecule order, e.g. the ones the solver verified). Streamed by write_scene_mmcif
     // (mmcif_write.hpp) with write_settings().
+    // With `bonds` (per molecule type, kept alive until publish): a _struct_conn loop of them.
     void add_scene_mmcif(const std::string& path, const Scene& scene, const std::string& title,
-                         const float* x, const float* y, const float* z);
+                         const float* x, const float* y, const float* z,
+                         const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr);
     void publish();
     const WriteSettings& write_settings() const { return write_; }
 

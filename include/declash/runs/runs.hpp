@@ -284,6 +284,9 @@ struct BilayerRun {
     std::vector<uint32_t> gro_species_of_type;
     std::vector<std::string> gro_moleculetypes, gro_includes;
     void write_gro(std::FILE* out, const WriteSettings& settings = {}) const;
+    // The bonds of each molecule type (its structure file's CONECT, a < b) for the mmCIF's
+    // _struct_conn.
+    std::vector<std::vector<std::pair<uint32_t, uint32_t>>> bonds_per_type() const;
     std::string top_text() const;
 };
 // The force field of GROMACS output.
