@@ -657,6 +657,8 @@ py::tuple bilayer(const py::dict& keywords) {
         throw py::value_error(keyword_names(e.what()));
     }
     if (!output.empty()) job.output = output; // else the default's format (.pdb), not written
+    if (output.size() > 4 && output.compare(output.size() - 4, 4, ".gro") == 0)
+        throw py::value_error("output=" + output + ": GROMACS .gro + .top are written by the command line (declash bilayer -o OUT.gro), not by the module yet");
     check_distinct_outputs({output, report}, overwrite);
     std::string rendered, format;
     nlohmann::json j;
@@ -672,8 +674,10 @@ py::tuple bilayer(const py::dict& keywords) {
         format = r.format;
         const WriteSettings settings{job.solve.threads};
         if (r.format == "mmcif") {
-            rendered = scene_mmcif_text(r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(),
-                                        MmcifRows::fast, settings);
+            const auto bonds = br.bonds_per_type(); // _struct_conn, as the command line writes
+            rendered = render_text([&](std::FILE* f) {
+                write_scene_mmcif(f, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(), settings, &bonds);
+            });
         } else {
             rendered = render_text([&](std::FILE* f) { br.write_pdb(f, settings); });
         }

@@ -330,8 +330,10 @@ def test_bilayer_bad_input(tmp_path, monkeypatch):
     ]:
         with pytest.raises(ValueError, match=message):
             declash.bilayer(**kwargs)
-    with pytest.raises(RuntimeError, match="output .*must end in .pdb or .cif"):
+    with pytest.raises(RuntimeError, match="output .*must end in .pdb, .cif"):
         declash.bilayer(size=40, output=tmp_path / "b.txt")
+    with pytest.raises(ValueError, match="written by the command line"):
+        declash.bilayer(size=40, output=tmp_path / "b.gro")
     with pytest.raises(TypeError, match="seed"):
         declash.bilayer(size=40, seed="one")
     assert not list(tmp_path.iterdir())  # nothing written

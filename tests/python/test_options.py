@@ -21,7 +21,9 @@ CLI_ONLY = {
     "resolve": {"quiet": "progress printing"},
     "check": {},
     "pack": {"quiet": "progress and notes printing"},
-    "bilayer": {"quiet": "progress and notes printing"},
+    "bilayer": {"quiet": "progress and notes printing",
+                "top": "GROMACS output (-o OUT.gro) is written by the command line only",
+                "gromacs_top": "GROMACS output (-o OUT.gro) is written by the command line only"},
 }
 PYTHON_ONLY = {
     "vesicle": {"return_report": "chooses the return value"},
