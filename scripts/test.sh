@@ -15,7 +15,7 @@ start=$SECONDS
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release "${launcher[@]}"
 cmake --build build -j"$jobs"
 built=$SECONDS
-(cd build && ctest --output-on-failure -j"$jobs")
+(cd build && ctest --output-on-failure -j"$jobs" -LE manual) # manual: tests/CMakeLists.txt
 echo "release stage: build $((built - start)) s, tests $((SECONDS - built)) s"
 
 asan_start=$SECONDS

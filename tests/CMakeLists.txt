@@ -80,11 +80,15 @@ foreach(case plain water protein asymmetric determinism bad_input)
 endforeach()
 # GROMACS output (tests/cli/gromacs_test.sh): grompp, pdb2gmx, a steepest-descent minimisation.
 # Exit 77 = skipped (GROMACS or its charmm27.ff absent, or mdrun cannot run on this CPU).
+# The minimisation (em) is labelled `manual`, which scripts/test.sh leaves out: Debian's mdrun
+# needs the rdtscp instruction, which the development machine's CPU does not offer, so it has
+# never run to its end here and its verdict is unknown (docs/bilayer.md); `ctest -L manual` runs it.
 foreach(case grompp pdb2gmx em bad_input)
   add_test(NAME cli_gromacs_${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/gromacs_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_gromacs_${case} PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
+set_tests_properties(cli_gromacs_em PROPERTIES LABELS manual)
 add_test(NAME cli_bilayer_mmcif_openmm
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_mmcif_openmm.py $<TARGET_FILE:declash>)
 set_tests_properties(cli_bilayer_mmcif_openmm PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
