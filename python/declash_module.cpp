@@ -558,6 +558,7 @@ py::object check(const std::string& path, const std::string& input_label, const 
     k.get("top", job.top);
     k.get("threads", job.threads);
     check_threads(job.threads);
+    k.get("periodic", job.periodic);
     k.get("report", report);
     k.get("overwrite", overwrite);
     k.done();

@@ -207,12 +207,13 @@ def bilayer(size: Union[None, str, float, Tuple[float, float]] = None, lipid: Op
 
 def check(structure_or_path, radii: str = "uniform", rigid: str = "residue",
           tolerance: Optional[float] = None, *, radius_scale: float = 1.0, top: int = 10, threads: int = 0,
-          report: Optional[str] = None, overwrite: bool = False) -> Dict[str, Any]:
+          periodic: bool = False, report: Optional[str] = None, overwrite: bool = False) -> Dict[str, Any]:
     """Count clashes between residues (or chains) of a structure (declash check).
 
     radii: "uniform" (one clash distance, tolerance default 2.0 Å) or "vdw" (clash when
     d < r1 + r2 - tolerance, default 0.4 Å, Bondi radii x radius_scale); rigid: "residue" or
-    "chain". Returns the CLI's JSON report as a dict (clash_pairs, min_distance, closest_pairs,
+    "chain"; periodic: distances at the minimum image in the file's unit cell (any angles).
+    Returns the CLI's JSON report as a dict (clash_pairs, min_distance, closest_pairs,
     clashscore, ...); report: also write it to this file.
     """
     keywords = _keywords(locals(), "structure_or_path")

@@ -41,8 +41,8 @@ def bilayer(size: Union[None, str, float, Tuple[float, float]] = ..., lipid: Opt
     """(gemmi.Structure of the bilayer, the CLI's bilayer report as a dict)."""
 
 def check(structure_or_path: Any, radii: str = ..., rigid: str = ..., tolerance: Optional[float] = ..., *,
-          radius_scale: float = ..., top: int = ..., threads: int = ..., report: Optional[_Path] = ...,
-          overwrite: bool = ...) -> Dict[str, Any]:
+          radius_scale: float = ..., top: int = ..., threads: int = ..., periodic: bool = ...,
+          report: Optional[_Path] = ..., overwrite: bool = ...) -> Dict[str, Any]:
     """The CLI's check report as a dict."""
 
 def neighbours(points: npt.ArrayLike, radius: float, groups: Optional[npt.ArrayLike] = ...,
