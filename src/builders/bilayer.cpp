@@ -908,10 +908,7 @@ private:
 
     // One slab of water and ions from the upper surface through the periodic boundary to the
     // lower one (z in [water_from, box - water_from] before they are wrapped back): no wall
-    // where the two sides meet, so no layer missing there. The slab is bounded by its two planes
-    // only, so it has no wall at the lateral periodic boundary either (an `inside box` there
-    // left the oxygens' x profile at 177 / 342 in the first / last of 20 bins, ~230 elsewhere);
-    // its molecules start in the box.
+    // where the two sides meet, so no layer missing there.
     void add_slab_structure(const PackStructureFile& f, uint64_t number, BilayerRole role, char chain) {
         if (number == 0) return;
         PackStructure st;
@@ -921,16 +918,13 @@ private:
         st.resnumbers = 3;
         st.chain = chain;
         st.jitter = 0.5; // a liquid, not the lattice's layers
-        Constraint over, below;
-        over.shape = below.shape = ConstraintShape::plane;
-        over.p[2] = below.p[2] = 1; // the normal z
-        over.p[3] = b.water_from;
-        below.p[3] = (z_hi - z_lo) - b.water_from;
-        below.outside = true;
-        st.constraints.push_back({over, {}});
-        st.constraints.push_back({below, {}});
-        const double start[6] = {0, 0, b.water_from, lx, ly, (z_hi - z_lo) - b.water_from};
-        std::copy(start, start + 6, st.start_box);
+        Constraint box;
+        box.shape = ConstraintShape::box;
+        box.p[0] = 0; box.p[1] = 0;
+        box.p[3] = lx; box.p[4] = ly;
+        box.p[2] = b.water_from;
+        box.p[5] = (z_hi - z_lo) - b.water_from;
+        st.constraints.push_back({box, {}});
         add_structure(st, f, role, nullptr, "", {});
     }
 

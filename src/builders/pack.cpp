@@ -379,10 +379,6 @@ private:
                 else box.intersect(lo - Vec3(reach), hi + Vec3(reach));
             }
         }
-        if (st0.has_start_box()) {
-            const double* b = st0.start_box;
-            box.intersect(Vec3(float(b[0]), float(b[1]), float(b[2])), Vec3(float(b[3]), float(b[4]), float(b[5])));
-        }
         if (!box.bounded) {
             if (!any_bounded)
                 throw PackInputError(st0.line, "this structure's region is unbounded (only planes or 'outside' regions) and nothing else in the input bounds it: add an 'inside box' or 'pbc'");

@@ -184,7 +184,7 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
         // Water and ions were packed in one slab through the periodic boundary: molecules whose
         // centroid lies beyond the box's top go back by a box height (the same periodic model),
         // and their region becomes the same slab in the box's frame: |z| >= water_from, inside
-        // the box along z (with 1.5 Å for the atoms of a molecule whose centroid is inside).
+        // the box (with 1.5 Å for the atoms of a molecule whose centroid is inside).
         const float lo = float(r.input.pbc_lo[2]), hi = float(r.input.pbc_hi[2]), height = hi - lo;
         for (Molecule& m : scene.molecules) {
             if (m.position.z >= hi) m.position.z -= height;
@@ -195,7 +195,7 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
             if (role != BilayerRole::water && role != BilayerRole::sodium && role != BilayerRole::chloride) continue;
             Constraint inside, core;
             inside.shape = core.shape = ConstraintShape::box;
-            const double in_box[6] = {-1e6, -1e6, lo - 1.5, 1e6, 1e6, hi + 1.5}; // periodic in x and y: no wall
+            const double in_box[6] = {0, 0, lo - 1.5, r.input.pbc_hi[0], r.input.pbc_hi[1], hi + 1.5};
             const double core_box[6] = {-1e6, -1e6, -b.water_from, 1e6, 1e6, b.water_from};
             for (int k = 0; k < 6; ++k) {
                 inside.p[k] = in_box[k];

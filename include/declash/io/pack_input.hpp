@@ -59,10 +59,6 @@ struct PackStructure {
                                      // (the molecules may straddle the periodic boundary)
     double jitter = 0.1;             // random offset of each start point, in lattice spacings
                                      // (larger: fewer layers left in a liquid, more to resolve)
-    // The box the molecules start in (x y z min, then max, Å) when the region itself is wider
-    // (a slab bounded by planes only, periodic in the plane); all zero: the region's bounds.
-    double start_box[6] = {0, 0, 0, 0, 0, 0};
-    bool has_start_box() const { return start_box[3] > start_box[0] && start_box[4] > start_box[1] && start_box[5] > start_box[2]; }
 };
 
 struct PackInput {
