@@ -444,11 +444,7 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
         comp[t] = gemmi::cif::quote(scene.types[t].name);
         for (const BodyAtom& a : scene.types[t].atoms) quoted[t].push_back(gemmi::cif::quote(a.name));
     }
-    put_text(out, "\nloop_\n_struct_conn.id\n_struct_conn.conn_type_id\n_struct_conn.ptnr1_label_asym_id"
-                  "\n_struct_conn.ptnr1_label_comp_id\n_struct_conn.ptnr1_label_seq_id\n_struct_conn.ptnr1_label_atom_id"
-                  "\n_struct_conn.pdbx_ptnr1_label_alt_id\n_struct_conn.ptnr1_symmetry\n_struct_conn.ptnr2_label_asym_id"
-                  "\n_struct_conn.ptnr2_label_comp_id\n_struct_conn.ptnr2_label_seq_id\n_struct_conn.ptnr2_label_atom_id"
-                  "\n_struct_conn.pdbx_ptnr2_label_alt_id\n_struct_conn.ptnr2_symmetry\n");
+    put_text(out, struct_conn_loop_header);
     write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
         for (size_t m = c * chunk; m < std::min(molecules, (c + 1) * chunk); ++m) {
             const uint32_t t = scene.molecules[m].type;

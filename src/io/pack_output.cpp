@@ -638,11 +638,7 @@ void write_pack_mmcif(std::FILE* out, const PackInput& in, const PackScene& pack
     });
     put(out, "\n");
     if (bonds == 0) return;
-    put(out, "\nloop_\n_struct_conn.id\n_struct_conn.conn_type_id\n_struct_conn.ptnr1_label_asym_id"
-             "\n_struct_conn.ptnr1_label_comp_id\n_struct_conn.ptnr1_label_seq_id\n_struct_conn.ptnr1_label_atom_id"
-             "\n_struct_conn.pdbx_ptnr1_label_alt_id\n_struct_conn.ptnr1_symmetry\n_struct_conn.ptnr2_label_asym_id"
-             "\n_struct_conn.ptnr2_label_comp_id\n_struct_conn.ptnr2_label_seq_id\n_struct_conn.ptnr2_label_atom_id"
-             "\n_struct_conn.pdbx_ptnr2_label_alt_id\n_struct_conn.ptnr2_symmetry\n");
+    put(out, struct_conn_loop_header);
     write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
         for (size_t m = c * chunk; m < std::min(molecules, (c + 1) * chunk); ++m) {
             const MmcifStructureLayout& L = layout[pack.structure_of[m]];

@@ -23,6 +23,14 @@ enum class MmcifRows { fast, gemmi };
 // two letters, three, ...; never a digit, so chain name + residue number is a unique subchain id.
 std::string mmcif_chain_name(size_t index);
 
+// The head of the _struct_conn loop both mmCIF writers (scene and pack) put before their rows.
+inline constexpr const char* struct_conn_loop_header =
+    "\nloop_\n_struct_conn.id\n_struct_conn.conn_type_id\n_struct_conn.ptnr1_label_asym_id"
+    "\n_struct_conn.ptnr1_label_comp_id\n_struct_conn.ptnr1_label_seq_id\n_struct_conn.ptnr1_label_atom_id"
+    "\n_struct_conn.pdbx_ptnr1_label_alt_id\n_struct_conn.ptnr1_symmetry\n_struct_conn.ptnr2_label_asym_id"
+    "\n_struct_conn.ptnr2_label_comp_id\n_struct_conn.ptnr2_label_seq_id\n_struct_conn.ptnr2_label_atom_id"
+    "\n_struct_conn.pdbx_ptnr2_label_alt_id\n_struct_conn.ptnr2_symmetry\n";
+
 // The header of declash's mmCIF files, by gemmi's document writer (entry, one non-polymer entity
 // per residue name with ids "1", "2", ..., struct title, chem_comp, atom_type of the elements,
 // the cell and symmetry P 1 of a periodic box), with a _struct_asym loop whose rows the caller
