@@ -14,6 +14,11 @@ object:
   water_density                [upper, lower]: water mass whose O lies in |z - mid| >= FROM (the
                                --water-from argument) over the slab's volume less that of the
                                lipid and protein atoms there (their mass / 1.35 g/cm^3)
+  bulk_density                 [upper, lower]: water mass whose O lies beyond the bulk start of
+                               that side (the 99.9th percentile of the lipid and protein atoms'
+                               heights there) up to half the cell's height, over that volume
+  bulk_slab_density            [upper, lower]: the same in whole 2 Å slabs from the bulk start
+                               outward (the slab nearest the lipids first)
   protein_atoms                atoms of residues that are neither lipid, water nor ion
   lipid_atoms_near_protein     lipid atoms closer than --tolerance to a protein atom (periodic)
   solvent_atoms_near_protein   water and ion atoms closer than --tolerance to a protein atom
@@ -126,6 +131,21 @@ def main():
             free = area * (half - args.water_from) - solute
             dens.append(float(w * 18.015 * 1e24 / AVOGADRO / free))
         out["water_density"] = dens
+    if water_o:
+        h, sz = dz(water_o), dz(solute_z)
+        half = box[2] / 2
+        mass = 18.015 * 1e24 / AVOGADRO  # g per water, times 1e24 (so over Å^3: g/cm^3)
+        bulk, slabs = [], []
+        for sign in (1, -1):
+            side = sign * sz[sign * sz > 0]
+            start = float(np.percentile(side, 99.9)) if side.size else 0.0
+            w = sign * h
+            bulk.append(float(np.count_nonzero((w >= start) & (w < half)) * mass / (area * (half - start)))
+                        if half > start else None)
+            edges = np.arange(start, half - 2.0 + 1e-9, 2.0)
+            slabs.append([float(np.count_nonzero((w >= e) & (w < e + 2.0)) * mass / (area * 2.0)) for e in edges])
+        out["bulk_density"] = bulk
+        out["bulk_slab_density"] = slabs
     out["protein_atoms"] = len(protein_xyz)
     near = 0
     if protein_xyz:

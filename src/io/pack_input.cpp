@@ -683,8 +683,15 @@ PackStructureFile read_pack_structure(const std::string& path, const std::string
                 try {
                     s.cell[0] = std::stod(raw.substr(6, 9));
                     s.cell[1] = std::stod(raw.substr(15, 9));
+                    if (raw.size() >= 54) {
+                        s.cell[2] = std::stod(raw.substr(24, 9));
+                        s.cell_orthogonal = std::abs(std::stod(raw.substr(33, 7)) - 90) < 1e-3 &&
+                                            std::abs(std::stod(raw.substr(40, 7)) - 90) < 1e-3 &&
+                                            std::abs(std::stod(raw.substr(47, 7)) - 90) < 1e-3;
+                    }
                 } catch (...) {
-                    s.cell[0] = s.cell[1] = 0;
+                    s.cell[0] = s.cell[1] = s.cell[2] = 0;
+                    s.cell_orthogonal = false;
                 }
             }
             if (rec.rfind("ATOM", 0) == 0 || rec == "HETATM") {

@@ -122,6 +122,8 @@ PackStructureFile read_pack_mmcif(const std::string& path, int line, bool read_c
     if (st.cell.is_crystal()) {
         s.cell[0] = st.cell.a;
         s.cell[1] = st.cell.b;
+        s.cell[2] = st.cell.c;
+        s.cell_orthogonal = st.cell.is_crystal() && st.cell.alpha == 90 && st.cell.beta == 90 && st.cell.gamma == 90;
     }
     // Covalent bonds (_struct_conn covale and disulf), both ways, as CONECT records hold them.
     if (read_conect) {

@@ -202,7 +202,9 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
             if (role != BilayerRole::water && role != BilayerRole::sodium && role != BilayerRole::chloride) continue;
             Constraint inside, core;
             inside.shape = core.shape = ConstraintShape::box;
-            const double in_box[6] = {0, 0, lo - 1.5, r.input.pbc_hi[0], r.input.pbc_hi[1], hi + 1.5};
+            // (Tiled water has no wall at the lateral periodic boundary: bounded in z only.)
+            const double wall = b.water_tiled ? 1e6 : 0.0;
+            const double in_box[6] = {-wall, -wall, lo - 1.5, r.input.pbc_hi[0] + wall, r.input.pbc_hi[1] + wall, hi + 1.5};
             const double core_box[6] = {-1e6, -1e6, -b.water_from, 1e6, 1e6, b.water_from};
             for (int k = 0; k < 6; ++k) {
                 inside.p[k] = in_box[k];

@@ -66,8 +66,17 @@ water)
     # 0.15 mol/L: pairs = 0.15 * waters / 55.51 (rounded), POPC is neutral.
     expect_py "NaCl pairs" 'abs(int(a[0]) - round(0.15 * int(a[2]) / 55.51)) <= 1 and a[0] == a[1]' \
         "$(field "$T/m.json" sodium)" "$(field "$T/m.json" chloride)" "$waters"
-    expect_py "water density within 2.5 % of 1 g/cm3 in each slab" 'all(abs(float(x) - 1) < 0.025 for x in a)' \
-        "$(field "$T/m.json" water_density.0)" "$(field "$T/m.json" water_density.1)"
+    # The bulk water beyond the head groups has the tiled box's density (OpenMM's tip3p.pdb:
+    # 0.992 g/cm3), within 3 % on each side (the count model before it left 0.88-0.91). Each
+    # 2 Å slab of this 63 x 66 Å box holds about 280 waters from 4-6 independent tiles, so a
+    # slab may stray by several per cent; none may by more than 12 % (a wall or a seam would).
+    expect_py "bulk water 0.96-1.02 g/cm3 on each side" 'all(0.96 <= float(x) <= 1.02 for x in a)' \
+        "$(field "$T/m.json" bulk_density.0)" "$(field "$T/m.json" bulk_density.1)"
+    expect_py "every 2 Å bulk slab within 12 % of 1 g/cm3" 'all(abs(x - 1) < 0.12 for side in __import__("json").loads(a[0]) for x in side) and all(len(side) >= 3 for side in __import__("json").loads(a[0]))' \
+        "$("$PYTHON" -c 'import json, sys; print(json.dumps(json.load(open(sys.argv[1]))["bulk_slab_density"]))' "$T/m.json")"
+    expect_py "report's bulk density as measured" 'abs(float(a[0]) - float(a[2])) < 0.01 and abs(float(a[1]) - float(a[3])) < 0.01' \
+        "$(field "$T/b.json" bilayer.bulk_water_density.upper)" "$(field "$T/b.json" bilayer.bulk_water_density.lower)" \
+        "$(field "$T/m.json" bulk_density.0)" "$(field "$T/m.json" bulk_density.1)"
     ;;
 vdw)
     # --radii vdw: a pair keeps max(r1 + r2, tolerance), hydrogens at --hydrogen-radius, other

@@ -103,6 +103,8 @@ struct BilayerBuild {
     double box[3] = {0, 0, 0};             // Å: x in [0, box0], y in [0, box1], z in [-box2/2, box2/2]
     double z_upper = 0, z_lower = 0;       // Å, the phosphate planes
     double water_from = 0;                 // Å, water and ions keep |z| >= this
+    bool water_tiled = false;              // the water was tiled from an equilibrated box (its slab
+                                           // has no wall at the lateral periodic boundary)
     uint64_t lipids[2] = {0, 0};           // upper, lower
     double lipid_area[2] = {0, 0};         // Å^2 of each leaflet outside proteins
     uint64_t waters = 0, sodium = 0, chloride = 0;

@@ -139,8 +139,10 @@ struct PackStructureFile {
     std::vector<uint8_t> hetatm;      // 1: HETATM (xyz: every atom)
     std::vector<float> occupancy, b_factor; // PDB columns 55-60, 61-66 (1 and 0 when blank)
     std::vector<signed char> charges; // PDB columns 79-80 ("2+", "1-"); 0: none
-    double cell[2] = {0, 0};          // PDB: Å, the a and b edges of a CRYST1 record before the
-                                      // first atom (0 when there is none or it does not parse)
+    double cell[3] = {0, 0, 0};       // Å, the a, b and c edges of the file's cell (PDB: a CRYST1
+                                      // record before the first atom; 0 when there is none or it
+                                      // does not parse)
+    bool cell_orthogonal = false;     // the cell's angles are all 90 degrees
     std::string residue_name;         // of the first atom
     int first_residue = 1, last_residue = 1; // PDB residue numbers of the first and last atom
     bool pdb = true;                  // records are there (PDB or mmCIF): a PDB can be written
