@@ -54,6 +54,9 @@ int run_bilayer_command(BilayerOptions& o) {
     const BilayerBuild& b = br.build;
     say(fmt::format("area per lipid {:.2f} / {:.2f} Å² (upper / lower), P-P thickness {:.2f} Å, lipid axis cos median {:.3f} / {:.3f}, min {:.3f} / {:.3f}",
                     q.area_per_lipid[0], q.area_per_lipid[1], q.thickness, q.cos_median[0], q.cos_median[1], q.cos_min[0], q.cos_min[1]));
+    if (b.patch_cos[0] && b.patch_cos[1])
+        say(fmt::format("  the patches' own lipid axes: cos median {:.3f} / {:.3f}, min {:.3f} / {:.3f}", b.patch_cos_median[0],
+                        b.patch_cos_median[1], b.patch_cos_min[0], b.patch_cos_min[1]));
     if (b.waters > 0)
         say(fmt::format("water {:.3f} / {:.3f} g/cm³ (upper / lower slab, less the solute volume), bulk {:.3f} / {:.3f} g/cm³; {} water atoms within {:g} Å of the mid-plane",
                         q.water_density[0], q.water_density[1], q.bulk_density[0], q.bulk_density[1], q.water_atoms_in_core, hydrophobic_core));

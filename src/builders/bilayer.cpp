@@ -416,6 +416,29 @@ public:
         leaflet_species[1] = rq.lower.empty() ? leaflet_species[0] : read_species(rq.lower, rq.head_atom, radius, notes);
     }
 
+    // The spread of the lipid axes in the patches the leaflets come from (their lipids of that
+    // side, file frame): the tail point (mid-point of the chain-end carbons) to the head atom
+    // against the normal. The report gives it beside the model's own.
+    void measure_patch_axes() {
+        for (int l = 0; l < 2; ++l) {
+            std::vector<double> c;
+            for (const LeafletSpecies& s : leaflet_species[l])
+                for (const Conformer& conf : s.conformers) {
+                    if (!conf.patch || (conf.up.z > 0) != (l == 0)) continue;
+                    const PackStructureFile& f = conf.file;
+                    const auto at = [&f](uint32_t a) { return glm::dvec3(f.x[a], f.y[a], f.z[a]); };
+                    glm::dvec3 axis = at(conf.head) - 0.5 * (at(conf.tail[0]) + at(conf.tail[1]));
+                    if (conf.tail[0] == conf.head || glm::length(axis) < 1e-3) axis = glm::dvec3(conf.up);
+                    c.push_back((l == 0 ? 1.0 : -1.0) * glm::normalize(axis).z);
+                }
+            if (c.empty()) continue;
+            std::sort(c.begin(), c.end());
+            b.patch_cos[l] = true;
+            b.patch_cos_min[l] = c.front();
+            b.patch_cos_median[l] = c[c.size() / 2];
+        }
+    }
+
     // A leaflet whose main species is a periodic patch is tiled from it, scaled to the area per
     // lipid; the box is then rounded to whole tiles (as OpenMM's addMembrane does), because rigid
     // lipids cut at a seam jam: a 100 x 100 Å POPC box at 66.6 Å² left 565 pairs under 1.8 Å,
@@ -1329,6 +1352,7 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
     BilayerBuilder builder(rq, b);
     builder.size_plane();
     builder.read_lipids();
+    builder.measure_patch_axes();
     builder.choose_tiles();
     builder.place_phosphate_planes();
     builder.size_box_along_z();

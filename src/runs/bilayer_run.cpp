@@ -290,6 +290,10 @@ nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {
     m["thickness_pp"] = q.thickness;
     m["orientation_cos"] = {{"upper", {{"median", q.cos_median[0]}, {"min", q.cos_min[0]}}},
                             {"lower", {{"median", q.cos_median[1]}, {"min", q.cos_min[1]}}}};
+    const auto patch_cos = [&b](int l) {
+        return b.patch_cos[l] ? nlohmann::json{{"median", b.patch_cos_median[l]}, {"min", b.patch_cos_min[l]}} : nlohmann::json();
+    };
+    m["orientation_cos_patch"] = {{"upper", patch_cos(0)}, {"lower", patch_cos(1)}};
     m["head_offset_max"] = q.head_offset_max;
     m["waters"] = b.waters;
     m["sodium"] = b.sodium;

@@ -53,6 +53,12 @@ plain)
     expect_py "report thickness" 'abs(float(a[0]) - float(a[1])) < 0.01' \
         "$(field "$T/b.json" bilayer.thickness_pp)" "$(field "$T/m.json" thickness_pp)"
     grep -q '^CRYST1   62.949   66.085' "$T/b.pdb" || fail "no CRYST1 with the box"
+    # The report gives the patch's own axis spread beside the model's (issue 22 item 4): the
+    # independent measure of OpenMM's POPC.pdb itself agrees.
+    "$PYTHON" "$TOOLS/bilayer_check.py" /usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb > "$T/patch.json"
+    expect_py "the patch's axis cosines as reported" 'abs(float(a[0]) - float(a[2])) < 0.005 and abs(float(a[1]) - float(a[3])) < 1e-4' \
+        "$(field "$T/b.json" bilayer.orientation_cos_patch.upper.median)" "$(field "$T/b.json" bilayer.orientation_cos_patch.upper.min)" \
+        "$(field "$T/patch.json" cos_median.0)" "$(field "$T/patch.json" cos_min.0)"
     expect_py "CONECT for every lipid bond" 'int(a[0]) >= 128 * 130 / 4' "$(grep -c '^CONECT' "$T/b.pdb")"
     ;;
 water)

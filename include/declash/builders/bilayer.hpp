@@ -112,6 +112,10 @@ struct BilayerBuild {
     std::vector<uint64_t> displaced;       // per protein copy: lipids it displaced (both leaflets)
     std::vector<std::string> protein_names;// per protein copy: "FILE copy N"
     std::vector<std::string> notes;        // choices made, charges' sources
+    // The axis cosines of the patches' own lipids, per leaflet (the measure of
+    // BilayerQuality::cos_median / cos_min), when the leaflet's species include a patch.
+    bool patch_cos[2] = {false, false};
+    double patch_cos_median[2] = {0, 0}, patch_cos_min[2] = {0, 0};
 };
 
 // Reads the species, water and proteins and builds the scene. Throws std::runtime_error (bad
