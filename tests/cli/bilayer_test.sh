@@ -84,6 +84,29 @@ water)
         "$(field "$T/b.json" bilayer.bulk_water_density.upper)" "$(field "$T/b.json" bilayer.bulk_water_density.lower)" \
         "$(field "$T/m.json" bulk_density.0)" "$(field "$T/m.json" bulk_density.1)"
     ;;
+water_file)
+    # --water-file: an equilibrated box (OpenMM's SPC/E box, a CRYST1 and 895 waters) is tiled, so
+    # the bulk has that box's density (computed here from the file); one molecule is counted into
+    # the slab instead (1.0 g/cm3 less the solute volume at 1.35, the model before the tiling).
+    SPCE=/usr/lib/python3/dist-packages/openmm/app/data/spce.pdb
+    [[ -f $SPCE ]] || skip "OpenMM's spce.pdb is absent"
+    "$DECLASH" bilayer --size $TILE --water 20 --water-file "$SPCE" -o "$T/b.pdb" --report "$T/b.json" -q
+    expect_eq "clashes (SPC/E box)" "$(clashes "$T/b.pdb" 1.8)" 0
+    "$PYTHON" "$TOOLS/bilayer_check.py" "$T/b.pdb" > "$T/m.json"
+    box_density=$("$PYTHON" -c 'import sys
+lines = open(sys.argv[1]).read().splitlines()
+cell = [float(lines[0][6:15]), float(lines[0][15:24]), float(lines[0][24:33])]
+n = sum(1 for l in lines if l.startswith(("ATOM", "HETATM")) and l[12:16].strip() == "O")
+print(n * 18.015 * 1.66054 / (cell[0] * cell[1] * cell[2]))' "$SPCE")
+    expect_py "bulk within 3 % of the SPC/E box's density" 'all(abs(float(x) / float(a[2]) - 1) < 0.03 for x in a[:2])' \
+        "$(field "$T/m.json" bulk_density.0)" "$(field "$T/m.json" bulk_density.1)" "$box_density"
+    grep -q "tiled over" "$T/b.json" || fail "the SPC/E box was not tiled (no note)"
+    head -1 "$SPCE" > "$T/one.pdb"
+    grep -m3 '^ATOM' "$SPCE" >> "$T/one.pdb"
+    "$DECLASH" bilayer --size $TILE --water 20 --water-file "$T/one.pdb" -o "$T/c.pdb" --report "$T/c.json" -q
+    expect_eq "clashes (one molecule)" "$(clashes "$T/c.pdb" 1.8)" 0
+    grep -q "less the volume of the lipid and protein atoms" "$T/c.json" || fail "one water molecule was not counted into the slab (no note)"
+    ;;
 vdw)
     # --radii vdw: a pair keeps max(r1 + r2, tolerance), hydrogens at --hydrogen-radius, other
     # atoms at the scale times their van der Waals radius (gemmi's Bondi radii in the checker).
@@ -158,6 +181,16 @@ bad_input)
     expect_fail "unknown lipid" --size 60 --lipid XYZC
     expect_fail "both mixes" --size 60 --lipid POPC --upper POPC
     expect_fail "bad protein position" --size 60 --protein "x.pdb@1,a"
+    # A water box whose first water lacks an atom (SPC/E box less its atom 3).
+    if [[ -f /usr/lib/python3/dist-packages/openmm/app/data/spce.pdb ]]; then
+        grep -v '^ATOM      3 ' /usr/lib/python3/dist-packages/openmm/app/data/spce.pdb > "$T/broken.pdb"
+        expect_fail "broken water box" --size 60 --water 10 --water-file "$T/broken.pdb"
+        grep -q "not a water molecule" "$T/err" || fail "broken water box: $(cat "$T/err")"
+        # (line 1 is the CRYST1: two whole waters, then the third one's hydrogens alone)
+        sed -n '1,7p;9,10p' /usr/lib/python3/dist-packages/openmm/app/data/spce.pdb > "$T/mixed.pdb"
+        expect_fail "water box with a broken second residue" --size 60 --water 10 --water-file "$T/mixed.pdb"
+        grep -q "is not a water like the first one" "$T/err" || fail "mixed water box: $(cat "$T/err")"
+    fi
     # (Refused by the option parser, whose messages name the option: exit 2, nothing written.)
     for bad in "--radii atom" "--radius-scale -1"; do
         set +e
