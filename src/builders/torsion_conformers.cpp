@@ -13,6 +13,7 @@
 #include <glm/geometric.hpp>
 
 #include "declash/engine/elements.hpp"
+#include "declash/engine/neighbours.hpp"
 #include "declash/engine/random.hpp"
 #include "declash/engine/superpose.hpp"
 
@@ -93,12 +94,22 @@ std::vector<AtomBond> bonds_from_distances(const std::vector<glm::dvec3>& atoms,
     for (size_t a = 0; a < n && a < elements.size(); ++a)
         if (const float c = covalent_radius(elements[a]); c > 0) r[a] = c;
     std::vector<AtomBond> bonds;
-    for (size_t a = 0; a < n; ++a)
-        for (size_t b = a + 1; b < n; ++b) {
-            const double limit = bond_distance > 0 ? bond_distance : r[a] + r[b] + 0.4;
-            const double d = glm::length(atoms[a] - atoms[b]);
-            if (d > 0.1 && d < limit) bonds.push_back({uint32_t(a), uint32_t(b)});
-        }
+    if (n < 2) return bonds;
+    // Candidates from the cell grid within the largest limit (pairs sorted by a, then b), each
+    // then held to its own.
+    const double largest = bond_distance > 0 ? bond_distance : 2 * *std::max_element(r.begin(), r.end()) + 0.4;
+    std::vector<double> xyz;
+    xyz.reserve(3 * n);
+    for (const glm::dvec3& p : atoms) xyz.insert(xyz.end(), {p.x, p.y, p.z});
+    NeighbourQuery query;
+    query.radius = largest;
+    query.distances = true;
+    const NeighbourPairs near = find_neighbour_pairs(xyz.data(), n, query);
+    for (size_t p = 0; p < near.count(); ++p) {
+        const size_t a = size_t(near.pairs[2 * p]), b = size_t(near.pairs[2 * p + 1]);
+        const double limit = bond_distance > 0 ? bond_distance : r[a] + r[b] + 0.4;
+        if (near.distance[p] > 0.1 && near.distance[p] < limit) bonds.push_back({uint32_t(a), uint32_t(b)});
+    }
     return bonds;
 }
 
