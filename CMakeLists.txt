@@ -55,6 +55,7 @@ set(declash_io_sources
 set(declash_builders_sources
   src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
   src/builders/pack.cpp src/builders/pack_check.cpp src/builders/solution.cpp src/builders/torsion_conformers.cpp
+  src/builders/water_box.cpp
   src/builders/vesicle.cpp)
 set(declash_runs_sources
   src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/greedy_removal.cpp src/runs/iteration_log.cpp

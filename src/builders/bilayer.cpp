@@ -28,6 +28,7 @@
 #include "declash/engine/random.hpp"
 #include "declash/io/structure_io.hpp"
 #include "declash/builders/vesicle.hpp"
+#include "declash/builders/water_box.hpp"
 
 namespace declash {
 
@@ -40,43 +41,6 @@ std::string trim(const std::string& s) {
     return b == std::string::npos ? "" : s.substr(b, e - b + 1);
 }
 
-// The residues of a PDB structure file, each as a file of its own (records, names, coordinates
-// and the CONECT bonds inside the residue). A residue is a run of records with the same columns
-// 18-27 (name, chain, number, insertion code).
-std::vector<PackStructureFile> split_residues(const PackStructureFile& f) {
-    std::vector<PackStructureFile> out;
-    size_t begin = 0;
-    const size_t n = f.x.size();
-    while (begin < n) {
-        const std::string key = f.records[begin].substr(17, 10);
-        size_t end = begin + 1;
-        while (end < n && f.records[end].substr(17, 10) == key) ++end;
-        PackStructureFile r;
-        r.path = f.path;
-        r.pdb = true;
-        r.residue_name = trim(f.records[begin].substr(17, 3));
-        int number = 1;
-        try { number = std::stoi(f.records[begin].substr(22, 4)); } catch (...) {}
-        r.first_residue = r.last_residue = number;
-        for (size_t a = begin; a < end; ++a) {
-            r.records.push_back(f.records[a]);
-            r.elements.push_back(f.elements[a]);
-            r.names.push_back(f.names[a]);
-            r.x.push_back(f.x[a]);
-            r.y.push_back(f.y[a]);
-            r.z.push_back(f.z[a]);
-            std::vector<uint32_t> bonds;
-            if (a < f.conect.size())
-                for (uint32_t b : f.conect[a])
-                    if (b >= begin && b < end) bonds.push_back(uint32_t(b - begin));
-            r.conect.push_back(std::move(bonds));
-            r.ter_after.push_back("");
-        }
-        out.push_back(std::move(r));
-        begin = end;
-    }
-    return out;
-}
 
 // A one-atom ion as a structure file (CHARMM36's residue and atom names, which OpenMM's
 // charmm36/water.xml matches).
@@ -176,32 +140,6 @@ struct Footprint {
 // The radius of the discs a protein's atoms paint into its footprint: half the tolerance plus
 // 1 Å (a lipid atom's own share of the gap between them).
 double footprint_radius(double tolerance) { return tolerance / 2 + 1.0; }
-
-// The proper rotations that map an orthorhombic cell of these edges onto itself (about its
-// centre): the 24 of a cube, fewer when edges differ (axes swap only where their edges match).
-std::vector<glm::mat3> cell_symmetries(const double edge[3]) {
-    std::vector<glm::mat3> out;
-    const int perms[6][3] = {{0, 1, 2}, {1, 2, 0}, {2, 0, 1}, {0, 2, 1}, {2, 1, 0}, {1, 0, 2}};
-    for (int p = 0; p < 6; ++p) {
-        if (std::abs(edge[perms[p][0]] - edge[0]) > 1e-6 || std::abs(edge[perms[p][1]] - edge[1]) > 1e-6) continue;
-        for (int signs = 0; signs < 8; ++signs) {
-            glm::mat3 m(0.0f);
-            for (int k = 0; k < 3; ++k) m[perms[p][k]][k] = (signs >> k & 1) ? -1.0f : 1.0f; // column perms[p][k], row k
-            if (glm::determinant(m) > 0) out.push_back(m);
-        }
-    }
-    return out;
-}
-
-// The water: one molecule (its first residue), and when the file is an equilibrated box of
-// them (a CRYST1 cell with right angles and more than one water), each of its waters as the
-// pose of that molecule (centroid wrapped into the cell, orientation).
-struct WaterSource {
-    PackStructureFile molecule;
-    std::vector<std::pair<Vec3, Quat>> box; // empty: one molecule, counted into the slab
-    double edge[3] = {0, 0, 0};             // Å, the box's cell
-    double density = 0;                     // g/cm^3 of the box
-};
 
 // One lipid conformer as the bilayer uses it.
 struct Conformer {
@@ -616,161 +554,35 @@ public:
                                     waters, water_density, b.water_from, solute_density, b.sodium, b.chloride, pairs, rq.salt, q));
     }
 
-    // Water from an equilibrated box (OpenMM's tip3p.pdb: 895 TIP3P waters in a 30 Å cube), as
-    // gmx solvate and OpenMM's addSolvent fill a box: the box is tiled over the water slab from
-    // |z| = water_from through the periodic boundary, each water as it sat there; waters that
-    // reach out of the slab, or come within the contact distance of a lipid or protein atom,
-    // are left out, and so is one of any two whose oxygens meet closer across a seam of the
-    // tiling (the box's edges do not divide the bilayer's) than any two do inside the box. So
-    // the bulk water has the box's own density and structure, and the water at the head groups
-    // is what fits there, not a count spread over the slab. Then Na+ and Cl- take the places
-    // of random waters: `--salt` mol/L as pairs = salt x waters / 55.51, plus counter-ions.
+    // Water from an equilibrated box (OpenMM's tip3p.pdb by default) tiled over the slab from
+    // |z| = water_from through the periodic boundary (builders/water_box.hpp), clear of the lipid
+    // and protein atoms; then Na+ and Cl- take the places of random waters, at their oxygens:
+    // `--salt` mol/L as pairs = salt x waters / 55.51, plus counter-ions.
     void add_tiled_water_and_ions(const WaterSource& water) {
         const double lz = z_hi - z_lo, bottom = b.water_from, top = lz - b.water_from;
         b.water_tiled = true;
-        const size_t atoms_per_water = water.molecule.x.size();
-        std::vector<Vec3> body(atoms_per_water);
-        {
-            glm::dvec3 c(0.0);
-            for (size_t a = 0; a < atoms_per_water; ++a) c += glm::dvec3(water.molecule.x[a], water.molecule.y[a], water.molecule.z[a]);
-            c /= double(atoms_per_water);
-            for (size_t a = 0; a < atoms_per_water; ++a)
-                body[a] = Vec3(glm::dvec3(water.molecule.x[a], water.molecule.y[a], water.molecule.z[a]) - c);
+        WaterTiling tiling;
+        tiling.corner[2] = bottom;
+        tiling.size[0] = lx;
+        tiling.size[1] = ly;
+        tiling.size[2] = top - bottom;
+        tiling.periodic[0] = lx;
+        tiling.periodic[1] = ly;
+        tiling.periodic[2] = lz;
+        tiling.atom_in_region = [bottom, top](const Vec3& a) { return a.z >= bottom && a.z <= top; };
+        tiling.solute_xyz = &solute_xyz;
+        tiling.tolerance = rq.tolerance;
+        if (rq.radii == "vdw") {
+            tiling.solute_radius = &solute_radius;
+            for (const std::string& e : water.molecule.elements)
+                tiling.water_radius.push_back(bilayer_atom_radius(e, rq.radius_scale, rq.hydrogen_radius));
         }
-        // The candidates: every water of every tile whose centroid is in the box and whose atoms
-        // are in the slab.
-        std::vector<std::pair<Vec3, Quat>> pose;
-        std::vector<double> atom_xyz; // candidates' atoms, 3 per atom
-        const int64_t tiles[3] = {int64_t(std::ceil(lx / water.edge[0])), int64_t(std::ceil(ly / water.edge[1])),
-                                  int64_t(std::ceil((top - bottom) / water.edge[2]))};
-        need(double(tiles[0]) * double(tiles[1]) * double(tiles[2]) * double(water.box.size()) < 4e9,
-             "the water slab is too large (more than 4e9 waters)");
-        // Each tile is the box turned by a random one of its symmetries (the rotations that map
-        // the cell onto itself) and shifted by a random vector through its periodic cell, so that
-        // the tiles' density profiles are independent: a 2 Å slab of one 30 Å box holds about 60
-        // waters, ±13 %, and identical tiles would repeat that over the whole slab.
-        const std::vector<glm::mat3> symmetries = cell_symmetries(water.edge);
-        const Vec3 half(float(water.edge[0] / 2), float(water.edge[1] / 2), float(water.edge[2] / 2));
-        // A column of tiles (one x, y) shares its turn and shift, so that it is one periodic
-        // box along z, without seams across the slab; the columns' shifts along z are spread
-        // evenly over the cell (one in each of as many equal parts, in random order), so that no
-        // height of the slab draws on the same part of the box's profile twice.
-        const size_t columns = size_t(tiles[0] * tiles[1]);
-        std::vector<uint32_t> part(columns);
-        std::iota(part.begin(), part.end(), 0u);
-        for (size_t t = 0; t + 1 < columns; ++t) std::swap(part[t], part[t + rng.below(columns - t)]);
-        struct Column { glm::mat3 turn; Quat turn_q; double shift[3]; };
-        std::vector<Column> column(columns);
-        for (size_t t = 0; t < columns; ++t) {
-            column[t].turn = symmetries[rng.below(symmetries.size())];
-            column[t].turn_q = glm::normalize(glm::quat_cast(column[t].turn));
-            column[t].shift[0] = rng.uniform() * water.edge[0];
-            column[t].shift[1] = rng.uniform() * water.edge[1];
-            column[t].shift[2] = (double(part[t]) + rng.uniform()) / double(columns) * water.edge[2];
-        }
-        for (int64_t k = 0; k < tiles[2]; ++k) {
-            for (int64_t j = 0; j < tiles[1]; ++j)
-                for (int64_t i = 0; i < tiles[0]; ++i) {
-                    const Column& col = column[size_t(j * tiles[0] + i)];
-                    const glm::mat3& turn = col.turn;
-                    const Quat& turn_q = col.turn_q;
-                    const double* shift = col.shift;
-                    const double corner[3] = {double(i) * water.edge[0], double(j) * water.edge[1], bottom + double(k) * water.edge[2]};
-                    for (const std::pair<Vec3, Quat>& w : water.box) {
-                        const Vec3 turned = turn * (w.first - half) + half;
-                        Vec3 c;
-                        for (int d = 0; d < 3; ++d) {
-                            double x = double(turned[d]) + shift[d];
-                            x -= water.edge[d] * std::floor(x / water.edge[d]);
-                            c[d] = float(corner[d] + x);
-                        }
-                        if (c.x >= lx || c.y >= ly) continue;
-                        const Quat q = glm::normalize(turn_q * w.second);
-                        const glm::mat3 r = glm::mat3_cast(q);
-                        bool in_slab = true;
-                        for (const Vec3& a : body) {
-                            const float z = world_point(r, c, a).z;
-                            in_slab = in_slab && z >= bottom && z <= top;
-                        }
-                        if (!in_slab) continue;
-                        for (const Vec3& a : body) {
-                            const Vec3 p = world_point(r, c, a);
-                            atom_xyz.insert(atom_xyz.end(), {double(p.x), double(p.y), double(p.z)});
-                        }
-                        pose.push_back({c, q});
-                    }
-                }
-        }
+        const TiledWater tiled = tile_water(water, tiling, rng);
+        const std::vector<std::pair<Vec3, Quat>>& pose = tiled.poses;
         const size_t candidates = pose.size();
-        std::vector<uint8_t> keep(candidates, 1);
-        const double periodic_box[3] = {lx, ly, lz};
-        // Near a lipid or protein atom (uniform radii: the tolerance, plus the solver's margin
-        // for the written file's rounding; vdw: the pair's radii, never under the tolerance).
-        uint64_t near_solute = 0;
-        if (!solute_xyz.empty() && candidates > 0) {
-            const size_t ns = solute_xyz.size() / 3;
-            std::vector<double> points = solute_xyz;
-            points.insert(points.end(), atom_xyz.begin(), atom_xyz.end());
-            std::vector<int64_t> group(points.size() / 3, 1);
-            std::fill(group.begin(), group.begin() + int64_t(ns), 0);
-            const bool vdw = rq.radii == "vdw";
-            std::vector<float> water_radius(atoms_per_water);
-            float largest = 0;
-            for (size_t a = 0; a < atoms_per_water; ++a) {
-                water_radius[a] = bilayer_atom_radius(water.molecule.elements[a], rq.radius_scale, rq.hydrogen_radius);
-                largest = std::max(largest, water_radius[a]);
-            }
-            const double margin = 0.004;
-            double radius = rq.tolerance + margin;
-            if (vdw)
-                for (float r : solute_radius) radius = std::max(radius, double(r) + double(largest) + margin);
-            NeighbourQuery query;
-            query.radius = radius;
-            query.groups = group.data();
-            query.box = periodic_box;
-            query.distances = vdw;
-            const NeighbourPairs near = find_neighbour_pairs(points.data(), points.size() / 3, query);
-            for (size_t p = 0; p < near.count(); ++p) {
-                const size_t i = size_t(near.pairs[2 * p]), j = size_t(near.pairs[2 * p + 1]) - ns; // i solute, j water atom
-                if (vdw) {
-                    const double contact = std::max(rq.tolerance, double(solute_radius[i]) + double(water_radius[j % atoms_per_water])) + margin;
-                    if (near.distance[p] >= contact) continue;
-                }
-                near_solute += keep[j / atoms_per_water];
-                keep[j / atoms_per_water] = 0;
-            }
-        }
-        // Seams: of two waters whose oxygens (first atoms) are closer than 1 Å, nearly one on the
-        // other, the second is left out. Closer pairs across a seam are left to the solver: taking
-        // out one of every pair closer than the box's own closest (2.4 Å) left the bulk 1-2 %
-        // lighter.
-        const double near_copy = 1.0;
-        uint64_t at_seams = 0;
-        {
-            std::vector<double> oxygens;
-            std::vector<size_t> which;
-            for (size_t w = 0; w < candidates; ++w)
-                if (keep[w]) {
-                    oxygens.insert(oxygens.end(), atom_xyz.begin() + int64_t(3 * atoms_per_water * w), atom_xyz.begin() + int64_t(3 * atoms_per_water * w + 3));
-                    which.push_back(w);
-                }
-            if (!which.empty()) {
-                NeighbourQuery query;
-                query.radius = near_copy;
-                query.box = periodic_box;
-                const NeighbourPairs close = find_neighbour_pairs(oxygens.data(), which.size(), query);
-                for (size_t p = 0; p < close.count(); ++p) {
-                    const size_t i = which[size_t(close.pairs[2 * p])], j = which[size_t(close.pairs[2 * p + 1])];
-                    if (keep[i] && keep[j]) {
-                        keep[j] = 0;
-                        ++at_seams;
-                    }
-                }
-            }
-        }
-        std::vector<size_t> kept;
-        for (size_t w = 0; w < candidates; ++w)
-            if (keep[w]) kept.push_back(w);
+        std::vector<uint8_t> keep(candidates, 1); // is_water, or the ion that took its place
+        std::vector<size_t> kept(candidates);
+        std::iota(kept.begin(), kept.end(), size_t(0));
         need(!kept.empty(), "the water slabs are filled by the proteins: give more --water");
         // Ions in place of random waters, at their oxygens.
         const double total_water = double(kept.size());
@@ -783,7 +595,7 @@ public:
         need(b.sodium + b.chloride < kept.size(), fmt::format("{} ions do not fit in {} waters: give more --water or less --salt",
                                                               b.sodium + b.chloride, kept.size()));
         const size_t ions = size_t(b.sodium + b.chloride);
-        enum : uint8_t { left_out = 0, is_water = 1, is_sodium = 2, is_chloride = 3 };
+        enum : uint8_t { is_water = 1, is_sodium = 2, is_chloride = 3 };
         for (size_t i = 0; i < ions; ++i) {
             std::swap(kept[i], kept[i + rng.below(kept.size() - i)]);
             keep[kept[i]] = i < b.sodium ? is_sodium : is_chloride;
@@ -792,7 +604,7 @@ public:
         std::vector<std::pair<Vec3, Quat>> water_at, sodium_at, chloride_at;
         water_at.reserve(kept.size() - ions);
         for (size_t w = 0; w < candidates; ++w) {
-            const std::pair<Vec3, Quat> oxygen{world_point(glm::mat3_cast(pose[w].second), pose[w].first, body[0]), Quat(1, 0, 0, 0)};
+            const std::pair<Vec3, Quat> oxygen{tiled.first_atom(w), Quat(1, 0, 0, 0)};
             if (keep[w] == is_water) water_at.push_back(pose[w]);
             else if (keep[w] == is_sodium) sodium_at.push_back(oxygen);
             else if (keep[w] == is_chloride) chloride_at.push_back(oxygen);
@@ -806,7 +618,7 @@ public:
                                     "left out: {} within the contact distance of a lipid or protein atom, {} at the tiles' seams; "
                                     "{} Na+ and {} Cl- ({} pairs for {:g} mol/L, counter-ions for {:+d} e), each in place of a water",
                                     b.waters, water.molecule.path, water.box.size(), water.edge[0], water.edge[1], water.edge[2], water.density,
-                                    b.water_from, near_solute, at_seams, b.sodium, b.chloride, pairs, rq.salt, q));
+                                    b.water_from, tiled.near_solute, tiled.near_copies, b.sodium, b.chloride, pairs, rq.salt, q));
     }
 
     // ---- the scene: water and ions placed by the packer, lipids posed here ----
@@ -1169,50 +981,7 @@ private:
         else if (wz <= -b.water_from) solute_volume[1] += v;
     }
 
-    // The water of --water-file (OpenMM's tip3p.pdb by default): its first residue, and the
-    // file's waters as a box to tile when it is one (see WaterSource).
-    static WaterSource read_water_file(const std::string& path) {
-        check_input_file(path);
-        const PackStructureFile whole = read_pack_structure(path, "pdb", 0, true, false);
-        const std::vector<PackStructureFile> residues = split_residues(whole);
-        WaterSource water;
-        water.molecule = residues.at(0);
-        water.molecule.path = path;
-        const PackStructureFile& m = water.molecule;
-        double wm = 0;
-        for (const std::string& e : m.elements) wm += element_mass(e);
-        need(m.x.size() == 3 && std::abs(wm - water_molar_mass) < 0.1,
-             fmt::format("{}: the first residue is not a water molecule (3 atoms, 18.015 g/mol)", path));
-        const bool box = residues.size() > 1 && whole.cell_orthogonal && whole.cell[0] > 0 && whole.cell[1] > 0 && whole.cell[2] > 0;
-        if (!box) return water;
-        for (int k = 0; k < 3; ++k) water.edge[k] = whole.cell[k];
-        // Each water's pose: the rotation taking the first water's frame (its O-H1 bond and the
-        // plane of its three atoms) onto this one's, about their centroids.
-        const auto frame = [](const PackStructureFile& r) {
-            const glm::dvec3 o(r.x[0], r.y[0], r.z[0]), h1(r.x[1], r.y[1], r.z[1]), h2(r.x[2], r.y[2], r.z[2]);
-            const glm::dvec3 e1 = glm::normalize(h1 - o), e3 = glm::normalize(glm::cross(h1 - o, h2 - o));
-            return glm::dmat3(e1, glm::cross(e3, e1), e3);
-        };
-        const glm::dmat3 reference = frame(m);
-        for (size_t i = 0; i < residues.size(); ++i) {
-            const PackStructureFile& r = residues[i];
-            need(r.elements == m.elements,
-                 fmt::format("{}: residue {} is not a water like the first one ({} atoms, elements in the same order): "
-                             "give a box of one kind of water", path, i + 1, m.x.size()));
-            glm::dvec3 c(0.0);
-            for (size_t a = 0; a < r.x.size(); ++a) c += glm::dvec3(r.x[a], r.y[a], r.z[a]);
-            c /= double(r.x.size());
-            for (int k = 0; k < 3; ++k) c[k] -= water.edge[k] * std::floor(c[k] / water.edge[k]);
-            const Quat q = glm::normalize(Quat(glm::mat3(frame(r) * glm::transpose(reference))));
-            water.box.push_back({Vec3(c), q});
-        }
-        water.density = double(residues.size()) * wm * cubic_angstrom_per_dalton / (water.edge[0] * water.edge[1] * water.edge[2]);
-        need(water.density > 0.5 && water.density < 1.5,
-             fmt::format("{}: {} waters in its {:g} x {:g} x {:g} Å cell are {:.3f} g/cm³, not an equilibrated water box", path,
-                         residues.size(), water.edge[0], water.edge[1], water.edge[2], water.density));
-        return water;
-    }
-    WaterSource read_water() const { return read_water_file(rq.water_file.empty() ? openmm_tip3p : rq.water_file); }
+    WaterSource read_water() const { return read_water_source(rq.water_file.empty() ? openmm_tip3p : rq.water_file); }
 
     // Water or ions posed by the tiling, held in the slab by its two planes only (no wall at
     // the lateral periodic boundary).

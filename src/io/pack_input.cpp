@@ -826,4 +826,39 @@ std::string format_pack_restart(const std::vector<PackRestartPose>& poses) {
     return out;
 }
 
+std::vector<PackStructureFile> split_residues(const PackStructureFile& f) {
+    std::vector<PackStructureFile> out;
+    size_t begin = 0;
+    const size_t n = f.x.size();
+    while (begin < n) {
+        const std::string key = f.records[begin].substr(17, 10);
+        size_t end = begin + 1;
+        while (end < n && f.records[end].substr(17, 10) == key) ++end;
+        PackStructureFile r;
+        r.path = f.path;
+        r.pdb = true;
+        r.residue_name = trim(f.records[begin].substr(17, 3));
+        int number = 1;
+        try { number = std::stoi(f.records[begin].substr(22, 4)); } catch (...) {}
+        r.first_residue = r.last_residue = number;
+        for (size_t a = begin; a < end; ++a) {
+            r.records.push_back(f.records[a]);
+            r.elements.push_back(f.elements[a]);
+            r.names.push_back(f.names[a]);
+            r.x.push_back(f.x[a]);
+            r.y.push_back(f.y[a]);
+            r.z.push_back(f.z[a]);
+            std::vector<uint32_t> bonds;
+            if (a < f.conect.size())
+                for (uint32_t b : f.conect[a])
+                    if (b >= begin && b < end) bonds.push_back(uint32_t(b - begin));
+            r.conect.push_back(std::move(bonds));
+            r.ter_after.push_back("");
+        }
+        out.push_back(std::move(r));
+        begin = end;
+    }
+    return out;
+}
+
 } // namespace declash

@@ -156,6 +156,11 @@ struct PackStructureFile {
 PackStructureFile read_pack_structure(const std::string& path, const std::string& filetype,
                                       int input_line, bool read_conect, bool non_standard_conect);
 
+// The residues of a PDB structure file, each as a file of its own (records, names, coordinates
+// and the CONECT bonds inside the residue). A residue is a run of records with the same columns
+// 18-27 (name, chain, number, insertion code).
+std::vector<PackStructureFile> split_residues(const PackStructureFile& f);
+
 // The mmCIF part of read_pack_structure (src/io/pack_structure_mmcif.cpp, where gemmi is).
 PackStructureFile read_pack_mmcif(const std::string& path, int input_line, bool read_conect);
 

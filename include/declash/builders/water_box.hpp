@@ -1,0 +1,77 @@
+// Water from an equilibrated box, tiled over a region as gmx solvate and OpenMM's addSolvent fill
+// one (src/builders/water_box.cpp). The bilayer's water comes from here; the box is OpenMM's
+// tip3p.pdb (895 TIP3P waters in a 30 Å cube, 0.992 g/cm³) unless the user gives another.
+//
+// What tile_water does, in order:
+//   - the region's brick is covered by tiles of the box; each column of tiles along z is the box
+//     turned by a random one of its cell's symmetries and shifted through its cell, the columns'
+//     z shifts spread evenly over the cell (one per equal part, in random order), so the tiles'
+//     density profiles do not repeat (a 2 Å slab of a 30 Å box holds about 60 waters, ±13 %), and
+//     a column is one periodic box along z, with no seam across it;
+//   - candidates: waters whose centroid lies in the brick and whose every atom passes the
+//     region's test;
+//   - left out: waters within the contact distance of a solute atom (uniform: the tolerance plus
+//     a margin for the written file's rounding; with radii: max(r_i + r_j, tolerance) plus it),
+//     then the second of two whose first atoms (the oxygens) are closer than 1 Å, nearly one on
+//     the other, where tiles meet. Closer pairs at the seams are the solver's: leaving out one of
+//     every pair closer than the box's own closest (2.4 Å) made the bulk 1-2 % lighter.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "declash/engine/random.hpp"
+#include "declash/engine/scene.hpp"
+#include "declash/io/pack_input.hpp"
+
+namespace declash {
+
+constexpr double water_molar_mass = 18.015; // g/mol
+
+// The water of a file: one molecule (its first residue, 3 atoms, 18.015 g/mol), and when the
+// file is an equilibrated box of them (a CRYST1 cell with right angles and more than one water,
+// every residue with the first one's elements in order), each of its waters as a pose of that
+// molecule (the centroid wrapped into the cell, the orientation).
+struct WaterSource {
+    PackStructureFile molecule;
+    std::vector<std::pair<Vec3, Quat>> box; // empty: the file is one molecule, not a box
+    double edge[3] = {0, 0, 0};             // Å, the box's cell
+    double density = 0;                     // g/cm³ of the box
+};
+
+// Reads it. Throws std::runtime_error naming the file: missing or unreadable, a first residue
+// that is not a water, a box residue unlike the first, a box density outside 0.5-1.5 g/cm³.
+WaterSource read_water_source(const std::string& path);
+
+struct WaterTiling {
+    double corner[3] = {0, 0, 0};   // Å, the brick's lowest corner
+    double size[3] = {0, 0, 0};     // Å, its edges (> 0)
+    double periodic[3] = {0, 0, 0}; // Å, the model's periodic cell, for the distance searches
+    std::function<bool(const Vec3&)> atom_in_region; // each atom of a kept water passes; null: all do
+    const std::vector<double>* solute_xyz = nullptr;  // atoms to keep clear of, 3 per atom (Å)
+    const std::vector<float>* solute_radius = nullptr; // per solute atom (Å); null: uniform
+    std::vector<float> water_radius; // per atom of the molecule (Å), with solute_radius
+    double tolerance = 2.0;          // Å, the least distance of any pair
+    double margin = 0.004;           // Å added to every contact distance
+};
+
+struct TiledWater {
+    std::vector<std::pair<Vec3, Quat>> poses; // centroid and orientation, in tiling order
+    std::vector<Vec3> first_atoms;            // per pose: where its first atom (the oxygen) is
+    uint64_t near_solute = 0;                 // left out within the contact distance of a solute atom
+    uint64_t near_copies = 0;                 // left out nearly on another water at a seam
+    Vec3 first_atom(size_t i) const { return first_atoms[i]; }
+};
+
+// Tiles `water` (a box: water.box not empty) over the request's region with rng's draws.
+// Throws std::runtime_error for a region of more than 4e9 waters.
+TiledWater tile_water(const WaterSource& water, const WaterTiling& request, Random& rng);
+
+// The proper rotations that map an orthorhombic cell of these edges onto itself about its
+// centre: the 24 of a cube, fewer when edges differ (axes swap only where their edges match).
+std::vector<glm::mat3> cell_symmetries(const double edge[3]);
+
+} // namespace declash
