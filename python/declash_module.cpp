@@ -113,15 +113,24 @@ py::object neighbours(const py::object& points, double radius, const py::object&
         q.box = b.data();
     }
     if (threads < 0) throw py::value_error("threads must be 0 (all) or more");
-    NeighbourPairs found;
+    // The search allocates the NumPy arrays (under the GIL) once it knows the count: written
+    // once, no copy, and NumPy maps large arrays with huge pages (fewer page faults).
+    py::array_t<int64_t> pairs;
+    py::array_t<double> distance;
     {
         py::gil_scoped_release release;
-        found = values_checked([&] { return find_neighbour_pairs(p.data(), n, q); });
+        values_checked([&] {
+            return find_neighbour_pairs_into(p.data(), n, q, [&](size_t count) {
+                py::gil_scoped_acquire acquire;
+                const py::ssize_t m = py::ssize_t(count);
+                pairs = py::array_t<int64_t>({m, py::ssize_t(2)});
+                if (distances) distance = py::array_t<double>({m});
+                return PairArrays{pairs.mutable_data(), distances ? distance.mutable_data() : nullptr};
+            });
+        });
     }
-    const py::ssize_t m = py::ssize_t(found.count());
-    py::array_t<int64_t> pairs = owning_array(std::move(found.pairs), {m, 2});
     if (!distances) return py::object(std::move(pairs));
-    return py::make_tuple(pairs, owning_array(std::move(found.distance), {m}));
+    return py::make_tuple(pairs, distance);
 }
 
 // ---- Scene -----------------------------------------------------------------------------------

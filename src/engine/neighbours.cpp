@@ -1,4 +1,6 @@
-// Fixed-radius neighbour pairs on the cell grid (see neighbours.hpp).
+// Fixed-radius neighbour pairs on the cell grid (see neighbours.hpp). The hot path of
+// declash.neighbours: at 1M points a few hundred ms were page faults, branches per hit and a
+// scatter of pairs to random places, so each stage below is built to avoid one of them.
 //
 // 1. Points (periodic: wrapped into [0, L) per axis) are shifted to the centre of their box and
 //    copied to floats; periodic boxes add ghost images of the points within the search radius of
@@ -7,22 +9,36 @@
 //    separately (Scene::periodic), and this search must not depend on it.
 // 2. One cell grid over real points and ghosts, cells at least the search radius
 //    rs = radius * (1 + 1e-5) + 1e-6 * (extent + 1): a little more than the radius, so float
-//    rounding never hides a pair; body id = group (or the point itself), so the grid's masked
-//    compare already drops pairs of one group.
-// 3. Every real point (threads own contiguous slot ranges) scans its 2 x 2 rows of 3 cells; each
-//    candidate j > i is kept when its distance is below the radius: decided by the float distance
-//    when that is below radius - 2 * (rs - radius) (float rounding cannot move it past the
-//    radius), otherwise by the double-precision distance (minimum image) of the input points.
-// 4. Pairs are placed by a counting sort on i (each i is counted and scattered by the one thread
-//    that owns its slot: no atomics) and each i's short list is sorted by j, so the output is the
-//    same for any number of threads.
+//    rounding never hides a pair; body id = group (or the point itself), so pairs of one group
+//    are masked out in the compare.
+// 3. Scan: threads own contiguous slot ranges of real points. Open space: each slot s scans
+//    half of its 2 x 2 rows of 3 cells, the rest of its own row after s and the rows after its
+//    own in slot order, so every pair is met once, from its lower slot (the rows are contiguous
+//    slot ranges in ascending order, and every point within rs of s lies in its rows, so in
+//    those of the lower slot of the two). Periodic: all 4 rows, keeping candidates whose point
+//    index is above s's (a pair across a face is met as (i, ghost of j) and as (j, ghost of i);
+//    the index rule keeps one). A candidate is a pair when its float distance is below
+//    radius - 2 * (rs - radius) (float rounding cannot move it past the radius), else when its
+//    double-precision distance (minimum image) of the input points is below the radius. Each
+//    pair goes to the thread's buffer as the key (i << 32) | j, i < j; the AVX-512 kernel
+//    compresses the keys of the float-decided hits of 16 candidates into the buffer with no
+//    branch per hit.
+// 4. Output: keys are bucketed by i / 1024 (per-thread counts, a stable scatter), then each
+//    bucket, a few kB in cache, is counting-sorted by i into its final place of the caller's
+//    array and each i's short list is insertion-sorted by j. The caller allocates the array once
+//    the count is known (the Python module: the NumPy array itself), so it is written once. The
+//    output is sorted by (i, j), a property of the pair set alone: it does not depend on the
+//    number of threads or the SIMD path.
 #include "declash/engine/neighbours.hpp"
 
 #include <omp.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
+#include <new>
 #include <stdexcept>
 #include <string>
 
@@ -32,19 +48,200 @@ namespace declash {
 
 namespace {
 
+// A growable array of pair keys without value-initialisation: only the entries written are ever
+// touched (pages are mapped as the pairs arrive), and growth is a realloc (for large blocks the
+// C library remaps the pages instead of copying them).
+class KeyBuffer {
+public:
+    KeyBuffer() = default;
+    KeyBuffer(const KeyBuffer&) = delete;
+    KeyBuffer& operator=(const KeyBuffer&) = delete;
+    KeyBuffer(KeyBuffer&& o) noexcept : data_(o.data_), size_(o.size_), capacity_(o.capacity_) {
+        o.data_ = nullptr; o.size_ = o.capacity_ = 0;
+    }
+    ~KeyBuffer() { std::free(data_); }
+    void clear() { size_ = 0; }
+    size_t size() const { return size_; }
+    const uint64_t* data() const { return data_; }
+    uint64_t* data() { return data_; }
+    // Room for `more` entries past the end: write them at end() and commit with advance().
+    uint64_t* room(size_t more) {
+        if (capacity_ - size_ < more) {
+            const size_t capacity = std::max(size_ + more, 2 * capacity_ + 4096);
+            void* grown = std::realloc(data_, capacity * sizeof(uint64_t));
+            if (!grown) throw std::bad_alloc();
+            data_ = static_cast<uint64_t*>(grown);
+            capacity_ = capacity;
+        }
+        return data_ + size_;
+    }
+    void advance(size_t written) { size_ += written; }
+    void push(uint64_t key) { *room(1) = key; advance(1); }
+
+private:
+    uint64_t* data_ = nullptr;
+    size_t size_ = 0, capacity_ = 0;
+};
+
+constexpr int bucket_bits = 10; // keys are bucketed by i >> bucket_bits
+
 // Scratch memory of one search, kept per calling thread for the next call: fresh allocations of
-// this size cost more in page faults than the search itself (about 70 MB at 1M points).
+// this size cost more in page faults than the search itself (tens of MB at 1M points).
 struct NeighbourWorkspace {
-    std::vector<uint32_t> body, ghost_of, count;
+    std::vector<uint32_t> body, ghost_of, point_of_slot;
     std::vector<float> fx, fy, fz;
-    std::vector<uint64_t> offset;
-    std::vector<std::vector<uint64_t>> found;
+    std::vector<KeyBuffer> found;            // per thread: pair keys (i << 32) | j, any order
+    std::vector<uint64_t> bucket_start;      // per (bucket, thread): first entry in `bucketed`
+    KeyBuffer bucketed;                      // all keys, grouped by bucket
     CellGrid grid;
 };
 
+inline uint64_t pair_key(uint32_t a, uint32_t b) {
+    return a < b ? uint64_t(a) << 32 | b : uint64_t(b) << 32 | a;
+}
+
+// What the scan of one slot needs: the grid, the point index per slot, the squared radii and
+// the exact (double-precision) test of a candidate in the thin shell around the radius.
+template <class ExactTest>
+struct PairScan {
+    const CellGrid& grid;
+    const uint32_t* point_of_slot;
+    float rs2, inside2;
+    bool all_rows; // periodic: all 4 rows and the index rule; open space: the half shell
+    const ExactTest& is_pair;
+
+    // The slot ranges to scan from slot s (at most 4).
+    int rows_of(uint32_t s, uint32_t begin[4], uint32_t end[4]) const {
+        const grid_rows::RowRanges rows = grid_rows::rows_around(grid, grid.x[s], grid.y[s], grid.z[s]);
+        if (all_rows) {
+            std::copy(rows.begin, rows.begin + 4, begin);
+            std::copy(rows.end, rows.end + 4, end);
+            return 4;
+        }
+        int own = 0;
+        while (own < 3 && !(s < rows.end[own])) ++own; // the row that holds s
+        int count = 0;
+        for (int r = own; r < 4; ++r, ++count) {
+            begin[count] = r == own ? s + 1 : rows.begin[r];
+            end[count] = rows.end[r];
+        }
+        return count;
+    }
+
+    void scan_scalar(uint32_t s, KeyBuffer& out) const {
+        uint32_t begin[4], end[4];
+        const int rows = rows_of(s, begin, end);
+        const float px = grid.x[s], py = grid.y[s], pz = grid.z[s];
+        const uint32_t own_body = grid.body[s], a = point_of_slot[s];
+        const float* x = grid.x.data(); const float* y = grid.y.data(); const float* z = grid.z.data();
+        const uint32_t* body = grid.body.data();
+        for (int r = 0; r < rows; ++r)
+            for (uint32_t j = begin[r]; j < end[r]; ++j) {
+                const float dx = px - x[j], dy = py - y[j], dz = pz - z[j];
+                const float d2 = (dx * dx + dy * dy) + dz * dz;
+                if (!(d2 < rs2) || body[j] == own_body) continue;
+                const uint32_t b = point_of_slot[j];
+                if (all_rows && !(b > a)) continue;
+                if (d2 < inside2 || is_pair(a, b)) out.push(pair_key(a, b));
+            }
+    }
+
+#if defined(__x86_64__)
+    // The same decisions as scan_scalar, 16 candidates per compare.
+    __attribute__((target("avx512f,bmi2"))) void scan_avx512(uint32_t s, KeyBuffer& out) const {
+        uint32_t begin[4], end[4];
+        const int rows = rows_of(s, begin, end);
+        const __m512 vx = _mm512_set1_ps(grid.x[s]), vy = _mm512_set1_ps(grid.y[s]), vz = _mm512_set1_ps(grid.z[s]);
+        const __m512 vrs2 = _mm512_set1_ps(rs2), vinside2 = _mm512_set1_ps(inside2);
+        const __m512i vbody = _mm512_set1_epi32(int(grid.body[s]));
+        const uint32_t a = point_of_slot[s];
+        const __m512i va = _mm512_set1_epi32(int(a));
+        const float* x = grid.x.data(); const float* y = grid.y.data(); const float* z = grid.z.data();
+        const uint32_t* body = grid.body.data();
+        for (int r = 0; r < rows; ++r) {
+            for (uint32_t j = begin[r];; j += 16) {
+                const uint32_t left = end[r] - j;
+                const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
+                __mmask16 other = _mm512_mask_cmpneq_epi32_mask(load, _mm512_maskz_loadu_epi32(load, body + j), vbody);
+                const __m512i b = _mm512_maskz_loadu_epi32(other, point_of_slot + j);
+                if (all_rows) other = _mm512_mask_cmpgt_epu32_mask(other, b, va);
+                const __m512 dx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(other, x + j));
+                const __m512 dy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(other, y + j));
+                const __m512 dz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(other, z + j));
+                const __m512 d2 = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                                                _mm512_mul_ps(dz, dz));
+                const __mmask16 hit = _mm512_mask_cmp_ps_mask(other, d2, vrs2, _CMP_LT_OQ);
+                const __mmask16 sure = _mm512_mask_cmp_ps_mask(hit, d2, vinside2, _CMP_LT_OQ);
+                // Keys (min << 32) | max of the sure hits: interleaving (max, min) gives 64-bit
+                // keys of lanes 0, 1, 4, 5, ... (unpacklo) and 2, 3, 6, 7, ... (unpackhi); each
+                // half is compressed into the buffer with the matching bits of the mask.
+                const __mmask16 below = _mm512_cmplt_epu32_mask(b, va);
+                const __m512i lo = _mm512_mask_blend_epi32(below, va, b), hi = _mm512_mask_blend_epi32(below, b, va);
+                const __m512i keys_even = _mm512_maskz_unpacklo_epi32(0xffff, hi, lo), keys_odd = _mm512_maskz_unpackhi_epi32(0xffff, hi, lo);
+                const unsigned sure_even = _pext_u32(sure, 0x3333u), sure_odd = _pext_u32(sure, 0xccccu);
+                uint64_t* dst = out.room(16);
+                _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(__mmask8(sure_even), keys_even));
+                dst += __builtin_popcount(sure_even);
+                _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(__mmask8(sure_odd), keys_odd));
+                out.advance(size_t(__builtin_popcount(sure)));
+                if (const unsigned shell = unsigned(hit) & ~unsigned(sure)) [[unlikely]] {
+                    alignas(64) uint32_t ids[16];
+                    _mm512_store_si512(ids, b);
+                    for (unsigned m = shell; m; m &= m - 1) {
+                        const uint32_t id = ids[__builtin_ctz(m)];
+                        if (is_pair(a, id)) out.push(pair_key(a, id));
+                    }
+                }
+                if (left <= 16) break;
+            }
+        }
+    }
+#endif
+
+    template <SimdPath P>
+    void scan(SimdTag<P>, uint32_t s, KeyBuffer& out) const {
+#if defined(__x86_64__)
+        if constexpr (P == SimdPath::avx512) {
+            scan_avx512(s, out);
+            return;
+        }
+#endif
+        scan_scalar(s, out); // AVX2 too: the compress that keeps this kernel branch-free is AVX-512
+    }
+};
+
+// Counting sort of one bucket's keys (i in [first, first + 1 << bucket_bits)) by i straight into
+// the output, then each i's pairs by j (a few each).
+void write_bucket(const uint64_t* keys, size_t count, uint32_t first, int64_t* pairs,
+                  std::vector<uint32_t>& cursor) {
+    constexpr uint32_t span = 1u << bucket_bits;
+    cursor.assign(span + 1, 0);
+    for (size_t k = 0; k < count; ++k) ++cursor[uint32_t(keys[k] >> 32) - first + 1];
+    for (uint32_t v = 0; v < span; ++v) cursor[v + 1] += cursor[v];
+    for (size_t k = 0; k < count; ++k) {
+        const uint32_t i = uint32_t(keys[k] >> 32);
+        const uint32_t at = cursor[i - first]++;
+        pairs[2 * size_t(at)] = i;
+        pairs[2 * size_t(at) + 1] = int64_t(keys[k] & 0xffffffffu);
+    }
+    // cursor[v] is now the end of i = first + v's pairs (and the start of the next one's).
+    uint32_t start = 0;
+    for (uint32_t v = 0; v < span && start < count; ++v) {
+        const uint32_t stop = cursor[v];
+        for (uint32_t k = start + 1; k < stop; ++k) {
+            const int64_t jk = pairs[2 * size_t(k) + 1];
+            uint32_t m = k;
+            for (; m > start && pairs[2 * size_t(m - 1) + 1] > jk; --m) pairs[2 * size_t(m) + 1] = pairs[2 * size_t(m - 1) + 1];
+            pairs[2 * size_t(m) + 1] = jk;
+        }
+        start = stop;
+    }
+}
+
 } // namespace
 
-NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const NeighbourQuery& q) {
+size_t find_neighbour_pairs_into(const double* points, size_t n, const NeighbourQuery& q,
+                                 const PairAllocator& allocate) {
     const double r = q.radius;
     if (!(r > 0.0) || !std::isfinite(r))
         throw std::invalid_argument("radius must be a positive finite number, got " + std::to_string(r));
@@ -52,24 +249,34 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
     if (n > size_t(std::numeric_limits<uint32_t>::max() / 16))
         throw std::invalid_argument("too many points for 32-bit indices");
     const int threads = q.threads > 0 ? q.threads : omp_get_max_threads();
-    NeighbourPairs out;
-
-    bool finite = true;
-#pragma omp parallel for num_threads(threads) reduction(&& : finite)
-    for (size_t k = 0; k < 3 * n; ++k) finite = finite && std::isfinite(points[k]);
-    if (!finite) throw std::invalid_argument("points must be finite (found NaN or infinity)");
 
     const bool periodic = q.box != nullptr;
     double box[3] = {0, 0, 0};
-    std::vector<double> wrapped;
-    const double* c = points; // coordinates the distances are taken from
-    if (periodic) {
+    if (periodic)
         for (int a = 0; a < 3; ++a) {
             box[a] = q.box[a];
             if (!std::isfinite(box[a]) || !(box[a] > 2.0 * r))
                 throw std::invalid_argument("box edges must be finite and more than twice the radius (" +
                                             std::to_string(2.0 * r) + "), got " + std::to_string(box[a]));
         }
+    // Finite check and bounding box in one pass.
+    bool finite = true;
+    double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    if (n > 0)
+        for (int a = 0; a < 3; ++a) lo[a] = hi[a] = points[a];
+#pragma omp parallel for num_threads(threads) reduction(&& : finite) reduction(min : lo[:3]) reduction(max : hi[:3])
+    for (size_t i = 0; i < n; ++i)
+        for (int a = 0; a < 3; ++a) {
+            const double v = points[3 * i + size_t(a)];
+            finite = finite && std::isfinite(v);
+            lo[a] = std::min(lo[a], v);
+            hi[a] = std::max(hi[a], v);
+        }
+    if (!finite) throw std::invalid_argument("points must be finite (found NaN or infinity)");
+
+    std::vector<double> wrapped;
+    const double* c = points; // coordinates the distances are taken from
+    if (periodic) {
         wrapped.resize(3 * n);
 #pragma omp parallel for num_threads(threads)
         for (size_t k = 0; k < 3 * n; ++k) {
@@ -79,18 +286,14 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
             wrapped[k] = v;
         }
         c = wrapped.data();
+        for (int a = 0; a < 3; ++a) { lo[a] = 0.0; hi[a] = box[a]; }
     }
-    if (n < 2) return out;
+    if (n < 2) {
+        allocate(0);
+        return 0;
+    }
 
     // Bounding box (periodic: the box itself) -> float origin and extent.
-    double lo[3], hi[3];
-    for (int a = 0; a < 3; ++a) { lo[a] = periodic ? 0.0 : c[a]; hi[a] = periodic ? box[a] : c[a]; }
-    if (!periodic)
-        for (size_t i = 1; i < n; ++i)
-            for (int a = 0; a < 3; ++a) {
-                lo[a] = std::min(lo[a], c[3 * i + a]);
-                hi[a] = std::max(hi[a], c[3 * i + a]);
-            }
     double origin[3], extent = 0.0;
     for (int a = 0; a < 3; ++a) {
         origin[a] = 0.5 * (lo[a] + hi[a]);
@@ -115,6 +318,7 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
         for (size_t i = 0; i < n; ++i)
             body[i] = uint32_t(std::lower_bound(ids.begin(), ids.end(), q.groups[i]) - ids.begin());
     } else {
+#pragma omp parallel for num_threads(threads)
         for (size_t i = 0; i < n; ++i) body[i] = uint32_t(i);
     }
 
@@ -159,24 +363,24 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
     CellGrid& grid = work.grid;
     const float rs_float = float(rs);
     build_cell_grid(grid, fx.data(), fy.data(), fz.data(), body.data(), total, rs_float, threads);
-    const float rs2 = rs_float * rs_float;
+    // Point index per slot (open space: the grid's own slot -> input element map).
+    const uint32_t* point_of_slot = grid.sorted_atom.data();
+    if (periodic) {
+        std::vector<uint32_t>& ghost_point = work.point_of_slot;
+        ghost_point.resize(total);
+#pragma omp parallel for num_threads(threads)
+        for (size_t s = 0; s < total; ++s) {
+            const uint32_t e = grid.sorted_atom[s];
+            ghost_point[s] = e < n ? e : ghost_of[e - n];
+        }
+        point_of_slot = ghost_point.data();
+    }
     const double r2 = r * r;
     // Candidates whose float distance is below r - margin are pairs; those between r - margin
     // and rs are decided in double precision (a thin shell: few of them).
     const double margin = rs - r;
     const float inside2 = r > 2.0 * margin ? float((r - 2.0 * margin) * (r - 2.0 * margin)) : 0.0f;
-
-    const bool want_distance = q.distances;
-    std::vector<std::vector<uint64_t>>& found = work.found; // per thread: (i << 32) | j
-    if (found.size() < size_t(threads)) found.resize(size_t(threads));
-    std::vector<uint32_t>& count = work.count;
-    count.assign(n, 0);
-    std::vector<uint64_t>& offset = work.offset;
-    offset.assign(n + 1, 0);
-    const uint32_t* sorted = grid.sorted_atom.data();
-    const SimdPath simd_choice = simd_path(); // the pass's one SIMD dispatch (simd.hpp)
-    auto point_of = [&](uint32_t slot) { const uint32_t e = sorted[slot]; return e < n ? e : ghost_of[e - n]; };
-    auto exact_d2 = [&](uint32_t i, uint32_t j) {
+    auto exact_d2 = [&](uint32_t i, uint32_t j) { // double precision, minimum image
         double dx = c[3 * size_t(i)] - c[3 * size_t(j)];
         double dy = c[3 * size_t(i) + 1] - c[3 * size_t(j) + 1];
         double dz = c[3 * size_t(i) + 2] - c[3 * size_t(j) + 2];
@@ -187,61 +391,76 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
         }
         return dx * dx + dy * dy + dz * dz;
     };
+    auto is_pair = [&](uint32_t i, uint32_t j) { return exact_d2(i, j) < r2; };
+    const PairScan<decltype(is_pair)> scan{grid, point_of_slot, rs_float * rs_float, inside2, periodic, is_pair};
+
+    std::vector<KeyBuffer>& found = work.found;
+    if (found.size() < size_t(threads)) found.resize(size_t(threads));
+    const size_t buckets = ((n - 1) >> bucket_bits) + 1;
+    std::vector<uint64_t>& bucket_start = work.bucket_start; // [bucket * team + thread]
+    KeyBuffer& all_keys = work.bucketed; // (a thread_local: bound here, on the calling thread)
+    int team = 1;
+    const SimdPath simd_choice = simd_path(); // the pass's one SIMD dispatch (simd.hpp)
 #pragma omp parallel num_threads(threads)
     {
-        const size_t t = size_t(omp_get_thread_num()), team = size_t(omp_get_num_threads());
-        const size_t begin = total * t / team, end = total * (t + 1) / team;
-        std::vector<uint64_t>& mine = found[t];
-        // Reserved, not touched: pages are only mapped as pairs arrive, and no regrowth copies
-        // in any ordinary density (8 pairs per point). Kept for the next call (the workspace).
+        const size_t t = size_t(omp_get_thread_num());
+#pragma omp single
+        {
+            team = omp_get_num_threads();
+            bucket_start.assign(buckets * size_t(team) + 1, 0);
+        }
+        const size_t T = size_t(team);
+        const size_t begin = total * t / T, end = total * (t + 1) / T;
+        KeyBuffer& mine = found[t];
         mine.clear();
-        mine.reserve(8 * (end - begin) + 1024);
         with_simd_path(simd_choice, [&](auto simd) {
-            for (size_t s = begin; s < end; ++s) {
-                if (sorted[s] >= n) continue; // ghosts are only found, never searched from
-                const uint32_t i = sorted[s];
-                uint32_t pairs_of_i = 0;
-                for_each_in_rows(simd, grid, grid.x[s], grid.y[s], grid.z[s], rs2, grid.body[s],
-                                 [&](uint32_t slot, float, float, float, float d2f) {
-                                     const uint32_t j = point_of(slot);
-                                     if (j <= i) return;
-                                     if (!(d2f < inside2) && !(exact_d2(i, j) < r2)) return;
-                                     mine.push_back(uint64_t(i) << 32 | j);
-                                     ++pairs_of_i;
-                                 });
-                count[i] = pairs_of_i;
-            }
+            for (size_t s = begin; s < end; ++s)
+                if (grid.sorted_atom[s] < n) scan.scan(simd, uint32_t(s), mine); // ghosts are only found
         });
+        for (size_t k = 0; k < mine.size(); ++k) ++bucket_start[(mine.data()[k] >> (32 + bucket_bits)) * T + t + 1];
 #pragma omp barrier
 #pragma omp single
         {
-            for (size_t i = 0; i < n; ++i) offset[i + 1] = offset[i] + count[i];
-            out.pairs.resize(2 * offset[n]);
-            if (want_distance) out.distance.resize(offset[n]);
+            for (size_t k = 1; k < bucket_start.size(); ++k) bucket_start[k] += bucket_start[k - 1];
+            all_keys.clear();
+            all_keys.room(bucket_start.back());
+            all_keys.advance(bucket_start.back());
         }
-        // Scatter: entry k of pair list i counts down from its end (the lists are sorted below).
-        int64_t* pairs = out.pairs.data();
-        for (const uint64_t f : mine) {
-            const uint32_t i = uint32_t(f >> 32);
-            const uint64_t k = offset[i + 1] - count[i]--;
-            pairs[2 * k] = i;
-            pairs[2 * k + 1] = int64_t(f & 0xffffffffu);
-        }
-#pragma omp barrier
-#pragma omp for schedule(static)
-        for (size_t i = 0; i < n; ++i) {
-            // Insertion sort by j of list i (a few entries), then the distances.
-            for (uint64_t k = offset[i] + 1; k < offset[i + 1]; ++k) {
-                const int64_t jk = pairs[2 * k + 1];
-                uint64_t m = k;
-                for (; m > offset[i] && pairs[2 * (m - 1) + 1] > jk; --m) pairs[2 * m + 1] = pairs[2 * (m - 1) + 1];
-                pairs[2 * m + 1] = jk;
-            }
-            if (want_distance)
-                for (uint64_t k = offset[i]; k < offset[i + 1]; ++k)
-                    out.distance[k] = std::sqrt(exact_d2(uint32_t(i), uint32_t(pairs[2 * k + 1])));
+        // Stable scatter into buckets (bucket, then thread): cursors in place, shifted back below.
+        uint64_t* bucketed = all_keys.data();
+        std::vector<uint64_t> cursor(buckets);
+        for (size_t b = 0; b < buckets; ++b) cursor[b] = bucket_start[b * T + t];
+        for (size_t k = 0; k < mine.size(); ++k) {
+            const uint64_t key = mine.data()[k];
+            bucketed[cursor[key >> (32 + bucket_bits)]++] = key;
         }
     }
+    const size_t pair_count = all_keys.size();
+    const PairArrays into = allocate(pair_count);
+    const size_t T = size_t(team);
+    const uint64_t* bucketed = all_keys.data();
+#pragma omp parallel num_threads(threads)
+    {
+        std::vector<uint32_t> cursor;
+#pragma omp for schedule(dynamic, 16)
+        for (size_t b = 0; b < buckets; ++b) {
+            const uint64_t first = bucket_start[b * T], last = bucket_start[(b + 1) * T];
+            write_bucket(bucketed + first, last - first, uint32_t(b << bucket_bits), into.pairs + 2 * first, cursor);
+            if (into.distance)
+                for (uint64_t k = first; k < last; ++k)
+                    into.distance[k] = std::sqrt(exact_d2(uint32_t(into.pairs[2 * k]), uint32_t(into.pairs[2 * k + 1])));
+        }
+    }
+    return pair_count;
+}
+
+NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const NeighbourQuery& q) {
+    NeighbourPairs out;
+    find_neighbour_pairs_into(points, n, q, [&](size_t count) {
+        out.pairs.resize(2 * count);
+        if (q.distances) out.distance.resize(count);
+        return PairArrays{out.pairs.data(), q.distances ? out.distance.data() : nullptr};
+    });
     return out;
 }
 

@@ -6,11 +6,12 @@
 // radius, and every candidate is then kept only if its double-precision distance
 // sqrt(dx^2 + dy^2 + dz^2) is below the radius, so the pair set is the one a double-precision
 // brute force (or scipy's cKDTree) finds. The output is sorted by (i, j) and does not depend on
-// the number of threads.
+// the number of threads (nor on the SIMD path).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace declash {
@@ -34,5 +35,20 @@ struct NeighbourPairs {
 // radius that is not a positive finite number, a non-finite coordinate, a box edge that is not
 // finite or not more than twice the radius, or more points than 32-bit indices hold.
 NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const NeighbourQuery& query);
+
+// Where find_neighbour_pairs_into writes the pairs: 2 * count int64 (i, j, i, j, ...) and, when
+// NeighbourQuery::distances, count doubles (else distance may be null).
+struct PairArrays {
+    int64_t* pairs = nullptr;
+    double* distance = nullptr;
+};
+// Called once per search, on the calling thread and outside any parallel region, as soon as the
+// number of pairs is known (0 included); the arrays need not be initialised.
+using PairAllocator = std::function<PairArrays(size_t count)>;
+
+// find_neighbour_pairs into memory the caller allocates (the Python module: the NumPy arrays
+// themselves, so the output is written once and never copied). Returns the number of pairs.
+size_t find_neighbour_pairs_into(const double* points, size_t n, const NeighbourQuery& query,
+                                 const PairAllocator& allocate);
 
 } // namespace declash
