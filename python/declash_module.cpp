@@ -9,6 +9,10 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -43,6 +47,40 @@ py::array_t<T> owning_array(std::vector<T>&& data, std::vector<py::ssize_t> shap
     auto* owned = new std::vector<T>(std::move(data));
     py::capsule free_when_done(owned, [](void* p) { delete static_cast<std::vector<T>*>(p); });
     return py::array_t<T>(shape, owned->data(), free_when_done);
+}
+
+// A new, uninitialised C-contiguous array of T. Large ones (4 MB and more, Linux) live in an
+// anonymous mapping with transparent huge pages asked for (madvise), unmapped by the array's
+// capsule: on the shared VM the first touch of 4 kB pages cost about 2.7 ms per MB (70 ms for the
+// 26 MB of 1.66M pairs), of 2 MB pages about 0.2 ms per MB. NumPy's own madvise did not reliably
+// get huge pages for its malloc'd block (6-50 ms for the same array).
+template <class T>
+py::array_t<T> uninitialised_array(const std::vector<py::ssize_t>& shape) {
+    size_t count = 1;
+    for (py::ssize_t d : shape) count *= size_t(d);
+    const size_t bytes = count * sizeof(T);
+#if defined(__linux__)
+    constexpr size_t huge_page = size_t(2) << 20;
+    if (bytes >= 2 * huge_page) {
+        struct Mapping {
+            void* base;
+            size_t length;
+        };
+        const size_t length = bytes + huge_page; // room to start at a 2 MB boundary
+        void* base = mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+        if (base != MAP_FAILED) {
+            auto* start = reinterpret_cast<T*>((reinterpret_cast<uintptr_t>(base) + huge_page - 1) & ~(huge_page - 1));
+            madvise(start, bytes, MADV_HUGEPAGE); // a hint: without it the array still works
+            py::capsule unmap(new Mapping{base, length}, [](void* m) {
+                auto* mapping = static_cast<Mapping*>(m);
+                munmap(mapping->base, mapping->length);
+                delete mapping;
+            });
+            return py::array_t<T>(shape, start, unmap);
+        }
+    }
+#endif
+    return py::array_t<T>(shape);
 }
 
 std::string shape_text(const py::array& a) {
@@ -114,7 +152,7 @@ py::object neighbours(const py::object& points, double radius, const py::object&
     }
     if (threads < 0) throw py::value_error("threads must be 0 (all) or more");
     // The search allocates the NumPy arrays (under the GIL) once it knows the count: written
-    // once, no copy, and NumPy maps large arrays with huge pages (fewer page faults).
+    // once, in place, never copied or zero-filled.
     py::array_t<int64_t> pairs;
     py::array_t<double> distance;
     {
@@ -123,8 +161,8 @@ py::object neighbours(const py::object& points, double radius, const py::object&
             return find_neighbour_pairs_into(p.data(), n, q, [&](size_t count) {
                 py::gil_scoped_acquire acquire;
                 const py::ssize_t m = py::ssize_t(count);
-                pairs = py::array_t<int64_t>({m, py::ssize_t(2)});
-                if (distances) distance = py::array_t<double>({m});
+                pairs = uninitialised_array<int64_t>({m, 2});
+                if (distances) distance = uninitialised_array<double>({m});
                 return PairArrays{pairs.mutable_data(), distances ? distance.mutable_data() : nullptr};
             });
         });

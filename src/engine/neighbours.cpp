@@ -210,31 +210,27 @@ struct PairScan {
     }
 };
 
-// Counting sort of one bucket's keys (i in [first, first + 1 << bucket_bits)) by i straight into
-// the output, then each i's pairs by j (a few each).
+// One bucket's keys (i in [first, first + 1 << bucket_bits)) in (i, j) order into the output:
+// a counting sort by i into `sorted` (a few kB: in cache), an insertion sort of the whole
+// (then nearly sorted) bucket, whose moves stay inside each i's few pairs, and one sequential
+// write of the pairs.
 void write_bucket(const uint64_t* keys, size_t count, uint32_t first, int64_t* pairs,
-                  std::vector<uint32_t>& cursor) {
+                  std::vector<uint32_t>& cursor, std::vector<uint64_t>& sorted) {
     constexpr uint32_t span = 1u << bucket_bits;
     cursor.assign(span + 1, 0);
+    sorted.resize(count);
     for (size_t k = 0; k < count; ++k) ++cursor[uint32_t(keys[k] >> 32) - first + 1];
     for (uint32_t v = 0; v < span; ++v) cursor[v + 1] += cursor[v];
-    for (size_t k = 0; k < count; ++k) {
-        const uint32_t i = uint32_t(keys[k] >> 32);
-        const uint32_t at = cursor[i - first]++;
-        pairs[2 * size_t(at)] = i;
-        pairs[2 * size_t(at) + 1] = int64_t(keys[k] & 0xffffffffu);
+    for (size_t k = 0; k < count; ++k) sorted[cursor[uint32_t(keys[k] >> 32) - first]++] = keys[k];
+    for (size_t k = 1; k < count; ++k) {
+        const uint64_t key = sorted[k];
+        size_t m = k;
+        for (; m > 0 && sorted[m - 1] > key; --m) sorted[m] = sorted[m - 1];
+        sorted[m] = key;
     }
-    // cursor[v] is now the end of i = first + v's pairs (and the start of the next one's).
-    uint32_t start = 0;
-    for (uint32_t v = 0; v < span && start < count; ++v) {
-        const uint32_t stop = cursor[v];
-        for (uint32_t k = start + 1; k < stop; ++k) {
-            const int64_t jk = pairs[2 * size_t(k) + 1];
-            uint32_t m = k;
-            for (; m > start && pairs[2 * size_t(m - 1) + 1] > jk; --m) pairs[2 * size_t(m) + 1] = pairs[2 * size_t(m - 1) + 1];
-            pairs[2 * size_t(m) + 1] = jk;
-        }
-        start = stop;
+    for (size_t k = 0; k < count; ++k) {
+        pairs[2 * k] = int64_t(sorted[k] >> 32);
+        pairs[2 * k + 1] = int64_t(sorted[k] & 0xffffffffu);
     }
 }
 
@@ -442,10 +438,11 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
 #pragma omp parallel num_threads(threads)
     {
         std::vector<uint32_t> cursor;
+        std::vector<uint64_t> sorted;
 #pragma omp for schedule(dynamic, 16)
         for (size_t b = 0; b < buckets; ++b) {
             const uint64_t first = bucket_start[b * T], last = bucket_start[(b + 1) * T];
-            write_bucket(bucketed + first, last - first, uint32_t(b << bucket_bits), into.pairs + 2 * first, cursor);
+            write_bucket(bucketed + first, last - first, uint32_t(b << bucket_bits), into.pairs + 2 * first, cursor, sorted);
             if (into.distance)
                 for (uint64_t k = first; k < last; ++k)
                     into.distance[k] = std::sqrt(exact_d2(uint32_t(into.pairs[2 * k]), uint32_t(into.pairs[2 * k + 1])));
