@@ -11,6 +11,7 @@ add_executable(declash_tests
   test_io.cpp
   test_iteration_log.cpp
   test_lipid_mix.cpp
+  test_neighbours.cpp
   test_output.cpp
   test_periodic.cpp
   test_pipeline.cpp
