@@ -100,113 +100,133 @@ inline uint64_t pair_key(uint32_t a, uint32_t b) {
     return a < b ? uint64_t(a) << 32 | b : uint64_t(b) << 32 | a;
 }
 
-// What the scan of one slot needs: the grid, the point index per slot, the squared radii and
-// the exact (double-precision) test of a candidate in the thin shell around the radius.
+// One point scanning: its float position, point index and body id.
+struct Probe {
+    float x, y, z;
+    uint32_t point, body;
+};
+
+// What a scan needs: the grid, the point index per slot, the squared radii and the exact
+// (double-precision) test of a candidate in the thin shell around the radius. IndexRule: keep
+// only candidates whose point index is above the probe's (periodic, all 4 rows); without it each
+// pair is met once by construction (open space, the half shell).
 template <class ExactTest>
 struct PairScan {
     const CellGrid& grid;
     const uint32_t* point_of_slot;
     float rs2, inside2;
-    bool all_rows; // periodic: all 4 rows and the index rule; open space: the half shell
     const ExactTest& is_pair;
 
-    // The slot ranges to scan from slot s (at most 4).
-    int rows_of(uint32_t s, uint32_t begin[4], uint32_t end[4]) const {
-        const grid_rows::RowRanges rows = grid_rows::rows_around(grid, grid.x[s], grid.y[s], grid.z[s]);
-        if (all_rows) {
-            std::copy(rows.begin, rows.begin + 4, begin);
-            std::copy(rows.end, rows.end + 4, end);
-            return 4;
-        }
-        int own = 0;
-        while (own < 3 && !(s < rows.end[own])) ++own; // the row that holds s
-        int count = 0;
-        for (int r = own; r < 4; ++r, ++count) {
-            begin[count] = r == own ? s + 1 : rows.begin[r];
-            end[count] = rows.end[r];
-        }
-        return count;
-    }
+    Probe probe(uint32_t s) const { return {grid.x[s], grid.y[s], grid.z[s], point_of_slot[s], grid.body[s]}; }
 
-    void scan_scalar(uint32_t s, KeyBuffer& out) const {
-        uint32_t begin[4], end[4];
-        const int rows = rows_of(s, begin, end);
-        const float px = grid.x[s], py = grid.y[s], pz = grid.z[s];
-        const uint32_t own_body = grid.body[s], a = point_of_slot[s];
+    template <bool IndexRule>
+    void segment_scalar(const Probe& p, uint32_t begin, uint32_t end, KeyBuffer& out) const {
         const float* x = grid.x.data(); const float* y = grid.y.data(); const float* z = grid.z.data();
         const uint32_t* body = grid.body.data();
-        for (int r = 0; r < rows; ++r)
-            for (uint32_t j = begin[r]; j < end[r]; ++j) {
-                const float dx = px - x[j], dy = py - y[j], dz = pz - z[j];
-                const float d2 = (dx * dx + dy * dy) + dz * dz;
-                if (!(d2 < rs2) || body[j] == own_body) continue;
-                const uint32_t b = point_of_slot[j];
-                if (all_rows && !(b > a)) continue;
-                if (d2 < inside2 || is_pair(a, b)) out.push(pair_key(a, b));
-            }
+        for (uint32_t j = begin; j < end; ++j) {
+            const float dx = p.x - x[j], dy = p.y - y[j], dz = p.z - z[j];
+            const float d2 = (dx * dx + dy * dy) + dz * dz;
+            if (!(d2 < rs2) || body[j] == p.body) continue;
+            const uint32_t b = point_of_slot[j];
+            if (IndexRule && !(b > p.point)) continue;
+            if (d2 < inside2 || is_pair(p.point, b)) out.push(pair_key(p.point, b));
+        }
     }
 
 #if defined(__x86_64__)
-    // The same decisions as scan_scalar, 16 candidates per compare.
-    __attribute__((target("avx512f,bmi2"))) void scan_avx512(uint32_t s, KeyBuffer& out) const {
-        uint32_t begin[4], end[4];
-        const int rows = rows_of(s, begin, end);
-        const __m512 vx = _mm512_set1_ps(grid.x[s]), vy = _mm512_set1_ps(grid.y[s]), vz = _mm512_set1_ps(grid.z[s]);
-        const __m512 vrs2 = _mm512_set1_ps(rs2), vinside2 = _mm512_set1_ps(inside2);
-        const __m512i vbody = _mm512_set1_epi32(int(grid.body[s]));
-        const uint32_t a = point_of_slot[s];
-        const __m512i va = _mm512_set1_epi32(int(a));
+    // The same decisions as segment_scalar, 16 candidates per compare.
+    template <bool IndexRule>
+    __attribute__((target("avx512f,bmi2"))) void segment_avx512(const Probe& p, uint32_t begin, uint32_t end,
+                                                                KeyBuffer& out) const {
+        const __m512 vx = _mm512_set1_ps(p.x), vy = _mm512_set1_ps(p.y), vz = _mm512_set1_ps(p.z);
+        const __m512i vbody = _mm512_set1_epi32(int(p.body)), va = _mm512_set1_epi32(int(p.point));
         const float* x = grid.x.data(); const float* y = grid.y.data(); const float* z = grid.z.data();
         const uint32_t* body = grid.body.data();
-        for (int r = 0; r < rows; ++r) {
-            for (uint32_t j = begin[r];; j += 16) {
-                const uint32_t left = end[r] - j;
-                const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
-                __mmask16 other = _mm512_mask_cmpneq_epi32_mask(load, _mm512_maskz_loadu_epi32(load, body + j), vbody);
-                const __m512i b = _mm512_maskz_loadu_epi32(other, point_of_slot + j);
-                if (all_rows) other = _mm512_mask_cmpgt_epu32_mask(other, b, va);
-                const __m512 dx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(other, x + j));
-                const __m512 dy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(other, y + j));
-                const __m512 dz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(other, z + j));
-                const __m512 d2 = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
-                                                _mm512_mul_ps(dz, dz));
-                const __mmask16 hit = _mm512_mask_cmp_ps_mask(other, d2, vrs2, _CMP_LT_OQ);
-                const __mmask16 sure = _mm512_mask_cmp_ps_mask(hit, d2, vinside2, _CMP_LT_OQ);
-                // Keys (min << 32) | max of the sure hits: interleaving (max, min) gives 64-bit
-                // keys of lanes 0, 1, 4, 5, ... (unpacklo) and 2, 3, 6, 7, ... (unpackhi); each
-                // half is compressed into the buffer with the matching bits of the mask.
-                const __mmask16 below = _mm512_cmplt_epu32_mask(b, va);
-                const __m512i lo = _mm512_mask_blend_epi32(below, va, b), hi = _mm512_mask_blend_epi32(below, b, va);
-                const __m512i keys_even = _mm512_maskz_unpacklo_epi32(0xffff, hi, lo), keys_odd = _mm512_maskz_unpackhi_epi32(0xffff, hi, lo);
-                const unsigned sure_even = _pext_u32(sure, 0x3333u), sure_odd = _pext_u32(sure, 0xccccu);
-                uint64_t* dst = out.room(16);
-                _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(__mmask8(sure_even), keys_even));
-                dst += __builtin_popcount(sure_even);
-                _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(__mmask8(sure_odd), keys_odd));
-                out.advance(size_t(__builtin_popcount(sure)));
-                if (const unsigned shell = unsigned(hit) & ~unsigned(sure)) [[unlikely]] {
-                    alignas(64) uint32_t ids[16];
-                    _mm512_store_si512(ids, b);
-                    for (unsigned m = shell; m; m &= m - 1) {
-                        const uint32_t id = ids[__builtin_ctz(m)];
-                        if (is_pair(a, id)) out.push(pair_key(a, id));
-                    }
+        for (uint32_t j = begin;; j += 16) {
+            const uint32_t left = end - j;
+            const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
+            __mmask16 other = _mm512_mask_cmpneq_epi32_mask(load, _mm512_maskz_loadu_epi32(load, body + j), vbody);
+            const __m512i b = _mm512_maskz_loadu_epi32(other, point_of_slot + j);
+            if (IndexRule) other = _mm512_mask_cmpgt_epu32_mask(other, b, va);
+            const __m512 dx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(other, x + j));
+            const __m512 dy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(other, y + j));
+            const __m512 dz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(other, z + j));
+            const __m512 d2 = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                                            _mm512_mul_ps(dz, dz));
+            const __mmask16 hit = _mm512_mask_cmp_ps_mask(other, d2, _mm512_set1_ps(rs2), _CMP_LT_OQ);
+            const __mmask16 sure = _mm512_mask_cmp_ps_mask(hit, d2, _mm512_set1_ps(inside2), _CMP_LT_OQ);
+            // Keys (min << 32) | max of the sure hits: interleaving (max, min) gives 64-bit keys
+            // of lanes 0, 1, 4, 5, ... (unpacklo) and 2, 3, 6, 7, ... (unpackhi); each half is
+            // compressed into the buffer with the matching bits of the mask.
+            const __mmask16 below = _mm512_cmplt_epu32_mask(b, va);
+            const __m512i lo = _mm512_mask_blend_epi32(below, va, b), hi = _mm512_mask_blend_epi32(below, b, va);
+            const __m512i keys_even = _mm512_maskz_unpacklo_epi32(0xffff, hi, lo);
+            const __m512i keys_odd = _mm512_maskz_unpackhi_epi32(0xffff, hi, lo);
+            const unsigned sure_even = _pext_u32(sure, 0x3333u), sure_odd = _pext_u32(sure, 0xccccu);
+            uint64_t* dst = out.room(16);
+            _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(__mmask8(sure_even), keys_even));
+            dst += __builtin_popcount(sure_even);
+            _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(__mmask8(sure_odd), keys_odd));
+            out.advance(size_t(__builtin_popcount(sure)));
+            if (const unsigned shell = unsigned(hit) & ~unsigned(sure)) [[unlikely]] {
+                alignas(64) uint32_t ids[16];
+                _mm512_store_si512(ids, b);
+                for (unsigned m = shell; m; m &= m - 1) {
+                    const uint32_t id = ids[__builtin_ctz(m)];
+                    if (is_pair(p.point, id)) out.push(pair_key(p.point, id));
                 }
-                if (left <= 16) break;
             }
+            if (left <= 16) break;
         }
     }
 #endif
 
-    template <SimdPath P>
-    void scan(SimdTag<P>, uint32_t s, KeyBuffer& out) const {
+    // Candidates in slots [begin, end) of probe p, with the kernel of path P.
+    template <bool IndexRule, SimdPath P>
+    void segment(SimdTag<P>, const Probe& p, uint32_t begin, uint32_t end, KeyBuffer& out) const {
 #if defined(__x86_64__)
         if constexpr (P == SimdPath::avx512) {
-            scan_avx512(s, out);
+            segment_avx512<IndexRule>(p, begin, end, out);
             return;
         }
 #endif
-        scan_scalar(s, out); // AVX2 too: the compress that keeps this kernel branch-free is AVX-512
+        segment_scalar<IndexRule>(p, begin, end, out); // AVX2 too: the branch-free compress is AVX-512
+    }
+
+    // Open space: the half shell of every point of cell c. Its rows are those of
+    // grid_rows::rows_around (the own row (cy, cz) and the neighbours toward the point's halves
+    // in y and z) from the own row on: the rest of the own row after the point, then (upper half
+    // in y) row (cy + 1, cz), then (upper half in z) the two rows at cz + 1. The halves are
+    // decided by rows_around's formula; the row bounds are shared by the cell's points.
+    template <SimdPath P>
+    void half_shell_of_cell(SimdTag<P> simd, int64_t c, KeyBuffer& out) const {
+        const uint32_t* start = grid.cell_start.data();
+        if (start[c] == start[c + 1]) return;
+        const int64_t nx = grid.dims[0], nxy = grid.dims[0] * grid.dims[1];
+        const double cy = double((c / nx) % grid.dims[1]), cz = double(c / nxy);
+        auto row_end = [&](int64_t centre) { return start[centre + 2]; };
+        auto row_begin = [&](int64_t centre) { return start[centre - 1]; };
+        const uint32_t own_end = row_end(c);
+        for (uint32_t s = start[c]; s < start[c + 1]; ++s) {
+            const Probe p = probe(s);
+            const bool upper_y = (double(p.y) - grid.origin[1]) * grid.inverse_cell[1] - cy >= 0.5;
+            const bool upper_z = (double(p.z) - grid.origin[2]) * grid.inverse_cell[2] - cz >= 0.5;
+            segment<false>(simd, p, s + 1, own_end, out);
+            if (upper_y) segment<false>(simd, p, row_begin(c + nx), row_end(c + nx), out);
+            if (upper_z) {
+                const int64_t low_y = upper_y ? c + nxy : c + nxy - nx;
+                segment<false>(simd, p, row_begin(low_y), row_end(low_y), out);
+                segment<false>(simd, p, row_begin(low_y + nx), row_end(low_y + nx), out);
+            }
+        }
+    }
+
+    // Periodic: all 4 rows of slot s, with the index rule.
+    template <SimdPath P>
+    void all_rows_of_slot(SimdTag<P> simd, uint32_t s, KeyBuffer& out) const {
+        const Probe p = probe(s);
+        const grid_rows::RowRanges rows = grid_rows::rows_around(grid, p.x, p.y, p.z);
+        for (int r = 0; r < 4; ++r) segment<true>(simd, p, rows.begin[r], rows.end[r], out);
     }
 };
 
@@ -388,7 +408,7 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
         return dx * dx + dy * dy + dz * dz;
     };
     auto is_pair = [&](uint32_t i, uint32_t j) { return exact_d2(i, j) < r2; };
-    const PairScan<decltype(is_pair)> scan{grid, point_of_slot, rs_float * rs_float, inside2, periodic, is_pair};
+    const PairScan<decltype(is_pair)> scan{grid, point_of_slot, rs_float * rs_float, inside2, is_pair};
 
     std::vector<KeyBuffer>& found = work.found;
     if (found.size() < size_t(threads)) found.resize(size_t(threads));
@@ -406,12 +426,21 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
             bucket_start.assign(buckets * size_t(team) + 1, 0);
         }
         const size_t T = size_t(team);
+        // Threads own contiguous slot ranges (open space: of whole cells, split by slot count).
         const size_t begin = total * t / T, end = total * (t + 1) / T;
         KeyBuffer& mine = found[t];
         mine.clear();
         with_simd_path(simd_choice, [&](auto simd) {
-            for (size_t s = begin; s < end; ++s)
-                if (grid.sorted_atom[s] < n) scan.scan(simd, uint32_t(s), mine); // ghosts are only found
+            if (periodic) {
+                for (size_t s = begin; s < end; ++s)
+                    if (grid.sorted_atom[s] < n) scan.all_rows_of_slot(simd, uint32_t(s), mine); // ghosts are only found
+            } else {
+                const uint32_t* start = grid.cell_start.data();
+                const int64_t cells = grid.cell_count();
+                const int64_t first = std::lower_bound(start, start + cells, uint32_t(begin)) - start;
+                const int64_t last = t + 1 == T ? cells : std::lower_bound(start, start + cells, uint32_t(end)) - start;
+                for (int64_t c = first; c < last; ++c) scan.half_shell_of_cell(simd, c, mine);
+            }
         });
         for (size_t k = 0; k < mine.size(); ++k) ++bucket_start[(mine.data()[k] >> (32 + bucket_bits)) * T + t + 1];
 #pragma omp barrier
