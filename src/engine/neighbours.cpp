@@ -11,24 +11,30 @@
 //    rs = radius * (1 + 1e-5) + 1e-6 * (extent + 1): a little more than the radius, so float
 //    rounding never hides a pair; body id = group (or the point itself), so pairs of one group
 //    are masked out in the compare.
-// 3. Scan: threads own contiguous slot ranges of real points. Open space: each slot s scans
-//    half of its 2 x 2 rows of 3 cells, the rest of its own row after s and the rows after its
-//    own in slot order, so every pair is met once, from its lower slot (the rows are contiguous
-//    slot ranges in ascending order, and every point within rs of s lies in its rows, so in
-//    those of the lower slot of the two). Periodic: all 4 rows, keeping candidates whose point
-//    index is above s's (a pair across a face is met as (i, ghost of j) and as (j, ghost of i);
-//    the index rule keeps one). A candidate is a pair when its float distance is below
-//    radius - 2 * (rs - radius) (float rounding cannot move it past the radius), else when its
-//    double-precision distance (minimum image) of the input points is below the radius. Each
-//    pair goes to the thread's buffer as the key (i << 32) | j, i < j; the AVX-512 kernel
-//    compresses the keys of the float-decided hits of 16 candidates into the buffer with no
-//    branch per hit.
-// 4. Output: keys are bucketed by i / 1024 (per-thread counts, a stable scatter), then each
-//    bucket, a few kB in cache, is counting-sorted by i into its final place of the caller's
-//    array and each i's short list is insertion-sorted by j. The caller allocates the array once
-//    the count is known (the Python module: the NumPy array itself), so it is written once. The
-//    output is sorted by (i, j), a property of the pair set alone: it does not depend on the
-//    number of threads or the SIMD path.
+// 3. Scan, cells (periodic: slots) handed to threads in chunks as they get to them (a thread that
+//    shares its core with another process does less). Open space: each slot s scans half of its
+//    2 x 2 rows of 3 cells, the rest of its own row after s and the rows after its own in slot
+//    order, so every pair is met once, from its lower slot (the rows are contiguous slot ranges
+//    in ascending order, and every point within rs of s lies in its rows, so in those of the
+//    lower slot of the two); the row bounds are read once per cell. Periodic: all 4 rows,
+//    keeping candidates whose point index is above s's (a pair across a face is met as
+//    (i, ghost of j) and as (j, ghost of i); the index rule keeps one). A candidate is a pair
+//    when its float distance is below radius - 2 * (rs - radius) (float rounding cannot move it
+//    past the radius), else when its double-precision distance (minimum image) of the input
+//    points is below the radius. Each pair goes to the thread's buffer as the key
+//    (i << 32) | j, i < j; the AVX-512 kernel compresses the keys of the float-decided hits of
+//    16 candidates into the buffer with no branch per hit.
+// 4. Output: keys are bucketed by i / 1024 (per-thread counts, a scatter), then each bucket, a
+//    few kB, is counting-sorted by i in cache, insertion-sorted (the moves stay inside each i's
+//    few pairs) and written out once, sequentially, into the caller's array, which it allocates
+//    when the count is known (the Python module: the NumPy array itself). The output is sorted
+//    by (i, j), a property of the pair set alone: it does not depend on the number of threads,
+//    on which thread found a pair, or on the SIMD path.
+//
+// Measured on 1M uniform points, 0.1 per A^3, r = 2 (1.66M pairs; docs/benchmarks.md), rejected:
+// each bucket counting-sorted straight into the output (19.8 ms for all buckets, warm, against
+// 13.1 ms through the scratch array) and NumPy's own allocation of the result (write with first
+// touch 18-79 ms against 18-19 ms in the module's huge-page mapping).
 #include "declash/engine/neighbours.hpp"
 
 #include <omp.h>
@@ -426,22 +432,22 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
             bucket_start.assign(buckets * size_t(team) + 1, 0);
         }
         const size_t T = size_t(team);
-        // Threads own contiguous slot ranges (open space: of whole cells, split by slot count).
-        const size_t begin = total * t / T, end = total * (t + 1) / T;
+        // Cells (periodic: slots) are handed out in chunks as threads get to them: a thread that
+        // shares its core with another process does less. The keys' order in the buffers does
+        // not matter (sorted below).
         KeyBuffer& mine = found[t];
         mine.clear();
         with_simd_path(simd_choice, [&](auto simd) {
             if (periodic) {
-                for (size_t s = begin; s < end; ++s)
+#pragma omp for schedule(dynamic, 1024) nowait
+                for (size_t s = 0; s < total; ++s)
                     if (grid.sorted_atom[s] < n) scan.all_rows_of_slot(simd, uint32_t(s), mine); // ghosts are only found
             } else {
-                const uint32_t* start = grid.cell_start.data();
-                const int64_t cells = grid.cell_count();
-                const int64_t first = std::lower_bound(start, start + cells, uint32_t(begin)) - start;
-                const int64_t last = t + 1 == T ? cells : std::lower_bound(start, start + cells, uint32_t(end)) - start;
-                for (int64_t c = first; c < last; ++c) scan.half_shell_of_cell(simd, c, mine);
+#pragma omp for schedule(dynamic, 256) nowait
+                for (int64_t c = 0; c < grid.cell_count(); ++c) scan.half_shell_of_cell(simd, c, mine);
             }
         });
+#pragma omp barrier
         for (size_t k = 0; k < mine.size(); ++k) ++bucket_start[(mine.data()[k] >> (32 + bucket_bits)) * T + t + 1];
 #pragma omp barrier
 #pragma omp single
