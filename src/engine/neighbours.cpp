@@ -56,8 +56,10 @@ namespace {
 
 // A growable array of pair keys without value-initialisation: only the entries written are ever
 // touched (pages are mapped as the pairs arrive), and growth is a realloc (for large blocks the
-// C library remaps the pages instead of copying them).
-class KeyBuffer {
+// C library remaps the pages instead of copying them). One cache line each: the threads' buffers
+// sit side by side in the workspace, and a shared line would bounce between cores on every write
+// of the size.
+class alignas(64) KeyBuffer {
 public:
     KeyBuffer() = default;
     KeyBuffer(const KeyBuffer&) = delete;
@@ -125,18 +127,24 @@ struct PairScan {
 
     Probe probe(uint32_t s) const { return {grid.x[s], grid.y[s], grid.z[s], point_of_slot[s], grid.body[s]}; }
 
+    // Each segment reserves room for one key per candidate (and a vector's slack) and writes
+    // through a local pointer, which no other store of the loop can alias.
     template <bool IndexRule>
     void segment_scalar(const Probe& p, uint32_t begin, uint32_t end, KeyBuffer& out) const {
+        if (begin >= end) return;
         const float* x = grid.x.data(); const float* y = grid.y.data(); const float* z = grid.z.data();
         const uint32_t* body = grid.body.data();
+        uint64_t* const first = out.room(end - begin);
+        uint64_t* dst = first;
         for (uint32_t j = begin; j < end; ++j) {
             const float dx = p.x - x[j], dy = p.y - y[j], dz = p.z - z[j];
             const float d2 = (dx * dx + dy * dy) + dz * dz;
             if (!(d2 < rs2) || body[j] == p.body) continue;
             const uint32_t b = point_of_slot[j];
             if (IndexRule && !(b > p.point)) continue;
-            if (d2 < inside2 || is_pair(p.point, b)) out.push(pair_key(p.point, b));
+            if (d2 < inside2 || is_pair(p.point, b)) *dst++ = pair_key(p.point, b);
         }
+        out.advance(size_t(dst - first));
     }
 
 #if defined(__x86_64__)
@@ -148,6 +156,8 @@ struct PairScan {
         const __m512i vbody = _mm512_set1_epi32(int(p.body)), va = _mm512_set1_epi32(int(p.point));
         const float* x = grid.x.data(); const float* y = grid.y.data(); const float* z = grid.z.data();
         const uint32_t* body = grid.body.data();
+        uint64_t* const first = out.room(end - begin + 16);
+        uint64_t* dst = first;
         for (uint32_t j = begin;; j += 16) {
             const uint32_t left = end - j;
             const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
@@ -169,21 +179,21 @@ struct PairScan {
             const __m512i keys_even = _mm512_maskz_unpacklo_epi32(0xffff, hi, lo);
             const __m512i keys_odd = _mm512_maskz_unpackhi_epi32(0xffff, hi, lo);
             const unsigned sure_even = _pext_u32(sure, 0x3333u), sure_odd = _pext_u32(sure, 0xccccu);
-            uint64_t* dst = out.room(16);
             _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(__mmask8(sure_even), keys_even));
             dst += __builtin_popcount(sure_even);
             _mm512_storeu_si512(dst, _mm512_maskz_compress_epi64(__mmask8(sure_odd), keys_odd));
-            out.advance(size_t(__builtin_popcount(sure)));
+            dst += __builtin_popcount(sure_odd);
             if (const unsigned shell = unsigned(hit) & ~unsigned(sure)) [[unlikely]] {
                 alignas(64) uint32_t ids[16];
                 _mm512_store_si512(ids, b);
                 for (unsigned m = shell; m; m &= m - 1) {
                     const uint32_t id = ids[__builtin_ctz(m)];
-                    if (is_pair(p.point, id)) out.push(pair_key(p.point, id));
+                    if (is_pair(p.point, id)) *dst++ = pair_key(p.point, id);
                 }
             }
             if (left <= 16) break;
         }
+        out.advance(size_t(dst - first));
     }
 #endif
 
@@ -448,7 +458,10 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
             }
         });
 #pragma omp barrier
-        for (size_t k = 0; k < mine.size(); ++k) ++bucket_start[(mine.data()[k] >> (32 + bucket_bits)) * T + t + 1];
+        // Keys per bucket counted in the thread's own array, then published once per bucket.
+        std::vector<uint64_t> cursor(buckets, 0);
+        for (size_t k = 0; k < mine.size(); ++k) ++cursor[mine.data()[k] >> (32 + bucket_bits)];
+        for (size_t b = 0; b < buckets; ++b) bucket_start[b * T + t + 1] = cursor[b];
 #pragma omp barrier
 #pragma omp single
         {
@@ -457,9 +470,8 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
             all_keys.room(bucket_start.back());
             all_keys.advance(bucket_start.back());
         }
-        // Stable scatter into buckets (bucket, then thread): cursors in place, shifted back below.
+        // Stable scatter into buckets (bucket, then thread).
         uint64_t* bucketed = all_keys.data();
-        std::vector<uint64_t> cursor(buckets);
         for (size_t b = 0; b < buckets; ++b) cursor[b] = bucket_start[b * T + t];
         for (size_t k = 0; k < mine.size(); ++k) {
             const uint64_t key = mine.data()[k];
