@@ -349,18 +349,19 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
 #pragma omp parallel for num_threads(threads)
         for (size_t i = 0; i < n; ++i)
             body[i] = uint32_t(std::lower_bound(ids.begin(), ids.end(), q.groups[i]) - ids.begin());
-    } else {
-#pragma omp parallel for num_threads(threads)
-        for (size_t i = 0; i < n; ++i) body[i] = uint32_t(i);
     }
 
-    // Float positions of the points, then the ghosts (periodic).
+    // Float positions of the points (and the body ids without groups), then the ghosts (periodic).
+    // Few parallel loops: each ends on a barrier, which costs a time slice when the machine is
+    // oversubscribed and a thread of the team was descheduled.
     std::vector<float>& fx = work.fx;
     std::vector<float>& fy = work.fy;
     std::vector<float>& fz = work.fz;
     fx.resize(n); fy.resize(n); fz.resize(n);
+    const bool own_bodies = q.groups == nullptr;
 #pragma omp parallel for num_threads(threads)
     for (size_t i = 0; i < n; ++i) {
+        if (own_bodies) body[i] = uint32_t(i);
         fx[i] = float(c[3 * i] - origin[0]);
         fy[i] = float(c[3 * i + 1] - origin[1]);
         fz[i] = float(c[3 * i + 2] - origin[2]);
@@ -431,17 +432,12 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
     const size_t buckets = ((n - 1) >> bucket_bits) + 1;
     std::vector<uint64_t>& bucket_start = work.bucket_start; // [bucket * team + thread]
     KeyBuffer& all_keys = work.bucketed; // (a thread_local: bound here, on the calling thread)
-    int team = 1;
+    const size_t T = size_t(threads); // a smaller team leaves its missing threads' counts at 0
+    bucket_start.assign(buckets * T + 1, 0);
     const SimdPath simd_choice = simd_path(); // the pass's one SIMD dispatch (simd.hpp)
 #pragma omp parallel num_threads(threads)
     {
         const size_t t = size_t(omp_get_thread_num());
-#pragma omp single
-        {
-            team = omp_get_num_threads();
-            bucket_start.assign(buckets * size_t(team) + 1, 0);
-        }
-        const size_t T = size_t(team);
         // Cells (periodic: slots) are handed out in chunks as threads get to them: a thread that
         // shares its core with another process does less. The keys' order in the buffers does
         // not matter (sorted below).
@@ -457,7 +453,6 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
                 for (int64_t c = 0; c < grid.cell_count(); ++c) scan.half_shell_of_cell(simd, c, mine);
             }
         });
-#pragma omp barrier
         // Keys per bucket counted in the thread's own array, then published once per bucket.
         std::vector<uint64_t> cursor(buckets, 0);
         for (size_t k = 0; k < mine.size(); ++k) ++cursor[mine.data()[k] >> (32 + bucket_bits)];
@@ -480,13 +475,12 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
     }
     const size_t pair_count = all_keys.size();
     const PairArrays into = allocate(pair_count);
-    const size_t T = size_t(team);
     const uint64_t* bucketed = all_keys.data();
 #pragma omp parallel num_threads(threads)
     {
         std::vector<uint32_t> cursor;
         std::vector<uint64_t> sorted;
-#pragma omp for schedule(dynamic, 16)
+#pragma omp for schedule(dynamic, 16) nowait
         for (size_t b = 0; b < buckets; ++b) {
             const uint64_t first = bucket_start[b * T], last = bucket_start[(b + 1) * T];
             write_bucket(bucketed + first, last - first, uint32_t(b << bucket_bits), into.pairs + 2 * first, cursor, sorted);
