@@ -72,7 +72,8 @@ public:
     size_t size() const { return size_; }
     const uint64_t* data() const { return data_; }
     uint64_t* data() { return data_; }
-    // Room for `more` entries past the end: write them at end() and commit with advance().
+    // Room for `more` entries past the end, which it returns: write them there, then commit the
+    // ones written with advance().
     uint64_t* room(size_t more) {
         if (capacity_ - size_ < more) {
             const size_t capacity = std::max(size_ + more, 2 * capacity_ + 4096);
@@ -84,7 +85,6 @@ public:
         return data_ + size_;
     }
     void advance(size_t written) { size_ += written; }
-    void push(uint64_t key) { *room(1) = key; advance(1); }
 
 private:
     uint64_t* data_ = nullptr;
