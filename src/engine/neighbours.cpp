@@ -213,20 +213,21 @@ struct PairScan {
     // grid_rows::rows_around (the own row (cy, cz) and the neighbours toward the point's halves
     // in y and z) from the own row on: the rest of the own row after the point, then (upper half
     // in y) row (cy + 1, cz), then (upper half in z) the two rows at cz + 1. The halves are
-    // decided by rows_around's formula; the row bounds are shared by the cell's points.
+    // decided by rows_around's test (in_upper_half); the row bounds are shared by the cell's
+    // points.
     template <SimdPath P>
     void half_shell_of_cell(SimdTag<P> simd, int64_t c, KeyBuffer& out) const {
         const uint32_t* start = grid.cell_start.data();
         if (start[c] == start[c + 1]) return;
         const int64_t nx = grid.dims[0], nxy = grid.dims[0] * grid.dims[1];
-        const double cy = double((c / nx) % grid.dims[1]), cz = double(c / nxy);
+        const int64_t cy = (c / nx) % grid.dims[1], cz = c / nxy;
         auto row_end = [&](int64_t centre) { return start[centre + 2]; };
         auto row_begin = [&](int64_t centre) { return start[centre - 1]; };
         const uint32_t own_end = row_end(c);
         for (uint32_t s = start[c]; s < start[c + 1]; ++s) {
             const Probe p = probe(s);
-            const bool upper_y = (double(p.y) - grid.origin[1]) * grid.inverse_cell[1] - cy >= 0.5;
-            const bool upper_z = (double(p.z) - grid.origin[2]) * grid.inverse_cell[2] - cz >= 0.5;
+            const bool upper_y = grid_rows::in_upper_half(grid, p.y, 1, cy);
+            const bool upper_z = grid_rows::in_upper_half(grid, p.z, 2, cz);
             segment<false>(simd, p, s + 1, own_end, out);
             if (upper_y) segment<false>(simd, p, row_begin(c + nx), row_end(c + nx), out);
             if (upper_z) {

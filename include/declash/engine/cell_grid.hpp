@@ -250,6 +250,12 @@ struct RowRanges {
     uint32_t begin[4], end[4];
 };
 
+// Whether coordinate p (axis a) lies in the upper half of cell index c along that axis: the test
+// that picks rows_around's neighbouring rows (and the half shell of neighbours.cpp).
+inline bool in_upper_half(const CellGrid& g, float p, int a, int64_t c) {
+    return (double(p) - g.origin[a]) * g.inverse_cell[a] - double(c) >= 0.5;
+}
+
 // The point's cell, and in y and z the neighbouring cell on the side of its half (outside the
 // grid: the side toward the point, whose neighbour is the empty padding). Shared by every path.
 inline RowRanges rows_around(const CellGrid& g, float px, float py, float pz) {
@@ -258,8 +264,8 @@ inline RowRanges rows_around(const CellGrid& g, float px, float py, float pz) {
     const double fy = (double(py) - g.origin[1]) * g.inverse_cell[1];
     const double fz = (double(pz) - g.origin[2]) * g.inverse_cell[2];
     const int64_t cx = g.axis_cell(fx, 0), cy = g.axis_cell(fy, 1), cz = g.axis_cell(fz, 2);
-    const int64_t y0 = fy - double(cy) >= 0.5 ? cy : cy - 1;
-    const int64_t z0 = fz - double(cz) >= 0.5 ? cz : cz - 1;
+    const int64_t y0 = in_upper_half(g, py, 1, cy) ? cy : cy - 1;
+    const int64_t z0 = in_upper_half(g, pz, 2, cz) ? cz : cz - 1;
     const int64_t cell = cx + y0 * nx + z0 * nxy;
     const uint32_t* start = g.cell_start.data();
     RowRanges r;
