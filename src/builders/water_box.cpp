@@ -207,6 +207,7 @@ TiledWater tile_water(const WaterSource& water, const WaterTiling& rq, Random& r
             }
         }
     }
+    release_neighbour_workspace(); // one search over millions of atoms: not kept for the run
     for (size_t w = 0; w < candidates; ++w)
         if (keep[w]) {
             out.poses.push_back(pose[w]);

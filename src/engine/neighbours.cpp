@@ -67,6 +67,14 @@ public:
     KeyBuffer(KeyBuffer&& o) noexcept : data_(o.data_), size_(o.size_), capacity_(o.capacity_) {
         o.data_ = nullptr; o.size_ = o.capacity_ = 0;
     }
+    KeyBuffer& operator=(KeyBuffer&& o) noexcept {
+        if (this != &o) {
+            std::free(data_);
+            data_ = o.data_; size_ = o.size_; capacity_ = o.capacity_;
+            o.data_ = nullptr; o.size_ = o.capacity_ = 0;
+        }
+        return *this;
+    }
     ~KeyBuffer() { std::free(data_); }
     void clear() { size_ = 0; }
     size_t size() const { return size_; }
@@ -103,6 +111,12 @@ struct NeighbourWorkspace {
     KeyBuffer bucketed;                      // all keys, grouped by bucket
     CellGrid grid;
 };
+
+// The calling thread's workspace, kept between calls (repeated calls from Python reuse it).
+NeighbourWorkspace& thread_workspace() {
+    static thread_local NeighbourWorkspace work;
+    return work;
+}
 
 inline uint64_t pair_key(uint32_t a, uint32_t b) {
     return a < b ? uint64_t(a) << 32 | b : uint64_t(b) << 32 | a;
@@ -340,7 +354,7 @@ size_t find_neighbour_pairs_into(const double* points, size_t n, const Neighbour
                                             "margin: " + std::to_string(2.0 * rs) + ")");
 
     // Body ids: dense group ids, or the point itself.
-    static thread_local NeighbourWorkspace work;
+    NeighbourWorkspace& work = thread_workspace();
     std::vector<uint32_t>& body = work.body;
     body.resize(n);
     if (q.groups) {
@@ -502,5 +516,7 @@ NeighbourPairs find_neighbour_pairs(const double* points, size_t n, const Neighb
     });
     return out;
 }
+
+void release_neighbour_workspace() { thread_workspace() = NeighbourWorkspace{}; }
 
 } // namespace declash

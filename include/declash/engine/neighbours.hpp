@@ -51,4 +51,9 @@ using PairAllocator = std::function<PairArrays(size_t count)>;
 size_t find_neighbour_pairs_into(const double* points, size_t n, const NeighbourQuery& query,
                                  const PairAllocator& allocate);
 
+// The calling thread's scratch (grid, float copies, pair keys), which the searches keep between
+// calls, given back: for a one-off search over millions of points (the bilayer's water tiling)
+// whose scratch would otherwise stay for the rest of the run.
+void release_neighbour_workspace();
+
 } // namespace declash
