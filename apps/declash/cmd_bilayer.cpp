@@ -93,7 +93,7 @@ Subcommand add_bilayer_command(CLI::App& parent) {
     app->add_option("--apl", o->job.request.area_per_lipid, "Area per lipid in each leaflet (Å²), outside proteins")->capture_default_str();
     app->add_option("--water", o->job.request.water, "Water beyond each leaflet's phosphate plane (Å); 0: none")->capture_default_str();
     app->add_option("--salt", o->job.request.salt, "NaCl concentration of the water (mol/L), plus neutralising ions")->capture_default_str();
-    app->add_option("--water-file", o->job.request.water_file, "PDB whose first residue is the water model [default: OpenMM's tip3p.pdb]");
+    app->add_option("--water-file", o->job.request.water_file, "PDB of the water: an equilibrated box (CRYST1, many waters) is tiled over the slab; one molecule is counted into it [default: OpenMM's tip3p.pdb, a box]");
     app->add_option("--protein", o->layout.proteins, "FILE[@X,Y[,Z]][:COUNT]: a PDB protein, z along the membrane normal and its z = 0 at the mid-plane (OPM/PPM orientation); @ its centroid's x, y in the box and a z shift (Å); repeatable");
     app->add_flag("--fixed-protein", o->job.request.fixed_proteins, "Proteins never move (else rigid bodies that keep their orientation)");
     app->add_option("--tolerance", o->job.request.tolerance, "Minimum distance between atoms of different molecules (Å; --radii vdw: the least, that of two hydrogens)")->capture_default_str();

@@ -180,7 +180,8 @@ def bilayer(size: Union[None, str, float, Tuple[float, float]] = None, lipid: Op
     DOPC POPE DMPC DLPC DLPE or FILE[:RESNAME]; default POPC), or upper and lower for an
     asymmetric bilayer. apl: area per lipid (Å²) outside proteins; water: Å of water beyond each
     leaflet's phosphate plane (0: none); salt: NaCl mol/L plus neutralising ions; water_file: a
-    PDB whose first residue is the water model; protein: one or a list of
+    PDB of the water, an equilibrated box (CRYST1, many waters; tiled over the slab) or one
+    molecule (counted into it); default OpenMM's tip3p.pdb box; protein: one or a list of
     "FILE[@X,Y[,Z]][:COUNT]" (OPM/PPM orientation); fixed_protein: proteins never move;
     tolerance: minimum distance between molecules (Å); radii: "uniform" (every pair keeps the
     tolerance) or "vdw" (a pair keeps the sum of its radii, at least the tolerance: hydrogens
