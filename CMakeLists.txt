@@ -56,7 +56,7 @@ set(declash_builders_sources
   src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
   src/builders/pack.cpp src/builders/pack_check.cpp src/builders/solution.cpp src/builders/torsion_conformers.cpp
   src/builders/water_box.cpp
-  src/builders/vesicle.cpp)
+  src/builders/vesicle.cpp src/builders/vesicle_water.cpp)
 set(declash_runs_sources
   src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/greedy_removal.cpp src/runs/iteration_log.cpp
   src/runs/outputs.cpp src/runs/pack_run.cpp src/runs/pack_solve.cpp src/runs/resolve_run.cpp

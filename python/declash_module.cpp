@@ -513,12 +513,17 @@ py::tuple vesicle(const py::dict& keywords) {
     if (k.get("contact_distance", solver.contact_distance) &&
         !(*solver.contact_distance >= 0.1 && *solver.contact_distance <= 20.0))
         throw py::value_error("contact_distance must be 0.1 to 20 Å");
+    k.get("water", job.water.thickness);
+    k.get("salt", job.water.salt);
+    k.get("water_file", job.water.water_file);
     k.get("output", output);
     k.get("report", report);
     k.get("save_preset", save_preset);
     k.get("overwrite", overwrite);
     k.get("force", force);
     k.done();
+    if (!job.water.water_file.empty() && job.water.thickness <= 0) throw py::value_error("water_file needs water (a thickness in Å)");
+    if (job.water.thickness > 0) values_checked([&] { check_vesicle_water_request(job.water); return 0; });
     // Settings: defaults, then the preset, then explicit options (as the CLI).
     job.settings = settle_solver_settings(job.solver);
     check_distinct_outputs({output, report, save_preset}, overwrite);

@@ -11,6 +11,7 @@
 #include "cli_common.hpp"
 #include "declash/engine/clash_check.hpp"
 #include "declash/builders/lipid_mix.hpp"
+#include "declash/builders/vesicle_water.hpp"
 #include "declash/engine/preset.hpp"
 #include "declash/engine/solver.hpp"
 #include "declash/io/output_files.hpp"
@@ -47,6 +48,8 @@ int run_vesicle(VesicleOptions& o) {
     check_distinct_outputs({o.plan_only ? "" : o.output, o.plan_only ? "" : o.report, o.save_preset},
                            o.overwrite);
     OutputBatch files(o.overwrite, WriteSettings{settings.threads}); // published together at the end
+    if (!job.water.water_file.empty() && job.water.thickness <= 0) throw std::invalid_argument("--water-file needs --water THICKNESS");
+    if (job.water.thickness > 0) check_vesicle_water_request(job.water); // the water file is read now, not after the lipids rest
 
     VesicleSetup setup = plan_vesicle_job(job);
     for (const std::string& n : setup.notes) fmt::print(stderr, "note: {}\n", n);
@@ -144,7 +147,13 @@ int run_vesicle(VesicleOptions& o) {
         fmt::print(stderr, "wrote {}{} ({:.1f} s in all)\n", o.output,
                    o.report.empty() ? "" : " and " + o.report, elapsed());
     }
-    return result.converged ? exit_ok : exit_not_clean;
+    if (!o.quiet && run.has_water)
+        fmt::print(stderr, "water: {} in the lumen (r < {:.1f} Å) and {} outside (r > {:.1f} Å), {} Na+ and {} Cl-, in a {:.1f} Å periodic box; "
+                           "resolved with the lipids fixed in {} iterations ({})\n",
+                   run.water.lumen_waters, run.water.lumen_radius, run.water.outer_waters, run.water.shell_radius, run.water.sodium,
+                   run.water.chloride, run.water.box, run.water_result.iterations,
+                   run.water_result.converged ? "converged" : "NOT converged");
+    return run.converged && check.clash_pairs == 0 ? exit_ok : exit_not_clean;
 }
 
 } // namespace
@@ -183,6 +192,13 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     app->add_option("--contact-distance", o->job.solver.contact_distance,
                     "Atoms of different molecules closer than this collide (Å) [default: 2.0]")
         ->check(CLI::Range(0.1, 20.0));
+    app->add_option("--water", o->job.water.thickness,
+                    "Fill the lumen and a shell this thick outside (Å beyond the farthest lipid atom) with water, "
+                    "in a cubic periodic box [default: 0, no water]")
+        ->check(CLI::Range(3.0, 1000.0));
+    app->add_option("--salt", o->job.water.salt, "NaCl in the water (mol/L)")->capture_default_str()->check(CLI::Range(0.0, 5.0));
+    app->add_option("--water-file", o->job.water.water_file,
+                    "An equilibrated water box to tile (PDB with CRYST1) [default: OpenMM's tip3p.pdb]");
     app->add_option("-o,--output", o->output, "Output mmCIF file")->capture_default_str();
     app->add_option("--report", o->report, "Write a JSON report");
     add_backend_option(app, o->backend);

@@ -86,6 +86,7 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
             output: Optional[str] = None, *, head: Optional[str] = None, preset: Optional[str] = None,
             save_preset: Optional[str] = None, max_iterations: Optional[int] = None, model: Optional[str] = None,
             contact_distance: Optional[float] = None, report: Optional[str] = None,
+            water: float = 0.0, salt: float = 0.15, water_file: Optional[str] = None,
             overwrite: bool = False, force: bool = False, return_report: bool = False):
     """Build a lipid vesicle, resolve its clashes and return it as a gemmi.Structure (declash vesicle).
 
@@ -96,8 +97,10 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
     (.gz ok), byte-identical to `declash vesicle -o` with the same settings. head: head atom name
     (default P); preset: solver preset JSON file; save_preset: write the settings used there as a
     preset; max_iterations, model ("overlap"/"thesis"), contact_distance (Å): as the CLI options;
-    report: write the CLI's JSON report there; overwrite: replace existing files; force: build
-    even when the lipids do not fit.
+    report: write the CLI's JSON report there; water: Å of water beyond the farthest lipid atom
+    (0: none), with the lumen filled too, in a cubic periodic box; salt: NaCl mol/L in it;
+    water_file: an equilibrated water box to tile (default OpenMM's tip3p.pdb); overwrite:
+    replace existing files; force: build even when the lipids do not fit.
     return_report=True returns (structure, report dict) instead.
     Raises ValueError for values out of range or a vesicle that does not fit.
     """

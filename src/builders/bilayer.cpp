@@ -34,7 +34,6 @@ namespace declash {
 
 namespace {
 
-const char* const openmm_tip3p = "/usr/lib/python3/dist-packages/openmm/app/data/tip3p.pdb";
 
 std::string trim(const std::string& s) {
     const size_t b = s.find_first_not_of(' '), e = s.find_last_not_of(' ');
@@ -981,7 +980,7 @@ private:
         else if (wz <= -b.water_from) solute_volume[1] += v;
     }
 
-    WaterSource read_water() const { return read_water_source(rq.water_file.empty() ? openmm_tip3p : rq.water_file); }
+    WaterSource read_water() const { return read_water_source(rq.water_file.empty() ? default_water_box : rq.water_file); }
 
     // Water or ions posed by the tiling, held in the slab by its two planes only (no wall at
     // the lateral periodic boundary).

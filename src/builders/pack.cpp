@@ -130,19 +130,6 @@ double grown_region_volume(const std::vector<const Constraint*>& whole, double r
     return v;
 }
 
-// A pack type's reach from its body-frame atoms (centred at their centroid): the bounding
-// radius and, along its up axis z, the extents and the head height.
-void measure_pack_type(MoleculeType& t) {
-    t.up = Vec3(0, 0, 1);
-    t.bounding_radius = t.extent_below = t.extent_above = 0;
-    for (const BodyAtom& b : t.atoms) {
-        t.bounding_radius = std::max(t.bounding_radius, glm::length(b.position));
-        t.extent_below = std::max(t.extent_below, -b.position.z);
-        t.extent_above = std::max(t.extent_above, b.position.z);
-    }
-    t.head_height = t.extent_below + t.extent_above;
-}
-
 // ---- one molecule type per structure ----
 // Appends a type and a constraint set per structure to the scene; returns each file's centroid.
 std::vector<Vec3> add_types(const PackInput& input, const std::vector<PackStructureFile>& files, PackScene& pack) {
@@ -760,6 +747,17 @@ bool region_volume(const std::vector<const Constraint*>& whole, double& volume) 
 }
 
 } // namespace
+
+void measure_pack_type(MoleculeType& t) {
+    t.up = Vec3(0, 0, 1);
+    t.bounding_radius = t.extent_below = t.extent_above = 0;
+    for (const BodyAtom& b : t.atoms) {
+        t.bounding_radius = std::max(t.bounding_radius, glm::length(b.position));
+        t.extent_below = std::max(t.extent_below, -b.position.z);
+        t.extent_above = std::max(t.extent_above, b.position.z);
+    }
+    t.head_height = t.extent_below + t.extent_above;
+}
 
 std::vector<std::string> resolve_pack_concentrations(PackInput& input, const std::vector<PackStructureFile>& files) {
     std::vector<std::string> notes;

@@ -75,14 +75,37 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     out.result = run_until_rest(solver, out.iteration_log.recorder(solver, progress));
     out.iteration_log.finish(solver, out.result);
     const RunResult& result = out.result;
+    out.converged = result.converged;
+    StepSolver* last = &solver;
+    std::unique_ptr<StepSolver> water_solver;
+    if (job.water.thickness > 0) {
+        // The lipids rest: water and ions around and inside them, resolved with the lipids fixed.
+        solver.sync_scene();
+        bool builtin = job.lipid.empty(); // Debian's POPC patch, or every species named by its built-in name
+        if (!builtin) {
+            builtin = true;
+            for (const LipidSpeciesSpec& s : setup.specs) builtin = builtin && s.builtin;
+        }
+        const float radius = scene.types.front().atoms.front().radius;
+        out.water = add_vesicle_water(scene, job.water, radius, settings.contact_distance, builtin, settings.seed);
+        out.has_water = true;
+        made.reset();
+        water_solver = job.make_solver ? job.make_solver(scene, settings) : std::make_unique<Solver>(scene, settings);
+        out.water_result = run_until_rest(*water_solver, progress);
+        out.converged = out.converged && out.water_result.converged;
+        last = water_solver.get();
+    }
 
-    // Independent verification of the final coordinates (a separate pass from the solver's).
-    out.check = find_clashes(solver.world_x().data(), solver.world_y().data(), solver.world_z().data(),
-                             solver.atom_body().data(), solver.world_x().size(),
-                             settings.contact_distance, 0, solver.threads());
-    out.x = solver.world_x();
-    out.y = solver.world_y();
-    out.z = solver.world_z();
+    // Independent verification of the final coordinates (a separate pass from the solver's), at
+    // the minimum image when the water made the box periodic.
+    ClashCriterion criterion;
+    criterion.distance = settings.contact_distance;
+    criterion.periodic = scene.periodic.enabled() ? &scene.periodic : nullptr;
+    out.check = find_clashes(last->world_x().data(), last->world_y().data(), last->world_z().data(),
+                             last->atom_body().data(), last->world_x().size(), criterion, 0, last->threads());
+    out.x = last->world_x();
+    out.y = last->world_y();
+    out.z = last->world_z();
     char title[128];
     std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, mid-plane radius %.1f A",
                   scene.molecules.size(), plan.radius);
@@ -95,14 +118,14 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     report["molecules"] = scene.molecules.size();
     report["iterations"] = result.iterations;
     report["seconds"] = result.seconds;
-    report["converged"] = result.converged;
+    report["converged"] = out.converged;
     report["clashes_remaining"] = check.clash_pairs;
     report["min_distance"] = check.has_min_distance ? nlohmann::json(check.min_distance)
                                                     : nlohmann::json(nullptr);
     report["colliding_molecules"] = result.final_status.colliding_molecules;
     report["molecules_out_of_place"] = result.final_status.out_of_place;
     report["threads"] = out.threads;
-    report["backend"] = solver.backend();
+    report["backend"] = last->backend();
     report["simd"] = to_string(simd_path()); // the kernels' SIMD path (engine/simd.hpp)
     report["stage_ms"] = profile_json(result.total, divisor);
     report["stage_ms_total"] = profile_json(result.total, 1.0);
@@ -115,10 +138,31 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                          {"area_per_lipid", job.apl},
                          {"conformers", scene.types.size()},
                          {"species", species_report}};
-    report["settings"] = nlohmann::json::parse(preset_to_json(solver.settings())); // as run
+    report["settings"] = nlohmann::json::parse(preset_to_json(last->settings())); // as run
     report["iteration_log"] = out.iteration_log.json();
+    if (out.has_water) {
+        const VesicleWater& w = out.water;
+        report["water"] = {{"box", w.box},
+                           {"lumen_radius", w.lumen_radius},
+                           {"shell_radius", w.shell_radius},
+                           {"lumen_waters", w.lumen_waters},
+                           {"outer_waters", w.outer_waters},
+                           {"sodium", w.sodium},
+                           {"chloride", w.chloride},
+                           {"left_out_near_lipids", w.near_lipids},
+                           {"left_out_at_seams", w.near_copies},
+                           {"box_density", w.box_density},
+                           {"water_file", job.water.water_file.empty() ? std::string(default_water_box) : job.water.water_file},
+                           {"salt", job.water.salt},
+                           {"iterations", out.water_result.iterations},
+                           {"seconds", out.water_result.seconds},
+                           {"converged", out.water_result.converged},
+                           {"colliding_molecules", out.water_result.final_status.colliding_molecules},
+                           {"molecules_out_of_place", out.water_result.final_status.out_of_place},
+                           {"notes", w.notes}};
+    }
     report["jams"] = jams_json(result.final_status);
-    if (const Solver* cpu = dynamic_cast<const Solver*>(&solver))
+    if (const Solver* cpu = dynamic_cast<const Solver*>(last))
         report["solver_bytes_per_atom"] = double(cpu->memory_bytes()) / double(std::max<size_t>(1, scene.atom_count()));
     return out;
 }

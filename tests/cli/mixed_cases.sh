@@ -240,3 +240,84 @@ EOF2
         "$DECLASH" vesicle --lipid "$T/empty.cif" "${SMALL[@]}" -o "$T/o.cif"
     no_stray_files
 }
+
+# vesicle_water: `declash vesicle --water` fills the lumen and a shell outside from OpenMM's
+# TIP3P box in a cubic periodic box: exit 0, clash-free at 2 Å at the minimum image by the
+# independent checker, no water oxygen between the lumen's and the shell's spheres (the report's
+# radii; nor inside the lipids' own span: none in the hydrophobic core), the bulk of the lumen and
+# of the outside within 3 % of the box's own density (computed here from tip3p.pdb), NaCl pairs
+# = 0.15 x waters / 55.51 (the waters before the ions took their places), and 1 and 2 threads
+# write the same bytes. Refused before any work: a one-molecule water file, --water-file without
+# --water, a thickness under 3 Å.
+case_vesicle_water() {
+    need_popc
+    need_checker
+    local tip3p=/usr/lib/python3/dist-packages/openmm/app/data/tip3p.pdb n rc
+    [[ -r $tip3p ]] || skip "OpenMM's tip3p.pdb is absent"
+    for n in 1 2; do
+        rc=0
+        "$DECLASH" vesicle --lipids 700 --water 4 --seed 2 --threads "$n" -q -o "$T/w$n.cif" --report "$T/w$n.json" || rc=$?
+        expect_eq "vesicle --water --threads $n exit" "$rc" 0
+    done
+    cmp "$T/w1.cif" "$T/w2.cif" || fail "vesicle --water: --threads 1 and --threads 2 outputs differ"
+    "$PYTHON" "$CHECKER" "$T/w1.cif" --periodic --tolerance 2.0 > "$T/clash.json"
+    expect_eq "pairs under 2 Å at the minimum image" "$(json_get "$T/clash.json" clash_pairs)" 0
+    "$PYTHON" - "$T/w1.cif" "$T/w1.json" "$tip3p" <<'PY' || fail "vesicle water (see above)"
+import json, sys
+import gemmi, numpy as np
+st, report = gemmi.read_structure(sys.argv[1]), json.load(open(sys.argv[2]))
+w = report["water"]
+box = [l for l in open(sys.argv[3]) if l.startswith("CRYST1")][0]
+edges = [float(box[6:15]), float(box[15:24]), float(box[24:33])]
+n_box = sum(1 for l in open(sys.argv[3]) if l.startswith(("ATOM", "HETATM")) and l[12:16].strip() == "O")
+box_density = n_box * 18.015 * 1.66054 / (edges[0] * edges[1] * edges[2])
+assert abs(st.cell.a - w["box"]) < 1e-3 and st.cell.a == st.cell.b == st.cell.c, (st.cell, w["box"])
+oxygens, lipid, na, cl = [], [], 0, 0
+for ch in st[0]:
+    for res in ch:
+        for a in res:
+            p = [a.pos.x, a.pos.y, a.pos.z]
+            if res.name == "HOH":
+                if a.name == "O":
+                    oxygens.append(p)
+            elif res.name == "SOD":
+                na += 1
+            elif res.name == "CLA":
+                cl += 1
+            else:
+                lipid.append(p)
+L = st.cell.a
+o = np.array(oxygens)
+o -= L * np.round(o / L)  # the vesicle is centred on the origin
+r = np.linalg.norm(o, axis=1)
+rl = np.linalg.norm(np.array(lipid), axis=1)
+assert len(o) == w["lumen_waters"] + w["outer_waters"], (len(o), w)
+between = int(((r > w["lumen_radius"]) & (r < w["shell_radius"])).sum())
+assert between == 0, f"{between} water oxygens between the lumen and the shell"
+m = 18.015 * 1.66054
+inner, outer = rl.min() - 2, rl.max() + 2
+lumen = (r < inner).sum() * m / (4 / 3 * np.pi * inner ** 3)
+outside = (r > outer).sum() * m / (L ** 3 - 4 / 3 * np.pi * outer ** 3)
+print(f"box {box_density:.4f}, lumen {lumen:.4f} ({(r < inner).sum()} waters), outside {outside:.4f}")
+assert (r < inner).sum() > 500, "too few lumen waters for a density"  # 700 lipids: a lumen of about 20 Å
+assert abs(lumen / box_density - 1) < 0.03 and abs(outside / box_density - 1) < 0.03, (lumen, outside, box_density)
+waters = len(o) + na + cl
+assert na == cl == w["sodium"] == w["chloride"] == round(0.15 * waters / 55.51), (na, cl, waters)
+PY
+    head -1 "$tip3p" > "$T/one.pdb"
+    grep -m3 '^ATOM' "$tip3p" >> "$T/one.pdb"
+    local what args
+    for what in "one-molecule water file" "water file without --water" "thin water"; do
+        case $what in
+            one-*) args=(--water 5 --water-file "$T/one.pdb") ;;
+            water\ file*) args=(--water-file "$tip3p") ;;
+            thin*) args=(--water 1) ;;
+        esac
+        rc=0
+        "$DECLASH" vesicle --lipids 300 "${args[@]}" -q -o "$T/bad.cif" 2> "$T/err.txt" || rc=$?
+        [[ $rc -eq 2 ]] || fail "$what: exit $rc, expected 2 ($(cat "$T/err.txt"))"
+        [[ ! -e $T/bad.cif ]] || fail "$what: wrote a file"
+    done
+    grep -q "not an equilibrated water box" <("$DECLASH" vesicle --lipids 300 --water 5 --water-file "$T/one.pdb" -q -o "$T/bad.cif" 2>&1) ||
+        fail "one-molecule water file: no message"
+}

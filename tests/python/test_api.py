@@ -392,3 +392,22 @@ def test_bilayer_bad_input(tmp_path, monkeypatch):
     with pytest.raises(TypeError, match="seed"):
         declash.bilayer(size=40, seed="one")
     assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_vesicle_water(cli, tmp_path):
+    """water= reaches the vesicle: a periodic cubic box of the report's edge holding the
+    report's waters, the same bytes as `declash vesicle --water`; bad values are refused first."""
+    out, by_cli = tmp_path / "py.cif", tmp_path / "cli.cif"
+    structure, report = declash.vesicle(lipids=300, water=4, seed=2, threads=1, output=out, return_report=True)
+    w = report["water"]
+    assert report["converged"] is True and w["converged"] is True
+    assert abs(structure.cell.a - w["box"]) < 1e-3 and structure.cell.a == structure.cell.c
+    waters = sum(1 for ch in structure[0] for r in ch if r.name == "HOH")
+    assert waters == w["lumen_waters"] + w["outer_waters"] > 0
+    subprocess.run([cli, "vesicle", "--lipids", "300", "--water", "4", "--seed", "2", "--threads", "2", "-q",
+                    "-o", str(by_cli)], check=True)
+    assert out.read_bytes() == by_cli.read_bytes()
+    with pytest.raises(ValueError, match="water 1: must be between 3 and 1000"):
+        declash.vesicle(lipids=300, water=1)
+    with pytest.raises(ValueError, match="water_file needs water"):
+        declash.vesicle(lipids=300, water_file="x.pdb")

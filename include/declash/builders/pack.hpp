@@ -20,6 +20,11 @@
 
 namespace declash {
 
+// A rigid type's reach from its body-frame atoms (centred at their centroid): the bounding
+// radius and, along its up axis z, the extents and the head height (pack's types, and the
+// waters and ions other builders add).
+void measure_pack_type(MoleculeType& t);
+
 // Builds the molecules, poses the fixed ones and places the free ones inside their regions.
 // Throws PackInputError for inputs that are infeasible before any work (molecules more than the
 // region holds, a fixed molecule outside the periodic box, an unbounded region, ...).

@@ -30,6 +30,8 @@
 namespace declash {
 
 constexpr double water_molar_mass = 18.015; // g/mol
+// OpenMM's equilibrated TIP3P box (Debian's python3-simtk): the default water of every builder.
+constexpr const char* default_water_box = "/usr/lib/python3/dist-packages/openmm/app/data/tip3p.pdb";
 
 // The water of a file: one molecule (its first residue, 3 atoms, 18.015 g/mol), and when the
 // file is an equilibrated box of them (a CRYST1 cell with right angles and more than one water,

@@ -16,6 +16,7 @@
 
 #include "declash/builders/assembly.hpp"
 #include "declash/builders/bilayer.hpp"
+#include "declash/builders/vesicle_water.hpp"
 #include "declash/engine/clash_check.hpp"
 #include "declash/builders/lipid_mix.hpp"
 #include "declash/builders/pack.hpp"
@@ -96,6 +97,9 @@ struct VesicleJob {
     // built scene, e.g. to make a GpuSolver (declash/gpu_backend.hpp), which the library itself
     // does not link. The report's "backend" says which ran.
     std::function<std::unique_ptr<StepSolver>(Scene&, const SolverSettings&)> make_solver;
+    // --water (thickness 0: none): once the lipids rest, water and ions are added around and
+    // inside them (builders/vesicle_water.hpp) and resolved with the lipids fixed.
+    VesicleWaterRequest water;
 };
 
 // Species read and the vesicle sized, nothing built yet (the CLI prints this, --plan-only stops).
@@ -116,6 +120,12 @@ struct VesicleRun {
     std::string title;               // the mmCIF title
     IterationLog iteration_log;      // per step (the report's "iteration_log")
     nlohmann::json report;           // the --report keys except "total_seconds" and "output"
+    // With water: what was added, and the second solve (the lipids fixed); `result` is the
+    // lipids' own, `converged` both.
+    bool has_water = false;
+    VesicleWater water;
+    RunResult water_result;
+    bool converged = false;
 };
 // Builds the planned vesicle and resolves it. `started` (may be empty) is called once the solver
 // exists, before the first step; `progress` (may be empty) after every step (each step is also
