@@ -941,16 +941,23 @@ private:
             }
         }
         if (mine.empty()) return;
-        PackStructure st;
-        st.path = f.path;
-        st.number = mine.size();
-        st.place = false;
-        st.inside_periodic_box = false;
-        st.resnumbers = 3;
-        st.chain = l == 0 ? 'U' : 'L';
+        const PackStructure st = posed_structure(f, mine.size(), l == 0 ? 'U' : 'L');
         add_structure(st, f, l == 0 ? BilayerRole::upper_lipid : BilayerRole::lower_lipid, &conf,
                       species[s].label, std::move(mine));
         b.net_charge += species[s].charge * double(st.number);
+    }
+
+    // A structure of `number` molecules of f that the builder poses (the packer places none of
+    // them), free to straddle the box's x/y edges, written in chain `chain`.
+    static PackStructure posed_structure(const PackStructureFile& f, size_t number, char chain) {
+        PackStructure st;
+        st.path = f.path;
+        st.number = number;
+        st.place = false;
+        st.inside_periodic_box = false;
+        st.resnumbers = 3;
+        st.chain = chain;
+        return st;
     }
 
     // Appends a structure with what the bilayer keeps of it (a lipid: its species, head and
@@ -969,7 +976,8 @@ private:
         structure_up.push_back(lipid ? lipid->up : Vec3(0.0f));
     }
 
-    // Counts a solute atom at height wz into the volume of the water slab it lies in.
+    // A solute atom at w: kept for the water tiling (with its radius for --radii vdw) and
+    // counted into the volume of the water slab it lies in (the counted water model).
     void add_solute(const Vec3& w, double mass, const std::string& element) {
         if (rq.water <= 0) return;
         solute_xyz.insert(solute_xyz.end(), {double(w.x), double(w.y), double(w.z)});
@@ -986,13 +994,7 @@ private:
     // the lateral periodic boundary).
     void add_posed_slab_structure(const PackStructureFile& f, std::vector<std::pair<Vec3, Quat>> at, BilayerRole role, char chain) {
         if (at.empty()) return;
-        PackStructure st;
-        st.path = f.path;
-        st.number = at.size();
-        st.place = false;
-        st.inside_periodic_box = false;
-        st.resnumbers = 3;
-        st.chain = chain;
+        PackStructure st = posed_structure(f, at.size(), chain);
         Constraint over, below;
         over.shape = below.shape = ConstraintShape::plane;
         over.p[2] = below.p[2] = 1; // the normal z
