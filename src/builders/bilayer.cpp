@@ -536,12 +536,7 @@ public:
             count[k] = water_density * free_volume / (water_molar_mass * cubic_angstrom_per_dalton);
         }
         const double total_water = count[0] + count[1];
-        const int64_t pairs = std::llround(rq.salt * total_water / water_molarity);
-        const int64_t q = std::llround(b.net_charge);
-        if (std::abs(b.net_charge - double(q)) > 1e-6)
-            notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", b.net_charge, q));
-        b.sodium = uint64_t(pairs + std::max<int64_t>(0, -q));
-        b.chloride = uint64_t(pairs + std::max<int64_t>(0, q));
+        const auto [pairs, q] = count_ions(total_water);
         const uint64_t waters = uint64_t(std::max<int64_t>(0, std::llround(total_water) - int64_t(b.sodium + b.chloride)));
         b.waters = waters;
         const PackStructureFile sodium = ion_file("SOD", "NA"), chloride = ion_file("CLA", "CL");
@@ -551,6 +546,18 @@ public:
         notes.push_back(fmt::format("water: {} molecules at {:g} g/cm³ in |z| >= {:.1f} Å, less the volume of the lipid and protein atoms there at {:g} g/cm³; "
                                     "{} Na+ and {} Cl- ({} pairs for {:g} mol/L, counter-ions for {:+d} e), each in place of a water",
                                     waters, water_density, b.water_from, solute_density, b.sodium, b.chloride, pairs, rq.salt, q));
+    }
+
+    // Na+ and Cl- for `waters` molecules of water: salt x waters / 55.51 pairs, plus counter-ions
+    // for the net charge (into b.sodium and b.chloride); returns the pairs and the charge.
+    std::pair<int64_t, int64_t> count_ions(double waters) {
+        const int64_t pairs = std::llround(rq.salt * waters / water_molarity);
+        const int64_t q = std::llround(b.net_charge);
+        if (std::abs(b.net_charge - double(q)) > 1e-6)
+            notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", b.net_charge, q));
+        b.sodium = uint64_t(pairs + std::max<int64_t>(0, -q));
+        b.chloride = uint64_t(pairs + std::max<int64_t>(0, q));
+        return {pairs, q};
     }
 
     // Water from an equilibrated box (OpenMM's tip3p.pdb by default) tiled over the slab from
@@ -584,13 +591,7 @@ public:
         std::iota(kept.begin(), kept.end(), size_t(0));
         need(!kept.empty(), "the water slabs are filled by the proteins: give more --water");
         // Ions in place of random waters, at their oxygens.
-        const double total_water = double(kept.size());
-        const int64_t pairs = std::llround(rq.salt * total_water / water_molarity);
-        const int64_t q = std::llround(b.net_charge);
-        if (std::abs(b.net_charge - double(q)) > 1e-6)
-            notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", b.net_charge, q));
-        b.sodium = uint64_t(pairs + std::max<int64_t>(0, -q));
-        b.chloride = uint64_t(pairs + std::max<int64_t>(0, q));
+        const auto [pairs, q] = count_ions(double(kept.size()));
         need(b.sodium + b.chloride < kept.size(), fmt::format("{} ions do not fit in {} waters: give more --water or less --salt",
                                                               b.sodium + b.chloride, kept.size()));
         const size_t ions = size_t(b.sodium + b.chloride);
