@@ -49,6 +49,8 @@ int run_vesicle(VesicleOptions& o) {
                            o.overwrite);
     OutputBatch files(o.overwrite, WriteSettings{settings.threads}); // published together at the end
     if (!job.water.water_file.empty() && job.water.thickness <= 0) throw std::invalid_argument("--water-file needs --water THICKNESS");
+    if (job.water.thickness > 0 && o.backend != "cpu")
+        throw std::invalid_argument("--water needs --backend cpu (the GPU backend has no periodic boxes or fixed molecules)");
     if (job.water.thickness > 0) check_vesicle_water_request(job.water); // the water file is read now, not after the lipids rest
 
     VesicleSetup setup = plan_vesicle_job(job);

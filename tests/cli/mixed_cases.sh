@@ -248,7 +248,7 @@ EOF2
 # of the outside within 3 % of the box's own density (computed here from tip3p.pdb), NaCl pairs
 # = 0.15 x waters / 55.51 (the waters before the ions took their places), and 1 and 2 threads
 # write the same bytes. Refused before any work: a one-molecule water file, --water-file without
-# --water, a thickness under 3 Å.
+# --water, a thickness under 3 Å, the GPU backend (no periodic boxes there).
 case_vesicle_water() {
     need_popc
     need_checker
@@ -307,11 +307,12 @@ PY
     head -1 "$tip3p" > "$T/one.pdb"
     grep -m3 '^ATOM' "$tip3p" >> "$T/one.pdb"
     local what args
-    for what in "one-molecule water file" "water file without --water" "thin water"; do
+    for what in "one-molecule water file" "water file without --water" "thin water" "gpu backend"; do
         case $what in
             one-*) args=(--water 5 --water-file "$T/one.pdb") ;;
             water\ file*) args=(--water-file "$tip3p") ;;
             thin*) args=(--water 1) ;;
+            gpu*) args=(--water 5 --backend gpu) ;;
         esac
         rc=0
         "$DECLASH" vesicle --lipids 300 "${args[@]}" -q -o "$T/bad.cif" 2> "$T/err.txt" || rc=$?
