@@ -24,7 +24,6 @@
 #include "declash/builders/bilayer.hpp"
 #include "declash/builders/lipid_mix.hpp"
 #include "declash/engine/elements.hpp"
-#include "declash/engine/neighbours.hpp"
 #include "declash/engine/random.hpp"
 #include "declash/io/structure_io.hpp"
 #include "declash/builders/vesicle.hpp"
@@ -33,7 +32,6 @@
 namespace declash {
 
 namespace {
-
 
 std::string trim(const std::string& s) {
     const size_t b = s.find_first_not_of(' '), e = s.find_last_not_of(' ');
@@ -584,30 +582,21 @@ public:
                 tiling.water_radius.push_back(bilayer_atom_radius(e, rq.radius_scale, rq.hydrogen_radius));
         }
         const TiledWater tiled = tile_water(water, tiling, rng);
-        const std::vector<std::pair<Vec3, Quat>>& pose = tiled.poses;
-        const size_t candidates = pose.size();
-        std::vector<uint8_t> keep(candidates, 1); // is_water, or the ion that took its place
-        std::vector<size_t> kept(candidates);
-        std::iota(kept.begin(), kept.end(), size_t(0));
-        need(!kept.empty(), "the water slabs are filled by the proteins: give more --water");
+        const size_t candidates = tiled.poses.size();
+        need(candidates > 0, "the water slabs are filled by the proteins: give more --water");
         // Ions in place of random waters, at their oxygens.
-        const auto [pairs, q] = count_ions(double(kept.size()));
-        need(b.sodium + b.chloride < kept.size(), fmt::format("{} ions do not fit in {} waters: give more --water or less --salt",
-                                                              b.sodium + b.chloride, kept.size()));
-        const size_t ions = size_t(b.sodium + b.chloride);
-        enum : uint8_t { is_water = 1, is_sodium = 2, is_chloride = 3 };
-        for (size_t i = 0; i < ions; ++i) {
-            std::swap(kept[i], kept[i + rng.below(kept.size() - i)]);
-            keep[kept[i]] = i < b.sodium ? is_sodium : is_chloride;
-        }
+        const auto [pairs, q] = count_ions(double(candidates));
+        need(b.sodium + b.chloride < candidates, fmt::format("{} ions do not fit in {} waters: give more --water or less --salt",
+                                                             b.sodium + b.chloride, candidates));
+        const std::vector<TiledKind> kind = choose_ion_places(candidates, b.sodium, b.chloride, rng);
         // In the tiling's order (neighbours stay close in the molecule list).
         std::vector<std::pair<Vec3, Quat>> water_at, sodium_at, chloride_at;
-        water_at.reserve(kept.size() - ions);
+        water_at.reserve(candidates - size_t(b.sodium + b.chloride));
         for (size_t w = 0; w < candidates; ++w) {
-            const std::pair<Vec3, Quat> oxygen{tiled.first_atom(w), Quat(1, 0, 0, 0)};
-            if (keep[w] == is_water) water_at.push_back(pose[w]);
-            else if (keep[w] == is_sodium) sodium_at.push_back(oxygen);
-            else if (keep[w] == is_chloride) chloride_at.push_back(oxygen);
+            const std::pair<Vec3, Quat> oxygen{tiled.first_atoms[w], Quat(1, 0, 0, 0)};
+            if (kind[w] == TiledKind::water) water_at.push_back(tiled.poses[w]);
+            else if (kind[w] == TiledKind::sodium) sodium_at.push_back(oxygen);
+            else chloride_at.push_back(oxygen);
         }
         b.waters = water_at.size();
         const PackStructureFile sodium = ion_file("SOD", "NA"), chloride = ion_file("CLA", "CL");

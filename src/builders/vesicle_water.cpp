@@ -17,8 +17,6 @@ namespace declash {
 
 namespace {
 
-constexpr double water_molarity = 55.51; // mol/L of water at 1.0 g/cm³
-
 double median(std::vector<double> v) {
     if (v.empty()) return 0;
     std::nth_element(v.begin(), v.begin() + int64_t(v.size() / 2), v.end());
@@ -120,16 +118,7 @@ VesicleWater add_vesicle_water(Scene& scene, const VesicleWaterRequest& rq, floa
     const uint64_t pairs = uint64_t(std::llround(rq.salt * double(n) / water_molarity));
     if (2 * pairs >= n) throw std::invalid_argument(fmt::format("--salt {:g}: {} ion pairs do not fit in {} waters", rq.salt, pairs, n));
     out.sodium = out.chloride = pairs;
-    enum : uint8_t { is_water = 0, is_sodium = 1, is_chloride = 2 };
-    std::vector<uint8_t> kind(n, is_water);
-    {
-        std::vector<size_t> order(n);
-        for (size_t i = 0; i < n; ++i) order[i] = i;
-        for (size_t i = 0; i < 2 * pairs; ++i) {
-            std::swap(order[i], order[i + rng.below(n - i)]);
-            kind[order[i]] = i < pairs ? is_sodium : is_chloride;
-        }
-    }
+    const std::vector<TiledKind> kind = choose_ion_places(n, pairs, pairs, rng);
     if (!builtin_lipids)
         out.notes.push_back("the lipids' charge is not counted: no counter-ions are added (the built-in lipids are zwitterions)");
 
@@ -137,37 +126,32 @@ VesicleWater add_vesicle_water(Scene& scene, const VesicleWaterRequest& rq, floa
     MoleculeType water_type;
     water_type.name = water.molecule.residue_name.empty() ? "HOH" : water.molecule.residue_name;
     water_type.source = water.molecule.path;
-    {
-        glm::dvec3 c(0.0);
-        for (size_t a = 0; a < water.molecule.x.size(); ++a) c += glm::dvec3(water.molecule.x[a], water.molecule.y[a], water.molecule.z[a]);
-        c /= double(water.molecule.x.size());
-        for (size_t a = 0; a < water.molecule.x.size(); ++a) {
-            BodyAtom b;
-            b.position = Vec3(glm::dvec3(water.molecule.x[a], water.molecule.y[a], water.molecule.z[a]) - c);
-            b.name = water.molecule.names[a];
-            b.element = water.molecule.elements[a];
-            b.radius = atom_radius;
-            water_type.atoms.push_back(b);
-        }
-        measure_pack_type(water_type);
+    const std::vector<Vec3> body = body_frame(water.molecule);
+    for (size_t a = 0; a < body.size(); ++a) {
+        BodyAtom b;
+        b.position = body[a];
+        b.name = water.molecule.names[a];
+        b.element = water.molecule.elements[a];
+        b.radius = atom_radius;
+        water_type.atoms.push_back(b);
     }
+    measure_pack_type(water_type);
     const MoleculeType kinds[3] = {water_type, ion_type("SOD", "NA", atom_radius), ion_type("CLA", "CL", atom_radius)};
     if (scene.type_constraints.size() < scene.types.size()) scene.type_constraints.resize(scene.types.size());
     const size_t lipids = scene.molecules.size();
     if (scene.fixed.size() < lipids) scene.fixed.resize(lipids, 0);
     std::fill(scene.fixed.begin(), scene.fixed.end(), uint8_t(1));
-    out.first_molecule = lipids;
     const double threshold2 = 0.25 * (out.lumen_radius + out.shell_radius) * (out.lumen_radius + out.shell_radius);
     for (int region = 0; region < 2; ++region) { // lumen, then the outer shell
-        for (uint8_t k = 0; k < 3; ++k) {
+        for (const TiledKind k : {TiledKind::water, TiledKind::sodium, TiledKind::chloride}) {
             uint32_t type = UINT32_MAX;
             for (size_t i = 0; i < n; ++i) {
                 if (kind[i] != k) continue;
-                const Vec3 d = tiled.first_atom(i) - centre;
+                const Vec3 d = tiled.first_atoms[i] - centre;
                 if ((double(glm::dot(d, d)) < threshold2) != (region == 0)) continue;
                 if (type == UINT32_MAX) {
                     type = uint32_t(scene.types.size());
-                    scene.types.push_back(kinds[k]);
+                    scene.types.push_back(kinds[size_t(k)]);
                     ConstraintSet set;
                     Constraint sphere;
                     sphere.shape = ConstraintShape::sphere;
@@ -182,11 +166,11 @@ VesicleWater add_vesicle_water(Scene& scene, const VesicleWaterRequest& rq, floa
                 Molecule m;
                 m.type = type;
                 m.leaflet = Leaflet::none;
-                m.position = k == is_water ? tiled.poses[i].first : tiled.first_atom(i);
-                m.orientation = k == is_water ? tiled.poses[i].second : Quat(1, 0, 0, 0);
+                m.position = k == TiledKind::water ? tiled.poses[i].first : tiled.first_atoms[i];
+                m.orientation = k == TiledKind::water ? tiled.poses[i].second : Quat(1, 0, 0, 0);
                 scene.molecules.push_back(m);
                 scene.fixed.push_back(0);
-                if (k == is_water) ++(region == 0 ? out.lumen_waters : out.outer_waters);
+                if (k == TiledKind::water) ++(region == 0 ? out.lumen_waters : out.outer_waters);
             }
         }
     }

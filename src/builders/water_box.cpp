@@ -84,16 +84,31 @@ WaterSource read_water_source(const std::string& path) {
     return water;
 }
 
+std::vector<Vec3> body_frame(const PackStructureFile& f) {
+    glm::dvec3 c(0.0);
+    for (size_t a = 0; a < f.x.size(); ++a) c += glm::dvec3(f.x[a], f.y[a], f.z[a]);
+    c /= double(f.x.size());
+    std::vector<Vec3> body(f.x.size());
+    for (size_t a = 0; a < f.x.size(); ++a) body[a] = Vec3(glm::dvec3(f.x[a], f.y[a], f.z[a]) - c);
+    return body;
+}
+
+std::vector<TiledKind> choose_ion_places(size_t waters, uint64_t sodium, uint64_t chloride, Random& rng) {
+    if (sodium + chloride >= waters)
+        throw std::invalid_argument(fmt::format("{} ions do not fit in {} waters", sodium + chloride, waters));
+    std::vector<TiledKind> kind(waters, TiledKind::water);
+    std::vector<size_t> order(waters);
+    std::iota(order.begin(), order.end(), size_t(0));
+    for (size_t i = 0; i < sodium + chloride; ++i) {
+        std::swap(order[i], order[i + rng.below(waters - i)]);
+        kind[order[i]] = i < sodium ? TiledKind::sodium : TiledKind::chloride;
+    }
+    return kind;
+}
+
 TiledWater tile_water(const WaterSource& water, const WaterTiling& rq, Random& rng) {
     const size_t atoms_per_water = water.molecule.x.size();
-    std::vector<Vec3> body(atoms_per_water);
-    {
-        glm::dvec3 c(0.0);
-        for (size_t a = 0; a < atoms_per_water; ++a) c += glm::dvec3(water.molecule.x[a], water.molecule.y[a], water.molecule.z[a]);
-        c /= double(atoms_per_water);
-        for (size_t a = 0; a < atoms_per_water; ++a)
-            body[a] = Vec3(glm::dvec3(water.molecule.x[a], water.molecule.y[a], water.molecule.z[a]) - c);
-    }
+    const std::vector<Vec3> body = body_frame(water.molecule);
     const double end[3] = {rq.corner[0] + rq.size[0], rq.corner[1] + rq.size[1], rq.corner[2] + rq.size[2]};
     int64_t tiles[3];
     for (int d = 0; d < 3; ++d) tiles[d] = int64_t(std::ceil(rq.size[d] / water.edge[d]));

@@ -79,8 +79,8 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     StepSolver* last = &solver;
     std::unique_ptr<StepSolver> water_solver;
     if (job.water.thickness > 0) {
-        // The lipids rest: water and ions around and inside them, resolved with the lipids fixed.
-        solver.sync_scene();
+        // The lipids rest (run_until_rest left their poses in the scene): water and ions around
+        // and inside them, resolved with the lipids fixed.
         bool builtin = job.lipid.empty(); // Debian's POPC patch, or every species named by its built-in name
         if (!builtin) {
             builtin = true;

@@ -40,7 +40,6 @@ BilayerProtein parse_bilayer_protein(const std::string& spec);
 // (solute_density, solution.hpp, counts the water that solute atoms reaching into the water
 // slabs displace.)
 constexpr double water_density = 1.0;      // g/cm^3
-constexpr double water_molarity = 55.51;    // mol/L of water at 1.0 g/cm^3
 constexpr double hydrophobic_core = 10.0;   // Å: no water within this of the mid-plane
 
 // The factor on the van der Waals radii of `--radii vdw` (docs/bilayer.md, "Radii": the

@@ -33,7 +33,6 @@ struct VesicleWater {
     double shell_radius = 0;              // Å: outer water outside this one
     uint64_t lumen_waters = 0, outer_waters = 0, sodium = 0, chloride = 0;
     uint64_t near_lipids = 0, near_copies = 0; // tiled waters left out (water_box.hpp)
-    size_t first_molecule = 0;            // molecules from here on are water and ions
     double box_density = 0;               // g/cm³ of the tiled box
     std::vector<std::string> notes;
 };

@@ -30,6 +30,7 @@
 namespace declash {
 
 constexpr double water_molar_mass = 18.015; // g/mol
+constexpr double water_molarity = 55.51;    // mol/L of water at 1.0 g/cm^3
 // OpenMM's equilibrated TIP3P box (Debian's python3-simtk): the default water of every builder.
 constexpr const char* default_water_box = "/usr/lib/python3/dist-packages/openmm/app/data/tip3p.pdb";
 
@@ -65,12 +66,22 @@ struct TiledWater {
     std::vector<Vec3> first_atoms;            // per pose: where its first atom (the oxygen) is
     uint64_t near_solute = 0;                 // left out within the contact distance of a solute atom
     uint64_t near_copies = 0;                 // left out nearly on another water at a seam
-    Vec3 first_atom(size_t i) const { return first_atoms[i]; }
 };
 
 // Tiles `water` (a box: water.box not empty) over the request's region with rng's draws.
 // Throws std::runtime_error for a region of more than 4e9 waters.
 TiledWater tile_water(const WaterSource& water, const WaterTiling& request, Random& rng);
+
+// What each tiled water becomes when ions take the places of random waters.
+enum class TiledKind : uint8_t { water, sodium, chloride };
+
+// Of `waters` tiled waters, `sodium` then `chloride` drawn at random (a partial shuffle of the
+// indices with rng) become those ions, the rest stay water; one kind per tiled water, in order.
+// Throws std::invalid_argument when the ions are not fewer than the waters.
+std::vector<TiledKind> choose_ion_places(size_t waters, uint64_t sodium, uint64_t chloride, Random& rng);
+
+// The atoms of a structure file about their centroid (the body frame of a rigid type).
+std::vector<Vec3> body_frame(const PackStructureFile& f);
 
 // The proper rotations that map an orthorhombic cell of these edges onto itself about its
 // centre: the 24 of a cube, fewer when edges differ (axes swap only where their edges match).
