@@ -181,16 +181,17 @@ bad_input)
     expect_fail "unknown lipid" --size 60 --lipid XYZC
     expect_fail "both mixes" --size 60 --lipid POPC --upper POPC
     expect_fail "bad protein position" --size 60 --protein "x.pdb@1,a"
-    # A water box whose first water lacks an atom (SPC/E box less its atom 3).
-    if [[ -f /usr/lib/python3/dist-packages/openmm/app/data/spce.pdb ]]; then
-        grep -v '^ATOM      3 ' /usr/lib/python3/dist-packages/openmm/app/data/spce.pdb > "$T/broken.pdb"
-        expect_fail "broken water box" --size 60 --water 10 --water-file "$T/broken.pdb"
-        grep -q "not a water molecule" "$T/err" || fail "broken water box: $(cat "$T/err")"
-        # (line 1 is the CRYST1: two whole waters, then the third one's hydrogens alone)
-        sed -n '1,7p;9,10p' /usr/lib/python3/dist-packages/openmm/app/data/spce.pdb > "$T/mixed.pdb"
-        expect_fail "water box with a broken second residue" --size 60 --water 10 --water-file "$T/mixed.pdb"
-        grep -q "is not a water like the first one" "$T/err" || fail "mixed water box: $(cat "$T/err")"
-    fi
+    # A water box whose first water lacks an atom (SPC/E box less its atom 3). OpenMM's spce.pdb
+    # comes with its POPC.pdb (python3-simtk), which this script already needs.
+    SPCE=/usr/lib/python3/dist-packages/openmm/app/data/spce.pdb
+    [[ -f $SPCE ]] || skip "OpenMM's spce.pdb is absent"
+    grep -v '^ATOM      3 ' "$SPCE" > "$T/broken.pdb"
+    expect_fail "broken water box" --size 60 --water 10 --water-file "$T/broken.pdb"
+    grep -q "not a water molecule" "$T/err" || fail "broken water box: $(cat "$T/err")"
+    # (line 1 is the CRYST1: two whole waters, then the third one's hydrogens alone)
+    sed -n '1,7p;9,10p' "$SPCE" > "$T/mixed.pdb"
+    expect_fail "water box with a broken second residue" --size 60 --water 10 --water-file "$T/mixed.pdb"
+    grep -q "is not a water like the first one" "$T/err" || fail "mixed water box: $(cat "$T/err")"
     # (Refused by the option parser, whose messages name the option: exit 2, nothing written.)
     for bad in "--radii atom" "--radius-scale -1"; do
         set +e

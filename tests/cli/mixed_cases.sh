@@ -140,6 +140,9 @@ PY
 
     local files=()
     local f
+    # ../shared's sample proteins join the files when present; under CI they must be there.
+    [[ ${CI:-} != true || -r $HERE/../../../shared/data/openmm_bpti.pdb ]] ||
+        fail "needed in CI, but absent: ../shared/data/openmm_bpti.pdb"
     for f in "$HERE/../../../shared/data/"*.pdb "$POPC"; do [[ -r $f ]] && files+=("$f"); done
     if [[ -r $HERE/../../../shared/data/openmm_bpti.pdb ]]; then
         # Two BPTI copies 6 Å apart in chains A and B: many serious overlaps between chains.
