@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 
 #include <glm/geometric.hpp>
 
@@ -166,9 +167,7 @@ TEST(ActiveSet, PeriodicBoxWithRegionsAndFixedMoleculesEqualsAFullPassEveryItera
     }
 }
 
-// The same run with the active set and with the full pipeline every step: the same number of
-// iterations to rest and the same contacts at the end (the sums differ in their last bits, so
-// the poses are close, not identical), and 1 and 2 threads give the same bits.
+// 1 and 2 threads give the same bits with the active set.
 TEST(ActiveSet, OneAndTwoThreadsGiveTheSameBits) {
     DECLASH_REQUIRE_POPC();
     auto poses = [](int threads) {
@@ -192,6 +191,78 @@ TEST(ActiveSet, OneAndTwoThreadsGiveTheSameBits) {
     const std::vector<float> one = poses(1), two = poses(2);
     ASSERT_EQ(one.size(), two.size());
     EXPECT_EQ(std::memcmp(one.data(), two.data(), one.size() * sizeof(float)), 0);
+}
+
+// The poses of every molecule, bit for bit.
+std::vector<float> pose_bits(const Scene& scene) {
+    std::vector<float> out;
+    for (const Molecule& m : scene.molecules)
+        out.insert(out.end(), {m.position.x, m.position.y, m.position.z, m.orientation.x,
+                               m.orientation.y, m.orientation.z, m.orientation.w, float(m.type)});
+    return out;
+}
+
+// The sums are in fixed point (contacts.cpp), so the order in which the active set finds an
+// atom's candidates cannot change them: a run with the active set (kept all along, or rebuilt)
+// and the same run with the full pipeline every step have the same contacts and the same poses,
+// bit for bit, at every step, in open space and in a periodic box with regions.
+void expect_active_set_runs_equal_full_runs(const Scene& start, SolverSettings s, int steps,
+                                            std::initializer_list<float> fractions) {
+    s.active_set_fraction = 0.0f; // the full pipeline every step
+    Scene full_scene = start;
+    Solver full(full_scene, s);
+    std::vector<Scene> scenes(fractions.size(), start); // sized once: the solvers hold references
+    std::vector<std::unique_ptr<Solver>> solvers;
+    for (float f : fractions) {
+        s.active_set_fraction = f;
+        solvers.push_back(std::make_unique<Solver>(scenes[solvers.size()], s));
+    }
+    std::vector<int> active(solvers.size(), 0);
+    for (int i = 0; i < steps; ++i) {
+        const StepStatus want = full.step();
+        ASSERT_FALSE(full.last_step_active_set());
+        for (size_t r = 0; r < solvers.size(); ++r) {
+            const StepStatus got = solvers[r]->step();
+            active[r] += solvers[r]->last_step_active_set();
+            ASSERT_EQ(got.colliding_molecules, want.colliding_molecules) << "step " << i << " run " << r;
+            const auto& a = solvers[r]->molecule_contacts();
+            const auto& b = full.molecule_contacts();
+            ASSERT_EQ(a.size(), b.size());
+            for (size_t m = 0; m < a.size(); ++m) {
+                ASSERT_EQ(a[m].contacts, b[m].contacts) << "step " << i << " run " << r << " molecule " << m;
+                ASSERT_EQ(std::memcmp(a[m].force, b[m].force, sizeof a[m].force), 0)
+                    << "step " << i << " run " << r << " molecule " << m;
+                ASSERT_EQ(std::memcmp(a[m].torque, b[m].torque, sizeof a[m].torque), 0)
+                    << "step " << i << " run " << r << " molecule " << m;
+                ASSERT_EQ(std::memcmp(&a[m].overlap2, &b[m].overlap2, sizeof a[m].overlap2), 0)
+                    << "step " << i << " run " << r << " molecule " << m;
+            }
+            const std::vector<float> pa = pose_bits(scenes[r]), pb = pose_bits(full_scene);
+            ASSERT_EQ(std::memcmp(pa.data(), pb.data(), pa.size() * sizeof(float)), 0) << "step " << i << " run " << r;
+        }
+        if (want.resting) break;
+    }
+    for (size_t r = 0; r < solvers.size(); ++r) EXPECT_GT(active[r], 10) << "run " << r;
+}
+
+TEST(ActiveSet, VesicleRunsEqualFullRunsBitForBit) {
+    DECLASH_REQUIRE_POPC();
+    for (RadiusMode radii : {RadiusMode::uniform, RadiusMode::vdw}) {
+        SolverSettings s;
+        s.radii.mode = radii;
+        s.threads = 2;
+        expect_active_set_runs_equal_full_runs(small_vesicle(300, 65, 5), s, 60, {1.0f, 0.3f});
+    }
+}
+
+TEST(ActiveSet, PeriodicRunsWithRegionsEqualFullRunsBitForBit) {
+    for (RadiusMode radii : {RadiusMode::uniform, RadiusMode::vdw}) {
+        SolverSettings s;
+        s.radii.mode = radii;
+        s.threads = 2;
+        s.radii.tolerance = 1.0f;
+        expect_active_set_runs_equal_full_runs(periodic_region_scene(3), s, 120, {1.0f, 0.6f});
+    }
 }
 
 TEST(ActiveSet, RemovedGridAtomsAreNeverFound) {

@@ -1,6 +1,8 @@
 // Grid and brute-force contact passes agree on a small vesicle: the same contacts per atom and
-// the same forces and torques (up to float summation order), for both force models.
+// the same forces, torques and overlaps, bit for bit (the terms are summed in fixed point, so
+// the order the candidates come in does not matter), for both force models.
 #include <cmath>
+#include <cstring>
 
 #include "declash/engine/contacts.hpp"
 #include "declash/engine/solver.hpp"
@@ -30,12 +32,9 @@ void expect_same_contacts(ForceModel model, int moves_first = 0) {
     for (size_t i = 0; i < g.size(); ++i) {
         ASSERT_EQ(g[i].contacts, r[i].contacts) << "atom " << i;
         total += g[i].contacts;
-        for (int k = 0; k < 3; ++k) {
-            const float scale_f = 1e-4f * (1.0f + std::fabs(r[i].force[k]));
-            const float scale_t = 1e-4f * (1.0f + std::fabs(r[i].torque[k]));
-            ASSERT_NEAR(g[i].force[k], r[i].force[k], scale_f) << "atom " << i;
-            ASSERT_NEAR(g[i].torque[k], r[i].torque[k], scale_t) << "atom " << i;
-        }
+        ASSERT_EQ(std::memcmp(g[i].force, r[i].force, sizeof g[i].force), 0) << "atom " << i;
+        ASSERT_EQ(std::memcmp(g[i].torque, r[i].torque, sizeof g[i].torque), 0) << "atom " << i;
+        ASSERT_EQ(std::memcmp(&g[i].overlap2, &r[i].overlap2, sizeof g[i].overlap2), 0) << "atom " << i;
     }
     EXPECT_GT(total, 1000u); // the scene really has contacts
     EXPECT_EQ(grid.colliding(), brute.colliding());
@@ -46,8 +45,8 @@ void expect_same_contacts(ForceModel model, int moves_first = 0) {
     for (size_t m = 0; m < gm.size(); ++m) {
         ASSERT_EQ(gm[m].contacts, bm[m].contacts) << "molecule " << m;
         ASSERT_EQ(gm[m].touching, bm[m].touching) << "molecule " << m;
-        for (int k = 0; k < 3; ++k)
-            ASSERT_NEAR(gm[m].force[k], bm[m].force[k], 1e-3 * (1.0 + std::fabs(bm[m].force[k])));
+        ASSERT_EQ(std::memcmp(gm[m].force, bm[m].force, sizeof gm[m].force), 0) << "molecule " << m;
+        ASSERT_EQ(std::memcmp(gm[m].torque, bm[m].torque, sizeof gm[m].torque), 0) << "molecule " << m;
     }
 }
 

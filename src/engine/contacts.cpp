@@ -23,6 +23,7 @@
 #include "declash/engine/contacts.hpp"
 #include "declash/engine/unit_cell.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <stdexcept>
@@ -50,11 +51,22 @@ inline void cross(const float a[3], const float b[3], float out[3]) {
     out[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+// An atom's per-contact terms are summed in 64-bit fixed point (2^-32 Å, or Å^2), so its sums
+// do not depend on the order its candidates come in: a full grid pass, an active-set pass and
+// (in open space) the brute force give the same bits, and so would any split of the atoms
+// between processes. Each term is truncated toward zero to the unit (a float times 2^32 is
+// exact). Every term is bounded by the settings' ranges (settings.cpp): pushes and overlaps by
+// the contact distance (<= 20 Å, radii <= 3x van der Waals), unit directions by 1, and the
+// thesis law's strength is capped at 2^20 below; so no term nears 2^31 and no sum of a
+// realistic atom's contacts can overflow.
+inline int64_t to_fixed(float v) { return int64_t(v * 0x1p32f); }
+inline float from_fixed(int64_t v) { return float(double(v) * 0x1p-32); }
+
 struct Accumulator {
-    float sum[3] = {0, 0, 0};   // law-specific weighted direction sum
-    float dirs[3] = {0, 0, 0};  // sum of unit directions
+    int64_t sum[3] = {0, 0, 0};   // law-specific weighted direction sum (fixed point)
+    int64_t dirs[3] = {0, 0, 0};  // sum of unit directions (fixed point)
     uint32_t contacts = 0;
-    float overlap2 = 0;         // sum of squared overlaps
+    int64_t overlap2 = 0;         // sum of squared overlaps (fixed point)
 };
 
 // Thesis eq. 4.1: strength = 1 / (d^2 + |local|^2); force += dir * strength * k_force;
@@ -64,22 +76,23 @@ struct ThesisLaw {
     void pair(Accumulator& acc, float local2, const float dir[3], const float centre_dir[3], float d,
               float d2, float threshold) const {
         (void)d; (void)centre_dir; (void)threshold;
-        const float strength = 1.0f / (d2 + local2);
+        const float strength = std::min(1.0f / (d2 + local2), 0x1p20f);
         for (int k = 0; k < 3; ++k) {
-            acc.sum[k] += dir[k] * strength;
-            acc.dirs[k] += dir[k];
+            acc.sum[k] += to_fixed(dir[k] * strength);
+            acc.dirs[k] += to_fixed(dir[k]);
         }
         ++acc.contacts;
     }
     void finish(const Accumulator& acc, const float local[3], AtomContact& out) const {
+        const float dirs[3] = {from_fixed(acc.dirs[0]), from_fixed(acc.dirs[1]), from_fixed(acc.dirs[2])};
         float t[3];
-        cross(local, acc.dirs, t);
+        cross(local, dirs, t);
         for (int k = 0; k < 3; ++k) {
-            out.force[k] = acc.sum[k] * k_force;
+            out.force[k] = from_fixed(acc.sum[k]) * k_force;
             out.torque[k] = t[k] * k_torque;
         }
         out.contacts = acc.contacts;
-        out.overlap2 = acc.overlap2;
+        out.overlap2 = from_fixed(acc.overlap2);
     }
 };
 
@@ -96,18 +109,19 @@ struct OverlapLaw {
         (void)local2; (void)d2;
         const float push = 0.5f * (threshold + skin - d);
         const float a = push * (1.0f - centre_part), c = push * centre_part;
-        for (int k = 0; k < 3; ++k) acc.sum[k] += dir[k] * a + centre_dir[k] * c;
+        for (int k = 0; k < 3; ++k) acc.sum[k] += to_fixed(dir[k] * a + centre_dir[k] * c);
         ++acc.contacts;
     }
     void finish(const Accumulator& acc, const float local[3], AtomContact& out) const {
+        const float sum[3] = {from_fixed(acc.sum[0]), from_fixed(acc.sum[1]), from_fixed(acc.sum[2])};
         float t[3];
-        cross(local, acc.sum, t);
+        cross(local, sum, t);
         for (int k = 0; k < 3; ++k) {
-            out.force[k] = acc.sum[k];
+            out.force[k] = sum[k];
             out.torque[k] = t[k];
         }
         out.contacts = acc.contacts;
-        out.overlap2 = acc.overlap2;
+        out.overlap2 = from_fixed(acc.overlap2);
     }
 };
 
@@ -167,7 +181,7 @@ inline void add_contact(const ContactInput& in, const Law& law, Accumulator& acc
     contact_direction(dx, dy, dz, d, body_i, body_j, dir);
     centre_direction<Periodic>(in, body_i, body_j, shift, dir, cdir);
     law.pair(acc, local2, dir, cdir, d, d2, threshold);
-    acc.overlap2 += (threshold - d) * (threshold - d);
+    acc.overlap2 += to_fixed((threshold - d) * (threshold - d));
 }
 
 // Every molecule of `subset`: for each of its atoms, position_of(atom, p) gives its position and

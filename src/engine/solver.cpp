@@ -21,7 +21,9 @@
 // active_grid_'s input) -> cell_count, prefix_sum, scatter of active_grid_ -> contacts (both
 // grids) -> accumulate, pose_trials, integrate as in a full step. The contacts are exactly
 // those of a full step (tests/test_active_set.cpp checks every iteration against a full pass
-// and the brute force); the sums take their candidates in another order. Atom-order positions
+// and the brute force), and so are the sums, bit for bit: they take their candidates in another
+// order, but add them in fixed point (contacts.cpp; tests/test_active_set.cpp's BitForBit
+// runs compare whole runs with full-pass runs). Atom-order positions
 // of every atom are kept in x_ (open space; gathered once from grid_ when a step first uses
 // the active set after a rebuild) or in_x_ (periodic: the grid input is in atom order anyway).
 // Periodic boxes (Scene::periodic): molecules are never wrapped. The grid is sized to the box,
@@ -880,21 +882,26 @@ double Solver::pose_overlap(Simd simd, uint32_t m, uint32_t type, const Quat& q,
     const glm::mat3 r = glm::mat3_cast(q);
     const bool radii = !body_radius_.empty();
     const float c = radii ? search_distance_ : settings_.contact_distance;
-    double energy = pose_constraint_energy(type, r, position);
-    if (energy >= bound) return energy;
+    const double constraint_energy = pose_constraint_energy(type, r, position);
+    if (constraint_energy >= bound) return constraint_energy;
     if (count) std::atomic_ref<uint8_t>(trial_type_used_[type]).store(1, std::memory_order_relaxed);
+    // The squared overlaps are summed in fixed point (2^-32 Å^2), as the contact pass sums its
+    // terms: the sum does not depend on the order the candidates come in (full or active-set
+    // grids), only on the order of the atoms, which is the same for every molecule of a type.
+    int64_t overlap_fixed = 0;
+    double energy = constraint_energy;
     const uint32_t first = type_first_[type], end = type_first_[type + 1];
     uint32_t i = first;
     for (; i < end; ++i) {
         const uint32_t k = trial_order_[i];
-        const double before = energy;
+        const int64_t before = overlap_fixed;
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
         // The pair's contact distance (per-element radii: max(r_k + r_j - tolerance, floor)).
         auto add = [&](uint32_t atom_j, float d2) {
             const float t = radii ? std::max(body_radius_[k] + radius_[atom_j] - settings_.radii.tolerance, settings_.radii.floor) : c;
             const float gap = t - std::sqrt(d2);
             if (radii && !(gap > 0.0f)) return;
-            energy += double(gap) * gap;
+            overlap_fixed += int64_t(std::fmin(double(gap) * gap * 0x1p32, 0x1p52));
         };
         for_each_atom_near(simd, grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
             add(grid_.sorted_atom[j], d2);
@@ -903,7 +910,8 @@ double Solver::pose_overlap(Simd simd, uint32_t m, uint32_t type, const Quat& q,
             for_each_atom_near(simd, active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
                 add(active_atom_[active_grid_.sorted_atom[j]], d2);
             });
-        if (count && energy > before) std::atomic_ref<uint32_t>(trial_hits_[k]).fetch_add(1, std::memory_order_relaxed);
+        if (count && overlap_fixed > before) std::atomic_ref<uint32_t>(trial_hits_[k]).fetch_add(1, std::memory_order_relaxed);
+        energy = constraint_energy + double(overlap_fixed) * 0x1p-32;
         if (energy >= bound) break;
     }
     // The last position checked (the counts of the positions before it follow in

@@ -94,8 +94,8 @@ struct ActiveSetGrids {
 };
 
 // Grid pass over the atoms of `subset` against both grids: every candidate is found once, in one
-// of them, so the contacts are those of a full grid pass (the sums may differ in their last bits:
-// the candidates come in another order). Needs the atoms' current real positions and molecules
+// of them, so the contacts are those of a full grid pass, and so are the sums, bit for bit (an
+// atom's terms are summed in fixed point: the order of the candidates does not matter). Needs the atoms' current real positions and molecules
 // in atom order (in.x, in.y, in.z, in.body) for every atom.
 void contacts_active_set(const ActiveSetGrids& grids, const ContactInput& in,
                          const MoleculeSubset& subset, const SolverSettings& settings,
