@@ -40,6 +40,9 @@ void Progress::print(const StepStatus& s, double seconds, size_t molecules) {
                                    s.colliding_molecules, molecules);
     if (out_of_place_) line += fmt::format("  out of place {:>8}", s.out_of_place);
     if (s.active_atoms > 0) line += fmt::format("  active atoms {:>10}", s.active_atoms);
+    // Jams: molecules colliding for jam_iterations steps in a row now, and those freed so far.
+    if (s.jammed > 0 || s.jams_broken.total() > 0)
+        line += fmt::format("  jammed {:>7}  jams broken {:>7}", s.jammed, s.jams_broken.total());
     line += fmt::format("{}  {:7.1f} s", pace, seconds);
     if (terminal_) {
         // Blank what a longer earlier line left behind.
