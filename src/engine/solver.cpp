@@ -901,7 +901,7 @@ double Solver::pose_overlap(Simd simd, uint32_t m, uint32_t type, const Quat& q,
             const float t = radii ? std::max(body_radius_[k] + radius_[atom_j] - settings_.radii.tolerance, settings_.radii.floor) : c;
             const float gap = t - std::sqrt(d2);
             if (radii && !(gap > 0.0f)) return;
-            overlap_fixed += int64_t(std::fmin(double(gap) * gap * 0x1p32, 0x1p52));
+            overlap_fixed += int64_t(gap * gap * 0x1p32f); // gap <= the contact distance (<= 20 Å)
         };
         for_each_atom_near(simd, grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
             add(grid_.sorted_atom[j], d2);
