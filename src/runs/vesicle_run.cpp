@@ -96,16 +96,28 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
         last = water_solver.get();
     }
 
+    // What the report needs of the last solver; then every solver is released before the
+    // check, whose own grid is as large as the solver's (its dense cells over a hollow shell:
+    // at 137M atoms both together passed 24 GB).
+    out.x = last->world_x();
+    out.y = last->world_y();
+    out.z = last->world_z();
+    const std::vector<uint32_t> body = last->atom_body();
+    const std::string backend = last->backend();
+    const SolverSettings settings_run = last->settings();
+    if (const Solver* cpu = dynamic_cast<const Solver*>(last))
+        out.report["solver_bytes_per_atom"] = double(cpu->memory_bytes()) / double(std::max<size_t>(1, scene.atom_count()));
+    last = nullptr;
+    made.reset();
+    water_solver.reset();
+
     // Independent verification of the final coordinates (a separate pass from the solver's), at
     // the minimum image when the water made the box periodic.
     ClashCriterion criterion;
     criterion.distance = settings.contact_distance;
     criterion.periodic = scene.periodic.enabled() ? &scene.periodic : nullptr;
-    out.check = find_clashes(last->world_x().data(), last->world_y().data(), last->world_z().data(),
-                             last->atom_body().data(), last->world_x().size(), criterion, 0, last->threads());
-    out.x = last->world_x();
-    out.y = last->world_y();
-    out.z = last->world_z();
+    out.check = find_clashes(out.x.data(), out.y.data(), out.z.data(), body.data(), out.x.size(),
+                             criterion, 0, out.threads);
     char title[128];
     std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, mid-plane radius %.1f A",
                   scene.molecules.size(), plan.radius);
@@ -125,7 +137,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     report["colliding_molecules"] = result.final_status.colliding_molecules;
     report["molecules_out_of_place"] = result.final_status.out_of_place;
     report["threads"] = out.threads;
-    report["backend"] = last->backend();
+    report["backend"] = backend;
     report["simd"] = to_string(simd_path()); // the kernels' SIMD path (engine/simd.hpp)
     report["stage_ms"] = profile_json(result.total, divisor);
     report["stage_ms_total"] = profile_json(result.total, 1.0);
@@ -138,7 +150,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                          {"area_per_lipid", job.apl},
                          {"conformers", scene.types.size()},
                          {"species", species_report}};
-    report["settings"] = nlohmann::json::parse(preset_to_json(last->settings())); // as run
+    report["settings"] = nlohmann::json::parse(preset_to_json(settings_run)); // as run
     report["iteration_log"] = out.iteration_log.json();
     if (out.has_water) {
         const VesicleWater& w = out.water;
@@ -162,8 +174,6 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                            {"notes", w.notes}};
     }
     report["jams"] = jams_json(result.final_status);
-    if (const Solver* cpu = dynamic_cast<const Solver*>(last))
-        report["solver_bytes_per_atom"] = double(cpu->memory_bytes()) / double(std::max<size_t>(1, scene.atom_count()));
     return out;
 }
 
