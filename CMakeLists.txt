@@ -53,10 +53,10 @@ set(declash_io_sources
   src/io/chunked_output.cpp src/io/gromacs.cpp src/io/mmcif_write.cpp src/io/number_text.cpp src/io/output_files.cpp src/io/pack_input.cpp src/io/pack_mmcif_read.cpp src/io/pack_output.cpp
   src/io/structure_edit.cpp src/io/structure_read.cpp src/io/surface_read.cpp)
 set(declash_builders_sources
-  src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp
+  src/builders/assembly.cpp src/builders/bilayer.cpp src/builders/lipid_mix.cpp src/builders/membrane_protein.cpp
   src/builders/pack.cpp src/builders/pack_check.cpp src/builders/solution.cpp src/builders/torsion_conformers.cpp
   src/builders/water_box.cpp
-  src/builders/vesicle.cpp src/builders/vesicle_water.cpp)
+  src/builders/vesicle.cpp src/builders/vesicle_protein.cpp src/builders/vesicle_water.cpp)
 set(declash_runs_sources
   src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/greedy_removal.cpp src/runs/iteration_log.cpp
   src/runs/outputs.cpp src/runs/pack_run.cpp src/runs/pack_solve.cpp src/runs/resolve_run.cpp

@@ -516,6 +516,7 @@ py::tuple vesicle(const py::dict& keywords) {
     k.get("water", job.water.thickness);
     k.get("salt", job.water.salt);
     k.get("water_file", job.water.water_file);
+    k.get("protein", job.proteins);
     k.get("output", output);
     k.get("report", report);
     k.get("save_preset", save_preset);
@@ -541,7 +542,7 @@ py::tuple vesicle(const py::dict& keywords) {
         const WriteSettings settings{job.settings.threads};
         const auto before_write = std::chrono::steady_clock::now();
         text = scene_mmcif_text(run.scene, run.title, run.x.data(), run.y.data(), run.z.data(),
-                                MmcifRows::fast, settings);
+                                MmcifRows::fast, settings, run.residues.empty() ? nullptr : &run.residues);
         j = std::move(run.report);
         j["write_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - before_write).count(); // formatting (in memory)
         j["total_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

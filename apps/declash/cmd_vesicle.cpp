@@ -52,6 +52,8 @@ int run_vesicle(VesicleOptions& o) {
     if (job.water.thickness > 0 && o.backend != "cpu")
         throw std::invalid_argument("--water needs --backend cpu (the GPU backend has no periodic boxes or fixed molecules)");
     if (job.water.thickness > 0) check_vesicle_water_request(job.water); // the water file is read now, not after the lipids rest
+    if (!job.proteins.empty() && o.backend != "cpu")
+        throw std::invalid_argument("--protein needs --backend cpu (the GPU backend cannot keep a protein's orientation)");
 
     VesicleSetup setup = plan_vesicle_job(job);
     for (const std::string& n : setup.notes) fmt::print(stderr, "note: {}\n", n);
@@ -71,6 +73,10 @@ int run_vesicle(VesicleOptions& o) {
                    "  mid-plane radius {:.1f} Å, {} outer + {} inner lipids (~{} atoms, ~{:.2g} GB "
                    "of memory), {:.1f} Å² per lipid\n",
                    plan.radius, plan.outer, plan.inner, plan.expected_atoms, memory_needed / 1e9, job.apl);
+        for (const VesicleProtein& p : setup.proteins.proteins)
+            fmt::print(stderr, "  proteins: {} x {} ({} atoms, {:.1f} Å from its axis), across the bilayer along the local normal; "
+                               "the lipids in their footprints are removed\n",
+                       p.copies.size(), p.spec.path, p.read.file.x.size(), p.read.lateral_radius);
     }
     if (memory_needed > double(memory) && memory > 0 && !o.plan_only) {
         const std::string problem = fmt::format(
@@ -123,7 +129,8 @@ int run_vesicle(VesicleOptions& o) {
     const double solve_seconds = result.seconds;
     // The file holds exactly the coordinates just verified.
     const double before_write = elapsed();
-    files.add_scene_mmcif(o.output, scene, run.title, run.x.data(), run.y.data(), run.z.data());
+    files.add_scene_mmcif(o.output, scene, run.title, run.x.data(), run.y.data(), run.z.data(), nullptr,
+                          run.residues.empty() ? nullptr : &run.residues);
     const double write_seconds = elapsed() - before_write;
     const double divisor = std::max<uint32_t>(1, result.iterations);
 
@@ -149,6 +156,10 @@ int run_vesicle(VesicleOptions& o) {
         fmt::print(stderr, "wrote {}{} ({:.1f} s in all)\n", o.output,
                    o.report.empty() ? "" : " and " + o.report, elapsed());
     }
+    if (!o.quiet)
+        for (const VesicleProtein& p : run.proteins.proteins)
+            for (size_t k = 0; k < p.copies.size(); ++k)
+                fmt::print(stderr, "{} copy {}: displaced {} lipids\n", p.spec.path, k + 1, p.copies[k].displaced);
     if (!o.quiet && run.has_water)
         fmt::print(stderr, "water: {} in the lumen (r < {:.1f} Å) and {} outside (r > {:.1f} Å), {} Na+ and {} Cl-, in a {:.1f} Å periodic box; "
                            "resolved with the lipids fixed in {} iterations ({})\n",
@@ -201,6 +212,10 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     app->add_option("--salt", o->job.water.salt, "NaCl in the water (mol/L)")->capture_default_str()->check(CLI::Range(0.0, 5.0));
     app->add_option("--water-file", o->job.water.water_file,
                     "An equilibrated water box to tile (PDB with CRYST1) [default: OpenMM's tip3p.pdb]");
+    app->add_option("--protein", o->job.proteins,
+                    "FILE[:COUNT]: COUNT copies (default 1) of a PDB membrane protein across the bilayer, z along the "
+                    "membrane normal and its z = 0 at the mid-plane (OPM/PPM orientation, as bilayer --protein), "
+                    "spread over the vesicle; the lipids in their footprints are removed; repeatable");
     app->add_option("-o,--output", o->output, "Output mmCIF file")->capture_default_str();
     app->add_option("--report", o->report, "Write a JSON report");
     add_backend_option(app, o->backend);

@@ -81,12 +81,21 @@ def _keywords(values: Dict[str, Any], *not_options: str) -> Dict[str, Any]:
             for k, v in values.items() if k not in not_options}
 
 
+def _protein_keyword(protein, keywords):
+    """bilayer's and vesicle's protein=: one spec (str or path) or a list of them, as a list of str."""
+    if isinstance(protein, (str, os.PathLike)):
+        keywords["protein"] = [os.fspath(protein)]
+    elif protein is not None:
+        keywords["protein"] = [os.fspath(p) for p in protein]
+
+
 def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: Optional[float] = None,
             lipid: Optional[str] = None, apl: float = 65.0, seed: Optional[int] = None, threads: int = 0,
             output: Optional[str] = None, *, head: Optional[str] = None, preset: Optional[str] = None,
             save_preset: Optional[str] = None, max_iterations: Optional[int] = None, model: Optional[str] = None,
             contact_distance: Optional[float] = None, report: Optional[str] = None,
             water: float = 0.0, salt: float = 0.15, water_file: Optional[str] = None,
+            protein: Union[None, str, Sequence[str]] = None,
             overwrite: bool = False, force: bool = False, return_report: bool = False):
     """Build a lipid vesicle, resolve its clashes and return it as a gemmi.Structure (declash vesicle).
 
@@ -99,12 +108,16 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
     preset; max_iterations, model ("overlap"/"thesis"), contact_distance (Å): as the CLI options;
     report: write the CLI's JSON report there; water: Å of water beyond the farthest lipid atom
     (0: none), with the lumen filled too, in a cubic periodic box; salt: NaCl mol/L in it;
-    water_file: an equilibrated water box to tile (default OpenMM's tip3p.pdb); overwrite:
-    replace existing files; force: build even when the lipids do not fit.
+    water_file: an equilibrated water box to tile (default OpenMM's tip3p.pdb); protein: one or
+    a list of "FILE[:COUNT]" (a PDB in the OPM/PPM orientation, as bilayer's protein), copies
+    spread over the vesicle across its bilayer, the lipids in their footprints removed (the
+    report's "proteins"); overwrite: replace existing files; force: build even when the lipids do
+    not fit.
     return_report=True returns (structure, report dict) instead.
     Raises ValueError for values out of range or a vesicle that does not fit.
     """
     keywords = _keywords(locals(), "return_report")
+    _protein_keyword(protein, keywords)
     text, rep = _declash._vesicle(keywords)
     structure = _structure_from_text(text, "mmcif")
     return (structure, rep) if return_report else structure
@@ -206,10 +219,7 @@ def bilayer(size: Union[None, str, float, Tuple[float, float]] = None, lipid: Op
         if len(size) != 2:
             raise ValueError("size must be X, (X, Y) or 'XxY'")
         keywords["size"] = "%rx%r" % (float(size[0]), float(size[1]))
-    if isinstance(protein, (str, os.PathLike)):
-        keywords["protein"] = [os.fspath(protein)]
-    elif protein is not None:
-        keywords["protein"] = [os.fspath(p) for p in protein]
+    _protein_keyword(protein, keywords)
     text, fmt, rep = _declash._bilayer(keywords)
     return _structure_from_text(text, fmt), rep
 

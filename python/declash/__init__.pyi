@@ -13,6 +13,8 @@ def vesicle(atoms: Optional[int] = ..., lipids: Optional[int] = ..., radius: Opt
             output: Optional[_Path] = ..., *, head: Optional[str] = ..., preset: Optional[_Path] = ...,
             save_preset: Optional[_Path] = ..., max_iterations: Optional[int] = ..., model: Optional[str] = ...,
             contact_distance: Optional[float] = ..., report: Optional[_Path] = ...,
+            water: float = ..., salt: float = ..., water_file: Optional[_Path] = ...,
+            protein: Union[None, _Path, Sequence[_Path]] = ...,
             overwrite: bool = ..., force: bool = ..., return_report: bool = ...) -> Any:
     """gemmi.Structure of the resolved vesicle, or (structure, report dict) with return_report=True."""
 

@@ -23,6 +23,7 @@
 
 #include "declash/builders/bilayer.hpp"
 #include "declash/builders/lipid_mix.hpp"
+#include "declash/builders/membrane_protein.hpp"
 #include "declash/engine/elements.hpp"
 #include "declash/engine/random.hpp"
 #include "declash/io/structure_io.hpp"
@@ -58,85 +59,6 @@ PackStructureFile ion_file(const std::string& name, const std::string& element) 
     f.ter_after.push_back("");
     return f;
 }
-
-// A 1 Å raster of the box's x-y plane (periodic).
-struct Footprint {
-    int nx = 0, ny = 0;
-    double hx = 1, hy = 1;
-    std::vector<uint8_t> cell; // 1 = protein
-    Footprint(double lx, double ly) {
-        nx = std::max(1, int(std::ceil(lx)));
-        ny = std::max(1, int(std::ceil(ly)));
-        hx = lx / nx;
-        hy = ly / ny;
-        cell.assign(size_t(nx) * ny, 0);
-    }
-    int wrap(int i, int n) const { return ((i % n) + n) % n; }
-    uint8_t& at(int i, int j) { return cell[size_t(wrap(j, ny)) * nx + size_t(wrap(i, nx))]; }
-    uint8_t at(int i, int j) const { return cell[size_t(wrap(j, ny)) * nx + size_t(wrap(i, nx))]; }
-    void paint_disc(double x, double y, double r) {
-        const int i0 = int(std::floor((x - r) / hx)), i1 = int(std::floor((x + r) / hx));
-        const int j0 = int(std::floor((y - r) / hy)), j1 = int(std::floor((y + r) / hy));
-        for (int j = j0; j <= j1; ++j)
-            for (int i = i0; i <= i1; ++i) {
-                const double cx = (i + 0.5) * hx - x, cy = (j + 0.5) * hy - y;
-                if (cx * cx + cy * cy <= r * r) at(i, j) = 1;
-            }
-    }
-    // Cells not reachable from the largest empty region (holes the protein encloses) become
-    // protein too.
-    void fill_enclosed() {
-        std::vector<int> label(cell.size(), -1);
-        std::vector<size_t> sizes, stack;
-        for (size_t start = 0; start < cell.size(); ++start) {
-            if (cell[start] || label[start] >= 0) continue;
-            const int id = int(sizes.size());
-            size_t count = 0;
-            stack.push_back(start);
-            label[start] = id;
-            while (!stack.empty()) {
-                const size_t c = stack.back();
-                stack.pop_back();
-                ++count;
-                const int i = int(c % nx), j = int(c / nx);
-                const int ni[4] = {i + 1, i - 1, i, i}, nj[4] = {j, j, j + 1, j - 1};
-                for (int k = 0; k < 4; ++k) {
-                    const size_t d = size_t(wrap(nj[k], ny)) * nx + size_t(wrap(ni[k], nx));
-                    if (!cell[d] && label[d] < 0) {
-                        label[d] = id;
-                        stack.push_back(d);
-                    }
-                }
-            }
-            sizes.push_back(count);
-        }
-        if (sizes.empty()) return;
-        const int outside = int(std::max_element(sizes.begin(), sizes.end()) - sizes.begin());
-        for (size_t c = 0; c < cell.size(); ++c)
-            if (!cell[c] && label[c] != outside) cell[c] = 1;
-    }
-    double area() const {
-        return double(std::count(cell.begin(), cell.end(), uint8_t(1))) * hx * hy;
-    }
-    bool covers(double x, double y) const { return at(int(std::floor(x / hx)), int(std::floor(y / hy))) != 0; }
-    // This raster grown by r (cells within r of a protein cell).
-    Footprint grown(double r) const {
-        Footprint g = *this;
-        const int ri = int(std::ceil(r / hx)), rj = int(std::ceil(r / hy));
-        for (int j = 0; j < ny; ++j)
-            for (int i = 0; i < nx; ++i) {
-                if (!at(i, j)) continue;
-                for (int b = -rj; b <= rj; ++b)
-                    for (int a = -ri; a <= ri; ++a)
-                        if (a * a * hx * hx + b * b * hy * hy <= r * r) g.at(i + a, j + b) = 1;
-            }
-        return g;
-    }
-};
-
-// The radius of the discs a protein's atoms paint into its footprint: half the tolerance plus
-// 1 Å (a lipid atom's own share of the gap between them).
-double footprint_radius(double tolerance) { return tolerance / 2 + 1.0; }
 
 // One lipid conformer as the bilayer uses it.
 struct Conformer {
@@ -474,7 +396,7 @@ public:
     void place_proteins() {
         all_upper = Footprint(lx, ly);
         all_lower = Footprint(lx, ly);
-        for (const BilayerProtein& p : rq.proteins) place_protein(p);
+        for (const MembraneProtein& p : rq.proteins) place_protein(p);
         if (!proteins.empty()) {
             all_upper.fill_enclosed();
             all_lower.fill_enclosed();
@@ -676,18 +598,11 @@ public:
 private:
     // One --protein: its file read and its charge noted, then each copy placed and its
     // footprints painted.
-    void place_protein(const BilayerProtein& p) {
-        std::string lower = p.path;
-        std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-        need(lower.find(".cif") == std::string::npos,
-             "--protein " + p.path + ": mmCIF proteins are not read yet; give a PDB file (e.g. gemmi convert in.cif out.pdb)");
-        check_input_file(p.path);
-        const PackStructureFile f = read_pack_structure(p.path, "pdb", 0, true, false);
-        glm::dvec3 c(0.0);
-        double rxy = 0;
-        for (size_t a = 0; a < f.x.size(); ++a) c += glm::dvec3(f.x[a], f.y[a], f.z[a]);
-        c /= double(f.x.size());
-        for (size_t a = 0; a < f.x.size(); ++a) rxy = std::max(rxy, std::hypot(f.x[a] - c.x, f.y[a] - c.y));
+    void place_protein(const MembraneProtein& p) {
+        const MembraneProteinFile read = read_membrane_protein(p.path);
+        const PackStructureFile& f = read.file;
+        const glm::dvec3 c = read.centroid;
+        const double rxy = read.lateral_radius;
         double charge = 0;
         if (!formal_charge(f, charge)) {
             charge = residue_charge(f);
@@ -717,7 +632,7 @@ private:
     }
 
     // Spread: random centres at least the two footprint radii apart (periodic).
-    void spread_centre(const BilayerProtein& p, double rxy, double& x, double& y) {
+    void spread_centre(const MembraneProtein& p, double rxy, double& x, double& y) {
         bool ok = false;
         for (int attempt = 0; attempt < 2000 && !ok; ++attempt) {
             x = rng.uniform() * lx;
@@ -741,13 +656,7 @@ private:
         // tolerance, since the heavy atoms of lipid and protein keep their scaled vdW sums.)
         const double share = rq.radii == "vdw" ? std::max(rq.tolerance / 2, rq.radius_scale * double(vdw_radius("C"))) : rq.tolerance / 2;
         const double r = footprint_radius(2 * share);
-        for (size_t a = 0; a < f.x.size(); ++a) {
-            const double wx = f.x[a] - c.x + x, wy = f.y[a] - c.y + y, wz = f.z[a] + dz;
-            if (wz >= 0 && wz <= z_plane[0] + 4) up.paint_disc(wx, wy, r);
-            if (wz <= 0 && wz >= -z_plane[1] - 4) low.paint_disc(wx, wy, r);
-        }
-        up.fill_enclosed();
-        low.fill_enclosed();
+        paint_protein_footprints(f, c, x, y, dz, z_plane[0] + 4, z_plane[1] + 4, r, up, low);
         protein_area.push_back(up.area() + low.area());
         for (size_t i = 0; i < up.cell.size(); ++i) {
             all_upper.cell[i] |= up.cell[i];
@@ -1061,46 +970,6 @@ const char* bilayer_role_name(BilayerRole role) {
     case BilayerRole::protein: return "protein";
     }
     return "?";
-}
-
-BilayerProtein parse_bilayer_protein(const std::string& spec) {
-    BilayerProtein p;
-    std::string rest = spec;
-    const size_t colon = rest.rfind(':');
-    if (colon != std::string::npos && colon + 1 < rest.size() &&
-        rest.find_first_not_of("0123456789", colon + 1) == std::string::npos) {
-        p.count = uint32_t(std::stoul(rest.substr(colon + 1)));
-        rest.resize(colon);
-        if (p.count == 0) throw std::invalid_argument("--protein " + spec + ": the count must be at least 1");
-    }
-    const size_t at = rest.rfind('@');
-    if (at != std::string::npos) {
-        std::vector<double> v;
-        std::string list = rest.substr(at + 1);
-        size_t pos = 0;
-        while (pos <= list.size()) {
-            const size_t comma = std::min(list.find(',', pos), list.size());
-            const std::string item = list.substr(pos, comma - pos);
-            size_t used = 0;
-            double d = 0;
-            try { d = std::stod(item, &used); } catch (...) { used = 0; }
-            if (item.empty() || used != item.size() || !std::isfinite(d))
-                throw std::invalid_argument("--protein " + spec + ": '@" + list + "' is not X,Y or X,Y,Z in Å");
-            v.push_back(d);
-            pos = comma + 1;
-        }
-        if (v.size() < 2 || v.size() > 3)
-            throw std::invalid_argument("--protein " + spec + ": '@" + list + "' is not X,Y or X,Y,Z in Å");
-        p.positioned = true;
-        p.x = v[0];
-        p.y = v[1];
-        p.z = v.size() == 3 ? v[2] : 0.0;
-        rest.resize(at);
-        if (p.count > 1) throw std::invalid_argument("--protein " + spec + ": a position and a count > 1 do not go together");
-    }
-    if (rest.empty()) throw std::invalid_argument("--protein " + spec + ": no file");
-    p.path = rest;
-    return p;
 }
 
 // The steps in order: the box in the plane, the lipid species and the tiles they set, the

@@ -134,9 +134,83 @@ namespace {
 
 constexpr size_t residues_per_chain = 9999;
 
+// Where every molecule's residues are written (TypeResidues): without a split type, residue m
+// is molecule m, in chain m / 9999 as number m % 9999 + 1.
+struct ResidueMap {
+    const SceneResidues* types = nullptr;
+    bool split = false;
+    std::vector<size_t> first;                          // per molecule + 1 (split)
+    std::vector<uint32_t> chain, number;                // per residue (split)
+    std::vector<std::vector<uint32_t>> residue_of_atom; // per split type
+    size_t residues = 0;
+    bool is_split(uint32_t t) const { return split && t < types->size() && !(*types)[t].empty(); }
+    size_t chain_of(size_t u) const { return split ? chain[u] : u / residues_per_chain; }
+    size_t number_of(size_t u) const { return split ? number[u] : u % residues_per_chain + 1; }
+    size_t residue_of(size_t m, uint32_t t, size_t atom) const {
+        return split ? first[m] + (is_split(t) ? residue_of_atom[t][atom] : 0) : m;
+    }
+    size_t residue_count(uint32_t t) const { return is_split(t) ? (*types)[t].first_atom.size() : 1; }
+};
+
+ResidueMap residue_map(const Scene& scene, const SceneResidues* types) {
+    ResidueMap r;
+    r.types = types;
+    const size_t molecules = scene.molecules.size();
+    r.residues = molecules;
+    if (types)
+        for (const Molecule& mol : scene.molecules)
+            r.split = r.split || (mol.type < types->size() && !(*types)[mol.type].empty());
+    if (!r.split) return r;
+    r.residue_of_atom.resize(scene.types.size());
+    for (size_t t = 0; t < scene.types.size() && t < types->size(); ++t) {
+        const TypeResidues& tr = (*types)[t];
+        if (tr.empty()) continue;
+        if (tr.first_atom.front() != 0 || tr.name.size() != tr.first_atom.size() || tr.new_chain.size() != tr.first_atom.size())
+            throw std::invalid_argument("write_scene_mmcif: a type's residues do not start at its first atom, or their lists differ in length");
+        std::vector<uint32_t>& of = r.residue_of_atom[t];
+        of.assign(scene.types[t].atoms.size(), 0);
+        for (size_t k = 0; k < tr.first_atom.size(); ++k) {
+            if (tr.first_atom[k] >= of.size() || (k > 0 && tr.first_atom[k] <= tr.first_atom[k - 1]))
+                throw std::invalid_argument("write_scene_mmcif: a type's residues are not ascending within its atoms");
+            const size_t end = k + 1 < tr.first_atom.size() ? tr.first_atom[k + 1] : of.size();
+            for (size_t a = tr.first_atom[k]; a < end; ++a) of[a] = uint32_t(k);
+        }
+    }
+    r.first.assign(molecules + 1, 0);
+    size_t chain = 0, in_chain = 0; // residues in the current chain
+    auto add = [&](bool new_chain) {
+        if ((new_chain && in_chain > 0) || in_chain == residues_per_chain) {
+            ++chain;
+            in_chain = 0;
+        }
+        r.chain.push_back(uint32_t(chain));
+        r.number.push_back(uint32_t(++in_chain));
+    };
+    for (size_t m = 0; m < molecules; ++m) {
+        r.first[m] = r.chain.size();
+        const uint32_t t = scene.molecules[m].type;
+        if (!r.is_split(t)) {
+            add(false);
+            continue;
+        }
+        const TypeResidues& tr = (*types)[t];
+        for (size_t k = 0; k < tr.first_atom.size(); ++k) add(k == 0 || tr.new_chain[k]);
+        ++chain; // the molecules after it start a chain of their own
+        in_chain = 0;
+    }
+    r.first[molecules] = r.chain.size();
+    r.residues = r.chain.size();
+    return r;
+}
+
+// The name of residue k of a molecule of type t.
+const std::string& residue_name(const Scene& scene, const ResidueMap& map, uint32_t t, size_t k) {
+    return map.is_split(t) ? (*map.types)[t].name[k] : scene.types[t].name;
+}
+
 // The scene as a gemmi::Structure, every atom in it (the reference writer's input).
 gemmi::Structure scene_structure(const Scene& scene, const std::string& title, const float* x,
-                                 const float* y, const float* z) {
+                                 const float* y, const float* z, const ResidueMap& map) {
     gemmi::Structure st;
     st.name = "declash";
     st.info["_struct.title"] = title;
@@ -152,30 +226,35 @@ gemmi::Structure scene_structure(const Scene& scene, const std::string& title, c
     }
     st.models.emplace_back("1");
     gemmi::Model& model = st.models.back();
-    size_t atom = 0;
+    size_t atom = 0, chain_index = SIZE_MAX;
     for (size_t m = 0; m < scene.molecules.size(); ++m) {
-        if (m % residues_per_chain == 0) model.chains.emplace_back(mmcif_chain_name(m / residues_per_chain));
-        gemmi::Chain& chain = model.chains.back();
         const Molecule& mol = scene.molecules[m];
         const MoleculeType& type = scene.types[mol.type];
-        gemmi::Residue res;
-        res.name = type.name;
-        res.seqid = gemmi::SeqId(int(m % residues_per_chain) + 1, ' ');
-        res.het_flag = 'H';
-        res.entity_type = gemmi::EntityType::NonPolymer;
-        res.atoms.reserve(type.atoms.size());
-        for (const BodyAtom& b : type.atoms) {
+        for (size_t a = 0; a < type.atoms.size(); ++a) {
+            const size_t u = map.residue_of(m, mol.type, a);
+            if (a == 0 || u != map.residue_of(m, mol.type, a - 1)) {
+                if (map.chain_of(u) != chain_index) {
+                    chain_index = map.chain_of(u);
+                    model.chains.emplace_back(mmcif_chain_name(chain_index));
+                }
+                gemmi::Residue res;
+                res.name = residue_name(scene, map, mol.type, map.is_split(mol.type) ? map.residue_of_atom[mol.type][a] : 0);
+                res.seqid = gemmi::SeqId(int(map.number_of(u)), ' ');
+                res.het_flag = 'H';
+                res.entity_type = gemmi::EntityType::NonPolymer;
+                model.chains.back().residues.push_back(std::move(res));
+            }
+            const BodyAtom& b = type.atoms[a];
             const Vec3 w(x[atom], y[atom], z[atom]);
             ++atom;
-            gemmi::Atom a;
-            a.name = b.name;
-            a.element = gemmi::Element(b.element);
-            a.pos = gemmi::Position(w.x, w.y, w.z);
-            a.occ = 1.0f;
-            a.b_iso = 0.0f;
-            res.atoms.push_back(std::move(a));
+            gemmi::Atom at;
+            at.name = b.name;
+            at.element = gemmi::Element(b.element);
+            at.pos = gemmi::Position(w.x, w.y, w.z);
+            at.occ = 1.0f;
+            at.b_iso = 0.0f;
+            model.chains.back().residues.back().atoms.push_back(std::move(at));
         }
-        chain.residues.push_back(std::move(res));
     }
     add_entities(st);
     // Entity ids as the PDB writes them ("1", "2", ...) rather than gemmi's default names.
@@ -191,35 +270,51 @@ struct MmcifLayout {
     // per type used: its entity id, and per atom the columns from type_symbol to label_comp_id
     // (" C C1 . POP ") concatenated, with the offset of each atom's piece (size atoms + 1).
     std::vector<int64_t> entity_of_type; // -1: type not used
+    std::vector<std::vector<int64_t>> entity_of_residue; // per split type used: per residue
     std::vector<std::string> entity_ids; // "1", "2", ... in order of first appearance
     std::vector<std::string> entity_names; // the residue name of each entity
     std::vector<std::string> atom_columns;
     std::vector<std::vector<uint32_t>> atom_column_offset;
     std::vector<uint8_t> element_used; // per gemmi::El ordinal
+    // The entity id of residue k of a molecule of type t.
+    const std::string& entity(const ResidueMap& map, uint32_t t, size_t k) const {
+        return entity_ids[size_t(map.is_split(t) ? entity_of_residue[t][k] : entity_of_type[t])];
+    }
 };
 
-MmcifLayout mmcif_layout(const Scene& scene) {
+MmcifLayout mmcif_layout(const Scene& scene, const ResidueMap& map) {
     MmcifLayout L;
     const size_t types = scene.types.size();
     L.entity_of_type.assign(types, -1);
+    L.entity_of_residue.resize(types);
     L.atom_columns.resize(types);
     L.atom_column_offset.resize(types);
     L.element_used.assign(size_t(gemmi::El::END), 0);
     std::unordered_map<std::string, size_t> entity_of_name;
+    auto entity_of = [&](const std::string& name) {
+        auto [it, added] = entity_of_name.emplace(name, L.entity_ids.size());
+        if (added) {
+            L.entity_ids.push_back(std::to_string(L.entity_ids.size() + 1));
+            L.entity_names.push_back(name);
+        }
+        return int64_t(it->second);
+    };
     for (const Molecule& mol : scene.molecules) {
         if (L.entity_of_type[mol.type] >= 0) continue;
         const MoleculeType& type = scene.types[mol.type];
-        auto [it, added] = entity_of_name.emplace(type.name, L.entity_ids.size());
-        if (added) {
-            L.entity_ids.push_back(std::to_string(L.entity_ids.size() + 1));
-            L.entity_names.push_back(type.name);
+        const bool split = map.is_split(mol.type);
+        if (split) {
+            for (const std::string& name : (*map.types)[mol.type].name) L.entity_of_residue[mol.type].push_back(entity_of(name));
+            L.entity_of_type[mol.type] = L.entity_of_residue[mol.type].front();
+        } else {
+            L.entity_of_type[mol.type] = entity_of(type.name);
         }
-        L.entity_of_type[mol.type] = int64_t(it->second);
         const std::string comp = gemmi::cif::quote(type.name);
         std::string& columns = L.atom_columns[mol.type];
         std::vector<uint32_t>& offset = L.atom_column_offset[mol.type];
         offset.push_back(0);
-        for (const BodyAtom& b : type.atoms) {
+        for (size_t a = 0; a < type.atoms.size(); ++a) {
+            const BodyAtom& b = type.atoms[a];
             const gemmi::Element el(b.element);
             L.element_used[size_t(el.ordinal())] = 1;
             columns += ' ';
@@ -227,7 +322,7 @@ MmcifLayout mmcif_layout(const Scene& scene) {
             columns += ' ';
             columns += gemmi::cif::quote(b.name);
             columns += " . ";
-            columns += comp;
+            columns += split ? gemmi::cif::quote(residue_name(scene, map, mol.type, map.residue_of_atom[mol.type][a])) : comp;
             columns += ' ';
             offset.push_back(uint32_t(columns.size()));
         }
@@ -308,7 +403,7 @@ namespace {
 
 // The header of a scene's mmCIF (mmcif_header_text with its entities, elements and one subchain
 // per molecule).
-void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayout& L,
+void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayout& L, const ResidueMap& map,
                   std::string& before, std::string& after) {
     MmcifHeader h;
     h.title = title;
@@ -327,9 +422,9 @@ void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayou
     h.entity_names = L.entity_names;
     for (size_t e = 0; e < L.element_used.size(); ++e)
         if (L.element_used[e]) h.elements.push_back(gemmi::Element(gemmi::El(e)).name());
-    h.subchains = scene.molecules.size();
+    h.subchains = map.residues;
     if (h.subchains == 1) {
-        h.sole_subchain = mmcif_chain_name(0) + "1";
+        h.sole_subchain = mmcif_chain_name(map.chain_of(0)) + std::to_string(map.number_of(0));
         h.sole_subchain_entity = L.entity_ids.at(0);
     }
     mmcif_header_text(h, before, after);
@@ -351,28 +446,35 @@ const char* const atom_site_tags =
 // quoted by gemmi::cif::quote; each row starts with its newline, and one ends the loop.
 void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& title,
                        const float* x, const float* y, const float* z, const WriteSettings& settings,
-                       const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds) {
-    const MmcifLayout L = mmcif_layout(scene);
+                       const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
+                       const SceneResidues* residues) {
+    const ResidueMap map = residue_map(scene, residues);
+    const MmcifLayout L = mmcif_layout(scene, map);
     std::string before, after;
-    mmcif_header(scene, title, L, before, after);
+    mmcif_header(scene, title, L, map, before, after);
     const size_t molecules = scene.molecules.size();
     const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
     put_text(out, before);
-    if (molecules >= 2) {
+    if (map.residues >= 2) {
         write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
             const size_t m1 = std::min(molecules, (c + 1) * chunk);
             size_t chain_index = SIZE_MAX;
             std::string chain;
             for (size_t m = c * chunk; m < m1; ++m) {
-                if (m / residues_per_chain != chain_index) {
-                    chain_index = m / residues_per_chain;
-                    chain = mmcif_chain_name(chain_index);
+                const uint32_t t = scene.molecules[m].type;
+                const size_t u0 = map.residue_of(m, t, 0);
+                for (size_t k = 0; k < map.residue_count(t); ++k) {
+                    const size_t u = u0 + k;
+                    if (map.chain_of(u) != chain_index) {
+                        chain_index = map.chain_of(u);
+                        chain = mmcif_chain_name(chain_index);
+                    }
+                    text += chain;
+                    text += std::to_string(map.number_of(u));
+                    text += ' ';
+                    text += L.entity(map, t, k);
+                    text += '\n';
                 }
-                text += chain;
-                text += std::to_string(m % residues_per_chain + 1);
-                text += ' ';
-                text += L.entity_ids[size_t(L.entity_of_type[scene.molecules[m].type])];
-                text += '\n';
             }
         });
         put_text(out, after);
@@ -383,21 +485,25 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
     write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
         const size_t a0 = c * chunk, a1 = std::min(atoms, a0 + chunk);
         size_t m = size_t(std::upper_bound(first.begin(), first.end(), uint32_t(a0)) - first.begin()) - 1;
-        size_t chain_index = SIZE_MAX;
-        std::string chain, middle, tail; // per molecule: after the atom's columns; after z
+        size_t chain_index = SIZE_MAX, residue = SIZE_MAX;
+        std::string chain, middle, tail; // per residue: after the atom's columns; after z
         char row[512];
         for (size_t atom = a0; atom < a1; ++m) {
             const uint32_t t = scene.molecules[m].type;
-            if (m / residues_per_chain != chain_index) {
-                chain_index = m / residues_per_chain;
-                chain = mmcif_chain_name(chain_index);
-            }
-            const std::string resnum = std::to_string(m % residues_per_chain + 1);
-            middle = chain + resnum + ' ' + L.entity_ids[size_t(L.entity_of_type[t])] + " . ? ";
-            tail = " 1 0 ? " + resnum + ' ' + chain + " 1";
             const std::string& columns = L.atom_columns[t];
             const std::vector<uint32_t>& offset = L.atom_column_offset[t];
             for (size_t a = atom - first[m]; atom < a1 && atom < first[m + 1]; ++a, ++atom) {
+                const size_t u = map.residue_of(m, t, a);
+                if (u != residue) {
+                    residue = u;
+                    if (map.chain_of(u) != chain_index) {
+                        chain_index = map.chain_of(u);
+                        chain = mmcif_chain_name(chain_index);
+                    }
+                    const std::string resnum = std::to_string(map.number_of(u));
+                    middle = chain + resnum + ' ' + L.entity(map, t, map.is_split(t) ? map.residue_of_atom[t][a] : 0) + " . ? ";
+                    tail = " 1 0 ? " + resnum + ' ' + chain + " 1";
+                }
                 const size_t piece = offset[a + 1] - offset[a];
                 if (piece + middle.size() + tail.size() + 8 + 20 + 3 * 33 > sizeof row) {
                     text += "\nHETATM " + std::to_string(atom + 1) + columns.substr(offset[a], piece) + middle;
@@ -438,10 +544,11 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
     }
     if (bond_base[molecules] == 0) return;
     std::vector<std::vector<std::string>> quoted(scene.types.size()); // per type: its atoms' names, quoted
-    std::vector<std::string> comp(scene.types.size());
+    std::vector<std::vector<std::string>> comp(scene.types.size());   // per type: its residues' names, quoted
     for (size_t t = 0; t < scene.types.size() && t < bonds->size(); ++t) {
         if ((*bonds)[t].empty()) continue;
-        comp[t] = gemmi::cif::quote(scene.types[t].name);
+        for (size_t k = 0; k < map.residue_count(uint32_t(t)); ++k)
+            comp[t].push_back(gemmi::cif::quote(residue_name(scene, map, uint32_t(t), k)));
         for (const BodyAtom& a : scene.types[t].atoms) quoted[t].push_back(gemmi::cif::quote(a.name));
     }
     put_text(out, struct_conn_loop_header);
@@ -449,17 +556,25 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
         for (size_t m = c * chunk; m < std::min(molecules, (c + 1) * chunk); ++m) {
             const uint32_t t = scene.molecules[m].type;
             if (bond_base[m + 1] == bond_base[m]) continue;
-            const std::string resnum = std::to_string(m % residues_per_chain + 1);
-            const std::string partner = mmcif_chain_name(m / residues_per_chain) + resnum + ' ' + comp[t] + ' ' + resnum + ' ';
+            // The partner's "subchain comp number " of each residue of the molecule.
+            std::vector<std::string> partner;
+            const size_t u0 = map.residue_of(m, t, 0);
+            for (size_t k = 0; k < map.residue_count(t); ++k) {
+                const std::string resnum = std::to_string(map.number_of(u0 + k));
+                partner.push_back(mmcif_chain_name(map.chain_of(u0 + k)) + resnum + ' ' + comp[t][k] + ' ' + resnum + ' ');
+            }
+            auto partner_of = [&](uint32_t atom) -> const std::string& {
+                return partner[map.is_split(t) ? map.residue_of_atom[t].at(atom) : 0];
+            };
             const auto& list = (*bonds)[t];
             for (size_t b = 0; b < list.size(); ++b) {
                 text += "covale";
                 text += std::to_string(bond_base[m] + b + 1);
                 text += " covale ";
-                text += partner;
+                text += partner_of(list[b].first);
                 text += quoted[t].at(list[b].first);
                 text += " ? 1_555 ";
-                text += partner;
+                text += partner_of(list[b].second);
                 text += quoted[t].at(list[b].second);
                 text += " ? 1_555\n";
             }
@@ -469,18 +584,19 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
 
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
                              const float* y, const float* z, MmcifRows rows,
-                             const WriteSettings& settings) {
-    if (rows == MmcifRows::gemmi) return gemmi_mmcif_text(scene_structure(scene, title, x, y, z));
-    return render_text([&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings); });
+                             const WriteSettings& settings, const SceneResidues* residues) {
+    if (rows == MmcifRows::gemmi) return gemmi_mmcif_text(scene_structure(scene, title, x, y, z, residue_map(scene, residues)));
+    return render_text([&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings, nullptr, residues); });
 }
 
 // A member of OutputBatch (output_files.hpp) defined here, where the mmCIF text is made.
 void OutputBatch::add_scene_mmcif(const std::string& path, const Scene& scene,
                                   const std::string& title, const float* x, const float* y,
                                   const float* z,
-                                  const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds) {
+                                  const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
+                                  const SceneResidues* residues) {
     const WriteSettings settings = write_;
-    add_stream(path, [&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings, bonds); });
+    add_stream(path, [&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings, bonds, residues); });
 }
 
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title) {

@@ -129,7 +129,7 @@ void apply_bilayer_layout(const BilayerLayout& o, BilayerRequest& rq) {
     if (o.size.empty() && rq.lipids == 0) throw std::runtime_error("give --size X[xY] (Å) or --lipids N");
     for (const std::string& p : o.proteins) {
         try {
-            rq.proteins.push_back(parse_bilayer_protein(p));
+            rq.proteins.push_back(parse_membrane_protein(p));
         } catch (const std::invalid_argument& e) {
             throw std::runtime_error(e.what());
         }

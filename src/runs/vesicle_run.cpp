@@ -46,6 +46,8 @@ VesicleSetup plan_vesicle_job(const VesicleJob& job) {
     request.area_per_lipid = job.apl;
     request.leaflet_gap = job.settings.contact_distance;
     setup.plan = plan_vesicle(setup.species, request);
+    if (!job.proteins.empty())
+        setup.proteins = plan_vesicle_proteins(job.proteins, setup.plan.radius, job.settings.contact_distance, job.settings.seed);
     return setup;
 }
 
@@ -67,6 +69,27 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     out.scene = build_vesicle(std::move(setup.species), plan, settings.seed,
                               settings.threads > 0 ? settings.threads : omp_get_max_threads());
     Scene& scene = out.scene;
+    nlohmann::json protein_report = nlohmann::json::array();
+    if (!setup.proteins.proteins.empty()) {
+        const float radius = scene.types.front().atoms.front().radius;
+        out.residues = insert_vesicle_proteins(scene, setup.proteins, job.apl, radius, settings.contact_distance);
+        for (const VesicleProtein& p : setup.proteins.proteins) {
+            nlohmann::json copies = nlohmann::json::array();
+            nlohmann::json displaced = nlohmann::json::array();
+            for (const VesicleProteinCopy& c : p.copies) {
+                displaced.push_back(c.displaced);
+                copies.push_back({{"normal", {c.normal.x, c.normal.y, c.normal.z}},
+                                  {"spin_degrees", double(c.spin) * 180.0 / pi},
+                                  {"lipids_displaced", c.displaced}});
+            }
+            protein_report.push_back({{"name", p.spec.path},
+                                      {"atoms", p.read.file.x.size()},
+                                      {"copies", p.copies.size()},
+                                      {"lipids_displaced", displaced},
+                                      {"placed", copies}});
+        }
+        out.proteins = std::move(setup.proteins);
+    }
     std::unique_ptr<StepSolver> made = job.make_solver ? job.make_solver(scene, settings)
                                                        : std::make_unique<Solver>(scene, settings);
     StepSolver& solver = *made;
@@ -107,8 +130,16 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     out.y = last->world_y();
     out.z = last->world_z();
     char title[128];
-    std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, mid-plane radius %.1f A",
-                  scene.molecules.size(), plan.radius);
+    if (out.proteins.proteins.empty()) {
+        std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, mid-plane radius %.1f A",
+                      scene.molecules.size(), plan.radius);
+    } else {
+        size_t lipids = 0, proteins = 0;
+        for (const VesicleProtein& p : out.proteins.proteins) proteins += p.copies.size();
+        for (const Molecule& m : scene.molecules) lipids += m.leaflet != Leaflet::none;
+        std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, %zu proteins, mid-plane radius %.1f A",
+                      lipids, proteins, plan.radius);
+    }
     out.title = title;
     const double divisor = std::max<uint32_t>(1, result.iterations);
     const ClashReport& check = out.check;
@@ -139,6 +170,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                          {"conformers", scene.types.size()},
                          {"species", species_report}};
     report["settings"] = nlohmann::json::parse(preset_to_json(last->settings())); // as run
+    if (!out.proteins.proteins.empty()) report["proteins"] = protein_report;
     report["iteration_log"] = out.iteration_log.json();
     if (out.has_water) {
         const VesicleWater& w = out.water;

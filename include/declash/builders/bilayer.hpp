@@ -19,23 +19,12 @@
 #include <string>
 #include <vector>
 
+#include "declash/builders/membrane_protein.hpp"
 #include "declash/builders/pack.hpp"
 #include "declash/builders/solution.hpp"
 #include "declash/builders/water_box.hpp"
 
 namespace declash {
-
-// One --protein FILE[@X,Y[,Z]][:COUNT].
-struct BilayerProtein {
-    std::string path;
-    bool positioned = false; // @X,Y given: the protein's centroid goes to x, y of the box
-    double x = 0, y = 0;     // Å, box coordinates (the box spans [0, Lx] x [0, Ly])
-    double z = 0;            // Å, added to the file's z (its z = 0 is the mid-plane)
-    uint32_t count = 1;      // copies (without a position: spread over the membrane)
-};
-
-// Parses FILE[@X,Y[,Z]][:COUNT]. Throws std::invalid_argument naming the item.
-BilayerProtein parse_bilayer_protein(const std::string& spec);
 
 // (solute_density, solution.hpp, counts the water that solute atoms reaching into the water
 // slabs displace.)
@@ -57,7 +46,7 @@ struct BilayerRequest {
     double water = 0;             // Å of water beyond each leaflet's phosphate plane; 0: none
     double salt = 0.15;           // mol/L of NaCl in the water (with water only)
     std::string water_file;       // one water molecule's PDB; empty: OpenMM's tip3p.pdb
-    std::vector<BilayerProtein> proteins;
+    std::vector<MembraneProtein> proteins; // membrane_protein.hpp
     bool fixed_proteins = false;  // proteins never move (else rigid bodies that keep their
                                   // orientation)
     double tolerance = 1.8;       // Å, minimum distance between atoms of different molecules

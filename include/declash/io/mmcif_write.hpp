@@ -53,6 +53,20 @@ std::string mmcif_quote(const std::string& value);
 // The _atom_site.type_symbol gemmi writes for an element symbol (upper case; X when unknown).
 std::string mmcif_element_symbol(const std::string& symbol);
 
+// A molecule type written as several residues (a protein), in atom order: where each starts
+// (first_atom[0] = 0, ascending), its name, and whether a chain of its own file starts there.
+// A molecule of such a type starts a chain of its own, each of its file's chains too, and the
+// molecules after it start another (residues numbered from 1 in each chain; every residue is
+// a subchain, chain name + number, of the entity of its name).
+struct TypeResidues {
+    std::vector<uint32_t> first_atom;
+    std::vector<std::string> name;
+    std::vector<uint8_t> new_chain;
+    bool empty() const { return first_atom.empty(); }
+};
+// Per type (a shorter list or an empty entry: one residue of the type's name per molecule).
+using SceneResidues = std::vector<TypeResidues>;
+
 // Streams the scene as mmCIF to `out`: one residue per molecule (chains of at most 9999
 // residues), one entity per residue name, the original atom names and elements, and exactly the
 // given world coordinates (per atom in molecule order). The header (entry, entity, chem_comp,
@@ -64,15 +78,18 @@ std::string mmcif_element_symbol(const std::string& symbol);
 // with a covale row per bond of every molecule, partners by label_asym_id (the subchain),
 // label_comp_id, label_seq_id (the residue number, as auth_seq_id) and atom name, as OpenMM's
 // PDBxFile reads them; without bonds or with none the text is as before.
+// With `residues`, the types it splits are written as their residues (TypeResidues); without
+// it, or where it splits no type a molecule uses, the text is as before.
 void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& title,
                        const float* x, const float* y, const float* z,
                        const WriteSettings& settings = {},
-                       const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr);
+                       const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr,
+                       const SceneResidues* residues = nullptr);
 
 // The same text in memory.
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
                              const float* y, const float* z, MmcifRows rows = MmcifRows::fast,
-                             const WriteSettings& settings = {});
+                             const WriteSettings& settings = {}, const SceneResidues* residues = nullptr);
 
 // The scene in its world coordinates as one mmCIF file (replaces an existing file).
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);

@@ -15,6 +15,8 @@
 
 namespace declash {
 
+struct TypeResidues; // mmcif_write.hpp
+
 // Refuses (std::runtime_error) an output path that is a directory, in a missing or unwritable
 // directory, or that exists while overwrite is false. Call before any long work.
 void check_output_path(const std::string& path, bool overwrite);
@@ -44,9 +46,12 @@ public:
     // molecule order, e.g. the ones the solver verified). Streamed by write_scene_mmcif
     // (mmcif_write.hpp) with write_settings().
     // With `bonds` (per molecule type, kept alive until publish): a _struct_conn loop of them.
+    // With `residues` (kept alive until publish): the types it splits written as their residues
+    // (TypeResidues, mmcif_write.hpp).
     void add_scene_mmcif(const std::string& path, const Scene& scene, const std::string& title,
                          const float* x, const float* y, const float* z,
-                         const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr);
+                         const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr,
+                         const std::vector<TypeResidues>* residues = nullptr);
     void publish();
     const WriteSettings& write_settings() const { return write_; }
 

@@ -16,6 +16,7 @@
 
 #include "declash/builders/assembly.hpp"
 #include "declash/builders/bilayer.hpp"
+#include "declash/builders/vesicle_protein.hpp"
 #include "declash/builders/vesicle_water.hpp"
 #include "declash/engine/clash_check.hpp"
 #include "declash/builders/lipid_mix.hpp"
@@ -100,6 +101,9 @@ struct VesicleJob {
     // --water (thickness 0: none): once the lipids rest, water and ions are added around and
     // inside them (builders/vesicle_water.hpp) and resolved with the lipids fixed.
     VesicleWaterRequest water;
+    // --protein FILE[:COUNT] (builders/vesicle_protein.hpp): membrane proteins across the
+    // bilayer, inserted once the lipids are placed; the lipids they displace are removed.
+    std::vector<std::string> proteins;
 };
 
 // Species read and the vesicle sized, nothing built yet (the CLI prints this, --plan-only stops).
@@ -107,6 +111,7 @@ struct VesicleSetup {
     std::vector<LipidSpeciesSpec> specs;
     std::vector<LipidSpecies> species;
     VesiclePlan plan;
+    VesicleProteinPlan proteins;    // the files read and the copies placed (none: no --protein)
     std::vector<std::string> notes; // choices made while reading the species
 };
 VesicleSetup plan_vesicle_job(const VesicleJob& job);
@@ -126,6 +131,10 @@ struct VesicleRun {
     VesicleWater water;
     RunResult water_result;
     bool converged = false;
+    // With proteins: the copies (each with its displaced lipids), and per type the residues the
+    // writer gives it (write_scene_mmcif's `residues`; empty without proteins).
+    VesicleProteinPlan proteins;
+    SceneResidues residues;
 };
 // Builds the planned vesicle and resolves it. `started` (may be empty) is called once the solver
 // exists, before the first step; `progress` (may be empty) after every step (each step is also
