@@ -542,7 +542,8 @@ py::tuple vesicle(const py::dict& keywords) {
         const WriteSettings settings{job.settings.threads};
         const auto before_write = std::chrono::steady_clock::now();
         text = scene_mmcif_text(run.scene, run.title, run.x.data(), run.y.data(), run.z.data(),
-                                MmcifRows::fast, settings, run.residues.empty() ? nullptr : &run.residues);
+                                MmcifRows::fast, settings, run.bonds.empty() ? nullptr : &run.bonds,
+                                run.residues.empty() ? nullptr : &run.residues);
         j = std::move(run.report);
         j["write_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - before_write).count(); // formatting (in memory)
         j["total_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

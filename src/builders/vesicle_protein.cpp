@@ -107,8 +107,8 @@ VesicleProteinPlan plan_vesicle_proteins(const std::vector<std::string>& specs, 
     return plan;
 }
 
-std::vector<TypeResidues> insert_vesicle_proteins(Scene& scene, VesicleProteinPlan& plan, double area_per_lipid,
-                                                  float atom_radius, double tolerance) {
+VesicleProteinTypes insert_vesicle_proteins(Scene& scene, VesicleProteinPlan& plan, double area_per_lipid,
+                                            float atom_radius, double tolerance) {
     const Vec3 centre = scene.centre;
     const double R = plan.radius;
     // Each leaflet's head atoms' median height from the mid-plane: the slabs whose protein atoms
@@ -169,7 +169,9 @@ std::vector<TypeResidues> insert_vesicle_proteins(Scene& scene, VesicleProteinPl
     std::map<std::string, int32_t> group;
     for (size_t t = 0; t < scene.types.size(); ++t)
         scene.type_constraints[t].conformer_group = group.emplace(scene.types[t].name, int32_t(group.size())).first->second;
-    std::vector<TypeResidues> residues(scene.types.size());
+    VesicleProteinTypes out;
+    out.residues.resize(scene.types.size());
+    out.bonds.resize(scene.types.size());
     for (const VesicleProtein& p : plan.proteins) {
         const PackStructureFile& f = p.read.file;
         MoleculeType t;
@@ -190,7 +192,14 @@ std::vector<TypeResidues> insert_vesicle_proteins(Scene& scene, VesicleProteinPl
         ConstraintSet set;
         set.fixed_orientation = true;
         scene.type_constraints.push_back(set);
-        residues.push_back(residues_of(f));
+        out.residues.push_back(residues_of(f));
+        std::vector<std::pair<uint32_t, uint32_t>> bonds;
+        for (size_t a = 0; a < f.conect.size(); ++a)
+            for (const uint32_t b : f.conect[a])
+                if (b > a && b < f.x.size()) bonds.emplace_back(uint32_t(a), b);
+        std::sort(bonds.begin(), bonds.end());
+        bonds.erase(std::unique(bonds.begin(), bonds.end()), bonds.end());
+        out.bonds.push_back(std::move(bonds));
         for (const VesicleProteinCopy& copy : p.copies) {
             Molecule m;
             m.type = type;
@@ -200,7 +209,7 @@ std::vector<TypeResidues> insert_vesicle_proteins(Scene& scene, VesicleProteinPl
             scene.molecules.push_back(m);
         }
     }
-    return residues;
+    return out;
 }
 
 } // namespace declash

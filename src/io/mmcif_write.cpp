@@ -141,6 +141,7 @@ struct ResidueMap {
     bool split = false;
     std::vector<size_t> first;                          // per molecule + 1 (split)
     std::vector<uint32_t> chain, number;                // per residue (split)
+    std::vector<uint8_t> whole_chain;                   // per residue (split): of a split type
     std::vector<std::vector<uint32_t>> residue_of_atom; // per split type
     size_t residues = 0;
     bool is_split(uint32_t t) const { return split && t < types->size() && !(*types)[t].empty(); }
@@ -150,13 +151,26 @@ struct ResidueMap {
         return split ? first[m] + (is_split(t) ? residue_of_atom[t][atom] : 0) : m;
     }
     size_t residue_count(uint32_t t) const { return is_split(t) ? (*types)[t].first_atom.size() : 1; }
+    // The residue's subchain (label_asym_id): its chain name and number, so every molecule is a
+    // subchain of its own; a split type's residues share their chain's (the bare chain name,
+    // never a name + number), so that a protein chain is one (OpenMM's PDBxFile joins residues
+    // into chains by it, and the peptide bonds with them).
+    bool own_subchain(size_t u) const { return !split || !whole_chain[u]; }
+    std::string subchain(size_t u) const {
+        return own_subchain(u) ? mmcif_chain_name(chain_of(u)) + std::to_string(number_of(u)) : mmcif_chain_name(chain_of(u));
+    }
+    // Whether residue u starts a subchain (it is not a later residue of a shared one).
+    bool starts_subchain(size_t u) const {
+        return own_subchain(u) || u == 0 || own_subchain(u - 1) || chain[u - 1] != chain[u];
+    }
+    size_t subchains = 0;
 };
 
 ResidueMap residue_map(const Scene& scene, const SceneResidues* types) {
     ResidueMap r;
     r.types = types;
     const size_t molecules = scene.molecules.size();
-    r.residues = molecules;
+    r.residues = r.subchains = molecules;
     if (types)
         for (const Molecule& mol : scene.molecules)
             r.split = r.split || (mol.type < types->size() && !(*types)[mol.type].empty());
@@ -178,28 +192,30 @@ ResidueMap residue_map(const Scene& scene, const SceneResidues* types) {
     }
     r.first.assign(molecules + 1, 0);
     size_t chain = 0, in_chain = 0; // residues in the current chain
-    auto add = [&](bool new_chain) {
+    auto add = [&](bool new_chain, bool whole) {
         if ((new_chain && in_chain > 0) || in_chain == residues_per_chain) {
             ++chain;
             in_chain = 0;
         }
         r.chain.push_back(uint32_t(chain));
         r.number.push_back(uint32_t(++in_chain));
+        r.whole_chain.push_back(whole ? 1 : 0);
     };
     for (size_t m = 0; m < molecules; ++m) {
         r.first[m] = r.chain.size();
         const uint32_t t = scene.molecules[m].type;
         if (!r.is_split(t)) {
-            add(false);
+            add(false, false);
             continue;
         }
         const TypeResidues& tr = (*types)[t];
-        for (size_t k = 0; k < tr.first_atom.size(); ++k) add(k == 0 || tr.new_chain[k]);
+        for (size_t k = 0; k < tr.first_atom.size(); ++k) add(k == 0 || tr.new_chain[k], true);
         ++chain; // the molecules after it start a chain of their own
         in_chain = 0;
     }
     r.first[molecules] = r.chain.size();
     r.residues = r.chain.size();
+    for (size_t u = 0; u < r.residues; ++u) r.subchains += r.starts_subchain(u);
     return r;
 }
 
@@ -210,7 +226,7 @@ const std::string& residue_name(const Scene& scene, const ResidueMap& map, uint3
 
 // The scene as a gemmi::Structure, every atom in it (the reference writer's input).
 gemmi::Structure scene_structure(const Scene& scene, const std::string& title, const float* x,
-                                 const float* y, const float* z, const ResidueMap& map) {
+                                 const float* y, const float* z) {
     gemmi::Structure st;
     st.name = "declash";
     st.info["_struct.title"] = title;
@@ -226,35 +242,30 @@ gemmi::Structure scene_structure(const Scene& scene, const std::string& title, c
     }
     st.models.emplace_back("1");
     gemmi::Model& model = st.models.back();
-    size_t atom = 0, chain_index = SIZE_MAX;
+    size_t atom = 0;
     for (size_t m = 0; m < scene.molecules.size(); ++m) {
+        if (m % residues_per_chain == 0) model.chains.emplace_back(mmcif_chain_name(m / residues_per_chain));
+        gemmi::Chain& chain = model.chains.back();
         const Molecule& mol = scene.molecules[m];
         const MoleculeType& type = scene.types[mol.type];
-        for (size_t a = 0; a < type.atoms.size(); ++a) {
-            const size_t u = map.residue_of(m, mol.type, a);
-            if (a == 0 || u != map.residue_of(m, mol.type, a - 1)) {
-                if (map.chain_of(u) != chain_index) {
-                    chain_index = map.chain_of(u);
-                    model.chains.emplace_back(mmcif_chain_name(chain_index));
-                }
-                gemmi::Residue res;
-                res.name = residue_name(scene, map, mol.type, map.is_split(mol.type) ? map.residue_of_atom[mol.type][a] : 0);
-                res.seqid = gemmi::SeqId(int(map.number_of(u)), ' ');
-                res.het_flag = 'H';
-                res.entity_type = gemmi::EntityType::NonPolymer;
-                model.chains.back().residues.push_back(std::move(res));
-            }
-            const BodyAtom& b = type.atoms[a];
+        gemmi::Residue res;
+        res.name = type.name;
+        res.seqid = gemmi::SeqId(int(m % residues_per_chain) + 1, ' ');
+        res.het_flag = 'H';
+        res.entity_type = gemmi::EntityType::NonPolymer;
+        res.atoms.reserve(type.atoms.size());
+        for (const BodyAtom& b : type.atoms) {
             const Vec3 w(x[atom], y[atom], z[atom]);
             ++atom;
-            gemmi::Atom at;
-            at.name = b.name;
-            at.element = gemmi::Element(b.element);
-            at.pos = gemmi::Position(w.x, w.y, w.z);
-            at.occ = 1.0f;
-            at.b_iso = 0.0f;
-            model.chains.back().residues.back().atoms.push_back(std::move(at));
+            gemmi::Atom a;
+            a.name = b.name;
+            a.element = gemmi::Element(b.element);
+            a.pos = gemmi::Position(w.x, w.y, w.z);
+            a.occ = 1.0f;
+            a.b_iso = 0.0f;
+            res.atoms.push_back(std::move(a));
         }
+        chain.residues.push_back(std::move(res));
     }
     add_entities(st);
     // Entity ids as the PDB writes them ("1", "2", ...) rather than gemmi's default names.
@@ -422,9 +433,9 @@ void mmcif_header(const Scene& scene, const std::string& title, const MmcifLayou
     h.entity_names = L.entity_names;
     for (size_t e = 0; e < L.element_used.size(); ++e)
         if (L.element_used[e]) h.elements.push_back(gemmi::Element(gemmi::El(e)).name());
-    h.subchains = map.residues;
+    h.subchains = map.subchains;
     if (h.subchains == 1) {
-        h.sole_subchain = mmcif_chain_name(map.chain_of(0)) + std::to_string(map.number_of(0));
+        h.sole_subchain = map.subchain(0);
         h.sole_subchain_entity = L.entity_ids.at(0);
     }
     mmcif_header_text(h, before, after);
@@ -455,7 +466,7 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
     const size_t molecules = scene.molecules.size();
     const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
     put_text(out, before);
-    if (map.residues >= 2) {
+    if (map.subchains >= 2) {
         write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
             const size_t m1 = std::min(molecules, (c + 1) * chunk);
             size_t chain_index = SIZE_MAX;
@@ -465,6 +476,11 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
                 const size_t u0 = map.residue_of(m, t, 0);
                 for (size_t k = 0; k < map.residue_count(t); ++k) {
                     const size_t u = u0 + k;
+                    if (!map.starts_subchain(u)) continue;
+                    if (!map.own_subchain(u)) {
+                        text += map.subchain(u) + ' ' + L.entity(map, t, k) + '\n';
+                        continue;
+                    }
                     if (map.chain_of(u) != chain_index) {
                         chain_index = map.chain_of(u);
                         chain = mmcif_chain_name(chain_index);
@@ -501,7 +517,8 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
                         chain = mmcif_chain_name(chain_index);
                     }
                     const std::string resnum = std::to_string(map.number_of(u));
-                    middle = chain + resnum + ' ' + L.entity(map, t, map.is_split(t) ? map.residue_of_atom[t][a] : 0) + " . ? ";
+                    middle = (map.own_subchain(u) ? chain + resnum : chain) + ' ' +
+                             L.entity(map, t, map.is_split(t) ? map.residue_of_atom[t][a] : 0) + ' ' + (map.own_subchain(u) ? std::string(".") : resnum) + " ? ";
                     tail = " 1 0 ? " + resnum + ' ' + chain + " 1";
                 }
                 const size_t piece = offset[a + 1] - offset[a];
@@ -561,7 +578,7 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
             const size_t u0 = map.residue_of(m, t, 0);
             for (size_t k = 0; k < map.residue_count(t); ++k) {
                 const std::string resnum = std::to_string(map.number_of(u0 + k));
-                partner.push_back(mmcif_chain_name(map.chain_of(u0 + k)) + resnum + ' ' + comp[t][k] + ' ' + resnum + ' ');
+                partner.push_back(map.subchain(u0 + k) + ' ' + comp[t][k] + ' ' + resnum + ' ');
             }
             auto partner_of = [&](uint32_t atom) -> const std::string& {
                 return partner[map.is_split(t) ? map.residue_of_atom[t].at(atom) : 0];
@@ -584,9 +601,15 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
 
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
                              const float* y, const float* z, MmcifRows rows,
-                             const WriteSettings& settings, const SceneResidues* residues) {
-    if (rows == MmcifRows::gemmi) return gemmi_mmcif_text(scene_structure(scene, title, x, y, z, residue_map(scene, residues)));
-    return render_text([&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings, nullptr, residues); });
+                             const WriteSettings& settings,
+                             const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
+                             const SceneResidues* residues) {
+    if (rows == MmcifRows::gemmi) {
+        if (residue_map(scene, residues).split || bonds)
+            throw std::invalid_argument("scene_mmcif_text: the gemmi reference writes one residue per molecule and no bonds");
+        return gemmi_mmcif_text(scene_structure(scene, title, x, y, z));
+    }
+    return render_text([&](std::FILE* f) { write_scene_mmcif(f, scene, title, x, y, z, settings, bonds, residues); });
 }
 
 // A member of OutputBatch (output_files.hpp) defined here, where the mmCIF text is made.

@@ -72,7 +72,9 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     nlohmann::json protein_report = nlohmann::json::array();
     if (!setup.proteins.proteins.empty()) {
         const float radius = scene.types.front().atoms.front().radius;
-        out.residues = insert_vesicle_proteins(scene, setup.proteins, job.apl, radius, settings.contact_distance);
+        VesicleProteinTypes types = insert_vesicle_proteins(scene, setup.proteins, job.apl, radius, settings.contact_distance);
+        out.residues = std::move(types.residues);
+        out.bonds = std::move(types.bonds);
         for (const VesicleProtein& p : setup.proteins.proteins) {
             nlohmann::json copies = nlohmann::json::array();
             nlohmann::json displaced = nlohmann::json::array();

@@ -20,6 +20,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "declash/builders/membrane_protein.hpp"
@@ -59,9 +60,15 @@ VesicleProteinPlan plan_vesicle_proteins(const std::vector<std::string>& specs, 
 // displaced lipids (molecule order kept), appends one type per protein and one molecule per
 // copy, and sets scene.type_constraints (the lipid types' conformer groups by residue name, as the
 // solver pairs conformers without constraints; fixed_orientation for the proteins). Fills each
-// copy's `displaced`. Returns per type the residues the writer gives it (empty for the lipids).
-// Throws std::runtime_error when the proteins displace every lipid of a leaflet.
-std::vector<TypeResidues> insert_vesicle_proteins(Scene& scene, VesicleProteinPlan& plan, double area_per_lipid,
-                                                  float atom_radius, double tolerance);
+// copy's `displaced`. Returns per type what the writer needs (write_scene_mmcif's residues and
+// bonds; empty for the lipids). Throws std::runtime_error when the proteins displace every
+// lipid of a leaflet.
+struct VesicleProteinTypes {
+    SceneResidues residues;                                   // the protein types' residues and chains
+    std::vector<std::vector<std::pair<uint32_t, uint32_t>>> bonds; // their files' CONECT bonds (e.g.
+                                                              // disulfides, which readers do not infer)
+};
+VesicleProteinTypes insert_vesicle_proteins(Scene& scene, VesicleProteinPlan& plan, double area_per_lipid,
+                                            float atom_radius, double tolerance);
 
 } // namespace declash

@@ -89,7 +89,9 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
 // The same text in memory.
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,
                              const float* y, const float* z, MmcifRows rows = MmcifRows::fast,
-                             const WriteSettings& settings = {}, const SceneResidues* residues = nullptr);
+                             const WriteSettings& settings = {},
+                             const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr,
+                             const SceneResidues* residues = nullptr);
 
 // The scene in its world coordinates as one mmCIF file (replaces an existing file).
 void write_scene_mmcif(const Scene& scene, const std::string& path, const std::string& title);

@@ -131,10 +131,11 @@ struct VesicleRun {
     VesicleWater water;
     RunResult water_result;
     bool converged = false;
-    // With proteins: the copies (each with its displaced lipids), and per type the residues the
-    // writer gives it (write_scene_mmcif's `residues`; empty without proteins).
+    // With proteins: the copies (each with its displaced lipids), and per type the residues and
+    // bonds the writer gives it (write_scene_mmcif's `residues` and `bonds`; empty without).
     VesicleProteinPlan proteins;
     SceneResidues residues;
+    std::vector<std::vector<std::pair<uint32_t, uint32_t>>> bonds;
 };
 // Builds the planned vesicle and resolves it. `started` (may be empty) is called once the solver
 // exists, before the first step; `progress` (may be empty) after every step (each step is also
