@@ -19,8 +19,9 @@ namespace declash {
 
 namespace {
 
+// A request that cannot be built (std::invalid_argument: the Python module's ValueError).
 void need(bool ok, const std::string& what) {
-    if (!ok) throw std::runtime_error(what);
+    if (!ok) throw std::invalid_argument(what);
 }
 
 double median(std::vector<double> v) {
@@ -54,11 +55,7 @@ VesicleProteinPlan plan_vesicle_proteins(const std::vector<std::string>& specs, 
     plan.radius = radius;
     for (const std::string& s : specs) {
         VesicleProtein p;
-        try {
-            p.spec = parse_membrane_protein(s);
-        } catch (const std::invalid_argument& e) {
-            throw std::runtime_error(e.what());
-        }
+        p.spec = parse_membrane_protein(s);
         need(!p.spec.positioned, "--protein " + s + ": @X,Y places a protein in a planar bilayer's box; a vesicle's copies are "
                                  "spread over its sphere (give FILE[:COUNT])");
         p.read = read_membrane_protein(p.spec.path);
@@ -76,6 +73,8 @@ VesicleProteinPlan plan_vesicle_proteins(const std::vector<std::string>& specs, 
     }
     // Farthest-point sampling over every copy, in spec order.
     Random rng(seed ^ 0x70726f7465696eull); // a stream of its own ("protein"): the lipids' draws stay as they were
+    size_t total = 0;
+    for (const VesicleProtein& p : plan.proteins) total += p.copies.size();
     std::vector<Vec3> placed;
     std::vector<double> placed_radius;
     constexpr int candidates = 256;
@@ -95,8 +94,9 @@ VesicleProteinPlan plan_vesicle_proteins(const std::vector<std::string>& specs, 
                 }
             }
             need(placed.empty() || best_gap >= tolerance,
-                 fmt::format("--protein {}: {} copies of the proteins do not fit side by side on the {:.1f} Å mid-plane sphere "
-                             "(give fewer copies or a larger vesicle)", p.spec.path, placed.size() + 1, radius));
+                 fmt::format("--protein {}: copy {} of {} proteins in all does not fit beside the others on the {:.1f} Å "
+                             "mid-plane sphere (give fewer copies or a larger vesicle)", p.spec.path, placed.size() + 1,
+                             total, radius));
             c.normal = glm::normalize(best);
             c.spin = float(2 * pi * rng.uniform());
             c.orientation = glm::normalize(rotation_between(Vec3(0, 0, 1), c.normal) * glm::angleAxis(c.spin, Vec3(0, 0, 1)));
@@ -161,7 +161,8 @@ VesicleProteinTypes insert_vesicle_proteins(Scene& scene, VesicleProteinPlan& pl
         scene.molecules[kept++] = scene.molecules[m];
     }
     scene.molecules.resize(kept);
-    need(left[0] > 0 && left[1] > 0, "the proteins displace every lipid of a leaflet: give a larger vesicle or fewer copies");
+    if (left[0] == 0 || left[1] == 0)
+        throw std::runtime_error("the proteins displace every lipid of a leaflet: give a larger vesicle or fewer copies");
 
     // The lipid types pair as the solver pairs them without constraints (the same residue
     // name); the proteins keep their orientation.

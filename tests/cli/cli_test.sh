@@ -3,7 +3,7 @@
 # Usage: cli_test.sh PATH/TO/declash CASE
 #   CASE: roundtrip | check_finds_clashes | determinism | bad_input | bench | simd, or one of
 #         tests/cli/resolve_cases.sh (check_vdw_radii, resolve_*) or
-#         tests/cli/mixed_cases.sh (mixed_vesicle, clashscore, reading_*) or
+#         tests/cli/mixed_cases.sh (mixed_vesicle, vesicle_water, vesicle_protein*, clashscore, reading_*) or
 #         tests/cli/output_cases.sh (output_streaming)
 # Exit 0 pass, 1 fail, 77 skipped (a needed file or Python module is absent).
 # Each case runs in a fresh temporary directory that is removed on exit.

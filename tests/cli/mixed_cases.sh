@@ -325,3 +325,103 @@ PY
     grep -q "not an equilibrated water box" <("$DECLASH" vesicle --lipids 300 --water 5 --water-file "$T/one.pdb" -q -o "$T/bad.cif" 2>&1) ||
         fail "one-molecule water file: no message"
 }
+
+# vesicle_protein*: `declash vesicle --protein FILE[:COUNT]` with two copies of ../shared's BPTI
+# (the one protein there; it stands in for a membrane protein). tests/cli/vesicle_protein_check.py
+# checks each copy's placement independently (gemmi + numpy: the file superposed on the written
+# copy, its z = 0 point on the mid-plane sphere, its z axis radial, no lipid near its axis where
+# the vesicle without proteins has some, the lipid count the plan less the report's displaced).
+# Clashes: the independent checker on the model without the proteins (residue bodies) and on the
+# whole model with chain bodies (each copy is a chain of its own), as bilayer's protein case does.
+need_bpti() {
+    BPTI=$HERE/../../../shared/data/openmm_bpti.pdb
+    [[ -r $BPTI ]] || skip "../shared/data/openmm_bpti.pdb is absent"
+}
+
+# vesicle_protein: a 1500-lipid vesicle (mid-plane radius 72.9 Å) with two copies: exit 0, 1 and
+# 2 threads write the same bytes, the plan line names the proteins, the checks above.
+case_vesicle_protein() {
+    need_popc
+    need_checker
+    need_bpti
+    local n rc
+    for n in 1 2; do
+        rc=0
+        "$DECLASH" vesicle --lipids 1500 --seed 2 --protein "$BPTI:2" --threads "$n" -o "$T/p$n.cif" --report "$T/p$n.json" \
+            2> "$T/err$n.txt" || rc=$?
+        expect_eq "vesicle --protein --threads $n exit" "$rc" 0
+    done
+    cmp "$T/p1.cif" "$T/p2.cif" || fail "vesicle --protein: --threads 1 and --threads 2 outputs differ"
+    grep -q "proteins: 2 x .*openmm_bpti.pdb" "$T/err1.txt" || fail "the plan line does not name the proteins: $(head -n 3 "$T/err1.txt")"
+    grep -q "copy 2: displaced [0-9]* lipids" "$T/err1.txt" || fail "no displaced lipids per copy on stderr"
+    "$DECLASH" vesicle --lipids 1500 --seed 2 -q -o "$T/plain.cif"
+    "$PYTHON" "$HERE/vesicle_protein_check.py" "$T/p1.cif" "$T/p1.json" "$BPTI" "$T/plain.cif" "$T/rest.cif" ||
+        fail "vesicle --protein placement (see above)"
+    "$PYTHON" "$CHECKER" "$T/rest.cif" --tolerance 2.0 > "$T/c.json"
+    expect_eq "pairs under 2 Å among the lipids" "$(json_get "$T/c.json" clash_pairs)" 0
+    "$PYTHON" "$CHECKER" "$T/p1.cif" --tolerance 2.0 --rigid chain > "$T/c.json"
+    expect_eq "pairs under 2 Å between the proteins' chains and the rest" "$(json_get "$T/c.json" clash_pairs)" 0
+    expect_eq "chains: the lipids' and the two copies'" "$(json_get "$T/c.json" bodies)" 3
+}
+
+# vesicle_protein_water: the same with --water 3 around a 700-lipid vesicle (radius 52.5 Å):
+# exit 0, the checks above (the water too: pairs at the minimum image), and OpenMM's PDBxFile
+# reads the model with the proteins' bonds: as many as OpenMM's PDBFile gives BPTI (its peptide
+# bonds, and the disulfides from its CONECT) per copy, plus two per water (the lipids have none).
+case_vesicle_protein_water() {
+    need_popc
+    need_checker
+    need_bpti
+    local rc=0
+    "$DECLASH" vesicle --lipids 700 --water 3 --seed 2 --protein "$BPTI:2" -q -o "$T/w.cif" --report "$T/w.json" || rc=$?
+    expect_eq "vesicle --protein --water exit" "$rc" 0
+    "$DECLASH" vesicle --lipids 700 --seed 2 -q -o "$T/plain.cif"
+    "$PYTHON" "$HERE/vesicle_protein_check.py" "$T/w.cif" "$T/w.json" "$BPTI" "$T/plain.cif" "$T/rest.cif" ||
+        fail "vesicle --protein --water placement (see above)"
+    "$PYTHON" "$CHECKER" "$T/rest.cif" --periodic --tolerance 2.0 > "$T/c.json"
+    expect_eq "pairs under 2 Å among lipids, water and ions" "$(json_get "$T/c.json" clash_pairs)" 0
+    "$PYTHON" "$CHECKER" "$T/w.cif" --periodic --tolerance 2.0 --rigid chain > "$T/c.json"
+    expect_eq "pairs under 2 Å between the proteins' chains and the rest" "$(json_get "$T/c.json" clash_pairs)" 0
+    "$PYTHON" -c 'import openmm' 2>/dev/null || skip "OpenMM (python3-openmm) is absent"
+    "$PYTHON" - "$T/w.cif" "$BPTI" <<'PY' || fail "vesicle --protein --water in OpenMM (see above)"
+import sys
+from openmm import app
+top = app.PDBxFile(sys.argv[1]).topology
+per_copy = app.PDBFile(sys.argv[2]).topology.getNumBonds()
+waters = sum(1 for r in top.residues() if r.name == "HOH")
+chains = [c for c in top.chains() if next(c.residues()).name not in ("POP", "HOH", "SOD", "CLA")]
+print(f"OpenMM: {top.getNumAtoms()} atoms, {top.getNumBonds()} bonds ({per_copy} per BPTI copy, {waters} waters), "
+      f"protein chains of {[len(list(c.residues())) for c in chains]} residues")
+assert [len(list(c.residues())) for c in chains] == [58, 58], chains
+assert top.getNumBonds() == 2 * per_copy + 2 * waters, (top.getNumBonds(), per_copy, waters)
+PY
+}
+
+# vesicle_protein_bad_input: refused before any work, exit 2, no file written, the message naming
+# the problem: a missing, an empty, a malformed and an mmCIF protein file, @X,Y (a vesicle has no
+# box coordinates), COUNT 0, an absurd COUNT, a protein too wide for the vesicle, more copies than
+# fit side by side, the GPU backend.
+case_vesicle_protein_bad_input() {
+    need_popc
+    need_bpti
+    : > "$T/empty.pdb"
+    printf 'ATOM      1  N   ARG A   1       x.481  11.293   0.204  1.00  0.00           N\n' > "$T/bad.pdb"
+    cp "$BPTI" "$T/bpti.cif"
+    local what args words
+    for what in missing empty malformed mmcif position count0 absurd wide crowded gpu; do
+        case $what in
+            missing) args=(--lipids 1500 --protein "$T/none.pdb"); words='none\.pdb.*(no such|not found|exist)' ;;
+            empty) args=(--lipids 1500 --protein "$T/empty.pdb"); words='empty\.pdb' ;;
+            malformed) args=(--lipids 1500 --protein "$T/bad.pdb"); words='bad\.pdb' ;;
+            mmcif) args=(--lipids 1500 --protein "$T/bpti.cif"); words='mmCIF proteins are not read' ;;
+            position) args=(--lipids 1500 --protein "$BPTI@10,20"); words='@X,Y.*vesicle' ;;
+            count0) args=(--lipids 1500 --protein "$BPTI:0"); words='count must be at least 1' ;;
+            absurd) args=(--lipids 1500 --protein "$BPTI:123456789012"); words='count must be at most' ;;
+            wide) args=(--lipids 300 --protein "$BPTI"); words='too wide for the vesicle' ;;
+            crowded) args=(--lipids 1500 --protein "$BPTI:200"); words='do not fit side by side' ;;
+            gpu) args=(--lipids 1500 --protein "$BPTI" --backend gpu); words='backend' ;;
+        esac
+        expect_refused "vesicle --protein: $what" "$T/o.cif" "$words" "$DECLASH" vesicle "${args[@]}" -q -o "$T/o.cif"
+        expect_eq "vesicle --protein: $what: exit" "$LAST_RC" 2
+    done
+}

@@ -26,14 +26,13 @@ NOT_PROTEIN = ("POP", "HOH", "SOD", "CLA")
 
 
 def chains(path):
-    st = gemmi.read_structure(path)
-    return st, list(st[0])
+    return list(gemmi.read_structure(path)[0])
 
 
 def main():
     cif, report_path, protein_pdb, plain_cif, lipids_only = sys.argv[1:6]
     report = json.load(open(report_path))
-    st, model = chains(cif)
+    model = chains(cif)
     ref = gemmi.read_structure(protein_pdb)
     ref_xyz = np.array([[a.pos.x, a.pos.y, a.pos.z] for ch in ref[0] for r in ch for a in r])
     radius = report["vesicle"]["radius"]
@@ -45,7 +44,7 @@ def main():
         elif ch[0].name not in NOT_PROTEIN:
             copies.append(np.array([[a.pos.x, a.pos.y, a.pos.z] for res in ch for a in res]))
     lipids = np.array(lipids)
-    _, plain_model = chains(plain_cif)
+    plain_model = chains(plain_cif)
     plain = np.array([np.mean([[a.pos.x, a.pos.y, a.pos.z] for a in res], axis=0)
                       for ch in plain_model for res in ch if res.name == "POP"])
     assert len(copies) == protein["copies"] == 2, (len(copies), protein["copies"])
@@ -86,10 +85,14 @@ def main():
     apart = float(np.degrees(np.arccos(np.clip(axes[0] @ axes[1], -1, 1))))
     print(f"copies {apart:.1f} degrees apart")
     assert apart > 90, apart
-    for name in [ch.name for ch in model if ch[0].name not in NOT_PROTEIN]:
-        st[0].remove_chain(name)
-    st.setup_entities()
-    st.make_mmcif_document().write_file(lipids_only)
+    # The file less the proteins' _atom_site rows (label_asym_id, the 7th column: a protein
+    # chain is one subchain, its chain's name); as text, since gemmi's setup_entities is
+    # quadratic in residues.
+    proteins = {ch.name for ch in model if ch[0].name not in NOT_PROTEIN}
+    with open(cif) as f, open(lipids_only, "w") as out:
+        for line in f:
+            if not (line.startswith("HETATM ") and line.split(None, 7)[6] in proteins):
+                out.write(line)
 
 
 if __name__ == "__main__":

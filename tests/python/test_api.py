@@ -394,6 +394,27 @@ def test_bilayer_bad_input(tmp_path, monkeypatch):
     assert not list(tmp_path.iterdir())  # nothing written
 
 
+def test_vesicle_protein(cli, tmp_path):
+    """protein= reaches the vesicle: the report's copies, each a chain of BPTI's 58 residues in the
+    structure, the same bytes as `declash vesicle --protein`; @X,Y is refused."""
+    from conftest import DATA
+    bpti = DATA / "openmm_bpti.pdb"
+    if not bpti.exists():
+        skip_unless_ci(f"{bpti} is absent")
+    out, by_cli = tmp_path / "py.cif", tmp_path / "cli.cif"
+    structure, report = declash.vesicle(lipids=700, seed=2, threads=1, protein=f"{bpti}:2", max_iterations=20,
+                                        output=out, return_report=True)
+    (protein,) = report["proteins"]
+    assert protein["copies"] == 2 and len(protein["lipids_displaced"]) == 2
+    chains = [ch for ch in structure[0] if ch[0].name != "POP"]
+    assert [len(ch) for ch in chains] == [58, 58]
+    subprocess.run([cli, "vesicle", "--lipids", "700", "--seed", "2", "--threads", "2", "--max-iterations", "20",
+                    "--protein", f"{bpti}:2", "-q", "-o", str(by_cli)], check=False)
+    assert out.read_bytes() == by_cli.read_bytes()
+    with pytest.raises(ValueError, match="@X,Y"):
+        declash.vesicle(lipids=700, protein=[f"{bpti}@1,2"])
+
+
 def test_vesicle_water(cli, tmp_path):
     """water= reaches the vesicle: a periodic cubic box of the report's edge holding the
     report's waters, the same bytes as `declash vesicle --water`; bad values are refused first."""

@@ -49,10 +49,11 @@ struct VesicleProteinPlan {
 };
 
 // Parses and reads every spec and places the copies on the sphere of `radius` about the origin.
-// Throws std::runtime_error naming the problem: a bad spec (parse_membrane_protein; @X,Y is
-// refused: a vesicle has no box coordinates), a file read_membrane_protein refuses, a protein
-// whose lateral radius exceeds half the mid-plane radius or that reaches the centre, copies that
-// do not fit side by side (mid-plane chords less both lateral radii under `tolerance`).
+// Throws, naming the problem, std::invalid_argument for a bad spec (parse_membrane_protein; @X,Y
+// is refused: a vesicle has no box coordinates), a protein whose lateral radius exceeds half the
+// mid-plane radius or that reaches the centre, copies that do not fit side by side (mid-plane
+// chords less both lateral radii under `tolerance`); std::runtime_error for a file
+// read_membrane_protein refuses.
 VesicleProteinPlan plan_vesicle_proteins(const std::vector<std::string>& specs, double radius, double tolerance,
                                          uint64_t seed);
 
