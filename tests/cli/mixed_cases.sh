@@ -418,7 +418,7 @@ case_vesicle_protein_bad_input() {
             count0) args=(--lipids 1500 --protein "$BPTI:0"); words='count must be at least 1' ;;
             absurd) args=(--lipids 1500 --protein "$BPTI:123456789012"); words='count must be at most' ;;
             wide) args=(--lipids 300 --protein "$BPTI"); words='too wide for the vesicle' ;;
-            crowded) args=(--lipids 1500 --protein "$BPTI:200"); words='do not fit side by side' ;;
+            crowded) args=(--lipids 1500 --protein "$BPTI:200"); words='copy [0-9]+ of 200 proteins in all does not fit' ;;
             gpu) args=(--lipids 1500 --protein "$BPTI" --backend gpu); words='backend' ;;
         esac
         expect_refused "vesicle --protein: $what" "$T/o.cif" "$words" "$DECLASH" vesicle "${args[@]}" -q -o "$T/o.cif"
