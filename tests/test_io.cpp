@@ -191,6 +191,64 @@ TEST(StructureIO, FastAtomSiteRowsAreGemmisBytes) {
     }
 }
 
+// TypeResidues (vesicle proteins): a split type's residues and chains, read back by the
+// reader (gemmi underneath: atom_site labels, _struct_conn bonds); residues that split no used
+// type leave the text as it was; any thread count and chunk size give the same bytes.
+TEST(StructureIO, SplitTypesAreWrittenAsTheirResiduesAndChains) {
+    Scene scene;
+    MoleculeType ion, protein;
+    ion.name = "SOD";
+    BodyAtom na;
+    na.name = "SOD";
+    na.element = "Na";
+    ion.atoms.push_back(na);
+    protein.name = "ALA";
+    for (const char* name : {"N", "CA", "OG", "SG"}) {
+        BodyAtom a;
+        a.name = name;
+        a.element = std::string(1, name[0]);
+        a.position = Vec3(float(protein.atoms.size()) * 1.5f, 0.0f, 0.0f);
+        protein.atoms.push_back(a);
+    }
+    scene.types = {ion, protein};
+    for (const uint32_t t : {0u, 0u, 0u, 1u, 0u, 0u}) {
+        Molecule m;
+        m.type = t;
+        m.position = Vec3(float(scene.molecules.size()) * 10.0f, 0.0f, 0.0f);
+        scene.molecules.push_back(m);
+    }
+    std::vector<float> x, y, z;
+    world_coordinates(scene, x, y, z);
+    SceneResidues residues(2);
+    residues[1].first_atom = {0, 2, 3};
+    residues[1].name = {"ALA", "GLY", "SER"};
+    residues[1].new_chain = {1, 0, 1}; // SER starts a chain of the file
+    const std::vector<std::vector<std::pair<uint32_t, uint32_t>>> bonds = {{}, {{1, 2}, {2, 3}}};
+    const std::string text = scene_mmcif_text(scene, "t", x.data(), y.data(), z.data(), MmcifRows::fast, {}, &bonds, &residues);
+    EXPECT_EQ(text, scene_mmcif_text(scene, "t", x.data(), y.data(), z.data(), MmcifRows::fast, WriteSettings{2, 1}, &bonds, &residues));
+    const TempDir dir;
+    const std::string path = dir.write("split.cif", text);
+    const PackStructureFile f = read_pack_structure(path, "mmcif", 0, true, false);
+    ASSERT_EQ(f.x.size(), 9u);
+    EXPECT_EQ(f.chains, (std::vector<std::string>{"A", "A", "A", "B", "B", "B", "C", "D", "D"}));
+    EXPECT_EQ(f.residue_numbers, (std::vector<int>{1, 2, 3, 1, 1, 2, 1, 1, 2}));
+    EXPECT_EQ(f.residue_names, (std::vector<std::string>{"SOD", "SOD", "SOD", "ALA", "ALA", "GLY", "SER", "SOD", "SOD"}));
+    EXPECT_EQ(f.conect[4], (std::vector<uint32_t>{5})); // ALA CA - GLY OG
+    EXPECT_EQ(f.conect[6], (std::vector<uint32_t>{5})); // SER SG - GLY OG, across chains
+    // A protein chain is one subchain (its bare name); the others one per residue.
+    EXPECT_NE(text.find("\nA1 1\n"), std::string::npos);
+    EXPECT_NE(text.find("\nB 2\n"), std::string::npos); // B's first residue is ALA, entity 2
+    EXPECT_NE(text.find("\nC 4\n"), std::string::npos); // SER, entity 4
+    EXPECT_EQ(text.find("\nB1 "), std::string::npos);
+    // Residues that split no type a molecule uses: the text of no residues.
+    SceneResidues unused(3);
+    unused[2] = residues[1];
+    EXPECT_EQ(scene_mmcif_text(scene, "t", x.data(), y.data(), z.data(), MmcifRows::fast, {}, nullptr, &unused),
+              scene_mmcif_text(scene, "t", x.data(), y.data(), z.data()));
+    EXPECT_THROW(scene_mmcif_text(scene, "t", x.data(), y.data(), z.data(), MmcifRows::gemmi, {}, nullptr, &residues),
+                 std::invalid_argument);
+}
+
 TEST(StructureIO, ChainNamesAreLettersAndNeverRepeat) {
     // A subchain id is chain name + residue number: with a digit in a chain name, chain "A"'s
     // residue 11 and chain "A1"'s residue 1 would share one.
