@@ -169,7 +169,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                          {"outer_lipids", plan.outer},
                          {"inner_lipids", plan.inner},
                          {"area_per_lipid", job.apl},
-                         {"conformers", scene.types.size()},
+                         {"conformers", scene.types.size() - out.proteins.proteins.size()}, // (not the protein types)
                          {"species", species_report}};
     report["settings"] = nlohmann::json::parse(preset_to_json(last->settings())); // as run
     if (!out.proteins.proteins.empty()) report["proteins"] = protein_report;
