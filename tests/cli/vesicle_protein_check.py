@@ -89,10 +89,14 @@ def main():
     # chain is one subchain, its chain's name); as text, since gemmi's setup_entities is
     # quadratic in residues.
     proteins = {ch.name for ch in model if ch[0].name not in NOT_PROTEIN}
+    left_out = 0
     with open(cif) as f, open(lipids_only, "w") as out:
         for line in f:
-            if not (line.startswith("HETATM ") and line.split(None, 7)[6] in proteins):
+            if line.startswith("HETATM ") and line.split(None, 7)[6] in proteins:
+                left_out += 1
+            else:
                 out.write(line)
+    assert left_out == sum(len(c) for c in copies), (left_out, "protein atoms not found by their chain's subchain id")
 
 
 if __name__ == "__main__":
