@@ -69,7 +69,7 @@ endif()
 
 # ---- end-to-end tests of the declash command line (tests/cli/cli_test.sh) -----------------
 # Exit 77 = skipped (the Debian POPC.pdb or python3-gemmi/scipy is absent).
-foreach(case roundtrip check_finds_clashes determinism bad_input bench simd check_vdw_radii resolve_crowded_bpti resolve_remove_unresolved resolve_bad_input mixed_vesicle vesicle_water vesicle_protein vesicle_protein_water vesicle_protein_bad_input clashscore reading_bad_input output_streaming)
+foreach(case roundtrip check_finds_clashes determinism bad_input bench simd check_vdw_radii resolve_crowded_bpti resolve_remove_unresolved resolve_bad_input mixed_vesicle vesicle_water vesicle_protein vesicle_protein_water vesicle_protein_bad_input vesicle_openmm clashscore reading_bad_input output_streaming)
   add_test(NAME cli_${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "declash/builders/torsion_conformers.hpp"
+#include "declash/engine/neighbours.hpp"
 #include "declash/engine/preset.hpp"
 #include "declash/engine/simd.hpp"
 #include "declash/runs/runs.hpp"
@@ -69,6 +71,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     out.scene = build_vesicle(std::move(setup.species), plan, settings.seed,
                               settings.threads > 0 ? settings.threads : omp_get_max_threads());
     Scene& scene = out.scene;
+    const size_t lipid_types = scene.types.size(); // the conformers (proteins, water come after)
     nlohmann::json protein_report = nlohmann::json::array();
     if (!setup.proteins.proteins.empty()) {
         const float radius = scene.types.front().atoms.front().radius;
@@ -92,6 +95,20 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
         }
         out.proteins = std::move(setup.proteins);
     }
+    // The lipids' bonds for the mmCIF's _struct_conn (OpenMM builds no bonds for a lipid from
+    // its name): each conformer's atoms closer than their covalent radii + 0.4 Å.
+    out.bonds.resize(scene.types.size());
+    for (size_t t = 0; t < lipid_types; ++t) {
+        std::vector<glm::dvec3> atoms;
+        std::vector<std::string> elements;
+        for (const BodyAtom& a : scene.types[t].atoms) {
+            atoms.emplace_back(a.position);
+            elements.push_back(a.element);
+        }
+        for (const AtomBond& b : bonds_from_distances(atoms, elements, 0.0))
+            out.bonds[t].emplace_back(std::min(b.a, b.b), std::max(b.a, b.b));
+    }
+    release_neighbour_workspace();
     std::unique_ptr<StepSolver> made = job.make_solver ? job.make_solver(scene, settings)
                                                        : std::make_unique<Solver>(scene, settings);
     StepSolver& solver = *made;
