@@ -9,7 +9,9 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/quaternion.hpp>
 
+#include "declash/builders/torsion_conformers.hpp"
 #include "declash/engine/cell_grid.hpp"
+#include "declash/engine/neighbours.hpp"
 #include "declash/engine/random.hpp"
 
 namespace declash {
@@ -342,6 +344,22 @@ Scene build_vesicle(std::vector<LipidSpecies> species, const VesiclePlan& plan, 
     place(plan.inner, plan.inner_by_species, Leaflet::inner);
     sort_molecules_spatially(scene);
     return scene;
+}
+
+std::vector<std::vector<std::pair<uint32_t, uint32_t>>> lipid_type_bonds(const Scene& scene, size_t types) {
+    std::vector<std::vector<std::pair<uint32_t, uint32_t>>> bonds(std::min(types, scene.types.size()));
+    for (size_t t = 0; t < bonds.size(); ++t) {
+        std::vector<glm::dvec3> atoms;
+        std::vector<std::string> elements;
+        for (const BodyAtom& a : scene.types[t].atoms) {
+            atoms.emplace_back(a.position);
+            elements.push_back(a.element);
+        }
+        for (const AtomBond& b : bonds_from_distances(atoms, elements, 0.0))
+            bonds[t].emplace_back(std::min(b.a, b.b), std::max(b.a, b.b));
+    }
+    release_neighbour_workspace(); // a few small searches: nothing kept for the run
+    return bonds;
 }
 
 } // namespace declash

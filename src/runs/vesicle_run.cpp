@@ -6,8 +6,6 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "declash/builders/torsion_conformers.hpp"
-#include "declash/engine/neighbours.hpp"
 #include "declash/engine/preset.hpp"
 #include "declash/engine/simd.hpp"
 #include "declash/runs/runs.hpp"
@@ -96,19 +94,12 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
         out.proteins = std::move(setup.proteins);
     }
     // The lipids' bonds for the mmCIF's _struct_conn (OpenMM builds no bonds for a lipid from
-    // its name): each conformer's atoms closer than their covalent radii + 0.4 Å.
-    out.bonds.resize(scene.types.size());
-    for (size_t t = 0; t < lipid_types; ++t) {
-        std::vector<glm::dvec3> atoms;
-        std::vector<std::string> elements;
-        for (const BodyAtom& a : scene.types[t].atoms) {
-            atoms.emplace_back(a.position);
-            elements.push_back(a.element);
-        }
-        for (const AtomBond& b : bonds_from_distances(atoms, elements, 0.0))
-            out.bonds[t].emplace_back(std::min(b.a, b.b), std::max(b.a, b.b));
+    // its name); the proteins' types keep theirs.
+    {
+        auto lipid_bonds = lipid_type_bonds(scene, lipid_types);
+        out.bonds.resize(scene.types.size());
+        for (size_t t = 0; t < lipid_bonds.size(); ++t) out.bonds[t] = std::move(lipid_bonds[t]);
     }
-    release_neighbour_workspace();
     std::unique_ptr<StepSolver> made = job.make_solver ? job.make_solver(scene, settings)
                                                        : std::make_unique<Solver>(scene, settings);
     StepSolver& solver = *made;

@@ -24,6 +24,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "declash/engine/scene.hpp"
@@ -69,6 +70,11 @@ struct VesiclePlan {
 // request through fits/problem, which the caller may override (--force).
 // Fractions must be positive and sum to 1 (within 1e-6).
 VesiclePlan plan_vesicle(const std::vector<LipidSpecies>& species, const VesicleRequest& request);
+// The bonds of each of the scene's first `types` molecule types (atom pairs a < b), from their
+// atoms' covalent distances (closer than the two covalent radii + 0.4 Å): the lipids' bonds the
+// vesicle's mmCIF writes in _struct_conn (the command and the viewer's export).
+std::vector<std::vector<std::pair<uint32_t, uint32_t>>> lipid_type_bonds(const Scene& scene, size_t types);
+
 // One species made of these conformers.
 VesiclePlan plan_vesicle(const std::vector<MoleculeType>& lipids, const VesicleRequest& request);
 
