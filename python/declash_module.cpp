@@ -517,6 +517,7 @@ py::tuple vesicle(const py::dict& keywords) {
     k.get("salt", job.water.salt);
     k.get("water_file", job.water.water_file);
     k.get("protein", job.proteins);
+    k.get("bonds", job.lipid_bonds);
     k.get("output", output);
     k.get("report", report);
     k.get("save_preset", save_preset);

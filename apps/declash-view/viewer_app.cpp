@@ -358,9 +358,8 @@ void Viewer::export_model(const std::string& path, bool overwrite) const {
         gpu::GpuSolver& solver = gpu_->solver();
         solver.sync_scene(); // the scene is the render thread's own on this backend
         OutputBatch files(overwrite);
-        const auto bonds = lipid_type_bonds(built_.scene, built_.scene.types.size()); // as declash vesicle writes them
         files.add_scene_mmcif(path, built_.scene, vesicle_title(built_.scene, built_.plan),
-                              solver.world_x().data(), solver.world_y().data(), solver.world_z().data(), &bonds);
+                              solver.world_x().data(), solver.world_y().data(), solver.world_z().data());
         files.publish();
         return;
     }
@@ -383,8 +382,7 @@ void Viewer::export_model(const std::string& path, bool overwrite) const {
     std::vector<float> x, y, z;
     world_coordinates(model, x, y, z);
     OutputBatch files(overwrite);
-    const auto bonds = lipid_type_bonds(model, model.types.size()); // as declash vesicle writes them
-    files.add_scene_mmcif(path, model, vesicle_title(model, built_.plan), x.data(), y.data(), z.data(), &bonds);
+    files.add_scene_mmcif(path, model, vesicle_title(model, built_.plan), x.data(), y.data(), z.data());
     files.publish();
 }
 

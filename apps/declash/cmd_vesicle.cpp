@@ -216,6 +216,9 @@ Subcommand add_vesicle_command(CLI::App& parent) {
                     "FILE[:COUNT]: COUNT copies (default 1) of a PDB membrane protein across the bilayer, z along the "
                     "membrane normal and its z = 0 at the mid-plane (OPM/PPM orientation, as bilayer --protein), "
                     "spread over the vesicle; the lipids in their footprints are removed; repeatable");
+    app->add_flag("--bonds", o->job.lipid_bonds,
+                  "Write each lipid's bonds in the mmCIF (_struct_conn), so OpenMM builds a System from the file "
+                  "(gemmi then reads a solvated vesicle very slowly)");
     app->add_option("-o,--output", o->output, "Output mmCIF file")->capture_default_str();
     app->add_option("--report", o->report, "Write a JSON report");
     add_backend_option(app, o->backend);

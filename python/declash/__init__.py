@@ -95,7 +95,7 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
             save_preset: Optional[str] = None, max_iterations: Optional[int] = None, model: Optional[str] = None,
             contact_distance: Optional[float] = None, report: Optional[str] = None,
             water: float = 0.0, salt: float = 0.15, water_file: Optional[str] = None,
-            protein: Union[None, str, Sequence[str]] = None,
+            protein: Union[None, str, Sequence[str]] = None, bonds: bool = False,
             overwrite: bool = False, force: bool = False, return_report: bool = False):
     """Build a lipid vesicle, resolve its clashes and return it as a gemmi.Structure (declash vesicle).
 
@@ -111,8 +111,9 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
     water_file: an equilibrated water box to tile (default OpenMM's tip3p.pdb); protein: one or
     a list of "FILE[:COUNT]" (a PDB in the OPM/PPM orientation, as bilayer's protein), copies
     spread over the vesicle across its bilayer, the lipids in their footprints removed (the
-    report's "proteins"); overwrite: replace existing files; force: build even when the lipids do
-    not fit.
+    report's "proteins"); bonds: write each lipid's bonds in the mmCIF's _struct_conn (for
+    OpenMM; gemmi reads such a solvated vesicle very slowly); overwrite: replace existing files;
+    force: build even when the lipids do not fit.
     return_report=True returns (structure, report dict) instead.
     Raises ValueError for values out of range or a vesicle that does not fit.
     """

@@ -14,7 +14,7 @@ def vesicle(atoms: Optional[int] = ..., lipids: Optional[int] = ..., radius: Opt
             save_preset: Optional[_Path] = ..., max_iterations: Optional[int] = ..., model: Optional[str] = ...,
             contact_distance: Optional[float] = ..., report: Optional[_Path] = ...,
             water: float = ..., salt: float = ..., water_file: Optional[_Path] = ...,
-            protein: Union[None, _Path, Sequence[_Path]] = ...,
+            protein: Union[None, _Path, Sequence[_Path]] = ..., bonds: bool = ...,
             overwrite: bool = ..., force: bool = ..., return_report: bool = ...) -> Any:
     """gemmi.Structure of the resolved vesicle, or (structure, report dict) with return_report=True."""
 

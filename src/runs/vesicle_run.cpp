@@ -95,7 +95,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     }
     // The lipids' bonds for the mmCIF's _struct_conn (OpenMM builds no bonds for a lipid from
     // its name); the proteins' types keep theirs.
-    {
+    if (job.lipid_bonds) {
         auto lipid_bonds = lipid_type_bonds(scene, lipid_types);
         out.bonds.resize(scene.types.size());
         for (size_t t = 0; t < lipid_bonds.size(); ++t) out.bonds[t] = std::move(lipid_bonds[t]);

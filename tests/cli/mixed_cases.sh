@@ -367,8 +367,8 @@ case_vesicle_protein() {
 # vesicle_protein_water: the same with --water 3 around a 700-lipid vesicle (radius 52.5 Å):
 # exit 0, the checks above (the water too: pairs at the minimum image), and OpenMM's PDBxFile
 # reads the model with the proteins' bonds: as many as OpenMM's PDBFile gives BPTI (its peptide
-# bonds, and the disulfides from its CONECT) per copy, two per water, and atoms - 1 per lipid
-# (POPC is a tree; vesicle_openmm checks those bonds against CHARMM36's templates).
+# bonds, and the disulfides from its CONECT) per copy, plus two per water (the lipids have none
+# without --bonds; vesicle_openmm checks those).
 case_vesicle_protein_water() {
     need_popc
     need_checker
@@ -390,23 +390,22 @@ from openmm import app
 top = app.PDBxFile(sys.argv[1]).topology
 per_copy = app.PDBFile(sys.argv[2]).topology.getNumBonds()
 waters = sum(1 for r in top.residues() if r.name == "HOH")
-lipid_bonds = sum(len(list(r.atoms())) - 1 for r in top.residues() if r.name == "POP")
 chains = [c for c in top.chains() if next(c.residues()).name not in ("POP", "HOH", "SOD", "CLA")]
 print(f"OpenMM: {top.getNumAtoms()} atoms, {top.getNumBonds()} bonds ({per_copy} per BPTI copy, {waters} waters), "
       f"protein chains of {[len(list(c.residues())) for c in chains]} residues")
 assert [len(list(c.residues())) for c in chains] == [58, 58], chains
-assert top.getNumBonds() == 2 * per_copy + 2 * waters + lipid_bonds, (top.getNumBonds(), per_copy, waters, lipid_bonds)
+assert top.getNumBonds() == 2 * per_copy + 2 * waters, (top.getNumBonds(), per_copy, waters)
 PY
 }
 
-# vesicle_openmm: a 300-lipid vesicle's mmCIF has each lipid's bonds (_struct_conn, from the
-# conformers' covalent distances): OpenMM's PDBxFile reads atoms - 1 bonds per POPC (a tree) and
+# vesicle_openmm: with --bonds, a 300-lipid vesicle's mmCIF has each lipid's bonds (_struct_conn,
+# from the conformers' covalent distances): OpenMM's PDBxFile reads atoms - 1 bonds per POPC (a tree) and
 # ForceField('charmm36.xml').createSystem matches every lipid to its CHARMM36 template, which
 # needs exactly the right bond graph (a missing or extra bond leaves a residue unmatched).
 case_vesicle_openmm() {
     need_popc
     "$PYTHON" -c 'import openmm' 2>/dev/null || skip "OpenMM (python3-openmm) is absent"
-    "$DECLASH" vesicle --lipids 300 -q -o "$T/v.cif" || fail "vesicle --lipids 300 failed"
+    "$DECLASH" vesicle --lipids 300 --bonds -q -o "$T/v.cif" || fail "vesicle --lipids 300 --bonds failed"
     "$PYTHON" - "$T/v.cif" <<'PY' || fail "the vesicle's mmCIF in OpenMM (see above)"
 import sys
 from openmm import app

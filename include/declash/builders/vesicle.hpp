@@ -72,7 +72,7 @@ struct VesiclePlan {
 VesiclePlan plan_vesicle(const std::vector<LipidSpecies>& species, const VesicleRequest& request);
 // The bonds of each of the scene's first `types` molecule types (atom pairs a < b), from their
 // atoms' covalent distances (closer than the two covalent radii + 0.4 Å): the lipids' bonds the
-// vesicle's mmCIF writes in _struct_conn (the command and the viewer's export).
+// vesicle's mmCIF writes in _struct_conn with --bonds.
 std::vector<std::vector<std::pair<uint32_t, uint32_t>>> lipid_type_bonds(const Scene& scene, size_t types);
 
 // One species made of these conformers.

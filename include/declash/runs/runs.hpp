@@ -104,6 +104,10 @@ struct VesicleJob {
     // --protein FILE[:COUNT] (builders/vesicle_protein.hpp): membrane proteins across the
     // bilayer, inserted once the lipids are placed; the lipids they displace are removed.
     std::vector<std::string> proteins;
+    // --bonds: each lipid's bonds in the mmCIF's _struct_conn (builders/vesicle.hpp,
+    // lipid_type_bonds), for OpenMM. Off by default: gemmi's reader then takes minutes on a
+    // solvated vesicle (docs/cli.md).
+    bool lipid_bonds = false;
 };
 
 // Species read and the vesicle sized, nothing built yet (the CLI prints this, --plan-only stops).
