@@ -206,11 +206,16 @@ std::vector<float> pose_bits(const Scene& scene) {
 // atom's candidates cannot change them: a run with the active set (kept all along, or rebuilt)
 // and the same run with the full pipeline every step have the same contacts and the same poses,
 // bit for bit, at every step, in open space and in a periodic box with regions.
+// With compared_sparse >= 0 the compared runs use that sparse_cells_per_atom (0: the sparse cell
+// starts in every grid) and the full run the dense layout.
 void expect_active_set_runs_equal_full_runs(const Scene& start, SolverSettings s, int steps,
-                                            std::initializer_list<float> fractions) {
+                                            std::initializer_list<float> fractions,
+                                            float compared_sparse = -1.0f) {
     s.active_set_fraction = 0.0f; // the full pipeline every step
+    if (compared_sparse >= 0.0f) s.sparse_cells_per_atom = 1e9f;
     Scene full_scene = start;
     Solver full(full_scene, s);
+    if (compared_sparse >= 0.0f) s.sparse_cells_per_atom = compared_sparse;
     std::vector<Scene> scenes(fractions.size(), start); // sized once: the solvers hold references
     std::vector<std::unique_ptr<Solver>> solvers;
     for (float f : fractions) {
@@ -242,7 +247,8 @@ void expect_active_set_runs_equal_full_runs(const Scene& start, SolverSettings s
         }
         if (want.resting) break;
     }
-    for (size_t r = 0; r < solvers.size(); ++r) EXPECT_GT(active[r], 10) << "run " << r;
+    for (size_t r = 0; r < solvers.size(); ++r)
+        if (fractions.begin()[r] > 0.0f) { EXPECT_GT(active[r], 10) << "run " << r; }
 }
 
 TEST(ActiveSet, VesicleRunsEqualFullRunsBitForBit) {
@@ -263,6 +269,17 @@ TEST(ActiveSet, PeriodicRunsWithRegionsEqualFullRunsBitForBit) {
         s.radii.tolerance = 1.0f;
         expect_active_set_runs_equal_full_runs(periodic_region_scene(3), s, 120, {1.0f, 0.6f});
     }
+}
+
+// The sparse cell starts (cell_grid.hpp) give the same contacts and poses as the dense ones, bit
+// for bit at every step, with and without the active set, open and periodic.
+TEST(ActiveSet, SparseCellStartsGiveTheSameRunsBitForBit) {
+    DECLASH_REQUIRE_POPC();
+    SolverSettings s;
+    s.threads = 2;
+    expect_active_set_runs_equal_full_runs(small_vesicle(300, 65, 5), s, 60, {0.0f, 1.0f, 0.3f}, 0.0f);
+    s.radii.tolerance = 1.0f;
+    expect_active_set_runs_equal_full_runs(periodic_region_scene(3), s, 120, {0.0f, 1.0f, 0.6f}, 0.0f);
 }
 
 TEST(ActiveSet, RemovedGridAtomsAreNeverFound) {

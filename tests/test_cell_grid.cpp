@@ -1,6 +1,7 @@
 // The cell grid against brute force: same neighbour pairs, a valid stable counting sort.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <set>
 #include <utility>
@@ -91,8 +92,8 @@ TEST(CellGrid, CountingSortIsAStablePermutationWithContiguousCells) {
         for (size_t s = 0; s < p.size(); ++s) {
             const uint32_t atom = g.sorted_atom[s];
             const uint32_t c = g.input_cell[atom];
-            ASSERT_GE(s, g.cell_start[c]);
-            ASSERT_LT(s, g.cell_start[c + 1]);
+            ASSERT_GE(s, g.start(c));
+            ASSERT_LT(s, g.start(c + 1));
             ASSERT_EQ(g.atom_slot[atom], s);
             ASSERT_EQ(g.x[s], p.x[atom]);
             if (s > 0 && g.input_cell[g.sorted_atom[s - 1]] == c) {
@@ -168,6 +169,7 @@ TEST(CellGrid, PairsAtTheSearchRadiusAreFoundExactly) {
 TEST(CellGrid, PrefixSumMatchesSerialSum) {
     const Points p = random_points(5000, -20.0f, 25.0f, 5);
     CellGrid g;
+    g.sparse_cells_per_atom = 1e9f; // the dense layout, whose stages this test reads
     grid_assign_cells(g, p.x.data(), p.y.data(), p.z.data(), p.size(), 2.0f,
                       default_max_cells(p.size()), 2);
     std::vector<uint32_t> counts(size_t(g.cell_count()), 0);
@@ -189,6 +191,75 @@ TEST(CellGrid, PrefixSumMatchesSerialSum) {
         run += counts[c];
     }
     ASSERT_EQ(g.cell_start[counts.size()], uint32_t(p.size()));
+}
+
+// Points on a thin spherical shell: a bounding box of mostly empty cells, as a vesicle's.
+Points shell_points(size_t n, float radius, float thickness, uint64_t seed) {
+    Points p = random_points(n, -1.0f, 1.0f, seed);
+    for (size_t i = 0; i < n; ++i) {
+        const glm::vec3 v(p.x[i], p.y[i], p.z[i]);
+        const float len = glm::length(v);
+        const float r = radius + thickness * (float(i % 97) / 96.0f - 0.5f);
+        const glm::vec3 w = len > 1e-6f ? v * (r / len) : glm::vec3(r, 0, 0);
+        p.x[i] = w.x; p.y[i] = w.y; p.z[i] = w.z;
+    }
+    return p;
+}
+
+// The sparse layout's starts equal the dense layout's for every cell and the sort is the same,
+// open and periodic (ghosts), with 1 and 2 threads; and its pairs equal the brute force.
+TEST(CellGrid, SparseCellStartsEqualDenseOnes) {
+    const Points shell = shell_points(6000, 150.0f, 3.0f, 21);
+    const Points box = random_points(3000, -12.0f, 12.0f, 22, 3);
+    const float lo[3] = {-12, -12, -12}, len[3] = {24, 24, 24};
+    for (int periodic = 0; periodic < 2; ++periodic)
+        for (int threads : {1, 2}) {
+            const Points& p = periodic ? box : shell;
+            CellGrid dense, sparse;
+            dense.sparse_cells_per_atom = 1e9f;
+            sparse.sparse_cells_per_atom = 0.0f;
+            for (CellGrid* g : {&dense, &sparse})
+                build_cell_grid(*g, p.x.data(), p.y.data(), p.z.data(), p.body.data(), p.size(), 2.0f,
+                                threads, periodic ? lo : nullptr, periodic ? len : nullptr);
+            ASSERT_FALSE(dense.sparse);
+            ASSERT_TRUE(sparse.sparse);
+            ASSERT_EQ(dense.cell_count(), sparse.cell_count());
+            for (int64_t c = 0; c <= dense.cell_count() + 1; ++c)
+                ASSERT_EQ(sparse.start(c), dense.start(c)) << "cell " << c << " periodic " << periodic;
+            ASSERT_EQ(sparse.sorted_atom, dense.sorted_atom);
+            ASSERT_EQ(sparse.atom_slot, dense.atom_slot);
+            ASSERT_EQ(sparse.body, dense.body);
+            ASSERT_EQ(std::memcmp(sparse.x.data(), dense.x.data(), dense.x.size() * sizeof(float)), 0);
+            ASSERT_EQ(sparse.image, dense.image);
+            if (!periodic) {
+                // The shell's box has empty blocks, which store no starts.
+                const size_t occupied = sparse.cell_start.size() / CellGrid::block_stride;
+                EXPECT_LT(occupied, sparse.blocks.size());
+            }
+        }
+    // The default threshold picks the sparse layout for the shell, the dense one for the box.
+    CellGrid g;
+    build_cell_grid(g, shell.x.data(), shell.y.data(), shell.z.data(), shell.body.data(), shell.size(), 2.0f, 2);
+    EXPECT_TRUE(g.sparse);
+    build_cell_grid(g, box.x.data(), box.y.data(), box.z.data(), box.body.data(), box.size(), 2.0f, 2);
+    EXPECT_FALSE(g.sparse);
+}
+
+TEST(CellGrid, SparseCellStartsFindTheBruteForcePairs) {
+    const Points p = shell_points(3000, 30.0f, 4.0f, 23);
+    CellGrid g;
+    g.sparse_cells_per_atom = 0.0f;
+    build_cell_grid(g, p.x.data(), p.y.data(), p.z.data(), p.body.data(), p.size(), 2.0f, 2);
+    ASSERT_TRUE(g.sparse);
+    PairSet found;
+    for (uint32_t s = 0; s < p.size(); ++s)
+        for_each_neighbour(g, s, 2.0f, [&](uint32_t j, float, float, float, float) {
+            const uint32_t a = g.sorted_atom[s], b = g.sorted_atom[j];
+            found.insert({std::min(a, b), std::max(a, b)});
+        });
+    const PairSet want = brute_pairs(p, 2.0f);
+    EXPECT_GT(want.size(), 1000u);
+    EXPECT_EQ(found, want);
 }
 
 TEST(CellGrid, HugeExtentGrowsCellsInsteadOfDroppingAtoms) {

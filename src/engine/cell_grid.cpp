@@ -28,7 +28,7 @@ int64_t default_max_cells(size_t atoms) { return std::max<int64_t>(4096, int64_t
 
 namespace {
 // Flat cell indices and slot counts are 32-bit.
-constexpr int64_t cell_index_limit = int64_t(std::numeric_limits<uint32_t>::max()) - 1;
+constexpr int64_t cell_index_limit = int64_t(std::numeric_limits<uint32_t>::max()) - 64; // (whole sparse blocks)
 } // namespace
 
 void grid_set_box(CellGrid& g, const float lo[3], const float hi[3], size_t n, float min_cell_size,
@@ -340,39 +340,107 @@ void grid_add_images(CellGrid& g, const float* x, const float* y, const float* z
 }
 
 namespace {
-// Cells [lo, hi) owned by thread t of T.
-inline void owned_cells(int64_t cells, int t, int T, int64_t& lo, int64_t& hi) {
-    lo = cells * t / T;
-    hi = cells * (t + 1) / T;
+// Cells [lo, hi) owned by thread t of T; in the sparse layout whole blocks (so that a thread
+// owns each block it writes).
+inline void owned_cells(const CellGrid& g, int t, int T, int64_t& lo, int64_t& hi) {
+    if (!g.sparse) {
+        const int64_t cells = g.cell_count();
+        lo = cells * t / T;
+        hi = cells * (t + 1) / T;
+        return;
+    }
+    const int64_t blocks = int64_t(g.blocks.size());
+    lo = blocks * t / T * CellGrid::cells_per_block;
+    hi = blocks * (t + 1) / T * CellGrid::cells_per_block;
+}
+
+// The counter (grid_count), then the write cursor (grid_scatter), of cell c: the entry after
+// the one that ends up holding the cell's start.
+inline uint32_t& cell_cursor(CellGrid& g, uint32_t c) {
+    if (!g.sparse) return g.cell_start[size_t(c) + 1];
+    const uint32_t ordinal = g.blocks[c / CellGrid::cells_per_block].ordinal;
+    return g.cell_start[CellGrid::block_stride * ordinal + c % CellGrid::cells_per_block + 1];
+}
+
+// Sparse layout: the blocks that hold input elements get ordinals in block order (two passes
+// over each thread's blocks, as the prefix sum), the others empty_block.
+void number_occupied_blocks(CellGrid& g, int threads) {
+    const uint32_t* cell = g.input_cell.data();
+    const size_t n = g.input_cell.size();
+    std::vector<uint64_t> block_total;
+#pragma omp parallel num_threads(threads)
+    {
+        const int T = omp_get_num_threads(), t = omp_get_thread_num();
+#pragma omp single
+        block_total.assign(size_t(T) + 1, 0);
+        int64_t lo, hi;
+        owned_cells(g, t, T, lo, hi);
+        const size_t b_lo = size_t(lo / CellGrid::cells_per_block), b_hi = size_t(hi / CellGrid::cells_per_block);
+        for (size_t i = 0; i < n; ++i) {
+            const size_t b = cell[i] / CellGrid::cells_per_block;
+            if (b - b_lo < b_hi - b_lo) g.blocks[b].ordinal = 0; // occupied
+        }
+        uint64_t occupied = 0;
+        for (size_t b = b_lo; b < b_hi; ++b) occupied += g.blocks[b].ordinal == 0;
+        block_total[size_t(t) + 1] = occupied;
+#pragma omp barrier
+#pragma omp single
+        for (int k = 1; k <= T; ++k) block_total[size_t(k)] += block_total[size_t(k) - 1];
+        uint64_t next = block_total[size_t(t)];
+        for (size_t b = b_lo; b < b_hi; ++b)
+            if (g.blocks[b].ordinal == 0) g.blocks[b].ordinal = uint32_t(next++);
+    }
+    if (block_total.back() >= uint64_t(CellGrid::empty_block))
+        throw std::invalid_argument("too many occupied cell blocks for 32-bit indices");
+    g.cell_start.assign(size_t(block_total.back()) * CellGrid::block_stride, 0);
 }
 } // namespace
 
 void grid_count(CellGrid& g, int threads) {
     const int64_t cells = g.cell_count();
-    g.cell_start.assign(size_t(cells) + 2, 0);
-    uint32_t* count = g.cell_start.data() + 2; // count of cell c at cell_start[c + 2]
-    const uint32_t* cell = g.input_cell.data();
     const size_t n = g.input_cell.size();
+    g.sparse = double(cells) > double(g.sparse_cells_per_atom) * double(n);
+    if (g.sparse) {
+        g.blocks.assign(size_t((cells + 2 + CellGrid::cells_per_block - 1) / CellGrid::cells_per_block),
+                        CellGrid::CellBlock{});
+        number_occupied_blocks(g, threads);
+    } else {
+        g.blocks.clear();
+        g.blocks.shrink_to_fit();
+        g.cell_start.assign(size_t(cells) + 2, 0);
+    }
+    const uint32_t* cell = g.input_cell.data();
 #pragma omp parallel num_threads(threads)
     {
         int64_t lo, hi;
-        owned_cells(cells, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
+        owned_cells(g, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
         const uint32_t span = uint32_t(hi - lo), base = uint32_t(lo);
-        // Branch-free: atoms of other threads' cells count into a private dummy slot (a branch
-        // here is mispredicted about half the time with two threads).
-        uint32_t dummy = 0;
-        for (size_t i = 0; i < n; ++i) {
-            const uint32_t c = cell[i];
-            uint32_t* slot = c - base < span ? count + c : &dummy;
-            ++*slot;
+        if (!g.sparse) {
+            uint32_t* count = g.cell_start.data() + 2; // count of cell c at cell_start[c + 2]
+            // Branch-free: atoms of other threads' cells count into a private dummy slot (a
+            // branch here is mispredicted about half the time with two threads).
+            uint32_t dummy = 0;
+            for (size_t i = 0; i < n; ++i) {
+                const uint32_t c = cell[i];
+                uint32_t* slot = c - base < span ? count + c : &dummy;
+                ++*slot;
+            }
+        } else {
+            // The count of cell c goes one entry past its cursor (as the dense cell_start[c + 2]).
+            for (size_t i = 0; i < n; ++i) {
+                const uint32_t c = cell[i];
+                if (c - base < span) ++(&cell_cursor(g, c))[1];
+            }
         }
     }
 }
 
 void grid_prefix_sum(CellGrid& g, int threads) {
-    // Two passes over blocks: block totals, then each block adds its predecessors' total.
-    const int64_t cells = g.cell_count();
-    // In: a[c+2] = count of cell c. Out: a[c+2] = end of cell c, a[c+1] = start of cell c.
+    // Two passes over each thread's cells: their total, then each adds its predecessors' total.
+    // Dense. In: a[c+2] = count of cell c. Out: a[c+2] = end of cell c, a[c+1] = start of cell c.
+    // Sparse, per block with atoms (p = its block_stride entries): in p[k+2] = count of its
+    // cell k; out p[0] = p[1] = start of its first cell, p[k+2] = end of cell k; an empty
+    // block's first_slot is the running total.
     uint32_t* a = g.cell_start.data() + 1;
     std::vector<uint64_t> block_total;
 #pragma omp parallel num_threads(threads)
@@ -381,24 +449,46 @@ void grid_prefix_sum(CellGrid& g, int threads) {
 #pragma omp single
         block_total.assign(size_t(T) + 1, 0);
         int64_t lo, hi;
-        owned_cells(cells, t, T, lo, hi);
+        owned_cells(g, t, T, lo, hi);
+        const size_t b_lo = size_t(lo / CellGrid::cells_per_block), b_hi = size_t(hi / CellGrid::cells_per_block);
         uint64_t sum = 0;
-        for (int64_t c = lo; c < hi; ++c) sum += a[c + 1];
+        if (!g.sparse) {
+            for (int64_t c = lo; c < hi; ++c) sum += a[c + 1];
+        } else {
+            for (size_t b = b_lo; b < b_hi; ++b) {
+                if (g.blocks[b].ordinal == CellGrid::empty_block) continue;
+                const uint32_t* p = g.cell_start.data() + CellGrid::block_stride * g.blocks[b].ordinal;
+                for (size_t k = 2; k < CellGrid::block_stride; ++k) sum += p[k];
+            }
+        }
         block_total[size_t(t) + 1] = sum;
 #pragma omp barrier
 #pragma omp single
         for (int k = 1; k <= T; ++k) block_total[size_t(k)] += block_total[size_t(k) - 1];
         uint64_t run = block_total[size_t(t)];
-        for (int64_t c = lo; c < hi; ++c) {
-            run += a[c + 1];
-            a[c + 1] = uint32_t(run);
+        if (!g.sparse) {
+            for (int64_t c = lo; c < hi; ++c) {
+                run += a[c + 1];
+                a[c + 1] = uint32_t(run);
+            }
+        } else {
+            for (size_t b = b_lo; b < b_hi; ++b) {
+                CellGrid::CellBlock& block = g.blocks[b];
+                block.first_slot = uint32_t(run);
+                if (block.ordinal == CellGrid::empty_block) continue;
+                uint32_t* p = g.cell_start.data() + CellGrid::block_stride * block.ordinal;
+                p[0] = p[1] = uint32_t(run);
+                for (size_t k = 2; k < CellGrid::block_stride; ++k) {
+                    run += p[k];
+                    p[k] = uint32_t(run);
+                }
+            }
         }
     }
 }
 
 void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
                   const uint32_t* body, const uint32_t* input_atom, int threads) {
-    const int64_t cells = g.cell_count();
     const size_t total = g.input_cell.size(); // real atoms, then ghosts (periodic)
     const size_t n = g.periodic ? g.atoms : total;
     g.sorted_atom.resize(total);
@@ -406,18 +496,17 @@ void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
     g.x.resize(total); g.y.resize(total); g.z.resize(total); g.body.resize(total);
     if (g.periodic) g.image.resize(3 * total);
     const uint32_t* cell = g.input_cell.data();
-    // cursor[c] starts at the start of cell c and ends at the start of cell c + 1, so that
-    // afterwards cell_start[c] is the start of cell c for every c.
-    uint32_t* cursor = g.cell_start.data() + 1;
+    // A cell's cursor (cell_cursor) starts at the start of the cell and ends at the start of
+    // the next, so that afterwards start(c) is the start of cell c for every c.
 #pragma omp parallel num_threads(threads)
     {
         int64_t lo, hi;
-        owned_cells(cells, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
+        owned_cells(g, omp_get_thread_num(), omp_get_num_threads(), lo, hi);
         const uint32_t span = uint32_t(hi - lo), base = uint32_t(lo);
         // Real atom i into the next slot of its cell (its index, slot and body recorded);
         // returns the slot, whose coordinates the caller writes.
         auto claim = [&](size_t i) {
-            const uint32_t s = cursor[cell[i]]++;
+            const uint32_t s = cell_cursor(g, cell[i])++;
             const uint32_t atom = input_atom ? input_atom[i] : uint32_t(i);
             g.sorted_atom[s] = atom;
             g.atom_slot[atom] = s;
@@ -464,7 +553,7 @@ void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
             for (size_t i = n; i < total; ++i) {
                 const uint32_t c = cell[i];
                 if (c - base < span) {
-                    const uint32_t s = cursor[c]++;
+                    const uint32_t s = cell_cursor(g, c)++;
                     const size_t e = i - n;
                     g.sorted_atom[s] = g.ghost_atom[e];
                     g.x[s] = g.ghost_x[e]; g.y[s] = g.ghost_y[e]; g.z[s] = g.ghost_z[e];
@@ -486,7 +575,7 @@ void grid_remove_atom(CellGrid& g, uint32_t atom) {
         const uint32_t cell = g.cell_of(g.x[s], g.y[s], g.z[s]);
         const float w[3] = {g.x[s], g.y[s], g.z[s]};
         for_each_padding_image(g, cell, w, [&](const int*, uint32_t ghost_cell) {
-            for (uint32_t k = g.cell_start[ghost_cell]; k < g.cell_start[ghost_cell + 1]; ++k)
+            for (uint32_t k = g.start(ghost_cell), end = g.start(ghost_cell + 1); k < end; ++k)
                 if (g.sorted_atom[k] == atom && k != s) g.x[k] = g.y[k] = g.z[k] = std::numeric_limits<float>::quiet_NaN();
         });
     }

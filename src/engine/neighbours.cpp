@@ -231,14 +231,14 @@ struct PairScan {
     // points.
     template <SimdPath P>
     void half_shell_of_cell(SimdTag<P> simd, int64_t c, KeyBuffer& out) const {
-        const uint32_t* start = grid.cell_start.data();
-        if (start[c] == start[c + 1]) return;
+        const uint32_t first = grid.start(c), last = grid.start(c + 1);
+        if (first == last) return;
         const int64_t nx = grid.dims[0], nxy = grid.dims[0] * grid.dims[1];
         const int64_t cy = (c / nx) % grid.dims[1], cz = c / nxy;
-        auto row_end = [&](int64_t centre) { return start[centre + 2]; };
-        auto row_begin = [&](int64_t centre) { return start[centre - 1]; };
+        auto row_end = [&](int64_t centre) { return grid.start(centre + 2); };
+        auto row_begin = [&](int64_t centre) { return grid.start(centre - 1); };
         const uint32_t own_end = row_end(c);
-        for (uint32_t s = start[c]; s < start[c + 1]; ++s) {
+        for (uint32_t s = first; s < last; ++s) {
             const Probe p = probe(s);
             const bool upper_y = grid_rows::in_upper_half(grid, p.y, 1, cy);
             const bool upper_z = grid_rows::in_upper_half(grid, p.z, 2, cz);

@@ -81,6 +81,7 @@ Solver::Solver(Scene& scene, const SolverSettings& settings, NeighbourSearch sea
     : scene_(scene), settings_(settings), search_(search),
       threads_(resolve_threads(settings.threads)) {
     validate(settings_);
+    grid_.sparse_cells_per_atom = active_grid_.sparse_cells_per_atom = settings_.sparse_cells_per_atom;
     if (scene.leaflet_normal != Vec3(0.0f) && settings_.force_model == ForceModel::thesis)
         throw std::invalid_argument("planar leaflets need the overlap force model (the thesis's spring pulls toward a centre)");
     type_first_.assign(scene.types.size() + 1, 0);
@@ -232,7 +233,7 @@ size_t Solver::memory_bytes() const {
                bytes_of(trial_hits_) + bytes_of(trial_checks_) + bytes_of(trial_stops_) +
                bytes_of(trial_type_used_);
     for (const CellGrid* g : {&grid_, &active_grid_})
-        b += bytes_of(g->input_cell) + bytes_of(g->cell_start) + bytes_of(g->sorted_atom) +
+        b += bytes_of(g->input_cell) + bytes_of(g->cell_start) + bytes_of(g->blocks) + bytes_of(g->sorted_atom) +
              bytes_of(g->atom_slot) + bytes_of(g->x) + bytes_of(g->y) + bytes_of(g->z) +
              bytes_of(g->body) + bytes_of(g->image) + bytes_of(g->ghost_x) + bytes_of(g->ghost_y) +
              bytes_of(g->ghost_z) + bytes_of(g->ghost_body) + bytes_of(g->ghost_atom) +

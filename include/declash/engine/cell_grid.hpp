@@ -13,10 +13,18 @@
 // when the box would need more than `max_cells`, cells grow instead (a search over larger cells
 // is still exact, only slower).
 //
+// Cell starts, dense or sparse (CellGrid::start): a grid over a hollow scene (a vesicle's shell;
+// up to 16 cells per atom) is nearly all empty cells, and one 4-byte start per cell was 8.5 of
+// the 400 nm vesicle's 23.7 GB. Above sparse_cells_per_atom the flat cell indices are cut into
+// blocks of 32 and only the blocks with atoms store their cells' starts; an empty block stores
+// one start. Slots stay in flat cell order, so a row of 3 cells is still one contiguous range
+// and every search, sort and result is the same in both layouts (tests/test_cell_grid.cpp,
+// tests/test_active_set.cpp); a lookup costs one more load in the sparse layout.
+//
 // The input may come in any order; the solver feeds the previous iteration's cell order, so the
 // scatter reads and writes nearly sequentially (most atoms stay in their cell).
 // Invariant after build: sorted_atom is a permutation of the input atom ids; atoms of cell c
-// occupy slots [cell_start[c], cell_start[c+1]) in input order (stable, so the result does not
+// occupy slots [start(c), start(c+1)) in input order (stable, so the result does not
 // depend on the number of threads).
 //
 // Periodic boxes (grid_set_periodic_box): the interior cells tile the box exactly (per axis
@@ -65,9 +73,34 @@ struct CellGrid {
     int64_t dims[3] = {0, 0, 0};        // cells per axis, padding included
     double inverse_cell[3] = {0, 0, 0}; // 1 / cell edge per axis
     std::vector<uint32_t> input_cell;   // per input element: flat cell index
-    // Per cell: the first slot (cell_count() + 2 entries; cell_start[c + 1] is the end of cell c).
-    // One entry more than the cells so the scatter can use the array as its own write cursor.
+    // Where each cell's slots begin: start(c), for c in [0, cell_count() + 1] (start(c + 1) is
+    // the end of cell c). Two layouts with the same starts, chosen by grid_count:
+    //   dense: cell_start[c] for every cell (cell_count() + 2 entries; one entry more than the
+    //     cells so that the scatter can use the array as its own write cursor);
+    //   sparse (more than sparse_cells_per_atom cells per input element: a hollow scene such as
+    //     a vesicle's shell, whose bounding box is nearly all empty cells): the flat cell indices
+    //     in blocks of cells_per_block; a block holds its first slot, and only a block with
+    //     atoms has its cells' starts, cell_start[block_stride * ordinal + (c % cells_per_block)]
+    //     (the two spare entries per block play the dense layout's cursor role). At 16 cells per
+    //     atom that is 0.25 B per cell plus the occupied blocks, against 4 B per cell.
+    static constexpr int64_t cells_per_block = 32;
+    static constexpr size_t block_stride = size_t(cells_per_block) + 2;
+    static constexpr uint32_t empty_block = 0xffffffffu;
+    struct CellBlock {
+        uint32_t first_slot = 0;         // start of the block's first cell
+        uint32_t ordinal = empty_block;  // rank among the blocks with atoms; empty_block: none
+    };
+    float sparse_cells_per_atom = 4.0f; // the layout's threshold (SolverSettings); 0: sparse always
+    bool sparse = false;
     std::vector<uint32_t> cell_start;
+    std::vector<CellBlock> blocks;      // sparse: per block of cells_per_block cells
+    uint32_t start(int64_t c) const {
+        if (!sparse) return cell_start[size_t(c)];
+        const CellBlock b = blocks[size_t(c) / size_t(cells_per_block)];
+        return b.ordinal == empty_block
+                   ? b.first_slot
+                   : cell_start[block_stride * b.ordinal + size_t(c) % size_t(cells_per_block)];
+    }
     std::vector<uint32_t> sorted_atom;  // slot -> atom id (a ghost slot: the atom it is an image of)
     std::vector<uint32_t> atom_slot;    // atom id -> slot (its real slot, never a ghost)
     // Atom data in sorted (cell) order, structure of arrays for the pair scan.
@@ -218,7 +251,8 @@ void grid_assign_cells_periodic(CellGrid& grid, const float* x, const float* y, 
 // elements (their cells from any_cell_of).
 void grid_add_images(CellGrid& grid, const float* x, const float* y, const float* z,
                      const uint32_t* body, const uint32_t* input_atom, int threads);
-// Stage 2: atoms per cell (into cell_start[c + 1]).
+// Stage 2: the layout of the cell starts (dense or sparse, CellGrid::start) and the atoms per
+// cell (dense: the count of cell c in cell_start[c + 2]).
 void grid_count(CellGrid& grid, int threads);
 // Stage 3: exclusive prefix sum of the counts in place.
 void grid_prefix_sum(CellGrid& grid, int threads);
@@ -267,13 +301,12 @@ inline RowRanges rows_around(const CellGrid& g, float px, float py, float pz) {
     const int64_t y0 = in_upper_half(g, py, 1, cy) ? cy : cy - 1;
     const int64_t z0 = in_upper_half(g, pz, 2, cz) ? cz : cz - 1;
     const int64_t cell = cx + y0 * nx + z0 * nxy;
-    const uint32_t* start = g.cell_start.data();
     RowRanges r;
     for (int64_t dz = 0; dz <= 1; ++dz)
         for (int64_t dy = 0; dy <= 1; ++dy) {
             const int64_t row = cell + dy * nx + dz * nxy; // centre cell of this x-row
-            r.begin[2 * dz + dy] = start[row - 1];
-            r.end[2 * dz + dy] = start[row + 2];
+            r.begin[2 * dz + dy] = g.start(row - 1);
+            r.end[2 * dz + dy] = g.start(row + 2);
         }
     return r;
 }

@@ -109,6 +109,11 @@ struct SolverSettings {
     // atoms; past it the whole grid is rebuilt. [0, 1]; 0 = rebuild every step (the full
     // pipeline). The contacts found are the same either way (tests/test_active_set.cpp).
     float active_set_fraction = 0.1f;
+    // The grid keeps its cell starts sparse (only blocks of cells that hold atoms; cell_grid.hpp)
+    // when it has more than this many cells per atom: a hollow scene, such as a vesicle's shell,
+    // whose bounding box is mostly empty. Results are the same either way, only memory and
+    // speed differ. [0, 1e9]; 0 = always sparse.
+    float sparse_cells_per_atom = 4.0f;
     ThesisForceSettings thesis;
     OverlapForceSettings overlap;
     RadiiSettings radii;
