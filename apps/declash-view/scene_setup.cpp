@@ -7,6 +7,7 @@
 #include <omp.h>
 
 #include "declash/io/structure_io.hpp"
+#include "declash/runs/runs.hpp"
 
 namespace declash::view {
 
@@ -37,8 +38,7 @@ BuiltScene build_scene(const SceneSetup& setup, const SolverSettings& settings) 
 }
 
 std::string vesicle_title(const Scene& scene, const VesiclePlan& plan) {
-    return fmt::format("declash vesicle: {} lipids, mid-plane radius {:.1f} A",
-                       scene.molecules.size(), plan.radius);
+    return declash::vesicle_title(scene, plan.radius, 0); // the viewer's vesicles have no proteins
 }
 
 } // namespace declash::view

@@ -51,6 +51,19 @@ VesicleSetup plan_vesicle_job(const VesicleJob& job) {
     return setup;
 }
 
+std::string vesicle_title(const Scene& scene, double radius, size_t protein_copies) {
+    size_t lipids = 0;
+    for (const Molecule& m : scene.molecules) lipids += m.leaflet != Leaflet::none;
+    const size_t others = scene.molecules.size() - lipids; // protein copies (one body each), water, ions
+    const size_t solvent = others > protein_copies ? others - protein_copies : 0;
+    std::string title = "declash vesicle: " + std::to_string(lipids) + " lipids";
+    if (protein_copies > 0) title += ", " + std::to_string(protein_copies) + " proteins";
+    if (solvent > 0) title += ", " + std::to_string(solvent) + " waters and ions";
+    char tail[64];
+    std::snprintf(tail, sizeof tail, ", mid-plane radius %.1f A", radius);
+    return title + tail;
+}
+
 VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                            const std::function<void(const Scene&, const StepSolver&)>& started,
                            const ProgressCallback& progress) {
@@ -151,18 +164,9 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     criterion.periodic = scene.periodic.enabled() ? &scene.periodic : nullptr;
     out.check = find_clashes(out.x.data(), out.y.data(), out.z.data(), body.data(), out.x.size(),
                              criterion, 0, out.threads);
-    char title[128];
-    if (out.proteins.proteins.empty()) {
-        std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, mid-plane radius %.1f A",
-                      scene.molecules.size(), plan.radius);
-    } else {
-        size_t lipids = 0, proteins = 0;
-        for (const VesicleProtein& p : out.proteins.proteins) proteins += p.copies.size();
-        for (const Molecule& m : scene.molecules) lipids += m.leaflet != Leaflet::none;
-        std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, %zu proteins, mid-plane radius %.1f A",
-                      lipids, proteins, plan.radius);
-    }
-    out.title = title;
+    size_t protein_copies = 0;
+    for (const VesicleProtein& p : out.proteins.proteins) protein_copies += p.copies.size();
+    out.title = vesicle_title(scene, plan.radius, protein_copies);
     const double divisor = std::max<uint32_t>(1, result.iterations);
     const ClashReport& check = out.check;
 

@@ -141,6 +141,10 @@ struct VesicleRun {
     SceneResidues residues;
     std::vector<std::vector<std::pair<uint32_t, uint32_t>>> bonds;
 };
+// The vesicle's mmCIF title: its lipids (molecules on a leaflet), protein copies, and the water
+// and ions (every other molecule) when there are any, and the mid-plane radius (Å).
+std::string vesicle_title(const Scene& scene, double radius, size_t protein_copies);
+
 // Builds the planned vesicle and resolves it. `started` (may be empty) is called once the solver
 // exists, before the first step; `progress` (may be empty) after every step (each step is also
 // recorded in iteration_log).
