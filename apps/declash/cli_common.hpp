@@ -57,10 +57,10 @@ private:
 };
 
 // Peak memory of a `declash vesicle` run per atom (build, solve, check and the streamed write
-// together), for the plan's estimate: measured 113 B per atom at 10M atoms and 172 B at the
-// 400 nm vesicle's 137.6M (peak RSS 23.7 GB, docs/benchmarks.md: the grid's dense cells grow
-// with the shell's bounding box up to 16 per atom), rounded up to the larger.
-constexpr double vesicle_run_bytes_per_atom = 175.0;
+// together), for the plan's estimate: measured 113 B per atom at 10M atoms and 92.7 B at the
+// 400 nm vesicle's 137.6M (peak RSS 12.76 GB since the grid's cell starts are sparse above 4
+// cells per atom; 172 B with the dense ones, docs/benchmarks.md), rounded up to the larger.
+constexpr double vesicle_run_bytes_per_atom = 115.0;
 // The machine's physical memory in bytes (0 where it cannot be read).
 uint64_t physical_memory_bytes();
 
