@@ -93,6 +93,9 @@ foreach(case grompp pdb2gmx em bad_input)
   set_tests_properties(cli_gromacs_${case} PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
 set_tests_properties(cli_gromacs_em PROPERTIES LABELS manual)
+add_test(NAME cli_bilayer_mixed
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_mixed.py $<TARGET_FILE:declash>)
+set_tests_properties(cli_bilayer_mixed PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)
 add_test(NAME cli_bilayer_mmcif_openmm
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_mmcif_openmm.py $<TARGET_FILE:declash>)
 set_tests_properties(cli_bilayer_mmcif_openmm PROPERTIES LABELS e2e TIMEOUT 300 SKIP_RETURN_CODE 77)

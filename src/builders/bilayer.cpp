@@ -13,6 +13,7 @@
 #include <cmath>
 #include <map>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -85,6 +86,120 @@ struct LeafletSpecies {
     std::vector<Conformer> conformers;
 };
 
+// A conformer's centroid, head atom, head height and tail point from its file and `up`; false
+// when it has no atom named `head`.
+bool measure_conformer(Conformer& c, const std::string& head) {
+    const PackStructureFile& r = c.file;
+    glm::dvec3 centroid(0.0);
+    for (size_t a = 0; a < r.x.size(); ++a) centroid += glm::dvec3(r.x[a], r.y[a], r.z[a]);
+    centroid /= double(r.x.size());
+    c.centroid = Vec3(centroid);
+    bool found = false;
+    for (size_t a = 0; a < r.names.size(); ++a)
+        if (trim(r.names[a]) == head) { c.head = uint32_t(a); found = true; break; }
+    if (!found) return false;
+    const Vec3 h = Vec3(glm::dvec3(r.x[c.head], r.y[c.head], r.z[c.head]) - centroid);
+    c.head_height = 0;
+    for (size_t a = 0; a < r.x.size(); ++a) {
+        const Vec3 p = Vec3(glm::dvec3(r.x[a], r.y[a], r.z[a]) - centroid);
+        c.head_height = std::max(c.head_height, glm::dot(h - p, c.up));
+    }
+    int best[2] = {-1, -1};
+    size_t at[2] = {0, 0};
+    for (size_t a = 0; a < r.names.size(); ++a)
+        for (int k = 0; k < 2; ++k)
+            if (int n = tail_carbon_index(trim(r.names[a]), k == 0 ? '2' : '3'); n > best[k]) { best[k] = n; at[k] = a; }
+    c.tail_depth = c.head_height;
+    c.tail[0] = c.tail[1] = c.head;
+    if (best[0] >= 0 && best[1] >= 0) {
+        c.tail[0] = uint32_t(at[0]);
+        c.tail[1] = uint32_t(at[1]);
+        const glm::dvec3 mid = 0.5 * (glm::dvec3(r.x[at[0]], r.y[at[0]], r.z[at[0]]) + glm::dvec3(r.x[at[1]], r.y[at[1]], r.z[at[1]]));
+        c.tail_depth = glm::dot(h - Vec3(mid - centroid), c.up);
+    }
+    return true;
+}
+
+bool is_hydrogen(const std::string& element) { return element == "H" || element == "D"; }
+
+// A conformer of species `like` (its atoms, names, records and bonds: `templ`, one of its
+// conformers on the same side) made from `sat`, a conformer of another species that has every
+// heavy atom `like` has, by name (PE from PC): each atom that `sat` has by name sits where it
+// is in `sat`; the others (PE's amine hydrogens) sit as in `templ` about their heavy atom,
+// turned by the frame of that atom and its two nearest heavy atoms. So the lipid fills the
+// space `sat` fills in its patch. Patch heights are measured from `mid` (sat's patch
+// mid-plane). False when `like` has a heavy atom that `sat` lacks, or a missing atom has no
+// frame.
+bool graft_conformer(const Conformer& sat, const Conformer& templ, double mid, const std::string& head, Conformer& out) {
+    const PackStructureFile& fs = sat.file;
+    const PackStructureFile& ft = templ.file;
+    std::map<std::string, uint32_t> in_sat;
+    for (uint32_t a = 0; a < fs.names.size(); ++a) in_sat.emplace(trim(fs.names[a]), a);
+    out = templ;
+    PackStructureFile& f = out.file;
+    std::vector<int64_t> from_sat(ft.names.size(), -1);
+    for (uint32_t a = 0; a < ft.names.size(); ++a) {
+        const auto it = in_sat.find(trim(ft.names[a]));
+        if (it != in_sat.end()) from_sat[a] = it->second;
+        else if (!is_hydrogen(ft.elements[a])) return false;
+    }
+    auto at = [](const PackStructureFile& g, size_t a) { return glm::dvec3(g.x[a], g.y[a], g.z[a]); };
+    // The right-handed frame of points p0, p1, p2 (columns), or false when nearly collinear.
+    auto frame = [](glm::dvec3 p0, glm::dvec3 p1, glm::dvec3 p2, glm::dmat3& m) {
+        const glm::dvec3 u = glm::normalize(p1 - p0);
+        glm::dvec3 v = p2 - p0 - glm::dot(p2 - p0, u) * u;
+        if (glm::length(v) < 0.1) return false;
+        v = glm::normalize(v);
+        m = glm::dmat3(u, v, glm::cross(u, v));
+        return true;
+    };
+    for (uint32_t a = 0; a < ft.names.size(); ++a) {
+        if (from_sat[a] >= 0) {
+            const glm::dvec3 p = at(fs, size_t(from_sat[a]));
+            f.x[a] = p.x; f.y[a] = p.y; f.z[a] = p.z;
+            continue;
+        }
+        // The nearest heavy atom of the template that `sat` has, and that atom's two nearest.
+        auto nearest = [&](glm::dvec3 p, int64_t skip1, int64_t skip2) {
+            int64_t best = -1;
+            double d2 = std::numeric_limits<double>::infinity();
+            for (uint32_t b = 0; b < ft.names.size(); ++b) {
+                if (int64_t(b) == skip1 || int64_t(b) == skip2 || from_sat[b] < 0 || is_hydrogen(ft.elements[b])) continue;
+                const glm::dvec3 d = at(ft, b) - p;
+                if (glm::dot(d, d) < d2) { d2 = glm::dot(d, d); best = b; }
+            }
+            return best;
+        };
+        const int64_t h0 = nearest(at(ft, a), -1, -1);
+        const int64_t h1 = h0 < 0 ? -1 : nearest(at(ft, size_t(h0)), h0, -1);
+        const int64_t h2 = h1 < 0 ? -1 : nearest(at(ft, size_t(h0)), h0, h1);
+        glm::dmat3 mt, ms;
+        if (h2 < 0 || !frame(at(ft, size_t(h0)), at(ft, size_t(h1)), at(ft, size_t(h2)), mt) ||
+            !frame(at(fs, size_t(from_sat[h0])), at(fs, size_t(from_sat[h1])), at(fs, size_t(from_sat[h2])), ms))
+            return false;
+        const glm::dvec3 p = at(fs, size_t(from_sat[h0])) + ms * (glm::transpose(mt) * (at(ft, a) - at(ft, size_t(h0))));
+        f.x[a] = p.x; f.y[a] = p.y; f.z[a] = p.z;
+    }
+    // The same chemistry, not only the same names: every pair of heavy atoms bonded in the
+    // template (closer than 1.9 Å) is as far apart in the graft within 0.25 Å (PS's C13 is not
+    // PC's).
+    for (uint32_t a = 0; a < ft.names.size(); ++a) {
+        if (is_hydrogen(ft.elements[a])) continue;
+        for (uint32_t b = a + 1; b < ft.names.size(); ++b) {
+            if (is_hydrogen(ft.elements[b])) continue;
+            const double dt = glm::length(at(ft, a) - at(ft, b));
+            if (dt < 1.9 && std::abs(glm::length(at(f, a) - at(f, b)) - dt) > 0.25) return false;
+        }
+    }
+    out.up = sat.up;
+    if (!measure_conformer(out, head)) return false;
+    const double side = sat.up.z > 0 ? 1.0 : -1.0;
+    out.patch = true;
+    out.height = float(side * (out.centroid.z - mid));
+    out.head_above = float(side * (f.z[out.head] - mid));
+    return true;
+}
+
 std::vector<LeafletSpecies> read_species(const std::string& mix, const std::string& head_atom,
                                          float radius, std::vector<std::string>& notes) {
     std::vector<std::string> mix_notes;
@@ -108,39 +223,11 @@ std::vector<LeafletSpecies> read_species(const std::string& mix, const std::stri
             for (size_t a = 0; a < r.names.size() && same; ++a) same = trim(r.names[a]) == trim(t.atoms[a].name);
             if (!same) continue;
             Conformer c;
-            glm::dvec3 centroid(0.0);
-            for (size_t a = 0; a < r.x.size(); ++a) centroid += glm::dvec3(r.x[a], r.y[a], r.z[a]);
-            centroid /= double(r.x.size());
-            c.centroid = Vec3(centroid);
-            c.up = glm::normalize(t.up);
-            const std::string head = head_atom.empty() ? "P" : head_atom;
-            bool found = false;
-            for (size_t a = 0; a < r.names.size(); ++a)
-                if (trim(r.names[a]) == head) { c.head = uint32_t(a); found = true; break; }
-            if (!found)
-                throw std::runtime_error(fmt::format("{}: lipid {} has no head atom named {} (use --head)",
-                                                     specs[i].selection.path, sp.name, head));
-            const Vec3 h = Vec3(glm::dvec3(r.x[c.head], r.y[c.head], r.z[c.head]) - centroid);
-            for (size_t a = 0; a < r.x.size(); ++a) {
-                const Vec3 p = Vec3(glm::dvec3(r.x[a], r.y[a], r.z[a]) - centroid);
-                c.head_height = std::max(c.head_height, glm::dot(h - p, c.up));
-            }
-            {
-                int best[2] = {-1, -1};
-                size_t at[2] = {0, 0};
-                for (size_t a = 0; a < r.names.size(); ++a)
-                    for (int k = 0; k < 2; ++k)
-                        if (int n = tail_carbon_index(trim(r.names[a]), k == 0 ? '2' : '3'); n > best[k]) { best[k] = n; at[k] = a; }
-                c.tail_depth = c.head_height;
-                c.tail[0] = c.tail[1] = c.head;
-                if (best[0] >= 0 && best[1] >= 0) {
-                    c.tail[0] = uint32_t(at[0]);
-                    c.tail[1] = uint32_t(at[1]);
-                    const glm::dvec3 mid = 0.5 * (glm::dvec3(r.x[at[0]], r.y[at[0]], r.z[at[0]]) + glm::dvec3(r.x[at[1]], r.y[at[1]], r.z[at[1]]));
-                    c.tail_depth = glm::dot(h - Vec3(mid - centroid), c.up);
-                }
-            }
             c.file = std::move(r);
+            c.up = glm::normalize(t.up);
+            if (!measure_conformer(c, head_atom.empty() ? "P" : head_atom))
+                throw std::runtime_error(fmt::format("{}: lipid {} has no head atom named {} (use --head)",
+                                                     specs[i].selection.path, sp.name, head_atom.empty() ? "P" : head_atom));
             ls.conformers.push_back(std::move(c));
             ++k;
         }
@@ -293,6 +380,46 @@ public:
             b.patch_cos[l] = true;
             b.patch_cos_min[l] = c.front();
             b.patch_cos_median[l] = c[c.size() / 2];
+        }
+    }
+
+    // In a tiled leaflet, every other patch species whose heavy atoms the tiling species has
+    // too (PE in a PC patch) gets one conformer grafted onto each of the tiling species' lipids
+    // of that leaflet (graft_conformer), so that it can take a tiling lipid's place exactly, as a
+    // mixed leaflet needs (random conformers of its own patch jammed: docs/bilayer.md, "Mixed
+    // leaflets"). The grafts join the species' conformers, so pose trials may swap them.
+    void graft_species() {
+        const std::string head = rq.head_atom.empty() ? "P" : rq.head_atom;
+        for (int l = 0; l < 2; ++l) {
+            if (tile_species[l] < 0) continue;
+            std::vector<LeafletSpecies>& species = leaflet_species[l];
+            const uint32_t tile = uint32_t(tile_species[l]);
+            for (uint32_t s = 0; s < species.size(); ++s) {
+                if (s == tile || species[s].conformers.empty() || !species[s].conformers[0].patch) continue;
+                int64_t templ = -1; // a conformer of s on this leaflet's side
+                for (size_t c = 0; c < species[s].conformers.size() && templ < 0; ++c)
+                    if ((species[s].conformers[c].up.z > 0) == (l == 0)) templ = int64_t(c);
+                if (templ < 0) continue;
+                std::vector<int32_t> graft(species[tile].conformers.size(), -1);
+                std::vector<Conformer> made;
+                const uint32_t first = uint32_t(species[s].conformers.size());
+                bool all = true;
+                for (size_t k = 0; k < species[tile].conformers.size() && all; ++k) {
+                    const Conformer& sat = species[tile].conformers[k];
+                    if ((sat.up.z > 0) != (l == 0)) continue;
+                    const double side = l == 0 ? 1.0 : -1.0;
+                    const double mid = double(sat.centroid.z) - side * double(sat.height);
+                    Conformer g;
+                    all = graft_conformer(sat, species[s].conformers[size_t(templ)], mid, head, g);
+                    graft[k] = int32_t(first + made.size());
+                    made.push_back(std::move(g));
+                }
+                if (!all || made.empty()) continue;
+                for (Conformer& g : made) species[s].conformers.push_back(std::move(g));
+                grafts[{l, s}] = std::move(graft);
+                notes.push_back(fmt::format("{} leaflet: {} lipids take the place of {} lipids of the patch, grafted onto them ({} conformers)",
+                                            l == 0 ? "upper" : "lower", species[s].label, species[tile].label, made.size()));
+            }
         }
     }
 
@@ -779,9 +906,18 @@ private:
                 pose.conformer = uint32_t(slots[p].conformer);
                 pose.centre_xy = slots[p].p;
                 pose.spin = 0;
+            } else if (const auto g = grafts.find({l, pose.species}); g != grafts.end() && slots[p].conformer >= 0 &&
+                                                                     g->second[size_t(slots[p].conformer)] >= 0) {
+                // Another species grafted onto the tiling lipid of the slot (graft_species), as
+                // that lipid sat there.
+                pose.conformer = uint32_t(g->second[size_t(slots[p].conformer)]);
+                pose.centre_xy = slots[p].p;
+                pose.spin = 0;
             } else if (tile >= 0 && species[pose.species].conformers[0].patch && slots[p].conformer >= 0) {
                 // Another patch species in a tiled leaflet: one of its conformers of this
-                // leaflet, in the orientation it had in its own patch, over the slot.
+                // leaflet, in the orientation it had in its own patch, over the slot. (Measured
+                // and lost: the conformer whose shared atoms best overlay the tiling lipid's
+                // left 1.6-1.8x more pairs, docs/bilayer.md "Mixed leaflets".)
                 const LeafletSpecies& sp = species[pose.species];
                 std::vector<uint32_t> mine;
                 for (uint32_t c = 0; c < sp.conformers.size(); ++c)
@@ -944,6 +1080,9 @@ private:
     Footprint all_upper, all_lower;                // the proteins' footprints per leaflet
     std::vector<double> protein_area;              // per copy, both leaflets
     std::vector<LipidPose> poses[2];
+    // graft_species: per (leaflet, species), per conformer of the tiling species, the species'
+    // conformer grafted onto it (-1: none)
+    std::map<std::pair<int, uint32_t>, std::vector<int32_t>> grafts;
     uint64_t full[2] = {0, 0};                     // lipids of a leaflet without proteins
     // Per structure: the poses of its molecules (position of the centroid, orientation).
     std::vector<std::vector<std::pair<Vec3, Quat>>> structure_poses;
@@ -983,6 +1122,7 @@ BilayerBuild build_bilayer(const BilayerRequest& rq) {
     builder.read_lipids();
     builder.measure_patch_axes();
     builder.choose_tiles();
+    builder.graft_species();
     builder.place_phosphate_planes();
     builder.size_box_along_z();
     builder.place_proteins();

@@ -1,0 +1,170 @@
+#!/usr/bin/python3
+"""Mixed leaflets of `declash bilayer` (issue 22 item 1): POPC:POPE 1:1 in both leaflets, one tile
+of OpenMM's POPC patch (128 lipids, 63 x 66 Å at 65 Å² per lipid), 10 Å of water.
+
+Before the PE lipids were grafted onto the tiled PC lipids (src/builders/bilayer.cpp,
+graft_species), this mixture jammed: 146 pairs under 1.8 Å after 7,034 iterations at 2 x 2 tiles.
+Checked here, each by a tool that is not declash:
+- the run succeeds, and tools/independent_check.py finds no pair under 1.8 Å at the minimum image;
+- each leaflet holds exactly half POPC, half POPE (by their atoms, split by the P atoms' z);
+- the species are mixed, not in blocks: the fraction of a POPE's 6 nearest same-leaflet
+  neighbours that are POPE is within 0.2 of the 0.5 a random mixture gives;
+- the grafted POPE's amine keeps the shape of OpenMM's own POPE patch: every N-H bond and
+  H-N-C12 and H-N-H angle within the range of the patch's 128 lipids (0.02 Å, 3 degrees of
+  slack; gemmi reads both files);
+- OpenMM's charmm36.xml matches every residue to its template (POPE's included) and the model
+  minimises to a negative energy, as the pure POPC bilayer does (tests/cli/bilayer_openmm.py).
+
+Usage: bilayer_mixed.py PATH/TO/declash. Exit 0 pass, 1 fail, 77 skipped (gemmi, numpy or OpenMM
+absent; under CI=true that fails instead).
+"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+
+
+def skip(why):
+    if os.environ.get("CI") == "true":
+        print(f"FAIL: needed in CI, but absent: {why}")
+        sys.exit(1)
+    print(f"SKIP: {why}")
+    sys.exit(77)
+
+
+def fail(why):
+    print(f"FAIL: {why}")
+    sys.exit(1)
+
+
+def angle(a, b, c, np):
+    u, v = a - b, c - b
+    return float(np.degrees(np.arccos(np.dot(u, v) / (np.linalg.norm(u) * np.linalg.norm(v)))))
+
+
+def amine(res, np):
+    """A POPE residue's N-H lengths (Å) and H-N-C12, H-N-H angles (degrees); None if it has no
+    amine."""
+    n = res.find_atom("N", "*")
+    c12 = res.find_atom("C12", "*")
+    hs = [a for a in res if a.name in ("HN1", "HN2", "HN3")]
+    if n is None or c12 is None or len(hs) != 3:
+        return None
+    N = np.array(n.pos.tolist())
+    C = np.array(c12.pos.tolist())
+    H = [np.array(h.pos.tolist()) for h in hs]
+    return {"N-H": [float(np.linalg.norm(h - N)) for h in H],
+            "H-N-C12": [angle(h, N, C, np) for h in H],
+            "H-N-H": [angle(H[i], N, H[j], np) for i in range(3) for j in range(i + 1, 3)]}
+
+
+def main():
+    declash = sys.argv[1]
+    try:
+        import numpy as np
+        import gemmi
+        import openmm as mm
+        from openmm import app, unit
+    except ImportError as e:
+        skip(f"numpy, gemmi or OpenMM: {e}")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "mixed.pdb")
+        run = subprocess.run([declash, "bilayer", "--size", "63x66", "--upper", "POPC:0.5,POPE:0.5",
+                              "--water", "10", "--seed", "3", "-o", out, "--report", os.path.join(tmp, "r.json")],
+                             capture_output=True, text=True)
+        print(run.stderr[-800:])
+        if run.returncode != 0:
+            fail(f"declash bilayer exited {run.returncode}")
+        check = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "independent_check.py"),
+                                "--tolerance", "1.8", "--periodic", out], capture_output=True, text=True)
+        if check.returncode != 0:
+            fail(f"independent_check.py: {check.stderr}")
+        verdict = json.loads(check.stdout.strip().splitlines()[-1])
+        print("independent check:", verdict["clash_pairs"], "pairs, min distance", verdict["min_distance"])
+        if verdict["clash_pairs"] != 0:
+            fail(f"{verdict['clash_pairs']} pairs under 1.8 Å")
+
+        # The amine's shape in OpenMM's own equilibrated POPE patch: the bounds for the grafts.
+        patch = gemmi.read_structure(os.path.join(os.path.dirname(app.__file__), "data", "POPE.pdb"))
+        own = {"N-H": [], "H-N-C12": [], "H-N-H": []}
+        for ch in patch[0]:
+            for res in ch:
+                g = amine(res, np)
+                if g:
+                    for k in own:
+                        own[k] += g[k]
+        bounds = {k: (min(v) - (0.02 if k == "N-H" else 3.0), max(v) + (0.02 if k == "N-H" else 3.0)) for k, v in own.items()}
+        print("the patch's own amines:", {k: (round(lo, 2), round(hi, 2)) for k, (lo, hi) in bounds.items()})
+        st = gemmi.read_structure(out)
+        lipids = {"upper": [], "lower": []}
+        amine_bad = []
+        for ch in st[0]:
+            for res in ch:
+                # The PDB names both residues POP (the patches' own name); PE is the one with an
+                # amine (HN1), PC the one with the choline's methyls (C13).
+                atoms = {a.name for a in res}
+                kind = "POPE" if "HN1" in atoms else "POPC" if "C13" in atoms and "P" in atoms else None
+                if kind is None:
+                    continue
+                p = res.find_atom("P", "*")
+                if p is None:
+                    fail(f"{res.name} {res.seqid} has no P")
+                side = "upper" if p.pos.z > 0 else "lower"
+                lipids[side].append((kind, np.array([p.pos.x, p.pos.y])))
+                if kind == "POPE":
+                    g = amine(res, np)
+                    if not g:
+                        fail(f"POPE {res.seqid}: no N, C12 or three amine hydrogens")
+                    for k, values in g.items():
+                        amine_bad += [f"{k} {v:.2f}" for v in values if not bounds[k][0] <= v <= bounds[k][1]]
+        if amine_bad:
+            fail(f"grafted amines out of shape: {amine_bad[:6]}")
+        cell = st.cell
+        box = np.array([cell.a, cell.b])
+        for side, items in lipids.items():
+            names = [n for n, _ in items]
+            pe = names.count("POPE")
+            print(f"{side}: {len(names)} lipids, {pe} POPE")
+            if len(names) == 0 or pe * 2 != len(names):
+                fail(f"{side} leaflet: {pe} POPE of {len(names)}, not half")
+            xy = np.array([p for _, p in items])
+            same = []
+            for i, (name, p) in enumerate(items):
+                if name != "POPE":
+                    continue
+                d = xy - p
+                d -= box * np.round(d / box)
+                near = np.argsort((d * d).sum(axis=1))[1:7]
+                same.append(sum(names[k] == "POPE" for k in near) / 6)
+            mean_same = float(np.mean(same))
+            print(f"{side}: a POPE's 6 nearest neighbours are POPE at {mean_same:.2f} (random: 0.5)")
+            if abs(mean_same - 0.5) > 0.2:
+                fail(f"{side} leaflet: species in blocks ({mean_same:.2f} of a POPE's neighbours are POPE)")
+
+        pdb = app.PDBFile(out)
+        ff = app.ForceField("charmm36.xml", "charmm36/water.xml")
+        try:
+            system = ff.createSystem(pdb.topology, nonbondedMethod=app.PME, nonbondedCutoff=1.0 * unit.nanometer,
+                                     constraints=None, rigidWater=False)
+        except Exception as e:
+            fail(f"OpenMM's charmm36 did not match the model: {e}")
+        names = [mm.Platform.getPlatform(i).getName() for i in range(mm.Platform.getNumPlatforms())]
+        if "CPU" not in names:
+            skip("OpenMM's CPU platform (Debian's libopenmm-plugins)")
+        ctx = mm.Context(system, mm.VerletIntegrator(0.001), mm.Platform.getPlatformByName("CPU"),
+                         {"Threads": str(os.cpu_count() or 1)})
+        ctx.setPositions(pdb.positions)
+        mm.LocalEnergyMinimizer.minimize(ctx, 10.0, 20)
+        energy = ctx.getState(getEnergy=True).getPotentialEnergy().value_in_unit(unit.kilojoule_per_mole)
+        print(f"minimised energy {energy:.0f} kJ/mol")
+        if not np.isfinite(energy) or energy >= 0:
+            fail(f"minimised energy {energy} kJ/mol is not negative")
+    print("PASS")
+
+
+if __name__ == "__main__":
+    main()
