@@ -362,37 +362,60 @@ inline uint32_t& cell_cursor(CellGrid& g, uint32_t c) {
     return g.cell_start[CellGrid::block_stride * ordinal + c % CellGrid::cells_per_block + 1];
 }
 
-// Sparse layout: the blocks that hold input elements get ordinals in block order (two passes
-// over each thread's blocks, as the prefix sum), the others empty_block.
-void number_occupied_blocks(CellGrid& g, int threads) {
-    const uint32_t* cell = g.input_cell.data();
-    const size_t n = g.input_cell.size();
-    std::vector<uint64_t> block_total;
+// The two passes of a parallel exclusive scan over the threads' shares (each thread owns one
+// contiguous share, as owned_cells gives): total(t, T) is the sum of thread t's share; then
+// write(t, T, before) runs with the sum of the shares before it. Returns the sum of all.
+template <class Total, class Write>
+uint64_t scan_shares(int threads, Total&& total, Write&& write) {
+    std::vector<uint64_t> share_total;
 #pragma omp parallel num_threads(threads)
     {
         const int T = omp_get_num_threads(), t = omp_get_thread_num();
 #pragma omp single
-        block_total.assign(size_t(T) + 1, 0);
-        int64_t lo, hi;
-        owned_cells(g, t, T, lo, hi);
-        const size_t b_lo = size_t(lo / CellGrid::cells_per_block), b_hi = size_t(hi / CellGrid::cells_per_block);
-        for (size_t i = 0; i < n; ++i) {
-            const size_t b = cell[i] / CellGrid::cells_per_block;
-            if (b - b_lo < b_hi - b_lo) g.blocks[b].ordinal = 0; // occupied
-        }
-        uint64_t occupied = 0;
-        for (size_t b = b_lo; b < b_hi; ++b) occupied += g.blocks[b].ordinal == 0;
-        block_total[size_t(t) + 1] = occupied;
+        share_total.assign(size_t(T) + 1, 0);
+        share_total[size_t(t) + 1] = total(t, T);
 #pragma omp barrier
 #pragma omp single
-        for (int k = 1; k <= T; ++k) block_total[size_t(k)] += block_total[size_t(k) - 1];
-        uint64_t next = block_total[size_t(t)];
-        for (size_t b = b_lo; b < b_hi; ++b)
-            if (g.blocks[b].ordinal == 0) g.blocks[b].ordinal = uint32_t(next++);
+        for (int k = 1; k <= T; ++k) share_total[size_t(k)] += share_total[size_t(k) - 1];
+        write(t, T, share_total[size_t(t)]);
     }
-    if (block_total.back() >= uint64_t(CellGrid::empty_block))
+    return share_total.back();
+}
+
+// The blocks of thread t's cells (sparse layout).
+inline void owned_blocks(const CellGrid& g, int t, int T, size_t& b_lo, size_t& b_hi) {
+    int64_t lo, hi;
+    owned_cells(g, t, T, lo, hi);
+    b_lo = size_t(lo / CellGrid::cells_per_block);
+    b_hi = size_t(hi / CellGrid::cells_per_block);
+}
+
+// Sparse layout: the blocks that hold input elements get ordinals in block order, the others
+// empty_block.
+void number_occupied_blocks(CellGrid& g, int threads) {
+    const uint32_t* cell = g.input_cell.data();
+    const size_t n = g.input_cell.size();
+    const uint64_t occupied = scan_shares(threads,
+        [&](int t, int T) {
+            size_t b_lo, b_hi;
+            owned_blocks(g, t, T, b_lo, b_hi);
+            for (size_t i = 0; i < n; ++i) {
+                const size_t b = cell[i] / CellGrid::cells_per_block;
+                if (b - b_lo < b_hi - b_lo) g.blocks[b].ordinal = 0; // occupied
+            }
+            uint64_t mine = 0;
+            for (size_t b = b_lo; b < b_hi; ++b) mine += g.blocks[b].ordinal == 0;
+            return mine;
+        },
+        [&](int t, int T, uint64_t next) {
+            size_t b_lo, b_hi;
+            owned_blocks(g, t, T, b_lo, b_hi);
+            for (size_t b = b_lo; b < b_hi; ++b)
+                if (g.blocks[b].ordinal == 0) g.blocks[b].ordinal = uint32_t(next++);
+        });
+    if (occupied >= uint64_t(CellGrid::empty_block))
         throw std::invalid_argument("too many occupied cell blocks for 32-bit indices");
-    g.cell_start.assign(size_t(block_total.back()) * CellGrid::block_stride, 0);
+    g.cell_start.assign(size_t(occupied) * CellGrid::block_stride, 0);
 }
 } // namespace
 
@@ -442,36 +465,36 @@ void grid_prefix_sum(CellGrid& g, int threads) {
     // cell k; out p[0] = p[1] = start of its first cell, p[k+2] = end of cell k; an empty
     // block's first_slot is the running total.
     uint32_t* a = g.cell_start.data() + 1;
-    std::vector<uint64_t> block_total;
-#pragma omp parallel num_threads(threads)
-    {
-        const int T = omp_get_num_threads(), t = omp_get_thread_num();
-#pragma omp single
-        block_total.assign(size_t(T) + 1, 0);
-        int64_t lo, hi;
-        owned_cells(g, t, T, lo, hi);
-        const size_t b_lo = size_t(lo / CellGrid::cells_per_block), b_hi = size_t(hi / CellGrid::cells_per_block);
-        uint64_t sum = 0;
-        if (!g.sparse) {
-            for (int64_t c = lo; c < hi; ++c) sum += a[c + 1];
-        } else {
+    scan_shares(threads,
+        [&](int t, int T) {
+            uint64_t sum = 0;
+            if (!g.sparse) {
+                int64_t lo, hi;
+                owned_cells(g, t, T, lo, hi);
+                for (int64_t c = lo; c < hi; ++c) sum += a[c + 1];
+                return sum;
+            }
+            size_t b_lo, b_hi;
+            owned_blocks(g, t, T, b_lo, b_hi);
             for (size_t b = b_lo; b < b_hi; ++b) {
                 if (g.blocks[b].ordinal == CellGrid::empty_block) continue;
                 const uint32_t* p = g.cell_start.data() + CellGrid::block_stride * g.blocks[b].ordinal;
                 for (size_t k = 2; k < CellGrid::block_stride; ++k) sum += p[k];
             }
-        }
-        block_total[size_t(t) + 1] = sum;
-#pragma omp barrier
-#pragma omp single
-        for (int k = 1; k <= T; ++k) block_total[size_t(k)] += block_total[size_t(k) - 1];
-        uint64_t run = block_total[size_t(t)];
-        if (!g.sparse) {
-            for (int64_t c = lo; c < hi; ++c) {
-                run += a[c + 1];
-                a[c + 1] = uint32_t(run);
+            return sum;
+        },
+        [&](int t, int T, uint64_t run) {
+            if (!g.sparse) {
+                int64_t lo, hi;
+                owned_cells(g, t, T, lo, hi);
+                for (int64_t c = lo; c < hi; ++c) {
+                    run += a[c + 1];
+                    a[c + 1] = uint32_t(run);
+                }
+                return;
             }
-        } else {
+            size_t b_lo, b_hi;
+            owned_blocks(g, t, T, b_lo, b_hi);
             for (size_t b = b_lo; b < b_hi; ++b) {
                 CellGrid::CellBlock& block = g.blocks[b];
                 block.first_slot = uint32_t(run);
@@ -483,8 +506,7 @@ void grid_prefix_sum(CellGrid& g, int threads) {
                     p[k] = uint32_t(run);
                 }
             }
-        }
-    }
+        });
 }
 
 void grid_scatter(CellGrid& g, const float* x, const float* y, const float* z,
