@@ -708,6 +708,9 @@ py::tuple bilayer(const py::dict& keywords) {
     k.get("size", layout.size);
     k.get("protein", layout.proteins);
     k.get("lipids", rq.lipids);
+    k.get("box", rq.box);
+    k.get("lipids_upper", rq.lipids_upper);
+    k.get("lipids_lower", rq.lipids_lower);
     k.get("apl", rq.area_per_lipid);
     k.get("water", rq.water);
     k.get("salt", rq.salt);

@@ -89,7 +89,10 @@ Subcommand add_bilayer_command(CLI::App& parent) {
     app->add_option("--upper", o->layout.upper, "Lipids of the upper leaflet (asymmetric bilayers; with --lower)");
     app->add_option("--lower", o->layout.lower, "Lipids of the lower leaflet");
     app->add_option("--size", o->layout.size, "Box edges in the membrane plane: X or XxY (Å)");
-    app->add_option("--lipids", o->job.request.lipids, "Lipids in both leaflets (a square box; instead of --size)");
+    app->add_option("--box", o->job.request.box, "A box that is not whole tiles of the patch: tiles (rounded to whole tiles) or asked (cut from the tiling as asked, from about 200 Å; docs/bilayer.md)")->capture_default_str();
+    app->add_option("--lipids", o->job.request.lipids, "Lipids in both leaflets, ceil(N/2) upper and floor(N/2) lower (a square box of N/2 x --apl; instead of --size)");
+    app->add_option("--lipids-upper", o->job.request.lipids_upper, "Lipids of the upper leaflet (with --lipids-lower; a square box of their mean x --apl, each leaflet within 2 % of --apl; instead of --size)");
+    app->add_option("--lipids-lower", o->job.request.lipids_lower, "Lipids of the lower leaflet (with --lipids-upper)");
     app->add_option("--apl", o->job.request.area_per_lipid, "Area per lipid in each leaflet (Å²), outside proteins")->capture_default_str();
     app->add_option("--water", o->job.request.water, "Water beyond each leaflet's phosphate plane (Å); 0: none")->capture_default_str();
     app->add_option("--salt", o->job.request.salt, "NaCl concentration of the water (mol/L), plus neutralising ions")->capture_default_str();

@@ -182,7 +182,7 @@ def pack(input: str, output: Optional[str] = None, *, report: Optional[str] = No
 
 def bilayer(size: Union[None, str, float, Tuple[float, float]] = None, lipid: Optional[str] = None, *,
             upper: Optional[str] = None, lower: Optional[str] = None, lipids: Optional[int] = None,
-            apl: float = 65.0, water: float = 0.0, salt: float = 0.15, water_file: Optional[str] = None,
+            lipids_upper: Optional[int] = None, lipids_lower: Optional[int] = None, box: str = "tiles", apl: float = 65.0, water: float = 0.0, salt: float = 0.15, water_file: Optional[str] = None,
             protein: Union[None, str, Sequence[str]] = None, fixed_protein: bool = False,
             tolerance: float = 1.8, radii: Optional[str] = None, radius_scale: Optional[float] = None,
             hydrogen_radius: Optional[float] = None, leeway: float = 3.0, leeway_angle: float = 25.0, gap: float = 3.0,
@@ -193,7 +193,10 @@ def bilayer(size: Union[None, str, float, Tuple[float, float]] = None, lipid: Op
     """Build a planar periodic bilayer, clash-free (declash bilayer).
 
     size: box edges in the membrane plane (Å): X, (X, Y) or "XxY"; or lipids: lipids in both
-    leaflets (a square box). lipid: lipids of both leaflets, SPECIES[:FRACTION],... (POPC DPPC
+    leaflets (ceil(N/2) upper, floor(N/2) lower, a square box); or lipids_upper and
+    lipids_lower: each leaflet's exact count (a square box cut from the tiling, each leaflet's
+    area per lipid within 2 % of apl). box: "tiles" rounds a box that is not whole tiles of the
+    patch to whole tiles, "asked" cuts it from the tiling as asked (docs/bilayer.md, "The box"). lipid: lipids of both leaflets, SPECIES[:FRACTION],... (POPC DPPC
     DOPC POPE DMPC DLPC DLPE or FILE[:RESNAME]; default POPC), or upper and lower for an
     asymmetric bilayer. apl: area per lipid (Å²) outside proteins; water: Å of water beyond each
     leaflet's phosphate plane (0: none); salt: NaCl mol/L plus neutralising ions; water_file: a

@@ -33,6 +33,7 @@ def pack(input: str, output: Optional[_Path] = ..., *, report: Optional[_Path] =
 
 def bilayer(size: Union[None, str, float, Tuple[float, float]] = ..., lipid: Optional[str] = ..., *,
             upper: Optional[str] = ..., lower: Optional[str] = ..., lipids: Optional[int] = ...,
+            lipids_upper: Optional[int] = ..., lipids_lower: Optional[int] = ..., box: str = ...,
             apl: float = ..., water: float = ..., salt: float = ..., water_file: Optional[_Path] = ...,
             protein: Union[None, _Path, Sequence[_Path]] = ..., fixed_protein: bool = ...,
             tolerance: float = ..., radii: Optional[str] = ..., radius_scale: Optional[float] = ...,

@@ -1,9 +1,10 @@
 // Planar periodic bilayers as generated Packmol-style inputs (see bilayer.hpp).
 //
-// Order of work: lipid species, water and protein files are read; the box is sized from the
-// area per lipid (rounded to whole tiles of a periodic patch); each protein's footprint in each
+// Order of work: lipid species, water and protein files are read; the box is the one asked for
+// (--size, or the lipid counts at the area per lipid); each protein's footprint in each
 // leaflet (a 1 Å raster) is taken out of the leaflet's area; lipids are tiled from their patch
-// (each as it sat there) or laid on a staggered lattice (a random conformer of its species and a
+// (each as it sat there; cut at the box's edges where the box is not whole tiles, see
+// cut_leaflets) or laid on a staggered lattice (a random conformer of its species and a
 // random spin about the normal), outside the grown footprints; the solute volume that
 // reaches into the water slabs is subtracted before the waters are counted; then the input is
 // assembled (one structure per conformer and leaflet, water and ion slabs, proteins) and
@@ -13,6 +14,7 @@
 #include <cmath>
 #include <map>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -25,6 +27,7 @@
 #include "declash/builders/lipid_mix.hpp"
 #include "declash/builders/membrane_protein.hpp"
 #include "declash/engine/elements.hpp"
+#include "declash/engine/neighbours.hpp"
 #include "declash/engine/random.hpp"
 #include "declash/io/structure_io.hpp"
 #include "declash/builders/vesicle.hpp"
@@ -217,6 +220,7 @@ void check_request(const BilayerRequest& rq) {
          fmt::format("--leeway-angle {:g}: must be more than 0 and less than 90 degrees", rq.leeway_angle));
     need(std::isfinite(rq.leaflet_gap) && rq.leaflet_gap >= -10 && rq.leaflet_gap <= 20, "--gap: must be between -10 and 20 Å");
     need(rq.radii == "uniform" || rq.radii == "vdw", "--radii " + rq.radii + ": must be uniform or vdw");
+    need(rq.box == "tiles" || rq.box == "asked", "--box " + rq.box + ": must be tiles or asked");
     need(std::isfinite(rq.radius_scale) && rq.radius_scale >= 0.1 && rq.radius_scale <= 3,
          fmt::format("--radius-scale {:g}: must be between 0.1 and 3", rq.radius_scale));
     need(std::isfinite(rq.hydrogen_radius) && rq.hydrogen_radius >= 0 && rq.hydrogen_radius <= 2,
@@ -235,12 +239,16 @@ struct LipidPose {
     uint32_t species, conformer;
     Vec3 centre_xy; // the centroid's x, y (z: from the leaflet)
     float spin;
+    bool hold = false; // never moves (Slot::hold)
 };
 
 // A place for a lipid in a leaflet.
 struct Slot {
     Vec3 p;                // the centroid's x, y
     int32_t conformer = -1;// the tiling species' conformer that sits there, or -1
+    // A cut leaflet's lipid far from the seams and clear of every other lipid as laid out: it
+    // keeps the patch's place (Scene::fixed), so the seams' jams cannot spread into the bulk.
+    bool hold = false;
 };
 
 // The state build_bilayer's steps share, filled in the order they run (see build_bilayer).
@@ -252,18 +260,51 @@ public:
           all_upper(0, 0), all_lower(0, 0) {}
 
     // ---- box in the plane ----
+    // The box asked for: --size, or a square of the counts' area (lipids per leaflet x the area
+    // per lipid); the counts of each leaflet when given.
     void size_plane() {
         lx = rq.size_x;
         ly = rq.size_y;
+        const bool per_leaflet = rq.lipids_upper > 0 || rq.lipids_lower > 0;
+        need(!(per_leaflet && rq.lipids > 0), "give --lipids or --lipids-upper and --lipids-lower, not both");
+        need(!per_leaflet || (rq.lipids_upper > 0 && rq.lipids_lower > 0), "give both --lipids-upper and --lipids-lower (at least 1 each)");
+        const bool counted = per_leaflet || rq.lipids > 0;
         if (lx <= 0 && ly <= 0) {
-            need(rq.lipids >= 2, "give --size X[xY] or --lipids N (at least 2)");
-            lx = ly = std::sqrt(double(rq.lipids) / 2 * rq.area_per_lipid);
+            need(counted, "give --size X[xY], --lipids N, or --lipids-upper N and --lipids-lower M");
+            if (per_leaflet) {
+                asked_count[0] = rq.lipids_upper;
+                asked_count[1] = rq.lipids_lower;
+                lx = ly = std::sqrt(0.5 * double(asked_count[0] + asked_count[1]) * rq.area_per_lipid);
+            } else {
+                // (With --box tiles the box is then rounded to whole tiles and the count is the
+                // tiles'; with --box asked the counts are exact.)
+                need(rq.lipids >= 2, "--lipids: at least 2 (one per leaflet)");
+                lx = ly = std::sqrt(double(rq.lipids) / 2 * rq.area_per_lipid);
+                if (rq.box == "asked") {
+                    asked_count[0] = (rq.lipids + 1) / 2;
+                    asked_count[1] = rq.lipids / 2;
+                }
+            }
+            need(asked_count[0] <= 200'000'000ull && asked_count[1] <= 200'000'000ull, "more than 2e8 lipids per leaflet");
+            for (int l = 0; l < 2; ++l) {
+                if (asked_count[l] == 0) continue;
+                const double apl = lx * ly / double(asked_count[l]);
+                need(std::abs(apl / rq.area_per_lipid - 1) <= max_area_per_lipid_error,
+                     fmt::format("{} upper and {} lower lipids cannot share one box at {:g} Å² per lipid: the {} leaflet would have {:.2f} Å² per lipid, "
+                                 "more than {:g} % from it (give counts closer together{})",
+                                 asked_count[0], asked_count[1], rq.area_per_lipid, l == 0 ? "upper" : "lower", apl,
+                                 100 * max_area_per_lipid_error, per_leaflet ? "" : ", or an even --lipids"));
+            }
         } else {
-            need(rq.lipids == 0, "give --size or --lipids, not both");
+            need(!counted, "give --size or the lipid counts (--lipids, --lipids-upper/--lipids-lower), not both");
             if (ly <= 0) ly = lx;
         }
         need(std::isfinite(lx) && std::isfinite(ly) && lx >= 4 * rq.tolerance && ly >= 4 * rq.tolerance && lx <= 1e5 && ly <= 1e5,
              fmt::format("the box {:g} x {:g} Å is out of range (each edge from {:g} to 100000 Å)", lx, ly, 4 * rq.tolerance));
+        if (!counted) {
+            b.box_asked[0] = lx;
+            b.box_asked[1] = ly;
+        }
     }
 
     // ---- lipids ----
@@ -297,9 +338,13 @@ public:
     }
 
     // A leaflet whose main species is a periodic patch is tiled from it, scaled to the area per
-    // lipid; the box is then rounded to whole tiles (as OpenMM's addMembrane does), because rigid
-    // lipids cut at a seam jam: a 100 x 100 Å POPC box at 66.6 Å² left 565 pairs under 1.8 Å,
-    // whole tiles at 65 Å² resolved in 7 iterations.
+    // lipid. When the box asked for is a whole number of tiles of the first tiled leaflet's patch
+    // (within 1e-3 Å on each edge), the tiles fill it as they are (every lipid kept: the patch's
+    // own packing, no seam). Otherwise, with --box asked (or per-leaflet counts), the box stays
+    // as asked and the tiled leaflets are cut from the tiling (plan_cut, cut_leaflets), refused
+    // where the box is too small for its seams; with --box tiles (the default) the box is
+    // rounded to whole tiles as OpenMM's addMembrane rounds it, with a note, because the cut
+    // jammed in some boxes that whole tiles resolve (docs/bilayer.md, "The box").
     void choose_tiles() {
         for (int l = 0; l < 2; ++l) {
             const std::vector<LeafletSpecies>& species = leaflet_species[l];
@@ -315,24 +360,89 @@ public:
         }
         const int l = tile_species[0] >= 0 ? 0 : tile_species[1] >= 0 ? 1 : -1;
         if (l >= 0) {
-            whole_tiles[l] = true;
-            const int o = 1 - l;
-            if (tile_species[o] >= 0) {
-                const LeafletSpecies& a = leaflet_species[l][size_t(tile_species[l])];
-                const LeafletSpecies& c = leaflet_species[o][size_t(tile_species[o])];
-                whole_tiles[o] = a.period[0] == c.period[0] && a.period[1] == c.period[1] && tile_scale[l] == tile_scale[o];
-            }
             const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
             const double px = t.period[0] * tile_scale[l], py = t.period[1] * tile_scale[l];
             const double nx = std::max(1.0, std::round(lx / px)), ny = std::max(1.0, std::round(ly / py));
-            if (std::abs(nx * px - lx) > 1e-3 || std::abs(ny * py - ly) > 1e-3)
-                notes.push_back(fmt::format("box {:.2f} x {:.2f} Å: {:g} x {:g} whole tiles of the {} patch at {:g} Å² per lipid (asked {:g} x {:g} Å; "
-                                            "give a multiple of {:.4f} x {:.4f} Å to get it exactly)",
-                                            nx * px, ny * py, nx, ny, t.label, rq.area_per_lipid, lx, ly, px, py));
-            lx = nx * px;
-            ly = ny * py;
+            const bool whole = std::abs(nx * px - lx) <= 1e-3 && std::abs(ny * py - ly) <= 1e-3;
+            // The cut: asked for (--box asked), or needed for the asked counts of each leaflet.
+            const bool want_cut = !whole && (rq.box == "asked" || rq.lipids_upper > 0);
+            std::string why; // why the box cannot be cut
+            if (want_cut && asked_count[0] > 0) {
+                // Counts: the square whose tiling at the area per lipid leaves the seams (the
+                // mean count's), at most max_seam_slack above the area per lipid of the leaflet
+                // with fewer lipids.
+                const double mean = 0.5 * double(asked_count[0] + asked_count[1]), fewest = double(std::min(asked_count[0], asked_count[1]));
+                lx = ly = std::min(seam_width + std::sqrt(seam_width * seam_width + mean * rq.area_per_lipid),
+                                   std::sqrt(fewest * rq.area_per_lipid * (1 + max_seam_slack)));
+            }
+            if (want_cut)
+                for (int k = 0; k < 2 && why.empty(); ++k)
+                    if (tile_species[k] >= 0) why = plan_cut(k);
+            need(!want_cut || why.empty(),
+                 rq.lipids_upper > 0 ? fmt::format("--lipids-upper {} --lipids-lower {}: exact counts need the box cut from the tiling, and {}", rq.lipids_upper, rq.lipids_lower, why)
+                                     : fmt::format("--box asked: the box {:g} x {:g} Å cannot be cut from the tiling: {} (--box tiles rounds it to whole tiles)", lx, ly, why));
+            if (want_cut) {
+                for (int k = 0; k < 2; ++k) {
+                    if (tile_species[k] < 0) continue;
+                    const LeafletSpecies& tk = leaflet_species[k][size_t(tile_species[k])];
+                    cut[k] = true;
+                    notes.push_back(fmt::format("{} leaflet: the box {:g} x {:g} Å{}, cut from the tiling of the {} patch ({:.4f} x {:.4f} Å per tile at {:g} Å² per lipid); "
+                                                "{} lipids, {:.2f} Å² per lipid, the tiling's lipids {:.2f} Å² apart to leave {:g} Å at the seams",
+                                                k == 0 ? "upper" : "lower", lx, ly, asked_count[0] > 0 ? " (for the counts and the seams)" : " as asked", tk.label, tk.period[0] * tile_scale[k], tk.period[1] * tile_scale[k],
+                                                rq.area_per_lipid, cut_count[k], area_of_box() / double(cut_count[k]), cut_tile_apl[k], seam_width));
+                }
+                b.tiling = "cut";
+            } else {
+                whole_tiles[l] = true;
+                const int o = 1 - l;
+                if (tile_species[o] >= 0) {
+                    const LeafletSpecies& c = leaflet_species[o][size_t(tile_species[o])];
+                    whole_tiles[o] = t.period[0] == c.period[0] && t.period[1] == c.period[1] && tile_scale[l] == tile_scale[o];
+                }
+                if (!whole)
+                    notes.push_back(fmt::format("box {:.2f} x {:.2f} Å: {:g} x {:g} whole tiles of the {} patch at {:g} Å² per lipid (asked {:g} x {:g} Å; "
+                                                "give a multiple of {:.4f} x {:.4f} Å to get it exactly)",
+                                                nx * px, ny * py, nx, ny, t.label, rq.area_per_lipid, lx, ly, px, py));
+                lx = nx * px;
+                ly = ny * py;
+                b.tiling = "whole tiles";
+            }
         }
         area = lx * ly;
+    }
+
+    double area_of_box() const { return lx * ly; }
+
+    // The seams of a cut leaflet need room: rigid lipids of unrelated parts of the patch, cut
+    // and put side by side, overlap where the patch's own lipids would leave a gap. So the cut
+    // leaves seam_width Å along each seam: the leaflet takes up to max_seam_slack fewer lipids
+    // than the area's count (its area per lipid that much above the asked; with asked counts the
+    // box is that much larger instead), and where that is not enough, the tiling's lipids lie
+    // up to max_bulk_squeeze closer (in area) than the asked area per lipid; the lipids over the
+    // count are then taken out at the seams (cut_leaflets). Measured (docs/bilayer.md, "The
+    // box"): the cut at the area per lipid jammed at every size tried (100 to 400 Å); 200,
+    // 260 x 240 and 400 Å rested with 1.9 % (1.5 % at 400) fewer lipids and the tiling 1.1 %,
+    // 0.5 % and 0 % denser; 160 Å (1.85 % denser) and the tiling 2.4-5 % denser with the exact
+    // count (260 x 240) jammed. A box that needs more cannot be cut.
+    static constexpr double seam_width = 3.0;         // Å left along each seam
+    static constexpr double max_seam_slack = 0.019;   // fraction: the area per lipid at most this above the asked
+    static constexpr double max_bulk_squeeze = 0.012; // fraction: the tiling's area per lipid at most this below it
+
+    // Sets cut_count[l] and cut_tile_apl[l]; returns why the box cannot be cut ("" if it can).
+    std::string plan_cut(int l) {
+        const double a = lx * ly, seams = seam_width * (lx + ly), apl = rq.area_per_lipid;
+        if (a <= seams) return fmt::format("the box is too small for its seams ({:g} Å each)", seam_width);
+        const uint64_t n = asked_count[l] > 0 ? asked_count[l]
+                                              : std::max(uint64_t(std::ceil(a / (apl * (1 + max_seam_slack)))), uint64_t(std::llround((a - seams) / apl)));
+        if (n == 0) return "the box is too small for one lipid";
+        const double tile_apl = (a - seams) / double(n);
+        if (tile_apl < apl * (1 - max_bulk_squeeze))
+            return fmt::format("to leave {:g} Å at the seams of this box, the {} leaflet's {} lipids would lie {:.2f} Å² apart in the tiling, "
+                               "more than {:g} % below {:g} Å² (rigid lipids jammed there; measured)",
+                               seam_width, l == 0 ? "upper" : "lower", n, tile_apl, 100 * max_bulk_squeeze, apl);
+        cut_count[l] = n;
+        cut_tile_apl[l] = tile_apl;
+        return "";
     }
 
     // Phosphate planes: half the gap beyond the mean head-to-tail-point depth of the leaflet's
@@ -405,7 +515,15 @@ public:
 
     // ---- lipids per leaflet and their positions ----
     void lay_out_leaflets() {
-        for (int l = 0; l < 2; ++l) lay_out_leaflet(l);
+        std::vector<Footprint> blocked;
+        uint64_t n[2] = {0, 0};
+        for (int l = 0; l < 2; ++l) {
+            n[l] = count_leaflet(l);
+            // Never inside the proteins' footprints grown by half a lipid's width.
+            blocked.push_back(proteins.empty() ? footprint(l) : footprint(l).grown(0.5 * std::sqrt(rq.area_per_lipid)));
+        }
+        if (cut[0] || cut[1]) cut_leaflets(blocked, n);
+        for (int l = 0; l < 2; ++l) lay_out_leaflet(l, blocked[size_t(l)], n[l]);
         share_displaced();
     }
 
@@ -553,6 +671,7 @@ public:
                     scene.molecules[m].position = mine[c].first;
                     scene.molecules[m].orientation = mine[c].second;
                 }
+                if (!structure_hold[s].empty() && structure_hold[s][c]) scene.fixed[m] = 1;
                 if (b.role[s] == BilayerRole::upper_lipid || b.role[s] == BilayerRole::lower_lipid) {
                     // A leaflet spring holds its centroid's height and its axis (planar leaflets).
                     Molecule& mol = scene.molecules[m];
@@ -666,21 +785,25 @@ private:
 
     const Footprint& footprint(int l) const { return l == 0 ? all_upper : all_lower; }
 
-    void lay_out_leaflet(int l) {
+    // The lipids of leaflet l: the asked count, else the area's at the area per lipid; less
+    // those the proteins' footprints displace (sets the leaflet's area outside them).
+    uint64_t count_leaflet(int l) {
         b.lipid_area[l] = area - (proteins.empty() ? 0.0 : footprint(l).area());
         need(b.lipid_area[l] > rq.area_per_lipid, "the proteins leave no room for lipids in the membrane");
-        full[l] = uint64_t(std::llround(area / rq.area_per_lipid));
-        uint64_t n = uint64_t(std::llround(b.lipid_area[l] / rq.area_per_lipid));
-        need(n >= 1, "the membrane is too small for one lipid per leaflet");
+        full[l] = cut[l] ? cut_count[l] : asked_count[l] > 0 ? asked_count[l] : uint64_t(std::llround(area / rq.area_per_lipid));
+        const uint64_t n = proteins.empty() ? full[l] : uint64_t(std::llround(b.lipid_area[l] / (area / double(std::max<uint64_t>(full[l], 1)))));
+        need(n >= 1, fmt::format("the membrane ({:g} x {:g} Å) is too small for one lipid per leaflet at {:g} Å² per lipid", lx, ly, rq.area_per_lipid));
         need(n <= 200'000'000ull, "more than 2e8 lipids per leaflet");
         b.lipids[l] = n;
-        // Where lipids go: the patch's own positions tiled over the box (scaled to the area per
-        // lipid) when the leaflet's main species is a periodic patch, else a staggered lattice;
-        // never inside the proteins' footprints grown by half a lipid's width.
-        const Footprint blocked = proteins.empty() ? footprint(l) : footprint(l).grown(0.5 * std::sqrt(rq.area_per_lipid));
-        std::vector<Slot> slots = tile_species[l] >= 0 ? tile_slots(l, blocked, n) : lattice_slots(blocked, n);
-        // Too few slots (the box's edges cut the tiles, or proteins): random points outside the
-        // footprints make up the count.
+        return n;
+    }
+
+    void lay_out_leaflet(int l, const Footprint& blocked, uint64_t n) {
+        // Where lipids go: cut from the tiling (cut_leaflets), the patch's own positions tiled
+        // over the box (scaled to the area per lipid) when the leaflet's main species is a
+        // periodic patch and the box is whole tiles of it, else a staggered lattice.
+        std::vector<Slot> slots = cut[l] ? std::move(cut_slots[l]) : tile_species[l] >= 0 ? tile_slots(l, blocked, n) : lattice_slots(blocked, n);
+        // Too few slots (proteins): random points outside the footprints make up the count.
         for (uint64_t tries = 0; slots.size() < n && tries < 1000 * n; ++tries) {
             const double x = rng.uniform() * lx, y = rng.uniform() * ly;
             if (!proteins.empty() && blocked.covers(x, y)) continue;
@@ -690,8 +813,275 @@ private:
         pose_lipids(l, slots, n);
     }
 
+    // ---- cutting the tiling at the box's edges ----
+    // A box that is not whole tiles is cut from the tiling: the tiling's lipids whose centroid
+    // (x, y) falls inside [0, lx) x [0, ly) once the tiling is shifted by an offset (fractions
+    // of the tile, on a cut_offsets x cut_offsets grid). Where the box's edges meet through the
+    // periodic boundary, lipids of unrelated parts of the patch face each other (the seam), and
+    // the count is the area's only up to the lipids the cut halves. So, for every offset: the
+    // atom pairs under the tolerance between lipids near the seams are counted (both leaflets
+    // together: their tails meet at the mid-plane), then the lipids over the count are taken
+    // out, each time the one in the most such pairs (then the one nearest the box's edge); the
+    // offset left with the fewest pairs wins (the first on a tie; one short of the count weighs
+    // more than any number of pairs). A leaflet still short of its count gets lipids in its
+    // largest gaps (fill_gaps). No random draws: the same box gives the same cut on every seed.
+    static constexpr int cut_offsets = 8;
+
+    void cut_leaflets(const std::vector<Footprint>& blocked, const uint64_t n[2]) {
+        const double lz = z_hi - z_lo;
+        // The seams' reach: two lipids whose centroids are farther apart than twice the largest
+        // lateral reach of a conformer (plus the tolerance) cannot touch.
+        double reach = 0;
+        for (int l = 0; l < 2; ++l) {
+            if (tile_species[l] < 0) continue;
+            for (const Conformer& c : leaflet_species[l][size_t(tile_species[l])].conformers)
+                for (size_t a = 0; a < c.file.x.size(); ++a)
+                    reach = std::max(reach, std::hypot(c.file.x[a] - c.centroid.x, c.file.y[a] - c.centroid.y));
+        }
+        const double band = 2 * reach + rq.tolerance;
+        const auto seam_distance = [&](const Vec3& p) {
+            return std::min(std::min(double(p.x), lx - double(p.x)), std::min(double(p.y), ly - double(p.y)));
+        };
+        double best_cost = std::numeric_limits<double>::infinity();
+        std::vector<Slot> best[2];
+        uint64_t best_trimmed[2] = {0, 0}, best_pairs = 0;
+        for (int k = 0; k < cut_offsets * cut_offsets; ++k) {
+            const double fx = double(k % cut_offsets) / cut_offsets, fy = double(k / cut_offsets) / cut_offsets;
+            std::vector<Slot> laid[2];
+            for (int l = 0; l < 2; ++l)
+                if (tile_species[l] >= 0) laid[l] = cut_tiling(l, cut[l] ? fx : 0.0, cut[l] ? fy : 0.0, blocked[size_t(l)]);
+            // The atoms of the lipids near the seams, grouped by lipid.
+            std::vector<double> points;
+            std::vector<int64_t> group;
+            std::vector<std::pair<int, uint32_t>> lipid_of; // group -> (leaflet, slot)
+            for (int l = 0; l < 2; ++l)
+                for (uint32_t i = 0; i < laid[l].size(); ++i) {
+                    if (seam_distance(laid[l][i].p) >= band) continue;
+                    const Conformer& c = leaflet_species[l][size_t(tile_species[l])].conformers[size_t(laid[l][i].conformer)];
+                    const double zc = l == 0 ? c.height : -c.height;
+                    for (size_t a = 0; a < c.file.x.size(); ++a) {
+                        points.insert(points.end(), {c.file.x[a] - c.centroid.x + laid[l][i].p.x, c.file.y[a] - c.centroid.y + laid[l][i].p.y,
+                                                     c.file.z[a] - c.centroid.z + zc});
+                        group.push_back(int64_t(lipid_of.size()));
+                    }
+                    lipid_of.push_back({l, i});
+                }
+            std::vector<std::pair<uint32_t, uint32_t>> pairs; // lipid groups in contact, one entry per atom pair
+            if (!points.empty()) {
+                NeighbourQuery query;
+                query.radius = rq.tolerance;
+                query.groups = group.data();
+                const double box[3] = {lx, ly, lz};
+                query.box = box;
+                query.threads = 1;
+                const NeighbourPairs near = find_neighbour_pairs(points.data(), points.size() / 3, query);
+                for (size_t p = 0; p < near.count(); ++p)
+                    pairs.push_back({uint32_t(group[size_t(near.pairs[2 * p])]), uint32_t(group[size_t(near.pairs[2 * p + 1])])});
+            }
+            // Take out the lipids over the count, the most contacts first.
+            std::vector<uint64_t> contacts(lipid_of.size(), 0);
+            for (const auto& [i, j] : pairs) { ++contacts[i]; ++contacts[j]; }
+            std::vector<std::vector<uint32_t>> partners(lipid_of.size());
+            for (const auto& [i, j] : pairs) { partners[i].push_back(j); partners[j].push_back(i); }
+            std::vector<uint8_t> out[2];
+            uint64_t trimmed[2] = {0, 0};
+            double cost = 0;
+            for (int l = 0; l < 2; ++l) out[l].assign(laid[l].size(), 0);
+            for (int l = 0; l < 2; ++l) {
+                if (!cut[l]) continue;
+                for (uint64_t kept = laid[l].size(); kept > n[l]; --kept) {
+                    // The worst lipid of this leaflet near the seams (else the nearest the edge).
+                    int64_t worst = -1;
+                    for (uint32_t g = 0; g < lipid_of.size(); ++g) {
+                        if (lipid_of[g].first != l || out[l][lipid_of[g].second]) continue;
+                        if (worst < 0) { worst = g; continue; }
+                        const uint32_t w = uint32_t(worst);
+                        const double dg = seam_distance(laid[l][lipid_of[g].second].p), dw = seam_distance(laid[l][lipid_of[w].second].p);
+                        if (contacts[g] > contacts[w] || (contacts[g] == contacts[w] && dg < dw)) worst = g;
+                    }
+                    if (worst < 0) { // none near the seams: the one nearest the box's edge
+                        uint32_t at = 0;
+                        double d = std::numeric_limits<double>::infinity();
+                        for (uint32_t i = 0; i < laid[l].size(); ++i)
+                            if (!out[l][i] && seam_distance(laid[l][i].p) < d) { d = seam_distance(laid[l][i].p); at = i; }
+                        out[l][at] = 1;
+                    } else {
+                        out[l][lipid_of[size_t(worst)].second] = 1;
+                        for (uint32_t j : partners[size_t(worst)])
+                            if (!out[lipid_of[j].first][lipid_of[j].second]) --contacts[j];
+                        contacts[size_t(worst)] = 0;
+                    }
+                    ++trimmed[l];
+                }
+                if (laid[l].size() < n[l]) cost += 1e12 * double(n[l] - laid[l].size());
+            }
+            uint64_t left = 0;
+            for (const auto& [i, j] : pairs)
+                left += !out[lipid_of[i].first][lipid_of[i].second] && !out[lipid_of[j].first][lipid_of[j].second];
+            cost += double(left);
+            if (cost < best_cost) {
+                best_cost = cost;
+                best_pairs = left;
+                for (int l = 0; l < 2; ++l) {
+                    best[l].clear();
+                    for (uint32_t i = 0; i < laid[l].size(); ++i)
+                        if (!out[l][i]) best[l].push_back(laid[l][i]);
+                    best_trimmed[l] = trimmed[l];
+                }
+                b.cut_offset[0] = fx;
+                b.cut_offset[1] = fy;
+            }
+        }
+        b.cut_seam_pairs = best_pairs;
+        for (int l = 0; l < 2; ++l) {
+            if (!cut[l]) continue;
+            const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
+            b.cut_trimmed[l] = best_trimmed[l];
+            cut_slots[l] = std::move(best[l]);
+            b.cut_added[l] = fill_gaps(l, cut_slots[l], n[l], blocked[size_t(l)]);
+            if (!proteins.empty()) b.lipid_area[l] = area - blocked[size_t(l)].area();
+            notes.push_back(fmt::format("{} leaflet: {} lipids; the tiling's offset {:g}, {:g} of a tile ({:.2f}, {:.2f} Å) of {} tried, the one with the fewest contacts at the seams; "
+                                        "{} taken out at the seams, {} put into the largest gaps; {} atom pairs under {:g} Å near the seams before the solver",
+                                        l == 0 ? "upper" : "lower", cut_slots[l].size(), b.cut_offset[0], b.cut_offset[1],
+                                        b.cut_offset[0] * t.period[0] * cut_scale(l), b.cut_offset[1] * t.period[1] * cut_scale(l),
+                                        cut_offsets * cut_offsets, b.cut_trimmed[l], b.cut_added[l], b.cut_seam_pairs, rq.tolerance));
+        }
+        hold_bulk(band);
+        if (b.cut_held[0] + b.cut_held[1] > 0)
+            notes.push_back(fmt::format("{} + {} lipids farther than {:.1f} Å from the seams and clear of the others keep the patch's places (they never move)",
+                                        b.cut_held[0], b.cut_held[1], band));
+    }
+
+    // Slot::hold for the cut leaflets' lipids farther than `band` from every seam and clear of
+    // every other lipid of them by the tolerance (plus the written file's rounding): they keep
+    // the patch's places. Uniform radii without proteins only (with --radii vdw or a protein, a
+    // held lipid could start in contact; fixed molecules are one body to the final check, so
+    // none may).
+    void hold_bulk(double band) {
+        if (rq.radii != "uniform" || !proteins.empty()) return;
+        std::vector<double> points;
+        std::vector<int64_t> group;
+        std::vector<std::pair<int, uint32_t>> lipid_of;
+        for (int l = 0; l < 2; ++l) {
+            if (!cut[l]) continue;
+            for (uint32_t i = 0; i < cut_slots[l].size(); ++i) {
+                const Slot& sl = cut_slots[l][i];
+                const Conformer& c = leaflet_species[l][size_t(tile_species[l])].conformers[size_t(sl.conformer)];
+                const double zc = l == 0 ? c.height : -c.height;
+                for (size_t a = 0; a < c.file.x.size(); ++a) {
+                    points.insert(points.end(), {c.file.x[a] - c.centroid.x + sl.p.x, c.file.y[a] - c.centroid.y + sl.p.y, c.file.z[a] - c.centroid.z + zc});
+                    group.push_back(int64_t(lipid_of.size()));
+                }
+                lipid_of.push_back({l, i});
+            }
+        }
+        std::vector<uint8_t> touching(lipid_of.size(), 0);
+        if (!points.empty()) {
+            NeighbourQuery query;
+            query.radius = rq.tolerance + 0.01;
+            query.groups = group.data();
+            const double box[3] = {lx, ly, z_hi - z_lo};
+            query.box = box;
+            query.threads = 1;
+            const NeighbourPairs near = find_neighbour_pairs(points.data(), points.size() / 3, query);
+            for (size_t p = 0; p < near.count(); ++p) {
+                touching[size_t(group[size_t(near.pairs[2 * p])])] = 1;
+                touching[size_t(group[size_t(near.pairs[2 * p + 1])])] = 1;
+            }
+        }
+        release_neighbour_workspace();
+        for (size_t g = 0; g < lipid_of.size(); ++g) {
+            Slot& sl = cut_slots[lipid_of[g].first][lipid_of[g].second];
+            const double seam = std::min(std::min(double(sl.p.x), lx - double(sl.p.x)), std::min(double(sl.p.y), ly - double(sl.p.y)));
+            sl.hold = !touching[g] && seam >= band;
+            b.cut_held[lipid_of[g].first] += sl.hold;
+        }
+    }
+
+    // The scale from the patch to a cut leaflet's tiling (its lipids cut_tile_apl apart).
+    double cut_scale(int l) const { return tile_scale[l] * std::sqrt(cut_tile_apl[l] / rq.area_per_lipid); }
+
+    // The tiling of leaflet l's patch shifted by fx, fy of a tile: the tile species' lipids of
+    // that leaflet whose centroid falls inside the box and outside `blocked` (with proteins).
+    std::vector<Slot> cut_tiling(int l, double fx, double fy, const Footprint& blocked) const {
+        std::vector<Slot> slots;
+        const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
+        const double px = t.period[0], py = t.period[1], scale = cut_scale(l);
+        const double dx = fx * px * scale, dy = fy * py * scale;
+        const int64_t tx = int64_t(std::ceil((lx + dx) / (scale * px))), ty = int64_t(std::ceil((ly + dy) / (scale * py)));
+        for (int64_t j = 0; j < ty; ++j)
+            for (int64_t i = 0; i < tx; ++i)
+                for (uint32_t c = 0; c < t.conformers.size(); ++c) {
+                    if ((t.conformers[c].up.z > 0) != (l == 0)) continue;
+                    const Vec3 o = t.conformers[c].centroid;
+                    const double x = (o.x - px * std::floor(o.x / px) + double(i) * px) * scale - dx;
+                    const double y = (o.y - py * std::floor(o.y / py) + double(j) * py) * scale - dy;
+                    if (x < 0 || y < 0 || x >= lx || y >= ly) continue;
+                    if (!proteins.empty() && blocked.covers(x, y)) continue;
+                    slots.push_back({Vec3(float(x), float(y), 0.0f), int32_t(c)});
+                }
+        return slots;
+    }
+
+    // Adds lipids to `slots` until it holds n, each at the point of a 1 Å raster (outside
+    // `blocked`) farthest from every lipid's centroid (periodic; the first such point on a tie),
+    // as the patch's lipid of this leaflet nearest that point's place in the tile (shifted by the
+    // cut's offset). Returns how many it added.
+    uint64_t fill_gaps(int l, std::vector<Slot>& slots, uint64_t n, const Footprint& blocked) const {
+        if (slots.size() >= n) return 0;
+        const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
+        const double px = t.period[0], py = t.period[1], scale = cut_scale(l);
+        const double cell = 10.0; // Å, the bucket grid's cells: gaps are measured up to this
+        const int gx = std::max(1, int(lx / cell)), gy = std::max(1, int(ly / cell));
+        const double hx = lx / gx, hy = ly / gy;
+        std::vector<std::vector<uint32_t>> bucket(size_t(gx) * size_t(gy));
+        const auto bucket_of = [&](double x, double y) {
+            const int i = std::clamp(int(x / hx), 0, gx - 1), j = std::clamp(int(y / hy), 0, gy - 1);
+            return size_t(j) * size_t(gx) + size_t(i);
+        };
+        for (uint32_t s = 0; s < slots.size(); ++s) bucket[bucket_of(slots[s].p.x, slots[s].p.y)].push_back(s);
+        uint64_t added = 0;
+        while (slots.size() < n) {
+            double far = -1, at_x = 0, at_y = 0;
+            for (double y = 0.5; y < ly; y += 1.0)
+                for (double x = 0.5; x < lx; x += 1.0) {
+                    if (!proteins.empty() && blocked.covers(x, y)) continue;
+                    double d2 = cell * cell;
+                    const int ci = std::clamp(int(x / hx), 0, gx - 1), cj = std::clamp(int(y / hy), 0, gy - 1);
+                    for (int dj = -1; dj <= 1; ++dj)
+                        for (int di = -1; di <= 1; ++di) {
+                            const int i = ((ci + di) % gx + gx) % gx, j = ((cj + dj) % gy + gy) % gy;
+                            for (uint32_t s : bucket[size_t(j) * size_t(gx) + size_t(i)]) {
+                                double ddx = x - slots[s].p.x, ddy = y - slots[s].p.y;
+                                ddx -= lx * std::round(ddx / lx);
+                                ddy -= ly * std::round(ddy / ly);
+                                d2 = std::min(d2, ddx * ddx + ddy * ddy);
+                            }
+                        }
+                    if (d2 > far) { far = d2; at_x = x; at_y = y; }
+                }
+            need(far >= 0, "could not lay out the lipids around the proteins (too little room)");
+            // The patch's lipid of this leaflet nearest the point's place in the tile.
+            const double ux = (at_x + b.cut_offset[0] * px * scale) / scale, uy = (at_y + b.cut_offset[1] * py * scale) / scale;
+            int32_t pick = -1;
+            double best = std::numeric_limits<double>::infinity();
+            for (uint32_t c = 0; c < t.conformers.size(); ++c) {
+                if ((t.conformers[c].up.z > 0) != (l == 0)) continue;
+                double ddx = ux - t.conformers[c].centroid.x, ddy = uy - t.conformers[c].centroid.y;
+                ddx -= px * std::round(ddx / px);
+                ddy -= py * std::round(ddy / py);
+                if (ddx * ddx + ddy * ddy < best) { best = ddx * ddx + ddy * ddy; pick = int32_t(c); }
+            }
+            slots.push_back({Vec3(float(at_x), float(at_y), 0.0f), pick});
+            bucket[bucket_of(at_x, at_y)].push_back(uint32_t(slots.size() - 1));
+            ++added;
+        }
+        return added;
+    }
+
     // The tiling species' own lipids of leaflet l, tiled over the box (scaled to the area per
-    // lipid); may set the leaflet's count `n` (whole tiles) and its area outside the proteins.
+    // lipid) from its corner; may set the leaflet's count `n` (whole tiles) and its area outside
+    // the proteins.
     std::vector<Slot> tile_slots(int l, const Footprint& blocked, uint64_t& n) {
         std::vector<Slot> slots;
         const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];
@@ -715,9 +1105,9 @@ private:
                     slots.push_back({Vec3(float(x), float(y), 0.0f), int32_t(c)});
                 }
         // Whole tiles: every slot is a lipid, so the count is the tiles' (the area per lipid
-        // exactly as asked outside the proteins, up to the footprint's raster).
-        // With whole tiles every slot is a lipid; else (another patch decided the box) the
-        // count is the area's and the slots cut at the box's edges are made up below.
+        // exactly as asked outside the proteins, up to the footprint's raster). Else (another
+        // patch decided the box) the count is the area's and the slots cut at the box's edges
+        // are made up by lay_out_leaflet.
         if (whole_tiles[l]) n = slots.size();
         need(n >= 1, "the proteins leave no room for lipids in the membrane");
         b.lipids[l] = n;
@@ -795,6 +1185,7 @@ private:
                 pose.centre_xy = Vec3(float(slots[p].p.x + jx), float(slots[p].p.y + jy), 0.0f);
                 pose.spin = float(2 * pi * rng.uniform());
             }
+            pose.hold = slots[p].hold && int32_t(pose.species) == tile;
             poses[l].push_back(pose);
         }
     }
@@ -818,6 +1209,7 @@ private:
         const std::vector<LeafletSpecies>& species = leaflet_species[l];
         const Vec3 normal(0.0f, 0.0f, l == 0 ? 1.0f : -1.0f);
         std::vector<std::pair<Vec3, Quat>> mine;
+        std::vector<uint8_t> hold;
         const Conformer& conf = species[s].conformers[c];
         const PackStructureFile& f = conf.file;
         const Vec3 head_body = Vec3(float(f.x[conf.head]), float(f.y[conf.head]), float(f.z[conf.head])) - conf.centroid;
@@ -831,6 +1223,7 @@ private:
             const float height = conf.patch ? conf.height : float(z_plane[l]) - glm::dot(head_body, conf.up);
             const Vec3 centre(p.centre_xy.x, p.centre_xy.y, l == 0 ? height : -height);
             mine.push_back({centre, q});
+            hold.push_back(p.hold ? 1 : 0);
             if (rq.water > 0) {
                 const glm::mat3 r = glm::mat3_cast(q);
                 for (size_t a = 0; a < f.x.size(); ++a) {
@@ -843,6 +1236,7 @@ private:
         const PackStructure st = posed_structure(f, mine.size(), l == 0 ? 'U' : 'L');
         add_structure(st, f, l == 0 ? BilayerRole::upper_lipid : BilayerRole::lower_lipid, &conf,
                       species[s].label, std::move(mine));
+        structure_hold.back() = std::move(hold);
         b.net_charge += species[s].charge * double(st.number);
     }
 
@@ -872,6 +1266,7 @@ private:
         b.tail_atom[0].push_back(lipid ? lipid->tail[0] : 0);
         b.tail_atom[1].push_back(lipid ? lipid->tail[1] : 0);
         structure_poses.push_back(std::move(poses_of_molecules));
+        structure_hold.emplace_back();
         structure_up.push_back(lipid ? lipid->up : Vec3(0.0f));
     }
 
@@ -938,6 +1333,11 @@ private:
     int32_t tile_species[2] = {-1, -1};            // the species a leaflet is tiled from, or -1
     double tile_scale[2] = {1, 1};
     bool whole_tiles[2] = {false, false};          // the box is whole tiles of this leaflet's patch
+    bool cut[2] = {false, false};                  // the leaflet is cut from its patch's tiling (cut_leaflets)
+    std::vector<Slot> cut_slots[2];                // a cut leaflet's lipids, from cut_leaflets
+    uint64_t asked_count[2] = {0, 0};              // the lipids asked per leaflet (counts given), else 0
+    uint64_t cut_count[2] = {0, 0};                // a cut leaflet's lipids without proteins (plan_cut)
+    double cut_tile_apl[2] = {0, 0};               // Å², a cut leaflet's tiling's area per lipid (plan_cut)
     double z_plane[2] = {0, 0};                    // Å, the phosphate planes' distances from z = 0
     std::vector<PlacedProtein> proteins;
     std::vector<glm::dvec2> centres;               // per copy: where its centroid goes
@@ -948,6 +1348,7 @@ private:
     // Per structure: the poses of its molecules (position of the centroid, orientation).
     std::vector<std::vector<std::pair<Vec3, Quat>>> structure_poses;
     std::vector<Vec3> structure_up;                // per structure: the lipid's up axis (body frame), else zero
+    std::vector<std::vector<uint8_t>> structure_hold; // per structure: per molecule, 1 = never moves (Slot::hold); empty: none
     double solute_volume[2] = {0, 0};              // Å^3 of lipid and protein atoms inside each water slab
     std::vector<double> solute_xyz;                // with water: the lipid and protein atoms, 3 per atom (Å)
     std::vector<float> solute_radius;              // with water and --radii vdw: their radii (Å)

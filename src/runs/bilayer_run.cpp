@@ -126,7 +126,8 @@ void apply_bilayer_layout(const BilayerLayout& o, BilayerRequest& rq) {
     if (!o.upper.empty()) rq.upper = o.upper;
     rq.lower = o.lower; // empty: the same as the upper leaflet
     if (!o.size.empty()) parse_size(o.size, rq.size_x, rq.size_y);
-    if (o.size.empty() && rq.lipids == 0) throw std::runtime_error("give --size X[xY] (Å) or --lipids N");
+    if (o.size.empty() && rq.lipids == 0 && rq.lipids_upper == 0 && rq.lipids_lower == 0)
+        throw std::runtime_error("give --size X[xY] (Å), --lipids N, or --lipids-upper N and --lipids-lower M");
     for (const std::string& p : o.proteins) {
         try {
             rq.proteins.push_back(parse_membrane_protein(p));
@@ -269,6 +270,16 @@ nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {
     const BilayerQuality& q = quality;
     nlohmann::json m;
     m["box"] = {b.box[0], b.box[1], b.box[2]};
+    // The box in the plane asked for (--size, or the counts' square) beside the one made, and
+    // how the tiled leaflets fill it (docs/bilayer.md, "The box").
+    m["box_asked"] = b.box_asked[0] > 0 ? nlohmann::json{b.box_asked[0], b.box_asked[1]} : nlohmann::json(nullptr); // null: counts asked
+    m["tiling"] = b.tiling.empty() ? nlohmann::json(nullptr) : nlohmann::json(b.tiling);
+    if (b.tiling == "cut")
+        m["cut"] = {{"offset", {b.cut_offset[0], b.cut_offset[1]}},
+                    {"trimmed", {{"upper", b.cut_trimmed[0]}, {"lower", b.cut_trimmed[1]}}},
+                    {"added", {{"upper", b.cut_added[0]}, {"lower", b.cut_added[1]}}},
+                    {"held", {{"upper", b.cut_held[0]}, {"lower", b.cut_held[1]}}},
+                    {"seam_pairs", b.cut_seam_pairs}};
     m["phosphate_planes"] = {b.z_upper, b.z_lower};
     m["water_from"] = b.water_from;
     // The pair rule: uniform, every pair keeps the tolerance; vdw, max(r_i + r_j, tolerance) with

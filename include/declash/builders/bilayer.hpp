@@ -30,6 +30,9 @@ namespace declash {
 // slabs displace.)
 constexpr double water_density = 1.0;      // g/cm^3
 constexpr double hydrophobic_core = 10.0;   // Å: no water within this of the mid-plane
+// How far (a fraction) a leaflet's area per lipid may be from the asked one when the counts
+// are given (issue 22: within 2 %).
+constexpr double max_area_per_lipid_error = 0.02;
 
 // The factor on the van der Waals radii of `--radii vdw` (docs/bilayer.md, "Radii": the
 // largest OpenMM CHARMM36 force of the model as written, measured against the scale).
@@ -40,8 +43,21 @@ constexpr double default_bilayer_hydrogen_radius = 0.7;
 struct BilayerRequest {
     std::string upper = "POPC";   // lipid mix of the upper leaflet (lipid_mix.hpp syntax)
     std::string lower;            // of the lower leaflet; empty: the same as the upper
-    double size_x = 0, size_y = 0;// Å, box edges in the membrane plane; 0: from `lipids`
-    uint64_t lipids = 0;          // lipids in both leaflets (without proteins), square box
+    double size_x = 0, size_y = 0;// Å, box edges in the membrane plane; 0: from the counts
+    // Lipids in both leaflets (without proteins), a square box of lipids / 2 x the area per
+    // lipid: ceil(lipids / 2) in the upper leaflet, floor in the lower. 0: from the size.
+    uint64_t lipids = 0;
+    // Lipids of each leaflet (without proteins; both or neither, instead of size and lipids): a
+    // square box of their mean x the area per lipid, each leaflet's area per lipid within
+    // max_area_per_lipid_error of the asked one.
+    uint64_t lipids_upper = 0, lipids_lower = 0;
+    // A box that is not whole tiles of a tiled leaflet's patch: "tiles" rounds it to whole tiles
+    // (as OpenMM's addMembrane does; the count is the tiles'), "asked" cuts the leaflets from the
+    // tiling at its edges with room at the seams (the box as asked, up to 1.9 % fewer lipids than
+    // the area's count; refused where the box is too small for its seams). The per-leaflet
+    // counts always cut. docs/bilayer.md, "The box": the cut jammed in some boxes that the
+    // tiles resolve, so it is not the default.
+    std::string box = "tiles";
     double area_per_lipid = 65.0; // Å^2 per lipid in each leaflet, measured outside proteins
     double water = 0;             // Å of water beyond each leaflet's phosphate plane; 0: none
     double salt = 0.15;           // mol/L of NaCl in the water (with water only)
@@ -89,6 +105,20 @@ struct BilayerBuild {
     std::vector<uint32_t> tail_atom[2];    // per structure: the terminal carbons of the two
                                            // chains (C2n, C3n), or the head atom when absent
     double box[3] = {0, 0, 0};             // Å: x in [0, box0], y in [0, box1], z in [-box2/2, box2/2]
+    double box_asked[2] = {0, 0};          // Å, the box in the plane the request asked for
+                                           // (--size); 0 when lipid counts were asked instead
+    // How the tiled leaflets fill the box: "whole tiles" (the box asked is a whole number of
+    // tiles of the patch within 1e-3 Å, or it was rounded to whole tiles because it is too small
+    // to cut: a note says so), "cut" (cut from the tiling at the box's edges with room left at
+    // the seams, see bilayer.cpp), or "" (no leaflet is tiled: a lattice).
+    std::string tiling;
+    double cut_offset[2] = {0, 0};         // Å, with "cut": where the box's corner lies in the tiling
+    uint64_t cut_trimmed[2] = {0, 0};      // per leaflet, with "cut": lipids taken out at the seams
+    uint64_t cut_added[2] = {0, 0};        // per leaflet, with "cut": lipids put into the largest gaps
+    uint64_t cut_held[2] = {0, 0};         // per leaflet, with "cut": lipids far from the seams that
+                                           // keep the patch's places (never move)
+    uint64_t cut_seam_pairs = 0;           // with "cut": atom pairs of different lipids under the
+                                           // tolerance near the seams, as laid out (before the solver)
     double z_upper = 0, z_lower = 0;       // Å, the phosphate planes
     double water_from = 0;                 // Å, water and ions keep |z| >= this
     bool water_tiled = false;              // the water was tiled from an equilibrated box (its slab
