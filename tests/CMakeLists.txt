@@ -77,7 +77,7 @@ endforeach()
 
 # ---- declash bilayer (tests/cli/bilayer_test.sh; the OpenMM minimisation) -----------------
 # Exit 77 = skipped (Debian's POPC patch, python3-gemmi/scipy or OpenMM's CPU platform absent).
-foreach(case plain water water_file vdw protein asymmetric determinism bad_input)
+foreach(case plain water water_file vdw protein asymmetric box counts determinism bad_input)
   add_test(NAME cli_bilayer_${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bilayer_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_bilayer_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)

@@ -4,7 +4,7 @@
 # (leaflets, area per lipid, thickness, orientation, water, ions, protein contacts), both gemmi +
 # numpy + scipy.
 # Usage: bilayer_test.sh PATH/TO/declash CASE
-#   CASE: plain | water | vdw | protein | asymmetric | determinism | bad_input
+#   CASE: plain | water | water_file | vdw | protein | asymmetric | box | counts | determinism | bad_input
 # Exit 0 pass, 1 fail, 77 skipped (Debian's OpenMM lipid patches or the Python modules are absent).
 set -euo pipefail
 
@@ -153,6 +153,45 @@ asymmetric)
     expect_py "area per lipid within 2 % of 65" 'all(abs(float(x) - 65) < 1.3 for x in a)' \
         "$(field "$T/m.json" area_per_lipid.0)" "$(field "$T/m.json" area_per_lipid.1)"
     ;;
+box)
+    # The box asked for (issue 22 item 2): 200 x 200 Å is not whole tiles (3.18 x 3.03); with
+    # --box asked the leaflets are cut from the tiling, with room at the seams (at most 1.9 %
+    # fewer lipids than the area's count). Checked independently (gemmi): the cell within 1 % of the request, the
+    # area per lipid within 2 % of 65, no pair under 1.8 Å at the minimum image, the bulk
+    # water's density, the axes; 1 and 2 threads the same file.
+    "$DECLASH" bilayer --size 200x200 --water 20 --box asked --threads 1 -o "$T/b.pdb" --report "$T/b.json" -q
+    expect_eq "clashes" "$(clashes "$T/b.pdb" 1.8)" 0
+    "$PYTHON" "$TOOLS/bilayer_check.py" "$T/b.pdb" --water-from "$(field "$T/b.json" bilayer.water_from)" > "$T/m.json"
+    cell=$("$PYTHON" -c 'import gemmi, sys; c = gemmi.read_structure(sys.argv[1]).cell; print(c.a, c.b)' "$T/b.pdb")
+    expect_py "cell within 1 % of 200 x 200 Å" 'abs(float(a[0]) / 200 - 1) < 0.01 and abs(float(a[1]) / 200 - 1) < 0.01' $cell
+    expect_py "lipids per leaflet: the area's count, at most 2 % fewer" 'int(a[0]) == int(a[1]) and float(a[2]) * float(a[3]) / (65 * 1.02) <= int(a[0]) <= round(float(a[2]) * float(a[3]) / 65)' \
+        "$(field "$T/m.json" lipids_upper)" "$(field "$T/m.json" lipids_lower)" $cell
+    expect_eq "report: lipids as counted" "$(field "$T/b.json" bilayer.lipids.upper)" "$(field "$T/m.json" lipids_upper)"
+    expect_py "area per lipid within 2 % of 65" 'all(abs(float(x) / 65 - 1) < 0.02 for x in a)' \
+        "$(field "$T/m.json" area_per_lipid.0)" "$(field "$T/m.json" area_per_lipid.1)"
+    expect_eq "water in the core" "$(field "$T/m.json" water_atoms_in_core)" 0
+    expect_py "bulk water 0.96-1.02 g/cm3 on each side" 'all(0.96 <= float(x) <= 1.02 for x in a)' \
+        "$(field "$T/m.json" bulk_density.0)" "$(field "$T/m.json" bulk_density.1)"
+    expect_py "lipid axes near the normal" 'float(a[0]) > 0.9 and float(a[1]) > 0.9' \
+        "$(field "$T/m.json" cos_median.0)" "$(field "$T/m.json" cos_median.1)"
+    expect_eq "report: box asked" "$(field "$T/b.json" bilayer.box_asked)" "[200.0, 200.0]"
+    expect_eq "report: tiling" "$(field "$T/b.json" bilayer.tiling)" cut
+    "$DECLASH" bilayer --size 200x200 --water 20 --box asked --threads 2 -o "$T/c.pdb" -q
+    cmp "$T/b.pdb" "$T/c.pdb" || fail "1 and 2 threads wrote different files"
+    ;;
+counts)
+    # --lipids-upper / --lipids-lower: exact counts in a square box cut from the tiling, made
+    # larger than their mean x --apl for room at the seams (each leaflet within 2 % of --apl).
+    "$DECLASH" bilayer --lipids-upper 1300 --lipids-lower 1290 -o "$T/b.pdb" --report "$T/b.json" -q
+    expect_eq "clashes" "$(clashes "$T/b.pdb" 1.8)" 0
+    "$PYTHON" "$TOOLS/bilayer_check.py" "$T/b.pdb" > "$T/m.json"
+    expect_eq "upper lipids" "$(field "$T/m.json" lipids_upper)" 1300
+    expect_eq "lower lipids" "$(field "$T/m.json" lipids_lower)" 1290
+    expect_py "area per lipid within 2 % of 65" 'all(abs(float(x) / 65 - 1) < 0.02 for x in a)' \
+        "$(field "$T/m.json" area_per_lipid.0)" "$(field "$T/m.json" area_per_lipid.1)"
+    expect_py "a square box" 'a[0] == a[1]' "$(field "$T/b.json" bilayer.box.0)" "$(field "$T/b.json" bilayer.box.1)"
+    expect_eq "report: no box asked" "$(field "$T/b.json" bilayer.box_asked)" null
+    ;;
 determinism)
     "$DECLASH" bilayer --size $TILE --water 10 --threads 1 -o "$T/a.pdb" -q
     "$DECLASH" bilayer --size $TILE --water 10 --threads 2 -o "$T/b.pdb" -q
@@ -181,6 +220,20 @@ bad_input)
     expect_fail "unknown lipid" --size 60 --lipid XYZC
     expect_fail "both mixes" --size 60 --lipid POPC --upper POPC
     expect_fail "bad protein position" --size 60 --protein "x.pdb@1,a"
+    expect_fail "size and lipids" --size 100 --lipids 300
+    expect_fail "size and per-leaflet counts" --size 100 --lipids-upper 150 --lipids-lower 150
+    expect_fail "lipids and per-leaflet counts" --lipids 300 --lipids-upper 150 --lipids-lower 150
+    expect_fail "upper count alone" --lipids-upper 150
+    expect_fail "one lipid" --lipids 1
+    expect_fail "counts too far apart for one box" --lipids-upper 1000 --lipids-lower 1100
+    grep -q "cannot share one box" "$T/err" || fail "counts too far apart: $(cat "$T/err")"
+    expect_fail "bad --box" --size 100 --box round
+    # A box too small for its seams is refused with --box asked (--box tiles rounds it), and so
+    # are exact counts that would need one (64 + 64 lipids: about 65 Å), not rounded.
+    expect_fail "--box asked too small to cut" --size 100 --box asked
+    grep -q "cannot be cut from the tiling" "$T/err" || fail "--box asked too small: $(cat "$T/err")"
+    expect_fail "exact counts in a box too small to cut" --lipids-upper 64 --lipids-lower 64
+    grep -q "exact counts need the box cut" "$T/err" || fail "counts too small to cut: $(cat "$T/err")"
     # A water box whose first water lacks an atom (SPC/E box less its atom 3). OpenMM's spce.pdb
     # comes with its POPC.pdb (python3-simtk), which this script already needs.
     SPCE=/usr/lib/python3/dist-packages/openmm/app/data/spce.pdb
