@@ -239,16 +239,12 @@ struct LipidPose {
     uint32_t species, conformer;
     Vec3 centre_xy; // the centroid's x, y (z: from the leaflet)
     float spin;
-    bool hold = false; // never moves (Slot::hold)
 };
 
 // A place for a lipid in a leaflet.
 struct Slot {
     Vec3 p;                // the centroid's x, y
     int32_t conformer = -1;// the tiling species' conformer that sits there, or -1
-    // A cut leaflet's lipid far from the seams and clear of every other lipid as laid out: it
-    // keeps the patch's place (Scene::fixed), so the seams' jams cannot spread into the bulk.
-    bool hold = false;
 };
 
 // The state build_bilayer's steps share, filled in the order they run (see build_bilayer).
@@ -671,7 +667,6 @@ public:
                     scene.molecules[m].position = mine[c].first;
                     scene.molecules[m].orientation = mine[c].second;
                 }
-                if (!structure_hold[s].empty() && structure_hold[s][c]) scene.fixed[m] = 1;
                 if (b.role[s] == BilayerRole::upper_lipid || b.role[s] == BilayerRole::lower_lipid) {
                     // A leaflet spring holds its centroid's height and its axis (planar leaflets).
                     Molecule& mol = scene.molecules[m];
@@ -932,6 +927,7 @@ private:
                 b.cut_offset[1] = fy;
             }
         }
+        release_neighbour_workspace();
         b.cut_seam_pairs = best_pairs;
         for (int l = 0; l < 2; ++l) {
             if (!cut[l]) continue;
@@ -945,56 +941,6 @@ private:
                                         l == 0 ? "upper" : "lower", cut_slots[l].size(), b.cut_offset[0], b.cut_offset[1],
                                         b.cut_offset[0] * t.period[0] * cut_scale(l), b.cut_offset[1] * t.period[1] * cut_scale(l),
                                         cut_offsets * cut_offsets, b.cut_trimmed[l], b.cut_added[l], b.cut_seam_pairs, rq.tolerance));
-        }
-        hold_bulk(band);
-        if (b.cut_held[0] + b.cut_held[1] > 0)
-            notes.push_back(fmt::format("{} + {} lipids farther than {:.1f} Å from the seams and clear of the others keep the patch's places (they never move)",
-                                        b.cut_held[0], b.cut_held[1], band));
-    }
-
-    // Slot::hold for the cut leaflets' lipids farther than `band` from every seam and clear of
-    // every other lipid of them by the tolerance (plus the written file's rounding): they keep
-    // the patch's places. Uniform radii without proteins only (with --radii vdw or a protein, a
-    // held lipid could start in contact; fixed molecules are one body to the final check, so
-    // none may).
-    void hold_bulk(double band) {
-        if (rq.radii != "uniform" || !proteins.empty()) return;
-        std::vector<double> points;
-        std::vector<int64_t> group;
-        std::vector<std::pair<int, uint32_t>> lipid_of;
-        for (int l = 0; l < 2; ++l) {
-            if (!cut[l]) continue;
-            for (uint32_t i = 0; i < cut_slots[l].size(); ++i) {
-                const Slot& sl = cut_slots[l][i];
-                const Conformer& c = leaflet_species[l][size_t(tile_species[l])].conformers[size_t(sl.conformer)];
-                const double zc = l == 0 ? c.height : -c.height;
-                for (size_t a = 0; a < c.file.x.size(); ++a) {
-                    points.insert(points.end(), {c.file.x[a] - c.centroid.x + sl.p.x, c.file.y[a] - c.centroid.y + sl.p.y, c.file.z[a] - c.centroid.z + zc});
-                    group.push_back(int64_t(lipid_of.size()));
-                }
-                lipid_of.push_back({l, i});
-            }
-        }
-        std::vector<uint8_t> touching(lipid_of.size(), 0);
-        if (!points.empty()) {
-            NeighbourQuery query;
-            query.radius = rq.tolerance + 0.01;
-            query.groups = group.data();
-            const double box[3] = {lx, ly, z_hi - z_lo};
-            query.box = box;
-            query.threads = 1;
-            const NeighbourPairs near = find_neighbour_pairs(points.data(), points.size() / 3, query);
-            for (size_t p = 0; p < near.count(); ++p) {
-                touching[size_t(group[size_t(near.pairs[2 * p])])] = 1;
-                touching[size_t(group[size_t(near.pairs[2 * p + 1])])] = 1;
-            }
-        }
-        release_neighbour_workspace();
-        for (size_t g = 0; g < lipid_of.size(); ++g) {
-            Slot& sl = cut_slots[lipid_of[g].first][lipid_of[g].second];
-            const double seam = std::min(std::min(double(sl.p.x), lx - double(sl.p.x)), std::min(double(sl.p.y), ly - double(sl.p.y)));
-            sl.hold = !touching[g] && seam >= band;
-            b.cut_held[lipid_of[g].first] += sl.hold;
         }
     }
 
@@ -1185,7 +1131,6 @@ private:
                 pose.centre_xy = Vec3(float(slots[p].p.x + jx), float(slots[p].p.y + jy), 0.0f);
                 pose.spin = float(2 * pi * rng.uniform());
             }
-            pose.hold = slots[p].hold && int32_t(pose.species) == tile;
             poses[l].push_back(pose);
         }
     }
@@ -1209,7 +1154,6 @@ private:
         const std::vector<LeafletSpecies>& species = leaflet_species[l];
         const Vec3 normal(0.0f, 0.0f, l == 0 ? 1.0f : -1.0f);
         std::vector<std::pair<Vec3, Quat>> mine;
-        std::vector<uint8_t> hold;
         const Conformer& conf = species[s].conformers[c];
         const PackStructureFile& f = conf.file;
         const Vec3 head_body = Vec3(float(f.x[conf.head]), float(f.y[conf.head]), float(f.z[conf.head])) - conf.centroid;
@@ -1223,7 +1167,6 @@ private:
             const float height = conf.patch ? conf.height : float(z_plane[l]) - glm::dot(head_body, conf.up);
             const Vec3 centre(p.centre_xy.x, p.centre_xy.y, l == 0 ? height : -height);
             mine.push_back({centre, q});
-            hold.push_back(p.hold ? 1 : 0);
             if (rq.water > 0) {
                 const glm::mat3 r = glm::mat3_cast(q);
                 for (size_t a = 0; a < f.x.size(); ++a) {
@@ -1236,7 +1179,6 @@ private:
         const PackStructure st = posed_structure(f, mine.size(), l == 0 ? 'U' : 'L');
         add_structure(st, f, l == 0 ? BilayerRole::upper_lipid : BilayerRole::lower_lipid, &conf,
                       species[s].label, std::move(mine));
-        structure_hold.back() = std::move(hold);
         b.net_charge += species[s].charge * double(st.number);
     }
 
@@ -1266,7 +1208,6 @@ private:
         b.tail_atom[0].push_back(lipid ? lipid->tail[0] : 0);
         b.tail_atom[1].push_back(lipid ? lipid->tail[1] : 0);
         structure_poses.push_back(std::move(poses_of_molecules));
-        structure_hold.emplace_back();
         structure_up.push_back(lipid ? lipid->up : Vec3(0.0f));
     }
 
@@ -1348,7 +1289,6 @@ private:
     // Per structure: the poses of its molecules (position of the centroid, orientation).
     std::vector<std::vector<std::pair<Vec3, Quat>>> structure_poses;
     std::vector<Vec3> structure_up;                // per structure: the lipid's up axis (body frame), else zero
-    std::vector<std::vector<uint8_t>> structure_hold; // per structure: per molecule, 1 = never moves (Slot::hold); empty: none
     double solute_volume[2] = {0, 0};              // Å^3 of lipid and protein atoms inside each water slab
     std::vector<double> solute_xyz;                // with water: the lipid and protein atoms, 3 per atom (Å)
     std::vector<float> solute_radius;              // with water and --radii vdw: their radii (Å)

@@ -278,7 +278,6 @@ nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {
         m["cut"] = {{"offset", {b.cut_offset[0], b.cut_offset[1]}},
                     {"trimmed", {{"upper", b.cut_trimmed[0]}, {"lower", b.cut_trimmed[1]}}},
                     {"added", {{"upper", b.cut_added[0]}, {"lower", b.cut_added[1]}}},
-                    {"held", {{"upper", b.cut_held[0]}, {"lower", b.cut_held[1]}}},
                     {"seam_pairs", b.cut_seam_pairs}};
     m["phosphate_planes"] = {b.z_upper, b.z_lower};
     m["water_from"] = b.water_from;

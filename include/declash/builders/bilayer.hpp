@@ -115,8 +115,6 @@ struct BilayerBuild {
     double cut_offset[2] = {0, 0};         // Å, with "cut": where the box's corner lies in the tiling
     uint64_t cut_trimmed[2] = {0, 0};      // per leaflet, with "cut": lipids taken out at the seams
     uint64_t cut_added[2] = {0, 0};        // per leaflet, with "cut": lipids put into the largest gaps
-    uint64_t cut_held[2] = {0, 0};         // per leaflet, with "cut": lipids far from the seams that
-                                           // keep the patch's places (never move)
     uint64_t cut_seam_pairs = 0;           // with "cut": atom pairs of different lipids under the
                                            // tolerance near the seams, as laid out (before the solver)
     double z_upper = 0, z_lower = 0;       // Å, the phosphate planes
