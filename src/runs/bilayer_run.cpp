@@ -172,9 +172,10 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     r.atoms_requested = r.pack.scene.atom_count();
     br.build_seconds = elapsed();
     r.phase[1] = br.build_seconds;
-    tell(fmt::format("declash bilayer: {:g} x {:g} x {:.1f} Å periodic box; {} + {} lipids, {} waters, {} Na+, {} Cl-, {} proteins; {} molecules, {} atoms",
-                     b.box[0], b.box[1], b.box[2], b.lipids[0], b.lipids[1], b.waters, b.sodium, b.chloride,
-                     b.protein_names.size(), r.molecules_requested, r.atoms_requested));
+    const bool as_asked = b.box_asked[0] <= 0 || (std::abs(b.box_asked[0] - b.box[0]) <= 1e-3 && std::abs(b.box_asked[1] - b.box[1]) <= 1e-3);
+    tell(fmt::format("declash bilayer: {:g} x {:g} x {:.1f} Å periodic box{}; {} + {} lipids, {} waters, {} Na+, {} Cl-, {} proteins; {} molecules, {} atoms",
+                     b.box[0], b.box[1], b.box[2], as_asked ? "" : fmt::format(" (asked {:g} x {:g} Å)", b.box_asked[0], b.box_asked[1]),
+                     b.lipids[0], b.lipids[1], b.waters, b.sodium, b.chloride, b.protein_names.size(), r.molecules_requested, r.atoms_requested));
     solve_pack_run(r, job.solve, say, progress, [&](SolverSettings& s) {
         s.leeway_position = float(job.request.leeway);
         s.leeway_angle = float(job.request.leeway_angle);
