@@ -127,7 +127,7 @@ void apply_bilayer_layout(const BilayerLayout& o, BilayerRequest& rq) {
     rq.lower = o.lower; // empty: the same as the upper leaflet
     if (!o.size.empty()) parse_size(o.size, rq.size_x, rq.size_y);
     if (o.size.empty() && rq.lipids == 0 && rq.lipids_upper == 0 && rq.lipids_lower == 0)
-        throw std::runtime_error("give --size X[xY] (Å), --lipids N, or --lipids-upper N and --lipids-lower M");
+        throw std::runtime_error("give --size X[xY] (Å) or --lipids N (or --lipids-upper N and --lipids-lower M)");
     for (const std::string& p : o.proteins) {
         try {
             rq.proteins.push_back(parse_membrane_protein(p));
