@@ -126,7 +126,8 @@ void apply_bilayer_layout(const BilayerLayout& o, BilayerRequest& rq) {
     if (!o.upper.empty()) rq.upper = o.upper;
     rq.lower = o.lower; // empty: the same as the upper leaflet
     if (!o.size.empty()) parse_size(o.size, rq.size_x, rq.size_y);
-    if (o.size.empty() && rq.lipids == 0) throw std::runtime_error("give --size X[xY] (Å) or --lipids N");
+    if (o.size.empty() && rq.lipids == 0 && rq.lipids_upper == 0 && rq.lipids_lower == 0)
+        throw std::runtime_error("give --size X[xY] (Å) or --lipids N (or --lipids-upper N and --lipids-lower M)");
     for (const std::string& p : o.proteins) {
         try {
             rq.proteins.push_back(parse_membrane_protein(p));
@@ -171,9 +172,10 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     r.atoms_requested = r.pack.scene.atom_count();
     br.build_seconds = elapsed();
     r.phase[1] = br.build_seconds;
-    tell(fmt::format("declash bilayer: {:g} x {:g} x {:.1f} Å periodic box; {} + {} lipids, {} waters, {} Na+, {} Cl-, {} proteins; {} molecules, {} atoms",
-                     b.box[0], b.box[1], b.box[2], b.lipids[0], b.lipids[1], b.waters, b.sodium, b.chloride,
-                     b.protein_names.size(), r.molecules_requested, r.atoms_requested));
+    const bool as_asked = b.box_asked[0] <= 0 || (std::abs(b.box_asked[0] - b.box[0]) <= 1e-3 && std::abs(b.box_asked[1] - b.box[1]) <= 1e-3);
+    tell(fmt::format("declash bilayer: {:g} x {:g} x {:.1f} Å periodic box{}; {} + {} lipids, {} waters, {} Na+, {} Cl-, {} proteins; {} molecules, {} atoms",
+                     b.box[0], b.box[1], b.box[2], as_asked ? "" : fmt::format(" (asked {:g} x {:g} Å)", b.box_asked[0], b.box_asked[1]),
+                     b.lipids[0], b.lipids[1], b.waters, b.sodium, b.chloride, b.protein_names.size(), r.molecules_requested, r.atoms_requested));
     solve_pack_run(r, job.solve, say, progress, [&](SolverSettings& s) {
         s.leeway_position = float(job.request.leeway);
         s.leeway_angle = float(job.request.leeway_angle);
@@ -269,6 +271,15 @@ nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {
     const BilayerQuality& q = quality;
     nlohmann::json m;
     m["box"] = {b.box[0], b.box[1], b.box[2]};
+    // The box in the plane asked for (--size, or the counts' square) beside the one made, and
+    // how the tiled leaflets fill it (docs/bilayer.md, "The box").
+    m["box_asked"] = b.box_asked[0] > 0 ? nlohmann::json{b.box_asked[0], b.box_asked[1]} : nlohmann::json(nullptr); // null: counts asked
+    m["tiling"] = b.tiling.empty() ? nlohmann::json(nullptr) : nlohmann::json(b.tiling);
+    if (b.tiling == "cut")
+        m["cut"] = {{"offset", {b.cut_offset[0], b.cut_offset[1]}},
+                    {"trimmed", {{"upper", b.cut_trimmed[0]}, {"lower", b.cut_trimmed[1]}}},
+                    {"added", {{"upper", b.cut_added[0]}, {"lower", b.cut_added[1]}}},
+                    {"seam_pairs", b.cut_seam_pairs}};
     m["phosphate_planes"] = {b.z_upper, b.z_lower};
     m["water_from"] = b.water_from;
     // The pair rule: uniform, every pair keeps the tolerance; vdw, max(r_i + r_j, tolerance) with
