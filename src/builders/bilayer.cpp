@@ -419,6 +419,43 @@ public:
         }
     }
 
+    // Leaflets tiled from two different patches (POPC over POPE) meet seams: the box is whole
+    // tiles of one patch only, and the other is cut at its edges (POPC over POPE with water
+    // jammed, docs/bilayer.md). When the second leaflet's tiling species can be grafted onto the
+    // first's (graft_conformer: PE onto PC), the second leaflet is tiled from the first's patch
+    // instead (its species added with fraction 0, so it gets no lipids of its own) and
+    // graft_species turns its lipids into the second species, lipid for lipid.
+    void borrow_tiling() {
+        if (tile_species[0] < 0 || tile_species[1] < 0) return;
+        const std::string head = rq.head_atom.empty() ? "P" : rq.head_atom;
+        for (int o : {1, 0}) {
+            const int k = 1 - o;
+            const LeafletSpecies& from = leaflet_species[k][size_t(tile_species[k])];
+            const LeafletSpecies& mine = leaflet_species[o][size_t(tile_species[o])];
+            if (from.label == mine.label) return;
+            // A conformer of each on leaflet o's side.
+            const Conformer* sat = nullptr;
+            const Conformer* templ = nullptr;
+            for (const Conformer& c : from.conformers) if (!sat && (c.up.z > 0) == (o == 0)) sat = &c;
+            for (const Conformer& c : mine.conformers) if (!templ && (c.up.z > 0) == (o == 0)) templ = &c;
+            if (!sat || !templ) continue;
+            const double side = o == 0 ? 1.0 : -1.0;
+            Conformer probe;
+            if (!graft_conformer(*sat, *templ, double(sat->centroid.z) - side * double(sat->height), head, probe)) continue;
+            const std::string mine_label = mine.label; // (push_back below moves leaflet o's species)
+            LeafletSpecies borrowed = from;
+            borrowed.fraction = 0;
+            leaflet_species[o].push_back(std::move(borrowed));
+            tile_species[o] = int32_t(leaflet_species[o].size() - 1);
+            size_t count = 0;
+            for (const Conformer& c : from.conformers) count += (c.up.z > 0) == (o == 0);
+            tile_scale[o] = std::sqrt(rq.area_per_lipid / (from.period[0] * from.period[1] / double(std::max<size_t>(count, 1))));
+            notes.push_back(fmt::format("{} leaflet: tiled from the {} patch, as the {} leaflet, its {} lipids grafted onto the tiled ones",
+                                        o == 0 ? "upper" : "lower", from.label, k == 0 ? "upper" : "lower", mine_label));
+            return;
+        }
+    }
+
     // In a tiled leaflet, every other patch species whose heavy atoms the tiling species has
     // too (PE in a PC patch) gets one conformer grafted onto each of the tiling species' lipids
     // of that leaflet (graft_conformer), so that it can take a tiling lipid's place exactly, as a
@@ -480,6 +517,7 @@ public:
                 tile_scale[l] = std::sqrt(rq.area_per_lipid / (t.period[0] * t.period[1] / double(std::max<size_t>(mine, 1))));
             }
         }
+        borrow_tiling();
         const int l = tile_species[0] >= 0 ? 0 : tile_species[1] >= 0 ? 1 : -1;
         if (l >= 0) {
             const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];

@@ -12,6 +12,8 @@ Checked here, each by a tool that is not declash:
 - the grafted POPE's amine keeps the shape of OpenMM's own POPE patch: every N-H bond and
   H-N-C12 and H-N-H angle within the range of the patch's 128 lipids (0.02 Å, 3 degrees of
   slack; gemmi reads both files);
+- POPC over POPE with 10 Å of water (the lower leaflet tiled from the POPC patch, its POPE
+  grafted) rests clash-free by the independent checker, all POPC above, all POPE below;
 - OpenMM's charmm36.xml matches every residue to its template (POPE's included) and the model
   minimises to a negative energy, as the pure POPC bilayer does (tests/cli/bilayer_openmm.py).
 
@@ -144,6 +146,37 @@ def main():
             print(f"{side}: a POPE's 6 nearest neighbours are POPE at {mean_same:.2f} (random: 0.5)")
             if abs(mean_same - 0.5) > 0.2:
                 fail(f"{side} leaflet: species in blocks ({mean_same:.2f} of a POPE's neighbours are POPE)")
+
+        # POPC over POPE with water: the lower leaflet is tiled from the POPC patch too, its POPE
+        # grafted (before, the POPE patch was cut at the POPC tiles' edges and this jammed: 218
+        # pairs after 3,000 iterations).
+        asym = os.path.join(tmp, "asym.pdb")
+        run = subprocess.run([declash, "bilayer", "--size", "63x66", "--upper", "POPC", "--lower", "POPE",
+                              "--water", "10", "-o", asym], capture_output=True, text=True)
+        if run.returncode != 0:
+            print(run.stderr[-800:])
+            fail(f"POPC over POPE: declash bilayer exited {run.returncode}")
+        check = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "independent_check.py"),
+                                "--tolerance", "1.8", "--periodic", asym], capture_output=True, text=True)
+        verdict = json.loads(check.stdout.strip().splitlines()[-1])
+        print("POPC over POPE, independent check:", verdict["clash_pairs"], "pairs")
+        if verdict["clash_pairs"] != 0:
+            fail(f"POPC over POPE: {verdict['clash_pairs']} pairs under 1.8 Å")
+        sides = {"upper": set(), "lower": set()}
+        for ch in gemmi.read_structure(asym)[0]:
+            for res in ch:
+                atoms = {a.name for a in res}
+                kind = "POPE" if "HN1" in atoms else "POPC" if "C13" in atoms and "P" in atoms else None
+                if kind:
+                    sides["upper" if res.find_atom("P", "*").pos.z > 0 else "lower"].add(kind)
+                if kind == "POPE":
+                    g = amine(res, np)
+                    bad = [v for k, vs in g.items() for v in vs if not bounds[k][0] <= v <= bounds[k][1]]
+                    if bad:
+                        fail(f"POPC over POPE: a grafted amine out of shape {bad}")
+        print("POPC over POPE: species by leaflet", sides)
+        if sides != {"upper": {"POPC"}, "lower": {"POPE"}}:
+            fail(f"POPC over POPE: leaflets hold {sides}")
 
         pdb = app.PDBFile(out)
         ff = app.ForceField("charmm36.xml", "charmm36/water.xml")
