@@ -26,16 +26,10 @@ import subprocess
 import sys
 import tempfile
 
+from bilayer_openmm import skip  # the same folder: SKIP (exit 77), or FAIL under CI=true
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-
-
-def skip(why):
-    if os.environ.get("CI") == "true":
-        print(f"FAIL: needed in CI, but absent: {why}")
-        sys.exit(1)
-    print(f"SKIP: {why}")
-    sys.exit(77)
 
 
 def fail(why):
