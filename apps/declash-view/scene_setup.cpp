@@ -7,7 +7,6 @@
 #include <omp.h>
 
 #include "declash/io/structure_io.hpp"
-#include "declash/runs/runs.hpp"
 
 namespace declash::view {
 
@@ -35,10 +34,6 @@ BuiltScene build_scene(const SceneSetup& setup, const SolverSettings& settings) 
     const int threads = settings.threads > 0 ? settings.threads : omp_get_max_threads();
     built.scene = build_vesicle(std::move(lipids), built.plan, settings.seed, threads);
     return built;
-}
-
-std::string vesicle_title(const Scene& scene, const VesiclePlan& plan) {
-    return declash::vesicle_title(scene, plan.radius, 0); // the viewer's vesicles have no proteins
 }
 
 } // namespace declash::view

@@ -38,7 +38,4 @@ struct BuiltScene {
 // bad request or file, and when the lipids do not fit unless setup.force.
 BuiltScene build_scene(const SceneSetup& setup, const SolverSettings& settings);
 
-// The mmCIF title `declash vesicle` writes for the same vesicle (so exports compare byte for byte).
-std::string vesicle_title(const Scene& scene, const VesiclePlan& plan);
-
 } // namespace declash::view

@@ -24,6 +24,7 @@
 #include "offscreen.hpp"
 #include "declash/engine/preset.hpp"
 #include "declash/io/output_files.hpp"
+#include "declash/runs/runs.hpp"
 #include "solver_worker.hpp"
 #if defined(DECLASH_HAVE_GPU)
 #include "gpu_driver.hpp"
@@ -358,7 +359,7 @@ void Viewer::export_model(const std::string& path, bool overwrite) const {
         gpu::GpuSolver& solver = gpu_->solver();
         solver.sync_scene(); // the scene is the render thread's own on this backend
         OutputBatch files(overwrite);
-        files.add_scene_mmcif(path, built_.scene, vesicle_title(built_.scene, built_.plan),
+        files.add_scene_mmcif(path, built_.scene, declash::vesicle_title(built_.scene, built_.plan.radius, 0),
                               solver.world_x().data(), solver.world_y().data(), solver.world_z().data());
         files.publish();
         return;
@@ -382,7 +383,7 @@ void Viewer::export_model(const std::string& path, bool overwrite) const {
     std::vector<float> x, y, z;
     world_coordinates(model, x, y, z);
     OutputBatch files(overwrite);
-    files.add_scene_mmcif(path, model, vesicle_title(model, built_.plan), x.data(), y.data(), z.data());
+    files.add_scene_mmcif(path, model, declash::vesicle_title(model, built_.plan.radius, 0), x.data(), y.data(), z.data());
     files.publish();
 }
 

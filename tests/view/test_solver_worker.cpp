@@ -9,6 +9,7 @@
 #include "../test_util.hpp"
 #include "declash/engine/clash_check.hpp"
 #include "declash/engine/solver.hpp"
+#include "declash/runs/runs.hpp"
 #include "scene_setup.hpp"
 #include "solver_worker.hpp"
 
@@ -154,7 +155,7 @@ TEST(SceneSetup, BuildsWhatDeclashVesicleBuilds) {
     char title[128];
     std::snprintf(title, sizeof title, "declash vesicle: %zu lipids, mid-plane radius %.1f A",
                   expected.molecules.size(), plan.radius);
-    EXPECT_EQ(vesicle_title(built.scene, built.plan), title);
+    EXPECT_EQ(declash::vesicle_title(built.scene, built.plan.radius, 0), title); // the title `declash vesicle` writes
 }
 
 } // namespace
