@@ -124,15 +124,21 @@ bool measure_conformer(Conformer& c, const std::string& head) {
 
 bool is_hydrogen(const std::string& element) { return element == "H" || element == "D"; }
 
+// The first of a species' conformers with its head toward leaflet l (0 upper, 1 lower), or null.
+const Conformer* first_on_side(const LeafletSpecies& species, int l) {
+    for (const Conformer& c : species.conformers)
+        if ((c.up.z > 0) == (l == 0)) return &c;
+    return nullptr;
+}
+
 // A conformer of species `like` (its atoms, names, records and bonds: `templ`, one of its
 // conformers on the same side) made from `sat`, a conformer of another species that has every
 // heavy atom `like` has, by name (PE from PC): each atom that `sat` has by name sits where it
 // is in `sat`; the others (PE's amine hydrogens) sit as in `templ` about their heavy atom,
 // turned by the frame of that atom and its two nearest heavy atoms. So the lipid fills the
-// space `sat` fills in its patch. Patch heights are measured from `mid` (sat's patch
-// mid-plane). False when `like` has a heavy atom that `sat` lacks, or a missing atom has no
-// frame.
-bool graft_conformer(const Conformer& sat, const Conformer& templ, double mid, const std::string& head, Conformer& out) {
+// space `sat` fills in its patch. Patch heights are measured from sat's patch mid-plane. False
+// when `like` has a heavy atom that `sat` lacks, or a missing atom has no frame.
+bool graft_conformer(const Conformer& sat, const Conformer& templ, const std::string& head, Conformer& out) {
     const PackStructureFile& fs = sat.file;
     const PackStructureFile& ft = templ.file;
     std::map<std::string, uint32_t> in_sat;
@@ -196,6 +202,7 @@ bool graft_conformer(const Conformer& sat, const Conformer& templ, double mid, c
     out.up = sat.up;
     if (!measure_conformer(out, head)) return false;
     const double side = sat.up.z > 0 ? 1.0 : -1.0;
+    const double mid = double(sat.centroid.z) - side * double(sat.height);
     out.patch = true;
     out.height = float(side * (out.centroid.z - mid));
     out.head_above = float(side * (f.z[out.head] - mid));
@@ -419,6 +426,16 @@ public:
         }
     }
 
+    // The request's head atom name (P unless --head).
+    std::string head_name() const { return rq.head_atom.empty() ? "P" : rq.head_atom; }
+
+    // The factor on a patch's x and y that gives its lipids of leaflet l the area per lipid.
+    double tiling_scale(const LeafletSpecies& t, int l) const {
+        size_t mine = 0;
+        for (const Conformer& c : t.conformers) mine += (c.up.z > 0) == (l == 0);
+        return std::sqrt(rq.area_per_lipid / (t.period[0] * t.period[1] / double(std::max<size_t>(mine, 1))));
+    }
+
     // Leaflets tiled from two different patches (POPC over POPE) meet seams: the box is whole
     // tiles of one patch only, and the other is cut at its edges (POPC over POPE with water
     // jammed, docs/bilayer.md). When the second leaflet's tiling species can be grafted onto the
@@ -427,29 +444,21 @@ public:
     // graft_species turns its lipids into the second species, lipid for lipid.
     void borrow_tiling() {
         if (tile_species[0] < 0 || tile_species[1] < 0) return;
-        const std::string head = rq.head_atom.empty() ? "P" : rq.head_atom;
         for (int o : {1, 0}) {
             const int k = 1 - o;
             const LeafletSpecies& from = leaflet_species[k][size_t(tile_species[k])];
             const LeafletSpecies& mine = leaflet_species[o][size_t(tile_species[o])];
             if (from.label == mine.label) return;
-            // A conformer of each on leaflet o's side.
-            const Conformer* sat = nullptr;
-            const Conformer* templ = nullptr;
-            for (const Conformer& c : from.conformers) if (!sat && (c.up.z > 0) == (o == 0)) sat = &c;
-            for (const Conformer& c : mine.conformers) if (!templ && (c.up.z > 0) == (o == 0)) templ = &c;
-            if (!sat || !templ) continue;
-            const double side = o == 0 ? 1.0 : -1.0;
+            const Conformer* sat = first_on_side(from, o);
+            const Conformer* templ = first_on_side(mine, o);
             Conformer probe;
-            if (!graft_conformer(*sat, *templ, double(sat->centroid.z) - side * double(sat->height), head, probe)) continue;
+            if (!sat || !templ || !graft_conformer(*sat, *templ, head_name(), probe)) continue;
             const std::string mine_label = mine.label; // (push_back below moves leaflet o's species)
             LeafletSpecies borrowed = from;
             borrowed.fraction = 0;
             leaflet_species[o].push_back(std::move(borrowed));
             tile_species[o] = int32_t(leaflet_species[o].size() - 1);
-            size_t count = 0;
-            for (const Conformer& c : from.conformers) count += (c.up.z > 0) == (o == 0);
-            tile_scale[o] = std::sqrt(rq.area_per_lipid / (from.period[0] * from.period[1] / double(std::max<size_t>(count, 1))));
+            tile_scale[o] = tiling_scale(from, o);
             notes.push_back(fmt::format("{} leaflet: tiled from the {} patch, as the {} leaflet, its {} lipids grafted onto the tiled ones",
                                         o == 0 ? "upper" : "lower", from.label, k == 0 ? "upper" : "lower", mine_label));
             return;
@@ -462,17 +471,14 @@ public:
     // mixed leaflet needs (random conformers of its own patch jammed: docs/bilayer.md, "Mixed
     // leaflets"). The grafts join the species' conformers, so pose trials may swap them.
     void graft_species() {
-        const std::string head = rq.head_atom.empty() ? "P" : rq.head_atom;
         for (int l = 0; l < 2; ++l) {
             if (tile_species[l] < 0) continue;
             std::vector<LeafletSpecies>& species = leaflet_species[l];
             const uint32_t tile = uint32_t(tile_species[l]);
             for (uint32_t s = 0; s < species.size(); ++s) {
                 if (s == tile || species[s].conformers.empty() || !species[s].conformers[0].patch) continue;
-                int64_t templ = -1; // a conformer of s on this leaflet's side
-                for (size_t c = 0; c < species[s].conformers.size() && templ < 0; ++c)
-                    if ((species[s].conformers[c].up.z > 0) == (l == 0)) templ = int64_t(c);
-                if (templ < 0) continue;
+                const Conformer* templ = first_on_side(species[s], l); // (the grafts join its list after the loop)
+                if (!templ) continue;
                 std::vector<int32_t> graft(species[tile].conformers.size(), -1);
                 std::vector<Conformer> made;
                 const uint32_t first = uint32_t(species[s].conformers.size());
@@ -480,10 +486,8 @@ public:
                 for (size_t k = 0; k < species[tile].conformers.size() && all; ++k) {
                     const Conformer& sat = species[tile].conformers[k];
                     if ((sat.up.z > 0) != (l == 0)) continue;
-                    const double side = l == 0 ? 1.0 : -1.0;
-                    const double mid = double(sat.centroid.z) - side * double(sat.height);
                     Conformer g;
-                    all = graft_conformer(sat, species[s].conformers[size_t(templ)], mid, head, g);
+                    all = graft_conformer(sat, *templ, head_name(), g);
                     graft[k] = int32_t(first + made.size());
                     made.push_back(std::move(g));
                 }
@@ -510,12 +514,7 @@ public:
             for (size_t s = 0; s < species.size(); ++s)
                 if (species[s].period[0] > 0 && (tile_species[l] < 0 || species[s].fraction > species[size_t(tile_species[l])].fraction))
                     tile_species[l] = int32_t(s);
-            if (tile_species[l] >= 0) {
-                const LeafletSpecies& t = species[size_t(tile_species[l])];
-                size_t mine = 0;
-                for (const Conformer& c : t.conformers) mine += (c.up.z > 0) == (l == 0);
-                tile_scale[l] = std::sqrt(rq.area_per_lipid / (t.period[0] * t.period[1] / double(std::max<size_t>(mine, 1))));
-            }
+            if (tile_species[l] >= 0) tile_scale[l] = tiling_scale(species[size_t(tile_species[l])], l);
         }
         borrow_tiling();
         const int l = tile_species[0] >= 0 ? 0 : tile_species[1] >= 0 ? 1 : -1;
