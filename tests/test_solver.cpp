@@ -72,5 +72,33 @@ TEST(Solver, StepProfileCoversEveryStage) {
     for (const StageInfo& s : pipeline_stages) EXPECT_EQ(solver.total_profile()[s.stage], sum[s.stage]) << s.name;
 }
 
+// Small molecules (OverlapForceSettings::small_molecule_atoms) first get a round of pushes: in
+// the first trial round (the second step) none of them tries a pose, so two steps end in the
+// same bits as a run without trials. The same scene with every molecule trying poses (no
+// molecule small) differs there, so the comparison can fail.
+TEST(Solver, SmallMoleculesTryPosesOnlyWherePushesStall) {
+    auto two_steps = [](uint32_t small_atoms, uint32_t trial_interval) {
+        Scene scene = periodic_region_scene(5); // molecules of 2 to 5 atoms
+        SolverSettings s;
+        s.overlap.small_molecule_atoms = small_atoms;
+        s.overlap.trial_interval = trial_interval;
+        Solver solver(scene, s);
+        solver.step();
+        solver.step();
+        solver.sync_scene(); // the solver moves the scene's molecules
+        std::vector<float> poses;
+        for (const Molecule& m : scene.molecules)
+            poses.insert(poses.end(), {m.position.x, m.position.y, m.position.z, m.orientation.w,
+                                       m.orientation.x, m.orientation.y, m.orientation.z});
+        return poses;
+    };
+    const std::vector<float> no_trials = two_steps(16, 0);
+    const std::vector<float> small = two_steps(16, 2);
+    const std::vector<float> everyone = two_steps(0, 2);
+    ASSERT_EQ(no_trials.size(), small.size());
+    EXPECT_EQ(std::memcmp(no_trials.data(), small.data(), small.size() * sizeof(float)), 0);
+    EXPECT_NE(std::memcmp(no_trials.data(), everyone.data(), everyone.size() * sizeof(float)), 0);
+}
+
 } // namespace
 } // namespace declash::test

@@ -96,6 +96,8 @@ std::string preset_to_json(const SolverSettings& s) {
                     {"trial_interval", s.overlap.trial_interval},
                     {"trials", s.overlap.trials},
                     {"trial_stall_ratio", tidy(s.overlap.trial_stall_ratio)},
+                    {"small_molecule_atoms", s.overlap.small_molecule_atoms},
+                    {"small_trial_stall_ratio", tidy(s.overlap.small_trial_stall_ratio)},
                     {"jam_iterations", s.overlap.jam_iterations},
                     {"jam_shift", tidy(s.overlap.jam_shift)}};
     j["radii"] = {{"mode", to_string(s.radii.mode)},
@@ -144,7 +146,8 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
             read_field(t, "k_spring_torque", s.thesis.k_spring_torque, "thesis.");
         }
         if (const json* p = section(j, "overlap", {"translation_gain", "rotation_gain", "max_step", "skin", "centre_push",
-                                                   "spring_rate", "spring_angle_rate", "trial_interval", "trials", "trial_stall_ratio", "jam_iterations", "jam_shift"})) {
+                                                   "spring_rate", "spring_angle_rate", "trial_interval", "trials", "trial_stall_ratio", "small_molecule_atoms",
+                                                   "small_trial_stall_ratio", "jam_iterations", "jam_shift"})) {
             const json& o = *p;
             read_field(o, "translation_gain", s.overlap.translation_gain, "overlap.");
             read_field(o, "rotation_gain", s.overlap.rotation_gain, "overlap.");
@@ -155,6 +158,8 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
             read_field(o, "spring_angle_rate", s.overlap.spring_angle_rate, "overlap.");
             read_field(o, "trial_interval", s.overlap.trial_interval, "overlap.");
             read_field(o, "trial_stall_ratio", s.overlap.trial_stall_ratio, "overlap.");
+            read_field(o, "small_molecule_atoms", s.overlap.small_molecule_atoms, "overlap.");
+            read_field(o, "small_trial_stall_ratio", s.overlap.small_trial_stall_ratio, "overlap.");
             read_field(o, "jam_iterations", s.overlap.jam_iterations, "overlap.");
             read_field(o, "jam_shift", s.overlap.jam_shift, "overlap.");
             read_field(o, "trials", s.overlap.trials, "overlap.");

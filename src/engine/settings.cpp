@@ -56,6 +56,8 @@ void validate(const SolverSettings& s) {
     check_range("overlap.trial_interval", s.overlap.trial_interval, 0, 1e6);
     check_range("overlap.trials", s.overlap.trials, 1, 64);
     check_range("overlap.trial_stall_ratio", s.overlap.trial_stall_ratio, 0.0, 1.0);
+    check_range("overlap.small_molecule_atoms", s.overlap.small_molecule_atoms, 0, 1e6);
+    check_range("overlap.small_trial_stall_ratio", s.overlap.small_trial_stall_ratio, 0.0, 1.0);
     check_range("overlap.jam_iterations", s.overlap.jam_iterations, 0, 1e6);
     check_range("overlap.jam_shift", s.overlap.jam_shift, 0.0, 100.0);
     check_range("overlap.spring_angle_rate", s.overlap.spring_angle_rate, 0.0, 1.0);

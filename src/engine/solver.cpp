@@ -956,6 +956,8 @@ void Solver::try_new_poses(Simd simd) {
     const float max_tilt = glm::radians(settings_.leeway_angle) * 0.5f;
     bool retyped = false; // some molecule changed its type (radii to update)
     const double stall_ratio = settings_.overlap.trial_stall_ratio;
+    const double small_stall_ratio = settings_.overlap.small_trial_stall_ratio;
+    const uint32_t small_atoms = settings_.overlap.small_molecule_atoms;
     const uint32_t jam = settings_.overlap.jam_iterations;
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 16) reduction(|| : retyped)
     for (int64_t mi = 0; mi < molecules; ++mi) {
@@ -965,8 +967,10 @@ void Solver::try_new_poses(Simd simd) {
             continue;
         }
         // Pushes still working (the overlap fell enough since the last round): no trials yet.
+        // Small molecules have a ratio of their own (OverlapForceSettings::small_molecule_atoms).
         const double overlap_now = molecule_contacts_[m].overlap2;
-        const bool stalled = stall_ratio <= 0.0 || overlap_now >= stall_ratio * trial_overlap_[m];
+        const double ratio = first_atom_[m + 1] - first_atom_[m] <= small_atoms ? small_stall_ratio : stall_ratio;
+        const bool stalled = ratio <= 0.0 || overlap_now >= ratio * trial_overlap_[m];
         trial_overlap_[m] = overlap_now;
         if (!stalled) continue;
         Molecule& mol = scene_.molecules[m];

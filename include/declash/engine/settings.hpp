@@ -51,6 +51,16 @@ struct OverlapForceSettings {
     // that just started to collide first gets a round of pushes). [0, 1]; 0 = every colliding
     // molecule in every round.
     float trial_stall_ratio = 0.0f;
+    // Small molecules (at most small_molecule_atoms atoms: water, ions, urea) are freed by pushes,
+    // and most of them collide only in the first few iterations, where their trials had cost
+    // 60 % of a water box's solve. So they try poses only where pushes stall, by
+    // small_trial_stall_ratio in the sense of trial_stall_ratio (a small molecule that just
+    // started to collide first gets a round of pushes); a stalled one, such as an ion caught
+    // between two fixed ones, still gets its trials and jumps. Measured (docs/benchmarks.md,
+    // "Pose trials for small molecules"): the 1M-water box's solve 4.8 -> 3.7 s, the 1M-atom
+    // solvated protein's 2.2 -> 1.3 s. Lipids never count as small: their trials cannot wait.
+    uint32_t small_molecule_atoms = 16;  // atoms; 0 = no molecule is small
+    float small_trial_stall_ratio = 0.5f; // [0, 1]; 0 = small molecules try poses like the others
     // Jams: a molecule that has collided for jam_iterations steps in a row is jammed (counted in
     // StepStatus and the reports; 0 = no jams). With jam_shift > 0, half of a jammed molecule's
     // pose trials are relocations when its type has conformers: the conformer trial around a
