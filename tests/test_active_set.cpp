@@ -152,17 +152,27 @@ TEST(ActiveSet, VesicleContactsEqualAFullPassEveryIteration) {
     }
 }
 
+// Rebuilds come from the fraction (0.6) or from the surplus rule (active_set_rebuild_ratio);
+// with neither (fraction 1, ratio 0) the active set is kept all along.
 TEST(ActiveSet, PeriodicBoxWithRegionsAndFixedMoleculesEqualsAFullPassEveryIteration) {
     for (float fraction : {1.0f, 0.6f}) {
-        for (RadiusMode radii : {RadiusMode::uniform, RadiusMode::vdw}) {
-            SolverSettings s;
-            s.active_set_fraction = fraction;
-            s.radii.mode = radii;
-            s.threads = 2;
-            s.radii.tolerance = 1.0f; // room for them all with van der Waals radii too
-            const RunCounts n = run_and_compare(periodic_region_scene(3), s, 120, 1);
-            EXPECT_GT(n.active_steps, 10) << "fraction " << fraction;
-            if (fraction < 1.0f) { EXPECT_GT(n.rebuilds, 0) << "fraction " << fraction; }
+        for (float ratio : {0.0f, 0.5f}) {
+            for (RadiusMode radii : {RadiusMode::uniform, RadiusMode::vdw}) {
+                SolverSettings s;
+                s.active_set_fraction = fraction;
+                s.active_set_rebuild_ratio = ratio;
+                s.radii.mode = radii;
+                s.threads = 2;
+                s.radii.tolerance = 1.0f; // room for them all with van der Waals radii too
+                const RunCounts n = run_and_compare(periodic_region_scene(3), s, 120, 1);
+                const std::string run = "fraction " + std::to_string(fraction) + " ratio " + std::to_string(ratio);
+                EXPECT_GT(n.active_steps, 10) << run;
+                if (fraction < 1.0f || ratio > 0.0f) {
+                    EXPECT_GT(n.rebuilds, 0) << run;
+                } else {
+                    EXPECT_EQ(n.rebuilds, 0) << run;
+                }
+            }
         }
     }
 }
@@ -208,18 +218,24 @@ std::vector<float> pose_bits(const Scene& scene) {
 // bit for bit, at every step, in open space and in a periodic box with regions.
 // With compared_sparse >= 0 the compared runs use that sparse_cells_per_atom (0: the sparse cell
 // starts in every grid) and the full run the dense layout.
+// Each compared run is (active_set_fraction, active_set_rebuild_ratio).
+struct ActiveSetRun {
+    float fraction;
+    float rebuild_ratio;
+};
 void expect_active_set_runs_equal_full_runs(const Scene& start, SolverSettings s, int steps,
-                                            std::initializer_list<float> fractions,
+                                            std::initializer_list<ActiveSetRun> runs,
                                             float compared_sparse = -1.0f) {
     s.active_set_fraction = 0.0f; // the full pipeline every step
     if (compared_sparse >= 0.0f) s.sparse_cells_per_atom = 1e9f;
     Scene full_scene = start;
     Solver full(full_scene, s);
     if (compared_sparse >= 0.0f) s.sparse_cells_per_atom = compared_sparse;
-    std::vector<Scene> scenes(fractions.size(), start); // sized once: the solvers hold references
+    std::vector<Scene> scenes(runs.size(), start); // sized once: the solvers hold references
     std::vector<std::unique_ptr<Solver>> solvers;
-    for (float f : fractions) {
-        s.active_set_fraction = f;
+    for (const ActiveSetRun& run : runs) {
+        s.active_set_fraction = run.fraction;
+        s.active_set_rebuild_ratio = run.rebuild_ratio;
         solvers.push_back(std::make_unique<Solver>(scenes[solvers.size()], s));
     }
     std::vector<int> active(solvers.size(), 0);
@@ -248,7 +264,7 @@ void expect_active_set_runs_equal_full_runs(const Scene& start, SolverSettings s
         if (want.resting) break;
     }
     for (size_t r = 0; r < solvers.size(); ++r)
-        if (fractions.begin()[r] > 0.0f) { EXPECT_GT(active[r], 10) << "run " << r; }
+        if (runs.begin()[r].fraction > 0.0f) { EXPECT_GT(active[r], 10) << "run " << r; }
 }
 
 TEST(ActiveSet, VesicleRunsEqualFullRunsBitForBit) {
@@ -257,7 +273,7 @@ TEST(ActiveSet, VesicleRunsEqualFullRunsBitForBit) {
         SolverSettings s;
         s.radii.mode = radii;
         s.threads = 2;
-        expect_active_set_runs_equal_full_runs(small_vesicle(300, 65, 5), s, 60, {1.0f, 0.3f});
+        expect_active_set_runs_equal_full_runs(small_vesicle(300, 65, 5), s, 60, {{1.0f, 0.0f}, {0.3f, 0.0f}, {1.0f, 0.5f}});
     }
 }
 
@@ -267,7 +283,7 @@ TEST(ActiveSet, PeriodicRunsWithRegionsEqualFullRunsBitForBit) {
         s.radii.mode = radii;
         s.threads = 2;
         s.radii.tolerance = 1.0f;
-        expect_active_set_runs_equal_full_runs(periodic_region_scene(3), s, 120, {1.0f, 0.6f});
+        expect_active_set_runs_equal_full_runs(periodic_region_scene(3), s, 120, {{1.0f, 0.0f}, {0.6f, 0.0f}, {1.0f, 0.5f}});
     }
 }
 
@@ -277,9 +293,9 @@ TEST(ActiveSet, SparseCellStartsGiveTheSameRunsBitForBit) {
     DECLASH_REQUIRE_POPC();
     SolverSettings s;
     s.threads = 2;
-    expect_active_set_runs_equal_full_runs(small_vesicle(300, 65, 5), s, 60, {0.0f, 1.0f, 0.3f}, 0.0f);
+    expect_active_set_runs_equal_full_runs(small_vesicle(300, 65, 5), s, 60, {{0.0f, 0.0f}, {1.0f, 0.0f}, {0.3f, 0.5f}}, 0.0f);
     s.radii.tolerance = 1.0f;
-    expect_active_set_runs_equal_full_runs(periodic_region_scene(3), s, 120, {0.0f, 1.0f, 0.6f}, 0.0f);
+    expect_active_set_runs_equal_full_runs(periodic_region_scene(3), s, 120, {{0.0f, 0.0f}, {1.0f, 0.0f}, {0.6f, 0.5f}}, 0.0f);
 }
 
 TEST(ActiveSet, RemovedGridAtomsAreNeverFound) {

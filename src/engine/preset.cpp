@@ -81,6 +81,7 @@ std::string preset_to_json(const SolverSettings& s) {
     j["seed"] = s.seed;
     j["threads"] = s.threads;
     j["active_set_fraction"] = tidy(s.active_set_fraction);
+    j["active_set_rebuild_ratio"] = tidy(s.active_set_rebuild_ratio);
     j["sparse_cells_per_atom"] = tidy(s.sparse_cells_per_atom);
     j["thesis"] = {{"k_force", tidy(s.thesis.k_force)},
                    {"k_torque", tidy(s.thesis.k_torque)},
@@ -118,7 +119,7 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
     SolverSettings s = base;
     try {
         reject_unknown(j, {"format", "version", "force_model", "contact_distance", "cell_size",
-                           "leeway_position", "leeway_angle", "max_iterations", "seed", "threads", "active_set_fraction", "sparse_cells_per_atom",
+                           "leeway_position", "leeway_angle", "max_iterations", "seed", "threads", "active_set_fraction", "active_set_rebuild_ratio", "sparse_cells_per_atom",
                            "thesis", "overlap", "radii", "anchor"}, "");
         if (j.contains("format") && j["format"] != format_name)
             fail("\"format\" must be \"" + std::string(format_name) + "\"");
@@ -137,6 +138,7 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
         read_field(j, "seed", s.seed, "");
         read_field(j, "threads", s.threads, "");
         read_field(j, "active_set_fraction", s.active_set_fraction, "");
+        read_field(j, "active_set_rebuild_ratio", s.active_set_rebuild_ratio, "");
         read_field(j, "sparse_cells_per_atom", s.sparse_cells_per_atom, "");
         if (const json* p = section(j, "thesis", {"k_force", "k_torque", "k_spring", "k_spring_torque"})) {
             const json& t = *p;

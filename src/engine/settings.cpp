@@ -42,6 +42,7 @@ void validate(const SolverSettings& s) {
     check_range("max_iterations", s.max_iterations, 0, 1e8);
     check_range("threads", s.threads, 0, 1024);
     check_range("active_set_fraction", s.active_set_fraction, 0.0, 1.0);
+    check_range("active_set_rebuild_ratio", s.active_set_rebuild_ratio, 0.0, 1e6);
     check_range("sparse_cells_per_atom", s.sparse_cells_per_atom, 0.0, 1e9);
     check_range("thesis.k_force", s.thesis.k_force, 0.0, 10.0);
     check_range("thesis.k_torque", s.thesis.k_torque, 0.0, 0.01);

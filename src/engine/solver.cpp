@@ -14,8 +14,10 @@
 // only their atoms, at their current positions, into active_grid_, a grid of its own sized to
 // them; contacts and pose trials search both (contacts_active_set). The active set only grows
 // until the whole grid is rebuilt, which happens when its atoms pass
-// settings.active_set_fraction of all atoms, after the scene was changed from outside, or when
-// the search distance outgrew the resting grid's cells (choose_active_set). Stages of an
+// settings.active_set_fraction of all atoms, when the atoms it bins beyond those that still move
+// have added up to settings.active_set_rebuild_ratio times all atoms (active_surplus_), after
+// the scene was changed from outside, or when the search distance outgrew the resting grid's
+// cells (choose_active_set). Stages of an
 // active-set step: cell_assign (choose, take the newly moved out of grid_, size active_grid_)
 // -> transform (the active molecules' atoms only, into the atom-order positions and
 // active_grid_'s input) -> cell_count, prefix_sum, scatter of active_grid_ -> contacts (both
@@ -475,16 +477,23 @@ bool Solver::choose_active_set() {
         !(search_distance_ <= grid_.cell_size))
         return false;
     const double limit = double(settings_.active_set_fraction) * double(body_.size());
-    uint64_t atoms = active_atom_.size();
-    for (size_t m = 0; m < scene_.molecules.size(); ++m)
-        if (moved_[m] && !active_[m]) {
+    uint64_t atoms = active_atom_.size(), moved_atoms = 0;
+    for (size_t m = 0; m < scene_.molecules.size(); ++m) {
+        if (!moved_[m]) continue;
+        moved_atoms += first_atom_[m + 1] - first_atom_[m];
+        if (!active_[m]) {
             newly_active_.push_back(uint32_t(m));
             atoms += first_atom_[m + 1] - first_atom_[m];
         }
-    if (double(atoms) > limit) {
+    }
+    // The surplus of this step: the atoms it would bin that a rebuilt set would not hold.
+    const double surplus = active_surplus_ + double(atoms - moved_atoms);
+    const double rebuild_ratio = settings_.active_set_rebuild_ratio;
+    if (double(atoms) > limit || (rebuild_ratio > 0.0f && surplus > rebuild_ratio * double(body_.size()))) {
         newly_active_.clear();
         return false;
     }
+    active_surplus_ = surplus;
     return true;
 }
 
@@ -511,6 +520,7 @@ void Solver::activate_moved() {
 
 // Before a full rebuild: every molecule rests again.
 void Solver::clear_active_set() {
+    active_surplus_ = 0.0;
     for (const uint32_t m : active_molecules_) active_[m] = 0;
     active_molecules_.clear();
     active_first_.clear();
@@ -562,9 +572,10 @@ void Solver::sync_world() const {
         world_stale_ = false;
         return;
     }
-    for (size_t a = 0; a < n; ++a) {
-        const uint32_t s = grid_.atom_slot[a];
-        x_[a] = grid_.x[s]; y_[a] = grid_.y[s]; z_[a] = grid_.z[s];
+#pragma omp parallel for num_threads(threads_) schedule(static)
+    for (int64_t a = 0; a < int64_t(n); ++a) {
+        const uint32_t s = grid_.atom_slot[size_t(a)];
+        x_[size_t(a)] = grid_.x[s]; y_[size_t(a)] = grid_.y[s]; z_[size_t(a)] = grid_.z[s];
     }
     world_stale_ = false;
 }

@@ -119,6 +119,14 @@ struct SolverSettings {
     // atoms; past it the whole grid is rebuilt. [0, 1]; 0 = rebuild every step (the full
     // pipeline). The contacts found are the same either way (tests/test_active_set.cpp).
     float active_set_fraction = 0.1f;
+    // An active set only grows (a molecule that moved once stays in it), so late in a run it
+    // holds mostly molecules that rest again, and every step bins them all. So the grid is also
+    // rebuilt once the surplus, the atoms each step binned beyond those that had moved in the
+    // step before (all a rebuilt set would hold), summed over the steps since the last rebuild,
+    // passes this many times all the atoms: that binning has then cost about what a rebuild
+    // does (ski rental). Chosen by measuring 0, 0.5, 1 and 2 on the default vesicle
+    // (docs/benchmarks.md, "The rebuild rule"). [0, 1e6]; 0 = only active_set_fraction rebuilds.
+    float active_set_rebuild_ratio = 0.5f;
     // The grid keeps its cell starts sparse (only blocks of cells that hold atoms; cell_grid.hpp)
     // when it has more than this many cells per atom: a hollow scene, such as a vesicle's shell,
     // whose bounding box is mostly empty. Results are the same either way, only memory and

@@ -207,6 +207,7 @@ private:
     // last built, in the order they joined; their grid_ entries are removed and their atoms
     // are binned each step into active_grid_ (input element e is atom active_atom_[e]).
     bool active_step_ = false;              // this step searches grid_ + active_grid_
+    double active_surplus_ = 0.0;           // atoms binned since the rebuild beyond those that moved (see settings)
     std::vector<uint8_t> active_;           // per molecule: in the active set
     std::vector<uint32_t> active_molecules_, newly_active_;
     std::vector<uint32_t> active_first_;    // per active molecule + 1: its first input element
