@@ -3,6 +3,7 @@
 // passes, full and active-set, pose trials), the clash check and the fixed-radius pairs, and
 // every byte of the results must equal the scalar path's. Paths the CPU cannot run are skipped
 // with a message naming them; scalar against the best path always runs.
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -154,6 +155,41 @@ TEST(Simd, EveryPathGivesTheSameBitsInAPeriodicBox) {
     s.radii.mode = RadiusMode::vdw;
     s.radii.tolerance = 1.0f;
     expect_paths_equal(periodic_region_scene(3), s, 60, 0, "periodic box with regions");
+    s.radii.mode = RadiusMode::uniform; // the trials' in-register overlap sums (overlap_near)
+    expect_paths_equal(periodic_region_scene(4), s, 60, 0, "periodic box with regions, uniform radius");
+}
+
+// The pose trials' overlap sum (overlap_near) against the brute force over every atom, with the
+// same float formula, for points inside, at the edge of and outside an open grid, on every path,
+// with some atoms taken out of the grid (grid_remove_atom: NaN coordinates) and a skipped body.
+TEST(Simd, TrialOverlapSumsEqualTheBruteForceOnEveryPath) {
+    const float c = 2.0f;
+    const Points p = random_points(3000, 0.0f, 24.0f, 11, 3);
+    CellGrid g;
+    build_cell_grid(g, p.x.data(), p.y.data(), p.z.data(), p.body.data(), p.size(), c, 1);
+    for (uint32_t a = 0; a < p.size(); a += 37) grid_remove_atom(g, a);
+    auto removed = [](size_t a) { return a % 37 == 0; };
+    const Points q = random_points(400, -3.0f, 27.0f, 12);
+    size_t with_hits = 0;
+    for (size_t i = 0; i < q.size(); ++i) {
+        const uint32_t skip = uint32_t(i % 1000);
+        int64_t want = 0;
+        for (size_t a = 0; a < p.size(); ++a) {
+            if (removed(a) || p.body[a] == skip) continue;
+            const float dx = q.x[i] - p.x[a], dy = q.y[i] - p.y[a], dz = q.z[i] - p.z[a];
+            const float d2 = (dx * dx + dy * dy) + dz * dz;
+            if (!(d2 < c * c)) continue;
+            const float gap = c - std::sqrt(d2);
+            want += int64_t(gap * gap * 0x1p32f);
+        }
+        with_hits += want > 0;
+        for (SimdPath path : runnable_paths())
+            with_simd_path(path, [&](auto tag) {
+                EXPECT_EQ(overlap_near(tag, g, q.x[i], q.y[i], q.z[i], c, skip), want)
+                    << "point " << i << " path " << to_string(path);
+            });
+    }
+    EXPECT_GT(with_hits, 100u);
 }
 
 TEST(Simd, NamesAndSelection) {

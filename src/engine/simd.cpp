@@ -28,7 +28,8 @@ bool cpu_supports(SimdPath path) {
     __builtin_cpu_init();
     switch (path) {
     case SimdPath::avx512:
-        return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("bmi2");
+        return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+               __builtin_cpu_supports("bmi2");
     case SimdPath::avx2: return __builtin_cpu_supports("avx2");
     case SimdPath::scalar: return true;
     }

@@ -908,20 +908,23 @@ double Solver::pose_overlap(Simd simd, uint32_t m, uint32_t type, const Quat& q,
         const uint32_t k = trial_order_[i];
         const int64_t before = overlap_fixed;
         const Vec3 w = world_point(r, position, Vec3(body_x_[k], body_y_[k], body_z_[k]));
-        // The pair's contact distance (per-element radii: max(r_k + r_j - tolerance, floor)).
-        auto add = [&](uint32_t atom_j, float d2) {
-            const float t = radii ? std::max(body_radius_[k] + radius_[atom_j] - settings_.radii.tolerance, settings_.radii.floor) : c;
-            const float gap = t - std::sqrt(d2);
-            if (radii && !(gap > 0.0f)) return;
-            overlap_fixed += int64_t(gap * gap * 0x1p32f); // gap <= the contact distance (<= 20 Å)
-        };
-        for_each_atom_near(simd, grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
-            add(grid_.sorted_atom[j], d2);
-        });
-        if (active_step_)
-            for_each_atom_near(simd, active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
-                add(active_atom_[active_grid_.sorted_atom[j]], d2);
+        if (!radii) { // one contact distance: the sum over the hits in the kernel's registers
+            overlap_fixed += overlap_near(simd, grid_, w.x, w.y, w.z, c, m);
+            if (active_step_) overlap_fixed += overlap_near(simd, active_grid_, w.x, w.y, w.z, c, m);
+        } else { // the pair's contact distance: max(r_k + r_j - tolerance, floor)
+            auto add = [&](uint32_t atom_j, float d2) {
+                const float t = std::max(body_radius_[k] + radius_[atom_j] - settings_.radii.tolerance, settings_.radii.floor);
+                const float gap = t - std::sqrt(d2);
+                if (gap > 0.0f) overlap_fixed += int64_t(gap * gap * 0x1p32f); // gap <= 20 Å
+            };
+            for_each_atom_near(simd, grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+                add(grid_.sorted_atom[j], d2);
             });
+            if (active_step_)
+                for_each_atom_near(simd, active_grid_, w.x, w.y, w.z, c, m, [&](uint32_t j, float, float, float, float d2) {
+                    add(active_atom_[active_grid_.sorted_atom[j]], d2);
+                });
+        }
         if (count && overlap_fixed > before) std::atomic_ref<uint32_t>(trial_hits_[k]).fetch_add(1, std::memory_order_relaxed);
         energy = constraint_energy + double(overlap_fixed) * 0x1p-32;
         if (energy >= bound) break;

@@ -425,6 +425,43 @@ __attribute__((target("avx512f,bmi2"))) inline void scan_rows_avx512(const RowRa
         }
     }
 }
+
+// The pose trials' sum (uniform contact distance c, r2 = c * c): the fixed-point squared gaps
+// int64(gap * gap * 2^32), gap = c - sqrt(d2), of the hits of a scan, summed in the vector
+// registers, with no branch per hit. Each lane rounds exactly as the scalar formula does (IEEE
+// sqrt, mul, sub; the scaling by 2^32 is exact), and the sum is of integers, so it equals the
+// scalar path's sum of the same hits bit for bit (tests/test_simd.cpp).
+__attribute__((target("avx512f,avx512dq,bmi2"))) inline int64_t overlap_rows_avx512(const RowRanges& rows,
+                                                                                    const RowQuery& q,
+                                                                                    float c) {
+    const __m512 vx = _mm512_set1_ps(q.px), vy = _mm512_set1_ps(q.py), vz = _mm512_set1_ps(q.pz);
+    const __m512 vr2 = _mm512_set1_ps(q.r2), vc = _mm512_set1_ps(c), vscale = _mm512_set1_ps(0x1p32f);
+    const __m512i vskip = _mm512_set1_epi32(int(q.skip_body));
+    __m512i sum = _mm512_setzero_si512();
+    for (int r = 0; r < 4; ++r) {
+        const uint32_t end = rows.end[r];
+        for (uint32_t j = rows.begin[r];; j += 16) {
+            const uint32_t left = end - j;
+            const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
+            const __mmask16 other = _mm512_mask_cmpneq_epi32_mask(
+                load, _mm512_maskz_loadu_epi32(load, q.body + j), vskip);
+            const __m512 ddx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(other, q.x + j));
+            const __m512 ddy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(other, q.y + j));
+            const __m512 ddz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(other, q.z + j));
+            const __m512 d2 = _mm512_add_ps(
+                _mm512_add_ps(_mm512_mul_ps(ddx, ddx), _mm512_mul_ps(ddy, ddy)),
+                _mm512_mul_ps(ddz, ddz));
+            const __mmask16 hit = _mm512_mask_cmp_ps_mask(other, d2, vr2, _CMP_LT_OQ);
+            const __m512 gap = _mm512_sub_ps(vc, _mm512_sqrt_ps(d2));
+            const __m512 term = _mm512_mul_ps(_mm512_mul_ps(gap, gap), vscale);
+            sum = _mm512_add_epi64(sum, _mm512_maskz_cvttps_epi64(__mmask8(hit), _mm512_castps512_ps256(term)));
+            sum = _mm512_add_epi64(sum, _mm512_maskz_cvttps_epi64(__mmask8(hit >> 8),
+                                                                  _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(term), 1))));
+            if (left <= 16) break;
+        }
+    }
+    return _mm512_reduce_add_epi64(sum);
+}
 #endif
 
 } // namespace grid_rows
@@ -491,6 +528,28 @@ template <class Visit>
 inline void for_each_atom_near(const CellGrid& g, float px, float py, float pz, float radius,
                                uint32_t skip_body, Visit&& visit) {
     for_each_atom_near(SimdTag<SimdPath::scalar>{}, g, px, py, pz, radius, skip_body, visit);
+}
+
+// The sum over the atoms of bodies other than skip_body within c (<= g.cell_size) of a point
+// (placed as for_each_atom_near places it) of int64(gap * gap * 2^32), gap = c - distance: the
+// pose trials' overlap with one contact distance for every pair. Every path gives the same
+// integer: AVX-512 sums in vector registers, the others visit the hits.
+template <SimdPath P>
+inline int64_t overlap_near(SimdTag<P> tag, const CellGrid& g, float px, float py, float pz,
+                            float c, uint32_t skip_body) {
+    if (g.periodic) g.wrap(px, py, pz);
+#if defined(__x86_64__)
+    if constexpr (P == SimdPath::avx512) {
+        return grid_rows::overlap_rows_avx512(grid_rows::rows_around(g, px, py, pz),
+                                              grid_rows::row_query(g, px, py, pz, c * c, skip_body), c);
+    }
+#endif
+    int64_t sum = 0;
+    for_each_in_rows(tag, g, px, py, pz, c * c, skip_body, [&](uint32_t, float, float, float, float d2) {
+        const float gap = c - std::sqrt(d2);
+        sum += int64_t(gap * gap * 0x1p32f);
+    });
+    return sum;
 }
 
 } // namespace declash

@@ -23,8 +23,8 @@ enum class SimdPath : uint8_t { scalar, avx2, avx512 };
 const char* to_string(SimdPath path);
 // The path named `name`, or nullopt for any other text.
 std::optional<SimdPath> parse_simd_path(std::string_view name);
-// Whether this CPU (and its OS) can run the path: scalar always; avx2: AVX2; avx512: AVX-512F
-// and BMI2 (the kernel's tail mask).
+// Whether this CPU (and its OS) can run the path: scalar always; avx2: AVX2; avx512: AVX-512F,
+// AVX-512DQ (the pose trials' float -> int64 conversion) and BMI2 (the kernel's tail mask).
 bool cpu_supports(SimdPath path);
 // The best path this CPU supports.
 SimdPath best_simd_path();
