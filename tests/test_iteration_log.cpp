@@ -79,5 +79,36 @@ TEST(IterationLog, RunToRestEndsWithTheRestingStep) {
     EXPECT_EQ(log.json().size(), run.iterations + 1);
 }
 
+// quiet_steps: only the steps with at most 1 % of the molecules colliding count, split by
+// whether the step binned every atom (full) or fewer (active set); the final entry never counts.
+TEST(IterationLog, QuietStepsSplitFullAndActiveSetStepsByTheirMedians) {
+    const uint64_t atoms = 5000, molecules = 1000; // 1 %: at most 10 colliding
+    auto step = [&](uint32_t colliding, uint64_t active_atoms) {
+        StepStatus s;
+        s.colliding_molecules = colliding;
+        s.active_atoms = active_atoms;
+        return s;
+    };
+    IterationLog log;
+    log.record(step(500, atoms), 40.0);  // not quiet
+    log.record(step(11, atoms), 30.0);   // not quiet (1.1 %)
+    log.record(step(10, atoms), 9.0);    // quiet, full
+    log.record(step(8, 600), 1.0);       // quiet, active set
+    log.record(step(5, atoms), 11.0);    // quiet, full
+    log.record(step(3, 700), 3.0);       // quiet, active set
+    log.record(step(2, 800), 2.0);       // quiet, active set
+    log.record(step(0, 800), 99.0);      // quiet, active set (nothing collides, something still out of place)
+    log.record(StepStatus{.iteration = 8, .resting = true}, 50.0); // the final entry: never counted
+    const IterationLog::QuietSteps q = log.quiet_steps(atoms, molecules);
+    EXPECT_EQ(q.full_steps, 2u);
+    EXPECT_DOUBLE_EQ(q.full_median_ms, 10.0); // (9 + 11) / 2
+    EXPECT_EQ(q.active_set_steps, 4u);        // 1, 3, 2 and the zero-colliding moving step
+    EXPECT_DOUBLE_EQ(q.active_set_median_ms, 2.5); // median of 1, 2, 3, 99
+    const nlohmann::json j = IterationLog::quiet_json(q);
+    EXPECT_EQ(j["full_steps"], 2);
+    EXPECT_EQ(j["active_set_median_ms"], 2.5);
+    EXPECT_EQ(IterationLog{}.quiet_steps(atoms, molecules).full_steps, 0u);
+}
+
 } // namespace
 } // namespace declash::test

@@ -150,9 +150,18 @@ int run_vesicle(VesicleOptions& o) {
                    check.has_min_distance ? fmt::format("{:.3f} Å", check.min_distance)
                                           : std::string("> 3 Å"),
                    result.final_status.out_of_place);
-        if (o.profile)
+        if (o.profile) {
             fmt::print(stderr, "mean stage times per iteration:\n{}",
                        profile_table(result.total, divisor));
+            const IterationLog::QuietSteps& q = run.quiet_steps;
+            fmt::print(stderr, "steps with at most 1 % of the molecules colliding: {} active-set steps, median {:.3f} ms; "
+                               "{} full steps, median {:.3f} ms{}\n",
+                       q.active_set_steps, q.active_set_median_ms, q.full_steps, q.full_median_ms,
+                       q.active_set_steps > 0 && q.full_steps > 0
+                           ? fmt::format(" (an active-set step costs {:.1f} % of a full one)",
+                                         100.0 * q.active_set_median_ms / q.full_median_ms)
+                           : std::string());
+        }
         fmt::print(stderr, "wrote {}{} ({:.1f} s in all)\n", o.output,
                    o.report.empty() ? "" : " and " + o.report, elapsed());
     }
@@ -225,7 +234,7 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     app->add_flag("--overwrite", o->overwrite, "Replace existing output files");
     app->add_flag("--force", o->force, "Build even when the lipids do not fit the shells, or the run needs more memory than the machine has");
     app->add_flag("-q,--quiet", o->quiet, "No progress or summary on stderr");
-    app->add_flag("--profile", o->profile, "Print the mean time of each stage per iteration");
+    app->add_flag("--profile", o->profile, "Print the mean time of each stage per iteration, and what a quiet step (at most 1 % of the molecules colliding) costs on the active set against a full step");
     app->add_flag("--plan-only", o->plan_only,
                   "Print the vesicle plan (and write --save-preset), build nothing");
     return {app, [o] { return run_vesicle(*o); }};

@@ -1,6 +1,7 @@
 // The reports' iteration_log (runs/iteration_log.hpp).
 #include "declash/runs/iteration_log.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -43,6 +44,34 @@ nlohmann::json IterationLog::json() const {
     for (const Entry& e : steps_) add(e);
     if (has_final_) add(final_);
     return out;
+}
+
+IterationLog::QuietSteps IterationLog::quiet_steps(uint64_t atoms, uint64_t molecules) const {
+    std::vector<float> full, active;
+    for (const Entry& e : steps_) {
+        if (double(e.colliding) > 0.01 * double(molecules)) continue;
+        (e.active_atoms == atoms ? full : active).push_back(e.ms);
+    }
+    auto median = [](std::vector<float>& v) {
+        if (v.empty()) return 0.0;
+        std::sort(v.begin(), v.end());
+        const size_t n = v.size();
+        return n % 2 ? double(v[n / 2]) : 0.5 * (double(v[n / 2 - 1]) + double(v[n / 2]));
+    };
+    QuietSteps q;
+    q.full_steps = uint32_t(full.size());
+    q.active_set_steps = uint32_t(active.size());
+    q.full_median_ms = median(full);
+    q.active_set_median_ms = median(active);
+    return q;
+}
+
+nlohmann::json IterationLog::quiet_json(const QuietSteps& q) {
+    auto ms = [](double v) { return std::round(v * 1000.0) / 1000.0; };
+    return {{"full_steps", q.full_steps},
+            {"full_median_ms", ms(q.full_median_ms)},
+            {"active_set_steps", q.active_set_steps},
+            {"active_set_median_ms", ms(q.active_set_median_ms)}};
 }
 
 } // namespace declash

@@ -120,6 +120,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     if (started) started(scene, solver);
     out.result = run_until_rest(solver, out.iteration_log.recorder(solver, progress));
     out.iteration_log.finish(solver, out.result);
+    out.quiet_steps = out.iteration_log.quiet_steps(scene.atom_count(), scene.molecules.size()); // before the water
     const RunResult& result = out.result;
     out.converged = result.converged;
     StepSolver* last = &solver;
@@ -198,6 +199,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     report["settings"] = nlohmann::json::parse(preset_to_json(settings_run)); // as run
     if (!out.proteins.proteins.empty()) report["proteins"] = protein_report;
     report["iteration_log"] = out.iteration_log.json();
+    report["quiet_steps"] = IterationLog::quiet_json(out.quiet_steps);
     if (out.has_water) {
         const VesicleWater& w = out.water;
         report["water"] = {{"box", w.box},

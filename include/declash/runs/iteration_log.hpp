@@ -47,6 +47,18 @@ public:
     // [{"iteration": 1, "colliding": ..., "out_of_place": ..., "active_atoms": ..., "ms": ...}, ...]
     nlohmann::json json() const;
 
+    // The quiet steps: those (final entry left out) in which at most 1 % of the `molecules`
+    // collided, split into full steps (active_atoms == atoms) and active-set steps, with the
+    // median ms of each: what the issue-19 goal compares (an active-set step at most 5 % of a
+    // full one). A median is 0 where a kind has no quiet step.
+    struct QuietSteps {
+        uint32_t full_steps = 0, active_set_steps = 0;
+        double full_median_ms = 0, active_set_median_ms = 0;
+    };
+    QuietSteps quiet_steps(uint64_t atoms, uint64_t molecules) const;
+    // {"full_steps", "full_median_ms", "active_set_steps", "active_set_median_ms"}
+    static nlohmann::json quiet_json(const QuietSteps& q);
+
 private:
     std::vector<Entry> steps_;
     Entry final_;

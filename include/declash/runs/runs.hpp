@@ -128,6 +128,7 @@ struct VesicleRun {
     std::vector<float> x, y, z;      // final world coordinates, per atom in molecule order
     std::string title;               // the mmCIF title
     IterationLog iteration_log;      // per step (the report's "iteration_log")
+    IterationLog::QuietSteps quiet_steps; // the lipids' run's quiet steps (the report's "quiet_steps")
     nlohmann::json report;           // the --report keys except "total_seconds" and "output"
     // With water: what was added, and the second solve (the lipids fixed); `result` is the
     // lipids' own, `converged` both.
