@@ -175,6 +175,8 @@ int run_vesicle(VesicleOptions& o) {
                    run.water.lumen_waters, run.water.lumen_radius, run.water.outer_waters, run.water.shell_radius, run.water.sodium,
                    run.water.chloride, run.water.box, run.water_result.iterations,
                    run.water_result.converged ? "converged" : "NOT converged");
+    if (!o.quiet && run.has_water)
+        for (const std::string& n : run.water.notes) fmt::print(stderr, "note: {}\n", n);
     return run.converged && check.clash_pairs == 0 ? exit_ok : exit_not_clean;
 }
 

@@ -880,13 +880,9 @@ private:
         const PackStructureFile& f = read.file;
         const glm::dvec3 c = read.centroid;
         const double rxy = read.lateral_radius;
-        double charge = 0;
-        if (!formal_charge(f, charge)) {
-            charge = residue_charge(f);
-            notes.push_back(fmt::format("{}: net charge {:+g} e from its residue names at pH 7 (ASP, GLU -1; LYS, ARG +1; histidines neutral)", p.path, charge));
-        } else {
-            notes.push_back(fmt::format("{}: net charge {:+g} e from the formal charges in its columns 79-80", p.path, charge));
-        }
+        std::string note;
+        const double charge = protein_net_charge(f, p.path, note);
+        notes.push_back(note);
         for (uint32_t k = 0; k < p.count; ++k) {
             PlacedProtein pp;
             pp.file = f;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <set>
 
+#include <fmt/format.h>
+
 namespace declash {
 
 namespace {
@@ -39,6 +41,17 @@ double residue_charge(const PackStructureFile& f) {
         else if (name == "LYS" || name == "ARG") q += 1;
     }
     return q;
+}
+
+double protein_net_charge(const PackStructureFile& f, const std::string& path, std::string& note) {
+    double charge = 0;
+    if (formal_charge(f, charge)) {
+        note = fmt::format("{}: net charge {:+g} e from the formal charges in its columns 79-80", path, charge);
+    } else {
+        charge = residue_charge(f);
+        note = fmt::format("{}: net charge {:+g} e from its residue names at pH 7 (ASP, GLU -1; LYS, ARG +1; histidines neutral)", path, charge);
+    }
+    return charge;
 }
 
 int monatomic_ion_charge(const std::string& name) {

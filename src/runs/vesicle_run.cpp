@@ -6,6 +6,9 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include <fmt/format.h>
+
+#include "declash/builders/solution.hpp"
 #include "declash/engine/preset.hpp"
 #include "declash/engine/simd.hpp"
 #include "declash/runs/runs.hpp"
@@ -134,7 +137,16 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
             for (const LipidSpeciesSpec& s : setup.specs) builtin = builtin && s.builtin;
         }
         const float radius = scene.types.front().atoms.front().radius;
-        out.water = add_vesicle_water(scene, job.water, radius, settings.contact_distance, builtin, settings.seed);
+        // The proteins' net charge, for the counter-ions.
+        VesicleWaterRequest water = job.water;
+        std::vector<std::string> charge_notes;
+        for (const VesicleProtein& p : out.proteins.proteins) {
+            std::string note;
+            water.net_charge += protein_net_charge(p.read.file, p.spec.path, note) * double(p.copies.size());
+            charge_notes.push_back(fmt::format("{} (x {} copies)", note, p.copies.size()));
+        }
+        out.water = add_vesicle_water(scene, water, radius, settings.contact_distance, builtin, settings.seed);
+        out.water.notes.insert(out.water.notes.begin(), charge_notes.begin(), charge_notes.end());
         out.has_water = true;
         made.reset();
         water_solver = job.make_solver ? job.make_solver(scene, settings) : std::make_unique<Solver>(scene, settings);

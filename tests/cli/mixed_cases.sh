@@ -365,7 +365,8 @@ case_vesicle_protein() {
 }
 
 # vesicle_protein_water: the same with --water 3 around a 700-lipid vesicle (radius 52.5 Å):
-# exit 0, the checks above (the water too: pairs at the minimum image), and OpenMM's PDBxFile
+# exit 0, the checks above (the water too: pairs at the minimum image), Cl- beyond the Na+ as
+# many as the two BPTI copies' charge (counted here from its residue names), and OpenMM's PDBxFile
 # reads the model with the proteins' bonds: as many as OpenMM's PDBFile gives BPTI (its peptide
 # bonds, and the disulfides from its CONECT) per copy, plus two per water (the lipids have none
 # without --bonds; vesicle_openmm checks those).
@@ -383,6 +384,19 @@ case_vesicle_protein_water() {
     expect_eq "pairs under 2 Å among lipids, water and ions" "$(json_get "$T/c.json" clash_pairs)" 0
     "$PYTHON" "$CHECKER" "$T/w.cif" --periodic --tolerance 2.0 --rigid chain > "$T/c.json"
     expect_eq "pairs under 2 Å between the proteins' chains and the rest" "$(json_get "$T/c.json" clash_pairs)" 0
+    # Neutral: the ions as written (gemmi) against the proteins' charge counted here from BPTI's
+    # residue names (ASP, GLU -1; LYS, ARG +1), and the salt as pairs of the rest.
+    "$PYTHON" - "$T/w.cif" "$BPTI" <<'PY' || fail "vesicle --protein --water: ions do not neutralise the proteins (see above)"
+import sys, gemmi
+model = gemmi.read_structure(sys.argv[1])[0]
+names = [r.name for ch in model for r in ch]
+na, cl = names.count("SOD"), names.count("CLA")
+bpti = gemmi.read_structure(sys.argv[2])[0]
+charge = sum({"ASP": -1, "GLU": -1, "LYS": 1, "ARG": 1}.get(r.name, 0) for ch in bpti for r in ch)
+print(f"ions: {na} Na+, {cl} Cl-; BPTI {charge:+d} e per copy, 2 copies")
+assert na + 2 * charge == cl, (na, cl, charge)
+assert na > 0
+PY
     "$PYTHON" -c 'import openmm' 2>/dev/null || skip "OpenMM (python3-openmm) is absent"
     "$PYTHON" - "$T/w.cif" "$BPTI" <<'PY' || fail "vesicle --protein --water in OpenMM (see above)"
 import sys

@@ -28,6 +28,10 @@ bool formal_charge(const PackStructureFile& f, double& charge);
 // neutral; the termini of each chain cancel.
 double residue_charge(const PackStructureFile& f);
 
+// A protein's net charge: its formal charges if it has any, else residue_charge; `note` says
+// which, for the command's notes (`path` names the file).
+double protein_net_charge(const PackStructureFile& f, const std::string& path, std::string& note);
+
 // The usual charge of a one-atom ion by its element symbol or its usual atom or residue name
 // (Li Na K Rb Cs, SOD POT CES LIT: +1; Mg Ca Sr Ba Zn Mn Fe Co Ni Cu Cd, CAL: +2; F Cl Br I, CLA
 // IOD: -1); 0 for any other name.

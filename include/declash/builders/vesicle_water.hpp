@@ -25,6 +25,7 @@ struct VesicleWaterRequest {
     double salt = 0.15;     // mol/L of NaCl
     std::string water_file; // an equilibrated water box (PDB); empty: OpenMM's tip3p.pdb
     double gap = 2.0;       // Å between a leaflet's head sphere and its water
+    double net_charge = 0;  // e of the solutes (the inserted proteins): counter-ions neutralise it
 };
 
 struct VesicleWater {
