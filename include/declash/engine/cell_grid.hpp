@@ -391,6 +391,35 @@ __attribute__((target("avx2"))) inline void scan_rows_avx2(const RowRanges& rows
     }
 }
 
+// The point of an AVX-512 scan, broadcast, and one chunk of up to 16 candidates from slot j (of
+// `left` still in the row): the differences, the squared distances and the mask of the hits
+// (d2 < r2, another body, within the row). Shared by the visiting scan and the trials' sum.
+struct Scan16 {
+    __m512 px, py, pz, r2;
+    __m512i skip;
+};
+struct Chunk16 {
+    __m512 dx, dy, dz, d2;
+    __mmask16 hit;
+};
+__attribute__((target("avx512f,bmi2"))) inline Scan16 scan16(const RowQuery& q) {
+    return {_mm512_set1_ps(q.px), _mm512_set1_ps(q.py), _mm512_set1_ps(q.pz), _mm512_set1_ps(q.r2),
+            _mm512_set1_epi32(int(q.skip_body))};
+}
+__attribute__((target("avx512f,bmi2"))) inline Chunk16 chunk16(const Scan16& v, const RowQuery& q,
+                                                               uint32_t j, uint32_t left) {
+    const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
+    const __mmask16 other = _mm512_mask_cmpneq_epi32_mask(load, _mm512_maskz_loadu_epi32(load, q.body + j), v.skip);
+    Chunk16 c;
+    c.dx = _mm512_sub_ps(v.px, _mm512_maskz_loadu_ps(other, q.x + j));
+    c.dy = _mm512_sub_ps(v.py, _mm512_maskz_loadu_ps(other, q.y + j));
+    c.dz = _mm512_sub_ps(v.pz, _mm512_maskz_loadu_ps(other, q.z + j));
+    c.d2 = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(c.dx, c.dx), _mm512_mul_ps(c.dy, c.dy)),
+                         _mm512_mul_ps(c.dz, c.dz));
+    c.hit = _mm512_mask_cmp_ps_mask(other, c.d2, v.r2, _CMP_LT_OQ);
+    return c;
+}
+
 // 16 candidates per masked compare (AVX-512F). Branch-free for the usual row of at most 16
 // atoms (an empty row gives an empty mask): the only data-dependent branch is on a hit, which
 // is rare once the atoms of the own molecule are masked out. Longer rows (large cells) loop.
@@ -398,28 +427,17 @@ template <class Visit>
 __attribute__((target("avx512f,bmi2"))) inline void scan_rows_avx512(const RowRanges& rows,
                                                                       const RowQuery& q,
                                                                       Visit& visit) {
-    const __m512 vx = _mm512_set1_ps(q.px), vy = _mm512_set1_ps(q.py), vz = _mm512_set1_ps(q.pz);
-    const __m512 vr2 = _mm512_set1_ps(q.r2);
-    const __m512i vskip = _mm512_set1_epi32(int(q.skip_body));
+    const Scan16 v = scan16(q);
     for (int r = 0; r < 4; ++r) {
         const uint32_t end = rows.end[r];
         for (uint32_t j = rows.begin[r];; j += 16) {
             const uint32_t left = end - j;
-            const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
-            const __mmask16 other = _mm512_mask_cmpneq_epi32_mask(
-                load, _mm512_maskz_loadu_epi32(load, q.body + j), vskip);
-            const __m512 ddx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(other, q.x + j));
-            const __m512 ddy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(other, q.y + j));
-            const __m512 ddz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(other, q.z + j));
-            const __m512 d2 = _mm512_add_ps(
-                _mm512_add_ps(_mm512_mul_ps(ddx, ddx), _mm512_mul_ps(ddy, ddy)),
-                _mm512_mul_ps(ddz, ddz));
-            unsigned hit = _mm512_mask_cmp_ps_mask(other, d2, vr2, _CMP_LT_OQ);
-            if (hit) [[unlikely]] {
+            const Chunk16 c = chunk16(v, q, j, left);
+            if (c.hit) [[unlikely]] {
                 LaneValues<16> lanes;
-                _mm512_store_ps(lanes.dx, ddx); _mm512_store_ps(lanes.dy, ddy);
-                _mm512_store_ps(lanes.dz, ddz); _mm512_store_ps(lanes.d2, d2);
-                visit_lane_hits(hit, j, lanes, visit);
+                _mm512_store_ps(lanes.dx, c.dx); _mm512_store_ps(lanes.dy, c.dy);
+                _mm512_store_ps(lanes.dz, c.dz); _mm512_store_ps(lanes.d2, c.d2);
+                visit_lane_hits(unsigned(c.hit), j, lanes, visit);
             }
             if (left <= 16) break;
         }
@@ -434,25 +452,16 @@ __attribute__((target("avx512f,bmi2"))) inline void scan_rows_avx512(const RowRa
 __attribute__((target("avx512f,avx512dq,bmi2"))) inline int64_t overlap_rows_avx512(const RowRanges& rows,
                                                                                     const RowQuery& q,
                                                                                     float c) {
-    const __m512 vx = _mm512_set1_ps(q.px), vy = _mm512_set1_ps(q.py), vz = _mm512_set1_ps(q.pz);
-    const __m512 vr2 = _mm512_set1_ps(q.r2), vc = _mm512_set1_ps(c), vscale = _mm512_set1_ps(0x1p32f);
-    const __m512i vskip = _mm512_set1_epi32(int(q.skip_body));
+    const Scan16 v = scan16(q);
+    const __m512 vc = _mm512_set1_ps(c), vscale = _mm512_set1_ps(0x1p32f);
     __m512i sum = _mm512_setzero_si512();
     for (int r = 0; r < 4; ++r) {
         const uint32_t end = rows.end[r];
         for (uint32_t j = rows.begin[r];; j += 16) {
             const uint32_t left = end - j;
-            const __mmask16 load = __mmask16(_bzhi_u32(0xffffu, left < 16 ? left : 16));
-            const __mmask16 other = _mm512_mask_cmpneq_epi32_mask(
-                load, _mm512_maskz_loadu_epi32(load, q.body + j), vskip);
-            const __m512 ddx = _mm512_sub_ps(vx, _mm512_maskz_loadu_ps(other, q.x + j));
-            const __m512 ddy = _mm512_sub_ps(vy, _mm512_maskz_loadu_ps(other, q.y + j));
-            const __m512 ddz = _mm512_sub_ps(vz, _mm512_maskz_loadu_ps(other, q.z + j));
-            const __m512 d2 = _mm512_add_ps(
-                _mm512_add_ps(_mm512_mul_ps(ddx, ddx), _mm512_mul_ps(ddy, ddy)),
-                _mm512_mul_ps(ddz, ddz));
-            const __mmask16 hit = _mm512_mask_cmp_ps_mask(other, d2, vr2, _CMP_LT_OQ);
-            const __m512 gap = _mm512_sub_ps(vc, _mm512_sqrt_ps(d2));
+            const Chunk16 ch = chunk16(v, q, j, left);
+            const __mmask16 hit = ch.hit;
+            const __m512 gap = _mm512_sub_ps(vc, _mm512_sqrt_ps(ch.d2));
             const __m512 term = _mm512_mul_ps(_mm512_mul_ps(gap, gap), vscale);
             sum = _mm512_add_epi64(sum, _mm512_maskz_cvttps_epi64(__mmask8(hit), _mm512_castps512_ps256(term)));
             sum = _mm512_add_epi64(sum, _mm512_maskz_cvttps_epi64(__mmask8(hit >> 8),
