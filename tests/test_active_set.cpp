@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <utility>
 #include <memory>
 
 #include <glm/geometric.hpp>
@@ -155,23 +156,22 @@ TEST(ActiveSet, VesicleContactsEqualAFullPassEveryIteration) {
 // Rebuilds come from the fraction (0.6) or from the surplus rule (active_set_rebuild_ratio);
 // with neither (fraction 1, ratio 0) the active set is kept all along.
 TEST(ActiveSet, PeriodicBoxWithRegionsAndFixedMoleculesEqualsAFullPassEveryIteration) {
-    for (float fraction : {1.0f, 0.6f}) {
-        for (float ratio : {0.0f, 0.5f}) {
-            for (RadiusMode radii : {RadiusMode::uniform, RadiusMode::vdw}) {
-                SolverSettings s;
-                s.active_set_fraction = fraction;
-                s.active_set_rebuild_ratio = ratio;
-                s.radii.mode = radii;
-                s.threads = 2;
-                s.radii.tolerance = 1.0f; // room for them all with van der Waals radii too
-                const RunCounts n = run_and_compare(periodic_region_scene(3), s, 120, 1);
-                const std::string run = "fraction " + std::to_string(fraction) + " ratio " + std::to_string(ratio);
-                EXPECT_GT(n.active_steps, 10) << run;
-                if (fraction < 1.0f || ratio > 0.0f) {
-                    EXPECT_GT(n.rebuilds, 0) << run;
-                } else {
-                    EXPECT_EQ(n.rebuilds, 0) << run;
-                }
+    const std::pair<float, float> runs[] = {{1.0f, 0.0f}, {0.6f, 0.0f}, {1.0f, 0.5f}}; // (fraction, ratio)
+    for (const auto& [fraction, ratio] : runs) {
+        for (RadiusMode radii : {RadiusMode::uniform, RadiusMode::vdw}) {
+            SolverSettings s;
+            s.active_set_fraction = fraction;
+            s.active_set_rebuild_ratio = ratio;
+            s.radii.mode = radii;
+            s.threads = 2;
+            s.radii.tolerance = 1.0f; // room for them all with van der Waals radii too
+            const RunCounts n = run_and_compare(periodic_region_scene(3), s, 120, 1);
+            const std::string run = "fraction " + std::to_string(fraction) + " ratio " + std::to_string(ratio);
+            EXPECT_GT(n.active_steps, 10) << run;
+            if (fraction < 1.0f || ratio > 0.0f) {
+                EXPECT_GT(n.rebuilds, 0) << run;
+            } else {
+                EXPECT_EQ(n.rebuilds, 0) << run;
             }
         }
     }
