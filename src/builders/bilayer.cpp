@@ -215,6 +215,7 @@ std::vector<LeafletSpecies> read_species(const std::string& mix, const std::stri
     const std::vector<LipidSpeciesSpec> specs = parse_lipid_mix(mix, &mix_notes);
     std::vector<LipidSpecies> species = read_lipid_mix(specs, head_atom, radius, &mix_notes);
     for (const std::string& n : mix_notes) notes.push_back(n);
+    const std::string head = head_atom.empty() ? "P" : head_atom;
     std::vector<LeafletSpecies> out;
     for (size_t i = 0; i < species.size(); ++i) {
         const LipidSpecies& sp = species[i];
@@ -234,9 +235,9 @@ std::vector<LeafletSpecies> read_species(const std::string& mix, const std::stri
             Conformer c;
             c.file = std::move(r);
             c.up = glm::normalize(t.up);
-            if (!measure_conformer(c, head_atom.empty() ? "P" : head_atom))
+            if (!measure_conformer(c, head))
                 throw std::runtime_error(fmt::format("{}: lipid {} has no head atom named {} (use --head)",
-                                                     specs[i].selection.path, sp.name, head_atom.empty() ? "P" : head_atom));
+                                                     specs[i].selection.path, sp.name, head));
             ls.conformers.push_back(std::move(c));
             ++k;
         }
@@ -748,13 +749,10 @@ public:
     // Na+ and Cl- for `waters` molecules of water: salt x waters / 55.51 pairs, plus counter-ions
     // for the net charge (into b.sodium and b.chloride); returns the pairs and the charge.
     std::pair<int64_t, int64_t> count_ions(double waters) {
-        const int64_t pairs = std::llround(rq.salt * waters / water_molarity);
-        const int64_t q = std::llround(b.net_charge);
-        if (std::abs(b.net_charge - double(q)) > 1e-6)
-            notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", b.net_charge, q));
-        b.sodium = uint64_t(pairs + std::max<int64_t>(0, -q));
-        b.chloride = uint64_t(pairs + std::max<int64_t>(0, q));
-        return {pairs, q};
+        const IonCounts ions = salt_and_counter_ions(rq.salt, waters, b.net_charge, notes);
+        b.sodium = ions.sodium;
+        b.chloride = ions.chloride;
+        return {int64_t(ions.pairs), ions.charge};
     }
 
     // Water from an equilibrated box (OpenMM's tip3p.pdb by default) tiled over the slab from

@@ -115,19 +115,15 @@ VesicleWater add_vesicle_water(Scene& scene, const VesicleWaterRequest& rq, floa
 
     // Ions in place of random waters, at their oxygens.
     const size_t n = tiled.poses.size();
-    // salt x waters / 55.51 pairs, plus counter-ions for the solutes' net charge.
-    const uint64_t pairs = uint64_t(std::llround(rq.salt * double(n) / water_molarity));
-    const int64_t q = std::llround(rq.net_charge);
-    if (std::abs(rq.net_charge - double(q)) > 1e-6)
-        out.notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", rq.net_charge, q));
-    out.sodium = pairs + uint64_t(std::max<int64_t>(0, -q));
-    out.chloride = pairs + uint64_t(std::max<int64_t>(0, q));
+    const IonCounts ions = salt_and_counter_ions(rq.salt, double(n), rq.net_charge, out.notes);
+    out.sodium = ions.sodium;
+    out.chloride = ions.chloride;
     if (out.sodium + out.chloride >= n)
         throw std::invalid_argument(fmt::format("--salt {:g}: {} Na+ and {} Cl- ({} pairs, counter-ions for {:+d} e) do not fit in {} waters",
-                                                rq.salt, out.sodium, out.chloride, pairs, q, n));
-    if (q != 0)
+                                                rq.salt, out.sodium, out.chloride, ions.pairs, ions.charge, n));
+    if (ions.charge != 0)
         out.notes.push_back(fmt::format("{} Na+ and {} Cl-: {} pairs for {:g} mol/L and counter-ions for the proteins' {:+d} e",
-                                        out.sodium, out.chloride, pairs, rq.salt, q));
+                                        out.sodium, out.chloride, ions.pairs, rq.salt, ions.charge));
     const std::vector<TiledKind> kind = choose_ion_places(n, out.sodium, out.chloride, rng);
     if (!builtin_lipids)
         out.notes.push_back("the lipids' charge is not counted: no counter-ions are added (the built-in lipids are zwitterions)");

@@ -93,6 +93,17 @@ std::vector<Vec3> body_frame(const PackStructureFile& f) {
     return body;
 }
 
+IonCounts salt_and_counter_ions(double salt, double waters, double net_charge, std::vector<std::string>& notes) {
+    IonCounts ions;
+    ions.pairs = uint64_t(std::llround(salt * waters / water_molarity));
+    ions.charge = std::llround(net_charge);
+    if (std::abs(net_charge - double(ions.charge)) > 1e-6)
+        notes.push_back(fmt::format("net charge {:g} e is not whole; neutralised as {:+d} e", net_charge, ions.charge));
+    ions.sodium = ions.pairs + uint64_t(std::max<int64_t>(0, -ions.charge));
+    ions.chloride = ions.pairs + uint64_t(std::max<int64_t>(0, ions.charge));
+    return ions;
+}
+
 std::vector<TiledKind> choose_ion_places(size_t waters, uint64_t sodium, uint64_t chloride, Random& rng) {
     if (sodium + chloride >= waters)
         throw std::invalid_argument(fmt::format("{} ions do not fit in {} waters", sodium + chloride, waters));

@@ -80,6 +80,15 @@ enum class TiledKind : uint8_t { water, sodium, chloride };
 // Throws std::invalid_argument when the ions are not fewer than the waters.
 std::vector<TiledKind> choose_ion_places(size_t waters, uint64_t sodium, uint64_t chloride, Random& rng);
 
+// The ions for `waters` waters: `salt` mol/L as pairs = salt x waters / 55.51, plus counter-ions
+// for the solutes' `net_charge` (e), rounded to a whole charge (a note in `notes` when it was
+// not whole). Every builder with water and salt counts them so (bilayer, vesicle).
+struct IonCounts {
+    uint64_t pairs = 0, sodium = 0, chloride = 0;
+    int64_t charge = 0; // the whole charge neutralised
+};
+IonCounts salt_and_counter_ions(double salt, double waters, double net_charge, std::vector<std::string>& notes);
+
 // The atoms of a structure file about their centroid (the body frame of a rigid type).
 std::vector<Vec3> body_frame(const PackStructureFile& f);
 
