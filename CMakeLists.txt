@@ -59,7 +59,7 @@ set(declash_builders_sources
   src/builders/vesicle.cpp src/builders/vesicle_protein.cpp src/builders/vesicle_water.cpp)
 set(declash_runs_sources
   src/runs/bilayer_run.cpp src/runs/check_run.cpp src/runs/clash_rule.cpp src/runs/greedy_removal.cpp src/runs/iteration_log.cpp
-  src/runs/outputs.cpp src/runs/pack_run.cpp src/runs/pack_solve.cpp src/runs/resolve_run.cpp
+  src/runs/distributed_solver.cpp src/runs/outputs.cpp src/runs/pack_run.cpp src/runs/pack_solve.cpp src/runs/resolve_run.cpp
   src/runs/vesicle_run.cpp)
 
 # declash_layer_view(NAME LAYER...): build/layers/NAME/declash/LAYER -> include/declash/LAYER.
@@ -105,6 +105,20 @@ target_link_libraries(declash_engine PUBLIC OpenMP::OpenMP_CXX glm::glm nlohmann
 target_link_libraries(declash_io PRIVATE fmt::fmt ZLIB::ZLIB assimp::assimp)
 target_link_libraries(declash_builders PRIVATE fmt::fmt)
 target_link_libraries(declash_runs PRIVATE fmt::fmt)
+# Runs over several processes (mpirun -np N declash vesicle ...; runs/distributed_solver.hpp):
+# Debian's libopenmpi-dev. Without it declash is one process, as before.
+option(DECLASH_MPI "Build the MPI runs when an MPI library is found" ON)
+if(DECLASH_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON) # MPI's C API from C++; not the deprecated C++ bindings
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    target_link_libraries(declash_runs PRIVATE MPI::MPI_CXX)
+    target_compile_definitions(declash_runs PRIVATE DECLASH_HAVE_MPI)
+    message(STATUS "declash: MPI runs (${MPI_CXX_LIBRARY_VERSION_STRING})")
+  else()
+    message(STATUS "declash: no MPI found: one process only (install libopenmpi-dev)")
+  endif()
+endif()
 # Everything above the layers (apps, python, tests, bench) sees every header.
 add_library(declash_core INTERFACE)
 target_include_directories(declash_core INTERFACE include)

@@ -15,6 +15,7 @@
 #include "declash/engine/preset.hpp"
 #include "declash/engine/solver.hpp"
 #include "declash/io/output_files.hpp"
+#include "declash/runs/distributed_solver.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/builders/vesicle.hpp"
 
@@ -38,6 +39,13 @@ int run_vesicle(VesicleOptions& o) {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
     VesicleJob& job = o.job;
+    // Under mpirun every process runs this job on its share of the molecules (runs/
+    // distributed_solver.hpp); process 0 alone prints and writes.
+    const Processes& processes = declash::processes();
+    if (processes.distributed()) {
+        if (o.backend != "cpu") throw std::invalid_argument("mpirun: the processes run the cpu backend only");
+        if (processes.rank != 0) o.quiet = true;
+    }
     // Settings: defaults, then the preset, then explicit options.
     std::vector<std::string> backend_notes;
     job.settings = backend_settings(o.backend, settle_solver_settings(job.solver), &backend_notes);
@@ -95,7 +103,8 @@ int run_vesicle(VesicleOptions& o) {
         }
         fmt::print(stderr, "warning: {} (--force given: building it anyway)\n", plan.problem);
     }
-    if (!o.save_preset.empty()) files.add_text(o.save_preset, preset_to_json(settings));
+    const bool writes = processes.rank == 0; // under mpirun process 0 alone writes
+    if (!o.save_preset.empty() && writes) files.add_text(o.save_preset, preset_to_json(settings));
     if (o.plan_only) {
         files.publish();
         return exit_ok;
@@ -107,6 +116,8 @@ int run_vesicle(VesicleOptions& o) {
         job.make_solver = [&](Scene& scene, const SolverSettings& s) {
             return make_step_solver(o.backend, scene, s);
         };
+    if (processes.distributed())
+        job.make_solver = [](Scene& scene, const SolverSettings& s) { return make_distributed_solver(scene, s); };
     Progress progress(o.quiet);
     size_t molecules = 0; // of the built scene, for the progress line
     VesicleRun run = run_vesicle_job(
@@ -114,12 +125,13 @@ int run_vesicle(VesicleOptions& o) {
         [&](const Scene& scene, const StepSolver& solver) {
             molecules = scene.molecules.size();
             if (!o.quiet)
-                fmt::print(stderr, "resolving {} atoms in {} molecules ({} model, {})\n",
+                fmt::print(stderr, "resolving {} atoms in {} molecules ({} model, {}{})\n",
                            scene.atom_count(), scene.molecules.size(),
                            to_string(settings.force_model),
                            std::string(solver.backend()) == "gpu"
                                ? std::string("gpu backend")
-                               : fmt::format("{} threads", solver.threads()));
+                               : fmt::format("{} threads", solver.threads()),
+                           processes.distributed() ? fmt::format(" in each of {} processes", processes.count) : "");
         },
         [&](const StepStatus& s, double sec) { progress.update(s, sec, molecules); });
     progress.finish();
@@ -129,7 +141,8 @@ int run_vesicle(VesicleOptions& o) {
     const double solve_seconds = result.seconds;
     // The file holds exactly the coordinates just verified.
     const double before_write = elapsed();
-    files.add_scene_mmcif(o.output, scene, run.title, run.x.data(), run.y.data(), run.z.data(),
+    if (writes)
+        files.add_scene_mmcif(o.output, scene, run.title, run.x.data(), run.y.data(), run.z.data(),
                           run.bonds.empty() ? nullptr : &run.bonds, run.residues.empty() ? nullptr : &run.residues);
     const double write_seconds = elapsed() - before_write;
     const double divisor = std::max<uint32_t>(1, result.iterations);
@@ -138,7 +151,7 @@ int run_vesicle(VesicleOptions& o) {
     report["write_seconds"] = write_seconds; // formatting and writing the structure file
     report["total_seconds"] = elapsed();
     report["output"] = o.output;
-    if (!o.report.empty()) files.add_text(o.report, report.dump(2) + "\n");
+    if (!o.report.empty() && writes) files.add_text(o.report, report.dump(2) + "\n");
     files.publish();
 
     if (!o.quiet) {

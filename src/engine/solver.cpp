@@ -324,6 +324,7 @@ void Solver::run_stage(Stage stage, StepContext& step) {
         break;
     case Stage::accumulate:
         step.status = accumulate(step.move, step.everything);
+        if (part_.join_status) part_.join_status(step.status); // before the rest decision
         break;
     case Stage::pose_trials: {
         const uint32_t interval = settings_.overlap.trial_interval;
@@ -761,7 +762,7 @@ StepStatus Solver::accumulate(bool move_step, bool everything) {
         jammed += jam > 0 && collide_streak_[m] >= jam;
         colliding += touching > 0;
         out_of_place += !in_place;
-        atom_contacts += contacts;
+        if (part_.halo.empty() || !part_.halo[m]) atom_contacts += contacts;
     }
     StepStatus s;
     s.colliding_molecules = colliding;
@@ -1016,10 +1017,12 @@ void Solver::try_new_poses(Simd simd) {
                 ? &scene_.type_constraints[mol.type].orientation_bounds : nullptr;
         const bool jammed = jam > 0 && collide_streak_[m] >= jam;
         bool relocated = false; // the best pose so far is a relocation
+        // The molecule's random stream: its index in the whole scene.
+        const uint64_t stream = part_.scene_index.empty() ? m : part_.scene_index[m];
         for (uint32_t t = 0; t < trials; ++t) {
-            auto draw = [&](uint64_t k) { return trial_random(settings_.seed, m, iterations_, 8 * t + k); };
+            auto draw = [&](uint64_t k) { return trial_random(settings_.seed, stream, iterations_, 8 * t + k); };
             // The relocations' own draws (another stream, so the other trials keep theirs).
-            auto jam_draw = [&](uint64_t k) { return trial_random(~settings_.seed, m, iterations_, 8 * t + k); };
+            auto jam_draw = [&](uint64_t k) { return trial_random(~settings_.seed, stream, iterations_, 8 * t + k); };
             uint32_t type = mol.type;
             Quat q;
             Vec3 position;
@@ -1112,6 +1115,27 @@ void Solver::try_new_poses(Simd simd) {
                     first_atom_[m + 1] - first_atom_[m], radius_.begin() + first_atom_[m]);
     }
     update_max_radius();
+}
+
+void Solver::set_part(ScenePart part) {
+    const size_t n = scene_.molecules.size();
+    if ((!part.scene_index.empty() && part.scene_index.size() != n) || (!part.halo.empty() && part.halo.size() != n))
+        throw std::invalid_argument("a scene part's indices and halo flags must be one per molecule");
+    for (size_t m = 0; m < part.halo.size(); ++m)
+        if (part.halo[m] && (scene_.fixed.empty() || !scene_.fixed[m]))
+            throw std::invalid_argument("a scene part's halo copies must be fixed");
+    part_ = std::move(part);
+    iterations_ = part_.iteration;
+}
+
+MoleculeRunState Solver::molecule_state(size_t m) const {
+    return {trial_overlap_[m], collide_streak_[m], jam_move_[m]};
+}
+
+void Solver::set_molecule_state(size_t m, const MoleculeRunState& state) {
+    trial_overlap_[m] = state.trial_overlap;
+    collide_streak_[m] = state.collide_streak;
+    jam_move_[m] = state.jam_move;
 }
 
 RunResult run_until_rest(StepSolver& solver,

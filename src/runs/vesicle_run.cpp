@@ -11,6 +11,7 @@
 #include "declash/builders/solution.hpp"
 #include "declash/engine/preset.hpp"
 #include "declash/engine/simd.hpp"
+#include "declash/runs/distributed_solver.hpp"
 #include "declash/runs/runs.hpp"
 
 namespace declash {
@@ -164,6 +165,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
     const std::vector<uint32_t> body = last->atom_body();
     const std::string backend = last->backend();
     const SolverSettings settings_run = last->settings();
+    out.report["processes"] = exchange_report(*last); // every process takes part (a gather)
     if (const Solver* cpu = dynamic_cast<const Solver*>(last))
         out.report["solver_bytes_per_atom"] = double(cpu->memory_bytes()) / double(std::max<size_t>(1, scene.atom_count()));
     last = nullptr;

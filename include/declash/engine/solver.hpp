@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include <glm/mat3x3.hpp>
@@ -76,6 +77,29 @@ public:
     virtual const char* backend() const = 0; // "cpu" or "gpu"
 };
 
+// A solver that runs one part of a scene that several processes share (runs/
+// distributed_solver.hpp): its scene holds the molecules this process owns and halo copies of
+// the others' molecules near them, which are fixed (Scene::fixed) so they are searched against
+// but never moved. What the part adds to a solver of its own:
+struct ScenePart {
+    std::vector<uint32_t> scene_index; // per molecule: its index in the whole scene (trial draws)
+    std::vector<uint8_t> halo;         // per molecule: 1 = another process's (not in the status)
+    uint32_t iteration = 0;            // iterations the whole run has made so far
+    // Joins this process's status (halo copies left out) with the other processes' after the
+    // contact pass and before the step decides whether the scene rests; every process calls it
+    // once per step. colliding_molecules, out_of_place, atom_contacts and jammed are summed;
+    // jams_broken holds this solver's own counts (the joined totals are the caller's).
+    std::function<void(StepStatus&)> join_status;
+};
+
+// What a molecule carries from one step to the next besides its pose: the state that pose
+// trials and jam moves read (ScenePart's processes hand it over with the molecule).
+struct MoleculeRunState {
+    double trial_overlap = std::numeric_limits<double>::infinity(); // overlap2 at its last trial round
+    uint32_t collide_streak = 0; // steps in a row it has collided
+    uint8_t jam_move = 0;        // the kind of trial accepted since it jammed (0, 1, 2)
+};
+
 class Solver : public StepSolver {
 public:
     Solver(Scene& scene, const SolverSettings& settings,
@@ -119,6 +143,10 @@ public:
     const CellGrid& grid() const { return grid_; }
     // Whether the last step was an active-set step (see solver.cpp), and its active atoms.
     bool last_step_active_set() const { return active_step_; }
+    // One part of a scene shared by several processes (ScenePart). Call before the first step.
+    void set_part(ScenePart part);
+    MoleculeRunState molecule_state(size_t molecule) const;
+    void set_molecule_state(size_t molecule, const MoleculeRunState& state);
 
 private:
     struct StepContext; // what one step's stages hand on to each other (solver.cpp)
@@ -223,6 +251,7 @@ private:
     std::vector<uint8_t> jam_move_;
     JamCounts jams_broken_;
     std::vector<std::vector<uint32_t>> twins_; // per type: types with the same residue name
+    ScenePart part_; // empty unless the scene is one part of a shared one
 };
 
 struct RunResult {
