@@ -75,6 +75,15 @@ foreach(case roundtrip check_finds_clashes determinism bad_input bench simd chec
   set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
 endforeach()
 
+# Runs over several processes (tests/cli/mpi_cases.sh), in a build with MPI only.
+if(DECLASH_HAVE_MPI_RUNS)
+  foreach(case mpi_vesicle mpi_vesicle_water mpi_failures)
+    add_test(NAME cli_${case}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:declash> ${case})
+    set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
+  endforeach()
+endif()
+
 # ---- declash bilayer (tests/cli/bilayer_test.sh; the OpenMM minimisation) -----------------
 # Exit 77 = skipped (Debian's POPC patch, python3-gemmi/scipy or OpenMM's CPU platform absent).
 foreach(case plain water water_file vdw protein asymmetric box counts determinism bad_input)

@@ -1,6 +1,10 @@
 // declash: one binary, one file per subcommand (cmd_*.cpp), dispatched here.
+#include <chrono>
 #include <cstdio>
 #include <exception>
+#include <new>
+#include <string>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -10,8 +14,16 @@
 
 namespace {
 
-// A failure under mpirun ends every process (the others would wait for this one forever).
-int failed(int code) {
+// Prints the failure and returns its exit code. Under mpirun with several processes it ends
+// every process (the others would wait for this one forever). Bad input fails every process
+// alike: the others wait a second, so that process 0 prints the message once and its abort
+// ends them first; a failure of one process alone is still printed, naming it.
+int failed(int code, const std::string& message) {
+    const declash::Processes& p = declash::processes();
+    if (p.count > 1 && p.rank != 0) std::this_thread::sleep_for(std::chrono::seconds(1));
+    const std::string who = p.count > 1 ? fmt::format(" (process {} of {})", p.rank, p.count) : "";
+    fmt::print(stderr, "declash{}: {}\n", who, message);
+    std::fflush(stderr);
     declash::abort_processes(code);
     return code;
 }
@@ -50,16 +62,15 @@ int main(int argc, char** argv) {
                                "(mpirun -np {}); run this command as one process\n", processes.count);
         return exit_error;
     }
-    const std::string who = processes.count > 1 ? fmt::format(" (process {} of {})", processes.rank, processes.count) : "";
     try {
         for (const Subcommand& c : commands)
             if (c.app->parsed()) return c.run();
     } catch (const BackendUnavailable& e) {
-        fmt::print(stderr, "declash{}: {}\n", who, e.what());
-        return failed(exit_error);
+        return failed(exit_error, e.what());
+    } catch (const std::bad_alloc&) {
+        return failed(exit_error, "error: out of memory (std::bad_alloc)");
     } catch (const std::exception& e) {
-        fmt::print(stderr, "declash{}: error: {}\n", who, e.what());
-        return failed(exit_error);
+        return failed(exit_error, std::string("error: ") + e.what());
     }
     return exit_error;
 }

@@ -868,6 +868,7 @@ void Solver::integrate() {
 }
 
 namespace {
+constexpr float trial_nudge_shift = 0.5f; // Å, the largest shift of a nearly fitting molecule's trial
 // Counter-based random number in [0, 1) for (seed, molecule, iteration, draw): independent of
 // the thread that asks, so trials are deterministic.
 double trial_random(uint64_t seed, uint64_t molecule, uint64_t iteration, uint64_t draw) {
@@ -962,6 +963,12 @@ void Solver::reorder_trial_atoms() {
         std::stable_sort(trial_order_.begin() + first, trial_order_.begin() + end,
                          [&](uint32_t a, uint32_t b) { return chance(a) > chance(b); });
     }
+}
+
+// The moves of try_new_poses below, at their largest.
+float max_trial_displacement(const MoleculeType& type, const SolverSettings& settings) {
+    return std::max({2.0f * type.extent_below + settings.overlap.jam_shift,
+                     2.0f * settings.contact_distance, trial_nudge_shift});
 }
 
 template <class Simd>
@@ -1077,7 +1084,7 @@ void Solver::try_new_poses(Simd simd) {
                 };
                 q = glm::normalize(glm::angleAxis(glm::radians(10.0f) * float(draw(3)), direction(0)) *
                                    mol.orientation);
-                position = mol.position + direction(4) * (0.5f * float(draw(7)));
+                position = mol.position + direction(4) * (trial_nudge_shift * float(draw(7)));
             }
             if (bounds) q = project_orientation(q, *bounds);
             const double energy = pose_overlap(simd, uint32_t(m), type, q, position, best, t % 8 == 0);
@@ -1126,6 +1133,16 @@ void Solver::set_part(ScenePart part) {
             throw std::invalid_argument("a scene part's halo copies must be fixed");
     part_ = std::move(part);
     iterations_ = part_.iteration;
+}
+
+void Solver::changed_from_outside(size_t m, bool halo) {
+    if (part_.halo.empty()) throw std::logic_error("changed_from_outside: the solver does not run a scene part");
+    if (halo && (scene_.fixed.empty() || !scene_.fixed[m]))
+        throw std::invalid_argument("a scene part's halo copies must be fixed");
+    part_.halo[m] = halo;
+    moved_[m] = 1; // evaluated and, on an active-set step, binned again: as if this solver moved it
+    if (halo) set_molecule_state(m, MoleculeRunState{});
+    if (!body_radius_.empty()) radii_ready_ = false; // its type may have changed
 }
 
 MoleculeRunState Solver::molecule_state(size_t m) const {

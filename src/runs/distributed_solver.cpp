@@ -156,10 +156,11 @@ public:
 private:
     float slab_coordinate(const Molecule& m) const;
     int owner(float c) const;
-    bool in_halo(float c, int rank) const; // within rank's slab or its halo
+    bool near_slab(float c, int rank, float reach) const; // within reach of rank's slab (or in it)
     MoleculeRecord record(uint32_t m) const;
     void take(const MoleculeRecord& r);
-    void exchange(const std::vector<float>& before);
+    void build_part();
+    void exchange();
 
     Scene& scene_;
     SolverSettings settings_;
@@ -169,11 +170,18 @@ private:
     bool periodic_axis_ = false;
     float period_lo_ = 0, period_ = 0;
     std::vector<float> bounds_; // slab k is [bounds_[k], bounds_[k + 1])
-    float halo_ = 0;
+    float halo_ = 0;            // Å: the reach of an owned molecule's atoms in a step
+    float slack_ = 0;           // Å: the part holds copies up to halo_ + slack_, and gets updates of
+                                // those up to halo_ + 2 slack_, so it is rebuilt only now and then
     std::vector<uint8_t> owned_;            // per molecule of the scene
-    std::vector<MoleculeRunState> state_;   // per molecule (current for the owned ones)
-    std::vector<uint32_t> part_index_;      // this step's part: scene index per part molecule
-    Scene part_;                            // the part (types copied once)
+    std::vector<MoleculeRunState> state_;   // per molecule: of the owned ones at the last rebuild or hand-over
+    std::vector<int64_t> part_of_;          // per molecule of the scene: its index in part_, or -1
+    std::vector<uint32_t> part_index_;      // per molecule of part_: its index in the scene
+    Scene part_;                            // the owned molecules and the halo copies (types copied once)
+    std::unique_ptr<Solver> solver_;        // steps part_; made again when the part must grow
+    bool rebuild_ = true;
+    JamCounts solver_jams_;                 // solver_'s own counts, as last joined
+    std::vector<Molecule> before_;          // per molecule of part_: its pose before the step
     uint32_t iterations_ = 0;
     JamCounts jams_;
     StageProfile last_, total_;
@@ -207,15 +215,26 @@ DistributedSolver::DistributedSolver(Scene& scene, const SolverSettings& setting
         period_lo_ = scene.periodic.lo[axis_];
         period_ = scene.periodic.length()[axis_];
     }
-    // The halo: a halo molecule's atoms can touch an owned molecule's atoms, or those of any
-    // pose a trial gives it (a conformer about its tail end, a jump, a jam shift), in this step.
-    float bounding = 0, below = 0;
-    for (const MoleculeType& t : scene.types) {
-        bounding = std::max(bounding, t.bounding_radius);
-        below = std::max(below, t.extent_below);
+    // The halo: the reach of an owned molecule that moves, to any atom of a molecule whose
+    // centroid is farther cannot touch it or any pose a trial gives it in this step. An owned
+    // molecule's atoms reach its bounding radius from its centroid, a trial moves the centroid
+    // (max_trial_displacement), another molecule's atoms are within the largest bounding radius of
+    // its centroid, and a contact spans the largest contact distance. Fixed molecules never move:
+    // only the types (and their twins, the same residue name) of the others count.
+    std::vector<uint8_t> moves(scene.types.size(), 0);
+    for (size_t m = 0; m < n; ++m)
+        if (scene.fixed.empty() || !scene.fixed[m]) moves[scene.molecules[m].type] = 1;
+    float bounding = 0, reach = 0;
+    for (size_t t = 0; t < scene.types.size(); ++t) {
+        const MoleculeType& type = scene.types[t];
+        bounding = std::max(bounding, type.bounding_radius);
+        bool counts = moves[t] != 0;
+        for (size_t u = 0; u < scene.types.size() && !counts; ++u)
+            counts = moves[u] && scene.types[u].name == type.name;
+        if (counts) reach = std::max(reach, type.bounding_radius + max_trial_displacement(type, settings_));
     }
-    const float trial_reach = 2.0f * below + settings_.overlap.jam_shift + 2.0f * settings_.contact_distance + 0.5f;
-    halo_ = 2.0f * bounding + largest_contact_distance(scene, settings_) + trial_reach + 1.0f;
+    halo_ = bounding + reach + largest_contact_distance(scene, settings_) + 1.0f;
+    slack_ = 4.0f * settings_.overlap.max_step + 2.0f * settings_.contact_distance;
     stats_.processes = count_;
     stats_.halo_width = halo_;
     // Slabs of equal atom counts, from the centroids' order along the axis.
@@ -226,7 +245,7 @@ DistributedSolver::DistributedSolver(Scene& scene, const SolverSettings& setting
     std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return c[a] < c[b]; });
     const std::vector<uint32_t> first = atom_offsets(scene);
     const double atoms = double(first.back());
-    bounds_.assign(size_t(count_) + 1, 0.0f);
+    bounds_.assign(static_cast<size_t>(count_) + 1, 0.0f);
     bounds_.front() = periodic_axis_ ? period_lo_ : -std::numeric_limits<float>::infinity();
     bounds_.back() = periodic_axis_ ? period_lo_ + period_ : std::numeric_limits<float>::infinity();
     double sum = 0;
@@ -240,6 +259,7 @@ DistributedSolver::DistributedSolver(Scene& scene, const SolverSettings& setting
     owned_.resize(n);
     for (size_t m = 0; m < n; ++m) owned_[m] = owner(c[m]) == rank_;
     state_.assign(n, MoleculeRunState{});
+    part_of_.assign(n, -1);
     part_.types = scene.types;
     part_.centre = scene.centre;
     part_.leaflet_normal = scene.leaflet_normal;
@@ -260,8 +280,8 @@ int DistributedSolver::owner(float c) const {
     return int(it - (bounds_.begin() + 1));
 }
 
-bool DistributedSolver::in_halo(float c, int r) const {
-    const float a = bounds_[size_t(r)] - halo_, b = bounds_[size_t(r) + 1] + halo_;
+bool DistributedSolver::near_slab(float c, int r, float reach) const {
+    const float a = bounds_[size_t(r)] - reach, b = bounds_[size_t(r) + 1] + reach;
     if (!periodic_axis_) return c >= a && c < b;
     if (b - a >= period_) return true;
     for (const float shift : {0.0f, period_, -period_})
@@ -280,9 +300,11 @@ MoleculeRecord DistributedSolver::record(uint32_t m) const {
     r.orientation[2] = mol.orientation.y;
     r.orientation[3] = mol.orientation.z;
     r.target_radius = mol.target_radius;
-    r.collide_streak = state_[m].collide_streak;
-    r.trial_overlap = state_[m].trial_overlap;
-    r.jam_move = state_[m].jam_move;
+    const MoleculeRunState state = solver_ && part_of_[m] >= 0 && owned_[m]
+                                       ? solver_->molecule_state(size_t(part_of_[m])) : state_[m];
+    r.collide_streak = state.collide_streak;
+    r.trial_overlap = state.trial_overlap;
+    r.jam_move = state.jam_move;
     return r;
 }
 
@@ -297,18 +319,21 @@ void DistributedSolver::take(const MoleculeRecord& r) {
     state_[r.index] = MoleculeRunState{r.trial_overlap, r.collide_streak, uint8_t(r.jam_move)};
 }
 
-StepStatus DistributedSolver::step(bool move) {
-    auto t0 = std::chrono::steady_clock::now();
+// A new part and its solver: the owned molecules and the copies within halo_ + slack_, in
+// scene order, each owned one with its run state.
+void DistributedSolver::build_part() {
     const size_t n = scene_.molecules.size();
-    // This step's part: the molecules of the slab and its halo, in scene order.
+    if (solver_) // the owned molecules' run state, before the solver goes
+        for (size_t i = 0; i < part_index_.size(); ++i)
+            if (owned_[part_index_[i]]) state_[part_index_[i]] = solver_->molecule_state(i);
+    solver_.reset();
     part_index_.clear();
-    std::vector<float> before(n, std::numeric_limits<float>::quiet_NaN());
-    uint64_t owned_atoms = 0, halo_atoms = 0;
-    for (size_t m = 0; m < n; ++m) {
-        const float c = slab_coordinate(scene_.molecules[m]);
-        if (owned_[m]) before[m] = c;
-        if (owned_[m] || in_halo(c, rank_)) part_index_.push_back(uint32_t(m));
-    }
+    std::fill(part_of_.begin(), part_of_.end(), -1);
+    for (size_t m = 0; m < n; ++m)
+        if (owned_[m] || near_slab(slab_coordinate(scene_.molecules[m]), rank_, halo_ + slack_)) {
+            part_of_[m] = int64_t(part_index_.size());
+            part_index_.push_back(uint32_t(m));
+        }
     const size_t k = part_index_.size();
     part_.molecules.resize(k);
     part_.fixed.assign(k, 0);
@@ -321,23 +346,17 @@ StepStatus DistributedSolver::step(bool move) {
         const uint32_t m = part_index_[i];
         part_.molecules[i] = scene_.molecules[m];
         if (!scene_.anchors.empty()) part_.anchors[i] = scene_.anchors[m];
-        const bool halo = !owned_[m];
-        part.halo[i] = halo;
-        part_.fixed[i] = halo || (!scene_.fixed.empty() && scene_.fixed[m]);
-        const uint64_t atoms = scene_.types[scene_.molecules[m].type].atoms.size();
-        (halo ? halo_atoms : owned_atoms) += atoms;
+        part.halo[i] = !owned_[m];
+        part_.fixed[i] = !owned_[m] || (!scene_.fixed.empty() && scene_.fixed[m]);
     }
-    stats_.owned_atoms = owned_atoms;
-    stats_.halo_atoms = halo_atoms;
-    Solver solver(part_, settings_);
-    for (size_t i = 0; i < k; ++i)
-        if (!part.halo[i]) solver.set_molecule_state(i, state_[part_index_[i]]);
-    JamCounts joined_jams;
-    double join_seconds = 0;
-    part.join_status = [&](StepStatus& s) {
+    // The join of every process's counts (an all-reduce), once per step before the rest decision.
+    part.join_status = [this](StepStatus& s) {
         const auto tj = std::chrono::steady_clock::now();
         uint64_t v[7] = {s.colliding_molecules, s.out_of_place, s.atom_contacts, s.jammed,
-                         s.jams_broken.push, s.jams_broken.pose_trial, s.jams_broken.relocation};
+                         s.jams_broken.push - solver_jams_.push,
+                         s.jams_broken.pose_trial - solver_jams_.pose_trial,
+                         s.jams_broken.relocation - solver_jams_.relocation};
+        solver_jams_ = s.jams_broken;
         uint64_t sum[7];
         MPI_Allreduce(v, sum, 7, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
         s.colliding_molecules = uint32_t(sum[0]);
@@ -345,51 +364,78 @@ StepStatus DistributedSolver::step(bool move) {
         s.atom_contacts = sum[2];
         s.jammed = uint32_t(sum[3]);
         s.resting = sum[0] == 0 && sum[1] == 0;
-        joined_jams = JamCounts{sum[4], sum[5], sum[6]};
-        join_seconds += seconds_since(tj);
+        jams_.push += sum[4];
+        jams_.pose_trial += sum[5];
+        jams_.relocation += sum[6];
+        stats_.exchange_seconds += seconds_since(tj);
     };
-    solver.set_part(std::move(part));
+    solver_ = std::make_unique<Solver>(part_, settings_);
+    solver_jams_ = JamCounts{};
+    for (size_t i = 0; i < k; ++i)
+        if (!part.halo[i]) solver_->set_molecule_state(i, state_[part_index_[i]]);
+    solver_->set_part(std::move(part));
+    rebuild_ = false;
+    ++stats_.part_builds;
+}
+
+StepStatus DistributedSolver::step(bool move) {
+    const auto t0 = std::chrono::steady_clock::now();
+    // Every process rebuilds together (the rest of the step does not depend on it, but the
+    // builds are then counted alike).
+    int rebuild = rebuild_ || !solver_, any = 0;
+    MPI_Allreduce(&rebuild, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    if (any) build_part();
+    before_ = part_.molecules;
+    uint64_t owned_atoms = 0, halo_atoms = 0;
+    for (size_t i = 0; i < part_index_.size(); ++i)
+        (owned_[part_index_[i]] ? owned_atoms : halo_atoms) += scene_.types[part_.molecules[i].type].atoms.size();
+    stats_.owned_atoms = owned_atoms;
+    stats_.halo_atoms = halo_atoms;
     stats_.part_seconds += seconds_since(t0);
-    StepStatus status = solver.step(move);
-    // The part's solver is new each step, so its jam counts are this step's.
-    jams_.push += joined_jams.push;
-    jams_.pose_trial += joined_jams.pose_trial;
-    jams_.relocation += joined_jams.relocation;
+    StepStatus status = solver_->step(move);
     status.jams_broken = jams_;
-    iterations_ = solver.iterations();
+    iterations_ = solver_->iterations();
     status.iteration = iterations_;
-    for (size_t i = 0; i < k; ++i) {
-        const uint32_t m = part_index_[i];
-        if (!owned_[m]) continue;
-        scene_.molecules[m] = part_.molecules[i];
-        state_[m] = solver.molecule_state(i);
-    }
-    last_ = solver.last_profile();
+    last_ = solver_->last_profile();
     total_.add(last_);
     const auto te = std::chrono::steady_clock::now();
-    uint64_t active[1] = {status.active_atoms}, active_sum[1];
-    MPI_Allreduce(active, active_sum, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
-    status.active_atoms = active_sum[0];
-    if (move && !status.resting) exchange(before);
-    stats_.exchange_seconds += seconds_since(te) + join_seconds;
+    uint64_t active[2] = {status.active_atoms, solver_->last_step_active_set() ? 1u : 0u}, active_sum[2];
+    MPI_Allreduce(active, active_sum, 2, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+    // Atoms binned by the processes (halo copies included); every atom when some process
+    // rebuilt its grid.
+    status.active_atoms = active_sum[1] == uint64_t(count_) ? active_sum[0] : scene_.atom_count();
+    if (move && !status.resting) exchange();
+    stats_.exchange_seconds += seconds_since(te);
     ++stats_.steps;
     return status;
 }
 
-// Each owned molecule to every process whose halo held it before the step (`before`, NaN for
-// molecules this process did not own) or holds it now; ownership follows the new centroid.
-void DistributedSolver::exchange(const std::vector<float>& before) {
-    const size_t n = scene_.molecules.size();
+// Each owned molecule that the step changed goes to every process whose update region
+// (halo_ + 2 slack_ around its slab) held it before the step or holds it now; ownership
+// follows the new centroid. A received molecule within halo_ that the part lacks makes the
+// next step rebuild the part.
+void DistributedSolver::exchange() {
     std::vector<std::vector<MoleculeRecord>> out(static_cast<size_t>(count_));
     uint64_t migrations = 0;
-    for (size_t m = 0; m < n; ++m) {
+    const float update_reach = halo_ + 2.0f * slack_;
+    for (size_t i = 0; i < part_index_.size(); ++i) {
+        const uint32_t m = part_index_[i];
         if (!owned_[m]) continue;
-        const float c0 = before[m], c1 = slab_coordinate(scene_.molecules[m]);
-        const MoleculeRecord r = record(uint32_t(m));
+        const Molecule& now = part_.molecules[i];
+        const Molecule& was = before_[i];
+        if (now.position == was.position && now.orientation == was.orientation && now.type == was.type &&
+            now.target_radius == was.target_radius)
+            continue; // unchanged: every copy of it is current
+        scene_.molecules[m] = now;
+        const float c0 = slab_coordinate(was), c1 = slab_coordinate(now);
+        const MoleculeRecord r = record(m);
         for (int p = 0; p < count_; ++p)
-            if (p != rank_ && (in_halo(c0, p) || in_halo(c1, p))) out[size_t(p)].push_back(r);
-        if (owner(c1) != rank_) {
+            if (p != rank_ && (near_slab(c0, p, update_reach) || near_slab(c1, p, update_reach)))
+                out[size_t(p)].push_back(r);
+        if (owner(c1) != rank_) { // handed over: a halo copy here from now on
             owned_[m] = 0;
+            part_.fixed[i] = 1;
+            solver_->changed_from_outside(i, true);
             ++migrations;
         }
     }
@@ -414,7 +460,19 @@ void DistributedSolver::exchange(const std::vector<float>& before) {
     stats_.bytes_sent += uint64_t(send_total);
     for (const MoleculeRecord& r : recv) {
         take(r);
-        owned_[r.index] = owner(slab_coordinate(scene_.molecules[r.index])) == rank_;
+        const uint32_t m = r.index;
+        const float c = slab_coordinate(scene_.molecules[m]);
+        const bool mine = owner(c) == rank_;
+        owned_[m] = mine;
+        const int64_t i = part_of_[m];
+        if (i < 0) {
+            rebuild_ = rebuild_ || mine || near_slab(c, rank_, halo_);
+            continue;
+        }
+        part_.molecules[size_t(i)] = scene_.molecules[m];
+        part_.fixed[size_t(i)] = !mine || (!scene_.fixed.empty() && scene_.fixed[m]);
+        solver_->changed_from_outside(size_t(i), !mine);
+        if (mine) solver_->set_molecule_state(size_t(i), state_[m]);
     }
     uint64_t all = 0;
     MPI_Allreduce(&migrations, &all, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
@@ -426,6 +484,8 @@ void DistributedSolver::exchange(const std::vector<float>& before) {
 void DistributedSolver::sync_scene() {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<MoleculeRecord> mine;
+    for (size_t i = 0; i < part_index_.size(); ++i)
+        if (owned_[part_index_[i]]) scene_.molecules[part_index_[i]] = part_.molecules[i];
     for (size_t m = 0; m < scene_.molecules.size(); ++m)
         if (owned_[m]) mine.push_back(record(uint32_t(m)));
     const int bytes = int(mine.size() * sizeof(MoleculeRecord));
@@ -442,6 +502,14 @@ void DistributedSolver::sync_scene() {
     if (all.size() != scene_.molecules.size())
         throw std::runtime_error("the processes do not own every molecule exactly once");
     for (const MoleculeRecord& r : all) take(r);
+    // The part's halo copies are current again too.
+    for (size_t i = 0; i < part_index_.size(); ++i)
+        if (const Molecule& m = scene_.molecules[part_index_[i]];
+            !owned_[part_index_[i]] && (part_.molecules[i].position != m.position ||
+                                        part_.molecules[i].orientation != m.orientation || part_.molecules[i].type != m.type)) {
+            part_.molecules[i] = scene_.molecules[part_index_[i]];
+            solver_->changed_from_outside(i, true);
+        }
     world_coordinates(scene_, x_, y_, z_);
     const std::vector<uint32_t> first = atom_offsets(scene_);
     body_.resize(first.back());
@@ -481,6 +549,7 @@ nlohmann::json exchange_report(const StepSolver& solver) {
             {"halo_width", s.halo_width},
             {"steps", s.steps},
             {"migrations", s.migrations},
+            {"part_builds", s.part_builds},
             {"per_rank", per}};
 }
 

@@ -4,7 +4,8 @@
 #   CASE: roundtrip | check_finds_clashes | determinism | bad_input | bench | simd, or one of
 #         tests/cli/resolve_cases.sh (check_vdw_radii, resolve_*) or
 #         tests/cli/mixed_cases.sh (mixed_vesicle, vesicle_water, vesicle_protein*, clashscore, reading_*) or
-#         tests/cli/output_cases.sh (output_streaming)
+#         tests/cli/output_cases.sh (output_streaming) or
+#         tests/cli/mpi_cases.sh (mpi_vesicle, mpi_vesicle_water, mpi_failures)
 # Exit 0 pass, 1 fail, 77 skipped (a needed file or Python module is absent).
 # Each case runs in a fresh temporary directory that is removed on exit.
 set -euo pipefail
@@ -380,6 +381,8 @@ source "$HERE/resolve_cases.sh"
 source "$HERE/mixed_cases.sh"
 # The streamed structure writers: threads, read-back, failed writes (same helpers, own file).
 source "$HERE/output_cases.sh"
+# Runs over several processes under mpirun (same helpers, own file).
+source "$HERE/mpi_cases.sh"
 
 if declare -F "case_$CASE" >/dev/null; then "case_$CASE"
 else echo "unknown case '$CASE'" >&2; exit 2; fi

@@ -147,6 +147,10 @@ public:
     void set_part(ScenePart part);
     MoleculeRunState molecule_state(size_t molecule) const;
     void set_molecule_state(size_t molecule, const MoleculeRunState& state);
+    // Between steps of a part: the caller changed molecule m's pose or type in the scene (its
+    // owner moved it), or made it a halo copy or its own (Scene::fixed set to match). The next
+    // step treats m as a molecule that moved; a new halo copy's run state is cleared.
+    void changed_from_outside(size_t molecule, bool halo);
 
 private:
     struct StepContext; // what one step's stages hand on to each other (solver.cpp)
@@ -253,6 +257,11 @@ private:
     std::vector<std::vector<uint32_t>> twins_; // per type: types with the same residue name
     ScenePart part_; // empty unless the scene is one part of a shared one
 };
+
+// The farthest one pose trial can move the centroid of a molecule of this type (Å): a conformer
+// about the same tail end (plus the jam shift), a jump, a small shift (try_new_poses). A
+// conformer trial may swap the type for a twin: take the largest over the twins.
+float max_trial_displacement(const MoleculeType& type, const SolverSettings& settings);
 
 struct RunResult {
     uint32_t iterations = 0; // steps that moved molecules

@@ -67,6 +67,7 @@ struct ExchangeStats {
     uint64_t molecules_sent = 0;      // records sent by this process, all steps
     uint64_t bytes_sent = 0;
     uint64_t migrations = 0;          // molecules whose owner changed (all processes)
+    uint64_t part_builds = 0;         // parts (and their solvers) made: at the start and when one had to grow
     double exchange_seconds = 0;      // in the exchanges and joins (this process)
     double part_seconds = 0;          // building each step's part and its solver (this process)
 };

@@ -1,0 +1,117 @@
+# Cases of cli_test.sh for runs over several processes (mpirun -np N declash vesicle ...;
+# runs/distributed_solver.hpp), sourced by it. CMake registers them only for a build with MPI.
+# mpirun oversubscribes the two cores here (--oversubscribe) and, as root in CI, needs Open
+# MPI's two variables that allow it.
+
+need_mpirun() {
+    command -v mpirun >/dev/null || skip "mpirun is absent (Debian package openmpi-bin)"
+    export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+    # Processes wait for messages without spinning: four oversubscribed processes on two cores
+    # would otherwise take turns at busy-waiting.
+    export OMPI_MCA_mpi_yield_when_idle=1
+}
+
+# mpi N ARGS...: declash ARGS... in N processes of one thread each.
+mpi() {
+    local n=$1
+    shift
+    mpirun --oversubscribe -np "$n" "$DECLASH" "$@" --threads 1
+}
+
+# expect_same_for_ranks OUT REPORT ARGS...: the structure written by 1, 2, 3 and 4 processes is
+# the bytes of one plain process (OUT); each report records its process count, every atom is
+# owned by exactly one process, and several processes handed molecules over. Prints the
+# migrations of the 4-process run.
+expect_same_for_ranks() {
+    local ref=$1 ref_report=$2
+    shift 2
+    local atoms
+    atoms=$(json_get "$ref_report" atoms)
+    for n in 1 2 3 4; do
+        mpi "$n" vesicle "$@" -o "p$n.cif" --report "p$n.json" -q 2>err.txt ||
+            fail "mpirun -np $n: exit $? ($(tail -n 3 err.txt))"
+        cmp -s "$ref" "p$n.cif" || fail "mpirun -np $n wrote other bytes than one process ($*)"
+        "$PYTHON" - "p$n.json" "$n" "$atoms" <<'PY' || fail "report of mpirun -np $n (see above)"
+import json, sys
+r = json.load(open(sys.argv[1]))
+n, atoms = int(sys.argv[2]), int(sys.argv[3])
+p = r["processes"]
+assert p["ranks"] == n, p["ranks"]
+assert len(p["per_rank"]) == n
+owned = sum(q["owned_atoms"] for q in p["per_rank"])
+assert owned == atoms, (owned, atoms)
+assert p["part_builds"] >= 1
+if n > 1:
+    assert p["migrations"] > 0, "no molecule changed process"
+    assert all(q["halo_atoms"] > 0 for q in p["per_rank"])
+    # The first and the last process hold only part of the scene (a middle slab's halo may
+    # reach over all of a small one).
+    assert all(q["owned_atoms"] + q["halo_atoms"] < atoms for q in (p["per_rank"][0], p["per_rank"][-1])), p["per_rank"]
+if n == 4:
+    print(p["migrations"])
+PY
+    done
+}
+
+# mpi_vesicle: a 300k-atom vesicle (about 110 iterations, with pose trials and jams broken; its
+# 300 Å are wider than a part's halo, about 69 Å, so each process holds only part of it) in 1-4
+# processes gives the bytes of one process.
+case_mpi_vesicle() {
+    need_popc
+    need_mpirun
+    "$DECLASH" vesicle --atoms 300000 --seed 3 -o ref.cif --report ref.json -q ||
+        fail "one process: exit $?"
+    [[ $(json_get ref.json converged) == true ]] || fail "the reference did not converge"
+    expect_same_for_ranks ref.cif ref.json --atoms 300000 --seed 3 >/dev/null
+    no_stray_files
+}
+
+# mpi_vesicle_water: the same vesicle with water and ions: a periodic box, the lipids fixed
+# while the water is resolved, and many waters moving between processes.
+case_mpi_vesicle_water() {
+    need_popc
+    need_mpirun
+    "$DECLASH" vesicle --atoms 30000 --water 8 -o ref.cif --report ref.json -q || fail "one process: exit $?"
+    local migrations
+    migrations=$(expect_same_for_ranks ref.cif ref.json --atoms 30000 --water 8)
+    expect_py "waters handed over between 4 processes ($migrations)" 'int(a[0]) >= 100' "$migrations"
+    no_stray_files
+}
+
+# mpi_failures: under mpirun, bad input exits 2 with its message and writes nothing; an
+# existing file is kept; commands that do not split their work are refused; a process that
+# fails (out of memory here: ulimit on process 1 only) stops every process with a message
+# naming it, and nothing is written.
+case_mpi_failures() {
+    need_popc
+    need_mpirun
+    local rc=0
+    mpi 2 vesicle --lipid missing.pdb --atoms 30000 -o no.cif -q >out.txt 2>err.txt || rc=$?
+    [[ $rc -ne 0 ]] || fail "a missing lipid file: exit 0"
+    grep -q "missing.pdb" err.txt || fail "a missing lipid file: no message naming it: $(head -n 3 err.txt)"
+    [[ ! -e no.cif ]] || fail "a missing lipid file: no.cif was written"
+    echo keep >kept.cif
+    rc=0
+    mpi 2 vesicle --atoms 30000 -o kept.cif -q >out.txt 2>err.txt || rc=$?
+    [[ $rc -ne 0 ]] || fail "an existing output: exit 0"
+    [[ $(cat kept.cif) == keep ]] || fail "an existing output was overwritten"
+    rc=0
+    mpi 2 check kept.cif >out.txt 2>err.txt || rc=$?
+    [[ $rc -eq 2 ]] || fail "check under 2 processes: exit $rc, not 2"
+    grep -q "only \`declash vesicle\` runs over several processes" err.txt ||
+        fail "check under 2 processes: no message: $(head -n 3 err.txt)"
+    cat >limited.sh <<'SH'
+#!/usr/bin/env bash
+if [[ ${OMPI_COMM_WORLD_RANK:-0} == 1 ]]; then ulimit -v 300000; fi
+exec "$@"
+SH
+    chmod +x limited.sh
+    rc=0
+    timeout 300 mpirun --oversubscribe -np 2 ./limited.sh "$DECLASH" vesicle --atoms 1000000 --threads 1 \
+        -o big.cif --report big.json -q >out.txt 2>err.txt || rc=$?
+    [[ $rc -ne 0 && $rc -ne 124 ]] || fail "a process out of memory: exit $rc"
+    grep -q "declash (process 1 of 2): error: out of memory" err.txt ||
+        fail "a process out of memory: no message naming it: $(head -n 5 err.txt)"
+    [[ ! -e big.cif && ! -e big.json ]] || fail "a process out of memory: files were written"
+    no_stray_files
+}
