@@ -21,6 +21,7 @@ packages=(
                            # gmx grompp, pdb2gmx and mdrun (its own preprocessor: cpp, only
                            # recommended, is not needed; the thread-MPI gmx needs no mpirun)
   gnuplot-nox              # declash bench --plot
+  libopenmpi-dev openmpi-bin  # mpirun -np N declash vesicle (runs/distributed_solver.hpp) and its tests
   pybind11-dev python3-pybind11 python3-pytest  # the Python module (python/) and its tests
   libglfw3-dev libimgui-dev libepoxy-dev      # declash-view (GLFW, Dear ImGui 1.86, OpenGL loader)
   xvfb xauth libgl1-mesa-dri libx11-dev       # its tests: X server, Mesa llvmpipe, Xlib (key presses)

@@ -19,8 +19,10 @@ built=$SECONDS
 echo "release stage: build $((built - start)) s, tests $((SECONDS - built)) s"
 
 asan_start=$SECONDS
+# The sanitizer builds have no MPI (-DDECLASH_MPI=OFF): their unit tests never start it, and
+# so they build and test the one-process build as well.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DDECLASH_SANITIZE=address,undefined \
-      -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O1" "${launcher[@]}"
+      -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O1" -DDECLASH_MPI=OFF "${launcher[@]}"
 cmake --build build-asan -j"$jobs" --target declash_tests declash_view_tests
 asan_built=$SECONDS
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
@@ -55,7 +57,7 @@ archer=/usr/lib/llvm-14/lib/libarcher.so
 cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++-14 \
       -DDECLASH_SANITIZE=thread -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-gline-tables-only -O1" \
       -DDECLASH_PYTHON=OFF -DDECLASH_VIEWER=OFF -DDECLASH_GPU=OFF -DDECLASH_MICRO_BENCH=OFF \
-      "${launcher[@]}"
+      -DDECLASH_MPI=OFF "${launcher[@]}"
 cmake --build build-tsan -j"$jobs" --target declash_tests declash_view_tests
 tsan_built=$SECONDS
 export OMP_TOOL_LIBRARIES=$archer

@@ -77,7 +77,7 @@ endforeach()
 
 # Runs over several processes (tests/cli/mpi_cases.sh), in a build with MPI only.
 if(DECLASH_HAVE_MPI_RUNS)
-  foreach(case mpi_vesicle mpi_vesicle_water mpi_failures)
+  foreach(case mpi_vesicle mpi_vesicle_water mpi_pack mpi_bilayer mpi_failures)
     add_test(NAME cli_${case}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:declash> ${case})
     set_tests_properties(cli_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)

@@ -11,6 +11,7 @@
 #include "cli_common.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/io/output_files.hpp"
+#include "declash/runs/distributed_solver.hpp"
 
 namespace declash::cli {
 
@@ -27,6 +28,14 @@ int run_bilayer_command(BilayerOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     BilayerJob& job = o.job;
+    // Under mpirun every process runs the job on its share of the molecules (runs/
+    // distributed_solver.hpp); process 0 alone prints and writes.
+    const Processes& processes = declash::processes();
+    const bool writes = processes.rank == 0;
+    if (processes.distributed()) {
+        job.solve.make_solver = [](Scene& scene, const SolverSettings& s) { return make_distributed_solver(scene, s); };
+        if (!writes) o.quiet = true;
+    }
     apply_bilayer_layout(o.layout, job.request);
     const bool gro = job.output.size() > 4 && job.output.compare(job.output.size() - 4, 4, ".gro") == 0;
     check_distinct_outputs({job.output, gro ? bilayer_top_path(job.output, job.top_output) : std::string(), o.report}, o.overwrite);
@@ -43,12 +52,13 @@ int run_bilayer_command(BilayerOptions& o) {
     const double before_write = elapsed();
     OutputBatch batch(br.passed ? o.overwrite : true, WriteSettings{job.solve.threads});
     const auto bonds = r.format == "mmcif" ? br.bonds_per_type() : std::vector<std::vector<std::pair<uint32_t, uint32_t>>>{};
-    if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(), &bonds);
+    if (!writes) {
+    } else if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(), &bonds);
     else if (r.format == "gro") {
         batch.add_stream(r.target, [&](std::FILE* f) { br.write_gro(f, batch.write_settings()); });
         batch.add_text(br.top_target, br.top_text());
     } else batch.add_stream(r.target, [&](std::FILE* f) { br.write_pdb(f, batch.write_settings()); });
-    if (!o.report.empty()) batch.add_text(o.report, br.report(elapsed() - before_write, elapsed()).dump(2) + "\n");
+    if (!o.report.empty() && writes) batch.add_text(o.report, br.report(elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const BilayerQuality& q = br.quality;
     const BilayerBuild& b = br.build;
@@ -70,6 +80,7 @@ int run_bilayer_command(BilayerOptions& o) {
                         r.check.min_distance, r.output));
         return exit_ok;
     }
+    if (!writes) return exit_not_clean; // process 0 says why
     const std::string pair_rule = b.radii == "vdw" ? fmt::format("closer than the sum of their radii (--radii vdw, scale {:g})", b.radius_scale)
                                                    : fmt::format("closer than {:g} Å", r.input.tolerance);
     fmt::print(stderr, "declash bilayer: FAILED after {} iterations{}: {} atom pairs {}, {} atoms outside their leeways or slabs, "

@@ -17,6 +17,7 @@
 #include "cli_common.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/io/output_files.hpp"
+#include "declash/runs/distributed_solver.hpp"
 
 namespace declash::cli {
 
@@ -34,10 +35,20 @@ void add_packing(OutputBatch& batch, const PackRun& run, const std::string& path
     batch.add_stream(path, [&run, &batch](std::FILE* f) { run.write(f, batch.write_settings()); });
 }
 
-int run_pack_command(const PackOptions& o) {
+int run_pack_command(PackOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     PackJob job = o.job;
+    // Under mpirun every process runs the job on its share of the molecules (runs/
+    // distributed_solver.hpp); process 0 alone prints and writes.
+    const Processes& processes = declash::processes();
+    const bool writes = processes.rank == 0;
+    if (processes.distributed()) {
+        if (o.input.empty() || o.input == "-")
+            throw std::invalid_argument("mpirun: give the input as a file (mpirun hands standard input to process 0 only)");
+        job.make_solver = [](Scene& scene, const SolverSettings& s) { return make_distributed_solver(scene, s); };
+        if (!writes) o.quiet = true;
+    }
     if (o.input.empty() || o.input == "-") {
         std::ostringstream ss;
         ss << std::cin.rdbuf();
@@ -69,6 +80,8 @@ int run_pack_command(const PackOptions& o) {
     if (r.input.writeout > 0) {
         check_output_path(try_path, true);
         job.write_try = [&](const PackRun& run, uint32_t iteration) {
+            try_written = true;
+            if (!writes) return;
             OutputBatch tries(true, WriteSettings{job.threads});
             add_packing(tries, run, try_path);
             for (const auto& [path, text] : run.restart_files()) tries.add_text(path, text);
@@ -87,13 +100,15 @@ int run_pack_command(const PackOptions& o) {
     // The outputs were checked free (or --overwrite) before the run; after writeout tries, the
     // restart_to files that exist are this run's own, and are replaced.
     OutputBatch batch(check.passed ? o.overwrite || try_written : true, WriteSettings{job.threads});
-    add_packing(batch, r, r.target);
-    for (const auto& [path, text] : r.restart_files()) batch.add_text(path, text);
-    if (!o.report.empty()) batch.add_text(o.report, r.report(job.input_name, elapsed() - before_write, elapsed()).dump(2) + "\n");
+    if (writes) {
+        add_packing(batch, r, r.target);
+        for (const auto& [path, text] : r.restart_files()) batch.add_text(path, text);
+        if (!o.report.empty()) batch.add_text(o.report, r.report(job.input_name, elapsed() - before_write, elapsed()).dump(2) + "\n");
+    }
     batch.publish();
     const PackScene& pack = r.pack;
     if (check.passed) {
-        if (try_written) {
+        if (try_written && writes) {
             std::error_code ec;
             std::filesystem::remove(try_path, ec);
             say(fmt::format("note: the run succeeded: its writeout try {} is removed", try_path));
@@ -104,6 +119,7 @@ int run_pack_command(const PackOptions& o) {
                         pack.scene.molecules.size(), pack.scene.atom_count(), r.run.run.iterations, elapsed(), check.min_distance, r.output));
         return exit_ok;
     }
+    if (o.quiet && !writes) return exit_not_clean; // process 0 says why
     fmt::print(stderr, "declash pack: FAILED to satisfy the input after {} iterations{}: {} atom pairs closer than the tolerance, {} atoms outside their regions (largest penalty {:.3g})\n",
                r.run.run.iterations, r.run.stalled ? " (no progress, stopped early)" : "",
                check.distance_violations, check.constraint_violations, check.max_penalty);

@@ -53,12 +53,13 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "declash: {}\n", e.what());
         return exit_error;
     }
-    // Under mpirun with several processes only vesicle splits its work; the others would run
-    // the same job N times and write the same files at once.
+    // Under mpirun with several processes vesicle, pack and bilayer split their work; the others
+    // would run the same job N times and write the same files at once.
     const declash::Processes& processes = declash::processes();
-    if (processes.count > 1 && !commands[0].app->parsed()) {
+    const bool splits = commands[0].app->parsed() || commands[4].app->parsed() || commands[5].app->parsed();
+    if (processes.count > 1 && !splits) {
         if (processes.rank == 0)
-            fmt::print(stderr, "declash: error: only `declash vesicle` runs over several processes so far "
+            fmt::print(stderr, "declash: error: only `declash vesicle`, `pack` and `bilayer` run over several processes "
                                "(mpirun -np {}); run this command as one process\n", processes.count);
         return exit_error;
     }

@@ -193,6 +193,8 @@ private:
 DistributedSolver::DistributedSolver(Scene& scene, const SolverSettings& settings)
     : scene_(scene), settings_(settings) {
     validate(settings_);
+    if (scene.periodic.enabled() && scene.periodic.triclinic)
+        throw std::invalid_argument("a triclinic cell runs as one process (its slabs would need the cell's skewed images)");
     const Processes& p = processes();
     rank_ = p.rank;
     count_ = p.count;

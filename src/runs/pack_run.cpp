@@ -12,6 +12,7 @@
 #include "declash/io/pack_output.hpp"
 #include "declash/engine/preset.hpp"
 #include "declash/engine/simd.hpp"
+#include "declash/runs/distributed_solver.hpp"
 #include "declash/runs/runs.hpp"
 #include "declash/io/structure_io.hpp"
 #include "declash/io/surface_read.hpp"
@@ -231,9 +232,12 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
     std::function<bool()> passes_test;
     if (!solved) passes_test = [&] { return measure().passed; };
     auto solve = [&](uint32_t stall) {
-        Solver solver(pack.scene, settings);
+        std::unique_ptr<StepSolver> made = job.make_solver ? job.make_solver(pack.scene, settings)
+                                                           : std::make_unique<Solver>(pack.scene, settings);
+        StepSolver& solver = *made;
         solver_threads = solver.threads();
-        r.solver_bytes = std::max(r.solver_bytes, solver.memory_bytes());
+        if (const Solver* cpu = dynamic_cast<const Solver*>(&solver))
+            r.solver_bytes = std::max(r.solver_bytes, cpu->memory_bytes());
         IterationLog::Callback continued;
         const uint32_t writeout = job.write_try ? uint32_t(std::clamp<int64_t>(in.writeout, 0, 1000000000)) : 0;
         if (progress || writeout > 0)
@@ -247,12 +251,14 @@ void solve_pack_run(PackRun& r, const PackJob& job, const std::function<void(con
                     (in.writebad || unresolved < best_written)) {
                     best_written = std::min(best_written, unresolved);
                     last_written = c.iteration;
+                    solver.sync_scene(); // several processes: every pose, in every process
                     r.take_coordinates();
                     job.write_try(r, c.iteration);
                 }
             };
         PackRunResult result = run_pack(solver, stall, r.iteration_log.recorder(solver, continued), passes_test);
         r.iteration_log.finish(solver, result.run);
+        r.processes = exchange_report(solver); // every process takes part (a gather)
         iterations_before += result.run.iterations;
         seconds_before += result.run.seconds;
         return result;
@@ -371,6 +377,7 @@ nlohmann::json PackRun::report(const std::string& input_name, double format_seco
     j["solve_seconds"] = run.run.seconds;
     j["seconds"] = seconds;
     j["threads"] = solver_threads;
+    j["processes"] = processes; // mpirun: ranks, halos, exchange (runs/distributed_solver.hpp)
     j["simd"] = to_string(simd_path());
     j["distance_violations"] = check.distance_violations;
     j["constraint_violations"] = check.constraint_violations;

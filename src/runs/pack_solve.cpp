@@ -10,7 +10,7 @@
 
 namespace declash {
 
-PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
+PackRunResult run_pack(StepSolver& solver, uint32_t stall_iterations,
                        const std::function<void(const StepStatus&, double)>& progress,
                        const std::function<bool()>& passes_test) {
     const auto start = std::chrono::steady_clock::now();
@@ -29,6 +29,7 @@ PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
         if (status.resting) break;
         if (passes_test && status.colliding_molecules == 0 && ++collision_free == next_test) {
             next_test += std::min<uint32_t>(next_test, 16);
+            solver.sync_scene(); // the test reads the scene
             if (passes_test()) {
                 r.passed_test = true;
                 break;
@@ -44,6 +45,7 @@ PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
         }
     }
     if (!status.resting) status = solver.step(/*move=*/false);
+    solver.sync_scene(); // the scene holds the final poses (several processes: all of them)
     r.best_unresolved = std::min(r.best_unresolved, status.colliding_molecules + status.out_of_place);
     r.run.iterations = solver.iterations();
     r.run.converged = status.resting;

@@ -5,7 +5,7 @@
 #         tests/cli/resolve_cases.sh (check_vdw_radii, resolve_*) or
 #         tests/cli/mixed_cases.sh (mixed_vesicle, vesicle_water, vesicle_protein*, clashscore, reading_*) or
 #         tests/cli/output_cases.sh (output_streaming) or
-#         tests/cli/mpi_cases.sh (mpi_vesicle, mpi_vesicle_water, mpi_failures)
+#         tests/cli/mpi_cases.sh (mpi_vesicle, mpi_vesicle_water, mpi_pack, mpi_bilayer, mpi_failures)
 # Exit 0 pass, 1 fail, 77 skipped (a needed file or Python module is absent).
 # Each case runs in a fresh temporary directory that is removed on exit.
 set -euo pipefail

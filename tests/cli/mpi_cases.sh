@@ -98,7 +98,7 @@ case_mpi_failures() {
     rc=0
     mpi 2 check kept.cif >out.txt 2>err.txt || rc=$?
     [[ $rc -eq 2 ]] || fail "check under 2 processes: exit $rc, not 2"
-    grep -q "only \`declash vesicle\` runs over several processes" err.txt ||
+    grep -q "only \`declash vesicle\`, \`pack\` and \`bilayer\` run over several processes" err.txt ||
         fail "check under 2 processes: no message: $(head -n 3 err.txt)"
     cat >limited.sh <<'SH'
 #!/usr/bin/env bash
@@ -113,5 +113,67 @@ SH
     grep -q "declash (process 1 of 2): error: out of memory" err.txt ||
         fail "a process out of memory: no message naming it: $(head -n 5 err.txt)"
     [[ ! -e big.cif && ! -e big.json ]] || fail "a process out of memory: files were written"
+    no_stray_files
+}
+
+# mpi_pack: declash pack in 1-4 processes writes the bytes of one process: 10,000 waters in a
+# 70 Å periodic box (a halo of about 9 Å: each process holds a part), and Packmol's suite's
+# mixture (water and urea in a box) and toy_with_fixed (fixed ions). Standard input is refused.
+case_mpi_pack() {
+    need_mpirun
+    local suite=$HERE/../../../shared/packmol-suite
+    [[ -d $suite/input_files ]] || skip "Packmol's suite is absent ($suite)"
+    cat >box.inp <<INP
+tolerance 2.0
+filetype pdb
+output box.pdb
+seed 7
+pbc 0. 0. 0. 70. 70. 70.
+structure $suite/structure_files/water.pdb
+  number 10000
+end structure
+INP
+    "$DECLASH" pack box.inp -o ref.pdb --report ref.json -q || fail "one process: exit $?"
+    for n in 1 2 3 4; do
+        mpirun --oversubscribe -np "$n" "$DECLASH" pack box.inp -o "p$n.pdb" --report "p$n.json" --threads 1 -q \
+            2>err.txt || fail "mpirun -np $n: exit $? ($(tail -n 3 err.txt))"
+        cmp -s ref.pdb "p$n.pdb" || fail "mpirun -np $n: the water box differs from one process's"
+        "$PYTHON" - "p$n.json" "$n" <<'PY' || fail "report of mpirun -np $n (see above)"
+import json, sys
+p = json.load(open(sys.argv[1]))["processes"]
+n = int(sys.argv[2])
+assert p["ranks"] == n and sum(q["owned_atoms"] for q in p["per_rank"]) == 30000, p
+if n > 1:
+    assert p["migrations"] > 0
+    assert all(q["owned_atoms"] + q["halo_atoms"] < 30000 for q in p["per_rank"]), p["per_rank"]
+PY
+    done
+    for inp in mixture toy_with_fixed; do
+        (cd "$suite" && "$DECLASH" pack "input_files/$inp.inp" -o "$T/$inp.pdb" -q) || fail "$inp: one process: exit $?"
+        for n in 2 3; do
+            (cd "$suite" && mpirun --oversubscribe -np "$n" "$DECLASH" pack "input_files/$inp.inp" -o "$T/$inp-$n.pdb" \
+                --threads 1 -q) 2>err.txt || fail "$inp: mpirun -np $n: exit $? ($(tail -n 3 err.txt))"
+            cmp -s "$inp.pdb" "$inp-$n.pdb" || fail "$inp: mpirun -np $n differs from one process"
+        done
+    done
+    local rc=0
+    mpirun --oversubscribe -np 2 "$DECLASH" pack -o stdin.pdb <box.inp >out.txt 2>err.txt || rc=$?
+    [[ $rc -ne 0 ]] || fail "standard input under 2 processes: exit 0"
+    grep -q "give the input as a file" err.txt || fail "standard input under 2 processes: $(head -n 3 err.txt)"
+    [[ ! -e stdin.pdb ]] || fail "standard input under 2 processes: stdin.pdb was written"
+    no_stray_files
+}
+
+# mpi_bilayer: declash bilayer (tiles, water, ions) in 1-3 processes writes one process's bytes.
+case_mpi_bilayer() {
+    need_popc
+    need_mpirun
+    "$DECLASH" bilayer --size 126x132 --water 10 --salt 0.15 -o ref.pdb -q || fail "one process: exit $?"
+    for n in 1 2 3; do
+        mpirun --oversubscribe -np "$n" "$DECLASH" bilayer --size 126x132 --water 10 --salt 0.15 -o "p$n.pdb" \
+            --report "p$n.json" --threads 1 -q 2>err.txt || fail "mpirun -np $n: exit $? ($(tail -n 3 err.txt))"
+        cmp -s ref.pdb "p$n.pdb" || fail "mpirun -np $n: the bilayer differs from one process's"
+        expect_eq "ranks in the report" "$("$PYTHON" -c 'import json, sys; print(json.load(open(sys.argv[1]))["processes"]["ranks"])' "p$n.json")" "$n"
+    done
     no_stray_files
 }

@@ -23,7 +23,7 @@ struct PackRunResult {
     bool passed_test = false;  // stopped because passes_test returned true
     uint32_t best_unresolved = 0; // lowest count of colliding + out-of-region molecules seen
 };
-PackRunResult run_pack(Solver& solver, uint32_t stall_iterations,
+PackRunResult run_pack(StepSolver& solver, uint32_t stall_iterations,
                        const std::function<void(const StepStatus&, double seconds)>& progress,
                        const std::function<bool()>& passes_test = {});
 

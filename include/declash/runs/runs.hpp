@@ -237,6 +237,8 @@ struct PackJob {
     // since the last call (writebad: every time). Unchecked: the caller writes it as a failed
     // try (OUTPUT_FORCED). Empty: nothing is called.
     std::function<void(const PackRun& run, uint32_t iteration)> write_try;
+    // The solver of each run (empty: a Solver; under mpirun: runs/distributed_solver.hpp's).
+    std::function<std::unique_ptr<StepSolver>(Scene&, const SolverSettings&)> make_solver;
 };
 
 struct PackRun {
@@ -248,6 +250,7 @@ struct PackRun {
     uint64_t seed = 0;
     int threads = 0, solver_threads = 0;
     size_t solver_bytes = 0;             // Solver::memory_bytes() of the last run
+    nlohmann::json processes = nlohmann::json::object(); // exchange_report of the last run (mpirun)
     SolverSettings settings;
     PackRunResult run;                   // iterations summed over the runs of --remove-unresolved
     IterationLog iteration_log;          // per step of every run (the report's "iteration_log")
