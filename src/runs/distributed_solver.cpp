@@ -160,6 +160,7 @@ private:
     MoleculeRecord record(uint32_t m) const;
     void take(const MoleculeRecord& r);
     void build_part();
+    void join(StepStatus& status);
     void exchange();
 
     Scene& scene_;
@@ -351,40 +352,45 @@ void DistributedSolver::build_part() {
         part.halo[i] = !owned_[m];
         part_.fixed[i] = !owned_[m] || (!scene_.fixed.empty() && scene_.fixed[m]);
     }
-    // The join of every process's counts (an all-reduce), once per step before the rest decision.
-    part.join_status = [this](StepStatus& s) {
-        const auto tj = std::chrono::steady_clock::now();
-        uint64_t v[7] = {s.colliding_molecules, s.out_of_place, s.atom_contacts, s.jammed,
-                         s.jams_broken.push - solver_jams_.push,
-                         s.jams_broken.pose_trial - solver_jams_.pose_trial,
-                         s.jams_broken.relocation - solver_jams_.relocation};
-        solver_jams_ = s.jams_broken;
-        uint64_t sum[7];
-        MPI_Allreduce(v, sum, 7, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
-        s.colliding_molecules = uint32_t(sum[0]);
-        s.out_of_place = uint32_t(sum[1]);
-        s.atom_contacts = sum[2];
-        s.jammed = uint32_t(sum[3]);
-        s.resting = sum[0] == 0 && sum[1] == 0;
-        jams_.push += sum[4];
-        jams_.pose_trial += sum[5];
-        jams_.relocation += sum[6];
-        stats_.exchange_seconds += seconds_since(tj);
-    };
-    solver_ = std::make_unique<Solver>(part_, settings_);
+    part.join_status = [this](StepStatus& st) { join(st); };
+    rebuild_ = false;
+    ++stats_.part_builds;
     solver_jams_ = JamCounts{};
+    if (k == 0) return; // an empty part has no solver (step joins the others alone)
+    solver_ = std::make_unique<Solver>(part_, settings_);
     for (size_t i = 0; i < k; ++i)
         if (!part.halo[i]) solver_->set_molecule_state(i, state_[part_index_[i]]);
     solver_->set_part(std::move(part));
-    rebuild_ = false;
-    ++stats_.part_builds;
+}
+
+// Joins this process's counts with every process's (an all-reduce), once per step before the
+// rest decision (ScenePart::join_status). The jams broken are this solver's own since the last
+// join; the run's totals are kept here.
+void DistributedSolver::join(StepStatus& s) {
+    const auto tj = std::chrono::steady_clock::now();
+    uint64_t v[7] = {s.colliding_molecules, s.out_of_place, s.atom_contacts, s.jammed,
+                     s.jams_broken.push - solver_jams_.push,
+                     s.jams_broken.pose_trial - solver_jams_.pose_trial,
+                     s.jams_broken.relocation - solver_jams_.relocation};
+    solver_jams_ = s.jams_broken;
+    uint64_t sum[7];
+    MPI_Allreduce(v, sum, 7, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+    s.colliding_molecules = uint32_t(sum[0]);
+    s.out_of_place = uint32_t(sum[1]);
+    s.atom_contacts = sum[2];
+    s.jammed = uint32_t(sum[3]);
+    s.resting = sum[0] == 0 && sum[1] == 0;
+    jams_.push += sum[4];
+    jams_.pose_trial += sum[5];
+    jams_.relocation += sum[6];
+    stats_.exchange_seconds += seconds_since(tj);
 }
 
 StepStatus DistributedSolver::step(bool move) {
     const auto t0 = std::chrono::steady_clock::now();
     // Every process rebuilds together (the rest of the step does not depend on it, but the
     // builds are then counted alike).
-    int rebuild = rebuild_ || !solver_, any = 0;
+    int rebuild = rebuild_, any = 0;
     MPI_Allreduce(&rebuild, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
     if (any) build_part();
     before_ = part_.molecules;
@@ -394,14 +400,23 @@ StepStatus DistributedSolver::step(bool move) {
     stats_.owned_atoms = owned_atoms;
     stats_.halo_atoms = halo_atoms;
     stats_.part_seconds += seconds_since(t0);
-    StepStatus status = solver_->step(move);
+    StepStatus status;
+    bool active_set = false;
+    if (solver_) {
+        status = solver_->step(move);
+        iterations_ = solver_->iterations();
+        last_ = solver_->last_profile();
+        active_set = solver_->last_step_active_set();
+    } else { // nothing in reach of this slab: only the join, and the count of the others
+        join(status);
+        if (move && !status.resting) ++iterations_;
+        last_ = StageProfile{};
+    }
     status.jams_broken = jams_;
-    iterations_ = solver_->iterations();
     status.iteration = iterations_;
-    last_ = solver_->last_profile();
     total_.add(last_);
     const auto te = std::chrono::steady_clock::now();
-    uint64_t active[2] = {status.active_atoms, solver_->last_step_active_set() ? 1u : 0u}, active_sum[2];
+    uint64_t active[2] = {status.active_atoms, active_set ? 1u : 0u}, active_sum[2];
     MPI_Allreduce(active, active_sum, 2, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
     // Atoms binned by the processes (halo copies included); every atom when some process
     // rebuilt its grid.

@@ -118,7 +118,8 @@ SH
 
 # mpi_pack: declash pack in 1-4 processes writes the bytes of one process: 10,000 waters in a
 # 70 Å periodic box (a halo of about 9 Å: each process holds a part), and Packmol's suite's
-# mixture (water and urea in a box) and toy_with_fixed (fixed ions). Standard input is refused.
+# mixture (water and urea in a box) and toy_with_fixed (fixed ions), and three waters far apart
+# (a process with nothing in reach). Standard input is refused.
 case_mpi_pack() {
     need_mpirun
     local suite=$HERE/../../../shared/packmol-suite
@@ -156,6 +157,22 @@ PY
             cmp -s "$inp.pdb" "$inp-$n.pdb" || fail "$inp: mpirun -np $n differs from one process"
         done
     done
+    # Three waters along a 200 Å box in 4 processes: the last holds nothing at all.
+    cat >few.inp <<INP
+tolerance 2.0
+filetype pdb
+output few.pdb
+structure $suite/structure_files/water.pdb
+  number 3
+  inside box 0. 0. 0. 200. 4. 4.
+end structure
+INP
+    "$DECLASH" pack few.inp -q || fail "few: one process: exit $?"
+    mpirun --oversubscribe -np 4 "$DECLASH" pack few.inp -o few4.pdb --report few4.json --threads 1 -q 2>err.txt ||
+        fail "few: mpirun -np 4: exit $? ($(tail -n 3 err.txt))"
+    cmp -s few.pdb few4.pdb || fail "few: mpirun -np 4 differs from one process"
+    expect_py "few: a process with an empty part" \
+        'any(q["owned_atoms"] + q["halo_atoms"] == 0 for q in __import__("json").load(open(a[0]))["processes"]["per_rank"])' few4.json
     local rc=0
     mpirun --oversubscribe -np 2 "$DECLASH" pack -o stdin.pdb <box.inp >out.txt 2>err.txt || rc=$?
     [[ $rc -ne 0 ]] || fail "standard input under 2 processes: exit 0"
