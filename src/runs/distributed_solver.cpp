@@ -4,9 +4,9 @@
 //   Solver step (its status joined with every process's before the rest decision) -> take the
 //   owned molecules' poses and run state back -> exchange (each owned molecule to every process
 //   whose halo held it before the step or holds it now; the receiver owns it when its centroid
-//   is in the receiver's slab).
+//   is in the receiver's domain).
 // Invariant between steps: every process's copy of every molecule whose centroid lies in its
-// slab or halo is current (a molecule that entered or left the halo was sent). sync_scene
+// domain or halo is current (a molecule that entered or left the halo was sent). sync_scene
 // gathers every molecule to every process, so the whole scene is current everywhere.
 #include "declash/runs/distributed_solver.hpp"
 
@@ -154,9 +154,11 @@ public:
     const ExchangeStats& stats() const { return stats_; }
 
 private:
-    float slab_coordinate(const Molecule& m) const;
-    int owner(float c) const;
-    bool near_slab(float c, int rank, float reach) const; // within reach of rank's slab (or in it)
+    Vec3 domain_point(const Molecule& m) const; // its centroid, wrapped into a periodic box
+    int owner(Vec3 p) const;
+    bool near_domain(Vec3 p, int rank, float reach) const; // within reach of rank's domain (or in it)
+    int bisect(std::vector<uint32_t>& order, size_t begin, size_t end, Vec3 lo, Vec3 hi, int r0,
+               int r1, const std::vector<Vec3>& points, const std::vector<uint32_t>& first);
     MoleculeRecord record(uint32_t m) const;
     void take(const MoleculeRecord& r);
     void build_part();
@@ -167,10 +169,18 @@ private:
     SolverSettings settings_;
     int threads_ = 1;
     int rank_ = 0, count_ = 1;
-    int axis_ = 0;
-    bool periodic_axis_ = false;
-    float period_lo_ = 0, period_ = 0;
-    std::vector<float> bounds_; // slab k is [bounds_[k], bounds_[k + 1])
+    bool periodic_ = false;         // an orthorhombic periodic box: domains tile it
+    Vec3 period_lo_{0.0f}, period_{0.0f};
+    // The domains: boxes from recursive bisection (a cut along the longest extent, at the
+    // atom-count share of the processes on each side). A node's children are [left, right)
+    // of its cut; a leaf holds its process.
+    struct Cut {
+        int axis = 0;
+        float at = 0;
+        int left = -1, right = -1, rank = -1; // rank >= 0: a leaf
+    };
+    std::vector<Cut> cuts_;
+    std::vector<Vec3> domain_lo_, domain_hi_; // per process
     float halo_ = 0;            // Å: the reach of an owned molecule's atoms in a step
     float slack_ = 0;           // Å: the part holds copies up to halo_ + slack_, and gets updates of
                                 // those up to halo_ + 2 slack_, so it is rebuilt only now and then
@@ -195,7 +205,7 @@ DistributedSolver::DistributedSolver(Scene& scene, const SolverSettings& setting
     : scene_(scene), settings_(settings) {
     validate(settings_);
     if (scene.periodic.enabled() && scene.periodic.triclinic)
-        throw std::invalid_argument("a triclinic cell runs as one process (its slabs would need the cell's skewed images)");
+        throw std::invalid_argument("a triclinic cell runs as one process (its domains would need the cell's skewed images)");
     const Processes& p = processes();
     rank_ = p.rank;
     count_ = p.count;
@@ -204,19 +214,10 @@ DistributedSolver::DistributedSolver(Scene& scene, const SolverSettings& setting
     threads_ = settings.threads > 0 ? settings.threads : std::max(1, cores / std::max(1, p.on_this_host));
     settings_.threads = threads_;
     const size_t n = scene.molecules.size();
-    // The slab axis: the box's longest edge, else the longest extent of the centroids.
-    Vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
-    for (const Molecule& m : scene.molecules) {
-        lo = glm::min(lo, m.position);
-        hi = glm::max(hi, m.position);
-    }
-    const bool boxed = scene.periodic.enabled() && !scene.periodic.triclinic;
-    const Vec3 extent = boxed ? scene.periodic.length() : hi - lo;
-    axis_ = extent.x >= extent.y && extent.x >= extent.z ? 0 : (extent.y >= extent.z ? 1 : 2);
-    periodic_axis_ = boxed;
-    if (boxed) {
-        period_lo_ = scene.periodic.lo[axis_];
-        period_ = scene.periodic.length()[axis_];
+    periodic_ = scene.periodic.enabled() && !scene.periodic.triclinic;
+    if (periodic_) {
+        period_lo_ = scene.periodic.lo;
+        period_ = scene.periodic.length();
     }
     // The halo: the reach of an owned molecule that moves, to any atom of a molecule whose
     // centroid is farther cannot touch it or any pose a trial gives it in this step. An owned
@@ -240,27 +241,18 @@ DistributedSolver::DistributedSolver(Scene& scene, const SolverSettings& setting
     slack_ = 4.0f * settings_.overlap.max_step + 2.0f * settings_.contact_distance;
     stats_.processes = count_;
     stats_.halo_width = halo_;
-    // Slabs of equal atom counts, from the centroids' order along the axis.
-    std::vector<float> c(n);
-    for (size_t m = 0; m < n; ++m) c[m] = slab_coordinate(scene.molecules[m]);
+    // The domains: boxes of equal atom counts.
+    std::vector<Vec3> points(n);
+    for (size_t m = 0; m < n; ++m) points[m] = domain_point(scene.molecules[m]);
     std::vector<uint32_t> order(n);
     std::iota(order.begin(), order.end(), 0u);
-    std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return c[a] < c[b]; });
-    const std::vector<uint32_t> first = atom_offsets(scene);
-    const double atoms = double(first.back());
-    bounds_.assign(static_cast<size_t>(count_) + 1, 0.0f);
-    bounds_.front() = periodic_axis_ ? period_lo_ : -std::numeric_limits<float>::infinity();
-    bounds_.back() = periodic_axis_ ? period_lo_ + period_ : std::numeric_limits<float>::infinity();
-    double sum = 0;
-    int k = 1;
-    for (size_t i = 0; i < n && k < count_; ++i) {
-        const uint32_t m = order[i];
-        while (k < count_ && sum >= atoms * double(k) / double(count_)) bounds_[size_t(k++)] = c[m];
-        sum += double(first[m + 1] - first[m]);
-    }
-    for (; k < count_; ++k) bounds_[size_t(k)] = bounds_.back();
+    const float inf = std::numeric_limits<float>::infinity();
+    domain_lo_.assign(size_t(count_), Vec3(0.0f));
+    domain_hi_.assign(size_t(count_), Vec3(0.0f));
+    bisect(order, 0, n, periodic_ ? period_lo_ : Vec3(-inf), periodic_ ? period_lo_ + period_ : Vec3(inf), 0,
+           count_, points, atom_offsets(scene));
     owned_.resize(n);
-    for (size_t m = 0; m < n; ++m) owned_[m] = owner(c[m]) == rank_;
+    for (size_t m = 0; m < n; ++m) owned_[m] = owner(points[m]) == rank_;
     state_.assign(n, MoleculeRunState{});
     part_of_.assign(n, -1);
     part_.types = scene.types;
@@ -270,26 +262,90 @@ DistributedSolver::DistributedSolver(Scene& scene, const SolverSettings& setting
     part_.type_constraints = scene.type_constraints;
 }
 
-float DistributedSolver::slab_coordinate(const Molecule& m) const {
-    const float c = m.position[axis_];
-    if (!periodic_axis_) return c;
-    float w = c - period_ * std::floor((c - period_lo_) / period_);
-    if (!(w < period_lo_ + period_)) w = period_lo_; // rounding at the top edge
-    return w;
+// Processes [r0, r1) share the box [lo, hi) and the molecules order[begin, end): the box is cut
+// along the longest extent of those centroids (inside the box), where the atoms before the cut
+// are the share of the first half of the processes. Returns the node's index in cuts_.
+int DistributedSolver::bisect(std::vector<uint32_t>& order, size_t begin, size_t end, Vec3 lo, Vec3 hi,
+                              int r0, int r1, const std::vector<Vec3>& points,
+                              const std::vector<uint32_t>& first) {
+    const int node = int(cuts_.size());
+    cuts_.emplace_back();
+    if (r1 - r0 == 1) {
+        cuts_[size_t(node)].rank = r0;
+        domain_lo_[size_t(r0)] = lo;
+        domain_hi_[size_t(r0)] = hi;
+        return node;
+    }
+    Vec3 plo(std::numeric_limits<float>::max()), phi(-std::numeric_limits<float>::max());
+    for (size_t i = begin; i < end; ++i) {
+        plo = glm::min(plo, points[order[i]]);
+        phi = glm::max(phi, points[order[i]]);
+    }
+    int axis = 0;
+    float longest = -1.0f;
+    for (int a = 0; a < 3; ++a) {
+        const float extent = end > begin ? std::min(hi[a], phi[a]) - std::max(lo[a], plo[a]) : 0.0f;
+        if (extent > longest) {
+            longest = extent;
+            axis = a;
+        }
+    }
+    std::stable_sort(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end),
+                     [&](uint32_t a, uint32_t b) { return points[a][axis] < points[b][axis]; });
+    const int left_ranks = (r1 - r0) / 2;
+    double atoms = 0;
+    for (size_t i = begin; i < end; ++i) atoms += double(first[order[i] + 1] - first[order[i]]);
+    const double share = atoms * double(left_ranks) / double(r1 - r0);
+    // The cut: at the first centroid past the share, or at the box's far edge when none is
+    // (then the second half gets an empty domain, at infinity in open space: nothing reaches it).
+    size_t i = begin;
+    for (double sum = 0; i < end && sum < share; ++i) sum += double(first[order[i] + 1] - first[order[i]]);
+    const float at = i < end ? points[order[i]][axis] : hi[axis];
+    // The left part: the centroids below the cut (owner() sends a centroid at the cut right).
+    size_t split = begin;
+    while (split < end && points[order[split]][axis] < at) ++split;
+    Vec3 left_hi = hi, right_lo = lo;
+    left_hi[axis] = at;
+    right_lo[axis] = at;
+    cuts_[size_t(node)].axis = axis;
+    cuts_[size_t(node)].at = at;
+    const int left = bisect(order, begin, split, lo, left_hi, r0, r0 + left_ranks, points, first);
+    const int right = bisect(order, split, end, right_lo, hi, r0 + left_ranks, r1, points, first);
+    cuts_[size_t(node)].left = left;
+    cuts_[size_t(node)].right = right;
+    return node;
 }
 
-int DistributedSolver::owner(float c) const {
-    const auto it = std::upper_bound(bounds_.begin() + 1, bounds_.end() - 1, c);
-    return int(it - (bounds_.begin() + 1));
+Vec3 DistributedSolver::domain_point(const Molecule& m) const {
+    Vec3 p = m.position;
+    if (!periodic_) return p;
+    for (int a = 0; a < 3; ++a) {
+        float w = p[a] - period_[a] * std::floor((p[a] - period_lo_[a]) / period_[a]);
+        if (!(w < period_lo_[a] + period_[a])) w = period_lo_[a]; // rounding at the top edge
+        p[a] = w;
+    }
+    return p;
 }
 
-bool DistributedSolver::near_slab(float c, int r, float reach) const {
-    const float a = bounds_[size_t(r)] - reach, b = bounds_[size_t(r) + 1] + reach;
-    if (!periodic_axis_) return c >= a && c < b;
-    if (b - a >= period_) return true;
-    for (const float shift : {0.0f, period_, -period_})
-        if (c + shift >= a && c + shift < b) return true;
-    return false;
+int DistributedSolver::owner(Vec3 p) const {
+    int node = 0;
+    while (cuts_[size_t(node)].rank < 0) {
+        const Cut& c = cuts_[size_t(node)];
+        node = p[c.axis] < c.at ? c.left : c.right;
+    }
+    return cuts_[size_t(node)].rank;
+}
+
+bool DistributedSolver::near_domain(Vec3 p, int r, float reach) const {
+    for (int a = 0; a < 3; ++a) {
+        const float lo = domain_lo_[size_t(r)][a] - reach, hi = domain_hi_[size_t(r)][a] + reach;
+        bool in = p[a] >= lo && p[a] < hi;
+        if (periodic_ && !in)
+            in = hi - lo >= period_[a] || (p[a] + period_[a] >= lo && p[a] + period_[a] < hi) ||
+                 (p[a] - period_[a] >= lo && p[a] - period_[a] < hi);
+        if (!in) return false;
+    }
+    return true;
 }
 
 MoleculeRecord DistributedSolver::record(uint32_t m) const {
@@ -333,7 +389,7 @@ void DistributedSolver::build_part() {
     part_index_.clear();
     std::fill(part_of_.begin(), part_of_.end(), -1);
     for (size_t m = 0; m < n; ++m)
-        if (owned_[m] || near_slab(slab_coordinate(scene_.molecules[m]), rank_, halo_ + slack_)) {
+        if (owned_[m] || near_domain(domain_point(scene_.molecules[m]), rank_, halo_ + slack_)) {
             part_of_[m] = int64_t(part_index_.size());
             part_index_.push_back(uint32_t(m));
         }
@@ -407,7 +463,7 @@ StepStatus DistributedSolver::step(bool move) {
         iterations_ = solver_->iterations();
         last_ = solver_->last_profile();
         active_set = solver_->last_step_active_set();
-    } else { // nothing in reach of this slab: only the join, and the count of the others
+    } else { // nothing in reach of this domain: only the join, and the count of the others
         join(status);
         if (move && !status.resting) ++iterations_;
         last_ = StageProfile{};
@@ -428,7 +484,7 @@ StepStatus DistributedSolver::step(bool move) {
 }
 
 // Each owned molecule that the step changed goes to every process whose update region
-// (halo_ + 2 slack_ around its slab) held it before the step or holds it now; ownership
+// (halo_ + 2 slack_ around its domain) held it before the step or holds it now; ownership
 // follows the new centroid. A received molecule within halo_ that the part lacks makes the
 // next step rebuild the part.
 void DistributedSolver::exchange() {
@@ -444,10 +500,10 @@ void DistributedSolver::exchange() {
             now.target_radius == was.target_radius)
             continue; // unchanged: every copy of it is current
         scene_.molecules[m] = now;
-        const float c0 = slab_coordinate(was), c1 = slab_coordinate(now);
+        const Vec3 c0 = domain_point(was), c1 = domain_point(now);
         const MoleculeRecord r = record(m);
         for (int p = 0; p < count_; ++p)
-            if (p != rank_ && (near_slab(c0, p, update_reach) || near_slab(c1, p, update_reach)))
+            if (p != rank_ && (near_domain(c0, p, update_reach) || near_domain(c1, p, update_reach)))
                 out[size_t(p)].push_back(r);
         if (owner(c1) != rank_) { // handed over: a halo copy here from now on
             owned_[m] = 0;
@@ -478,12 +534,12 @@ void DistributedSolver::exchange() {
     for (const MoleculeRecord& r : recv) {
         take(r);
         const uint32_t m = r.index;
-        const float c = slab_coordinate(scene_.molecules[m]);
+        const Vec3 c = domain_point(scene_.molecules[m]);
         const bool mine = owner(c) == rank_;
         owned_[m] = mine;
         const int64_t i = part_of_[m];
         if (i < 0) {
-            rebuild_ = rebuild_ || mine || near_slab(c, rank_, halo_);
+            rebuild_ = rebuild_ || mine || near_domain(c, rank_, halo_);
             continue;
         }
         part_.molecules[size_t(i)] = scene_.molecules[m];

@@ -2,13 +2,13 @@
 // among N processes by space and writes the same bytes as one process.
 //
 // Every process builds the same scene (the builders are deterministic), then owns the molecules
-// whose centroids lie in its slab of space: slabs along the scene's longest axis, cut so each
-// holds the same number of atoms (a vesicle is a hollow shell, so equal volumes would not
-// balance). A step runs one Solver (engine/solver.hpp) per process on a part of the scene: the
-// molecules it owns and halo copies of the others' molecules that its own could touch in the
+// whose centroids lie in its domain of space: boxes from recursive bisection (each cut along the
+// longest extent of the centroids it divides, placed so each side holds its processes' share of
+// the atoms: a vesicle is a hollow shell, so equal volumes would not balance). A step runs one
+// Solver (engine/solver.hpp) per process on a part of the scene: the molecules it owns and halo copies of the others' molecules that its own could touch in the
 // step, pose trials included (ScenePart). After the step each process sends the molecules it
 // owned to every process whose halo held them before the step or holds them now, with the
-// state that pose trials read (MoleculeRunState); a molecule whose centroid left the slab is
+// state that pose trials read (MoleculeRunState); a molecule whose centroid left the domain is
 // then owned by the process it moved to. Nothing of a step depends on which process computes
 // a molecule: contact sums are in fixed point (order-free), trial draws follow the molecule's
 // index in the whole scene, and the rest decision joins every process's counts. So the poses
@@ -60,7 +60,7 @@ std::unique_ptr<StepSolver> make_distributed_solver(Scene& scene, const SolverSe
 // What the exchange between processes cost, for the report (summed over the run's steps).
 struct ExchangeStats {
     int processes = 1;
-    float halo_width = 0;             // Å, around each slab
+    float halo_width = 0;             // Å, around each domain
     uint64_t steps = 0;
     uint64_t owned_atoms = 0;         // this process's, at the last step
     uint64_t halo_atoms = 0;          // this process's halo copies' atoms, at the last step
