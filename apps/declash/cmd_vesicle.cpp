@@ -141,9 +141,9 @@ int run_vesicle(VesicleOptions& o) {
     const double solve_seconds = result.seconds;
     // The file holds exactly the coordinates just verified.
     const double before_write = elapsed();
-    if (writes)
-        files.add_scene_mmcif(o.output, scene, run.title, run.x.data(), run.y.data(), run.z.data(),
-                          run.bonds.empty() ? nullptr : &run.bonds, run.residues.empty() ? nullptr : &run.residues);
+    // Under mpirun every process writes its share of the rows (add_scene_mmcif_together).
+    add_scene_mmcif_together(files, o.output, scene, run.title, run.x.data(), run.y.data(), run.z.data(),
+                             run.bonds.empty() ? nullptr : &run.bonds, run.residues.empty() ? nullptr : &run.residues);
     const double write_seconds = elapsed() - before_write;
     const double divisor = std::max<uint32_t>(1, result.iterations);
 

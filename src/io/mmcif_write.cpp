@@ -455,7 +455,7 @@ const char* const atom_site_tags =
 // structure: "HETATM serial El name . comp subchain entity . ? x y z 1 0 ? resnum chain 1", the
 // subchain being chain name + residue number, coordinates by gemmi::to_str (put_cif_float), names
 // quoted by gemmi::cif::quote; each row starts with its newline, and one ends the loop.
-void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& title,
+void write_scene_mmcif(TextSink& out, const Scene& scene, const std::string& title,
                        const float* x, const float* y, const float* z, const WriteSettings& settings,
                        const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
                        const SceneResidues* residues) {
@@ -465,9 +465,9 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
     mmcif_header(scene, title, L, map, before, after);
     const size_t molecules = scene.molecules.size();
     const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
-    put_text(out, before);
+    out.put(before);
     if (map.subchains >= 2) {
-        write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
+        out.chunks(chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
             const size_t m1 = std::min(molecules, (c + 1) * chunk);
             size_t chain_index = SIZE_MAX;
             std::string chain;
@@ -493,12 +493,12 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
                 }
             }
         });
-        put_text(out, after);
+        out.put(after);
     }
-    put_text(out, atom_site_tags);
+    out.put(atom_site_tags);
     const std::vector<uint32_t> first = atom_offsets(scene);
     const size_t atoms = first.back();
-    write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
+    out.chunks(chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
         const size_t a0 = c * chunk, a1 = std::min(atoms, a0 + chunk);
         size_t m = size_t(std::upper_bound(first.begin(), first.end(), uint32_t(a0)) - first.begin()) - 1;
         size_t chain_index = SIZE_MAX, residue = SIZE_MAX;
@@ -550,7 +550,7 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
             }
         }
     });
-    put_text(out, "\n");
+    out.put("\n");
     if (!bonds) return;
     // _struct_conn: partners by label_asym_id (the subchain), label_seq_id (the residue number,
     // as auth_seq_id: OpenMM's PDBxFile looks partners up by those) and atom name.
@@ -568,8 +568,8 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
             comp[t].push_back(gemmi::cif::quote(residue_name(scene, map, uint32_t(t), k)));
         for (const BodyAtom& a : scene.types[t].atoms) quoted[t].push_back(gemmi::cif::quote(a.name));
     }
-    put_text(out, struct_conn_loop_header);
-    write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
+    out.put(struct_conn_loop_header);
+    out.chunks(chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
         for (size_t m = c * chunk; m < std::min(molecules, (c + 1) * chunk); ++m) {
             const uint32_t t = scene.molecules[m].type;
             if (bond_base[m + 1] == bond_base[m]) continue;
@@ -597,6 +597,14 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
             }
         }
     });
+}
+
+void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& title,
+                       const float* x, const float* y, const float* z, const WriteSettings& settings,
+                       const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
+                       const SceneResidues* residues) {
+    FileSink sink(out);
+    write_scene_mmcif(sink, scene, title, x, y, z, settings, bonds, residues);
 }
 
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,

@@ -172,6 +172,11 @@ int gz_cookie_close(void* cookie) {
 }
 } // namespace
 
+std::string OutputBatch::add_temporary(const std::string& path) {
+    items_.push_back({path, make_temporary(path)});
+    return items_.back().tmp;
+}
+
 void OutputBatch::add_stream(const std::string& path, const std::function<void(std::FILE*)>& write) {
     const std::string tmp = make_temporary(path);
     items_.push_back({path, tmp}); // removed by the destructor unless published

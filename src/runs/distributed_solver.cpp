@@ -26,7 +26,10 @@
 #include "declash/engine/elements.hpp"
 
 #if defined(DECLASH_HAVE_MPI)
+#include <fcntl.h>
 #include <mpi.h>
+#include <unistd.h>
+#include <cerrno>
 #endif
 
 namespace declash {
@@ -90,7 +93,20 @@ void abort_processes(int code) {
 #endif
 }
 
+namespace {
+bool ends_with(const std::string& s, const std::string& tail) {
+    return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
+}
+} // namespace
+
 #if !defined(DECLASH_HAVE_MPI)
+
+void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const Scene& scene,
+                              const std::string& title, const float* x, const float* y, const float* z,
+                              const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
+                              const std::vector<TypeResidues>* residues) {
+    batch.add_scene_mmcif(path, scene, title, x, y, z, bonds, residues);
+}
 
 std::unique_ptr<StepSolver> make_distributed_solver(Scene&, const SolverSettings&) {
     throw std::logic_error("this declash was built without MPI (configure with -DDECLASH_MPI=ON and libopenmpi-dev)");
@@ -589,6 +605,83 @@ void DistributedSolver::sync_scene() {
     for (size_t m = 0; m + 1 < first.size(); ++m)
         std::fill(body_.begin() + first[m], body_.begin() + first[m + 1], uint32_t(m));
     stats_.exchange_seconds += seconds_since(t0);
+}
+
+// One file that every process writes its share of (add_scene_mmcif_together): the text around
+// the tables by process 0, each table's chunks [count x rank / ranks, count x (rank + 1) /
+// ranks) by each process at the offset the shares before it end at.
+class SharedFileSink final : public TextSink {
+public:
+    SharedFileSink(int fd, std::string path) : fd_(fd), path_(std::move(path)) {
+        rank_ = processes().rank;
+        count_ = processes().count;
+    }
+    void put(const std::string& text) override {
+        if (rank_ == 0) write_at(text, offset_);
+        offset_ += text.size();
+    }
+    void chunks(size_t count, const WriteSettings& settings,
+                const std::function<void(size_t, std::string&)>& format) override {
+        const size_t c0 = count * size_t(rank_) / size_t(count_), c1 = count * size_t(rank_ + 1) / size_t(count_);
+        const std::string mine = render_text([&](std::FILE* f) {
+            write_chunks(f, c1 - c0, settings, [&](size_t c, std::string& text) { format(c0 + c, text); });
+        });
+        uint64_t length = mine.size(), before = 0, total = 0;
+        MPI_Exscan(&length, &before, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+        if (rank_ == 0) before = 0; // MPI_Exscan leaves process 0's undefined
+        MPI_Allreduce(&length, &total, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+        write_at(mine, offset_ + before);
+        offset_ += total;
+    }
+
+private:
+    void write_at(const std::string& text, uint64_t offset) {
+        for (size_t done = 0; done < text.size();) {
+            const ssize_t n = pwrite(fd_, text.data() + done, text.size() - done, off_t(offset + done));
+            if (n <= 0) throw std::runtime_error(path_ + ": write failed (disk full?)");
+            done += size_t(n);
+        }
+    }
+    int fd_;
+    std::string path_;
+    int rank_ = 0, count_ = 1;
+    uint64_t offset_ = 0;
+};
+
+void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const Scene& scene,
+                              const std::string& title, const float* x, const float* y, const float* z,
+                              const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
+                              const std::vector<TypeResidues>* residues) {
+    const Processes& p = processes();
+    if (!p.mpi || p.count == 1 || ends_with(path, ".gz")) {
+        if (p.rank == 0) batch.add_scene_mmcif(path, scene, title, x, y, z, bonds, residues);
+        return;
+    }
+    // Process 0's temporary, by name to every process (an empty name: it could not make one).
+    std::string tmp, failure;
+    if (p.rank == 0) {
+        try {
+            tmp = batch.add_temporary(path);
+        } catch (const std::exception& e) {
+            failure = e.what();
+        }
+    }
+    uint64_t length = tmp.size();
+    MPI_Bcast(&length, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+    if (length == 0) throw std::runtime_error(p.rank == 0 ? failure : path + ": process 0 could not create it");
+    tmp.resize(length);
+    MPI_Bcast(tmp.data(), int(length), MPI_CHAR, 0, MPI_COMM_WORLD);
+    const int fd = open(tmp.c_str(), O_WRONLY);
+    if (fd < 0) throw std::runtime_error(path + ": cannot write " + tmp + ": " + std::strerror(errno));
+    try {
+        SharedFileSink sink(fd, path);
+        write_scene_mmcif(sink, scene, title, x, y, z, batch.write_settings(), bonds, residues);
+    } catch (...) {
+        close(fd);
+        throw;
+    }
+    if (close(fd) != 0) throw std::runtime_error(path + ": write failed (disk full?)");
+    MPI_Barrier(MPI_COMM_WORLD); // every share is in the file before process 0 publishes it
 }
 
 std::unique_ptr<StepSolver> make_distributed_solver(Scene& scene, const SolverSettings& settings) {

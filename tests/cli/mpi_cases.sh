@@ -67,14 +67,26 @@ case_mpi_vesicle() {
 }
 
 # mpi_vesicle_water: the same vesicle with water and ions: a periodic box, the lipids fixed
-# while the water is resolved, and many waters moving between processes.
+# while the water is resolved, and many waters moving between processes; the lipids' bonds
+# (_struct_conn) and a protein (its own residues and chains) in the file that every process
+# writes its share of; a .gz output (process 0 writes it alone).
 case_mpi_vesicle_water() {
     need_popc
     need_mpirun
-    "$DECLASH" vesicle --atoms 30000 --water 8 -o ref.cif --report ref.json -q || fail "one process: exit $?"
+    local bpti=$HERE/../../../shared/data/openmm_bpti.pdb
+    [[ -r $bpti ]] || skip "../shared/data/openmm_bpti.pdb is absent"
+    local run=(--atoms 30000 --water 8 --bonds)
+    "$DECLASH" vesicle "${run[@]}" -o ref.cif --report ref.json -q || fail "one process: exit $?"
+    grep -q "^_struct_conn.id" ref.cif || fail "the reference has no _struct_conn loop"
     local migrations
-    migrations=$(expect_same_for_ranks ref.cif ref.json --atoms 30000 --water 8)
+    migrations=$(expect_same_for_ranks ref.cif ref.json "${run[@]}")
     expect_py "waters handed over between 4 processes ($migrations)" 'int(a[0]) >= 100' "$migrations"
+    mpi 2 vesicle "${run[@]}" -o p.cif.gz -q 2>err.txt || fail "-o .gz under 2 processes: exit $? ($(tail -n 3 err.txt))"
+    zcat p.cif.gz | cmp -s - ref.cif || fail "-o .gz under 2 processes: other bytes than one process"
+    "$DECLASH" vesicle --atoms 100000 --protein "$bpti:2" -o protein.cif -q || fail "with a protein, one process: exit $?"
+    mpi 3 vesicle --atoms 100000 --protein "$bpti:2" -o protein3.cif -q 2>err.txt ||
+        fail "with a protein, 3 processes: exit $? ($(tail -n 3 err.txt))"
+    cmp -s protein.cif protein3.cif || fail "with a protein, 3 processes wrote other bytes than one process"
     no_stray_files
 }
 

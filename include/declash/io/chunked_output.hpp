@@ -34,6 +34,31 @@ void write_chunks(std::FILE* out, size_t count, const WriteSettings& settings,
 // Writes `text` to `out`; throws std::runtime_error when the write fails (disk full?).
 void put_text(std::FILE* out, const std::string& text);
 
+// Where a structure writer's text goes: the text around its tables (put, alike in every caller)
+// and its tables (chunks: chunk c's text from format(c, text), in chunk order). FileSink writes
+// both to a FILE*; runs/distributed_solver.cpp has processes write their shares of one file.
+class TextSink {
+public:
+    virtual ~TextSink() = default;
+    virtual void put(const std::string& text) = 0;
+    virtual void chunks(size_t count, const WriteSettings& settings,
+                        const std::function<void(size_t chunk, std::string& text)>& format) = 0;
+};
+
+// put_text and write_chunks on a FILE*.
+class FileSink final : public TextSink {
+public:
+    explicit FileSink(std::FILE* out) : out_(out) {}
+    void put(const std::string& text) override { put_text(out_, text); }
+    void chunks(size_t count, const WriteSettings& settings,
+                const std::function<void(size_t chunk, std::string& text)>& format) override {
+        write_chunks(out_, count, settings, format);
+    }
+
+private:
+    std::FILE* out_;
+};
+
 // The number of chunks of `size` that hold `items` items.
 inline size_t chunk_count(size_t items, size_t size) { return (items + size - 1) / size; }
 

@@ -85,6 +85,12 @@ void write_scene_mmcif(std::FILE* out, const Scene& scene, const std::string& ti
                        const WriteSettings& settings = {},
                        const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr,
                        const SceneResidues* residues = nullptr);
+// The same text into a sink (chunked_output.hpp): every table through sink.chunks.
+void write_scene_mmcif(TextSink& sink, const Scene& scene, const std::string& title,
+                       const float* x, const float* y, const float* z,
+                       const WriteSettings& settings = {},
+                       const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr,
+                       const SceneResidues* residues = nullptr);
 
 // The same text in memory.
 std::string scene_mmcif_text(const Scene& scene, const std::string& title, const float* x,

@@ -52,6 +52,9 @@ public:
                          const float* x, const float* y, const float* z,
                          const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr,
                          const std::vector<TypeResidues>* residues = nullptr);
+    // A new empty temporary for `path`, published with the rest, that the caller writes itself
+    // (several processes at once: runs/distributed_solver.hpp). Returns its name.
+    std::string add_temporary(const std::string& path);
     void publish();
     const WriteSettings& write_settings() const { return write_; }
 

@@ -17,6 +17,8 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -24,6 +26,8 @@
 #include "declash/engine/scene.hpp"
 #include "declash/engine/settings.hpp"
 #include "declash/engine/solver.hpp"
+#include "declash/io/mmcif_write.hpp"
+#include "declash/io/output_files.hpp"
 
 namespace declash {
 
@@ -56,6 +60,17 @@ void abort_processes(int code);
 // The solver of a run over processes(): every process calls it with the same scene. Throws
 // std::logic_error in a build without MPI.
 std::unique_ptr<StepSolver> make_distributed_solver(Scene& scene, const SolverSettings& settings);
+
+// The scene as mmCIF (OutputBatch::add_scene_mmcif's text) into `batch`, written by every
+// process at once: process 0 makes the temporary and writes the text around the tables; each
+// process formats its share of every table's chunks (a contiguous run of chunks) and writes it
+// at its offset (the shares' lengths gathered before). Every process calls it with the same
+// scene; one process (or a .gz path, which cannot be written at offsets) writes alone, as
+// add_scene_mmcif. Memory: a process's share of each table as text.
+void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const Scene& scene,
+                              const std::string& title, const float* x, const float* y, const float* z,
+                              const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr,
+                              const std::vector<TypeResidues>* residues = nullptr);
 
 // What the exchange between processes cost, for the report (summed over the run's steps).
 struct ExchangeStats {
