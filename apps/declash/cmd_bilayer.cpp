@@ -33,7 +33,7 @@ int run_bilayer_command(BilayerOptions& o) {
     const Processes& processes = declash::processes();
     const bool writes = processes.rank == 0;
     if (processes.distributed()) {
-        job.solve.make_solver = [](Scene& scene, const SolverSettings& s) { return make_distributed_solver(scene, s); };
+        job.solve.make_solver = make_distributed_solver;
         if (!writes) o.quiet = true;
     }
     apply_bilayer_layout(o.layout, job.request);

@@ -46,7 +46,7 @@ int run_pack_command(PackOptions& o) {
     if (processes.distributed()) {
         if (o.input.empty() || o.input == "-")
             throw std::invalid_argument("mpirun: give the input as a file (mpirun hands standard input to process 0 only)");
-        job.make_solver = [](Scene& scene, const SolverSettings& s) { return make_distributed_solver(scene, s); };
+        job.make_solver = make_distributed_solver;
         if (!writes) o.quiet = true;
     }
     if (o.input.empty() || o.input == "-") {

@@ -117,7 +117,7 @@ int run_vesicle(VesicleOptions& o) {
             return make_step_solver(o.backend, scene, s);
         };
     if (processes.distributed())
-        job.make_solver = [](Scene& scene, const SolverSettings& s) { return make_distributed_solver(scene, s); };
+        job.make_solver = make_distributed_solver;
     Progress progress(o.quiet);
     size_t molecules = 0; // of the built scene, for the progress line
     VesicleRun run = run_vesicle_job(

@@ -41,10 +41,11 @@ void check_output_path(const std::string& path, bool overwrite) {
         fail(path + ": exists already; pass --overwrite to replace it");
 }
 
-namespace {
 bool ends_with_gz(const std::string& path) {
     return path.size() > 3 && path.compare(path.size() - 3, 3, ".gz") == 0;
 }
+
+namespace {
 
 // Writes `text` to `file`, gzip-compressed at `gzip_output_level` (a speed-for-size choice:
 // level 1 compresses 1M atoms of mmCIF in about a second to 30 % of the text; level 6, gzip's

@@ -93,12 +93,6 @@ void abort_processes(int code) {
 #endif
 }
 
-namespace {
-bool ends_with(const std::string& s, const std::string& tail) {
-    return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
-}
-} // namespace
-
 #if !defined(DECLASH_HAVE_MPI)
 
 void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const Scene& scene,
@@ -653,7 +647,7 @@ void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const
                               const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
                               const std::vector<TypeResidues>* residues) {
     const Processes& p = processes();
-    if (!p.mpi || p.count == 1 || ends_with(path, ".gz")) {
+    if (!p.mpi || p.count == 1 || ends_with_gz(path)) {
         if (p.rank == 0) batch.add_scene_mmcif(path, scene, title, x, y, z, bonds, residues);
         return;
     }

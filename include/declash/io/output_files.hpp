@@ -21,6 +21,9 @@ struct TypeResidues; // mmcif_write.hpp
 // directory, or that exists while overwrite is false. Call before any long work.
 void check_output_path(const std::string& path, bool overwrite);
 
+// Whether an output path ends in .gz (written gzip-compressed).
+bool ends_with_gz(const std::string& path);
+
 // gzip level of every output whose path ends in .gz (see docs/io.md for the measured trade-off).
 constexpr int gzip_output_level = 1;
 
