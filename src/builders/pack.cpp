@@ -48,14 +48,6 @@ Quat packmol_fixed_rotation(double a, double b, double g) {
 
 namespace {
 
-Quat random_rotation(Random& rng) {
-    // Shoemake's uniform quaternion.
-    const double u1 = rng.uniform(), u2 = 2 * pi * rng.uniform(), u3 = 2 * pi * rng.uniform();
-    const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
-    return glm::normalize(Quat(float(b * std::cos(u3)), float(a * std::sin(u2)), float(a * std::cos(u2)),
-                               float(b * std::sin(u3))));
-}
-
 struct Box {
     Vec3 lo{-std::numeric_limits<float>::max()}, hi{std::numeric_limits<float>::max()};
     bool bounded = false;
@@ -621,7 +613,7 @@ private:
                 const double u_teta = rng.uniform(), u_beta = rng.uniform(), u_gama = rng.uniform();
                 m.orientation = random_bounded_orientation(bounds, u_beta, u_gama, u_teta);
             } else {
-                m.orientation = random_rotation(rng);
+                m.orientation = uniform_rotation(rng);
                 if (has_atom_rules(s)) {
                     const StartPose pose = best_start_pose(s, m.position, m.orientation);
                     m.position = pose.position;
@@ -679,7 +671,7 @@ private:
         StartPose best = settled_pose(s, position, start);
         const PackPlacementSettings& set = placement_settings;
         for (int t = 0; t < set.orientation_draws && best.penalty > 0; ++t) {
-            const StartPose p = settled_pose(s, position, random_rotation(rng));
+            const StartPose p = settled_pose(s, position, uniform_rotation(rng));
             if (p.penalty < best.penalty) best = p;
         }
         for (int t = 0; t < set.orientation_turns && best.penalty > 0; ++t) {

@@ -1,4 +1,5 @@
 #include "declash/engine/scene.hpp"
+#include "declash/engine/random.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -25,6 +26,13 @@ Quat rotation_between(Vec3 from, Vec3 to) {
     if (c < -0.999999f) return glm::angleAxis(float(pi), any_perpendicular(from));
     const Vec3 axis = glm::cross(from, to);
     return glm::normalize(Quat(1.0f + c, axis.x, axis.y, axis.z));
+}
+
+Quat uniform_rotation(Random& rng) {
+    const double u1 = rng.uniform(), u2 = 2 * pi * rng.uniform(), u3 = 2 * pi * rng.uniform();
+    const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+    return glm::normalize(Quat(float(b * std::cos(u3)), float(a * std::sin(u2)), float(a * std::cos(u2)),
+                               float(b * std::sin(u3))));
 }
 
 namespace {

@@ -129,6 +129,10 @@ void world_coordinates(const Scene& scene, std::vector<float>& x, std::vector<fl
 // Shortest rotation taking unit vector `from` onto unit vector `to` (any half turn when opposite).
 Quat rotation_between(Vec3 from, Vec3 to);
 
+class Random;
+// A rotation drawn uniformly from all rotations (Shoemake's quaternion; three draws of rng).
+Quat uniform_rotation(Random& rng);
+
 // Reorders the molecules along a Morton (Z-order) curve of their positions, so molecules close in
 // the list are close in space and the contact pass, which walks molecules in list order, reads
 // neighbouring atoms from cache. Stable and deterministic. Throws std::invalid_argument when the
