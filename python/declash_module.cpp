@@ -490,6 +490,9 @@ py::tuple vesicle(const py::dict& keywords) {
     bool overwrite = false, force = false;
     k.get("lipid", job.lipid);
     k.get("head", job.head_atom);
+    std::string placement;
+    if (k.get("placement", placement) && !parse_enum_name(sphere_points_names, placement, job.placement))
+        throw py::value_error("placement must be \"spiral\" or \"random\", got \"" + placement + "\"");
     // The CLI's option ranges.
     if (k.get("radius", job.radius) && !(job.radius >= 1.0 && job.radius <= 1e5))
         throw py::value_error("radius must be 1 to 100000 Å");

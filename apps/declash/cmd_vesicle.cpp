@@ -2,6 +2,7 @@
 // write mmCIF and a JSON report.
 #include <chrono>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <thread>
 
@@ -216,6 +217,13 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     (void)radius;
     app->add_option("--apl", o->job.apl, "Area per lipid (Å²)")->capture_default_str()
         ->check(CLI::Range(10.0, 1000.0));
+    app->add_option("--placement", o->job.placement,
+                    "How each leaflet's lipids are laid on its sphere: spiral (a golden-angle spiral, "
+                    "turned at random: even density at every scale) or random (the thesis's Alg. 4.2 "
+                    "samples, spread; starts with denser patches, so the solve takes longer) "
+                    "[default: spiral]")
+        ->transform(CLI::CheckedTransformer(
+            std::map<std::string, SpherePoints>{{"spiral", SpherePoints::spiral}, {"random", SpherePoints::random}}));
     app->add_option("--seed", o->job.solver.seed, "Random seed [default: preset's, 1]");
     app->add_option("--threads", o->job.solver.threads, "Threads [default: all cores]")
         ->check(CLI::Range(1, 1024));

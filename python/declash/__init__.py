@@ -91,7 +91,8 @@ def _protein_keyword(protein, keywords):
 
 def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: Optional[float] = None,
             lipid: Optional[str] = None, apl: float = 65.0, seed: Optional[int] = None, threads: int = 0,
-            output: Optional[str] = None, *, head: Optional[str] = None, preset: Optional[str] = None,
+            output: Optional[str] = None, *, head: Optional[str] = None, placement: str = "spiral",
+            preset: Optional[str] = None,
             save_preset: Optional[str] = None, max_iterations: Optional[int] = None, model: Optional[str] = None,
             contact_distance: Optional[float] = None, report: Optional[str] = None,
             water: float = 0.0, salt: float = 0.15, water_file: Optional[str] = None,
@@ -104,7 +105,9 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
     "POPC:0.7,DOPC:0.3"; default Debian's POPC patch). apl: area per lipid (Å²). seed: random
     seed (default: the preset's, 1). threads: 0 = all cores. output: also write this mmCIF file
     (.gz ok), byte-identical to `declash vesicle -o` with the same settings. head: head atom name
-    (default P); preset: solver preset JSON file; save_preset: write the settings used there as a
+    (default P); placement: how each leaflet's lipids are laid on its sphere, "spiral" (a
+    golden-angle spiral turned at random, the default) or "random" (the thesis's Alg. 4.2
+    samples; denser patches, a longer solve); preset: solver preset JSON file; save_preset: write the settings used there as a
     preset; max_iterations, model ("overlap"/"thesis"), contact_distance (Å): as the CLI options;
     report: write the CLI's JSON report there; water: Å of water beyond the farthest lipid atom
     (0: none), with the lumen filled too, in a cubic periodic box; salt: NaCl mol/L in it;

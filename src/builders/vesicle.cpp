@@ -160,6 +160,19 @@ void spread_on_sphere(std::vector<Vec3>& points, int iterations, int threads) {
     }
 }
 
+std::vector<Vec3> spiral_on_sphere(uint64_t n, Quat turn) {
+    std::vector<Vec3> points(n);
+    const double golden_angle = pi * (3.0 - std::sqrt(5.0));
+    for (uint64_t i = 0; i < n; ++i) {
+        const double z = 1.0 - (2.0 * double(i) + 1.0) / double(n);
+        const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+        // The angle modulo 2 pi before the sine, so that i * golden_angle keeps its digits.
+        const double phi = std::fmod(double(i) * golden_angle, 2.0 * pi);
+        points[i] = glm::normalize(turn * Vec3(float(r * std::cos(phi)), float(r * std::sin(phi)), float(z)));
+    }
+    return points;
+}
+
 Vec3 sample_sphere_inversion(double r1, double r2) {
     const double theta = 2.0 * pi * r1;
     const double phi = std::acos(2.0 * r2 - 1.0);
@@ -200,6 +213,7 @@ VesiclePlan plan_vesicle(const std::vector<LipidSpecies>& species, const Vesicle
     VesiclePlan plan;
     plan.leaflet_gap = req.leaflet_gap;
     plan.spread_iterations = std::clamp(req.spread_iterations, 0, 10000);
+    plan.points = req.points;
     // Each leaflet is counted at its narrowest surface, so no depth of the membrane is denser
     // than the area per lipid: the outer leaflet at its tail ends (mid-plane + a), the inner
     // leaflet at the head ends of each species (mid-plane - depth, see inner_constraints).
@@ -316,10 +330,15 @@ Scene build_vesicle(std::vector<LipidSpecies> species, const VesiclePlan& plan, 
         if (next != count) throw std::invalid_argument("the vesicle plan's species counts do not add up");
         if (species.size() > 1)
             for (size_t i = count; i > 1; --i) std::swap(species_of[i - 1], species_of[shuffle_rng.below(i)]);
-        std::vector<Vec3> radials(count);
-        for (Vec3& r : radials) {
-            const double r1 = rng.uniform(), r2 = rng.uniform();
-            r = sample_sphere_inversion(r1, r2);
+        std::vector<Vec3> radials;
+        if (plan.points == SpherePoints::spiral) {
+            radials = spiral_on_sphere(count, uniform_rotation(rng));
+        } else {
+            radials.resize(count);
+            for (Vec3& r : radials) {
+                const double r1 = rng.uniform(), r2 = rng.uniform();
+                r = sample_sphere_inversion(r1, r2);
+            }
         }
         spread_on_sphere(radials, plan.spread_iterations, threads);
         for (uint64_t i = 0; i < count; ++i) {

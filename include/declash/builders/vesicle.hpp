@@ -27,6 +27,7 @@
 #include <utility>
 #include <vector>
 
+#include "declash/engine/enum_names.hpp"
 #include "declash/engine/scene.hpp"
 
 namespace declash {
@@ -35,13 +36,30 @@ namespace declash {
 Vec3 sample_sphere_inversion(double r1, double r2); // Alg. 4.2: uniform over the sphere
 Vec3 sample_sphere_naive(double r1, double r2);     // Alg. 4.1: clusters at the poles
 
+// How each leaflet's lipid directions are laid on its sphere.
+enum class SpherePoints {
+    spiral, // a golden-angle spiral, turned at random per leaflet: the same density at every scale
+    random, // Alg. 4.2's independent samples, then spread_on_sphere: the spreading evens the density
+            // only over a few neighbours' distance, so patches of a leaflet start denser than the
+            // area per lipid and the solver must carry the surplus across the sphere
+};
+
+// n unit vectors on a golden-angle (Fibonacci) spiral turned by `turn`: point i lies at
+// z = 1 - (2i + 1) / n before the turn, a golden angle round from point i - 1, so every point
+// holds 4 pi / n of the sphere and any cap of area A holds A n / (4 pi) points to within a few.
+std::vector<Vec3> spiral_on_sphere(uint64_t n, Quat turn);
+
+inline constexpr EnumNames<SpherePoints, 2> sphere_points_names = {
+    {SpherePoints::spiral, "spiral"}, {SpherePoints::random, "random"}};
+
 struct VesicleRequest {
     double radius = 0;          // Å, mid-plane radius; 0 = derive from the count
     uint64_t lipids = 0;        // total lipids; 0 = derive
     uint64_t atoms = 0;         // total atoms wanted (converted to lipids); 0 = derive
     double area_per_lipid = 65; // Å^2 per lipid, both leaflets
     double leaflet_gap = 2.0;   // Å between the tail ends of the two leaflets
-    int spread_iterations = 30; // rounds of repulsion after sampling; 0 = raw Alg. 4.2 samples
+    int spread_iterations = 30; // rounds of repulsion after sampling; 0 = raw samples
+    SpherePoints points = SpherePoints::spiral;
 };
 
 // One lipid species of a membrane: its conformers (types) and its share of every leaflet.
@@ -59,6 +77,7 @@ struct VesiclePlan {
     double outer_surface_radius = 0, inner_surface_radius = 0; // Å, where they are counted
     double leaflet_gap = 2.0;
     int spread_iterations = 30;
+    SpherePoints points = SpherePoints::spiral;
     uint64_t expected_atoms = 0;
     std::vector<uint64_t> outer_by_species, inner_by_species; // lipids per species and leaflet
     bool fits = true;              // false: more lipids requested than the shells hold
