@@ -10,24 +10,37 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <condition_variable>
+#include <cstring>
 #include <cstdint>
 #include <exception>
 #include <mutex>
+#include <new>
 #include <stdexcept>
 #include <vector>
 
 namespace declash {
 
 namespace {
-bool write_all(std::FILE* out, const std::string& text) {
-    return text.empty() || std::fwrite(text.data(), 1, text.size(), out) == text.size();
+// 0 once the text is written, else the errno of the failed write (EIO if the C library set none).
+int write_all(std::FILE* out, const std::string& text) {
+    errno = 0;
+    if (text.empty() || std::fwrite(text.data(), 1, text.size(), out) == text.size()) return 0;
+    return errno != 0 ? errno : EIO;
 }
-[[noreturn]] void write_failed() { throw std::runtime_error("writing the output failed (disk full?)"); }
+// A write that failed for want of memory (an in-memory FILE that cannot grow, a buffer that
+// cannot be allocated) is std::bad_alloc, which the commands report as out of memory; any
+// other failure names its cause.
+[[noreturn]] void write_failed(int error) {
+    if (error == ENOMEM) throw std::bad_alloc();
+    throw std::runtime_error(std::string("writing the output failed (") + std::strerror(error) +
+                             (error == ENOSPC ? ": disk full)" : ")"));
+}
 } // namespace
 
 void put_text(std::FILE* out, const std::string& text) {
-    if (!write_all(out, text)) write_failed();
+    if (const int error = write_all(out, text)) write_failed(error);
 }
 
 int write_threads(const WriteSettings& settings) {
@@ -63,7 +76,8 @@ void write_chunks(std::FILE* out, size_t count, const WriteSettings& settings,
     std::mutex mutex;
     std::condition_variable changed;
     size_t next = 0, written = 0; // chunks claimed, chunks written
-    bool writing = false, stop = false, failed = false;
+    bool writing = false, stop = false;
+    int failed = 0; // errno of the failed write
     std::exception_ptr error;
 #pragma omp parallel num_threads(threads)
     for (;;) {
@@ -94,18 +108,21 @@ void write_chunks(std::FILE* out, size_t count, const WriteSettings& settings,
                 break;
             }
             lock.unlock();
-            const bool ok = write_all(out, text[w]);
+            const int write_error = write_all(out, text[w]);
             lock.lock();
             ready[w] = 0;
             ++written;
-            if (!ok) failed = stop = true;
+            if (write_error) {
+                failed = write_error;
+                stop = true;
+            }
             changed.notify_all();
         }
         writing = false;
         changed.notify_all();
     }
     if (error) std::rethrow_exception(error);
-    if (failed) write_failed();
+    if (failed) write_failed(failed);
 }
 
 } // namespace declash

@@ -632,7 +632,7 @@ private:
     void write_at(const std::string& text, uint64_t offset) {
         for (size_t done = 0; done < text.size();) {
             const ssize_t n = pwrite(fd_, text.data() + done, text.size() - done, off_t(offset + done));
-            if (n <= 0) throw std::runtime_error(path_ + ": write failed (disk full?)");
+            if (n <= 0) throw std::runtime_error(path_ + ": write failed (" + std::strerror(n < 0 ? errno : ENOSPC) + ")");
             done += size_t(n);
         }
     }
@@ -672,6 +672,9 @@ void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const
         write_scene_mmcif(sink, scene, title, x, y, z, batch.write_settings(), bonds, residues);
     } catch (...) {
         close(fd);
+        // A process that fails here aborts every process (main.cpp), process 0 among them,
+        // before its OutputBatch can remove the temporary: so this process removes it.
+        if (p.rank != 0) unlink(tmp.c_str());
         throw;
     }
     if (close(fd) != 0) throw std::runtime_error(path + ": write failed (disk full?)");
