@@ -2,7 +2,6 @@
 // write mmCIF and a JSON report.
 #include <chrono>
 #include <filesystem>
-#include <map>
 #include <memory>
 #include <thread>
 
@@ -30,11 +29,13 @@ struct VesicleOptions {
     std::string output = "vesicle.cif";
     std::string report;
     std::string backend = "cpu";
+    std::string placement = "spiral"; // --placement, checked by CLI11, parsed into job.placement
     bool overwrite = false, force = false, quiet = false, profile = false, plan_only = false;
 };
 
 
 int run_vesicle(VesicleOptions& o) {
+    parse_enum_name(sphere_points_names, o.placement, o.job.placement);
     const auto t0 = std::chrono::steady_clock::now();
     auto elapsed = [&] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -217,13 +218,12 @@ Subcommand add_vesicle_command(CLI::App& parent) {
     (void)radius;
     app->add_option("--apl", o->job.apl, "Area per lipid (Å²)")->capture_default_str()
         ->check(CLI::Range(10.0, 1000.0));
-    app->add_option("--placement", o->job.placement,
+    app->add_option("--placement", o->placement,
                     "How each leaflet's lipids are laid on its sphere: spiral (a golden-angle spiral, "
                     "turned at random: even density at every scale) or random (the thesis's Alg. 4.2 "
                     "samples, spread; starts with denser patches, so the solve takes longer) "
                     "[default: spiral]")
-        ->transform(CLI::CheckedTransformer(
-            std::map<std::string, SpherePoints>{{"spiral", SpherePoints::spiral}, {"random", SpherePoints::random}}));
+        ->check(CLI::IsMember({"spiral", "random"}));
     app->add_option("--seed", o->job.solver.seed, "Random seed [default: preset's, 1]");
     app->add_option("--threads", o->job.solver.threads, "Threads [default: all cores]")
         ->check(CLI::Range(1, 1024));

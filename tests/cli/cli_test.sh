@@ -201,6 +201,10 @@ EOF
             "$DECLASH" vesicle --radius 10 "${SMALL[@]}" -o "$T/o.cif"
     else BAD_SKIPPED+=("radius 10"); fi
 
+    # A placement that does not exist.
+    expect_refused "unknown placement" "$T/o.cif" 'placement.*grid|grid.*(spiral|random)' \
+        "$DECLASH" vesicle --placement grid "${SMALL[@]}" -o "$T/o.cif"
+
     # A directory as the output.
     expect_refused "directory as output" "" 'director' \
         "$DECLASH" vesicle "${SMALL[@]}" -o "$T"

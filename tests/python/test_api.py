@@ -33,6 +33,20 @@ def test_vesicle_bytes_equal_cli(cli, tmp_path):
         declash.vesicle(**VESICLE, output=by_python)  # no overwrite without overwrite=True
 
 
+def test_vesicle_placement_equals_cli(cli, tmp_path):
+    by_cli, by_python = tmp_path / "cli.cif", tmp_path / "py.cif"
+    rc = subprocess.run([cli, "vesicle", *VESICLE_ARGS, "--placement", "random", "-q", "-o", str(by_cli)]).returncode
+    assert rc in (0, 1)
+    _, report = declash.vesicle(**VESICLE, placement="random", output=by_python, return_report=True)
+    assert by_python.read_bytes() == by_cli.read_bytes()
+    assert report["vesicle"]["placement"] == "random"
+    spiral = tmp_path / "spiral.cif"
+    declash.vesicle(**VESICLE, output=spiral)  # the default: another start, so another file
+    assert spiral.read_bytes() != by_python.read_bytes()
+    with pytest.raises(ValueError, match="placement"):
+        declash.vesicle(radius=35, placement="grid")
+
+
 def test_vesicle_bad_input():
     with pytest.raises(ValueError, match="apl"):
         declash.vesicle(radius=35, apl=1.0)
