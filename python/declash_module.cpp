@@ -493,6 +493,8 @@ py::tuple vesicle(const py::dict& keywords) {
     std::string placement;
     if (k.get("placement", placement) && !parse_enum_name(sphere_points_names, placement, job.placement))
         throw py::value_error("placement must be \"spiral\" or \"random\", got \"" + placement + "\"");
+    if (k.get("conformer_share", job.conformer_share) && !(job.conformer_share >= 0.01 && job.conformer_share <= 1.0))
+        throw py::value_error("conformer_share must be 0.01 to 1");
     // The CLI's option ranges.
     if (k.get("radius", job.radius) && !(job.radius >= 1.0 && job.radius <= 1e5))
         throw py::value_error("radius must be 1 to 100000 Å");

@@ -301,6 +301,59 @@ TEST(StructureIO, OutputPathChecksAndAtomicWrites) {
     EXPECT_EQ(files, 1u); // no temporary left behind
 }
 
+TEST(VesicleBuild, ConeOfAConformerIsItsHeadsSpreadOverItsTails) {
+    // Heads (top 40 % of the length) 2 Å from the axis, tails (bottom 40 %) 1 Å: 4.
+    MoleculeType t;
+    t.up = Vec3(0, 0, 1);
+    for (float z : {-10.0f, -9.0f}) t.atoms.push_back(BodyAtom{Vec3(1, 0, z)});
+    for (float z : {9.0f, 10.0f}) t.atoms.push_back(BodyAtom{Vec3(0, -2, z)});
+    t.atoms.push_back(BodyAtom{Vec3(5, 5, 0)}); // the middle fifth counts for neither
+    t.extent_below = 10;
+    t.extent_above = 10;
+    EXPECT_NEAR(conformer_cone(t), 4.0, 1e-6);
+    t.up = Vec3(0, 0, -1); // turned over: the same atoms are an inverted cone
+    std::swap(t.extent_below, t.extent_above);
+    EXPECT_NEAR(conformer_cone(t), 0.25, 1e-6);
+}
+
+TEST(VesicleBuild, LeafletsStartAsConformersOfTheirShape) {
+    DECLASH_REQUIRE_POPC();
+    const auto types = popc_conformers();
+    ASSERT_GE(types.size(), 8u);
+    std::vector<double> cones;
+    for (const MoleculeType& t : types) cones.push_back(conformer_cone(t));
+    std::vector<double> sorted = cones;
+    std::sort(sorted.begin(), sorted.end());
+    const size_t pool = size_t(std::ceil(0.25 * double(types.size())));
+    VesicleRequest req;
+    req.lipids = 2000;
+    for (double share : {0.25, 1.0}) {
+        req.conformer_share = share;
+        const Scene scene = build_vesicle(types, plan_vesicle(types, req), 7);
+        size_t outer_narrow = 0, inner_wide = 0;
+        for (const Molecule& m : scene.molecules) {
+            const double c = cones[m.type];
+            if (m.leaflet == Leaflet::outer) {
+                if (share < 1) { ASSERT_GE(c, sorted[types.size() - pool]); }
+                outer_narrow += c < sorted[types.size() / 2];
+            } else {
+                if (share < 1) { ASSERT_LE(c, sorted[pool - 1]); }
+                inner_wide += c >= sorted[types.size() / 2];
+            }
+        }
+        if (share < 1) {
+            EXPECT_EQ(outer_narrow + inner_wide, 0u);
+        } else { // any conformer: about half of each leaflet from the other half of the list
+            EXPECT_GT(outer_narrow, 300u);
+            EXPECT_GT(inner_wide, 300u);
+        }
+    }
+    for (double bad : {0.0, -1.0, 1.5}) {
+        req.conformer_share = bad;
+        EXPECT_THROW(plan_vesicle(types, req), std::invalid_argument);
+    }
+}
+
 TEST(VesiclePlan, SizesAndRefusals) {
     DECLASH_REQUIRE_POPC();
     const auto types = popc_conformers();

@@ -90,15 +90,17 @@ inline bool in_ci() {
     } while (0)
 
 // A POPC vesicle of about `lipids` lipids on a radius that holds them at `apl`. The lipids are
-// placed at random (Alg. 4.2), not on the builder's default spiral: such a vesicle takes more
-// iterations to rest, so the solver tests see more steps of every kind (full, active set, trials).
+// placed at random (Alg. 4.2) as any conformer, not on the builder's default spiral as
+// conformers of their leaflet's shape: such a vesicle takes more iterations to rest, so the
+// solver tests see more steps of every kind (full, active set, trials).
 inline Scene small_vesicle(uint64_t lipids, double apl, uint64_t seed,
-                           SpherePoints points = SpherePoints::random) {
+                           SpherePoints points = SpherePoints::random, double conformer_share = 1.0) {
     auto types = popc_conformers();
     VesicleRequest req;
     req.lipids = lipids;
     req.area_per_lipid = apl;
     req.points = points;
+    req.conformer_share = conformer_share;
     const VesiclePlan plan = plan_vesicle(types, req);
     return build_vesicle(std::move(types), plan, seed);
 }

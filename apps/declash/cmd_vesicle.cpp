@@ -224,6 +224,11 @@ Subcommand add_vesicle_command(CLI::App& parent) {
                     "samples, spread; starts with denser patches, so the solve takes longer) "
                     "[default: spiral]")
         ->check(CLI::IsMember({"spiral", "random"}));
+    app->add_option("--conformer-share", o->job.conformer_share,
+                    "Share of each species' conformers the lipids start as, by shape: the outer "
+                    "leaflet the widest-headed, the inner the narrowest (1 = any conformer; pose "
+                    "trials may later pick any)")
+        ->capture_default_str()->check(CLI::Range(0.01, 1.0));
     app->add_option("--seed", o->job.solver.seed, "Random seed [default: preset's, 1]");
     app->add_option("--threads", o->job.solver.threads, "Threads [default: all cores]")
         ->check(CLI::Range(1, 1024));

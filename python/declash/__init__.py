@@ -92,6 +92,7 @@ def _protein_keyword(protein, keywords):
 def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: Optional[float] = None,
             lipid: Optional[str] = None, apl: float = 65.0, seed: Optional[int] = None, threads: int = 0,
             output: Optional[str] = None, *, head: Optional[str] = None, placement: str = "spiral",
+            conformer_share: float = 0.25,
             preset: Optional[str] = None,
             save_preset: Optional[str] = None, max_iterations: Optional[int] = None, model: Optional[str] = None,
             contact_distance: Optional[float] = None, report: Optional[str] = None,
@@ -107,7 +108,9 @@ def vesicle(atoms: Optional[int] = None, lipids: Optional[int] = None, radius: O
     (.gz ok), byte-identical to `declash vesicle -o` with the same settings. head: head atom name
     (default P); placement: how each leaflet's lipids are laid on its sphere, "spiral" (a
     golden-angle spiral turned at random, the default) or "random" (the thesis's Alg. 4.2
-    samples; denser patches, a longer solve); preset: solver preset JSON file; save_preset: write the settings used there as a
+    samples; denser patches, a longer solve); conformer_share: the share of each species'
+    conformers the lipids start as, the widest-headed outside, the narrowest inside (1: any);
+    preset: solver preset JSON file; save_preset: write the settings used there as a
     preset; max_iterations, model ("overlap"/"thesis"), contact_distance (Å): as the CLI options;
     report: write the CLI's JSON report there; water: Å of water beyond the farthest lipid atom
     (0: none), with the lumen filled too, in a cubic periodic box; salt: NaCl mol/L in it;

@@ -10,7 +10,7 @@ Status = Dict[str, Any]  # iteration, colliding_molecules, out_of_place, atom_co
 
 def vesicle(atoms: Optional[int] = ..., lipids: Optional[int] = ..., radius: Optional[float] = ...,
             lipid: Optional[str] = ..., apl: float = ..., seed: Optional[int] = ..., threads: int = ...,
-            output: Optional[_Path] = ..., *, head: Optional[str] = ..., placement: str = ..., preset: Optional[_Path] = ...,
+            output: Optional[_Path] = ..., *, head: Optional[str] = ..., placement: str = ..., conformer_share: float = ..., preset: Optional[_Path] = ...,
             save_preset: Optional[_Path] = ..., max_iterations: Optional[int] = ..., model: Optional[str] = ...,
             contact_distance: Optional[float] = ..., report: Optional[_Path] = ...,
             water: float = ..., salt: float = ..., water_file: Optional[_Path] = ...,

@@ -173,6 +173,22 @@ std::vector<Vec3> spiral_on_sphere(uint64_t n, Quat turn) {
     return points;
 }
 
+double conformer_cone(const MoleculeType& type) {
+    const Vec3 up = glm::normalize(type.up);
+    const double span = double(type.extent_below) + double(type.extent_above);
+    double head = 0, tail = 0;
+    size_t heads = 0, tails = 0;
+    for (const BodyAtom& a : type.atoms) {
+        const float h = glm::dot(a.position, up);
+        const Vec3 lateral = a.position - h * up;
+        const double along = span > 0 ? (double(h) + type.extent_below) / span : 0.5;
+        if (along > 0.6) { head += glm::dot(lateral, lateral); ++heads; }
+        else if (along < 0.4) { tail += glm::dot(lateral, lateral); ++tails; }
+    }
+    if (heads == 0 || tails == 0) return 1.0;
+    return (head / double(heads)) / std::max(tail / double(tails), 1e-6);
+}
+
 Vec3 sample_sphere_inversion(double r1, double r2) {
     const double theta = 2.0 * pi * r1;
     const double phi = std::acos(2.0 * r2 - 1.0);
@@ -214,6 +230,10 @@ VesiclePlan plan_vesicle(const std::vector<LipidSpecies>& species, const Vesicle
     plan.leaflet_gap = req.leaflet_gap;
     plan.spread_iterations = std::clamp(req.spread_iterations, 0, 10000);
     plan.points = req.points;
+    if (!(req.conformer_share > 0.0 && req.conformer_share <= 1.0))
+        throw std::invalid_argument("the conformer share must be in (0, 1], got " +
+                                    std::to_string(req.conformer_share));
+    plan.conformer_share = req.conformer_share;
     // Each leaflet is counted at its narrowest surface, so no depth of the membrane is denser
     // than the area per lipid: the outer leaflet at its tail ends (mid-plane + a), the inner
     // leaflet at the head ends of each species (mid-plane - depth, see inner_constraints).
@@ -316,6 +336,19 @@ Scene build_vesicle(std::vector<LipidSpecies> species, const VesiclePlan& plan, 
             scene.types.push_back(std::move(t));
         }
     }
+    // Per species its conformers, narrowest heads first (conformer_cone; ties by index). A leaflet
+    // draws from `pool` of them: the outer from the end of the list, the inner from its start.
+    std::vector<std::vector<uint32_t>> by_cone(species.size());
+    std::vector<uint64_t> pool(species.size());
+    for (size_t s = 0; s < species.size(); ++s) {
+        std::vector<std::pair<double, uint32_t>> cones;
+        for (uint32_t t = first_type[s]; t < first_type[s] + conformer_count[s]; ++t)
+            cones.push_back({conformer_cone(scene.types[t]), t});
+        std::sort(cones.begin(), cones.end());
+        for (const auto& c : cones) by_cone[s].push_back(c.second);
+        pool[s] = std::clamp<uint64_t>(uint64_t(std::ceil(plan.conformer_share * double(conformer_count[s]))), 1,
+                                       conformer_count[s]);
+    }
     scene.molecules.reserve(plan.outer + plan.inner);
     Random rng(seed);
     // The species order of each leaflet comes from a stream of its own, so a one-species
@@ -344,7 +377,12 @@ Scene build_vesicle(std::vector<LipidSpecies> species, const VesiclePlan& plan, 
         for (uint64_t i = 0; i < count; ++i) {
             Molecule m;
             const uint32_t s = species_of[i];
-            m.type = first_type[s] + uint32_t(rng.below(conformer_count[s]));
+            if (pool[s] == conformer_count[s]) { // any conformer: the draw of every earlier version
+                m.type = first_type[s] + uint32_t(rng.below(conformer_count[s]));
+            } else {
+                const uint64_t k = rng.below(pool[s]);
+                m.type = leaflet == Leaflet::outer ? by_cone[s][conformer_count[s] - 1 - k] : by_cone[s][k];
+            }
             m.leaflet = leaflet;
             const MoleculeType& type = scene.types[m.type];
             const double spin = rng.uniform();

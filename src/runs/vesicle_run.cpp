@@ -50,6 +50,7 @@ VesicleSetup plan_vesicle_job(const VesicleJob& job) {
     request.area_per_lipid = job.apl;
     request.leaflet_gap = job.settings.contact_distance;
     request.points = job.placement;
+    request.conformer_share = job.conformer_share;
     setup.plan = plan_vesicle(setup.species, request);
     if (!job.proteins.empty())
         setup.proteins = plan_vesicle_proteins(job.proteins, setup.plan.radius, job.settings.contact_distance, job.settings.seed);
@@ -210,6 +211,7 @@ VesicleRun run_vesicle_job(VesicleSetup setup, const VesicleJob& job,
                          {"inner_lipids", plan.inner},
                          {"area_per_lipid", job.apl},
                          {"placement", enum_name(sphere_points_names, plan.points)},
+                         {"conformer_share", plan.conformer_share},
                          {"conformers", scene.types.size() - out.proteins.proteins.size()}, // (not the protein types)
                          {"species", species_report}};
     report["settings"] = nlohmann::json::parse(preset_to_json(settings_run)); // as run

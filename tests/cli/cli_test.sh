@@ -205,6 +205,9 @@ EOF
     expect_refused "unknown placement" "$T/o.cif" 'placement.*grid|grid.*(spiral|random)' \
         "$DECLASH" vesicle --placement grid "${SMALL[@]}" -o "$T/o.cif"
 
+    expect_refused "conformer share 0" "$T/o.cif" 'conformer-share' \
+        "$DECLASH" vesicle --conformer-share 0 "${SMALL[@]}" -o "$T/o.cif"
+
     # A directory as the output.
     expect_refused "directory as output" "" 'director' \
         "$DECLASH" vesicle "${SMALL[@]}" -o "$T"

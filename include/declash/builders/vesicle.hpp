@@ -60,6 +60,10 @@ struct VesicleRequest {
     double leaflet_gap = 2.0;   // Å between the tail ends of the two leaflets
     int spread_iterations = 30; // rounds of repulsion after sampling; 0 = raw samples
     SpherePoints points = SpherePoints::spiral;
+    // (0, 1]: the share of each species' conformers a leaflet's lipids start as, by their shape
+    // (conformer_cone): the outer leaflet the widest-headed, the inner the narrowest, as a
+    // curved bilayer sorts them. 1 = any conformer. Pose trials may later turn a lipid into any.
+    double conformer_share = 0.25;
 };
 
 // One lipid species of a membrane: its conformers (types) and its share of every leaflet.
@@ -78,6 +82,7 @@ struct VesiclePlan {
     double leaflet_gap = 2.0;
     int spread_iterations = 30;
     SpherePoints points = SpherePoints::spiral;
+    double conformer_share = 0.25;
     uint64_t expected_atoms = 0;
     std::vector<uint64_t> outer_by_species, inner_by_species; // lipids per species and leaflet
     bool fits = true;              // false: more lipids requested than the shells hold
@@ -108,6 +113,12 @@ Scene build_vesicle(std::vector<MoleculeType> lipids, const VesiclePlan& plan, u
 // largest-remainder method: counts sum to total, each within 1 of fraction * total; ties go to
 // the earlier entry.
 std::vector<uint64_t> largest_remainder(uint64_t total, const std::vector<double>& fractions);
+
+// How much wider a lipid conformer is at its head than at its tails: the mean squared distance
+// from its up axis (through the centroid) of the atoms in the top 40 % of its length, over that
+// of the atoms in the bottom 40 %. Above 1 a cone (fits the outside of a curve), below 1 an
+// inverted cone (the inside).
+double conformer_cone(const MoleculeType& type);
 
 // Moves unit vectors apart on the unit sphere toward hexagonal spacing (deterministic).
 void spread_on_sphere(std::vector<Vec3>& points, int iterations, int threads);

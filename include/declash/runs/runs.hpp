@@ -93,6 +93,7 @@ struct VesicleJob {
     uint64_t atoms = 0;    // 0 = from radius or lipids (all three 0: default_vesicle_atoms)
     double apl = 65.0;     // Å² per lipid
     SpherePoints placement = SpherePoints::spiral; // --placement: how each leaflet's lipids are laid out
+    double conformer_share = 0.25; // --conformer-share: VesicleRequest::conformer_share
     SolverChoices solver;  // the options the settings come from
     SolverSettings settings; // what runs: settle_solver_settings(solver) (and the CLI's --backend)
     // The solver backend (--backend): empty = the CPU Solver; otherwise called once with the
