@@ -601,6 +601,13 @@ void DistributedSolver::sync_scene() {
     stats_.exchange_seconds += seconds_since(t0);
 }
 
+namespace {
+// A failed write or close of the shared file, named by its errno.
+[[noreturn]] void throw_write_failed(const std::string& path, int error) {
+    throw std::runtime_error(path + ": write failed (" + std::strerror(error) + ")");
+}
+} // namespace
+
 // One file that every process writes its share of (add_scene_mmcif_together): the text around
 // the tables by process 0, each table's chunks [count x rank / ranks, count x (rank + 1) /
 // ranks) by each process at the offset the shares before it end at.
@@ -632,7 +639,7 @@ private:
     void write_at(const std::string& text, uint64_t offset) {
         for (size_t done = 0; done < text.size();) {
             const ssize_t n = pwrite(fd_, text.data() + done, text.size() - done, off_t(offset + done));
-            if (n <= 0) throw std::runtime_error(path_ + ": write failed (" + std::strerror(n < 0 ? errno : ENOSPC) + ")");
+            if (n <= 0) throw_write_failed(path_, n < 0 ? errno : ENOSPC);
             done += size_t(n);
         }
     }
@@ -677,7 +684,7 @@ void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const
         if (p.rank != 0) unlink(tmp.c_str());
         throw;
     }
-    if (close(fd) != 0) throw std::runtime_error(path + ": write failed (disk full?)");
+    if (close(fd) != 0) throw_write_failed(path, errno);
     MPI_Barrier(MPI_COMM_WORLD); // every share is in the file before process 0 publishes it
 }
 

@@ -44,6 +44,21 @@ def lipids_and_copies(model):
     return np.array(lipids), copies
 
 
+def file_rotation(ref_xyz, xyz):
+    """Kabsch: the rotation that takes the file's atoms onto a copy's (world = rot @ file + t)."""
+    p, q = ref_xyz - ref_xyz.mean(axis=0), xyz - xyz.mean(axis=0)
+    u, _, vt = np.linalg.svd(p.T @ q)
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    return vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+
+
+def near_axis(points, axis):
+    """Points on the axis's positive side within 8 Å of it."""
+    along = points @ axis
+    off = np.linalg.norm(points - np.outer(along, axis), axis=1)
+    return int(((off < 8) & (along > 0)).sum())
+
+
 def main():
     cif, report_path, protein_pdb, plain_cif, lipids_only = sys.argv[1:6]
     start_cif = sys.argv[6] if len(sys.argv) > 6 else None
@@ -56,9 +71,7 @@ def main():
     lipids, copies = lipids_and_copies(model)
     start_lipids, start_copies = lipids_and_copies(chains(start_cif)) if start_cif else (lipids, copies)
     assert len(start_copies) == len(copies), (len(start_copies), len(copies))
-    plain_model = chains(plain_cif)
-    plain = np.array([np.mean([[a.pos.x, a.pos.y, a.pos.z] for a in res], axis=0)
-                      for ch in plain_model for res in ch if res.name == "POP"])
+    plain, _ = lipids_and_copies(chains(plain_cif))
     assert len(copies) == protein["copies"] == 2, (len(copies), protein["copies"])
     assert all(len(c) == len(ref_xyz) == protein["atoms"] for c in copies), [len(c) for c in copies]
     planned = report["vesicle"]["outer_lipids"] + report["vesicle"]["inner_lipids"]
@@ -70,29 +83,15 @@ def main():
     axes = []
     for k, xyz in enumerate(copies):
         p, q = ref_xyz - c_ref, xyz - xyz.mean(axis=0)
-        u, _, vt = np.linalg.svd(p.T @ q)
-        d = np.sign(np.linalg.det(vt.T @ u.T))
-        rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T  # world = rot @ file + t
+        rot = file_rotation(ref_xyz, xyz)
         rmsd = float(np.sqrt(((p @ rot.T - q) ** 2).sum(axis=1).mean()))
         t = xyz.mean(axis=0) - rot @ c_ref
         origin = rot @ np.array([c_ref[0], c_ref[1], 0.0]) + t
         distance = float(np.linalg.norm(origin))
         angle = float(np.degrees(np.arccos(np.clip(rot[:, 2] @ (origin / distance), -1, 1))))
         axis = rot[:, 2]
-
-        def copy_axis(xyz):
-            """The file's z axis as this copy carries it."""
-            p, q = ref_xyz - c_ref, xyz - xyz.mean(axis=0)
-            u, _, vt = np.linalg.svd(p.T @ q)
-            d = np.sign(np.linalg.det(vt.T @ u.T))
-            return (vt.T @ np.diag([1.0, 1.0, d]) @ u.T)[:, 2]
-
-        def near_axis(points, axis):
-            along = points @ axis
-            off = np.linalg.norm(points - np.outer(along, axis), axis=1)
-            return int(((off < 8) & (along > 0)).sum())
-
-        near = near_axis(start_lipids, copy_axis(start_copies[k]) if start_cif else axis)
+        start_axis = file_rotation(ref_xyz, start_copies[k])[:, 2] if start_cif else axis
+        near = near_axis(start_lipids, start_axis)
         near_plain = near_axis(plain, axis)
         print(f"copy {k + 1}: rmsd {rmsd:.4f} Å; mid-plane point {distance:.2f} Å from the centre (radius {radius:.2f}); "
               f"z axis {angle:.2f} degrees from radial; lipid centroids within 8 Å of its axis{' at the start' if start_cif else ''}: {near} "
