@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <string>
 #include <tuple>
 
 #include <glm/gtc/quaternion.hpp>
@@ -216,6 +218,7 @@ TEST(PackPlacement, MoleculesWithAtomRulesStartInPosesThatSatisfyThem) {
     const PackScene searched = build_pack_scene(input, files, 7);
     PackPlacementSettings uniform;
     uniform.orientation_draws = uniform.orientation_turns = 0;
+    uniform.layers = false; // a layer would stand them upright by itself (the next tests)
     const PackScene random = build_pack_scene(input, files, 7, {}, uniform);
     const size_t with_search = rods_upright(searched), without = rods_upright(random);
     std::printf("upright rods: %zu with the search, %zu without, of 200\n", with_search, without);
@@ -227,6 +230,147 @@ TEST(PackPlacement, MoleculesWithAtomRulesStartInPosesThatSatisfyThem) {
         EXPECT_EQ(searched.scene.molecules[m].position, again.scene.molecules[m].position);
         EXPECT_EQ(searched.scene.molecules[m].orientation, again.scene.molecules[m].orientation);
     }
+}
+
+TEST(RuleAxis, HeadAndTailRulesGiveTheAxis) {
+    // The rod's body (rod_file, centred): atom 0 at x = -6.75, atom 9 at x = +6.75.
+    std::vector<Vec3> body;
+    for (int a = 0; a < 10; ++a) body.push_back(Vec3(1.5f * float(a) - 6.75f, 0.0f, 0.0f));
+    auto set_of = [](const std::string& rules) {
+        const PackInput in = parse_pack_input("tolerance 2.0\noutput o.xyz\nstructure rod.xyz\n  number 1\n" + rules + "end structure\n");
+        ConstraintSet set;
+        for (const auto& e : in.structures[0].constraints) set.entries.push_back(e);
+        return set;
+    };
+    Vec3 up(0.0f);
+    // A vesicle's inner leaflet: the head (atom 10) inside 20, the tail (atom 1) outside 30; the
+    // tail lies outward, so up points from atom 10 to atom 1.
+    RuleAxis axis = find_rule_axis(set_of("  atoms 10\n    inside sphere 1. 2. 3. 20.\n  end atoms\n"
+                                          "  atoms 1\n    outside sphere 1. 2. 3. 30.\n  end atoms\n"
+                                          "  inside box -100. -100. -100. 100. 100. 100.\n"), body, up);
+    ASSERT_EQ(axis.kind, RuleAxis::Kind::radial);
+    EXPECT_NEAR(glm::distance(up, Vec3(-1, 0, 0)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::distance(axis.centre, Vec3(1, 2, 3)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::distance(axis.world_up(Vec3(1, 2, 13)), Vec3(0, 0, 1)), 0.0f, 1e-6f);
+    // A bilayer's lower leaflet: atom 1 below z = 4, atom 10 over z = 16, the second rule
+    // written with the opposite normal (below the plane -z = -16 is over z = 16).
+    axis = find_rule_axis(set_of("  atoms 1\n    below plane 0. 0. 2. 8.\n  end atoms\n"
+                                 "  atoms 10\n    below plane 0. 0. -1. -16.\n  end atoms\n"), body, up);
+    ASSERT_EQ(axis.kind, RuleAxis::Kind::normal);
+    EXPECT_NEAR(glm::distance(up, Vec3(1, 0, 0)), 0.0f, 1e-6f);
+    EXPECT_NEAR(glm::distance(axis.normal, Vec3(0, 0, 1)), 0.0f, 1e-6f);
+    EXPECT_EQ(axis.world_up(Vec3(5, 5, 5)), axis.normal);
+    // No axis: rules of two shapes, spheres of two centres, both groups inward, a cylinder,
+    // atoms whose means nearly coincide (atoms 5 and 6 are 1.5 Å apart, 5 and 5 are 0 apart).
+    for (const char* rules : {
+             "  atoms 1\n    below plane 0. 0. 1. 4.\n  end atoms\n  atoms 10\n    outside sphere 0. 0. 0. 30.\n  end atoms\n",
+             "  atoms 1\n    inside sphere 0. 0. 0. 20.\n  end atoms\n  atoms 10\n    outside sphere 0. 0. 1. 30.\n  end atoms\n",
+             "  atoms 1\n    inside sphere 0. 0. 0. 20.\n  end atoms\n  atoms 10\n    inside sphere 0. 0. 0. 30.\n  end atoms\n",
+             "  atoms 1\n    inside cylinder 0. 0. 0. 0. 0. 1. 5. 10.\n  end atoms\n  atoms 10\n    over plane 0. 0. 1. 16.\n  end atoms\n",
+             "  atoms 5\n    below plane 0. 0. 1. 4.\n  end atoms\n  atoms 5\n    over plane 0. 0. 1. 16.\n  end atoms\n"})
+        EXPECT_EQ(find_rule_axis(set_of(rules), body, up).kind, RuleAxis::Kind::none) << rules;
+    EXPECT_EQ(find_rule_axis(set_of("  atoms 5\n    below plane 0. 0. 1. 4.\n  end atoms\n  atoms 6\n    over plane 0. 0. 1. 16.\n  end atoms\n"),
+                             body, up).kind, RuleAxis::Kind::normal);
+}
+
+namespace {
+// The smallest distance between two of the points (brute force), with the minimum image along x
+// and y when `period` > 0.
+float closest_pair(const std::vector<Vec3>& p, float period = 0.0f) {
+    float best = std::numeric_limits<float>::max();
+    for (size_t i = 0; i < p.size(); ++i)
+        for (size_t j = i + 1; j < p.size(); ++j) {
+            Vec3 d = p[i] - p[j];
+            if (period > 0.0f) {
+                d.x -= period * std::round(d.x / period);
+                d.y -= period * std::round(d.y / period);
+            }
+            best = std::min(best, glm::length(d));
+        }
+    return best;
+}
+} // namespace
+
+TEST(PackPlacement, LeafletsStartAsEvenLayersAlongTheirRules) {
+    // A vesicle of rods (13.5 Å long). Outer leaflet: head (atom 10) outside 44, tail (atom 1)
+    // inside 32; inner leaflet: head inside 18, tail outside 30. The tail rules overlap in the
+    // band 30-32 Å.
+    const PackInput input = parse_pack_input(
+        "tolerance 2.0\noutput v.xyz\n"
+        "structure rod.xyz\n  number 300\n  atoms 10\n    outside sphere 0. 0. 0. 44.\n  end atoms\n"
+        "  atoms 1\n    inside sphere 0. 0. 0. 32.\n  end atoms\nend structure\n"
+        "structure rod.xyz\n  number 120\n  atoms 10\n    inside sphere 0. 0. 0. 18.\n  end atoms\n"
+        "  atoms 1\n    outside sphere 0. 0. 0. 30.\n  end atoms\nend structure\n");
+    const std::vector<PackStructureFile> files{rod_file(), rod_file()};
+    PackPlacementSettings lattice;
+    lattice.layers = false;
+    for (const bool layers : {true, false}) {
+        const PackScene pack = build_pack_scene(input, files, 3, {}, layers ? PackPlacementSettings{} : lattice);
+        std::vector<float> x, y, z;
+        world_coordinates(pack.scene, x, y, z);
+        std::vector<Vec3> outer_centres;
+        size_t satisfied = 0, radial = 0;
+        float lowest_outer_tail = 1e9f, highest_inner_tail = 0.0f;
+        for (size_t m = 0; m < 420; ++m) {
+            const Vec3 tail(x[10 * m], y[10 * m], z[10 * m]), head(x[10 * m + 9], y[10 * m + 9], z[10 * m + 9]);
+            const Vec3 centre = 0.5f * (tail + head);
+            const bool outer = m < 300;
+            // The rules, by the test's own reading; the axis from the inner atom to the outer one.
+            satisfied += outer ? glm::length(head) >= 44.0f && glm::length(tail) <= 32.0f
+                               : glm::length(head) <= 18.0f && glm::length(tail) >= 30.0f;
+            const Vec3 axis = glm::normalize(outer ? head - tail : tail - head);
+            radial += glm::dot(axis, glm::normalize(centre)) > std::cos(glm::radians(1.0f));
+            if (outer) {
+                outer_centres.push_back(glm::normalize(centre) * 38.0f);
+                lowest_outer_tail = std::min(lowest_outer_tail, glm::length(tail));
+            } else {
+                highest_inner_tail = std::max(highest_inner_tail, glm::length(tail));
+            }
+        }
+        // The outer leaflet's 300 centres on a sphere of 38 Å: 60.5 Å^2 each, a hexagonal
+        // spacing of 8.4 Å.
+        const float closest = closest_pair(outer_centres);
+        std::printf("layers %d: %zu of 420 satisfy their rules, %zu radial within 1 degree, closest outer centres %.2f Å, "
+                    "outer tails from %.2f Å, inner tails up to %.2f Å\n",
+                    int(layers), satisfied, radial, closest, lowest_outer_tail, highest_inner_tail);
+        if (layers) {
+            EXPECT_EQ(satisfied, 420u);
+            EXPECT_EQ(radial, 420u);
+            EXPECT_GT(closest, 0.75f * 8.4f);
+            // The leaflets start apart: each at the end of its span away from the other, so the
+            // tails meet in the band instead of interleaving.
+            EXPECT_GT(lowest_outer_tail, highest_inner_tail);
+            EXPECT_GT(lowest_outer_tail, 31.0f);
+            EXPECT_LT(highest_inner_tail, 31.0f);
+        } else {
+            EXPECT_LT(radial, 420u);
+            EXPECT_LT(closest, 0.5f * 8.4f); // the cubic lattice cut by a thin shell
+        }
+    }
+}
+
+TEST(PackPlacement, ABilayerLeafletStartsAsAHexagonalLatticeAcrossThePeriodicBox) {
+    // 150 rods in a periodic 90 x 90 Å box (54 Å^2 each: a hexagonal spacing of 7.9 Å), atom 1
+    // below z = 4 and atom 10 over z = 16.
+    const PackInput input = parse_pack_input(
+        "tolerance 2.0\noutput b.xyz\npbc 0. 0. -20. 90. 90. 40.\nstructure rod.xyz\n  number 150\n"
+        "  atoms 1\n    below plane 0. 0. 1. 4.\n  end atoms\n  atoms 10\n    over plane 0. 0. 1. 16.\n  end atoms\n"
+        "end structure\n");
+    const PackScene pack = build_pack_scene(input, {rod_file()}, 5);
+    std::vector<float> x, y, z;
+    world_coordinates(pack.scene, x, y, z);
+    std::vector<Vec3> centres;
+    for (size_t m = 0; m < 150; ++m) {
+        EXPECT_LE(z[10 * m], 4.0f);
+        EXPECT_GE(z[10 * m + 9], 16.0f);
+        EXPECT_NEAR(x[10 * m + 9] - x[10 * m], 0.0f, 1e-3f); // upright
+        EXPECT_NEAR(y[10 * m + 9] - y[10 * m], 0.0f, 1e-3f);
+        centres.push_back(Vec3(0.5f * (x[10 * m] + x[10 * m + 9]), 0.5f * (y[10 * m] + y[10 * m + 9]), 0.0f));
+    }
+    // Across the box's faces too (the minimum image): no seam.
+    const float closest = closest_pair(centres, 90.0f);
+    std::printf("closest rods %.2f Å (hexagonal spacing 7.9 Å)\n", closest);
+    EXPECT_GT(closest, 0.8f * 7.9f);
 }
 
 // ---- constrain_rotation: Packmol's free-molecule Euler angles and bounds on them ----

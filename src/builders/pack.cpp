@@ -9,8 +9,12 @@
 // them there. A molecule with rules on some of its atoms (a lipid's head and tail planes or
 // spheres) starts in the pose of least penalty of those atoms among a few dozen orientations,
 // each moved by its atoms' mean correction (PackPlacementSettings), so it starts near where the
-// rules want it. Everything is driven by one seeded Random, so the
-// scene does not depend on the thread count.
+// rules want it. When those rules hold it along an axis (a head rule and a tail rule on one
+// sphere centre or one plane normal: ConstraintSet::axis), its group starts as a layer instead:
+// upright along the axis with a random spin, on a golden-angle spiral over the sphere or a
+// hexagonal lattice over the plane, at the height its rules want; leaflets along one axis start
+// at the ends of their spans away from each other (layer_sides). Everything is driven by one
+// seeded Random, so the scene does not depend on the thread count.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -32,6 +36,7 @@
 #include "declash/engine/random.hpp"
 #include "declash/builders/solution.hpp"
 #include "declash/builders/torsion_conformers.hpp"
+#include "declash/builders/vesicle.hpp"
 #include "declash/engine/unit_cell.hpp"
 
 namespace declash {
@@ -47,6 +52,24 @@ Quat packmol_fixed_rotation(double a, double b, double g) {
 }
 
 namespace {
+
+// A type whose rules on listed atoms have an axis (find_rule_axis: a lipid's head and tail rules)
+// takes it as its up, with its extents measured along it; the set keeps the axis.
+void take_rule_axis(MoleculeType& t, ConstraintSet& set) {
+    std::vector<Vec3> body;
+    body.reserve(t.atoms.size());
+    for (const BodyAtom& b : t.atoms) body.push_back(b.position);
+    Vec3 up(0.0f);
+    set.axis = find_rule_axis(set, body, up);
+    if (set.axis.kind == RuleAxis::Kind::none) return;
+    t.up = up;
+    t.extent_below = t.extent_above = 0;
+    for (const Vec3& p : body) {
+        t.extent_below = std::max(t.extent_below, -glm::dot(p, up));
+        t.extent_above = std::max(t.extent_above, glm::dot(p, up));
+    }
+    t.head_height = t.extent_below + t.extent_above;
+}
 
 struct Box {
     Vec3 lo{-std::numeric_limits<float>::max()}, hi{std::numeric_limits<float>::max()};
@@ -182,6 +205,7 @@ std::vector<Vec3> add_types(const PackInput& input, const std::vector<PackStruct
             set.entries.push_back({box, {}});
         }
         set.orientation_bounds = pack_orientation_bounds(st);
+        take_rule_axis(scene.types.back(), set);
         scene.type_constraints.push_back(std::move(set));
     }
     return centroid;
@@ -232,9 +256,11 @@ void add_conformer_types(const PackInput& input, const std::vector<PackStructure
             c /= double(lib.conformers[k].size());
             for (size_t a = 0; a < t.atoms.size(); ++a) t.atoms[a].position = Vec3(lib.conformers[k][a] - c);
             measure_pack_type(t);
+            ConstraintSet set = scene.type_constraints[s];
+            take_rule_axis(t, set);
             pack.conformer_types[s].push_back(uint32_t(scene.types.size()));
             scene.types.push_back(std::move(t));
-            scene.type_constraints.push_back(scene.type_constraints[s]);
+            scene.type_constraints.push_back(std::move(set));
         }
     }
 }
@@ -373,14 +399,98 @@ bool relax_for_centre(Constraint& c, double lever) {
     return usable;
 }
 
+// The interval [lo, hi] of a molecule's centre coordinate along its rules' axis (its distance
+// from the spheres' centre, or its height along the planes' normal) where every listed atom of
+// type t, stood upright along the axis, meets its rule; lo > hi when none does. Atoms off the
+// axis are taken at their height along it (on a sphere they lie a little farther out).
+void upright_span(const MoleculeType& t, const ConstraintSet& set, double& lo, double& hi) {
+    lo = -std::numeric_limits<double>::infinity();
+    hi = std::numeric_limits<double>::infinity();
+    for (const auto& e : set.entries) {
+        if (e.atoms.empty()) continue;
+        const Constraint& c = e.constraint;
+        double level = 0;    // the rule's bound on the atom's coordinate
+        bool lower = false;  // the atom's coordinate must be >= level
+        if (c.shape == ConstraintShape::sphere) {
+            level = c.p[3];
+            lower = c.outside;
+        } else { // a plane: a.x >= d ('over') or a.x <= d, with a = +-|a| n
+            const Vec3 n = set.axis.normal;
+            const double length = std::sqrt(c.p[0] * c.p[0] + c.p[1] * c.p[1] + c.p[2] * c.p[2]);
+            const double along = (c.p[0] * n.x + c.p[1] * n.y + c.p[2] * n.z) / length;
+            level = c.p[3] / length * (along > 0 ? 1 : -1);
+            lower = (c.outside == false) == (along > 0);
+        }
+        for (uint32_t a : e.atoms) {
+            const double h = glm::dot(t.atoms[a].position, t.up);
+            if (lower) lo = std::max(lo, level - h);
+            else hi = std::min(hi, level - h);
+        }
+    }
+}
+
+// Where in its upright span a layer starts (layer_sides).
+enum class LayerSide { middle, low, high };
+
+// The centre's coordinate along the axis for type t: the middle of its upright span, or `gap`
+// inside its low or high end (a leaflet starts against the rule that faces the other one); with
+// one end finite, `gap` beyond it.
+double upright_coordinate(const MoleculeType& t, const ConstraintSet& set, LayerSide side, double gap) {
+    double lo, hi;
+    upright_span(t, set, lo, hi);
+    if (std::isfinite(lo) && std::isfinite(hi)) {
+        if (side == LayerSide::low && lo + gap <= hi) return lo + gap;
+        if (side == LayerSide::high && hi - gap >= lo) return hi - gap;
+        return 0.5 * (lo + hi);
+    }
+    return std::isfinite(lo) ? lo + gap : hi - gap;
+}
+
+// Where each group starts in its upright span. Groups along one axis (the leaflets of a vesicle
+// or of a bilayer, whose tail rules overlap in a band) start apart: each at the end of its span
+// away from the others' middles, so that their tails meet instead of interleaving. A group alone
+// on its axis starts in the middle.
+std::vector<LayerSide> layer_sides(const PackInput& input, const Scene& scene, const std::vector<std::vector<size_t>>& groups) {
+    std::vector<LayerSide> sides(groups.size(), LayerSide::middle);
+    std::vector<double> middle(groups.size(), 0.0);
+    for (size_t g = 0; g < groups.size(); ++g) {
+        double weight = 0;
+        for (size_t s : groups[g]) {
+            middle[g] += upright_coordinate(scene.types[s], scene.type_constraints[s], LayerSide::middle, input.tolerance / 4) *
+                         double(input.structures[s].number);
+            weight += double(input.structures[s].number);
+        }
+        middle[g] /= std::max(weight, 1.0);
+    }
+    for (size_t g = 0; g < groups.size(); ++g) {
+        const RuleAxis& a = scene.type_constraints[groups[g][0]].axis;
+        if (a.kind == RuleAxis::Kind::none) continue;
+        double others = 0;
+        uint32_t n = 0;
+        for (size_t h = 0; h < groups.size(); ++h) {
+            const RuleAxis& b = scene.type_constraints[groups[h][0]].axis;
+            if (h == g || b.kind != a.kind) continue;
+            if (a.kind == RuleAxis::Kind::radial && glm::length(a.centre - b.centre) <= 1e-3f) {
+                others += middle[h];
+                ++n;
+            } else if (a.kind == RuleAxis::Kind::normal && std::abs(glm::dot(a.normal, b.normal)) >= 0.9999f) {
+                others += glm::dot(a.normal, b.normal) > 0 ? middle[h] : -middle[h]; // along a's normal
+                ++n;
+            }
+        }
+        if (n > 0) sides[g] = middle[g] > others / n ? LayerSide::high : LayerSide::low;
+    }
+    return sides;
+}
+
 // Places the molecules of one group of structures that share a region: a jittered lattice of
 // centres over the region's bounding box, then orientations.
 class GroupPlacer {
 public:
     GroupPlacer(const PackInput& input, PackScene& pack, const std::vector<size_t>& members, Random& rng,
-                const PackPlacementSettings& placement_settings)
+                const PackPlacementSettings& placement_settings, LayerSide side)
         : input(input), pack(pack), scene(pack.scene), members(members), s0(members[0]),
-          st0(input.structures[s0]), rng(rng), placement_settings(placement_settings) {
+          st0(input.structures[s0]), rng(rng), placement_settings(placement_settings), side(side) {
         for (size_t s : members) {
             reach = std::max(reach, scene.types[s].bounding_radius);
             count += input.structures[s].number;
@@ -392,7 +502,11 @@ public:
         bound_region(everything, any_bounded);
         const double volume = feasible_volume();
         check_room();
-        std::vector<Vec3> points = lattice_points(fixed_atoms, volume);
+        std::vector<Vec3> points;
+        bool bounded = false; // constrain_rotation: orientations drawn inside the bounds instead
+        for (size_t s : members) bounded = bounded || scene.type_constraints[s].orientation_bounds.any();
+        layer = placement_settings.layers && !bounded && axis().kind != RuleAxis::Kind::none && layer_points(fixed_atoms, points);
+        if (!layer) points = lattice_points(fixed_atoms, volume);
         if (points.size() < count) add_random_points(points);
         take_points(points);
         pose_molecules(points);
@@ -520,6 +634,80 @@ private:
         return points;
     }
 
+    // The rules' axis of the group (its structures share their rules).
+    const RuleAxis& axis() const { return scene.type_constraints[s0].axis; }
+
+    // The start coordinate along the axis of structure s's molecules.
+    double start_coordinate(size_t s) const {
+        return upright_coordinate(scene.types[s], scene.type_constraints[s], side, input.tolerance / 4);
+    }
+
+    // The group's centres as a layer along its axis (PackPlacementSettings::layers): false when
+    // the layer does not fit its region (a point outside the centre's rules, a fixed atom within
+    // reach of the layer, too few points), and the 3D lattice places the group instead.
+    bool layer_points(const std::vector<Vec3>& fixed_atoms, std::vector<Vec3>& points) {
+        double level = 0;
+        for (size_t s : members) level += start_coordinate(s) * double(input.structures[s].number);
+        level /= double(count);
+        const RuleAxis& ax = axis();
+        const double clear = reach + input.tolerance;
+        for (const Vec3& w : fixed_atoms) {
+            const double coordinate = ax.kind == RuleAxis::Kind::radial ? glm::length(w - ax.centre) : glm::dot(w, ax.normal);
+            if (std::abs(coordinate - level) < clear) return false;
+        }
+        points.clear();
+        if (ax.kind == RuleAxis::Kind::radial) {
+            if (!(level > 0)) return false;
+            std::vector<Vec3> directions = spiral_on_sphere(count, uniform_rotation(rng));
+            spread_on_sphere(directions, placement_settings.sphere_spread_iterations, 1);
+            for (const Vec3& u : directions) points.push_back(ax.centre + u * float(level));
+            spacing = std::sqrt(4 * pi * level * level / double(count));
+        } else if (!plane_lattice(level, points)) {
+            return false;
+        }
+        for (const Vec3& p : points)
+            if (!satisfies(centre_rules, p)) return false;
+        return points.size() >= count;
+    }
+
+    // A hexagonal lattice of at least `count` points over the group's box in the plane at height
+    // `level` along the axis's normal, whole rows and columns across the box (so that a periodic
+    // box tiles without a seam); the points inside the centre's rules. False when the box is not
+    // bounded across the normal.
+    bool plane_lattice(double level, std::vector<Vec3>& points) {
+        const Vec3 n = axis().normal;
+        const Vec3 e1 = any_perpendicular(n), e2 = glm::cross(n, e1);
+        double lo[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+        double hi[2] = {-lo[0], -lo[1]};
+        for (int corner = 0; corner < 8; ++corner) {
+            const Vec3 c((corner & 1) ? box.hi.x : box.lo.x, (corner & 2) ? box.hi.y : box.lo.y, (corner & 4) ? box.hi.z : box.lo.z);
+            lo[0] = std::min(lo[0], double(glm::dot(c, e1))); hi[0] = std::max(hi[0], double(glm::dot(c, e1)));
+            lo[1] = std::min(lo[1], double(glm::dot(c, e2))); hi[1] = std::max(hi[1], double(glm::dot(c, e2)));
+        }
+        const double width = hi[0] - lo[0], height = hi[1] - lo[1];
+        if (!(width > 0 && height > 0) || width * height > 1e12) return false;
+        double a = std::sqrt(2 * width * height / (std::sqrt(3.0) * double(count)));
+        const Vec3 base = n * float(level);
+        for (int attempt = 0; attempt < 40; ++attempt, a *= 0.97) {
+            const int64_t columns = std::max<int64_t>(1, std::llround(width / a));
+            const int64_t rows = std::max<int64_t>(1, std::llround(height / (a * std::sqrt(3.0) / 2)));
+            if (double(columns) * double(rows) > 4e8) return false;
+            const double du = width / double(columns), dv = height / double(rows);
+            const double off_u = rng.uniform() * du, off_v = rng.uniform() * dv;
+            points.clear();
+            for (int64_t j = 0; j < rows; ++j)
+                for (int64_t i = 0; i < columns; ++i) {
+                    const double u = lo[0] + off_u + (double(i) + 0.5 * double(j & 1)) * du;
+                    const double v = lo[1] + off_v + double(j) * dv;
+                    const Vec3 p = base + e1 * float(u >= hi[0] ? u - width : u) + e2 * float(v >= hi[1] ? v - height : v);
+                    if (satisfies(centre_rules, p)) points.push_back(p);
+                }
+            spacing = a;
+            if (points.size() >= count) return true;
+        }
+        return false;
+    }
+
     // The cells (of size `cell` from the box's corner) within `clear` of a fixed atom.
     void block_fixed(const std::vector<Vec3>& fixed_atoms, double clear, double cell,
                      std::unordered_set<uint64_t>& blocked) const {
@@ -605,6 +793,19 @@ private:
             Molecule& m = scene.molecules[mi];
             const PackStructure& st = input.structures[s];
             Vec3 p = points[next++];
+            if (layer) {
+                // Upright along the rules' axis, any spin, at the height its rules want.
+                const MoleculeType& type = scene.types[s];
+                const RuleAxis& ax = axis();
+                const Vec3 up = ax.world_up(p);
+                m.orientation = glm::normalize(glm::angleAxis(float(2 * pi * rng.uniform()), up) * rotation_between(type.up, up));
+                const float level = float(start_coordinate(s));
+                m.position = ax.kind == RuleAxis::Kind::radial ? ax.centre + up * level : p + ax.normal * (level - glm::dot(p, ax.normal));
+                const StartPose pose = best_start_pose(s, m.position, m.orientation);
+                m.position = pose.position;
+                m.orientation = pose.orientation;
+                continue;
+            }
             const Vec3 j = Vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform())) - Vec3(0.5f);
             if (satisfies(centre_rules, p + j * (2 * jitter))) p += j * (2 * jitter);
             m.position = p;
@@ -700,6 +901,7 @@ private:
     const PackStructure& st0;
     Random& rng;
     const PackPlacementSettings& placement_settings;
+    const LayerSide side;     // where in their upright span its molecules start, as a layer
     float reach = 0;          // largest molecule radius in the group
     uint64_t count = 0, atoms = 0;
     Box box;
@@ -707,6 +909,7 @@ private:
     std::deque<Constraint> relaxed_store; // the relaxed constraints centre_rules points to
     std::vector<const Constraint*> centre_rules;
     double spacing = 0;       // Å, the lattice's
+    bool layer = false;       // the group starts as a layer along its rules' axis
 };
 
 // Volume (Å^3) of the points that satisfy every constraint, on a grid of cells of edge h over
@@ -863,7 +1066,9 @@ PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructu
     const std::vector<std::vector<size_t>> groups = region_groups(input, scene, start_poses);
     Box everything;
     const bool any_bounded = bound_everything(scene, fixed_atoms, everything);
-    for (const std::vector<size_t>& members : groups) GroupPlacer(input, pack, members, rng, placement).place(fixed_atoms, everything, any_bounded);
+    const std::vector<LayerSide> sides = layer_sides(input, scene, groups);
+    for (size_t g = 0; g < groups.size(); ++g)
+        GroupPlacer(input, pack, groups[g], rng, placement, sides[g]).place(fixed_atoms, everything, any_bounded);
     // Flexible molecules start in a random conformer of their library, about the same centre
     // (a stream of its own, so rigid inputs keep their scenes).
     Random conformer_rng(seed ^ 0x2545f4914f6cdd1dull);

@@ -332,4 +332,55 @@ std::string Constraint::describe() const {
     return text;
 }
 
+Vec3 RuleAxis::world_up(Vec3 position) const {
+    if (kind == Kind::normal) return normal;
+    const Vec3 d = position - centre;
+    const float length = glm::length(d);
+    return length > 0.0f ? d / length : Vec3(0.0f, 0.0f, 1.0f);
+}
+
+RuleAxis find_rule_axis(const ConstraintSet& set, const std::vector<Vec3>& body, Vec3& body_up) {
+    RuleAxis axis;
+    Vec3 outward(0.0f), inward(0.0f);
+    uint32_t outward_count = 0, inward_count = 0;
+    for (const ConstraintSet::Entry& e : set.entries) {
+        if (e.atoms.empty()) continue;
+        const Constraint& c = e.constraint;
+        bool out = false; // the rule wants its atoms on the outward side
+        if (c.shape == ConstraintShape::sphere) {
+            const Vec3 centre(float(c.p[0]), float(c.p[1]), float(c.p[2]));
+            if (axis.kind == RuleAxis::Kind::none) {
+                axis.kind = RuleAxis::Kind::radial;
+                axis.centre = centre;
+            }
+            if (axis.kind != RuleAxis::Kind::radial || glm::length(centre - axis.centre) > 1e-3f) return {};
+            out = c.outside;
+        } else if (c.shape == ConstraintShape::plane) {
+            const Vec3 n(float(c.p[0]), float(c.p[1]), float(c.p[2]));
+            if (!(glm::length(n) > 0.0f)) return {};
+            const Vec3 unit = glm::normalize(n);
+            if (axis.kind == RuleAxis::Kind::none) {
+                axis.kind = RuleAxis::Kind::normal;
+                axis.normal = unit;
+            }
+            if (axis.kind != RuleAxis::Kind::normal) return {};
+            const float along = glm::dot(unit, axis.normal);
+            if (std::abs(along) < 0.9999f) return {};
+            out = (c.outside == false) == (along > 0.0f); // 'over' (a.x >= d) is outward along +n
+        } else {
+            return {};
+        }
+        for (uint32_t a : e.atoms) {
+            if (a >= body.size()) return {};
+            if (out) { outward += body[a]; ++outward_count; }
+            else { inward += body[a]; ++inward_count; }
+        }
+    }
+    if (outward_count == 0 || inward_count == 0) return {};
+    const Vec3 d = outward / float(outward_count) - inward / float(inward_count);
+    if (!(glm::length(d) >= 1.0f)) return {};
+    body_up = glm::normalize(d);
+    return axis;
+}
+
 } // namespace declash

@@ -100,7 +100,8 @@ std::string preset_to_json(const SolverSettings& s) {
                     {"small_molecule_atoms", s.overlap.small_molecule_atoms},
                     {"small_trial_stall_ratio", tidy(s.overlap.small_trial_stall_ratio)},
                     {"jam_iterations", s.overlap.jam_iterations},
-                    {"jam_shift", tidy(s.overlap.jam_shift)}};
+                    {"jam_shift", tidy(s.overlap.jam_shift)},
+                    {"rule_tilt", tidy(s.overlap.rule_tilt)}};
     j["radii"] = {{"mode", to_string(s.radii.mode)},
                   {"scale", tidy(s.radii.scale)},
                   {"tolerance", tidy(s.radii.tolerance)}};
@@ -149,7 +150,7 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
         }
         if (const json* p = section(j, "overlap", {"translation_gain", "rotation_gain", "max_step", "skin", "centre_push",
                                                    "spring_rate", "spring_angle_rate", "trial_interval", "trials", "trial_stall_ratio", "small_molecule_atoms",
-                                                   "small_trial_stall_ratio", "jam_iterations", "jam_shift"})) {
+                                                   "small_trial_stall_ratio", "jam_iterations", "jam_shift", "rule_tilt"})) {
             const json& o = *p;
             read_field(o, "translation_gain", s.overlap.translation_gain, "overlap.");
             read_field(o, "rotation_gain", s.overlap.rotation_gain, "overlap.");
@@ -164,6 +165,7 @@ SolverSettings preset_from_json(const std::string& text, const SolverSettings& b
             read_field(o, "small_trial_stall_ratio", s.overlap.small_trial_stall_ratio, "overlap.");
             read_field(o, "jam_iterations", s.overlap.jam_iterations, "overlap.");
             read_field(o, "jam_shift", s.overlap.jam_shift, "overlap.");
+            read_field(o, "rule_tilt", s.overlap.rule_tilt, "overlap.");
             read_field(o, "trials", s.overlap.trials, "overlap.");
         }
         if (const json* p = section(j, "radii", {"mode", "scale", "tolerance"})) {

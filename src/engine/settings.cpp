@@ -61,6 +61,7 @@ void validate(const SolverSettings& s) {
     check_range("overlap.small_trial_stall_ratio", s.overlap.small_trial_stall_ratio, 0.0, 1.0);
     check_range("overlap.jam_iterations", s.overlap.jam_iterations, 0, 1e6);
     check_range("overlap.jam_shift", s.overlap.jam_shift, 0.0, 100.0);
+    check_range("overlap.rule_tilt", s.overlap.rule_tilt, 0.0, 90.0);
     check_range("overlap.spring_angle_rate", s.overlap.spring_angle_rate, 0.0, 1.0);
     check_range("radii.scale", s.radii.scale, 0.1, 3.0);
     check_range("radii.tolerance", s.radii.tolerance, -1.0, 2.0);

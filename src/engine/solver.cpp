@@ -1006,12 +1006,18 @@ void Solver::try_new_poses(Simd simd) {
         Quat best_q = mol.orientation;
         Vec3 best_position = mol.position;
         bool improved = false;
-        // The target direction of the up axis: radial for leaflet molecules, else the current one.
+        // The target direction of the up axis: radial for leaflet molecules, the rules' axis for
+        // molecules with head and tail rules (pack's lipids), else the current one.
         const Vec3 up_now = glm::normalize(mol.orientation * old_type.up);
-        const LeafletError error = leaflet_error(mol, old_type, scene_.centre, scene_.leaflet_normal);
-        const Vec3 up_target = mol.leaflet == Leaflet::none
-                                   ? up_now
-                                   : error.radial_dir * leaflet_sign(mol.leaflet);
+        const RuleAxis* rule_axis = !scene_.type_constraints.empty() &&
+                                            scene_.type_constraints[mol.type].axis.kind != RuleAxis::Kind::none
+                                        ? &scene_.type_constraints[mol.type].axis : nullptr;
+        Vec3 up_target = up_now;
+        if (mol.leaflet != Leaflet::none)
+            up_target = leaflet_error(mol, old_type, scene_.centre, scene_.leaflet_normal).radial_dir * leaflet_sign(mol.leaflet);
+        else if (rule_axis)
+            up_target = rule_axis->world_up(mol.position);
+        const float tilt_limit = rule_axis ? glm::radians(settings_.overlap.rule_tilt) : max_tilt;
         const Vec3 tail_end = mol.position - up_now * old_type.extent_below;
         // A molecule that nearly fits (summed squared overlap below 1 Å^2) also tries small
         // moves of its current pose; random poses rarely beat a near fit.
@@ -1051,10 +1057,12 @@ void Solver::try_new_poses(Simd simd) {
                 const Vec3 up = glm::angleAxis(max_tilt * float(draw(3)), tilt_axis) * up_target;
                 q = glm::normalize(glm::angleAxis(spin, up) * rotation_between(glm::normalize(new_type.up), up));
                 position = tail_end + shift + up * new_type.extent_below;
-            } else if (constrained && t % 4 == 3) {
+            } else if (constrained && !rule_axis && t % 4 == 3) {
                 // Packings (region constraints): a jump of up to two contact distances in any
                 // direction with any orientation (Shoemake's uniform quaternion), which frees a
-                // molecule caught between its region's wall and its neighbours.
+                // molecule caught between its region's wall and its neighbours. Not for molecules
+                // held along their rules' axis (lipids): measured, their jumps doubled the
+                // molecules left colliding (docs/benchmarks.md, "Lipids with head and tail rules").
                 if (bounds) {
                     q = random_bounded_orientation(*bounds, draw(0), draw(1), draw(2));
                 } else {
@@ -1073,7 +1081,7 @@ void Solver::try_new_poses(Simd simd) {
                 const MoleculeType& new_type = scene_.types[type];
                 const float spin = float(2.0 * pi * draw(1));
                 const Vec3 tilt_axis = glm::angleAxis(float(2.0 * pi * draw(2)), up_target) * any_perpendicular(up_target);
-                const Vec3 up = glm::angleAxis(max_tilt * float(draw(3)), tilt_axis) * up_target;
+                const Vec3 up = glm::angleAxis(tilt_limit * float(draw(3)), tilt_axis) * up_target;
                 q = glm::normalize(glm::angleAxis(spin, up) * rotation_between(glm::normalize(new_type.up), up));
                 position = tail_end + up * new_type.extent_below;
             } else {

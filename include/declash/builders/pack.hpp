@@ -43,6 +43,13 @@ struct PackPlacementSettings {
     int orientation_turns = 32;
     double first_turn_degrees = 30; // degrees
     double last_turn_degrees = 2;   // degrees
+    // Molecules whose atom rules hold them along an axis (ConstraintSet::axis: a lipid's head and
+    // tail rules on one sphere centre or one plane normal) start as a layer, upright along it at
+    // the height the rules want, with a random spin: on a golden-angle spiral over the sphere
+    // spread by sphere_spread_iterations rounds of repulsion, or on a hexagonal lattice over the
+    // plane. A 3D lattice cut by a thin shell starts them at uneven density. false: the 3D lattice.
+    bool layers = true;
+    int sphere_spread_iterations = 30;
 };
 PackScene build_pack_scene(const PackInput& input, const std::vector<PackStructureFile>& files,
                            uint64_t seed, const std::vector<std::vector<PackRestartPose>>& start_poses = {},

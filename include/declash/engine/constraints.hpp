@@ -67,6 +67,32 @@ struct Constraint {
     std::string describe() const;
 };
 
+// The axis that rules on some of a molecule's atoms hold it along: a lipid whose head atoms must
+// lie outside one sphere and whose tail atoms inside a smaller one of the same centre, or above
+// and below parallel planes. In the world it is the rules' outward direction at the molecule:
+// radial from the spheres' centre, or the planes' normal towards 'over'. In the body it is the
+// type's `up` (pack sets it: from the atoms the rules want inward to those they want outward).
+// Pack's placement stands such molecules along it, and pose trials spin them about it.
+struct RuleAxis {
+    enum class Kind : uint8_t {
+        none,   // no such rules (or rules of other shapes, or of mixed ones)
+        radial, // sphere rules of one centre
+        normal, // plane rules of parallel normals
+    };
+    Kind kind = Kind::none;
+    Vec3 centre{0.0f}; // radial: the spheres' centre
+    Vec3 normal{0.0f}; // normal: the unit normal, towards 'over'
+    // The outward unit direction at `position`.
+    Vec3 world_up(Vec3 position) const;
+};
+
+struct ConstraintSet;
+// The rule axis of `set` for a molecule whose body atoms are `body` (centred), and its body
+// direction `body_up` (unit): none unless every rule on listed atoms is a sphere of one centre or
+// a plane of one normal, some atoms must lie outward (outside a sphere, over a plane) and others
+// inward, and the means of the two groups are at least 1 Å apart.
+RuleAxis find_rule_axis(const ConstraintSet& set, const std::vector<Vec3>& body, Vec3& body_up);
+
 // Constraints of one molecule type: each applies to all its atoms (atoms empty) or to the listed
 // atom indices (0-based, in the type's atom order).
 struct ConstraintSet {
@@ -84,6 +110,9 @@ struct ConstraintSet {
     // molecule, which pose trials may swap (declash bilayer's lipid species); -1: never swapped
     // (each of pack's structures keeps its own coordinates).
     int32_t conformer_group = -1;
+    // The axis the rules on listed atoms hold the molecule along (find_rule_axis); none for a
+    // set pack did not give one.
+    RuleAxis axis;
     bool empty() const { return entries.empty() && !fixed_orientation && !orientation_bounds.any(); }
     // Calls visit(constraint, atom) for each constraint and each atom it applies to, in a
     // molecule of `atoms` atoms, entries in order.

@@ -69,6 +69,12 @@ struct OverlapForceSettings {
     // docs/benchmarks.md "Jams").
     uint32_t jam_iterations = 16;  // iterations
     float jam_shift = 0.0f;        // Å, 0 = no relocations
+    // Molecules whose atom rules hold them along an axis (pack's lipids with head and tail rules,
+    // ConstraintSet::axis) try poses spun about that axis at their position and tilted from it
+    // by up to this angle (half the vesicle's angular leeway), instead of within half the
+    // angular leeway of their current up. Measured on the exosome's membrane: 6, 12.5 and 20
+    // degrees left 6,823, 6,706 and 7,928 lipids unresolved after 300 iterations.
+    float rule_tilt = 12.5f;       // degrees, [0, 90]
 };
 
 // Which contact distance a pair of atoms has.
