@@ -7,6 +7,10 @@
 #   vesicle_pbc_1M    the suite's periodic toy vesicle grown to a 140 Å radius (~1M atoms)
 #   exosome           (only when named) Packmol.jl's exosome tutorial size: 20,593 all-atom POPC
 #                     (one residue of Debian's POPC.pdb) on a 230 Å vesicle, 3.6M waters; 13.6M atoms
+#   exosome_compact   (only when named) the same with residue 69 of that patch, one of its most
+#                     compact lipids (the second-smallest spread across its head-to-tail axis): a
+#                     rigid copy of residue 1, splayed, does not pack at these densities
+#                     (docs/benchmarks.md)
 # Usage: bench/pack_scaled.sh [PATH/TO/declash] [RUNS] [NAMES...]
 set -euo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -63,15 +67,18 @@ awk 'BEGIN {
   printf "structure structure_files/water.pdb\n  resnumbers 2\n  number %d\n  outside sphere 0. 0. 0. %.1f\nend structure\n", wout, R + 15.5;
 }' > vesicle_pbc_1M.inp
 
-if [[ " $NAMES " == *" exosome "* ]]; then
+if [[ " $NAMES " == *" exosome"* ]]; then
     /usr/bin/python3 - <<'X'
 lines = [l for l in open('/usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb') if l.startswith(('ATOM', 'HETATM'))]
-first = lines[0][22:26]
-res = [l for l in lines if l[22:26] == first and l[17:20] == 'POP']
-with open('structure_files/popc.pdb', 'w') as out:
-    for i, l in enumerate(res):
-        out.write(l[:6] + '%5d' % (i + 1) + l[11:])
-    out.write('END\n')
+residues = []
+for l in lines:
+    if l[17:20] == 'POP' and (not residues or residues[-1] != l[22:26]):
+        residues.append(l[22:26])
+for name, number in (('popc.pdb', residues[0]), ('popc_compact.pdb', residues[68])):
+    with open('structure_files/' + name, 'w') as out:
+        for i, l in enumerate(l for l in lines if l[22:26] == number and l[17:20] == 'POP'):
+            out.write(l[:6] + '%5d' % (i + 1) + l[11:])
+        out.write('END\n')
 X
     cat > exosome.inp <<'X'
 tolerance 2.0
@@ -104,6 +111,7 @@ structure structure_files/water.pdb
   outside sphere 0. 0. 0. 252.
 end structure
 X
+    sed -e 's/popc.pdb/popc_compact.pdb/' -e 's/output exosome.pdb/output exosome_compact.pdb/' exosome.inp > exosome_compact.inp
 fi
 
 echo "| input | atoms | wall s (median of $RUNS) | iterations | place s | solve s | check s | write s | peak RSS GB | result |"

@@ -134,7 +134,7 @@ set_tests_properties(tools_pack_check_selftest PROPERTIES LABELS e2e TIMEOUT 300
 # Exit 77 = skipped (../shared/packmol-suite or python3-gemmi/scipy is absent).
 foreach(case suite expected_failures conect determinism mmcif_entities stdin overfull bad_input
          formats_benzene2 formats_mixture formats_solvprotein formats_water_box_pbc
-         rotation restart packmol21 writeout molarity triclinic flexible surface)
+         rotation restart packmol21 writeout molarity triclinic flexible surface lipid_layers)
   add_test(NAME cli_pack_${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/pack_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_pack_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)

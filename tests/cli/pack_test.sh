@@ -6,6 +6,7 @@
 #   CASE: suite | expected_failures | conect | determinism | mmcif_entities | stdin | overfull | bad_input
 #         | formats_benzene2 | formats_mixture | formats_solvprotein | formats_water_box_pbc
 #         | rotation | restart | packmol21 | writeout | molarity | triclinic | flexible | surface
+#         | lipid_layers
 # Exit 0 pass, 1 fail, 77 skipped (the suite folder or the checker's Python modules are absent).
 set -euo pipefail
 
@@ -856,6 +857,50 @@ PY
     bad_mesh noword 'inside surface' "line 6: 'inside' is incomplete; usage: inside\|outside surface FILE \[offset\]"
     bad_mesh offset 'inside surface sphere.obj x' "line 6: 'inside': 'x' is not a number"
     bad_mesh within 'within surface sphere.obj 2.0' "line 6: 'within surface' .* is not supported by declash"
+    echo "PASS [$CASE]"
+    ;;
+lipid_layers)
+    # Rigid all-atom lipids with head and tail rules (issue 19 items 2 and 4): 64 + 64 copies of
+    # one compact POPC (residue 69 of Debian's equilibrated POPC.pdb patch) in a 64 x 64 A
+    # bilayer, 64 A^2 per lipid, the P atom over z = 17 and the tail ends below z = 2 (the
+    # other leaflet mirrored), the tail rules overlapping in a band of 4 A: once in a closed box,
+    # once periodic. Debian's Packmol 20.14 left the closed box at a 3.9 A distance violation
+    # after its 900 s limit (docs/benchmarks.md); before the layers and the axis trials
+    # declash needed 2,560 iterations for the box and did not pack the periodic one. The
+    # independent checker judges the outputs; 1 and 2 threads give the same bytes.
+    need_checker
+    POPC=/usr/lib/python3/dist-packages/openmm/app/data/POPC.pdb
+    [[ -f $POPC ]] || skip "OpenMM's POPC.pdb (python3-simtk) is absent"
+    cd "$T"
+    "$PYTHON" - "$POPC" <<'PY'
+import sys
+lines = [l for l in open(sys.argv[1]) if l.startswith(("ATOM", "HETATM")) and l[17:20] == "POP"]
+residues = []
+for l in lines:
+    if not residues or residues[-1] != l[22:26]:
+        residues.append(l[22:26])
+with open("popc.pdb", "w") as out:
+    for i, l in enumerate(l for l in lines if l[22:26] == residues[68]):
+        out.write(l[:6] + "%5d" % (i + 1) + l[11:])
+    out.write("END\n")
+PY
+    layers_input() { # NAME REGION_LINE [PBC_LINE]
+        printf 'tolerance 2.0\nfiletype pdb\noutput %s.pdb\n%s\n' "$1" "${3:-}" > "$1.inp"
+        printf 'structure popc.pdb\n  number 64\n%s\n  atoms 20\n    over plane 0. 0. 1. 17.\n  end atoms\n  atoms 88 131\n    below plane 0. 0. 1. 2.\n  end atoms\nend structure\n' "$2" >> "$1.inp"
+        printf 'structure popc.pdb\n  number 64\n%s\n  atoms 20\n    below plane 0. 0. 1. -17.\n  end atoms\n  atoms 88 131\n    over plane 0. 0. 1. -2.\n  end atoms\nend structure\n' "$2" >> "$1.inp"
+    }
+    layers_input closed '  inside box 0. 0. -40. 64. 64. 40.'
+    layers_input periodic '' 'pbc 0. 0. -40. 64. 64. 40.'
+    for name in closed periodic; do
+        rc=0
+        "$DECLASH" pack "$name.inp" --report "$name.json" -q --threads 2 || rc=$?
+        expect_eq "$name: exit status" "$rc" 0
+        expect_eq "$name: report success" "$(json_get "$name.json" success)" true
+        "$PYTHON" "$CHECKER" "$name.inp" "$name.pdb" > "$name.check" || { cat "$name.check" >&2; fail "$name: the independent checker rejects the output"; }
+        "$DECLASH" pack "$name.inp" -o "$name.1.pdb" -q --threads 1 || fail "$name, 1 thread: exit $?"
+        cmp -s "$name.pdb" "$name.1.pdb" || fail "$name: 1 and 2 threads differ"
+        echo "$name: $(json_get "$name.json" iterations) iterations"
+    done
     echo "PASS [$CASE]"
     ;;
 *)
