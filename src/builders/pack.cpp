@@ -61,14 +61,7 @@ void take_rule_axis(MoleculeType& t, ConstraintSet& set) {
     for (const BodyAtom& b : t.atoms) body.push_back(b.position);
     Vec3 up(0.0f);
     set.axis = find_rule_axis(set, body, up);
-    if (set.axis.kind == RuleAxis::Kind::none) return;
-    t.up = up;
-    t.extent_below = t.extent_above = 0;
-    for (const Vec3& p : body) {
-        t.extent_below = std::max(t.extent_below, -glm::dot(p, up));
-        t.extent_above = std::max(t.extent_above, glm::dot(p, up));
-    }
-    t.head_height = t.extent_below + t.extent_above;
+    if (set.axis.kind != RuleAxis::Kind::none) measure_pack_type(t, up);
 }
 
 struct Box {
@@ -408,19 +401,8 @@ void upright_span(const MoleculeType& t, const ConstraintSet& set, double& lo, d
     hi = std::numeric_limits<double>::infinity();
     for (const auto& e : set.entries) {
         if (e.atoms.empty()) continue;
-        const Constraint& c = e.constraint;
-        double level = 0;    // the rule's bound on the atom's coordinate
-        bool lower = false;  // the atom's coordinate must be >= level
-        if (c.shape == ConstraintShape::sphere) {
-            level = c.p[3];
-            lower = c.outside;
-        } else { // a plane: a.x >= d ('over') or a.x <= d, with a = +-|a| n
-            const Vec3 n = set.axis.normal;
-            const double length = std::sqrt(c.p[0] * c.p[0] + c.p[1] * c.p[1] + c.p[2] * c.p[2]);
-            const double along = (c.p[0] * n.x + c.p[1] * n.y + c.p[2] * n.z) / length;
-            level = c.p[3] / length * (along > 0 ? 1 : -1);
-            lower = (c.outside == false) == (along > 0);
-        }
+        double level = 0; // the rule's bound on the atom's coordinate
+        const bool lower = set.axis.bound(e.constraint, level);
         for (uint32_t a : e.atoms) {
             const double h = glm::dot(t.atoms[a].position, t.up);
             if (lower) lo = std::max(lo, level - h);
@@ -468,15 +450,10 @@ std::vector<LayerSide> layer_sides(const PackInput& input, const Scene& scene, c
         double others = 0;
         uint32_t n = 0;
         for (size_t h = 0; h < groups.size(); ++h) {
-            const RuleAxis& b = scene.type_constraints[groups[h][0]].axis;
-            if (h == g || b.kind != a.kind) continue;
-            if (a.kind == RuleAxis::Kind::radial && glm::length(a.centre - b.centre) <= 1e-3f) {
-                others += middle[h];
-                ++n;
-            } else if (a.kind == RuleAxis::Kind::normal && std::abs(glm::dot(a.normal, b.normal)) >= 0.9999f) {
-                others += glm::dot(a.normal, b.normal) > 0 ? middle[h] : -middle[h]; // along a's normal
-                ++n;
-            }
+            const float along = a.alignment(scene.type_constraints[groups[h][0]].axis);
+            if (h == g || along == 0.0f) continue;
+            others += along > 0.0f ? middle[h] : -middle[h]; // along a's normal
+            ++n;
         }
         if (n > 0) sides[g] = middle[g] > others / n ? LayerSide::high : LayerSide::low;
     }
@@ -637,17 +614,16 @@ private:
     // The rules' axis of the group (its structures share their rules).
     const RuleAxis& axis() const { return scene.type_constraints[s0].axis; }
 
-    // The start coordinate along the axis of structure s's molecules.
-    double start_coordinate(size_t s) const {
-        return upright_coordinate(scene.types[s], scene.type_constraints[s], side, input.tolerance / 4);
-    }
-
     // The group's centres as a layer along its axis (PackPlacementSettings::layers): false when
     // the layer does not fit its region (a point outside the centre's rules, a fixed atom within
-    // reach of the layer, too few points), and the 3D lattice places the group instead.
+    // reach of the layer, too few points), and the 3D lattice places the group instead. Sets
+    // start_level, which does not depend on a molecule's spin.
     bool layer_points(const std::vector<Vec3>& fixed_atoms, std::vector<Vec3>& points) {
         double level = 0;
-        for (size_t s : members) level += start_coordinate(s) * double(input.structures[s].number);
+        for (size_t s : members) {
+            start_level[s] = upright_coordinate(scene.types[s], scene.type_constraints[s], side, input.tolerance / 4);
+            level += start_level[s] * double(input.structures[s].number);
+        }
         level /= double(count);
         const RuleAxis& ax = axis();
         const double clear = reach + input.tolerance;
@@ -799,7 +775,7 @@ private:
                 const RuleAxis& ax = axis();
                 const Vec3 up = ax.world_up(p);
                 m.orientation = glm::normalize(glm::angleAxis(float(2 * pi * rng.uniform()), up) * rotation_between(type.up, up));
-                const float level = float(start_coordinate(s));
+                const float level = float(start_level.at(s));
                 m.position = ax.kind == RuleAxis::Kind::radial ? ax.centre + up * level : p + ax.normal * (level - glm::dot(p, ax.normal));
                 const StartPose pose = best_start_pose(s, m.position, m.orientation);
                 m.position = pose.position;
@@ -910,6 +886,7 @@ private:
     std::vector<const Constraint*> centre_rules;
     double spacing = 0;       // Å, the lattice's
     bool layer = false;       // the group starts as a layer along its rules' axis
+    std::map<size_t, double> start_level; // a layer's structure -> its centres' coordinate along the axis
 };
 
 // Volume (Å^3) of the points that satisfy every constraint, on a grid of cells of edge h over
@@ -943,13 +920,13 @@ bool region_volume(const std::vector<const Constraint*>& whole, double& volume) 
 
 } // namespace
 
-void measure_pack_type(MoleculeType& t) {
-    t.up = Vec3(0, 0, 1);
+void measure_pack_type(MoleculeType& t, Vec3 up) {
+    t.up = up;
     t.bounding_radius = t.extent_below = t.extent_above = 0;
     for (const BodyAtom& b : t.atoms) {
         t.bounding_radius = std::max(t.bounding_radius, glm::length(b.position));
-        t.extent_below = std::max(t.extent_below, -b.position.z);
-        t.extent_above = std::max(t.extent_above, b.position.z);
+        t.extent_below = std::max(t.extent_below, -glm::dot(b.position, up));
+        t.extent_above = std::max(t.extent_above, glm::dot(b.position, up));
     }
     t.head_height = t.extent_below + t.extent_above;
 }

@@ -339,37 +339,51 @@ Vec3 RuleAxis::world_up(Vec3 position) const {
     return length > 0.0f ? d / length : Vec3(0.0f, 0.0f, 1.0f);
 }
 
+float RuleAxis::alignment(const RuleAxis& other) const {
+    if (kind == Kind::none || other.kind != kind) return 0.0f;
+    if (kind == Kind::radial) return glm::length(other.centre - centre) <= 1e-3f ? 1.0f : 0.0f;
+    const float along = glm::dot(normal, other.normal);
+    return std::abs(along) >= 0.9999f ? (along > 0.0f ? 1.0f : -1.0f) : 0.0f;
+}
+
+bool RuleAxis::bound(const Constraint& c, double& level) const {
+    if (c.shape == ConstraintShape::sphere) {
+        level = c.p[3];
+        return c.outside;
+    }
+    // A plane a.x >= d ('over') or a.x <= d, with a = +-|a| n.
+    const double length = std::sqrt(c.p[0] * c.p[0] + c.p[1] * c.p[1] + c.p[2] * c.p[2]);
+    const double along = (c.p[0] * normal.x + c.p[1] * normal.y + c.p[2] * normal.z) / length;
+    level = c.p[3] / length * (along > 0 ? 1 : -1);
+    return (c.outside == false) == (along > 0);
+}
+
+RuleAxis axis_of(const Constraint& c) {
+    RuleAxis axis;
+    if (c.shape == ConstraintShape::sphere) {
+        axis.kind = RuleAxis::Kind::radial;
+        axis.centre = Vec3(float(c.p[0]), float(c.p[1]), float(c.p[2]));
+    } else if (c.shape == ConstraintShape::plane) {
+        const Vec3 n(float(c.p[0]), float(c.p[1]), float(c.p[2]));
+        if (!(glm::length(n) > 0.0f)) return axis;
+        axis.kind = RuleAxis::Kind::normal;
+        axis.normal = glm::normalize(n);
+    }
+    return axis;
+}
+
 RuleAxis find_rule_axis(const ConstraintSet& set, const std::vector<Vec3>& body, Vec3& body_up) {
     RuleAxis axis;
     Vec3 outward(0.0f), inward(0.0f);
     uint32_t outward_count = 0, inward_count = 0;
     for (const ConstraintSet::Entry& e : set.entries) {
         if (e.atoms.empty()) continue;
-        const Constraint& c = e.constraint;
-        bool out = false; // the rule wants its atoms on the outward side
-        if (c.shape == ConstraintShape::sphere) {
-            const Vec3 centre(float(c.p[0]), float(c.p[1]), float(c.p[2]));
-            if (axis.kind == RuleAxis::Kind::none) {
-                axis.kind = RuleAxis::Kind::radial;
-                axis.centre = centre;
-            }
-            if (axis.kind != RuleAxis::Kind::radial || glm::length(centre - axis.centre) > 1e-3f) return {};
-            out = c.outside;
-        } else if (c.shape == ConstraintShape::plane) {
-            const Vec3 n(float(c.p[0]), float(c.p[1]), float(c.p[2]));
-            if (!(glm::length(n) > 0.0f)) return {};
-            const Vec3 unit = glm::normalize(n);
-            if (axis.kind == RuleAxis::Kind::none) {
-                axis.kind = RuleAxis::Kind::normal;
-                axis.normal = unit;
-            }
-            if (axis.kind != RuleAxis::Kind::normal) return {};
-            const float along = glm::dot(unit, axis.normal);
-            if (std::abs(along) < 0.9999f) return {};
-            out = (c.outside == false) == (along > 0.0f); // 'over' (a.x >= d) is outward along +n
-        } else {
-            return {};
-        }
+        const RuleAxis own = axis_of(e.constraint);
+        if (own.kind == RuleAxis::Kind::none) return {};
+        if (axis.kind == RuleAxis::Kind::none) axis = own;
+        if (axis.alignment(own) == 0.0f) return {};
+        double level = 0;
+        const bool out = axis.bound(e.constraint, level); // the rule wants its atoms outward
         for (uint32_t a : e.atoms) {
             if (a >= body.size()) return {};
             if (out) { outward += body[a]; ++outward_count; }

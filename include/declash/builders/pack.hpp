@@ -21,9 +21,9 @@
 namespace declash {
 
 // A rigid type's reach from its body-frame atoms (centred at their centroid): the bounding
-// radius and, along its up axis z, the extents and the head height (pack's types, and the
-// waters and ions other builders add).
-void measure_pack_type(MoleculeType& t);
+// radius and, along its up axis `up` (unit; z unless its rules give it an axis), the extents and
+// the head height (pack's types, and the waters and ions other builders add).
+void measure_pack_type(MoleculeType& t, Vec3 up = Vec3(0, 0, 1));
 
 // Builds the molecules, poses the fixed ones and places the free ones inside their regions.
 // Throws PackInputError for inputs that are infeasible before any work (molecules more than the

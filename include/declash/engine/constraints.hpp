@@ -84,9 +84,19 @@ struct RuleAxis {
     Vec3 normal{0.0f}; // normal: the unit normal, towards 'over'
     // The outward unit direction at `position`.
     Vec3 world_up(Vec3 position) const;
+    // +1 when `other` is the same axis (one centre; parallel normals pointing the same way), -1
+    // for parallel normals pointing the other way, 0 otherwise.
+    float alignment(const RuleAxis& other) const;
+    // The bound rule c (a sphere or plane of this axis) sets on an atom's coordinate along the
+    // axis (its distance from the centre, or its height along the normal): `level`, and true
+    // when the coordinate must be at least that (outside the sphere, over the plane).
+    bool bound(const Constraint& c, double& level) const;
 };
 
 struct ConstraintSet;
+// The axis a single sphere or plane rule defines (radial from the centre; the unit normal towards
+// 'over'); none for other shapes and for a plane without a normal.
+RuleAxis axis_of(const Constraint& c);
 // The rule axis of `set` for a molecule whose body atoms are `body` (centred), and its body
 // direction `body_up` (unit): none unless every rule on listed atoms is a sphere of one centre or
 // a plane of one normal, some atoms must lie outward (outside a sphere, over a plane) and others
