@@ -138,20 +138,57 @@ const Conformer* first_on_side(const LeafletSpecies& species, int l) {
 // turned by the frame of that atom and its two nearest heavy atoms. So the lipid fills the
 // space `sat` fills in its patch. Patch heights are measured from sat's patch mid-plane. False
 // when `like` has a heavy atom that `sat` lacks, or a missing atom has no frame.
+// An atom's name as graft_conformer matches it: trimmed, and a four-character name that starts
+// with a digit turned to end with it (the old PDB habit of OpenMM's DOPC.pdb, whose "0C21" is
+// POPC.pdb's "C210").
+std::string graft_name(const std::string& name) {
+    std::string n = trim(name);
+    if (n.size() == 4 && n[0] >= '0' && n[0] <= '9') std::rotate(n.begin(), n.begin() + 1, n.end());
+    return n;
+}
+
 bool graft_conformer(const Conformer& sat, const Conformer& templ, const std::string& head, Conformer& out) {
     const PackStructureFile& fs = sat.file;
     const PackStructureFile& ft = templ.file;
     std::map<std::string, uint32_t> in_sat;
-    for (uint32_t a = 0; a < fs.names.size(); ++a) in_sat.emplace(trim(fs.names[a]), a);
+    for (uint32_t a = 0; a < fs.names.size(); ++a) in_sat.emplace(graft_name(fs.names[a]), a);
     out = templ;
     PackStructureFile& f = out.file;
     std::vector<int64_t> from_sat(ft.names.size(), -1);
     for (uint32_t a = 0; a < ft.names.size(); ++a) {
-        const auto it = in_sat.find(trim(ft.names[a]));
+        const auto it = in_sat.find(graft_name(ft.names[a]));
         if (it != in_sat.end()) from_sat[a] = it->second;
         else if (!is_hydrogen(ft.elements[a])) return false;
     }
     auto at = [](const PackStructureFile& g, size_t a) { return glm::dvec3(g.x[a], g.y[a], g.z[a]); };
+    // Each hydrogen's heavy atom (the nearest, within 1.3 Å), or -1.
+    auto carriers = [&](const PackStructureFile& g) {
+        std::vector<int64_t> on(g.names.size(), -1);
+        for (uint32_t h = 0; h < g.names.size(); ++h) {
+            if (!is_hydrogen(g.elements[h])) continue;
+            double d2 = 1.3 * 1.3;
+            for (uint32_t b = 0; b < g.names.size(); ++b) {
+                if (is_hydrogen(g.elements[b])) continue;
+                const glm::dvec3 d = at(g, b) - at(g, h);
+                if (glm::dot(d, d) < d2) { d2 = glm::dot(d, d); on[h] = b; }
+            }
+        }
+        return on;
+    };
+    // A heavy atom with another number of hydrogens in `sat` (POPC's C39 with two, DOPC's with
+    // one, in the plane of its double bond) gets all its hydrogens from the template's frame
+    // below: sat's would crowd the template's extra one (0.6-1.1 Å from it, measured).
+    {
+        const std::vector<int64_t> on_t = carriers(ft), on_s = carriers(fs);
+        std::vector<int> count_t(ft.names.size(), 0), count_s(fs.names.size(), 0);
+        for (uint32_t h = 0; h < ft.names.size(); ++h) if (on_t[h] >= 0) ++count_t[size_t(on_t[h])];
+        for (uint32_t h = 0; h < fs.names.size(); ++h) if (on_s[h] >= 0) ++count_s[size_t(on_s[h])];
+        for (uint32_t h = 0; h < ft.names.size(); ++h) {
+            const int64_t c = on_t[h];
+            if (c >= 0 && from_sat[h] >= 0 && from_sat[size_t(c)] >= 0 && count_t[size_t(c)] != count_s[size_t(from_sat[size_t(c)])])
+                from_sat[h] = -1;
+        }
+    }
     // The right-handed frame of points p0, p1, p2 (columns), or false when nearly collinear.
     auto frame = [](glm::dvec3 p0, glm::dvec3 p1, glm::dvec3 p2, glm::dmat3& m) {
         const glm::dvec3 u = glm::normalize(p1 - p0);
@@ -189,14 +226,15 @@ bool graft_conformer(const Conformer& sat, const Conformer& templ, const std::st
         f.x[a] = p.x; f.y[a] = p.y; f.z[a] = p.z;
     }
     // The same chemistry, not only the same names: every pair of heavy atoms bonded in the
-    // template (closer than 1.9 Å) is as far apart in the graft within 0.25 Å (PS's C13 is not
-    // PC's).
+    // template (closer than 1.9 Å) is as far apart in the graft within 0.35 Å (PS's C13 is not
+    // PC's). A single bond may take a double bond's place (POPC's palmitoyl on DOPC's oleoyl:
+    // C39-C310 about 0.2 Å shorter, up to 0.26 Å in OpenMM's patches).
     for (uint32_t a = 0; a < ft.names.size(); ++a) {
         if (is_hydrogen(ft.elements[a])) continue;
         for (uint32_t b = a + 1; b < ft.names.size(); ++b) {
             if (is_hydrogen(ft.elements[b])) continue;
             const double dt = glm::length(at(ft, a) - at(ft, b));
-            if (dt < 1.9 && std::abs(glm::length(at(f, a) - at(f, b)) - dt) > 0.25) return false;
+            if (dt < 1.9 && std::abs(glm::length(at(f, a) - at(f, b)) - dt) > 0.35) return false;
         }
     }
     out.up = sat.up;
@@ -443,6 +481,16 @@ public:
     // first's (graft_conformer: PE onto PC), the second leaflet is tiled from the first's patch
     // instead (its species added with fraction 0, so it gets no lipids of its own) and
     // graft_species turns its lipids into the second species, lipid for lipid.
+    // Whether lipids of `like` can take the place of `tiled`'s lipids of leaflet l, grafted onto
+    // them (graft_conformer on the first conformer of each on that side).
+    bool grafts_onto(const LeafletSpecies& like, const LeafletSpecies& tiled, int l) const {
+        if (like.label == tiled.label) return true;
+        const Conformer* sat = first_on_side(tiled, l);
+        const Conformer* templ = first_on_side(like, l);
+        Conformer probe;
+        return sat && templ && like.conformers[0].patch && graft_conformer(*sat, *templ, head_name(), probe);
+    }
+
     void borrow_tiling() {
         if (tile_species[0] < 0 || tile_species[1] < 0) return;
         for (int o : {1, 0}) {
@@ -450,10 +498,7 @@ public:
             const LeafletSpecies& from = leaflet_species[k][size_t(tile_species[k])];
             const LeafletSpecies& mine = leaflet_species[o][size_t(tile_species[o])];
             if (from.label == mine.label) return;
-            const Conformer* sat = first_on_side(from, o);
-            const Conformer* templ = first_on_side(mine, o);
-            Conformer probe;
-            if (!sat || !templ || !graft_conformer(*sat, *templ, head_name(), probe)) continue;
+            if (!grafts_onto(mine, from, o)) continue;
             const std::string mine_label = mine.label; // (push_back below moves leaflet o's species)
             LeafletSpecies borrowed = from;
             borrowed.fraction = 0;
@@ -512,9 +557,26 @@ public:
     void choose_tiles() {
         for (int l = 0; l < 2; ++l) {
             const std::vector<LeafletSpecies>& species = leaflet_species[l];
-            for (size_t s = 0; s < species.size(); ++s)
-                if (species[s].period[0] > 0 && (tile_species[l] < 0 || species[s].fraction > species[size_t(tile_species[l])].fraction))
-                    tile_species[l] = int32_t(s);
+            // The tiling species: of the periodic patches, one onto which every other patch
+            // species of the leaflet can be grafted (POPC and POPE onto DOPC, which has all their
+            // heavy atoms), else the one with the largest fraction. Random conformers of their
+            // own patch in the tiled slots jam (docs/bilayer.md, "Mixed leaflets").
+            int32_t all_graft = -1;
+            for (size_t s = 0; s < species.size(); ++s) {
+                if (species[s].period[0] <= 0) continue;
+                if (tile_species[l] < 0 || species[s].fraction > species[size_t(tile_species[l])].fraction) tile_species[l] = int32_t(s);
+                if (all_graft < 0 || species[s].fraction > species[size_t(all_graft)].fraction) {
+                    bool all = true;
+                    for (size_t o = 0; o < species.size() && all; ++o)
+                        if (o != s && species[o].fraction > 0 && !grafts_onto(species[o], species[s], l)) all = false;
+                    if (all) all_graft = int32_t(s);
+                }
+            }
+            if (all_graft >= 0 && all_graft != tile_species[l]) {
+                notes.push_back(fmt::format("{} leaflet: tiled from the {} patch, not {}'s, so that every species can be grafted onto the tiled lipids",
+                                            l == 0 ? "upper" : "lower", species[size_t(all_graft)].label, species[size_t(tile_species[l])].label));
+                tile_species[l] = all_graft;
+            }
             if (tile_species[l] >= 0) tile_scale[l] = tiling_scale(species[size_t(tile_species[l])], l);
         }
         borrow_tiling();

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Mixed leaflets of `declash bilayer` (issue 22 item 1): POPC:POPE 1:1 in both leaflets, one tile
-of OpenMM's POPC patch (128 lipids, 63 x 66 Å at 65 Å² per lipid), 10 Å of water.
+of OpenMM's POPC patch (128 lipids, 63 x 66 Å at 65 Å² per lipid), 10 Å of water; and POPC:DOPC
+over POPE on one tile of the DOPC patch.
 
 Before the PE lipids were grafted onto the tiled PC lipids (src/builders/bilayer.cpp,
 graft_species), this mixture jammed: 146 pairs under 1.8 Å after 7,034 iterations at 2 x 2 tiles.
@@ -14,8 +15,18 @@ Checked here, each by a tool that is not declash:
   slack; gemmi reads both files);
 - POPC over POPE with 10 Å of water (the lower leaflet tiled from the POPC patch, its POPE
   grafted) rests clash-free by the independent checker, all POPC above, all POPE below;
-- OpenMM's charmm36.xml matches every residue to its template (POPE's included) and the model
-  minimises to a negative energy, as the pure POPC bilayer does (tests/cli/bilayer_openmm.py).
+- POPC:DOPC 1:1 over POPE, one tile of OpenMM's DOPC patch with 10 Å of water: both leaflets are
+  tiled from the DOPC patch (the one species onto which POPC and POPE can be grafted: DOPC has all
+  their heavy atoms), POPC and POPE grafted. Before, POPC took random conformers of its own patch
+  in the DOPC slots, and such mixtures jammed (--size 126x132 --upper POPC:0.5,DOPC:0.5: 3,000
+  iterations without rest). It rests clash-free by the independent checker, with 32 POPC and 32
+  DOPC above and 64 POPE below, and each grafted POPC keeps its shape where the graft made new
+  atoms: its bonds within 0.3 Å of the POPC patch's (C39-C310 takes DOPC's double bond, about
+  0.2 Å shorter), and no two hydrogens of one carbon closer than in the POPC patch less 0.1 Å
+  (DOPC's in-plane H9X/H10X beside POPC's second hydrogen would be 0.6-1.1 Å apart);
+- OpenMM's charmm36.xml matches every residue of both models to its template (the grafted POPE
+  and POPC included) and each minimises to a negative energy, as the pure POPC bilayer does
+  (tests/cli/bilayer_openmm.py).
 
 Usage: bilayer_mixed.py PATH/TO/declash. Exit 0 pass, 1 fail, 77 skipped (gemmi, numpy or OpenMM
 absent; under CI=true that fails instead).
@@ -35,6 +46,11 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 def fail(why):
     print(f"FAIL: {why}")
     sys.exit(1)
+
+
+def canonical(name):
+    """An atom name as the PDB's newer habit writes it: OpenMM's DOPC.pdb writes C210 as 0C21."""
+    return name[1:] + name[0] if len(name) == 4 and name[0].isdigit() else name
 
 
 def angle(a, b, c, np):
@@ -172,24 +188,72 @@ def main():
         if sides != {"upper": {"POPC"}, "lower": {"POPE"}}:
             fail(f"POPC over POPE: leaflets hold {sides}")
 
-        pdb = app.PDBFile(out)
+        # POPC:DOPC over POPE: tiled from the DOPC patch, POPC and POPE grafted onto it.
+        dopc = os.path.join(tmp, "dopc.pdb")
+        run = subprocess.run([declash, "bilayer", "--size", "62x67", "--upper", "POPC:0.5,DOPC:0.5", "--lower", "POPE",
+                              "--water", "10", "-o", dopc], capture_output=True, text=True)
+        print(run.stderr[-600:])
+        if run.returncode != 0:
+            fail(f"POPC:DOPC over POPE: declash bilayer exited {run.returncode}")
+        if "tiled from the DOPC patch" not in run.stderr:
+            fail("POPC:DOPC over POPE: no note that the leaflets are tiled from the DOPC patch")
+        check = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "independent_check.py"),
+                                "--tolerance", "1.8", "--periodic", dopc], capture_output=True, text=True)
+        verdict = json.loads(check.stdout.strip().splitlines()[-1])
+        print("POPC:DOPC over POPE, independent check:", verdict["clash_pairs"], "pairs, min distance", verdict["min_distance"])
+        if verdict["clash_pairs"] != 0:
+            fail(f"POPC:DOPC over POPE: {verdict['clash_pairs']} pairs under 1.8 Å")
+        own_popc = gemmi.read_structure(os.path.join(os.path.dirname(app.__file__), "data", "POPC.pdb"))
+        ref = next(iter(own_popc[0][0]))
+        bonds = [(a.name, b.name, a.pos.dist(b.pos)) for i, a in enumerate(ref) for b in list(ref)[i + 1:]
+                 if a.pos.dist(b.pos) < (1.2 if "H" in (a.element.name, b.element.name) else 1.75)]
+        pairs = lambda res: [(a, b) for a in res if a.element.name == "H" for b in res  # noqa: E731
+                             if b.element.name == "H" and a.name < b.name and a.name[:-1] == b.name[:-1] and len(a.name) > 2]
+        own_hh = min(a.pos.dist(b.pos) for ch in own_popc[0] for res in ch for a, b in pairs(res))
+        counts = {}
+        worst_bond, worst_hh = 0.0, 9.0
+        for ch in gemmi.read_structure(dopc)[0]:
+            for res in ch:
+                atoms = {canonical(a.name) for a in res}
+                kind = ("DOPC" if "C318" in atoms else "POPE" if "HN1" in atoms else
+                        "POPC" if "C316" in atoms and "C13" in atoms else None)
+                if kind is None:
+                    continue
+                side = "upper" if res.find_atom("P", "*").pos.z > 0 else "lower"
+                counts[(side, kind)] = counts.get((side, kind), 0) + 1
+                if kind != "POPC":
+                    continue
+                for a, b, d in bonds:
+                    worst_bond = max(worst_bond, abs(res.find_atom(a, "*").pos.dist(res.find_atom(b, "*").pos) - d))
+                worst_hh = min([worst_hh] + [a.pos.dist(b.pos) for a, b in pairs(res)])
+        print(f"POPC:DOPC over POPE: {counts}; grafted POPC: bonds within {worst_bond:.2f} Å of the patch's, "
+              f"closest geminal hydrogens {worst_hh:.2f} Å (POPC patch {own_hh:.2f})")
+        if counts != {("upper", "POPC"): 32, ("upper", "DOPC"): 32, ("lower", "POPE"): 64}:
+            fail(f"POPC:DOPC over POPE: leaflets hold {counts}")
+        if worst_bond > 0.3:
+            fail(f"a grafted POPC bond is {worst_bond:.2f} Å from the POPC patch's")
+        if worst_hh < own_hh - 0.1:
+            fail(f"two hydrogens of one carbon of a grafted POPC are {worst_hh:.2f} Å apart (POPC patch: {own_hh:.2f})")
+
         ff = app.ForceField("charmm36.xml", "charmm36/water.xml")
-        try:
-            system = ff.createSystem(pdb.topology, nonbondedMethod=app.PME, nonbondedCutoff=1.0 * unit.nanometer,
-                                     constraints=None, rigidWater=False)
-        except Exception as e:
-            fail(f"OpenMM's charmm36 did not match the model: {e}")
         names = [mm.Platform.getPlatform(i).getName() for i in range(mm.Platform.getNumPlatforms())]
         if "CPU" not in names:
             skip("OpenMM's CPU platform (Debian's libopenmm-plugins)")
-        ctx = mm.Context(system, mm.VerletIntegrator(0.001), mm.Platform.getPlatformByName("CPU"),
-                         {"Threads": str(os.cpu_count() or 1)})
-        ctx.setPositions(pdb.positions)
-        mm.LocalEnergyMinimizer.minimize(ctx, 10.0, 20)
-        energy = ctx.getState(getEnergy=True).getPotentialEnergy().value_in_unit(unit.kilojoule_per_mole)
-        print(f"minimised energy {energy:.0f} kJ/mol")
-        if not np.isfinite(energy) or energy >= 0:
-            fail(f"minimised energy {energy} kJ/mol is not negative")
+        for model in (out, dopc):
+            pdb = app.PDBFile(model)
+            try:
+                system = ff.createSystem(pdb.topology, nonbondedMethod=app.PME, nonbondedCutoff=1.0 * unit.nanometer,
+                                         constraints=None, rigidWater=False)
+            except Exception as e:
+                fail(f"OpenMM's charmm36 did not match {os.path.basename(model)}: {e}")
+            ctx = mm.Context(system, mm.VerletIntegrator(0.001), mm.Platform.getPlatformByName("CPU"),
+                             {"Threads": str(os.cpu_count() or 1)})
+            ctx.setPositions(pdb.positions)
+            mm.LocalEnergyMinimizer.minimize(ctx, 10.0, 20)
+            energy = ctx.getState(getEnergy=True).getPotentialEnergy().value_in_unit(unit.kilojoule_per_mole)
+            print(f"{os.path.basename(model)}: minimised energy {energy:.0f} kJ/mol")
+            if not np.isfinite(energy) or energy >= 0:
+                fail(f"{os.path.basename(model)}: minimised energy {energy} kJ/mol is not negative")
     print("PASS")
 
 
