@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds declash and runs the whole test suite: unit tests and command-line end-to-end tests
-# (release build), then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
+# (release build), then the unit tests again (less the longest one) under AddressSanitizer + UndefinedBehaviorSanitizer
 # (at -O1, as the sanitizers recommend: -O0 made the brute-force comparisons several times slower;
 # -g1, line tables only: file:line in the reports, about a fifth less compile time than -g),
 # then the unit tests under ThreadSanitizer (clang, LLVM's libomp and its Archer tool, -O1).
@@ -25,8 +25,13 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DDECLASH_SANITIZE=address,und
       -DDECLASH_NATIVE=OFF -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O1" -DDECLASH_MPI=OFF "${launcher[@]}"
 cmake --build build-asan -j"$jobs" --target declash_tests declash_view_tests
 asan_built=$SECONDS
+# Not rerun here: ActiveSet.VesicleContactsEqualAFullPassEveryIteration, the longest unit test
+# under the sanitizers (49 s of the stage's 160; 8 s in the release stage, which runs it). Its
+# code, the active-set contact pass against a full one every iteration, runs here in
+# ActiveSet.PeriodicBoxWithRegionsAndFixedMoleculesEqualsAFullPassEveryIteration and the other
+# ActiveSet tests, on smaller scenes.
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-   ctest --output-on-failure -j"$jobs" -L unit)
+   ctest --output-on-failure -j"$jobs" -L unit -E '^ActiveSet[.]VesicleContactsEqualAFullPassEveryIteration$')
 echo "sanitizer stage: build $((asan_built - asan_start)) s, tests $((SECONDS - asan_built)) s"
 
 # ThreadSanitizer on the unit tests. GCC's libgomp is not instrumented, so TSan cannot see its

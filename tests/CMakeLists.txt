@@ -139,3 +139,22 @@ foreach(case suite expected_failures conect determinism mmcif_entities stdin ove
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/pack_test.sh $<TARGET_FILE:declash> ${case})
   set_tests_properties(cli_pack_${case} PROPERTIES LABELS e2e TIMEOUT 900 SKIP_RETURN_CODE 77)
 endforeach()
+
+# ---- the slowest tests first --------------------------------------------------------------
+# ctest -j starts tests in decreasing COST. It learns the costs in Testing/Temporary/
+# CTestCostData.txt, which a fresh clone (CI) lacks: there the slowest tests would start where
+# they are defined, some last, and run on alone at the end of the stage. These are their
+# seconds in a release run on the development machine (2 threads, ctest -j2); scripts/
+# slowest_tests.sh lists them after every run. (A test's properties are set in the folder that
+# adds it: the viewer's are in tests/view/CMakeLists.txt.)
+foreach(cost cli_vesicle_protein_water=51 cli_bilayer_openmm=42 cli_vesicle_water=30
+        cli_mpi_vesicle_water=21 cli_bilayer_counts=21 cli_bilayer_mixed=24
+        cli_mpi_failures=19 python_api=16 cli_bilayer_box=15 cli_mpi_vesicle=15 cli_output_streaming=15
+        cli_vesicle_protein=13 cli_pack_suite=11 cli_pack_flexible=11)
+  string(REPLACE "=" ";" cost "${cost}")
+  list(GET cost 0 name)
+  list(GET cost 1 seconds)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES COST ${seconds})
+  endif()
+endforeach()

@@ -22,6 +22,9 @@ if(TARGET declash-view)
     set_tests_properties(view_${case} PROPERTIES LABELS e2e TIMEOUT 600 SKIP_RETURN_CODE 77
                          ENVIRONMENT "${send_keys}")
   endforeach()
+  # The slowest first, also on a fresh clone (tests/CMakeLists.txt, "the slowest tests first").
+  set_tests_properties(view_interactive_keys PROPERTIES COST 23)
+  set_tests_properties(view_interactive_closes_cleanly PROPERTIES COST 12)
   if(TARGET declash_gpu) # --backend gpu (llvmpipe under xvfb-run)
     add_test(NAME view_gpu_backend
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/view_test.sh $<TARGET_FILE:declash-view>
