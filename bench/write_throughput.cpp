@@ -94,7 +94,10 @@ int main(int argc, char** argv) {
                 if (r.format == "mmcif")
                     b.add_scene_mmcif(path, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
                 else
-                    b.add_stream(path, [&](std::FILE* f) { r.write(f, b.write_settings()); });
+                    b.add_stream(path, [&](std::FILE* f) {
+                        FileSink sink(f);
+                        r.write(sink, b.write_settings());
+                    });
             });
         }
         const PackRun& r = packs[0];

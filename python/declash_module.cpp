@@ -681,7 +681,10 @@ py::tuple pack(const std::string& text, const std::string& input_name, const std
         run_pack_job(r, job, {}, {});
         format = r.format;
         const WriteSettings settings{job.threads};
-        rendered = render_text([&](std::FILE* f) { r.write(f, settings); });
+        rendered = render_text([&](std::FILE* f) {
+            FileSink sink(f);
+            r.write(sink, settings);
+        });
         j = r.report(job.input_name, 0.0, 0.0);
         const std::vector<std::pair<std::string, std::string>> restarts = r.restart_files();
         OutputBatch batch(r.check.passed ? overwrite : true);
@@ -763,7 +766,10 @@ py::tuple bilayer(const py::dict& keywords) {
                 write_scene_mmcif(f, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(), settings, &bonds);
             });
         } else {
-            rendered = render_text([&](std::FILE* f) { br.write_pdb(f, settings); });
+            rendered = render_text([&](std::FILE* f) {
+                FileSink sink(f);
+                br.write_pdb(sink, settings);
+            });
         }
         j = br.report(0.0, 0.0);
         OutputBatch batch(br.passed ? overwrite : true);

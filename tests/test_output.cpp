@@ -441,7 +441,10 @@ TEST(OutputBatch, AFailedWriteNamesThePathAndLeavesNothing) {
         try {
             OutputBatch batch(true, WriteSettings{2, 100});
             if (name == "big.pdb")
-                batch.add_stream(path, [&](std::FILE* f) { r.write(f, batch.write_settings()); });
+                batch.add_stream(path, [&](std::FILE* f) {
+                    FileSink sink(f);
+                    r.write(sink, batch.write_settings());
+                });
             else
                 batch.add_scene_mmcif(path, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data());
             batch.publish();

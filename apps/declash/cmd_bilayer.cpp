@@ -29,7 +29,8 @@ int run_bilayer_command(BilayerOptions& o) {
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     BilayerJob& job = o.job;
     // Under mpirun every process runs the job on its share of the molecules (runs/
-    // distributed_solver.hpp); process 0 alone prints and writes.
+    // distributed_solver.hpp); process 0 alone prints and writes, but for the structure itself,
+    // which every process writes its share of (add_stream_together).
     const Processes& processes = declash::processes();
     const bool writes = processes.rank == 0;
     if (processes.distributed()) {
@@ -52,12 +53,11 @@ int run_bilayer_command(BilayerOptions& o) {
     const double before_write = elapsed();
     OutputBatch batch(br.passed ? o.overwrite : true, WriteSettings{job.solve.threads});
     const auto bonds = r.format == "mmcif" ? br.bonds_per_type() : std::vector<std::vector<std::pair<uint32_t, uint32_t>>>{};
-    if (!writes) {
-    } else if (r.format == "mmcif") batch.add_scene_mmcif(r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(), &bonds);
+    if (r.format == "mmcif") add_scene_mmcif_together(batch, r.target, r.pack.scene, r.title, r.fx.data(), r.fy.data(), r.fz.data(), &bonds);
     else if (r.format == "gro") {
-        batch.add_stream(r.target, [&](std::FILE* f) { br.write_gro(f, batch.write_settings()); });
-        batch.add_text(br.top_target, br.top_text());
-    } else batch.add_stream(r.target, [&](std::FILE* f) { br.write_pdb(f, batch.write_settings()); });
+        add_stream_together(batch, r.target, [&](TextSink& sink) { br.write_gro(sink, batch.write_settings()); });
+        if (writes) batch.add_text(br.top_target, br.top_text());
+    } else add_stream_together(batch, r.target, [&](TextSink& sink) { br.write_pdb(sink, batch.write_settings()); });
     if (!o.report.empty() && writes) batch.add_text(o.report, br.report(elapsed() - before_write, elapsed()).dump(2) + "\n");
     batch.publish();
     const BilayerQuality& q = br.quality;

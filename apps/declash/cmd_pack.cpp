@@ -30,9 +30,12 @@ struct PackOptions {
 };
 
 // The packing's coordinates (run.x, y, z) as `path` in the run's format (PackRun::write: PDB,
-// xyz or mmCIF).
+// xyz or mmCIF), by process 0 alone.
 void add_packing(OutputBatch& batch, const PackRun& run, const std::string& path) {
-    batch.add_stream(path, [&run, &batch](std::FILE* f) { run.write(f, batch.write_settings()); });
+    batch.add_stream(path, [&run, &batch](std::FILE* f) {
+        FileSink sink(f);
+        run.write(sink, batch.write_settings());
+    });
 }
 
 int run_pack_command(PackOptions& o) {
@@ -40,7 +43,8 @@ int run_pack_command(PackOptions& o) {
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     PackJob job = o.job;
     // Under mpirun every process runs the job on its share of the molecules (runs/
-    // distributed_solver.hpp); process 0 alone prints and writes.
+    // distributed_solver.hpp); process 0 alone prints and writes, but for the output itself,
+    // which every process writes its share of (add_stream_together).
     const Processes& processes = declash::processes();
     const bool writes = processes.rank == 0;
     if (processes.distributed()) {
@@ -100,8 +104,8 @@ int run_pack_command(PackOptions& o) {
     // The outputs were checked free (or --overwrite) before the run; after writeout tries, the
     // restart_to files that exist are this run's own, and are replaced.
     OutputBatch batch(check.passed ? o.overwrite || try_written : true, WriteSettings{job.threads});
+    add_stream_together(batch, r.target, [&](TextSink& sink) { r.write(sink, batch.write_settings()); });
     if (writes) {
-        add_packing(batch, r, r.target);
         for (const auto& [path, text] : r.restart_files()) batch.add_text(path, text);
         if (!o.report.empty()) batch.add_text(o.report, r.report(job.input_name, elapsed() - before_write, elapsed()).dump(2) + "\n");
     }

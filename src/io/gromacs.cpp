@@ -378,7 +378,7 @@ double round_to_gro(double v) {
     return std::nearbyint(v * 100.0) / 100.0;
 }
 
-void write_gro(std::FILE* out, const std::vector<GromacsSpecies>& species, const std::vector<uint32_t>& species_of,
+void write_gro(TextSink& out, const std::vector<GromacsSpecies>& species, const std::vector<uint32_t>& species_of,
                const std::vector<uint32_t>& atom_offset, const double* x, const double* y, const double* z,
                const double box[3], const std::string& title, const WriteSettings& settings) {
     const size_t molecules = species_of.size();
@@ -438,6 +438,14 @@ std::string format_top(const std::string& forcefield, const std::vector<std::str
         m = e;
     }
     return s;
+}
+
+void write_gro(std::FILE* out, const std::vector<GromacsSpecies>& species,
+               const std::vector<uint32_t>& species_of, const std::vector<uint32_t>& atom_offset,
+               const double* x, const double* y, const double* z, const double box[3],
+               const std::string& title, const WriteSettings& settings) {
+    FileSink sink(out);
+    write_gro(sink, species, species_of, atom_offset, x, y, z, box, title, settings);
 }
 
 } // namespace declash

@@ -53,10 +53,7 @@ int default_resnumbers(const PackStructureFile& f) {
 namespace {
 
 
-void put(std::FILE* out, const std::string& s) {
-    if (std::fwrite(s.data(), 1, s.size(), out) != s.size())
-        throw std::runtime_error("writing the output failed (disk full?)");
-}
+void put(TextSink& out, const std::string& s) { out.put(s); }
 
 // Right-aligned decimal of v >= 0 in `width` columns (the caller knows it fits).
 void put_decimal(char* at, long v, int width) {
@@ -215,7 +212,7 @@ long packmol_residue_number(int resnumbers, const PackStructure& st, const PackS
     return iires;
 }
 
-void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
+void write_pack_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
                     const std::vector<PackStructureFile>& files, const double* x, const double* y,
                     const double* z, const std::string& title, const WriteSettings& settings) {
     const Scene& scene = pack.scene;
@@ -322,7 +319,7 @@ void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
     put(out, "END\n");
 }
 
-void write_md_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
+void write_md_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
                   const std::vector<PackStructureFile>& files,
                   const std::vector<uint32_t>& segment_of_structure, const double* x,
                   const double* y, const double* z, const std::string& title,
@@ -414,7 +411,7 @@ void write_md_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
     put(out, "END\n");
 }
 
-void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,
+void write_pack_xyz(TextSink& out, const PackScene& pack, const std::vector<PackStructureFile>& files,
                     const double* x, const double* y, const double* z, const std::string& title,
                     const WriteSettings& settings) {
     const Scene& scene = pack.scene;
@@ -475,7 +472,7 @@ std::string residue_name_or_mol(const std::string& name) { return name.empty() ?
 
 } // namespace
 
-void write_pack_mmcif(std::FILE* out, const PackInput& in, const PackScene& pack,
+void write_pack_mmcif(TextSink& out, const PackInput& in, const PackScene& pack,
                       const std::vector<PackStructureFile>& files, const float* x, const float* y,
                       const float* z, const std::string& title, const WriteSettings& settings) {
     const Scene& scene = pack.scene;
@@ -659,6 +656,37 @@ void write_pack_mmcif(std::FILE* out, const PackInput& in, const PackScene& pack
             }
         }
     });
+}
+
+// The FILE* forms of the writers above.
+void write_pack_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
+                    const std::vector<PackStructureFile>& files, const double* x, const double* y,
+                    const double* z, const std::string& title, const WriteSettings& settings) {
+    FileSink sink(out);
+    write_pack_pdb(sink, in, pack, files, x, y, z, title, settings);
+}
+
+void write_md_pdb(std::FILE* out, const PackInput& in, const PackScene& pack,
+                  const std::vector<PackStructureFile>& files,
+                  const std::vector<uint32_t>& segment_of_structure, const double* x,
+                  const double* y, const double* z, const std::string& title,
+                  const WriteSettings& settings) {
+    FileSink sink(out);
+    write_md_pdb(sink, in, pack, files, segment_of_structure, x, y, z, title, settings);
+}
+
+void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,
+                    const double* x, const double* y, const double* z, const std::string& title,
+                    const WriteSettings& settings) {
+    FileSink sink(out);
+    write_pack_xyz(sink, pack, files, x, y, z, title, settings);
+}
+
+void write_pack_mmcif(std::FILE* out, const PackInput& in, const PackScene& pack,
+                      const std::vector<PackStructureFile>& files, const float* x, const float* y,
+                      const float* z, const std::string& title, const WriteSettings& settings) {
+    FileSink sink(out);
+    write_pack_mmcif(sink, in, pack, files, x, y, z, title, settings);
 }
 
 } // namespace declash

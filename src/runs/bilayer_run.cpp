@@ -225,13 +225,13 @@ void run_bilayer_job(BilayerRun& br, const BilayerJob& job, const std::function<
     r.title = fmt::format("Built with declash bilayer ({:g} x {:g} A, {} lipids)", b.box[0], b.box[1], b.lipids[0] + b.lipids[1]);
 }
 
-void BilayerRun::write_pdb(std::FILE* out, const WriteSettings& settings) const {
+void BilayerRun::write_pdb(TextSink& out, const WriteSettings& settings) const {
     std::vector<uint32_t> segment;
     for (BilayerRole r : build.role) segment.push_back(uint32_t(r));
     write_md_pdb(out, run.input, run.pack, run.files, segment, run.x.data(), run.y.data(), run.z.data(), run.title, settings);
 }
 
-void BilayerRun::write_gro(std::FILE* out, const WriteSettings& settings) const {
+void BilayerRun::write_gro(TextSink& out, const WriteSettings& settings) const {
     const Scene& scene = run.pack.scene;
     std::vector<uint32_t> species_of(scene.molecules.size()), offset(scene.molecules.size());
     uint32_t atoms = 0;

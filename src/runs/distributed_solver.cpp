@@ -93,13 +93,23 @@ void abort_processes(int code) {
 #endif
 }
 
-#if !defined(DECLASH_HAVE_MPI)
-
 void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const Scene& scene,
                               const std::string& title, const float* x, const float* y, const float* z,
                               const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
                               const std::vector<TypeResidues>* residues) {
-    batch.add_scene_mmcif(path, scene, title, x, y, z, bonds, residues);
+    const WriteSettings settings = batch.write_settings();
+    add_stream_together(batch, path, [&](TextSink& sink) {
+        write_scene_mmcif(sink, scene, title, x, y, z, settings, bonds, residues);
+    });
+}
+
+#if !defined(DECLASH_HAVE_MPI)
+
+void add_stream_together(OutputBatch& batch, const std::string& path, const std::function<void(TextSink&)>& write) {
+    batch.add_stream(path, [&](std::FILE* f) {
+        FileSink sink(f);
+        write(sink);
+    });
 }
 
 std::unique_ptr<StepSolver> make_distributed_solver(Scene&, const SolverSettings&) {
@@ -608,7 +618,7 @@ namespace {
 }
 } // namespace
 
-// One file that every process writes its share of (add_scene_mmcif_together): the text around
+// One file that every process writes its share of (add_stream_together): the text around
 // the tables by process 0, each table's chunks [count x rank / ranks, count x (rank + 1) /
 // ranks) by each process at the offset the shares before it end at.
 class SharedFileSink final : public TextSink {
@@ -649,13 +659,14 @@ private:
     uint64_t offset_ = 0;
 };
 
-void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const Scene& scene,
-                              const std::string& title, const float* x, const float* y, const float* z,
-                              const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds,
-                              const std::vector<TypeResidues>* residues) {
+void add_stream_together(OutputBatch& batch, const std::string& path, const std::function<void(TextSink&)>& write) {
     const Processes& p = processes();
     if (!p.mpi || p.count == 1 || ends_with_gz(path)) {
-        if (p.rank == 0) batch.add_scene_mmcif(path, scene, title, x, y, z, bonds, residues);
+        if (p.rank == 0)
+            batch.add_stream(path, [&](std::FILE* f) {
+                FileSink sink(f);
+                write(sink);
+            });
         return;
     }
     // Process 0's temporary, by name to every process (an empty name: it could not make one).
@@ -676,7 +687,7 @@ void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const
     if (fd < 0) throw std::runtime_error(path + ": cannot write " + tmp + ": " + std::strerror(errno));
     try {
         SharedFileSink sink(fd, path);
-        write_scene_mmcif(sink, scene, title, x, y, z, batch.write_settings(), bonds, residues);
+        write(sink);
     } catch (...) {
         close(fd);
         // A process that fails here aborts every process (main.cpp), process 0 among them,

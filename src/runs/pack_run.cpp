@@ -340,7 +340,7 @@ void PackRun::take_coordinates() {
     }
 }
 
-void PackRun::write(std::FILE* out, const WriteSettings& settings) const {
+void PackRun::write(TextSink& out, const WriteSettings& settings) const {
     if (format == "pdb") write_pack_pdb(out, input, pack, files, x.data(), y.data(), z.data(), title, settings);
     else if (format == "mmcif") write_pack_mmcif(out, input, pack, files, fx.data(), fy.data(), fz.data(), title, settings);
     else write_pack_xyz(out, pack, files, x.data(), y.data(), z.data(), title, settings);

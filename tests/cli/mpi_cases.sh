@@ -129,9 +129,10 @@ SH
 }
 
 # mpi_pack: declash pack in 1-4 processes writes the bytes of one process: 10,000 waters in a
-# 70 Å periodic box (a halo of about 9 Å: each process holds a part), and Packmol's suite's
-# mixture (water and urea in a box) and toy_with_fixed (fixed ions), and three waters far apart
-# (a process with nothing in reach). Standard input is refused.
+# 70 Å periodic box (a halo of about 9 Å: each process holds a part), also as mmCIF and xyz
+# (every process writes its share of the file's 4,096-atom chunks: add_stream_together), and
+# Packmol's suite's mixture (water and urea in a box) and toy_with_fixed (fixed ions), and three
+# waters far apart (a process with nothing in reach). Standard input is refused.
 case_mpi_pack() {
     need_mpirun
     local suite=$HERE/../../../shared/packmol-suite
@@ -160,6 +161,14 @@ if n > 1:
     assert p["migrations"] > 0
     assert all(q["owned_atoms"] + q["halo_atoms"] < 30000 for q in p["per_rank"]), p["per_rank"]
 PY
+    done
+    for ext in cif xyz; do
+        "$DECLASH" pack box.inp -o "ref.$ext" -q || fail "one process, .$ext: exit $?"
+        for n in 2 3; do
+            mpirun --oversubscribe -np "$n" "$DECLASH" pack box.inp -o "p$n.$ext" --threads 1 -q 2>err.txt ||
+                fail "mpirun -np $n, .$ext: exit $? ($(tail -n 3 err.txt))"
+            cmp -s "ref.$ext" "p$n.$ext" || fail "mpirun -np $n: the water box's .$ext differs from one process's"
+        done
     done
     for inp in mixture toy_with_fixed; do
         (cd "$suite" && "$DECLASH" pack "input_files/$inp.inp" -o "$T/$inp.pdb" -q) || fail "$inp: one process: exit $?"
@@ -193,7 +202,9 @@ INP
     no_stray_files
 }
 
-# mpi_bilayer: declash bilayer (tiles, water, ions) in 1-3 processes writes one process's bytes.
+# mpi_bilayer: declash bilayer (tiles, water, ions) in 1-3 processes writes one process's bytes,
+# as PDB and mmCIF, and as GROMACS's .gro and .top where charmm27.ff is there (every process
+# writes its share of the structure file: add_stream_together).
 case_mpi_bilayer() {
     need_popc
     need_mpirun
@@ -203,6 +214,15 @@ case_mpi_bilayer() {
             --report "p$n.json" --threads 1 -q 2>err.txt || fail "mpirun -np $n: exit $? ($(tail -n 3 err.txt))"
         cmp -s ref.pdb "p$n.pdb" || fail "mpirun -np $n: the bilayer differs from one process's"
         expect_eq "ranks in the report" "$("$PYTHON" -c 'import json, sys; print(json.load(open(sys.argv[1]))["processes"]["ranks"])' "p$n.json")" "$n"
+    done
+    local exts=(cif)
+    [[ -d /usr/share/gromacs/top/charmm27.ff ]] && exts+=(gro)
+    for ext in "${exts[@]}"; do
+        "$DECLASH" bilayer --size 63x66 --water 10 --salt 0.15 -o "ref.$ext" -q || fail "one process, .$ext: exit $?"
+        mpirun --oversubscribe -np 2 "$DECLASH" bilayer --size 63x66 --water 10 --salt 0.15 -o "p2.$ext" --threads 1 -q \
+            2>err.txt || fail "mpirun -np 2, .$ext: exit $? ($(tail -n 3 err.txt))"
+        cmp -s "ref.$ext" "p2.$ext" || fail "mpirun -np 2: the bilayer's .$ext differs from one process's"
+        [[ $ext != gro ]] || cmp -s ref.top p2.top || fail "mpirun -np 2: the .top differs from one process's"
     done
     no_stray_files
 }

@@ -59,6 +59,14 @@ private:
     std::FILE* out_;
 };
 
+// put_text and write_chunks on a sink: a writer written against these writes to a FILE*
+// (FileSink) or to a file that several processes share (runs/distributed_solver.hpp).
+inline void put_text(TextSink& out, const std::string& text) { out.put(text); }
+inline void write_chunks(TextSink& out, size_t count, const WriteSettings& settings,
+                         const std::function<void(size_t chunk, std::string& text)>& format) {
+    out.chunks(count, settings, format);
+}
+
 // The number of chunks of `size` that hold `items` items.
 inline size_t chunk_count(size_t items, size_t size) { return (items + size - 1) / size; }
 

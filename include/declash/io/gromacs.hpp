@@ -91,6 +91,10 @@ struct GromacsSpecies {
 // coordinates in nm), then the box line. Per molecule m, species_of[m] gives its species; its
 // atoms' coordinates (Å, per atom in molecule order from atom_offset[m]) are written in the
 // species' order. Chunked as the other writers.
+void write_gro(TextSink& out, const std::vector<GromacsSpecies>& species,
+               const std::vector<uint32_t>& species_of, const std::vector<uint32_t>& atom_offset,
+               const double* x, const double* y, const double* z, const double box[3],
+               const std::string& title, const WriteSettings& settings = {});
 void write_gro(std::FILE* out, const std::vector<GromacsSpecies>& species,
                const std::vector<uint32_t>& species_of, const std::vector<uint32_t>& atom_offset,
                const double* x, const double* y, const double* z, const double box[3],

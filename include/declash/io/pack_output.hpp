@@ -20,6 +20,11 @@ double round_to_pdb(double v);
 // Streams the PDB to `out`, formatted in chunks of settings.chunk_atoms atoms by settings.threads
 // threads (memory: a chunk's text per thread). Throws std::runtime_error when a coordinate does
 // not fit PDB's 8 columns (|x| >= 10000 or x <= -1000) or a write fails.
+// Each writer writes to a TextSink (a FILE*, or a file several processes share) and, the same,
+// to a FILE*.
+void write_pack_pdb(TextSink& out, const PackInput& input, const PackScene& pack,
+                    const std::vector<PackStructureFile>& files, const double* x, const double* y,
+                    const double* z, const std::string& title, const WriteSettings& settings = {});
 void write_pack_pdb(std::FILE* out, const PackInput& input, const PackScene& pack,
                     const std::vector<PackStructureFile>& files, const double* x, const double* y,
                     const double* z, const std::string& title, const WriteSettings& settings = {});
@@ -32,6 +37,11 @@ void write_pack_pdb(std::FILE* out, const PackInput& input, const PackScene& pac
 // hexadecimal (as OpenMM writes and reads them); CONECT from the structure files. Throws
 // std::runtime_error past 1,048,575 atoms or for a coordinate PDB cannot hold. Chunked as
 // write_pack_pdb.
+void write_md_pdb(TextSink& out, const PackInput& input, const PackScene& pack,
+                  const std::vector<PackStructureFile>& files,
+                  const std::vector<uint32_t>& segment_of_structure, const double* x,
+                  const double* y, const double* z, const std::string& title,
+                  const WriteSettings& settings = {});
 void write_md_pdb(std::FILE* out, const PackInput& input, const PackScene& pack,
                   const std::vector<PackStructureFile>& files,
                   const std::vector<uint32_t>& segment_of_structure, const double* x,
@@ -40,6 +50,9 @@ void write_md_pdb(std::FILE* out, const PackInput& input, const PackScene& pack,
 
 // Streams a plain xyz file: the atom count, a title, then "  El  x y z" per atom (fmt's
 // "  {:<3}  {:14.6f}  {:14.6f}  {:14.6f}", put_fixed6_w14). Chunked as write_pack_pdb.
+void write_pack_xyz(TextSink& out, const PackScene& pack, const std::vector<PackStructureFile>& files,
+                    const double* x, const double* y, const double* z, const std::string& title,
+                    const WriteSettings& settings = {});
 void write_pack_xyz(std::FILE* out, const PackScene& pack, const std::vector<PackStructureFile>& files,
                     const double* x, const double* y, const double* z, const std::string& title,
                     const WriteSettings& settings = {});
@@ -71,6 +84,9 @@ long packmol_residue_number(int resnumbers, const PackStructure& structure,
 // conn_type_id covale, partners by label_asym_id, label_seq_id and atom name (as OpenMM's
 // PDBxFile reads them). Coordinates as given (floats of the rounded values), by gemmi's format.
 // Chunked as write_pack_pdb.
+void write_pack_mmcif(TextSink& out, const PackInput& input, const PackScene& pack,
+                      const std::vector<PackStructureFile>& files, const float* x, const float* y,
+                      const float* z, const std::string& title, const WriteSettings& settings = {});
 void write_pack_mmcif(std::FILE* out, const PackInput& input, const PackScene& pack,
                       const std::vector<PackStructureFile>& files, const float* x, const float* y,
                       const float* z, const std::string& title, const WriteSettings& settings = {});

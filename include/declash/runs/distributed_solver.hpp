@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -61,12 +62,16 @@ void abort_processes(int code);
 // std::logic_error in a build without MPI.
 std::unique_ptr<StepSolver> make_distributed_solver(Scene& scene, const SolverSettings& settings);
 
-// The scene as mmCIF (OutputBatch::add_scene_mmcif's text) into `batch`, written by every
-// process at once: process 0 makes the temporary and writes the text around the tables; each
-// process formats its share of every table's chunks (a contiguous run of chunks) and writes it
-// at its offset (the shares' lengths gathered before). Every process calls it with the same
-// scene; one process (or a .gz path, which cannot be written at offsets) writes alone, as
-// add_scene_mmcif. Memory: a process's share of each table as text.
+// A file of `batch` written by every process at once: `write` writes its text to a sink in which
+// process 0 makes the temporary and writes the text around the chunked tables (TextSink::put),
+// and each process formats its share of every table's chunks (a contiguous run of chunks,
+// TextSink::chunks) and writes it at its offset (the shares' lengths gathered before). Every
+// process calls it with the same `write` over the same data; one process (or a .gz path, which
+// cannot be written at offsets) writes alone, as OutputBatch::add_stream. Memory: a process's
+// share of each table as text. A process whose `write` throws aborts them all (main.cpp).
+void add_stream_together(OutputBatch& batch, const std::string& path, const std::function<void(TextSink&)>& write);
+
+// The scene as mmCIF (OutputBatch::add_scene_mmcif's text), by add_stream_together.
 void add_scene_mmcif_together(OutputBatch& batch, const std::string& path, const Scene& scene,
                               const std::string& title, const float* x, const float* y, const float* z,
                               const std::vector<std::vector<std::pair<uint32_t, uint32_t>>>* bonds = nullptr,

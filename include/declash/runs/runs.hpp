@@ -263,8 +263,9 @@ struct PackRun {
     std::vector<std::string> removed;    // "file copy N" of molecules removed
     size_t molecules_requested = 0, atoms_requested = 0;
     double phase[4] = {0, 0, 0, 0};      // seconds: read, place, solve, check
-    // Writes the output in `format`: PDB, xyz or mmCIF (write_pack_mmcif, from fx, fy, fz).
-    void write(std::FILE* out, const WriteSettings& settings = {}) const;
+    // Writes the output in `format`: PDB, xyz or mmCIF (write_pack_mmcif, from fx, fy, fz), to a
+    // FileSink or a file the processes share (add_stream_together).
+    void write(TextSink& out, const WriteSettings& settings = {}) const;
     // x, y, z and fx, fy, fz from pack.scene's poses, rounded as the format holds them.
     void take_coordinates();
     nlohmann::json report(const std::string& input_name, double format_seconds, double seconds) const;
@@ -319,14 +320,14 @@ struct BilayerRun {
     double build_seconds = 0;
     nlohmann::json report(double format_seconds, double seconds) const;
     // The PDB (write_md_pdb: chains per part, CONECT); mmCIF: OutputBatch::add_scene_mmcif.
-    void write_pdb(std::FILE* out, const WriteSettings& settings = {}) const;
+    void write_pdb(TextSink& out, const WriteSettings& settings = {}) const;
     // GROMACS (-o .gro): per molecule type its species (gro_species_of_type), the lipids'
     // [ moleculetype ]s generated from charmm27.ff's lipids.rtp, the includes (water, ions).
     std::string top_output, top_target;  // the .top path, and where it goes (+ _FORCED)
     std::vector<GromacsSpecies> gro_species;
     std::vector<uint32_t> gro_species_of_type;
     std::vector<std::string> gro_moleculetypes, gro_includes;
-    void write_gro(std::FILE* out, const WriteSettings& settings = {}) const;
+    void write_gro(TextSink& out, const WriteSettings& settings = {}) const;
     // The bonds of each molecule type (its structure file's CONECT, a < b) for the mmCIF's
     // _struct_conn.
     std::vector<std::vector<std::pair<uint32_t, uint32_t>>> bonds_per_type() const;
