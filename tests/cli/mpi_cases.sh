@@ -92,8 +92,10 @@ case_mpi_vesicle_water() {
 
 # mpi_failures: under mpirun, bad input exits 2 with its message and writes nothing; an
 # existing file is kept; commands that do not split their work are refused; a process that
-# fails (out of memory here: ulimit on process 1 only) stops every process with a message
-# naming it, and nothing is written.
+# fails (out of memory here: ulimit -v on process 1 only) stops every process with a message
+# naming it, and nothing is written. (The limit: 250 MB. Since a process streams its share of the
+# mmCIF to a file instead of holding it, 300 MB let process 1 finish; 280 MB was the most that
+# still failed, on this machine.)
 case_mpi_failures() {
     need_popc
     need_mpirun
@@ -114,7 +116,7 @@ case_mpi_failures() {
         fail "check under 2 processes: no message: $(head -n 3 err.txt)"
     cat >limited.sh <<'SH'
 #!/usr/bin/env bash
-if [[ ${OMPI_COMM_WORLD_RANK:-0} == 1 ]]; then ulimit -v 300000; fi
+if [[ ${OMPI_COMM_WORLD_RANK:-0} == 1 ]]; then ulimit -v 250000; fi
 exec "$@"
 SH
     chmod +x limited.sh
