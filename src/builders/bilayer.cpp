@@ -131,13 +131,6 @@ const Conformer* first_on_side(const LeafletSpecies& species, int l) {
     return nullptr;
 }
 
-// A conformer of species `like` (its atoms, names, records and bonds: `templ`, one of its
-// conformers on the same side) made from `sat`, a conformer of another species that has every
-// heavy atom `like` has, by name (PE from PC): each atom that `sat` has by name sits where it
-// is in `sat`; the others (PE's amine hydrogens) sit as in `templ` about their heavy atom,
-// turned by the frame of that atom and its two nearest heavy atoms. So the lipid fills the
-// space `sat` fills in its patch. Patch heights are measured from sat's patch mid-plane. False
-// when `like` has a heavy atom that `sat` lacks, or a missing atom has no frame.
 // An atom's name as graft_conformer matches it: trimmed, and a four-character name that starts
 // with a digit turned to end with it (the old PDB habit of OpenMM's DOPC.pdb, whose "0C21" is
 // POPC.pdb's "C210").
@@ -147,6 +140,15 @@ std::string graft_name(const std::string& name) {
     return n;
 }
 
+// A conformer of species `like` (its atoms, names, records and bonds: `templ`, one of its
+// conformers on the same side) made from `sat`, a conformer of another species that has every
+// heavy atom `like` has, by name (PE from PC): each atom that `sat` has by name sits where it
+// is in `sat`; the others (PE's amine hydrogens) sit as in `templ` about their heavy atom,
+// turned by the frame of that atom and its two nearest heavy atoms. So the lipid fills the
+// space `sat` fills in its patch. Names are matched by graft_name; a heavy atom that carries
+// another number of hydrogens in `sat` (DOPC's C39 one, POPC's two) takes all of its hydrogens
+// from the template's frame. Patch heights are measured from sat's patch mid-plane. False when
+// `like` has a heavy atom that `sat` lacks, or a missing atom has no frame.
 bool graft_conformer(const Conformer& sat, const Conformer& templ, const std::string& head, Conformer& out) {
     const PackStructureFile& fs = sat.file;
     const PackStructureFile& ft = templ.file;
@@ -475,12 +477,6 @@ public:
         return std::sqrt(rq.area_per_lipid / (t.period[0] * t.period[1] / double(std::max<size_t>(mine, 1))));
     }
 
-    // Leaflets tiled from two different patches (POPC over POPE) meet seams: the box is whole
-    // tiles of one patch only, and the other is cut at its edges (POPC over POPE with water
-    // jammed, docs/bilayer.md). When the second leaflet's tiling species can be grafted onto the
-    // first's (graft_conformer: PE onto PC), the second leaflet is tiled from the first's patch
-    // instead (its species added with fraction 0, so it gets no lipids of its own) and
-    // graft_species turns its lipids into the second species, lipid for lipid.
     // Whether lipids of `like` can take the place of `tiled`'s lipids of leaflet l, grafted onto
     // them (graft_conformer on the first conformer of each on that side).
     bool grafts_onto(const LeafletSpecies& like, const LeafletSpecies& tiled, int l) const {
@@ -491,6 +487,12 @@ public:
         return sat && templ && like.conformers[0].patch && graft_conformer(*sat, *templ, head_name(), probe);
     }
 
+    // Leaflets tiled from two different patches (POPC over POPE) meet seams: the box is whole
+    // tiles of one patch only, and the other is cut at its edges (POPC over POPE with water
+    // jammed, docs/bilayer.md). When the second leaflet's tiling species can be grafted onto the
+    // first's (graft_conformer: PE onto PC), the second leaflet is tiled from the first's patch
+    // instead (its species added with fraction 0, so it gets no lipids of its own) and
+    // graft_species turns its lipids into the second species, lipid for lipid.
     void borrow_tiling() {
         if (tile_species[0] < 0 || tile_species[1] < 0) return;
         for (int o : {1, 0}) {
