@@ -23,7 +23,7 @@ Checked here, each by a tool that is not declash:
   DOPC above and 64 POPE below, and each grafted POPC keeps its shape where the graft made new
   atoms: its bonds within 0.3 Å of the POPC patch's (C39-C310 takes DOPC's double bond, about
   0.2 Å shorter), and no two hydrogens of one carbon closer than in the POPC patch less 0.1 Å
-  (DOPC's in-plane H9X/H10X beside POPC's second hydrogen would be 0.6-1.1 Å apart);
+  (DOPC's in-plane H10X was 0.6-1.1 Å from POPC's added H10Y before they were set together);
 - OpenMM's charmm36.xml matches every residue of both models to its template (the grafted POPE
   and POPC included) and each minimises to a negative energy, as the pure POPC bilayer does
   (tests/cli/bilayer_openmm.py).
