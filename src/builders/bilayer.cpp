@@ -582,6 +582,8 @@ public:
             if (tile_species[l] >= 0) tile_scale[l] = tiling_scale(species[size_t(tile_species[l])], l);
         }
         borrow_tiling();
+        for (int k = 0; k < 2; ++k)
+            if (tile_species[k] >= 0) b.tiled_from[k] = leaflet_species[k][size_t(tile_species[k])].label;
         const int l = tile_species[0] >= 0 ? 0 : tile_species[1] >= 0 ? 1 : -1;
         if (l >= 0) {
             const LeafletSpecies& t = leaflet_species[l][size_t(tile_species[l])];

@@ -275,6 +275,10 @@ nlohmann::json BilayerRun::report(double format_seconds, double seconds) const {
     // how the tiled leaflets fill it (docs/bilayer.md, "The box").
     m["box_asked"] = b.box_asked[0] > 0 ? nlohmann::json{b.box_asked[0], b.box_asked[1]} : nlohmann::json(nullptr); // null: counts asked
     m["tiling"] = b.tiling.empty() ? nlohmann::json(nullptr) : nlohmann::json(b.tiling);
+    // The patch each leaflet is tiled from (null: a lattice); the other species are grafted onto
+    // its lipids where they can be (docs/bilayer.md, "Mixed leaflets").
+    auto tiled = [](const std::string& s) { return s.empty() ? nlohmann::json(nullptr) : nlohmann::json(s); };
+    m["tiled_from"] = {{"upper", tiled(b.tiled_from[0])}, {"lower", tiled(b.tiled_from[1])}};
     if (b.tiling == "cut")
         m["cut"] = {{"offset", {b.cut_offset[0], b.cut_offset[1]}},
                     {"trimmed", {{"upper", b.cut_trimmed[0]}, {"lower", b.cut_trimmed[1]}}},

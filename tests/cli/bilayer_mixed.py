@@ -19,7 +19,7 @@ Checked here, each by a tool that is not declash:
   tiled from the DOPC patch (the one species onto which POPC and POPE can be grafted: DOPC has all
   their heavy atoms), POPC and POPE grafted. Before, POPC took random conformers of its own patch
   in the DOPC slots, and such mixtures jammed (--size 126x132 --upper POPC:0.5,DOPC:0.5: 3,000
-  iterations without rest). It rests clash-free by the independent checker, with 32 POPC and 32
+  iterations without rest). The notes and the report's bilayer.tiled_from say DOPC. It rests clash-free by the independent checker, with 32 POPC and 32
   DOPC above and 64 POPE below, and each grafted POPC keeps its shape where the graft made new
   atoms: its bonds within 0.3 Å of the POPC patch's (C39-C310 takes DOPC's double bond, about
   0.2 Å shorter), and no two hydrogens of one carbon closer than in the POPC patch less 0.1 Å
@@ -191,12 +191,16 @@ def main():
         # POPC:DOPC over POPE: tiled from the DOPC patch, POPC and POPE grafted onto it.
         dopc = os.path.join(tmp, "dopc.pdb")
         run = subprocess.run([declash, "bilayer", "--size", "62x67", "--upper", "POPC:0.5,DOPC:0.5", "--lower", "POPE",
-                              "--water", "10", "-o", dopc], capture_output=True, text=True)
+                              "--water", "10", "-o", dopc, "--report", os.path.join(tmp, "dopc.json")],
+                             capture_output=True, text=True)
         print(run.stderr[-600:])
         if run.returncode != 0:
             fail(f"POPC:DOPC over POPE: declash bilayer exited {run.returncode}")
         if "tiled from the DOPC patch" not in run.stderr:
             fail("POPC:DOPC over POPE: no note that the leaflets are tiled from the DOPC patch")
+        tiled_from = json.load(open(os.path.join(tmp, "dopc.json")))["bilayer"]["tiled_from"]
+        if tiled_from != {"upper": "DOPC", "lower": "DOPC"}:
+            fail(f"POPC:DOPC over POPE: the report says the leaflets are tiled from {tiled_from}")
         check = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "independent_check.py"),
                                 "--tolerance", "1.8", "--periodic", dopc], capture_output=True, text=True)
         verdict = json.loads(check.stdout.strip().splitlines()[-1])

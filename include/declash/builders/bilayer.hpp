@@ -112,6 +112,8 @@ struct BilayerBuild {
     // to cut: a note says so), "cut" (cut from the tiling at the box's edges with room left at
     // the seams, see bilayer.cpp), or "" (no leaflet is tiled: a lattice).
     std::string tiling;
+    std::string tiled_from[2];             // per leaflet (upper, lower): the patch species it is
+                                           // tiled from (choose_tiles, borrow_tiling), or "" (a lattice)
     double cut_offset[2] = {0, 0};         // Å, with "cut": where the box's corner lies in the tiling
     uint64_t cut_trimmed[2] = {0, 0};      // per leaflet, with "cut": lipids taken out at the seams
     uint64_t cut_added[2] = {0, 0};        // per leaflet, with "cut": lipids put into the largest gaps
