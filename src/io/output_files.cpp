@@ -128,21 +128,35 @@ void OutputBatch::add_text(const std::string& path, const std::string& text) {
     items_.push_back({path, write_temporary(path, text)});
 }
 
+namespace {
+// The write function of render_text's stream (glibc's fopencookie): appends to a std::string,
+// which grows by doubling. glibc's open_memstream, used before, grew its buffer in small steps:
+// 36 MB written in 330 KB pieces took 0.33-0.44 s through it here, 0.19 s this way
+// (docs/benchmarks.md, "The shared write"). A failed allocation is a failed write (ENOMEM).
+ssize_t append_to_string(void* text, const char* data, size_t size) {
+    try {
+        static_cast<std::string*>(text)->append(data, size);
+        return ssize_t(size);
+    } catch (...) {
+        errno = ENOMEM;
+        return -1;
+    }
+}
+} // namespace
+
 std::string render_text(const std::function<void(std::FILE*)>& write) {
-    char* buffer = nullptr;
-    size_t size = 0;
-    std::FILE* f = open_memstream(&buffer, &size);
+    std::string text;
+    cookie_io_functions_t io{};
+    io.write = append_to_string;
+    std::FILE* f = fopencookie(&text, "w", io);
     if (!f) fail("out of memory");
     try {
         write(f);
     } catch (...) {
         std::fclose(f);
-        std::free(buffer);
         throw;
     }
-    std::fclose(f);
-    std::string text(buffer, size);
-    std::free(buffer);
+    if (std::fclose(f) != 0) fail("out of memory (the text did not fit)");
     return text;
 }
 
