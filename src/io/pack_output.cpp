@@ -52,9 +52,6 @@ int default_resnumbers(const PackStructureFile& f) {
 
 namespace {
 
-
-void put(TextSink& out, const std::string& s) { out.put(s); }
-
 // Right-aligned decimal of v >= 0 in `width` columns (the caller knows it fits).
 void put_decimal(char* at, long v, int width) {
     for (int k = width - 1; k >= 0; --k) {
@@ -217,18 +214,18 @@ void write_pack_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
                     const double* z, const std::string& title, const WriteSettings& settings) {
     const Scene& scene = pack.scene;
     const bool hex = in.hexadecimal_indices;
-    put(out, "HEADER \n");
-    put(out, fmt::format("TITLE    {:<64}\n", " " + title));
-    put(out, "REMARK   declash pack: Packmol input written as Packmol writes it\n");
-    put(out, "REMARK\n");
-    if (hex) put(out, "REMARK  Atom and residue indices are in hexadecimal format.\nREMARK\n");
+    put_text(out, "HEADER \n");
+    put_text(out, fmt::format("TITLE    {:<64}\n", " " + title));
+    put_text(out, "REMARK   declash pack: Packmol input written as Packmol writes it\n");
+    put_text(out, "REMARK\n");
+    if (hex) put_text(out, "REMARK  Atom and residue indices are in hexadecimal format.\nREMARK\n");
     if (in.add_box_sides || in.periodic) {
         double side[3];
         if (in.periodic) {
             for (int k = 0; k < 3; ++k) side[k] = in.pbc_hi[k] - in.pbc_lo[k];
         } else {
-            put(out, "REMARK  CRYST1 info below is (extrema(coordinates) +/- 1.1*tolerance) because no explicit\n");
-            put(out, "REMARK  PBCs were defined. To apply PBCs, use the `pbc` keyword.\n");
+            put_text(out, "REMARK  CRYST1 info below is (extrema(coordinates) +/- 1.1*tolerance) because no explicit\n");
+            put_text(out, "REMARK  PBCs were defined. To apply PBCs, use the `pbc` keyword.\n");
             const size_t n = scene.atom_count();
             for (int k = 0; k < 3; ++k) {
                 const double* c = k == 0 ? x : k == 1 ? y : z;
@@ -243,7 +240,7 @@ void write_pack_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
             side[0] = c.a; side[1] = c.b; side[2] = c.c;
             angle[0] = c.alpha; angle[1] = c.beta; angle[2] = c.gamma;
         }
-        put(out, fmt::format("CRYST1{:9.2f}{:9.2f}{:9.2f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n",
+        put_text(out, fmt::format("CRYST1{:9.2f}{:9.2f}{:9.2f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n",
                              side[0], side[1], side[2], angle[0], angle[1], angle[2]));
     }
     for (const PackStructureFile& f : files)
@@ -316,7 +313,7 @@ void write_pack_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
                 [](size_t) {});
         });
     }
-    put(out, "END\n");
+    put_text(out, "END\n");
 }
 
 void write_md_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
@@ -328,14 +325,14 @@ void write_md_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
     const size_t atoms = scene.atom_count();
     if (atoms > 0xFFFFF)
         throw std::runtime_error(fmt::format("PDB holds at most 1,048,575 atoms (with hexadecimal serials); this model has {}: write mmCIF (-o OUT.cif)", atoms));
-    put(out, fmt::format("TITLE     {}\n", title));
-    put(out, "REMARK   declash: one residue per molecule, chains change every 9999 residues\n");
+    put_text(out, fmt::format("TITLE     {}\n", title));
+    put_text(out, "REMARK   declash: one residue per molecule, chains change every 9999 residues\n");
     if (in.periodic && in.cell.triclinic) {
         const CellParameters c = cell_parameters(in.cell);
-        put(out, fmt::format("CRYST1{:9.3f}{:9.3f}{:9.3f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n", c.a, c.b, c.c,
+        put_text(out, fmt::format("CRYST1{:9.3f}{:9.3f}{:9.3f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n", c.a, c.b, c.c,
                              c.alpha, c.beta, c.gamma));
     } else if (in.periodic)
-        put(out, fmt::format("CRYST1{:9.3f}{:9.3f}{:9.3f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n", in.pbc_hi[0] - in.pbc_lo[0],
+        put_text(out, fmt::format("CRYST1{:9.3f}{:9.3f}{:9.3f}{:7.2f}{:7.2f}{:7.2f} P 1           1\n", in.pbc_hi[0] - in.pbc_lo[0],
                              in.pbc_hi[1] - in.pbc_lo[1], in.pbc_hi[2] - in.pbc_lo[2], 90.0, 90.0, 90.0));
     static const char letters[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
     // Per molecule, in order: whether a chain ends before it (TER), its chain letter and residue
@@ -392,7 +389,7 @@ void write_md_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
             [](size_t) {});
         if (too_far) throw std::runtime_error("a coordinate does not fit the 8 columns of PDB: write mmCIF (-o OUT.cif)");
     });
-    put(out, "TER\n");
+    put_text(out, "TER\n");
     write_chunks(out, chunk_count(atoms, chunk), settings, [&](size_t c, std::string& text) {
         for_atoms(first, c * chunk, std::min(atoms, (c + 1) * chunk),
             [&](size_t m, size_t a, size_t) {
@@ -408,14 +405,14 @@ void write_md_pdb(TextSink& out, const PackInput& in, const PackScene& pack,
             },
             [](size_t) {});
     });
-    put(out, "END\n");
+    put_text(out, "END\n");
 }
 
 void write_pack_xyz(TextSink& out, const PackScene& pack, const std::vector<PackStructureFile>& files,
                     const double* x, const double* y, const double* z, const std::string& title,
                     const WriteSettings& settings) {
     const Scene& scene = pack.scene;
-    put(out, fmt::format("{}\n{}\n", scene.atom_count(), title));
+    put_text(out, fmt::format("{}\n{}\n", scene.atom_count(), title));
     const std::vector<uint32_t> first = atom_offsets(scene);
     const size_t atoms = first.back();
     const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
@@ -559,7 +556,7 @@ void write_pack_mmcif(TextSink& out, const PackInput& in, const PackScene& pack,
     }
     std::string before, after;
     mmcif_header_text(header, before, after);
-    put(out, before);
+    put_text(out, before);
     const size_t chunk = std::max<size_t>(1, settings.chunk_atoms);
     // The atom's labels that depend on its molecule: residue number and chain.
     auto residue_number = [&](size_t m, size_t a) {
@@ -583,9 +580,9 @@ void write_pack_mmcif(TextSink& out, const PackInput& in, const PackScene& pack,
                 }
             }
         });
-        put(out, after);
+        put_text(out, after);
     }
-    put(out, "\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.type_symbol\n_atom_site.label_atom_id"
+    put_text(out, "\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.type_symbol\n_atom_site.label_atom_id"
              "\n_atom_site.label_alt_id\n_atom_site.label_comp_id\n_atom_site.label_asym_id"
              "\n_atom_site.label_entity_id\n_atom_site.label_seq_id\n_atom_site.pdbx_PDB_ins_code"
              "\n_atom_site.Cartn_x\n_atom_site.Cartn_y\n_atom_site.Cartn_z\n_atom_site.occupancy"
@@ -633,9 +630,9 @@ void write_pack_mmcif(TextSink& out, const PackInput& in, const PackScene& pack,
             },
             [](size_t) {});
     });
-    put(out, "\n");
+    put_text(out, "\n");
     if (bonds == 0) return;
-    put(out, struct_conn_loop_header);
+    put_text(out, struct_conn_loop_header);
     write_chunks(out, chunk_count(molecules, chunk), settings, [&](size_t c, std::string& text) {
         for (size_t m = c * chunk; m < std::min(molecules, (c + 1) * chunk); ++m) {
             const MmcifStructureLayout& L = layout[pack.structure_of[m]];

@@ -67,8 +67,9 @@ std::unique_ptr<StepSolver> make_distributed_solver(Scene& scene, const SolverSe
 // and each process formats its share of every table's chunks (a contiguous run of chunks,
 // TextSink::chunks) and writes it at its offset (the shares' lengths gathered before). Every
 // process calls it with the same `write` over the same data; one process (or a .gz path, which
-// cannot be written at offsets) writes alone, as OutputBatch::add_stream. Memory: a process's
-// share of each table as text. A process whose `write` throws aborts them all (main.cpp).
+// cannot be written at offsets) writes alone, as OutputBatch::add_stream. A process streams its
+// share of each table to a file of its own beside the temporary and copies it in, so it holds
+// no table's text. A process whose `write` throws aborts them all (main.cpp).
 void add_stream_together(OutputBatch& batch, const std::string& path, const std::function<void(TextSink&)>& write);
 
 // The scene as mmCIF (OutputBatch::add_scene_mmcif's text), by add_stream_together.
