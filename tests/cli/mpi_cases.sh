@@ -218,7 +218,11 @@ case_mpi_bilayer() {
         expect_eq "ranks in the report" "$("$PYTHON" -c 'import json, sys; print(json.load(open(sys.argv[1]))["processes"]["ranks"])' "p$n.json")" "$n"
     done
     local exts=(cif)
-    [[ -d /usr/share/gromacs/top/charmm27.ff ]] && exts+=(gro)
+    if [[ -d /usr/share/gromacs/top/charmm27.ff ]]; then
+        exts+=(gro)
+    elif [[ ${CI:-} == true ]]; then
+        fail "GROMACS's charmm27.ff is absent (scripts/install.sh installs gromacs): the .gro case cannot run"
+    fi
     for ext in "${exts[@]}"; do
         "$DECLASH" bilayer --size 63x66 --water 10 --salt 0.15 -o "ref.$ext" -q || fail "one process, .$ext: exit $?"
         mpirun --oversubscribe -np 2 "$DECLASH" bilayer --size 63x66 --water 10 --salt 0.15 -o "p2.$ext" --threads 1 -q \
